@@ -1,0 +1,107 @@
+"""A task scene compiled with the robot: MuJoCo model, data and the task's rules."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from scenes.robot import ASSETS_DIR, FINGER_TRAVEL_M, HOME_Q_RAD, RobotIndex
+from scenes.task import Task, TaskStatus
+
+START_Q_RAD = HOME_Q_RAD
+"""The shared start pose: Kinova's home, arm raised in front of the user,
+gripper pointing forward and level, clear of every prop in every scene."""
+
+SETTLE_S = 0.3
+"""Physics time run at reset with the arm held still, so that props (and the
+cereal particles) are at rest when a trial starts; the clock then restarts at 0."""
+
+
+class Scene:
+    """One task scene: the compiled world and the task that judges it.
+
+    The arm is driven through joint-position targets (the robot's low-level
+    servo); :meth:`set_arm_targets` clamps them to the joint ranges.
+    """
+
+    def __init__(self, task: Task) -> None:
+        self.task = task
+        spec = mujoco.MjSpec.from_file(str(ASSETS_DIR / task.xml_file))
+        task.build(spec)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.robot = RobotIndex.from_model(self.model)
+        task.bind(self.model, self.robot)
+        ctrl_range = self.model.actuator_ctrlrange[self.robot.arm_actuators]
+        limited = self.model.actuator_ctrllimited[self.robot.arm_actuators].astype(bool)
+        self._target_low = np.where(limited, ctrl_range[:, 0], -np.inf)  # (7,) [rad]
+        self._target_high = np.where(limited, ctrl_range[:, 1], np.inf)
+        self.reset(seed=0)
+
+    @property
+    def name(self) -> str:
+        return self.task.name
+
+    @property
+    def dt(self) -> float:
+        """Physics timestep in [s]."""
+        return float(self.model.opt.timestep)
+
+    def reset(self, seed: int | None = None, noise: bool = True) -> np.ndarray:
+        """Start a new trial: start pose (+ the task's noise) and props; returns q (7,) [rad].
+
+        The same seed always gives the same start state.
+        """
+        rng = np.random.default_rng(seed)
+        model, data, robot = self.model, self.data, self.robot
+        mujoco.mj_resetData(model, data)
+        q_start = START_Q_RAD + (self.task.start_noise.sample(rng) if noise else 0.0)
+        data.qpos[robot.arm_qpos] = q_start
+        data.ctrl[robot.arm_actuators] = q_start
+        self.set_gripper(self.task.gripper_start)
+        data.qpos[robot.finger_qpos] = self.task.gripper_start * FINGER_TRAVEL_M
+        self.task.reset(model, data, rng)
+        mujoco.mj_forward(model, data)
+        self.step(round(SETTLE_S / self.dt))
+        data.time = 0.0
+        return q_start
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by ``n`` timesteps."""
+        for _ in range(n):
+            mujoco.mj_step(self.model, self.data)
+
+    def set_arm_targets(self, q_target_rad: np.ndarray) -> None:
+        """Set the servo targets of joints 1-7 (7,) [rad], clamped to the joint ranges."""
+        self.data.ctrl[self.robot.arm_actuators] = np.clip(q_target_rad, self._target_low, self._target_high)
+
+    def set_gripper(self, closed_fraction: float) -> None:
+        """Gripper command: 0 fully open ... 1 fully closed."""
+        self.data.ctrl[self.robot.gripper_actuator] = float(np.clip(closed_fraction, 0.0, 1.0))
+
+    @property
+    def arm_q(self) -> np.ndarray:
+        """Joint positions of joints 1-7 (7,) [rad]."""
+        return self.data.qpos[self.robot.arm_qpos].copy()
+
+    @property
+    def arm_qd(self) -> np.ndarray:
+        """Joint velocities of joints 1-7 (7,) [rad/s]."""
+        return self.data.qvel[self.robot.arm_dof].copy()
+
+    @property
+    def gripper_closed_fraction(self) -> float:
+        """Measured finger closure: 0 open ... 1 closed."""
+        return float(self.data.ten_length[self.robot.grip_tendon] / FINGER_TRAVEL_M)
+
+    def site_pos(self, site: int) -> np.ndarray:
+        """Position (3,) of a site in the base frame [m]."""
+        return self.data.site_xpos[site].copy()
+
+    def site_rot(self, site: int) -> np.ndarray:
+        """Rotation matrix (3, 3) of a site in the base frame; columns are its axes."""
+        return self.data.site_xmat[site].reshape(3, 3).copy()
+
+    def observe(self) -> TaskStatus:
+        """The task's status now; call once per control tick."""
+        return self.task.observe(self.model, self.data)

@@ -1,0 +1,1 @@
+"""The five task scenes of the Point and Go paper."""
