@@ -32,7 +32,9 @@ builds its model from it.
       </default>
       <default class="finger">
         <!-- Two pads 85 mm apart when open; each slides 42.5 mm to close. -->
-        <joint type="slide" range="0 0.0425" armature="0.01" damping="2"/>
+        <!-- solreflimit 4 ms: the default 20 ms lets a 40 N grip push a finger
+             13 mm past its stop; 4 ms holds it within 0.5 mm. -->
+        <joint type="slide" range="0 0.0425" armature="0.01" damping="2" solreflimit="0.004 1"/>
         <!-- Pad friction 1.0 (reference says about 0.7 for the real pads;
              torsional friction via condim 4 keeps boxes from pivoting). -->
         <geom condim="4" friction="1.0 0.02 0.001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.15 0.15 0.15 1"/>

@@ -6,8 +6,12 @@ The arm is mounted on the right side of a wheelchair, so the user sits at +y.
 <mujoco model="kitchen">
   <!-- The robot, its base at the world origin. -->
   <include file="gen3.xml"/>
-  <!-- 2 ms physics step and implicitfast, as the reference file asks. -->
-  <option timestep="0.002" integrator="implicitfast" cone="pyramidal"/>
+  <!-- 2 ms physics step and implicitfast, as the reference file asks.
+       Elliptic friction cones with impratio 10 make friction stiff enough
+       that held objects do not creep out of the grip: a banana held by one
+       end drifted 60 mm in 5 s with the defaults, 3 mm with these, at the
+       same cost per step (tests/scenes/test_grasp.py). -->
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <visual>
     <global offwidth="1280" offheight="800" azimuth="200" elevation="-25"/>
     <quality shadowsize="4096"/>

@@ -29,7 +29,8 @@ PARTICLE_MASS_KG = 0.002
 PARTICLE_AXES = ("x", "y", "z")
 """Particles translate but do not turn: three slide joints instead of a free
 joint. Grains slide rather than roll, and the scene has 135 degrees of freedom
-instead of 255, which measured 3x cheaper per step (benchmarks/scene_step.py)."""
+instead of 255: measured on the 2-core development machine, 95 instead of
+281 microseconds per step."""
 PARTICLE_SPACING_M = 0.02
 """Start lattice spacing inside the box; the particles settle during reset."""
 
@@ -39,7 +40,7 @@ class CerealTask(Task):
     instruction = "Take the cereal box from the cabinet and pour the cereal into the bowl."
     xml_file = "cereal.xml"
 
-    bowl = Bowl("target_bowl", center_xy=(0.45, 0.2), floor_z=TABLE_TOP_Z)
+    bowl = Bowl("target_bowl", center_xy=(0.55, 0.1), floor_z=TABLE_TOP_Z)
 
     def __init__(self, success_fraction: float = 0.5) -> None:
         if not 0.0 < success_fraction <= 1.0:

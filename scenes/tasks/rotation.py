@@ -14,6 +14,8 @@ from scenes.task import ROTATION_STUDY_NOISE, Task, TaskStatus
 BOARD_FACE_X = 0.99
 """The board's front face (rotation.xml: board centre x 1.0, half-thickness 0.01)."""
 TARGET_RADIUS_M = 0.03
+TARGET_THICKNESS_M = 0.001
+"""The circles are discs standing this far out of the board's face."""
 DWELL_S = 1.0
 """The dot must stay inside the target this long, continuously (the paper's
 "static position over the target")."""
@@ -80,9 +82,9 @@ class RotationTask(Task):
             board.add_geom(
                 name=f"target_{target.name}",
                 type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                pos=[BOARD_FACE_X - 0.0005, target.y, target.z],
+                pos=[BOARD_FACE_X - TARGET_THICKNESS_M / 2, target.y, target.z],
                 quat=[np.sqrt(0.5), 0, np.sqrt(0.5), 0],
-                size=[TARGET_RADIUS_M, 0.0005, 0],
+                size=[TARGET_RADIUS_M, TARGET_THICKNESS_M / 2, 0],
                 rgba=list(target.rgba),
                 default=spec.find_default("decor"),
             )
