@@ -12,6 +12,10 @@ START_Q_RAD = HOME_Q_RAD
 """The shared start pose: Kinova's home, arm raised in front of the user,
 gripper pointing forward and level, clear of every prop in every scene."""
 
+TARGET_LEAD_RAD = 0.2
+"""How far a joint's integrated target may run ahead of the joint: a blocked
+joint must not wind its target up into a large force."""
+
 SETTLE_S = 0.3
 """Physics time run at reset with the arm held still, so that props (and the
 cereal particles) are at rest when a trial starts; the clock then restarts at 0."""
@@ -36,6 +40,9 @@ class Scene:
         limited = self.model.actuator_ctrllimited[self.robot.arm_actuators].astype(bool)
         self._target_low = np.where(limited, ctrl_range[:, 0], -np.inf)  # (7,) [rad]
         self._target_high = np.where(limited, ctrl_range[:, 1], np.inf)
+        bias = self.model.actuator_biasprm[self.robot.arm_actuators]
+        self._servo_lag_s = bias[:, 2] / bias[:, 1]  # kv / kp [s]
+        self._q_target = np.zeros(7)
         self.reset(seed=0)
 
     @property
@@ -57,7 +64,7 @@ class Scene:
         mujoco.mj_resetData(model, data)
         q_start = START_Q_RAD + (self.task.start_noise.sample(rng) if noise else 0.0)
         data.qpos[robot.arm_qpos] = q_start
-        data.ctrl[robot.arm_actuators] = q_start
+        self.set_arm_targets(q_start)
         self.set_gripper(self.task.gripper_start)
         data.qpos[robot.finger_qpos] = self.task.gripper_start * FINGER_TRAVEL_M
         self.task.reset(model, data, rng)
@@ -66,6 +73,13 @@ class Scene:
         data.time = 0.0
         return q_start
 
+    def place_arm(self, q_rad: np.ndarray) -> None:
+        """Put the arm at rest at ``q_rad`` (7,) with its servo targets there (props stay)."""
+        self.data.qpos[self.robot.arm_qpos] = q_rad
+        self.data.qvel[self.robot.arm_dof] = 0.0
+        self.set_arm_targets(q_rad)
+        mujoco.mj_forward(self.model, self.data)
+
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` timesteps."""
         for _ in range(n):
@@ -73,7 +87,22 @@ class Scene:
 
     def set_arm_targets(self, q_target_rad: np.ndarray) -> None:
         """Set the servo targets of joints 1-7 (7,) [rad], clamped to the joint ranges."""
-        self.data.ctrl[self.robot.arm_actuators] = np.clip(q_target_rad, self._target_low, self._target_high)
+        self._q_target = np.clip(q_target_rad, self._target_low, self._target_high)
+        self.data.ctrl[self.robot.arm_actuators] = self._q_target
+
+    def apply_joint_velocity(self, qd_rad_s: np.ndarray, dt: float) -> None:
+        """The robot's velocity interface: integrate a joint-velocity command (7,) [rad/s]
+        held for ``dt`` [s] into the servo targets, within the ranges and the lead.
+
+        A position servo lags a moving target by kv/kp x speed (5 mm at 0.1 m/s,
+        3 degrees at 0.6 rad/s at the wrist) and, when the command stops, goes
+        on to the target: the arm coasts that far.
+        """
+        q = self.data.qpos[self.robot.arm_qpos]
+        target = np.clip(self._q_target + qd_rad_s * dt, q - TARGET_LEAD_RAD, q + TARGET_LEAD_RAD)
+        self._q_target = np.clip(target, self._target_low, self._target_high)
+        ctrl = self._q_target + self._servo_lag_s * qd_rad_s
+        self.data.ctrl[self.robot.arm_actuators] = np.clip(ctrl, self._target_low, self._target_high)
 
     def set_gripper(self, closed_fraction: float) -> None:
         """Gripper command: 0 fully open ... 1 fully closed."""
@@ -101,6 +130,12 @@ class Scene:
     def site_rot(self, site: int) -> np.ndarray:
         """Rotation matrix (3, 3) of a site in the base frame; columns are its axes."""
         return self.data.site_xmat[site].reshape(3, 3).copy()
+
+    def site_quat(self, site: int) -> np.ndarray:
+        """Orientation of a site as a unit quaternion (4,) wxyz, base frame."""
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, self.data.site_xmat[site])
+        return quat
 
     def observe(self) -> TaskStatus:
         """The task's status now; call once per control tick."""

@@ -12,7 +12,11 @@ import typer
 # machine without a display needs EGL (or OSMesa). Set before importing scenes.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from controllers import MODES, SYSTEM_NAMES, ControllerError, make_system
 from scenes import SCENE_NAMES, SceneError, make_scene
+
+MAX_DRIVE_S = 3600.0
+"""An hour of simulated time is the longest drive (a whole study session)."""
 
 app = typer.Typer(help="Point and Go: teleoperation user studies in the browser.", no_args_is_help=True)
 
@@ -45,3 +49,35 @@ def render(
         raise typer.Exit(code=2) from None
     save_png(pixels, out)
     typer.echo(f"{out}")
+
+
+@app.command(name="drive")
+def drive_command(
+    scene: Annotated[str, typer.Option(help=f"Scene name: {', '.join(SCENE_NAMES)}.")],
+    system: Annotated[str, typer.Option(help=f"Control system: {', '.join(SYSTEM_NAMES)}.")],
+    seed: Annotated[int, typer.Option(help="Seed of the start pose noise.")] = 0,
+    no_noise: Annotated[bool, typer.Option("--no-noise", help="Start exactly at the home pose.")] = False,
+    inputs: Annotated[
+        typer.FileText | None, typer.Option(help='JSON lines {"t", "axes", "buttons"}; - for stdin.')
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option(help="Simulated seconds [default: last input t + 1, or 5].")
+    ] = None,
+    modes: Annotated[str, typer.Option(help="Modes allowed, comma-separated (ablations).")] = ",".join(MODES),
+) -> None:
+    """Run a control system on a scene with physics, headless: joystick JSON lines in,
+    one JSON line per control tick out."""
+    from server.drive import InputError, drive, parse_inputs, tick_json
+    from server.teleop import Teleoperation
+
+    try:
+        lines = parse_inputs(inputs) if inputs is not None else []
+        if duration is not None and not (0.0 < duration <= MAX_DRIVE_S):
+            raise InputError(f"duration must be in (0, {MAX_DRIVE_S}] s, got {duration}")
+        seconds = duration if duration is not None else (lines[-1].t + 1.0 if lines else 5.0)
+        teleop = Teleoperation(make_scene(scene), make_system(system, modes=tuple(modes.split(","))))
+    except (InputError, SceneError, ControllerError) as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(code=2) from None
+    for tick in drive(teleop, lines, seconds, seed=seed, noise=not no_noise):
+        typer.echo(tick_json(tick))

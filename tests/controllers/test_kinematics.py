@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from controllers import FRAMES, Kinematics, UnknownFrameError
@@ -25,7 +25,6 @@ def scene():
     return make_scene("cabinet")
 
 
-@settings(max_examples=60, deadline=None)
 @given(q=joint_configs)
 def test_matches_mujoco_to_a_nanometre(kinematics, scene, q):
     scene.data.qpos[scene.robot.arm_qpos] = q
@@ -37,7 +36,6 @@ def test_matches_mujoco_to_a_nanometre(kinematics, scene, q):
         np.testing.assert_allclose(kinematics.rotation(frame), scene.site_rot(site), atol=1e-9)
 
 
-@settings(max_examples=30, deadline=None)
 @given(q=joint_configs)
 def test_jacobian_matches_mujoco(kinematics, scene, q):
     scene.data.qpos[scene.robot.arm_qpos] = q
@@ -50,7 +48,6 @@ def test_jacobian_matches_mujoco(kinematics, scene, q):
         np.testing.assert_allclose(kinematics.jacobian(frame), expected, atol=1e-9)
 
 
-@settings(max_examples=30, deadline=None)
 @given(q=joint_configs)
 def test_jacobian_matches_finite_differences(kinematics, q):
     h = 1e-6

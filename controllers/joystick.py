@@ -1,0 +1,47 @@
+"""A joystick sample: three axes after dead-zone handling, and the buttons held."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from controllers.errors import InvalidInputError
+
+BUTTONS = ("mode", "open", "close")
+"""The paper's three joystick buttons: switch mode, open and close the gripper."""
+AXES = ("x", "y", "twist")
+
+
+@dataclass(frozen=True, slots=True)
+class JoystickSample:
+    """One sample of the 3-axis joystick.
+
+    ``x`` is tilt right (+), ``y`` tilt forward (+, away from the user),
+    ``twist`` counter-clockwise seen from above (+); each in [-1, 1].
+    ``buttons`` are those held down in this sample; a control system acts
+    once on each press (the sample where a button goes down).
+    """
+
+    x: float = 0.0
+    y: float = 0.0
+    twist: float = 0.0
+    buttons: frozenset[str] = frozenset()
+
+    def __post_init__(self) -> None:
+        for name in AXES:
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or isinstance(value, bool):
+                raise InvalidInputError(f"joystick {name} must be a number, got {value!r}")
+            if not math.isfinite(value) or not -1.0 <= value <= 1.0:
+                raise InvalidInputError(f"joystick {name} must be finite and in [-1, 1], got {value!r}")
+        unknown = set(self.buttons) - set(BUTTONS)
+        if unknown:
+            raise InvalidInputError(f"unknown buttons {sorted(unknown)}; valid buttons: {', '.join(BUTTONS)}")
+
+    @property
+    def neutral(self) -> bool:
+        """True when every axis is at rest (inside the dead zone)."""
+        return self.x == 0.0 and self.y == 0.0 and self.twist == 0.0
+
+
+NEUTRAL = JoystickSample()

@@ -1,0 +1,124 @@
+"""Point and Go mode switching (paper, Methods) and its velocity-controlled ablation.
+
+Translation mode: ``y`` travels along z3, where the gripper points, at
+constant orientation; ``twist`` moves vertically; ``x`` sweeps: the tool
+turns about y3, the vertical through the wrist centre, which turns the
+pointing direction and moves the fingertips but not the wrist centre.
+
+Rotation mode (``png``, position control): entering stores the tool's
+orientation as home; the tilts set a goal turned from home about x2 and y2
+by tilt x alpha, and the tool follows the goal, so a neutral stick returns
+it home. ``twist`` changes theta_align, which rolls the gripper through the
+joint-7 controller. Leaving the mode keeps the orientation reached.
+
+Directions: forward tilt pitches the gripper down, right tilt turns it to
+the right (in the sweep and in rotation mode alike); twist counter-clockwise
+raises theta_align.
+
+In both modes joint 7 keeps x2 horizontal: its rate is proportional to the
+height of x2's tip above the tool origin, driven to zero (y2 points up).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from controllers.frames import UP, frame2_axes, horizontal_direction, level_theta_align
+from controllers.joystick import JoystickSample
+from controllers.system import STILL, ControlSystem, Motion, Overlay
+
+LEVEL_FEEDFORWARD_MIN = 0.2
+"""Below this y2_z (z1 within ~12 degrees of vertical, where every x2 is nearly
+level anyway) the levelling feed-forward is off: it would divide by ~0."""
+POINTER_LENGTH_M = 0.15
+"""Length of the pointing arrow (z3) and of the rotation goal vector drawn for viewers."""
+
+
+class PointAndGo(ControlSystem):
+    name = "png"
+    tracks_roll = False
+
+    def _on_reset(self) -> None:
+        rot = self.tool.rot
+        # Keep the start roll (the paper's joint-7 noise): start with x2 already level.
+        self.theta_align_rad = level_theta_align(rot)
+        # Pointing straight up or down at the start, z3 is undefined: go along
+        # x1 (then horizontal) until the gripper points somewhere.
+        z3 = horizontal_direction(rot[:, 2], self.settings.vertical_cos)
+        self._z3: np.ndarray = z3 if z3 is not None else rot[:, 0] * np.array([1.0, 1.0, 0.0])
+        self._z3 /= np.linalg.norm(self._z3)
+        self._goal_rot: np.ndarray | None = None
+        self._last_rot = rot
+        self._theta_rate = 0.0
+
+    def _on_enter(self) -> None:
+        self._home_rot = self.tool.rot
+        # The goal turns about home's level frame 2: x2 horizontal, y2 up.
+        self._home_axes = frame2_axes(self._home_rot, level_theta_align(self._home_rot))
+        self._goal_rot = None
+
+    def _control(self, joystick: JoystickSample, dt: float) -> Motion:
+        self._update_z3(self.tool.rot)
+        self._theta_rate = 0.0
+        if self.mode == "translation":
+            return self._translate(joystick, dt)
+        self._theta_rate = self.settings.angular_speed_rad_s * joystick.twist
+        self.theta_align_rad += self._theta_rate * dt
+        return self._rotate(joystick)
+
+    def _translate(self, joystick: JoystickSample, dt: float) -> Motion:
+        velocity = self.settings.linear_speed_m_s * (joystick.y * self._z3 + joystick.twist * UP)
+        sweep = -self.settings.angular_speed_rad_s * joystick.x * UP  # right tilt turns right
+        return Motion(velocity, sweep, center=self.tool.wrist_center)
+
+    def _rotate(self, joystick: JoystickSample) -> Motion:
+        """Position control: the goal becomes the reference; no feed-forward motion."""
+        x2, y2 = self._home_axes
+        turn = self.settings.alpha_rad * (joystick.y * x2 - joystick.x * y2)
+        self._goal_rot = pin.exp3(turn) @ self._home_rot
+        self.reference.rot = self._goal_rot
+        return STILL
+
+    def _update_z3(self, rot: np.ndarray) -> None:
+        """z3 from the pointing axis; while that is near vertical, the last valid z3,
+        turned with the tool (a sweep still turns the direction of travel)."""
+        z3 = horizontal_direction(rot[:, 2], self.settings.vertical_cos)
+        if z3 is None:
+            turned = horizontal_direction((rot @ self._last_rot.T) @ self._z3, 1e-9)
+            z3 = self._z3 if turned is None else turned
+        self._z3 = z3
+        self._last_rot = rot
+
+    def _roll_rate(self, twist: np.ndarray) -> float:
+        """The joint-7 controller: roll about z1 [rad/s] that keeps x2 level.
+
+        Feedback drives the height of x2's tip above the tool origin (x2_z) to
+        zero. Feed-forward cancels what this tick's rotation and theta_align
+        change will do to x2_z: a roll r changes it at r * y2_z, the tool's
+        rotation omega at (omega x x2)_z, theta_align at its rate * y2_z.
+        """
+        x2, y2 = frame2_axes(self.tool.rot, self.theta_align_rad)
+        rate = -self.settings.level_gain_per_s * float(x2[2]) - self._theta_rate
+        if y2[2] > LEVEL_FEEDFORWARD_MIN:
+            omega = twist[3:]
+            rate -= (omega[0] * x2[1] - omega[1] * x2[0]) / y2[2]
+        return rate
+
+    def _overlays(self) -> tuple[Overlay, ...]:
+        pinch = self.tool.pinch
+        overlays = [Overlay("pointing", pinch, POINTER_LENGTH_M * self._z3)]
+        if self._goal_rot is not None and self.mode == "rotation":
+            overlays.append(Overlay("rotation_goal", pinch, POINTER_LENGTH_M * self._goal_rot[:, 2]))
+        return tuple(overlays)
+
+
+class PointAndGoVelocity(PointAndGo):
+    """The ablation: rotation mode under velocity control (tilts give angular velocity
+    about x2 and y2), everything else as Point and Go."""
+
+    name = "png-vel"
+
+    def _rotate(self, joystick: JoystickSample) -> Motion:
+        x2, y2 = frame2_axes(self.tool.rot, self.theta_align_rad)
+        return Motion(np.zeros(3), self.settings.angular_speed_rad_s * (joystick.y * x2 - joystick.x * y2))

@@ -1,0 +1,77 @@
+"""The tool's reference pose: where the commands say the pinch should be.
+
+Joystick commands move the reference; the arm is steered toward it with
+feedback, so that integrating velocity commands does not drift (vertical
+sag while travelling, orientation creep). The reference waits while the arm
+is more than a leash behind it (contact, joint limits, a singularity), and
+the feedback is saturated at the leash, so a blocked arm neither winds up
+nor runs away afterwards, and a disturbed arm returns to where it was.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from controllers.settings import ControlSettings
+from controllers.vec3 import cross, norm
+
+
+class ToolReference:
+    """Reference pinch position (3,) and tool rotation (3, 3), base frame."""
+
+    def __init__(self, settings: ControlSettings) -> None:
+        self.settings = settings
+        self.pos = np.zeros(3)
+        self.rot = np.eye(3)
+        self._behind = False
+
+    def hold(self, pos: np.ndarray, rot: np.ndarray) -> None:
+        """Make the current pose the reference."""
+        self.pos = np.array(pos, dtype=float)
+        self.rot = np.array(rot, dtype=float)
+        self._behind = False
+
+    def move(
+        self, velocity: np.ndarray, omega: np.ndarray, dt: float, center: np.ndarray | None = None
+    ) -> None:
+        """Advance by a twist held for ``dt``: translate at ``velocity`` (3,) [m/s] and turn
+        at ``omega`` (3,) [rad/s] about ``center`` (3,) (default: the reference pinch).
+        Does nothing while the arm is more than a leash behind (see :meth:`feedback`)."""
+        if self._behind:
+            return
+        if omega.any():
+            turn = pin.exp3(omega * dt)
+            pivot = self.pos if center is None else center
+            self.pos = pivot + turn @ (self.pos - pivot)
+            self.rot = turn @ self.rot
+        if velocity.any():
+            self.pos = self.pos + velocity * dt
+
+    def feedback(self, pos: np.ndarray, rot: np.ndarray, track_roll: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Corrective linear (3,) [m/s] and angular (3,) [rad/s] velocities toward the
+        reference, from the arm's pose; each error is saturated at its leash.
+
+        With ``track_roll`` false only the pointing axis z1 is corrected, and
+        roll about it is left to another controller (Point and Go's joint 7).
+        """
+        error_pos = self.pos - pos
+        error_rot = pin.log3(self.rot @ rot.T) if track_roll else pointing_error(rot[:, 2], self.rot[:, 2])
+        distance, angle = norm(error_pos), norm(error_rot)
+        self._behind = distance > self.settings.leash_m or angle > self.settings.leash_rad
+        if distance > self.settings.leash_m:
+            error_pos *= self.settings.leash_m / distance
+        if angle > self.settings.leash_rad:
+            error_rot *= self.settings.leash_rad / angle
+        return self.settings.position_gain_per_s * error_pos, self.settings.orientation_gain_per_s * error_rot
+
+
+def pointing_error(z_now: np.ndarray, z_goal: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) of the shortest turn taking unit ``z_now`` to unit ``z_goal``."""
+    axis = cross(z_now, z_goal)
+    sine = norm(axis)
+    if sine < 1e-12:
+        return np.zeros(3)
+    return axis * (math.atan2(sine, float(z_now @ z_goal)) / sine)

@@ -1,0 +1,262 @@
+"""The contract every control system keeps, and the machinery they share.
+
+A control system is reset with the robot's joint positions; on every control
+tick it takes the joint positions and velocities, a joystick sample and dt,
+and returns a joint-velocity command for joints 1-7, a gripper command and
+its status. All vectors are in the robot base frame.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from controllers.diff_ik import DifferentialIK
+from controllers.errors import InvalidInputError
+from controllers.frames import frame2_axes, horizontal_direction
+from controllers.joystick import JoystickSample
+from controllers.kinematics import Kinematics
+from controllers.reference import ToolReference
+from controllers.settings import ControlSettings
+from controllers.vec3 import cross, norm
+from scenes.robot import HOME_Q_RAD
+
+MODES = ("translation", "rotation")
+MAX_DT_S = 0.1
+"""A control tick longer than this is a stalled loop, not a tick."""
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """A vector a viewer may draw: from ``origin`` (3,) along ``vector`` (3,), base frame [m]."""
+
+    name: str
+    origin: np.ndarray
+    vector: np.ndarray
+
+
+@dataclass(frozen=True)
+class Status:
+    """What a control system says about itself after a tick."""
+
+    mode: str
+    mode_switches: int
+    theta_align_rad: float
+    pinch_pos: np.ndarray  # (3,)
+    tool_rot: np.ndarray  # (3, 3), columns x1 y1 z1
+    wrist_center: np.ndarray  # (3,)
+    x2: np.ndarray  # (3,) x1 turned about z1 by theta_align
+    z3: np.ndarray | None  # (3,) z1 projected on the horizontal plane; None when z1 is near vertical
+    overlays: tuple[Overlay, ...]
+
+
+@dataclass(frozen=True)
+class ToolState:
+    """The tool as the kinematics sees it at one configuration, read once per tick."""
+
+    pinch: np.ndarray  # (3,) [m]
+    rot: np.ndarray  # (3, 3), columns x1 y1 z1
+    wrist_center: np.ndarray  # (3,) [m]
+    jacobian: np.ndarray  # (6, 7) of the pinch: [linear; angular]
+
+    @classmethod
+    def read(cls, kinematics: Kinematics) -> ToolState:
+        return cls(
+            pinch=kinematics.position("pinch"),
+            rot=kinematics.rotation("pinch"),
+            wrist_center=kinematics.position("wrist_center"),
+            jacobian=kinematics.jacobian("pinch"),
+        )
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A commanded rigid motion of the tool: translate at ``velocity`` (3,) [m/s] and
+    turn at ``omega`` (3,) [rad/s] about ``center`` (3,) [m] (None: the pinch)."""
+
+    velocity: np.ndarray
+    omega: np.ndarray
+    center: np.ndarray | None = None
+
+
+STILL = Motion(np.zeros(3), np.zeros(3))
+
+
+@dataclass(frozen=True)
+class Command:
+    qd_rad_s: np.ndarray  # (7,) joint velocity command
+    gripper: float  # 0 open ... 1 closed
+    status: Status
+
+
+def _checked_vector(value: np.ndarray, name: str) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (7,) or not np.isfinite(array).all():
+        raise InvalidInputError(f"{name} must be 7 finite numbers (joints 1-7), got {value!r}")
+    return array
+
+
+class ControlSystem(ABC):
+    """Shared machinery: buttons and modes, the tool reference, speed caps, differential IK.
+
+    ``modes`` restricts a system to some of its modes (the ablation
+    experiments: translation only, rotation only); the first one is where
+    it starts.
+    """
+
+    name: ClassVar[str]
+    tracks_roll: ClassVar[bool] = True
+    """Whether the tool reference holds the roll about z1 (Point and Go levels it instead)."""
+
+    def __init__(self, settings: ControlSettings | None = None, modes: tuple[str, ...] = MODES) -> None:
+        if not modes or len(set(modes)) != len(modes) or set(modes) - set(MODES):
+            raise InvalidInputError(f"modes must be distinct names from {MODES}, got {modes!r}")
+        self.settings = settings or ControlSettings()
+        self.modes = tuple(modes)
+        self.kinematics = Kinematics()
+        self.ik = DifferentialIK(self.kinematics.lower_rad, self.kinematics.upper_rad, self.settings)
+        self.ik.set_posture(HOME_Q_RAD)
+        self.reference = ToolReference(self.settings)
+        self.reset(HOME_Q_RAD)
+        # Joint 7 turns about +-z1 (a fixed transform: the flange is flipped
+        # against the bracelet), so a roll rate about z1 maps to it by a sign.
+        self._joint7_sign = float(np.sign(self.tool.jacobian[3:, 6] @ self.tool.rot[:, 2]))
+
+    # --- the contract -------------------------------------------------------
+
+    def reset(self, q: np.ndarray) -> None:
+        """Start afresh at joint positions ``q`` (7,) [rad]: first mode, no switches, gripper open."""
+        self._sense(_checked_vector(q, "q"))
+        self.mode = self.modes[0]
+        self.mode_switches = 0
+        self.gripper = 0.0
+        self.theta_align_rad = 0.0
+        self._held: frozenset[str] = frozenset()
+        self._ramped_v, self._ramped_w = np.zeros(3), np.zeros(3)  # at the pinch
+        self._on_reset()
+        self._enter_mode()
+
+    def step(self, q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> Command:
+        """One control tick: joint positions (7,) [rad] and velocities (7,) [rad/s], a
+        joystick sample and the tick length ``dt`` [s] → the command."""
+        q = _checked_vector(q, "q")
+        _checked_vector(qd, "qd")
+        if not isinstance(joystick, JoystickSample):
+            raise InvalidInputError(f"joystick must be a JoystickSample, got {type(joystick).__name__}")
+        if not (math.isfinite(dt) and 0.0 < dt <= MAX_DT_S):
+            raise InvalidInputError(f"dt must be in (0, {MAX_DT_S}] s, got {dt!r}")
+        self._sense(q)
+        self._press(joystick.buttons - self._held)
+        self._held = joystick.buttons
+        motion = self._ramp(self._control(joystick, dt), dt)
+        twist, roll_rate, scale = self._track(motion)
+        self.reference.move(scale * motion.velocity, scale * motion.omega, dt, motion.center)
+        extra = np.zeros(7)
+        extra[6] = roll_rate * self._joint7_sign
+        qd_command = self.ik.solve(q, self.tool.jacobian, twist, dt, extra)
+        return Command(qd_command, self.gripper, self.status())
+
+    def status(self) -> Status:
+        """Mode, frames and overlays at the configuration of the last reset or step."""
+        rot = self.tool.rot
+        x2, _ = frame2_axes(rot, self.theta_align_rad)
+        return Status(
+            mode=self.mode,
+            mode_switches=self.mode_switches,
+            theta_align_rad=self.theta_align_rad,
+            pinch_pos=self.tool.pinch,
+            tool_rot=rot,
+            wrist_center=self.tool.wrist_center,
+            x2=x2,
+            z3=horizontal_direction(rot[:, 2], self.settings.vertical_cos),
+            overlays=self._overlays(),
+        )
+
+    # --- what each system defines -------------------------------------------
+
+    @abstractmethod
+    def _control(self, joystick: JoystickSample, dt: float) -> Motion:
+        """The motion the joystick commands. A system may also set the reference
+        directly (position control)."""
+
+    def _roll_rate(self, twist: np.ndarray) -> float:
+        """Extra roll about z1 [rad/s], by joint 7, on top of ``twist`` (6,) (default: none)."""
+        return 0.0
+
+    def _on_reset(self) -> None:  # noqa: B027 - optional hook
+        """Set the system's own state at reset, before the first mode is entered."""
+
+    def _on_enter(self) -> None:  # noqa: B027 - optional hook
+        """Called on entering a mode (at reset and on each switch)."""
+
+    def _overlays(self) -> tuple[Overlay, ...]:
+        return ()
+
+    # --- shared machinery ---------------------------------------------------
+
+    def _sense(self, q: np.ndarray) -> None:
+        self.kinematics.update(q)
+        self.tool = ToolState.read(self.kinematics)
+
+    def _press(self, pressed: frozenset[str]) -> None:
+        if "mode" in pressed and len(self.modes) > 1:
+            self.mode = self.modes[(self.modes.index(self.mode) + 1) % len(self.modes)]
+            self.mode_switches += 1
+            self._enter_mode()
+        if "open" in pressed:
+            self.gripper = 0.0
+        if "close" in pressed:
+            self.gripper = 1.0
+
+    def _enter_mode(self) -> None:
+        """The tool holds where it is when a mode begins."""
+        self.reference.hold(self.tool.pinch, self.tool.rot)
+        self._on_enter()
+
+    def _track(self, motion: Motion) -> tuple[np.ndarray, float, float]:
+        """This tick's tool twist (6,) [pinch velocity; omega], joint-7 roll rate and the
+        scale applied to ``motion``: the commanded motion plus feedback toward the
+        reference, capped together with the roll. The reference then advances by the
+        motion as scaled, so it never runs ahead of what the arm was asked to do."""
+        velocity, omega = motion.velocity, motion.omega
+        if motion.center is not None:
+            velocity = velocity + cross(omega, self.tool.pinch - motion.center)
+        feedforward_scale = self._cap_scale(velocity, omega)
+        feedback_v, feedback_w = self.reference.feedback(self.tool.pinch, self.tool.rot, self.tracks_roll)
+        twist = np.empty(6)
+        twist[:3] = feedforward_scale * velocity + feedback_v
+        twist[3:] = feedforward_scale * omega + feedback_w
+        roll_rate = self._roll_rate(twist)
+        scale = self._cap_scale(twist[:3], twist[3:] + roll_rate * self.tool.rot[:, 2])
+        if scale < 1.0:
+            twist *= scale
+            roll_rate *= scale
+        return twist, roll_rate, feedforward_scale * scale
+
+    def _ramp(self, motion: Motion, dt: float) -> Motion:
+        """The commanded motion, its change limited to the acceleration caps.
+
+        The ramp runs on the motion as seen at the pinch (its velocity there and
+        omega), so that a motion about another centre (the sweep's wrist
+        centre) and one about the pinch blend without a jump when the mode changes.
+        """
+        lever = np.zeros(3) if motion.center is None else self.tool.pinch - motion.center
+        pinch_velocity = motion.velocity + cross(motion.omega, lever)
+        dv, dw = pinch_velocity - self._ramped_v, motion.omega - self._ramped_w
+        linear = norm(dv) / (self.settings.linear_accel_m_s2 * dt)
+        angular = norm(dw) / (self.settings.angular_accel_rad_s2 * dt)
+        step = 1.0 / max(1.0, linear, angular)
+        self._ramped_v = self._ramped_v + step * dv
+        self._ramped_w = self._ramped_w + step * dw
+        return Motion(self._ramped_v - cross(self._ramped_w, lever), self._ramped_w, motion.center)
+
+    def _cap_scale(self, velocity: np.ndarray, omega: np.ndarray) -> float:
+        """The one end-effector speed cap of every system, as a uniform scale (the twist
+        keeps its axis): pinch speed and the tool's whole angular speed."""
+        linear = norm(velocity) / self.settings.linear_speed_m_s
+        angular = norm(omega) / self.settings.angular_speed_rad_s
+        return 1.0 / max(1.0, linear, angular)

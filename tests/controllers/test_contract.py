@@ -1,0 +1,190 @@
+"""The control-system contract: validation, buttons and modes, speed caps, joint ranges."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from controllers import (
+    MODES,
+    SYSTEM_NAMES,
+    ControlSettings,
+    InvalidInputError,
+    JoystickSample,
+    UnknownSystemError,
+    make_system,
+)
+from scenes.robot import HOME_Q_RAD, JOINT_SPEED_LIMIT_RAD_S
+from tests.driving import hold, make_teleop, press, start
+
+LINEAR_CAP_M_S, ANGULAR_CAP_RAD_S = 0.10, 0.6
+RANGES_RAD = {1: 2.24, 3: 2.57, 5: 2.09}  # 0-based index of joints 2, 4, 6 -> half range
+STILL = np.zeros(7)
+
+
+def test_registry_lists_the_systems():
+    assert SYSTEM_NAMES == ("cartesian", "png", "png-vel")
+    with pytest.raises(UnknownSystemError, match="valid systems: cartesian, png, png-vel"):
+        make_system("scl")
+
+
+@pytest.mark.parametrize(
+    "fields",
+    [{"x": math.nan}, {"y": math.inf}, {"twist": 1.5}, {"x": -1.01}, {"y": "0.5"}, {"twist": True}],
+)
+def test_bad_axes_are_refused(fields):
+    with pytest.raises(InvalidInputError, match="must be"):
+        JoystickSample(**fields)
+
+
+def test_unknown_buttons_are_refused():
+    with pytest.raises(InvalidInputError, match="valid buttons: mode, open, close"):
+        JoystickSample(buttons=frozenset({"fire"}))
+
+
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
+@pytest.mark.parametrize(
+    ("q", "qd", "dt"),
+    [
+        (np.r_[HOME_Q_RAD[:6], math.nan], STILL, 0.01),
+        (HOME_Q_RAD[:6], STILL, 0.01),
+        (HOME_Q_RAD, np.r_[STILL[:6], math.inf], 0.01),
+        (HOME_Q_RAD, STILL, 0.0),
+        (HOME_Q_RAD, STILL, math.nan),
+        (HOME_Q_RAD, STILL, 0.5),
+    ],
+)
+def test_bad_state_is_refused_and_changes_nothing(name, q, qd, dt):
+    system = make_system(name)
+    system.step(HOME_Q_RAD, STILL, JoystickSample(y=0.5), 0.01)
+    before = (system.mode, system.mode_switches, system.reference.pos.copy(), system.theta_align_rad)
+    with pytest.raises(InvalidInputError):
+        system.step(q, qd, JoystickSample(y=1.0, buttons=frozenset({"mode"})), dt)
+    after = (system.mode, system.mode_switches, system.reference.pos.copy(), system.theta_align_rad)
+    assert after[:2] == before[:2]
+    np.testing.assert_array_equal(after[2], before[2])
+    assert after[3] == before[3]
+
+
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
+def test_mode_switches_once_per_press_and_is_counted(name):
+    system = make_system(name)
+    held = JoystickSample(buttons=frozenset({"mode"}))
+    for _ in range(10):  # held down for 10 ticks: one press
+        system.step(HOME_Q_RAD, STILL, held, 0.01)
+    assert (system.mode, system.mode_switches) == ("rotation", 1)
+    system.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01)
+    status = system.step(HOME_Q_RAD, STILL, held, 0.01).status
+    assert (status.mode, status.mode_switches) == ("translation", 2)
+    system.reset(HOME_Q_RAD)
+    assert (system.mode, system.mode_switches) == ("translation", 0)
+
+
+@pytest.mark.parametrize(("modes", "only"), [(("translation",), "translation"), (("rotation",), "rotation")])
+def test_restricted_systems_stay_in_their_mode(modes, only):
+    system = make_system("png", modes=modes)
+    assert system.mode == only
+    for _ in range(3):
+        system.step(HOME_Q_RAD, STILL, JoystickSample(buttons=frozenset({"mode"})), 0.01)
+        system.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01)
+    assert (system.mode, system.mode_switches) == (only, 0)
+
+
+def test_bad_modes_are_refused():
+    with pytest.raises(InvalidInputError, match="modes must be"):
+        make_system("png", modes=("translation", "spin"))
+    with pytest.raises(InvalidInputError):
+        make_system("cartesian", modes=())
+
+
+def test_gripper_buttons():
+    system = make_system("png")
+    command = system.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01)
+    assert command.gripper == 0.0
+    command = system.step(HOME_Q_RAD, STILL, JoystickSample(buttons=frozenset({"close"})), 0.01)
+    assert command.gripper == 1.0
+    command = system.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01)
+    assert command.gripper == 1.0, "the gripper stays closed after the press"
+    command = system.step(HOME_Q_RAD, STILL, JoystickSample(buttons=frozenset({"open"})), 0.01)
+    assert command.gripper == 0.0
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(InvalidInputError, match="linear_speed_m_s must be a positive number"):
+        ControlSettings(linear_speed_m_s=-0.1)
+    with pytest.raises(InvalidInputError):
+        ControlSettings(alpha_rad=math.nan)
+
+
+def test_overlays():
+    png = make_system("png")
+    names = [o.name for o in png.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01).status.overlays]
+    assert names == ["pointing"]
+    command = png.step(HOME_Q_RAD, STILL, JoystickSample(y=0.5, buttons=frozenset({"mode"})), 0.01)
+    overlays = {o.name: o for o in command.status.overlays}
+    assert set(overlays) == {"pointing", "rotation_goal"}
+    np.testing.assert_allclose(overlays["rotation_goal"].origin, command.status.pinch_pos)
+    assert make_system("cartesian").status().overlays == ()
+
+
+sticks = st.builds(
+    JoystickSample,
+    x=st.floats(-1, 1),
+    y=st.floats(-1, 1),
+    twist=st.floats(-1, 1),
+    buttons=st.sampled_from([frozenset(), frozenset({"mode"})]),
+)
+
+
+@given(
+    name=st.sampled_from(SYSTEM_NAMES),
+    phases=st.lists(sticks, min_size=3, max_size=6),
+    seed=st.integers(0, 999),
+)
+def test_speed_caps_and_joint_ranges_hold_under_any_input(name, phases, seed):
+    teleop = make_teleop(name)
+    start(teleop, seed)
+    positions = [teleop.snapshot(teleop.scene.observe()).pinch_pos]
+    system, dt = teleop.system, teleop.control_dt_s
+    for phase in phases:
+        for tick in range(60):
+            sample = phase if tick == 0 else JoystickSample(x=phase.x, y=phase.y, twist=phase.twist)
+            q, qd = teleop.scene.arm_q, teleop.scene.arm_qd
+            command = system.step(q, qd, sample, dt)
+            # commanded: the tool twist within the caps (to the damped solution's
+            # precision), joints within their speed limits and ranges
+            twist = system.tool.jacobian @ command.qd_rad_s
+            assert np.linalg.norm(twist[:3]) <= LINEAR_CAP_M_S * 1.01
+            assert np.linalg.norm(twist[3:]) <= ANGULAR_CAP_RAD_S * 1.01
+            assert np.all(np.abs(command.qd_rad_s) <= JOINT_SPEED_LIMIT_RAD_S * (1 + 1e-9))
+            for joint, half in RANGES_RAD.items():
+                assert abs(q[joint] + command.qd_rad_s[joint] * dt) <= half
+            teleop.scene.apply_joint_velocity(command.qd_rad_s, dt)
+            teleop.scene.step(teleop.substeps)
+            now = teleop.snapshot(teleop.scene.observe())
+            for joint, half in RANGES_RAD.items():
+                assert abs(now.q[joint]) <= half
+            positions.append(now.pinch_pos)
+    # Measured with physics, over 50 ms: within the cap but for the servos'
+    # transient as a motion starts or reverses.
+    window = 5
+    path = np.array(positions)
+    speeds = np.linalg.norm(path[window:] - path[:-window], axis=1) / (window * dt)
+    assert speeds.max() <= LINEAR_CAP_M_S * 1.2
+
+
+def test_a_long_push_stops_inside_the_ranges():
+    """Forward until the arm is fully stretched: no joint passes its range."""
+    teleop = make_teleop("png")
+    start(teleop, seed=4)
+    ticks = hold(teleop, JoystickSample(y=1.0), 8.0) + hold(teleop, JoystickSample(twist=-1.0), 6.0)
+    press(teleop, "mode")
+    ticks += hold(teleop, JoystickSample(y=1.0, x=1.0), 4.0)
+    for joint, half in RANGES_RAD.items():
+        assert max(abs(t.q[joint]) for t in ticks) <= half
+
+
+def test_modes_constant():
+    assert MODES == ("translation", "rotation")
