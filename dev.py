@@ -67,7 +67,8 @@ def test() -> None:
 
 def benchmark() -> None:
     install()
-    sh(BIN / "python", "benchmarks/scene_step.py")
+    for script in ("scene_step", "control_step", "tracking"):
+        sh(BIN / "python", f"benchmarks/{script}.py")
 
 
 def pictures() -> None:
@@ -75,6 +76,10 @@ def pictures() -> None:
     for name in scene_names():
         out = f"docs/images/scene-{name}.png"
         sh(BIN / "pointandgo", "render", "--scene", name, "--out", out, *PICTURE_OPTIONS)
+    for system in ("png", "cartesian"):
+        out = f"docs/images/frames-{system}.png"
+        view = ("--scene", "banana", "--camera", "gripper_view", "--seed", "3", "--frames", system)
+        sh(BIN / "pointandgo", "render", *view, "--out", out, "--width", "800", "--height", "500")
 
 
 COMMANDS = {"run": run, "test": test, "benchmark": benchmark, "pictures": pictures}

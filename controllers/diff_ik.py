@@ -43,11 +43,12 @@ class DifferentialIK:
     """Solves J qdot = twist for qdot (7,) [rad/s], never driving a joint past its range."""
 
     def __init__(self, lower_rad: np.ndarray, upper_rad: np.ndarray, settings: ControlSettings) -> None:
-        self.lower_rad = lower_rad  # (7,), -inf for continuous joints
-        self.upper_rad = upper_rad
         self.settings = settings
         self.posture_rad = np.zeros(7)
         self._damping = settings.ik_damping * EYE_6
+        # (7,) where each joint stops [rad]; -inf / inf for continuous joints
+        self._low_stop = lower_rad + settings.limit_margin_rad
+        self._high_stop = upper_rad - settings.limit_margin_rad
         self._posture_gains = settings.posture_gain_per_s * POSTURE_WEIGHTS
         self._task_weights = np.array([settings.linear_weight_per_m] * 3 + [1.0] * 3)
 
@@ -57,10 +58,9 @@ class DifferentialIK:
 
     def joint_velocity_bounds(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Per-joint (low, high) velocity bounds (7,) [rad/s] from speed limits and ranges."""
-        margin = self.settings.limit_margin_rad
         gain = min(self.settings.limit_gain_per_s, 1.0 / dt)  # never past the limit in one tick
-        low = np.maximum(-JOINT_SPEED_LIMIT_RAD_S, gain * (self.lower_rad + margin - q))
-        high = np.minimum(JOINT_SPEED_LIMIT_RAD_S, gain * (self.upper_rad - margin - q))
+        low = np.maximum(-JOINT_SPEED_LIMIT_RAD_S, gain * (self._low_stop - q))
+        high = np.minimum(JOINT_SPEED_LIMIT_RAD_S, gain * (self._high_stop - q))
         return low, np.maximum(high, low)
 
     def solve(

@@ -81,9 +81,15 @@ class Scene:
         mujoco.mj_forward(self.model, self.data)
 
     def step(self, n: int = 1) -> None:
-        """Advance the physics by ``n`` timesteps."""
+        """Advance the physics by ``n`` timesteps.
+
+        mj_step leaves body and site poses at the positions before its last
+        integration; recomputing the kinematics makes them match qpos (the
+        contacts stay those of the last step, 2 ms old).
+        """
         for _ in range(n):
             mujoco.mj_step(self.model, self.data)
+        mujoco.mj_kinematics(self.model, self.data)
 
     def set_arm_targets(self, q_target_rad: np.ndarray) -> None:
         """Set the servo targets of joints 1-7 (7,) [rad], clamped to the joint ranges."""

@@ -36,15 +36,24 @@ def render(
     seed: Annotated[int, typer.Option(help="Seed of the start pose noise.")] = 0,
     width: Annotated[int, typer.Option(help="Picture width [px], at most 1280.")] = 1280,
     height: Annotated[int, typer.Option(help="Picture height [px], at most 800.")] = 800,
+    frames: Annotated[
+        str | None, typer.Option(help=f"Draw this control system's frames: {', '.join(SYSTEM_NAMES)}.")
+    ] = None,
 ) -> None:
     """Render a scene at its start (after a seeded reset) to a PNG file, offscreen."""
     from scenes.render import render_scene, save_png
+    from server.pictures import frame_arrows
 
     try:
         built = make_scene(scene)
-        built.reset(seed=seed)
-        pixels = render_scene(built, camera=camera, width=width, height=height)
-    except SceneError as error:
+        q_start = built.reset(seed=seed)
+        arrows = []
+        if frames is not None:
+            system = make_system(frames)
+            system.reset(q_start)
+            arrows = frame_arrows(system)
+        pixels = render_scene(built, camera=camera, width=width, height=height, arrows=arrows)
+    except (SceneError, ControllerError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(code=2) from None
     save_png(pixels, out)

@@ -39,11 +39,29 @@ def test_render_writes_a_picture_of_the_scene(renders):
     assert np.abs(renders["banana"].astype(int) - renders["cabinet"].astype(int)).mean() > 1
 
 
+def test_render_draws_a_systems_frames(tmp_path):
+    pictures = {}
+    for frames in (None, "png"):
+        out = tmp_path / f"{frames}.png"
+        arguments = ["render", "--scene", "rotation", "--camera", "gripper_view", "--out", str(out)]
+        arguments += ["--width", "320", "--height", "200"] + (["--frames", frames] if frames else [])
+        assert runner.invoke(app, arguments).exit_code == 0
+        pictures[frames] = np.asarray(Image.open(out)).astype(int)
+    changed = np.abs(pictures["png"] - pictures[None]).sum(axis=2) > 60
+    assert changed.mean() > 0.002, "the arrows are in the picture"
+    # x2, z3 and y3 are drawn red, blue and green
+    drawn = pictures["png"][changed]
+    assert np.any(drawn[:, 0] > drawn[:, 1] + 80)
+    assert np.any(drawn[:, 1] > drawn[:, 0] + 80)
+    assert np.any(drawn[:, 2] > drawn[:, 0] + 80)
+
+
 @pytest.mark.parametrize(
     ("arguments", "message"),
     [
         (["--scene", "kitchen"], "valid scenes: banana, cereal, cabinet, rotation, translation"),
-        (["--scene", "banana", "--camera", "top"], "valid cameras: user_view"),
+        (["--scene", "banana", "--frames", "scl"], "valid systems: cartesian, png, png-vel"),
+        (["--scene", "banana", "--camera", "top"], "valid cameras: user_view, gripper_view"),
         (["--scene", "banana", "--width", "5000"], "outside 1x1 ... 1280x800"),
     ],
 )

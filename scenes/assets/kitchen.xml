@@ -71,5 +71,9 @@ The arm is mounted on the right side of a wheelchair, so the user sits at +y.
     <!-- The participant's default viewpoint: eyes of a seated user at +y. -->
     <body name="user_view_target" pos="0.6 -0.08 0.2"/>
     <camera name="user_view" pos="-0.32 0.42 0.75" mode="targetbody" target="user_view_target" fovy="60"/>
+    <!-- A close look at the gripper's start pose, from the user's left: for
+         pictures of the control frames. -->
+    <body name="gripper_view_target" pos="0.47 0 0.44"/>
+    <camera name="gripper_view" pos="0.2 0.36 0.62" mode="targetbody" target="gripper_view_target" fovy="42"/>
   </worldbody>
 </mujoco>

@@ -1,0 +1,39 @@
+"""Pictures of the control systems' frames on the robot, for the docs."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers import ControlSystem
+from controllers.frames import UP
+from scenes.render import Arrow
+
+AXIS_LENGTH_M = 0.16
+RED, GREEN, BLUE = (0.9, 0.15, 0.1, 1.0), (0.1, 0.75, 0.2, 1.0), (0.15, 0.35, 0.95, 1.0)
+
+
+def frame_arrows(system: ControlSystem) -> list[Arrow]:
+    """The frames a system's modes act in, as arrows at its current pose.
+
+    Point and Go: x2 (red) at the pinch point, z3 (blue), where translation
+    goes, and y3 (green), the vertical sweep axis through the wrist centre.
+    Cartesian: the tool axes x1, y1, z1 (red, green, blue) that its rotation
+    mode turns about.
+    """
+    status = system.status()
+    pinch = status.pinch_pos
+    if system.name == "cartesian":
+        return [
+            Arrow(pinch, AXIS_LENGTH_M * status.tool_rot[:, i], color)
+            for i, color in enumerate((RED, GREEN, BLUE))
+        ]
+    z3 = (
+        status.z3
+        if status.z3 is not None
+        else status.overlays[0].vector / np.linalg.norm(status.overlays[0].vector)
+    )
+    return [
+        Arrow(pinch, AXIS_LENGTH_M * status.x2, RED),
+        Arrow(pinch, 1.6 * AXIS_LENGTH_M * z3, BLUE),
+        Arrow(status.wrist_center, 1.4 * AXIS_LENGTH_M * UP, GREEN),
+    ]

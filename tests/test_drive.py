@@ -1,0 +1,144 @@
+"""`pointandgo drive`: JSON lines in, one JSON line per control tick out."""
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from typer.testing import CliRunner
+
+from controllers import Kinematics
+from server.cli import app
+
+runner = CliRunner()
+FIELDS = {"t", "mode", "mode_switches", "q", "pinch_pos", "pinch_quat", "flange_pos", "wrist_center"}
+FIELDS |= {"x2", "z3", "gripper", "success", "progress"}
+
+
+def drive(*arguments, inputs=None):
+    result = runner.invoke(app, ["drive", *arguments], input=inputs)
+    return result, [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
+
+
+def lines(*objects):
+    return "".join(json.dumps(o) + "\n" for o in objects)
+
+
+@pytest.fixture(scope="module")
+def forward_then_switch():
+    inputs = lines(
+        {"t": 0.0, "axes": [0, 1, 0]},
+        {"t": 0.5, "axes": [0, 0, 0], "buttons": ["mode"]},
+        {"t": 0.73, "buttons": ["mode", "close"]},
+    )
+    result, out = drive(
+        "--scene", "banana", "--system", "png", "--inputs", "-", "--duration", "1.2", inputs=inputs
+    )
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_one_line_per_tick_with_every_field(forward_then_switch):
+    out = forward_then_switch
+    assert len(out) == 121  # the start, then 1.2 s at 100 Hz
+    assert all(set(line) >= FIELDS for line in out)
+    np.testing.assert_allclose([line["t"] for line in out], np.arange(121) * 0.01, atol=1e-9)
+
+
+def test_poses_agree_with_the_kinematics(forward_then_switch):
+    kinematics = Kinematics()
+    for line in forward_then_switch[::20]:
+        kinematics.update(np.array(line["q"]))
+        np.testing.assert_allclose(line["pinch_pos"], kinematics.position("pinch"), atol=1e-9)
+        np.testing.assert_allclose(line["flange_pos"], kinematics.position("flange"), atol=1e-9)
+        np.testing.assert_allclose(line["wrist_center"], kinematics.position("wrist_center"), atol=1e-9)
+        w, x, y, z = line["pinch_quat"]
+        rot = pin.Quaternion(w, x, y, z).toRotationMatrix()
+        np.testing.assert_allclose(rot, kinematics.rotation("pinch"), atol=1e-9)
+        assert np.linalg.norm(line["x2"]) == pytest.approx(1.0)
+        assert np.linalg.norm(line["z3"]) == pytest.approx(1.0)
+        assert line["z3"][2] == 0.0
+
+
+def test_axes_hold_until_the_next_line_and_buttons_press_once(forward_then_switch):
+    out = forward_then_switch
+    moved = np.linalg.norm(np.subtract(out[50]["pinch_pos"], out[0]["pinch_pos"]))
+    assert moved > 0.03, "forward held for 0.5 s"
+    # the mode press at t = 0.5 lands in the tick from 0.5 to 0.51, the next at 0.73
+    assert [line["mode_switches"] for line in out[50:53]] == [0, 1, 1]
+    assert out[73]["mode"] == "rotation"
+    assert out[74]["mode"] == "translation"
+    assert out[-1]["mode_switches"] == 2
+    assert out[-1]["gripper"] > 0.5, "close was pressed"
+
+
+def test_cartesian_reports_x2_and_z3_too():
+    result, out = drive("--scene", "cabinet", "--system", "cartesian", "--duration", "0.05", "--no-noise")
+    assert result.exit_code == 0
+    assert out[0]["z3"] == pytest.approx([1.0, 0.0, 0.0], abs=1e-3), "home points forward"
+    assert len(out[0]["x2"]) == 3
+
+
+def test_same_seed_same_run():
+    arguments = ("--scene", "translation", "--system", "png-vel", "--seed", "9", "--duration", "0.3")
+    inputs = lines({"t": 0.0, "axes": [0.3, 0.8, -0.2]})
+    assert (
+        drive(*arguments, "--inputs", "-", inputs=inputs)[1]
+        == drive(*arguments, "--inputs", "-", inputs=inputs)[1]
+    )
+
+
+@pytest.mark.parametrize(
+    ("inputs", "message"),
+    [
+        (lines({"t": 0, "axes": [0, 1.5, 0]}), "input line 1: axes.1"),
+        (lines({"t": 0}, {"t": 1, "axes": [0, 0]}), "input line 2: axes"),
+        (lines({"t": 0.5}, {"t": 0.2}), "input line 2: t 0.2 is before"),
+        (lines({"t": 0, "buttons": ["fire"]}), "input line 1: buttons.0"),
+        (lines({"t": 0, "extra": 1}), "input line 1: extra"),
+        ("{not json\n", "input line 1"),
+        (lines({"t": float("nan")}), "input line 1: t"),
+    ],
+)
+def test_bad_input_is_refused_before_anything_runs(inputs, message):
+    result, out = drive("--scene", "banana", "--system", "png", "--inputs", "-", inputs=inputs)
+    assert result.exit_code == 2
+    assert message in result.output
+    assert out == []
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--scene", "kitchen", "--system", "png"], "valid scenes"),
+        (["--scene", "banana", "--system", "scl"], "valid systems: cartesian, png, png-vel"),
+        (["--scene", "banana", "--system", "png", "--modes", "rotation,spin"], "modes must be"),
+        (["--scene", "banana", "--system", "png", "--duration", "-1"], "duration must be"),
+    ],
+)
+def test_bad_options_are_refused(arguments, message):
+    result, out = drive(*arguments)
+    assert result.exit_code == 2
+    assert message in result.output
+    assert out == []
+
+
+def test_translation_only_ablation():
+    inputs = lines({"t": 0.0, "buttons": ["mode"]}, {"t": 0.1, "axes": [0, 0, 1]})
+    result, out = drive(
+        "--scene",
+        "translation",
+        "--system",
+        "png",
+        "--modes",
+        "translation",
+        "--inputs",
+        "-",
+        "--duration",
+        "0.5",
+        inputs=inputs,
+    )
+    assert result.exit_code == 0
+    assert {line["mode"] for line in out} == {"translation"}
+    assert out[-1]["mode_switches"] == 0
+    assert out[-1]["pinch_pos"][2] > out[0]["pinch_pos"][2] + 0.01
