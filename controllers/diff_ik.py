@@ -49,6 +49,8 @@ class DifferentialIK:
         # (7,) where each joint stops [rad]; -inf / inf for continuous joints
         self._low_stop = lower_rad + settings.limit_margin_rad
         self._high_stop = upper_rad - settings.limit_margin_rad
+        limited = np.flatnonzero(np.isfinite(lower_rad) | np.isfinite(upper_rad))
+        self._limited = [(int(i), float(self._low_stop[i]), float(self._high_stop[i])) for i in limited]
         self._posture_gains = settings.posture_gain_per_s * POSTURE_WEIGHTS
         self._task_weights = np.array([settings.linear_weight_per_m] * 3 + [1.0] * 3)
 
@@ -61,14 +63,26 @@ class DifferentialIK:
         gain = min(self.settings.limit_gain_per_s, 1.0 / dt)  # never past the limit in one tick
         low = np.maximum(-JOINT_SPEED_LIMIT_RAD_S, gain * (self._low_stop - q))
         high = np.minimum(JOINT_SPEED_LIMIT_RAD_S, gain * (self._high_stop - q))
-        return low, np.maximum(high, low)
+        return low, np.maximum(high, low)  # a joint inside its margin may only move out
+
+    def _within_ranges(self, q: np.ndarray, qd: np.ndarray, dt: float) -> bool:
+        """Whether ``qd`` (within the speed limits already) keeps every limited joint
+        inside its bounds: the check of :meth:`joint_velocity_bounds`, on the few
+        joints that have ranges, in plain floats (this runs every tick)."""
+        gain = min(self.settings.limit_gain_per_s, 1.0 / dt)
+        q_list, qd_list = q.tolist(), qd.tolist()
+        for i, low_stop, high_stop in self._limited:
+            rate = qd_list[i]
+            if rate < gain * (low_stop - q_list[i]) or rate > gain * (high_stop - q_list[i]):
+                return False
+        return True
 
     def solve(
-        self, q: np.ndarray, jacobian: np.ndarray, twist: np.ndarray, dt: float, extra_qd: np.ndarray
+        self, q: np.ndarray, jacobian: np.ndarray, twist: np.ndarray, dt: float, joint7_extra: float = 0.0
     ) -> np.ndarray:
         """Joint velocities (7,) [rad/s] for ``twist`` (6,) = [linear velocity of the
-        Jacobian's point; angular velocity], base frame, plus ``extra_qd`` (7,)
-        (joint motions the Jacobian's task does not see, such as joint-7 levelling)."""
+        Jacobian's point; angular velocity], base frame, plus ``joint7_extra`` [rad/s]
+        on joint 7 (Point and Go's levelling, a roll the twist does not hold)."""
         # Weighted damped least squares with a null-space bias b (the posture pull):
         # qd = b + Jw^T (Jw Jw^T + l I)^-1 W (twist - J b), Jw = W J, one 6 x 6 solve.
         posture_error = (self.posture_rad - q + np.pi) % (2 * np.pi) - np.pi  # wrapped to [-pi, pi)
@@ -76,21 +90,19 @@ class DifferentialIK:
         weighted = self._task_weights[:, None] * jacobian
         residual = self._task_weights * (twist - jacobian @ bias)
         qd = bias + weighted.T @ solve_spd(weighted @ weighted.T + self._damping, residual)
-        qd += extra_qd
+        qd[6] += joint7_extra
         speed_ratio = (np.abs(qd) * INVERSE_SPEED_LIMIT).max()
         if speed_ratio > 1.0:
             qd /= speed_ratio
+        if self._within_ranges(q, qd, dt):
+            return qd
         low, high = self.joint_velocity_bounds(q, dt)
-        if (qd < low).any() or (qd > high).any():
-            wanted = weighted @ qd
-            resolved = np.minimum(
-                np.maximum(self._saturate(weighted, wanted, qd.copy(), low, high), low), high
-            )
-            miss = weighted @ resolved - wanted
-            if float(miss @ miss) <= (TWIST_TOLERANCE**2) * float(wanted @ wanted):
-                return resolved
-            qd = qd * _scale_into(qd, low, high)
-        return np.minimum(np.maximum(qd, low), high)
+        wanted = weighted @ qd
+        resolved = np.minimum(np.maximum(self._saturate(weighted, wanted, qd.copy(), low, high), low), high)
+        miss = weighted @ resolved - wanted
+        if float(miss @ miss) <= (TWIST_TOLERANCE**2) * float(wanted @ wanted):
+            return resolved
+        return np.minimum(np.maximum(qd * _scale_into(qd, low, high), low), high)
 
     def _saturate(
         self, jacobian: np.ndarray, twist: np.ndarray, qd: np.ndarray, low: np.ndarray, high: np.ndarray

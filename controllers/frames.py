@@ -19,7 +19,10 @@ UP = np.array([0.0, 0.0, 1.0])
 def frame2_axes(tool_rot: np.ndarray, theta_align_rad: float) -> tuple[np.ndarray, np.ndarray]:
     """x2 and y2 (3,), base frame, of the tool rotation (3, 3) turned about z1 by theta_align."""
     c, s = math.cos(theta_align_rad), math.sin(theta_align_rad)
-    return tool_rot @ np.array([c, s, 0.0]), tool_rot @ np.array([-s, c, 0.0])
+    (r00, r01, _), (r10, r11, _), (r20, r21, _) = tool_rot.tolist()
+    x2 = np.array([c * r00 + s * r01, c * r10 + s * r11, c * r20 + s * r21])  # c x1 + s y1
+    y2 = np.array([c * r01 - s * r00, c * r11 - s * r10, c * r21 - s * r20])  # c y1 - s x1
+    return x2, y2
 
 
 def level_theta_align(tool_rot: np.ndarray) -> float:
@@ -36,7 +39,8 @@ def level_theta_align(tool_rot: np.ndarray) -> float:
 def horizontal_direction(vector: np.ndarray, min_length: float) -> np.ndarray | None:
     """``vector`` projected onto the horizontal plane and normalised, or None when the
     projection is shorter than ``min_length`` (the vector is nearly vertical)."""
-    length = math.hypot(vector[0], vector[1])
+    x, y, _ = vector.tolist()
+    length = math.hypot(x, y)
     if length < min_length:
         return None
-    return np.array([vector[0] / length, vector[1] / length, 0.0])
+    return np.array([x / length, y / length, 0.0])

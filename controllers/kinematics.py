@@ -61,6 +61,11 @@ class Kinematics:
         """Orientation of ``frame`` (3, 3) in the base frame; columns are its x, y, z axes."""
         return self.data.oMf[self.frame_id(frame)].rotation.copy()
 
+    def pose(self, frame: str) -> tuple[np.ndarray, np.ndarray]:
+        """Origin (3,) [m] and orientation (3, 3) of ``frame`` in the base frame, in one look-up."""
+        placement = self.data.oMf[self.frame_id(frame)]
+        return placement.translation.copy(), placement.rotation.copy()
+
     def jacobian(self, frame: str) -> np.ndarray:
         """Jacobian (6, 7) of ``frame``: rows 0-2 map qdot to the linear velocity of
         its origin, rows 3-5 to its angular velocity, both in the base frame."""

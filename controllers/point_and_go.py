@@ -21,10 +21,13 @@ height of x2's tip above the tool origin, driven to zero (y2 points up).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 
-from controllers.frames import UP, frame2_axes, horizontal_direction, level_theta_align
+from controllers.frames import frame2_axes, horizontal_direction, level_theta_align
 from controllers.joystick import JoystickSample
 from controllers.system import STILL, ControlSystem, Motion, Overlay
 
@@ -68,8 +71,12 @@ class PointAndGo(ControlSystem):
         return self._rotate(joystick)
 
     def _translate(self, joystick: JoystickSample, dt: float) -> Motion:
-        velocity = self.settings.linear_speed_m_s * (joystick.y * self._z3 + joystick.twist * UP)
-        sweep = -self.settings.angular_speed_rad_s * joystick.x * UP  # right tilt turns right
+        speed = self.settings.linear_speed_m_s
+        forward, up = speed * joystick.y, speed * joystick.twist
+        z3_x, z3_y, _ = self._z3.tolist()
+        velocity = np.array([forward * z3_x, forward * z3_y, up])
+        # right tilt turns right: clockwise seen from above
+        sweep = np.array([0.0, 0.0, -self.settings.angular_speed_rad_s * joystick.x])
         return Motion(velocity, sweep, center=self.tool.wrist_center)
 
     def _rotate(self, joystick: JoystickSample) -> Motion:
@@ -98,19 +105,27 @@ class PointAndGo(ControlSystem):
         change will do to x2_z: a roll r changes it at r * y2_z, the tool's
         rotation omega at (omega x x2)_z, theta_align at its rate * y2_z.
         """
-        x2, y2 = frame2_axes(self.tool.rot, self.theta_align_rad)
-        rate = -self.settings.level_gain_per_s * float(x2[2]) - self._theta_rate
-        if y2[2] > LEVEL_FEEDFORWARD_MIN:
-            omega = twist[3:]
-            rate -= (omega[0] * x2[1] - omega[1] * x2[0]) / y2[2]
+        c, s = math.cos(self.theta_align_rad), math.sin(self.theta_align_rad)
+        (r00, r01, _), (r10, r11, _), (r20, r21, _) = self.tool.rot.tolist()
+        x2_x, x2_y, x2_z = c * r00 + s * r01, c * r10 + s * r11, c * r20 + s * r21  # x2 = c x1 + s y1
+        y2_z = c * r21 - s * r20  # y2 = c y1 - s x1
+        rate = -self.settings.level_gain_per_s * x2_z - self._theta_rate
+        if y2_z > LEVEL_FEEDFORWARD_MIN:
+            omega_x, omega_y, _ = twist[3:].tolist()
+            rate -= (omega_x * x2_y - omega_y * x2_x) / y2_z
         return rate
 
-    def _overlays(self) -> tuple[Overlay, ...]:
-        pinch = self.tool.pinch
-        overlays = [Overlay("pointing", pinch, POINTER_LENGTH_M * self._z3)]
-        if self._goal_rot is not None and self.mode == "rotation":
-            overlays.append(Overlay("rotation_goal", pinch, POINTER_LENGTH_M * self._goal_rot[:, 2]))
-        return tuple(overlays)
+    def _overlays(self) -> Callable[[], tuple[Overlay, ...]]:
+        pinch, z3 = self.tool.pinch, self._z3
+        goal = self._goal_rot if self.mode == "rotation" else None
+
+        def overlays() -> tuple[Overlay, ...]:
+            pointing = Overlay("pointing", pinch, POINTER_LENGTH_M * z3)
+            if goal is None:
+                return (pointing,)
+            return pointing, Overlay("rotation_goal", pinch, POINTER_LENGTH_M * goal[:, 2])
+
+        return overlays
 
 
 class PointAndGoVelocity(PointAndGo):
@@ -121,4 +136,5 @@ class PointAndGoVelocity(PointAndGo):
 
     def _rotate(self, joystick: JoystickSample) -> Motion:
         x2, y2 = frame2_axes(self.tool.rot, self.theta_align_rad)
-        return Motion(np.zeros(3), self.settings.angular_speed_rad_s * (joystick.y * x2 - joystick.x * y2))
+        speed = self.settings.angular_speed_rad_s
+        return Motion(np.zeros(3), (speed * joystick.y) * x2 - (speed * joystick.x) * y2)

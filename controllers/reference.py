@@ -57,15 +57,15 @@ class ToolReference:
         With ``track_roll`` false only the pointing axis z1 is corrected, and
         roll about it is left to another controller (Point and Go's joint 7).
         """
+        settings = self.settings
         error_pos = self.pos - pos
         error_rot = pin.log3(self.rot @ rot.T) if track_roll else pointing_error(rot[:, 2], self.rot[:, 2])
         distance, angle = norm(error_pos), norm(error_rot)
-        self._behind = distance > self.settings.leash_m or angle > self.settings.leash_rad
-        if distance > self.settings.leash_m:
-            error_pos *= self.settings.leash_m / distance
-        if angle > self.settings.leash_rad:
-            error_rot *= self.settings.leash_rad / angle
-        return self.settings.position_gain_per_s * error_pos, self.settings.orientation_gain_per_s * error_rot
+        self._behind = distance > settings.leash_m or angle > settings.leash_rad
+        # gain x error, the error saturated at its leash
+        position_scale = settings.position_gain_per_s * min(1.0, settings.leash_m / max(distance, 1e-300))
+        rotation_scale = settings.orientation_gain_per_s * min(1.0, settings.leash_rad / max(angle, 1e-300))
+        return position_scale * error_pos, rotation_scale * error_rot
 
 
 def pointing_error(z_now: np.ndarray, z_goal: np.ndarray) -> np.ndarray:
@@ -74,4 +74,6 @@ def pointing_error(z_now: np.ndarray, z_goal: np.ndarray) -> np.ndarray:
     sine = norm(axis)
     if sine < 1e-12:
         return np.zeros(3)
-    return axis * (math.atan2(sine, float(z_now @ z_goal)) / sine)
+    a0, a1, a2 = z_now.tolist()
+    b0, b1, b2 = z_goal.tolist()
+    return axis * (math.atan2(sine, a0 * b0 + a1 * b1 + a2 * b2) / sine)

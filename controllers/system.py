@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import ClassVar
+from collections.abc import Callable
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -29,9 +29,11 @@ MODES = ("translation", "rotation")
 MAX_DT_S = 0.1
 """A control tick longer than this is a stalled loop, not a tick."""
 
+# The per-tick value objects below are NamedTuples: immutable, and built four
+# times faster than frozen dataclasses, which counts at 100 Hz.
 
-@dataclass(frozen=True)
-class Overlay:
+
+class Overlay(NamedTuple):
     """A vector a viewer may draw: from ``origin`` (3,) along ``vector`` (3,), base frame [m]."""
 
     name: str
@@ -39,9 +41,9 @@ class Overlay:
     vector: np.ndarray
 
 
-@dataclass(frozen=True)
-class Status:
-    """What a control system says about itself after a tick."""
+class Status(NamedTuple):
+    """What a control system says about itself after a tick. Vectors in the base frame.
+    x2, z3 and the overlays are worked out when asked for: most ticks nobody asks."""
 
     mode: str
     mode_switches: int
@@ -49,13 +51,27 @@ class Status:
     pinch_pos: np.ndarray  # (3,)
     tool_rot: np.ndarray  # (3, 3), columns x1 y1 z1
     wrist_center: np.ndarray  # (3,)
-    x2: np.ndarray  # (3,) x1 turned about z1 by theta_align
-    z3: np.ndarray | None  # (3,) z1 projected on the horizontal plane; None when z1 is near vertical
-    overlays: tuple[Overlay, ...]
+    make_overlays: Callable[[], tuple[Overlay, ...]]
+    vertical_cos: float
+    """z3 is undefined when z1's horizontal length is below this."""
+
+    @property
+    def overlays(self) -> tuple[Overlay, ...]:
+        """The vectors a viewer may draw."""
+        return self.make_overlays()
+
+    @property
+    def x2(self) -> np.ndarray:
+        """(3,) x1 turned about z1 by theta_align."""
+        return frame2_axes(self.tool_rot, self.theta_align_rad)[0]
+
+    @property
+    def z3(self) -> np.ndarray | None:
+        """(3,) z1 projected on the horizontal plane and normalised; None when z1 is near vertical."""
+        return horizontal_direction(self.tool_rot[:, 2], self.vertical_cos)
 
 
-@dataclass(frozen=True)
-class ToolState:
+class ToolState(NamedTuple):
     """The tool as the kinematics sees it at one configuration, read once per tick."""
 
     pinch: np.ndarray  # (3,) [m]
@@ -65,16 +81,11 @@ class ToolState:
 
     @classmethod
     def read(cls, kinematics: Kinematics) -> ToolState:
-        return cls(
-            pinch=kinematics.position("pinch"),
-            rot=kinematics.rotation("pinch"),
-            wrist_center=kinematics.position("wrist_center"),
-            jacobian=kinematics.jacobian("pinch"),
-        )
+        pinch, rot = kinematics.pose("pinch")
+        return cls(pinch, rot, kinematics.position("wrist_center"), kinematics.jacobian("pinch"))
 
 
-@dataclass(frozen=True)
-class Motion:
+class Motion(NamedTuple):
     """A commanded rigid motion of the tool: translate at ``velocity`` (3,) [m/s] and
     turn at ``omega`` (3,) [rad/s] about ``center`` (3,) [m] (None: the pinch)."""
 
@@ -86,8 +97,7 @@ class Motion:
 STILL = Motion(np.zeros(3), np.zeros(3))
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     qd_rad_s: np.ndarray  # (7,) joint velocity command
     gripper: float  # 0 open ... 1 closed
     status: Status
@@ -153,27 +163,25 @@ class ControlSystem(ABC):
         self._press(joystick.buttons - self._held)
         self._held = joystick.buttons
         motion = self._ramp(self._control(joystick, dt), dt)
-        twist, roll_rate, scale = self._track(motion)
-        self.reference.move(scale * motion.velocity, scale * motion.omega, dt, motion.center)
-        extra = np.zeros(7)
-        extra[6] = roll_rate * self._joint7_sign
-        qd_command = self.ik.solve(q, self.tool.jacobian, twist, dt, extra)
+        twist, roll_rate, scale = self._track(self._ramped_v, self._ramped_w)
+        if scale == 1.0:
+            self.reference.move(motion.velocity, motion.omega, dt, motion.center)
+        else:
+            self.reference.move(scale * motion.velocity, scale * motion.omega, dt, motion.center)
+        qd_command = self.ik.solve(q, self.tool.jacobian, twist, dt, roll_rate * self._joint7_sign)
         return Command(qd_command, self.gripper, self.status())
 
     def status(self) -> Status:
         """Mode, frames and overlays at the configuration of the last reset or step."""
-        rot = self.tool.rot
-        x2, _ = frame2_axes(rot, self.theta_align_rad)
         return Status(
             mode=self.mode,
             mode_switches=self.mode_switches,
             theta_align_rad=self.theta_align_rad,
             pinch_pos=self.tool.pinch,
-            tool_rot=rot,
+            tool_rot=self.tool.rot,
             wrist_center=self.tool.wrist_center,
-            x2=x2,
-            z3=horizontal_direction(rot[:, 2], self.settings.vertical_cos),
-            overlays=self._overlays(),
+            make_overlays=self._overlays(),
+            vertical_cos=self.settings.vertical_cos,
         )
 
     # --- what each system defines -------------------------------------------
@@ -193,8 +201,9 @@ class ControlSystem(ABC):
     def _on_enter(self) -> None:  # noqa: B027 - optional hook
         """Called on entering a mode (at reset and on each switch)."""
 
-    def _overlays(self) -> tuple[Overlay, ...]:
-        return ()
+    def _overlays(self) -> Callable[[], tuple[Overlay, ...]]:
+        """A maker of this tick's overlays (none by default)."""
+        return tuple
 
     # --- shared machinery ---------------------------------------------------
 
@@ -217,21 +226,32 @@ class ControlSystem(ABC):
         self.reference.hold(self.tool.pinch, self.tool.rot)
         self._on_enter()
 
-    def _track(self, motion: Motion) -> tuple[np.ndarray, float, float]:
+    def _track(self, pinch_velocity: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, float, float]:
         """This tick's tool twist (6,) [pinch velocity; omega], joint-7 roll rate and the
-        scale applied to ``motion``: the commanded motion plus feedback toward the
-        reference, capped together with the roll. The reference then advances by the
-        motion as scaled, so it never runs ahead of what the arm was asked to do."""
-        velocity, omega = motion.velocity, motion.omega
-        if motion.center is not None:
-            velocity = velocity + cross(omega, self.tool.pinch - motion.center)
-        feedforward_scale = self._cap_scale(velocity, omega)
+        scale applied to the commanded motion (``pinch_velocity``, ``omega``): the motion
+        plus feedback toward the reference, capped together with the roll. The
+        reference then advances by the motion as scaled, so it never runs ahead of
+        what the arm was asked to do."""
+        feedforward_scale = self._cap_scale(pinch_velocity, omega)
         feedback_v, feedback_w = self.reference.feedback(self.tool.pinch, self.tool.rot, self.tracks_roll)
         twist = np.empty(6)
-        twist[:3] = feedforward_scale * velocity + feedback_v
+        twist[:3] = feedforward_scale * pinch_velocity + feedback_v
         twist[3:] = feedforward_scale * omega + feedback_w
         roll_rate = self._roll_rate(twist)
-        scale = self._cap_scale(twist[:3], twist[3:] + roll_rate * self.tool.rot[:, 2])
+        # |omega + roll z1|, the tool's whole angular speed, without forming the vector
+        omega_total = twist[3:]
+        spin = math.sqrt(
+            max(
+                0.0,
+                float(omega_total @ omega_total)
+                + roll_rate * (2.0 * float(omega_total @ self.tool.rot[:, 2]) + roll_rate),
+            )
+        )
+        scale = 1.0 / max(
+            1.0,
+            norm(twist[:3]) / self.settings.linear_speed_m_s,
+            spin / self.settings.angular_speed_rad_s,
+        )
         if scale < 1.0:
             twist *= scale
             roll_rate *= scale
@@ -240,19 +260,23 @@ class ControlSystem(ABC):
     def _ramp(self, motion: Motion, dt: float) -> Motion:
         """The commanded motion, its change limited to the acceleration caps.
 
-        The ramp runs on the motion as seen at the pinch (its velocity there and
-        omega), so that a motion about another centre (the sweep's wrist
-        centre) and one about the pinch blend without a jump when the mode changes.
+        The ramp runs on the motion as seen at the pinch (its velocity there,
+        kept in ``_ramped_v``, and omega in ``_ramped_w``), so that a motion about
+        another centre (the sweep's wrist centre) and one about the pinch blend
+        without a jump when the mode changes.
         """
-        lever = np.zeros(3) if motion.center is None else self.tool.pinch - motion.center
-        pinch_velocity = motion.velocity + cross(motion.omega, lever)
+        lever = None if motion.center is None else self.tool.pinch - motion.center
+        pinch_velocity = motion.velocity if lever is None else motion.velocity + cross(motion.omega, lever)
         dv, dw = pinch_velocity - self._ramped_v, motion.omega - self._ramped_w
         linear = norm(dv) / (self.settings.linear_accel_m_s2 * dt)
-        angular = norm(dw) / (self.settings.angular_accel_rad_s2 * dt)
-        step = 1.0 / max(1.0, linear, angular)
-        self._ramped_v = self._ramped_v + step * dv
-        self._ramped_w = self._ramped_w + step * dw
-        return Motion(self._ramped_v - cross(self._ramped_w, lever), self._ramped_w, motion.center)
+        excess = max(linear, norm(dw) / (self.settings.angular_accel_rad_s2 * dt))
+        if excess <= 1.0:
+            self._ramped_v, self._ramped_w = pinch_velocity, motion.omega
+            return motion
+        self._ramped_v = self._ramped_v + dv / excess
+        self._ramped_w = self._ramped_w + dw / excess
+        velocity = self._ramped_v if lever is None else self._ramped_v - cross(self._ramped_w, lever)
+        return Motion(velocity, self._ramped_w, motion.center)
 
     def _cap_scale(self, velocity: np.ndarray, omega: np.ndarray) -> float:
         """The one end-effector speed cap of every system, as a uniform scale (the twist

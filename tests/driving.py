@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import assume
 
 from controllers import MODES, JoystickSample, make_system
 from scenes import make_scene
+from scenes.contacts import body_mask, touching
 from scenes.robot import JOINT_SPEED_LIMIT_RAD_S
 from server.teleop import Teleoperation, Tick
 
@@ -38,6 +40,19 @@ def start(teleop: Teleoperation, seed: int, offset_fraction: np.ndarray | None =
 def hold(teleop: Teleoperation, sample: JoystickSample, seconds: float) -> list[Tick]:
     """Hold one joystick sample for ``seconds`` of simulated time; the ticks, in order."""
     return [teleop.tick(sample) for _ in range(round(seconds / teleop.control_dt_s))]
+
+
+def hold_in_free_space(teleop: Teleoperation, sample: JoystickSample, seconds: float) -> list[Tick]:
+    """As :func:`hold`, for properties of motion in free space: an example where the
+    robot touches anything (a start that sends the held laser into the table, say)
+    is not one, and hypothesis is told to draw another."""
+    scene = teleop.scene
+    robot = body_mask(scene.model, scene.robot.bodies)
+    ticks = []
+    for _ in range(round(seconds / teleop.control_dt_s)):
+        ticks.append(teleop.tick(sample))
+        assume(not touching(scene.model, scene.data, robot, ~robot))
+    return ticks
 
 
 def press(teleop: Teleoperation, button: str) -> Tick:

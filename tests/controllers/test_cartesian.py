@@ -11,6 +11,7 @@ from tests.driving import (
     angle_deg,
     at_a_speed_limit,
     hold,
+    hold_in_free_space,
     make_teleop,
     press,
     start,
@@ -42,7 +43,7 @@ def _rotation_vector(first_quat, last_quat):
 def test_translation_moves_along_the_base_axes(cartesian, seed, offset, axis, sign):
     first = start(cartesian, seed, offset)
     stick = {"x": 0.0, "y": 0.0, "twist": 0.0, axis: sign}
-    ticks = hold(cartesian, JoystickSample(**stick), 1.0)
+    ticks = hold_in_free_space(cartesian, JoystickSample(**stick), 1.0)
     moved = ticks[-1].pinch_pos - first.pinch_pos
     # y: +x of the base; x: toward the user's right (-y); twist: up (+z)
     expected = {"y": np.array([1.0, 0, 0]), "x": np.array([0, -1.0, 0]), "twist": np.array([0, 0, 1.0])}[axis]
@@ -59,7 +60,7 @@ def test_rotation_turns_about_the_tools_own_axes(cartesian, seed, offset, axis):
     assert entered.mode == "rotation"
     stick = [{"y": 0.5}, {"x": 0.5}, {"twist": 0.5}][axis]  # y -> x1, x -> y1, twist -> z1
     tool_axis = cartesian.system.status().tool_rot[:, axis]
-    ticks = hold(cartesian, JoystickSample(**stick), 1.0)
+    ticks = hold_in_free_space(cartesian, JoystickSample(**stick), 1.0)
     # Angular velocity, once under way, about the tool's own axis (which stays put
     # while the tool turns about it), at half the full speed.
     omega = _rotation_vector(ticks[40].pinch_quat, ticks[90].pinch_quat) / 0.5

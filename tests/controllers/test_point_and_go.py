@@ -14,7 +14,16 @@ from hypothesis import strategies as st
 
 from controllers import JoystickSample
 from controllers.frames import frame2_axes, level_theta_align
-from tests.driving import angle_deg, hold, make_teleop, press, start, stopped_at_a_limit, z_axis
+from tests.driving import (
+    angle_deg,
+    hold,
+    hold_in_free_space,
+    make_teleop,
+    press,
+    start,
+    stopped_at_a_limit,
+    z_axis,
+)
 from tests.scripted import POINT_DOWN, ScriptedArm
 
 ALPHA_DEG = 45.0
@@ -43,7 +52,7 @@ def _x2_tilt_deg(tick):
 @given(seed=seeds, offset=offsets, y=st.floats(0.4, 1.0))
 def test_forward_travels_along_z3_without_drift(png, seed, offset, y):
     first = start(png, seed, offset)
-    ticks = hold(png, JoystickSample(y=y), 1.5)
+    ticks = hold_in_free_space(png, JoystickSample(y=y), 1.5)
     moved = ticks[-1].pinch_pos - first.pinch_pos
     along = moved @ first.z3
     # travels where the gripper points, at the commanded speed after the servo lag
@@ -60,7 +69,7 @@ def test_forward_travels_along_z3_without_drift(png, seed, offset, y):
 def test_backward_into_the_joint_limits_slows_on_the_path(png, seed, offset):
     """From home the arm folds into joint 4's limit within ~10 cm: it must stop on z3."""
     first = start(png, seed, offset)
-    ticks = hold(png, JoystickSample(y=-1.0), 3.0)
+    ticks = hold_in_free_space(png, JoystickSample(y=-1.0), 3.0)
     moved = ticks[-1].pinch_pos - first.pinch_pos
     along = moved @ first.z3
     assert along < -0.02
@@ -72,7 +81,7 @@ def test_backward_into_the_joint_limits_slows_on_the_path(png, seed, offset):
 @given(seed=seeds, offset=offsets, twist=tilts)
 def test_twist_moves_purely_vertically(png, seed, offset, twist):
     first = start(png, seed, offset)
-    ticks = hold(png, JoystickSample(twist=twist), 1.5)
+    ticks = hold_in_free_space(png, JoystickSample(twist=twist), 1.5)
     moved = ticks[-1].pinch_pos - first.pinch_pos
     rise = moved[2] * np.sign(twist)
     assert rise > 0.7 * abs(twist) * LINEAR_M_S * 1.5 or (rise > 0.01 and stopped_at_a_limit(ticks))
@@ -84,7 +93,7 @@ def test_twist_moves_purely_vertically(png, seed, offset, twist):
 @given(seed=seeds, offset=offsets, x=tilts)
 def test_sweep_turns_z3_about_the_wrist_centre(png, seed, offset, x):
     first = start(png, seed, offset)
-    ticks = hold(png, JoystickSample(x=x), 1.5)
+    ticks = hold_in_free_space(png, JoystickSample(x=x), 1.5)
     last = ticks[-1]
     assert np.linalg.norm(last.wrist_center - first.wrist_center) < 0.003
     # z3 turned about the vertical, clockwise seen from above for a right tilt
@@ -112,7 +121,7 @@ def test_position_rotation_follows_the_stick_and_returns_home(png, seed, offset,
     y, x = (tilt, 0.0) if axis == "y" else (0.0, tilt)
     # 4 s: where the turn passes the wrist singularity (joint 6 at 0), joints
     # 5 and 7 reach their speed limits and the tool slows down there.
-    held = hold(png, JoystickSample(x=x, y=y), 4.0)
+    held = hold_in_free_space(png, JoystickSample(x=x, y=y), 4.0)
     goal = _expected_goal_axis(home, y, x)
     reached, to_goal = angle_deg(z_axis(held[-1]), z_axis(home)), angle_deg(z_axis(held[-1]), goal)
     if stopped_at_a_limit(held):
@@ -124,7 +133,7 @@ def test_position_rotation_follows_the_stick_and_returns_home(png, seed, offset,
         assert reached == pytest.approx(ALPHA_DEG * abs(tilt), abs=2.0)
         assert to_goal < 2.0
     assert np.linalg.norm(held[-1].pinch_pos - home.pinch_pos) < 0.003, "rotates about the fingertips"
-    released = hold(png, JoystickSample(), 4.0)
+    released = hold_in_free_space(png, JoystickSample(), 4.0)
     assert angle_deg(z_axis(released[-1]), z_axis(home)) < 1.0, "a neutral stick returns home"
     assert all(abs(_x2_tilt_deg(t)) < 2.0 for t in held[100:] + released[100:])
 
@@ -174,7 +183,7 @@ def test_velocity_rotation_keeps_turning_and_stays_when_released(png_vel, seed, 
     start(png_vel, seed)
     home = press(png_vel, "mode")
     y, x = (tilt, 0.0) if axis == "y" else (0.0, tilt)
-    held = hold(png_vel, JoystickSample(x=x, y=y), 1.0)
+    held = hold_in_free_space(png_vel, JoystickSample(x=x, y=y), 1.0)
     halfway = angle_deg(z_axis(held[49]), z_axis(home))
     turned = angle_deg(z_axis(held[-1]), z_axis(home))
     commanded = np.degrees(ANGULAR_RAD_S * abs(tilt) * 1.0)
@@ -183,7 +192,7 @@ def test_velocity_rotation_keeps_turning_and_stays_when_released(png_vel, seed, 
     assert 0.75 * commanded < turned < commanded + 1.0
     # Released, it decelerates within the acceleration cap (0.1 s: ~1.7 degrees
     # from full speed) and stays.
-    released = hold(png_vel, JoystickSample(), 1.5)
+    released = hold_in_free_space(png_vel, JoystickSample(), 1.5)
     assert angle_deg(z_axis(released[50]), z_axis(held[-1])) < 2.5
     assert angle_deg(z_axis(released[-1]), z_axis(released[50])) < 0.5, "stays where it is"
 
