@@ -105,6 +105,8 @@ class PointAndGo(ControlSystem):
         change will do to x2_z: a roll r changes it at r * y2_z, the tool's
         rotation omega at (omega x x2)_z, theta_align at its rate * y2_z.
         """
+        # frame2_axes, inlined on floats: this runs every tick, and the arrays
+        # it builds cost more than the whole levelling law.
         c, s = math.cos(self.theta_align_rad), math.sin(self.theta_align_rad)
         (r00, r01, _), (r10, r11, _), (r20, r21, _) = self.tool.rot.tolist()
         x2_x, x2_y, x2_z = c * r00 + s * r01, c * r10 + s * r11, c * r20 + s * r21  # x2 = c x1 + s y1
