@@ -90,3 +90,26 @@ def drive_command(
         raise typer.Exit(code=2) from None
     for tick in drive(teleop, lines, seconds, seed=seed, noise=not no_noise):
         typer.echo(tick_json(tick))
+
+
+@app.command()
+def serve(
+    host: Annotated[str | None, typer.Option(help="Interface to listen on [default: settings].")] = None,
+    port: Annotated[int | None, typer.Option(min=1, max=65535, help="Port [default: 8000].")] = None,
+) -> None:
+    """Run the web server: live sessions, their JSON API and input websockets."""
+    import uvicorn
+
+    from server.app import create_app
+    from server.settings import Settings
+
+    settings = Settings()
+    if host is not None:
+        settings = settings.model_copy(update={"host": host})
+    if port is not None:
+        settings = settings.model_copy(update={"port": port})
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+
+
+if __name__ == "__main__":
+    app()

@@ -10,15 +10,13 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterable, Iterator
-from typing import Annotated, Literal
+from typing import Annotated
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from controllers import JoystickSample
+from server.messages import Axis, Button
 from server.teleop import Teleoperation, Tick
-
-Axis = Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False)]
 
 
 class InputLine(BaseModel):
@@ -28,7 +26,7 @@ class InputLine(BaseModel):
 
     t: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
     axes: tuple[Axis, Axis, Axis] = (0.0, 0.0, 0.0)
-    buttons: tuple[Literal["mode", "open", "close"], ...] = ()
+    buttons: tuple[Button, ...] = ()
 
 
 class InputError(ValueError):
@@ -82,24 +80,4 @@ def drive(
 
 def tick_json(tick: Tick) -> str:
     """One output line; vectors as lists, undefined vectors as null."""
-
-    def vector(value: np.ndarray | None) -> list[float] | None:
-        return None if value is None else [float(v) for v in value]
-
-    return json.dumps(
-        {
-            "t": round(tick.t, 6),
-            "mode": tick.mode,
-            "mode_switches": tick.mode_switches,
-            "q": vector(tick.q),
-            "pinch_pos": vector(tick.pinch_pos),
-            "pinch_quat": vector(tick.pinch_quat),
-            "flange_pos": vector(tick.flange_pos),
-            "wrist_center": vector(tick.wrist_center),
-            "x2": vector(tick.x2),
-            "z3": vector(tick.z3),
-            "gripper": tick.gripper,
-            "success": tick.task.success,
-            "progress": tick.task.progress,
-        }
-    )
+    return json.dumps(tick.as_record())

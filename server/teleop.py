@@ -36,6 +36,28 @@ class Tick:
     gripper: float  # measured closure, 0 open ... 1 closed
     task: TaskStatus
 
+    def as_record(self) -> dict[str, object]:
+        """The tick as plain data (the fields of a `pointandgo drive` line)."""
+
+        def vector(value: np.ndarray | None) -> list[float] | None:
+            return None if value is None else [float(v) for v in value]
+
+        return {
+            "t": round(self.t, 6),
+            "mode": self.mode,
+            "mode_switches": self.mode_switches,
+            "q": vector(self.q),
+            "pinch_pos": vector(self.pinch_pos),
+            "pinch_quat": vector(self.pinch_quat),
+            "flange_pos": vector(self.flange_pos),
+            "wrist_center": vector(self.wrist_center),
+            "x2": vector(self.x2),
+            "z3": vector(self.z3),
+            "gripper": self.gripper,
+            "success": self.task.success,
+            "progress": self.task.progress,
+        }
+
 
 class Teleoperation:
     """A scene and a control system, stepped together."""

@@ -1,0 +1,44 @@
+"""The FastAPI application."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from collections.abc import AsyncIterator
+
+from fastapi import FastAPI
+
+from server.live_sessions import LiveSessions
+from server.routes import input_socket, sessions
+from server.settings import Settings
+
+REAP_PERIOD_S = 5.0
+"""How often idle live sessions are looked for."""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        reaper = asyncio.create_task(_reap(app.state.sessions))
+        try:
+            yield
+        finally:
+            reaper.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await reaper
+            app.state.sessions.close_all()
+
+    app = FastAPI(title="pointandgo", lifespan=lifespan)
+    app.state.settings = settings
+    app.state.sessions = LiveSessions(settings)
+    app.include_router(sessions.router)
+    app.include_router(input_socket.router)
+    return app
+
+
+async def _reap(live: LiveSessions) -> None:
+    while True:
+        await asyncio.sleep(REAP_PERIOD_S)
+        live.close_idle()

@@ -1,0 +1,49 @@
+"""The latest joystick input of a live session, as the control loop should see it.
+
+Input messages arrive whenever the browser sends them (about 60 Hz); the
+control loop ticks at its own rate (100 Hz). The latch hands each tick the
+last axes and the buttons held, plus any press that came and went between two
+ticks (a press is never lost), and releases the stick when no input has
+arrived for the timeout (the robot stops if the browser or its network stalls).
+"""
+
+from __future__ import annotations
+
+import threading
+
+from controllers import JoystickSample
+
+
+class InputLatch:
+    """Thread-safe: the websocket handler calls :meth:`put`, the control loop :meth:`take`."""
+
+    def __init__(self, timeout_s: float) -> None:
+        self.timeout_s = timeout_s
+        self._lock = threading.Lock()
+        self._latest = JoystickSample()
+        self._pressed: set[str] = set()
+        self._received_at: float | None = None
+        self.samples = 0
+
+    def put(self, sample: JoystickSample, now_s: float) -> None:
+        """A new input sample, received at ``now_s`` (monotonic clock) [s]."""
+        with self._lock:
+            self._pressed |= sample.buttons - self._latest.buttons
+            self._latest = sample
+            self._received_at = now_s
+            self.samples += 1
+
+    def take(self, now_s: float) -> JoystickSample:
+        """The sample for the tick at ``now_s``: neutral if input went quiet."""
+        with self._lock:
+            pressed, self._pressed = self._pressed, set()
+            if self.stale(now_s):
+                return JoystickSample(buttons=frozenset(pressed))
+            latest = self._latest
+            if not pressed - latest.buttons:
+                return latest
+            return JoystickSample(latest.x, latest.y, latest.twist, latest.buttons | pressed)
+
+    def stale(self, now_s: float) -> bool:
+        """Whether no input arrived within the timeout (or none ever did)."""
+        return self._received_at is None or now_s - self._received_at > self.timeout_s

@@ -1,0 +1,39 @@
+"""The one Settings object: environment variables with a POINTANDGO_ prefix and an optional .env."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+PositiveSeconds = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
+class Settings(BaseSettings):
+    """Server configuration. Every field can be set as POINTANDGO_<NAME>."""
+
+    model_config = SettingsConfigDict(env_prefix="POINTANDGO_", env_file=".env", extra="forbid")
+
+    host: str = "127.0.0.1"
+    port: Annotated[int, Field(ge=1, le=65535)] = 8000
+    data_dir: Path = Path("data")
+    """Where the embedded SQLite database and other files live."""
+
+    control_hz: Annotated[float, Field(ge=60.0, le=500.0)] = 100.0
+    """Control rate of a live session (the paper's arm: >= 60 Hz); physics runs at 500 Hz."""
+    display_hz: Annotated[float, Field(gt=0.0, le=60.0)] = 60.0
+    """Most scene frames a viewer is sent per second."""
+    input_timeout_s: PositiveSeconds = 0.25
+    """No input sample for this long and the stick counts as released: the arm stops."""
+    session_idle_timeout_s: PositiveSeconds = 60.0
+    """A live session nobody has touched for this long is closed."""
+    max_sessions: Annotated[int, Field(ge=1, le=64)] = 16
+    """Live sessions at once; each takes a few percent of a core."""
+    max_message_bytes: Annotated[int, Field(ge=256, le=65536)] = 4096
+    """Larger websocket messages are refused."""
+
+    @property
+    def control_dt_s(self) -> float:
+        return 1.0 / self.control_hz

@@ -1,0 +1,40 @@
+"""The input latch between the websocket and the control loop."""
+
+from controllers import JoystickSample
+from server.input_latch import InputLatch
+
+TIMEOUT_S = 0.25
+
+
+def test_no_input_yet_is_neutral():
+    latch = InputLatch(TIMEOUT_S)
+    assert latch.stale(0.0)
+    assert latch.take(0.0) == JoystickSample()
+
+
+def test_the_latest_axes_hold_until_the_timeout():
+    latch = InputLatch(TIMEOUT_S)
+    latch.put(JoystickSample(y=0.7), now_s=1.0)
+    assert latch.take(1.1).y == 0.7
+    assert latch.take(1.0 + TIMEOUT_S - 1e-3).y == 0.7
+    # quiet for longer than the timeout: the stick counts as released
+    assert latch.take(1.0 + TIMEOUT_S + 1e-3) == JoystickSample()
+    # and input coming back resumes it
+    latch.put(JoystickSample(y=-0.2), now_s=2.0)
+    assert latch.take(2.01).y == -0.2
+
+
+def test_a_press_between_two_ticks_is_not_lost_and_counts_once():
+    latch = InputLatch(TIMEOUT_S)
+    latch.put(JoystickSample(), now_s=0.0)
+    latch.put(JoystickSample(buttons=frozenset({"mode"})), now_s=0.001)
+    latch.put(JoystickSample(), now_s=0.002)  # released before the tick
+    assert latch.take(0.005).buttons == {"mode"}
+    assert latch.take(0.015).buttons == frozenset()
+
+
+def test_a_held_button_stays_held():
+    latch = InputLatch(TIMEOUT_S)
+    latch.put(JoystickSample(buttons=frozenset({"close"})), now_s=0.0)
+    assert latch.take(0.01).buttons == {"close"}
+    assert latch.take(0.02).buttons == {"close"}
