@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Set-up and chores, with nothing but Python: the README's two commands.
 
-    python3 dev.py run         install into .venv, then run the app's main job
+    python3 dev.py run         install into .venv, then start the web server (http://127.0.0.1:8000)
     python3 dev.py test        install into .venv with the dev tools, then lint, type-check and test
     python3 dev.py benchmark   print the benchmarks' figures
     python3 dev.py pictures    re-render the scene pictures in docs/images/
@@ -51,10 +51,9 @@ def scene_names() -> list[str]:
 
 
 def run() -> None:
-    """The app's main job. Until the web server exists: render every scene into data/renders/."""
+    """The app's main job: the web server, on the embedded defaults."""
     install()
-    for name in scene_names():
-        sh(BIN / "pointandgo", "render", "--scene", name, "--out", f"data/renders/{name}.png")
+    sh(BIN / "pointandgo", "serve")
 
 
 def test() -> None:

@@ -7,10 +7,12 @@ import contextlib
 from collections.abc import AsyncIterator
 
 from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
 
 from server.live_sessions import LiveSessions
-from server.routes import input_socket, sessions
+from server.routes import input_socket, pages, sessions, viewer
 from server.settings import Settings
+from web import STATIC_DIR
 
 REAP_PERIOD_S = 5.0
 """How often idle live sessions are looked for."""
@@ -35,6 +37,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.sessions = LiveSessions(settings)
     app.include_router(sessions.router)
     app.include_router(input_socket.router)
+    app.include_router(viewer.router)
+    app.include_router(pages.router)
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     return app
 
 

@@ -4,7 +4,8 @@ Input messages arrive whenever the browser sends them (about 60 Hz); the
 control loop ticks at its own rate (100 Hz). The latch hands each tick the
 last axes and the buttons held, plus any press that came and went between two
 ticks (a press is never lost), and releases the stick when no input has
-arrived for the timeout (the robot stops if the browser or its network stalls).
+arrived for the timeout (the robot stops if the browser or its network stalls;
+a slow page, its script starved by software WebGL, stalls for that long).
 """
 
 from __future__ import annotations
@@ -34,12 +35,14 @@ class InputLatch:
             self.samples += 1
 
     def take(self, now_s: float) -> JoystickSample:
-        """The sample for the tick at ``now_s``: neutral if input went quiet."""
+        """The sample for the tick at ``now_s``. If input went quiet, the stick is
+        released but the buttons stay as they were: a button still held when input
+        comes back is not pressed again."""
         with self._lock:
             pressed, self._pressed = self._pressed, set()
-            if self.stale(now_s):
-                return JoystickSample(buttons=frozenset(pressed))
             latest = self._latest
+            if self.stale(now_s):
+                return JoystickSample(buttons=latest.buttons | pressed)
             if not pressed - latest.buttons:
                 return latest
             return JoystickSample(latest.x, latest.y, latest.twist, latest.buttons | pressed)

@@ -20,6 +20,7 @@ from scenes import make_scene
 from server.input_latch import InputLatch
 from server.settings import Settings
 from server.teleop import Teleoperation, Tick
+from server.viewer import SceneViewer, frame_of
 
 MAX_LAG_S = 0.25
 """Behind the wall clock by more than this, the loop gives the time up."""
@@ -40,7 +41,9 @@ class LiveSession:
         settings: Settings,
         seed: int | None = None,
         modes: tuple[str, ...] = MODES,
+        viewer: bool = False,
     ) -> None:
+        """``viewer``: stream the scene through a viser server of its own (on loopback)."""
         self.token = token
         self.scene_name, self.system_name = scene, system
         system_ = make_system(system, modes=modes)
@@ -55,6 +58,8 @@ class LiveSession:
         self.slips = 0
         self.last_seen_s = time.monotonic()
         self._thread = threading.Thread(target=self._run, name=f"live-{token[:8]}", daemon=True)
+        world = self.teleop.scene
+        self.viewer = SceneViewer(world.model, world.data, settings.display_hz) if viewer else None
 
     def start(self) -> None:
         self._thread.start()
@@ -64,6 +69,8 @@ class LiveSession:
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=1.0)
+        if self.viewer is not None:
+            self.viewer.close()
 
     @property
     def running(self) -> bool:
@@ -125,6 +132,9 @@ class LiveSession:
         sample = self.latch.take(now)
         with self._lock:
             tick = self.teleop.tick(sample)
+            if self.viewer is not None and self.viewer.wants_frame(now):
+                overlays = self.teleop.system.status().overlays
+                self.viewer.offer(frame_of(self.teleop.scene.data, overlays), now)
         self._latest = tick
         self.ticks += 1
         self._window.append((now, self.ticks))

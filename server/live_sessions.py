@@ -36,7 +36,9 @@ class LiveSessions:
             if len(self._sessions) >= self.settings.max_sessions:
                 raise SessionError(f"the server runs at most {self.settings.max_sessions} live sessions")
             token = secrets.token_urlsafe(16)
-            session = LiveSession(token, scene, system, self.settings, seed=seed, modes=modes)
+            session = LiveSession(
+                token, scene, system, self.settings, seed=seed, modes=modes, viewer=self.settings.viewer
+            )
             self._sessions[token] = session
         session.start()
         return session

@@ -33,6 +33,8 @@ class Settings(BaseSettings):
     """Live sessions at once; each takes a few percent of a core."""
     max_message_bytes: Annotated[int, Field(ge=256, le=65536)] = 4096
     """Larger websocket messages are refused."""
+    viewer: bool = True
+    """Stream each live session's scene through viser (off for headless tools and tests)."""
 
     @property
     def control_dt_s(self) -> float:

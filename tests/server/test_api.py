@@ -8,15 +8,14 @@ from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from server.app import create_app
-from server.settings import Settings
 
 STATE_FIELDS = {"t", "mode", "mode_switches", "q", "pinch_pos", "pinch_quat", "flange_pos", "wrist_center"}
 STATE_FIELDS |= {"x2", "z3", "gripper", "success", "progress", "real_time_factor", "scene", "system"}
 
 
 @pytest.fixture
-def client():
-    with TestClient(create_app(Settings(max_sessions=3))) as test_client:
+def client(settings):
+    with TestClient(create_app(settings)) as test_client:
         yield test_client
 
 

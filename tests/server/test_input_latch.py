@@ -38,3 +38,14 @@ def test_a_held_button_stays_held():
     latch.put(JoystickSample(buttons=frozenset({"close"})), now_s=0.0)
     assert latch.take(0.01).buttons == {"close"}
     assert latch.take(0.02).buttons == {"close"}
+
+
+def test_a_stall_with_a_button_held_is_not_a_second_press():
+    latch = InputLatch(TIMEOUT_S)
+    latch.put(JoystickSample(y=1.0, buttons=frozenset({"mode"})), now_s=0.0)
+    assert latch.take(0.01).buttons == {"mode"}
+    stalled = latch.take(0.5)  # quiet for twice the timeout
+    assert (stalled.x, stalled.y, stalled.twist) == (0.0, 0.0, 0.0), "the stick is released"
+    assert stalled.buttons == {"mode"}, "the button is not: no release, so no new press"
+    latch.put(JoystickSample(y=1.0, buttons=frozenset({"mode"})), now_s=0.6)
+    assert latch.take(0.61).buttons == {"mode"}

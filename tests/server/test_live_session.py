@@ -7,12 +7,11 @@ import pytest
 
 from controllers import JoystickSample
 from server.live_session import LiveSession
-from server.settings import Settings
 
 
 @pytest.fixture
-def session():
-    live = LiveSession("test-token", "banana", "png", Settings(), seed=1)
+def session(settings):
+    live = LiveSession("test-token", "banana", "png", settings, seed=1)
     live.start()
     yield live
     live.close()

@@ -1,5 +1,6 @@
 """`pointandgo serve` starts a real server on a port."""
 
+import contextlib
 import json
 import socket
 import subprocess
@@ -16,11 +17,12 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-@pytest.fixture
-def server_url():
+@contextlib.contextmanager
+def running_server(*options: str):
+    """`pointandgo serve` on a free loopback port, for as long as the block runs; its URL."""
     port = _free_port()
     process = subprocess.Popen(
-        [sys.executable, "-m", "server.cli", "serve", "--port", str(port)],
+        [sys.executable, "-m", "server.cli", "serve", "--port", str(port), *options],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
     )
@@ -37,6 +39,12 @@ def server_url():
     finally:
         process.terminate()
         process.wait(timeout=10)
+
+
+@pytest.fixture
+def server_url():
+    with running_server() as url:
+        yield url
 
 
 def test_serve_answers_on_its_port(server_url):

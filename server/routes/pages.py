@@ -1,0 +1,67 @@
+"""Server-rendered pages: the sandbox (choose a task and a system) and a live session's page."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Form, HTTPException, Request, status
+from fastapi.responses import HTMLResponse, RedirectResponse
+from fastapi.templating import Jinja2Templates
+
+from controllers import SYSTEM_NAMES, ControllerError
+from scenes import SCENE_NAMES, TASKS, SceneError
+from server.deps import SessionDep, SessionsDep
+from server.live_sessions import SessionError
+from web import TEMPLATES_DIR
+
+router = APIRouter(tags=["pages"])
+templates = Jinja2Templates(directory=TEMPLATES_DIR)
+
+SYSTEM_SUMMARIES = {
+    "cartesian": "Cartesian mode switching: move along the base axes, turn about the gripper's own axes.",
+    "png": "Point and Go: go where the gripper points, sweep with the wrist; position-controlled rotation.",
+    "png-vel": "Point and Go with velocity-controlled rotation (the paper's ablation).",
+}
+
+
+@router.get("/", response_class=HTMLResponse)
+def sandbox(request: Request) -> HTMLResponse:
+    scenes = [{"name": name, "instruction": TASKS[name].instruction} for name in SCENE_NAMES]
+    systems = [{"name": name, "summary": SYSTEM_SUMMARIES[name]} for name in SYSTEM_NAMES]
+    return templates.TemplateResponse(request, "sandbox.html", {"scenes": scenes, "systems": systems})
+
+
+@router.post("/sandbox")
+def start_sandbox(
+    sessions: SessionsDep,
+    scene: Annotated[str, Form()],
+    system: Annotated[str, Form()],
+    seed: Annotated[int, Form(ge=0, le=2**31 - 1)] = 0,
+) -> RedirectResponse:
+    try:
+        session = sessions.create(scene, system, seed=seed)
+    except (SceneError, ControllerError) as error:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
+    except SessionError as error:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
+    return RedirectResponse(f"/live/{session.token}", status_code=status.HTTP_303_SEE_OTHER)
+
+
+@router.get("/live/{token}", response_class=HTMLResponse)
+def live_page(request: Request, session: SessionDep) -> HTMLResponse:
+    token = session.token
+    viewer_url = f"/viewer/{token}/?websocket=" + f"{request.base_url}viewer/{token}/ws".replace(
+        "http", "ws", 1
+    )
+    return templates.TemplateResponse(
+        request,
+        "live.html",
+        {
+            "token": token,
+            "scene": session.scene_name,
+            "system": session.system_name,
+            "instruction": TASKS[session.scene_name].instruction,
+            "input_url": f"/ws/sessions/{token}/input",
+            "viewer_url": viewer_url,
+        },
+    )

@@ -1,0 +1,81 @@
+"""Each live session's 3D view: viser's client page, and its websocket relayed to the
+session's own viser server on loopback (one public port; each participant sees only
+their own scene)."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from pathlib import Path
+
+import viser
+import websockets
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi.responses import HTMLResponse
+
+from server.deps import SessionDep
+from server.live_sessions import UnknownSessionError
+
+router = APIRouter(tags=["viewer"])
+
+CLIENT_PAGE = Path(viser.__file__).parent / "client" / "build" / "index.html"
+"""viser's built client: one self-contained page that connects to ?websocket=."""
+SUBPROTOCOL_PREFIX = "viser-v"
+CLOSE_NO_VIEWER = 4404
+
+
+@router.get("/viewer/{token}/", response_class=HTMLResponse)
+def viewer_page(session: SessionDep) -> HTMLResponse:
+    if session.viewer is None:
+        return HTMLResponse("this server runs without a 3D view", status_code=404)
+    return HTMLResponse(CLIENT_PAGE.read_text())
+
+
+@router.websocket("/viewer/{token}/ws")
+async def viewer_socket(websocket: WebSocket, token: str) -> None:
+    try:
+        session = websocket.app.state.sessions.get(token)
+    except UnknownSessionError as error:
+        await websocket.close(code=CLOSE_NO_VIEWER, reason=str(error))
+        return
+    if session.viewer is None:
+        await websocket.close(code=CLOSE_NO_VIEWER, reason="no 3D view")
+        return
+    offered = websocket.scope.get("subprotocols", [])
+    protocol = next((p for p in offered if p.startswith(SUBPROTOCOL_PREFIX)), None)
+    await websocket.accept(subprotocol=protocol)
+    upstream_url = f"ws://127.0.0.1:{session.viewer.port}"
+    protocols = [websockets.Subprotocol(protocol)] if protocol else None
+    async with websockets.connect(upstream_url, subprotocols=protocols, max_size=None) as upstream:
+        relays = [
+            asyncio.create_task(_to_browser(upstream, websocket)),
+            asyncio.create_task(_to_viser(websocket, upstream)),
+        ]
+        _, pending = await asyncio.wait(relays, return_when=asyncio.FIRST_COMPLETED)
+        for task in pending:
+            task.cancel()
+            with contextlib.suppress(
+                asyncio.CancelledError, WebSocketDisconnect, websockets.ConnectionClosed
+            ):
+                await task
+
+
+async def _to_browser(upstream: websockets.ClientConnection, websocket: WebSocket) -> None:
+    with contextlib.suppress(websockets.ConnectionClosed, WebSocketDisconnect, RuntimeError):
+        async for message in upstream:
+            if isinstance(message, bytes):
+                await websocket.send_bytes(message)
+            else:
+                await websocket.send_text(message)
+
+
+async def _to_viser(websocket: WebSocket, upstream: websockets.ClientConnection) -> None:
+    with contextlib.suppress(websockets.ConnectionClosed, WebSocketDisconnect):
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            if message.get("bytes") is not None:
+                await upstream.send(message["bytes"])
+            elif message.get("text") is not None:
+                await upstream.send(message["text"])

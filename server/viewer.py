@@ -1,0 +1,185 @@
+"""The viser view of a live session: the scene's bodies, streamed to the participant.
+
+Each body with something to see becomes one mesh node, sent once; bodies
+that look alike (the cereal particles) share one batched node. Bodies welded
+to the world never move and are never sent again. Each display frame sends
+only the poses of the bodies that moved, inside one ``atomic()`` block, and
+flushes after it (ARCHITECTURE.md: flushing inside the block stalls the
+sender for a frame). The view runs in its own thread, fed by the control
+loop with copies of the poses, so a slow viewer costs frames, never physics.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import viser
+
+from controllers import Overlay
+from server.scene_meshes import body_meshes
+
+MOVED_M = 1e-5
+"""A body whose position changed less than this, and whose orientation less
+than MOVED_QUAT, is not sent again."""
+MOVED_QUAT = 1e-5
+OVERLAY_COLORS = {"pointing": (40, 90, 240), "rotation_goal": (245, 140, 20)}
+PARTICIPANT_CAMERA = "user_view"
+
+
+@dataclass
+class Frame:
+    """Body poses (nbody, 3) and (nbody, 4) wxyz, and the overlays, at one tick."""
+
+    positions: np.ndarray
+    wxyzs: np.ndarray
+    overlays: tuple[Overlay, ...]
+
+
+class SceneViewer:
+    """A viser server on loopback (any free port) showing one scene."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, display_hz: float) -> None:
+        self.server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        self.server.scene.set_up_direction("+z")
+        self.server.gui.configure_theme(show_share_button=False)
+        self.server.gui.main_panel.minimize()  # the participant needs the view, not viser's panel
+        self._look_from(model, data, PARTICIPANT_CAMERA)
+        self.display_dt_s = 1.0 / display_hz
+        self._frame: Frame | None = None
+        self._offered_at = 0.0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.frames_sent = 0
+        self._build(model, data)
+        self._thread = threading.Thread(target=self._run, name="viewer", daemon=True)
+        self._thread.start()
+
+    @property
+    def port(self) -> int:
+        return int(self.server.get_port())
+
+    def wants_frame(self, now_s: float) -> bool:
+        """Whether a frame offered now would be shown (the display rate, not the control rate)."""
+        return now_s - self._offered_at >= self.display_dt_s
+
+    def offer(self, frame: Frame, now_s: float) -> None:
+        """The latest poses (from the control loop); only the newest waiting one is sent."""
+        with self._lock:
+            self._frame = frame
+            self._offered_at = now_s
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+        self.server.stop()
+
+    def _look_from(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str) -> None:
+        """Start the view where a MuJoCo camera is (the participant's seat)."""
+        mujoco.mj_forward(model, data)
+        camera_id = model.camera(camera).id
+        position = data.cam_xpos[camera_id]
+        forward = -data.cam_xmat[camera_id].reshape(3, 3)[:, 2]  # MuJoCo cameras look along -z
+        initial = self.server.initial_camera
+        initial.position = tuple(position)
+        initial.look_at = tuple(position + 0.8 * forward)
+        initial.up = (0.0, 0.0, 1.0)
+        initial.fov = float(np.radians(model.cam_fovy[camera_id]))
+
+    def _build(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        scene = self.server.scene
+        static = model.body_weldid == 0  # welded to the world (mocap bodies have their own weld)
+        static &= model.body_mocapid < 0
+        groups: dict[bytes, list[int]] = defaultdict(list)
+        meshes = {}
+        for body_mesh in body_meshes(model):
+            meshes[body_mesh.body] = body_mesh.mesh
+            groups[body_mesh.key].append(body_mesh.body)
+        self._singles: dict[int, viser.GlbHandle] = {}
+        self._batches: list[tuple[np.ndarray, viser.BatchedGlbHandle]] = []
+        for bodies in groups.values():
+            moving = [b for b in bodies if not static[b]]
+            for body in (b for b in bodies if static[b]):
+                scene.add_mesh_trimesh(
+                    f"/static/{model.body(body).name or body}",
+                    meshes[body],
+                    position=data.xpos[body],
+                    wxyz=data.xquat[body],
+                )
+            if len(moving) == 1:
+                body = moving[0]
+                self._singles[body] = scene.add_mesh_trimesh(
+                    f"/bodies/{model.body(body).name or body}",
+                    meshes[body],
+                    position=data.xpos[body],
+                    wxyz=data.xquat[body],
+                )
+            elif moving:
+                index = np.array(moving)
+                handle = scene.add_batched_meshes_trimesh(
+                    f"/batches/{model.body(moving[0]).name}",
+                    meshes[moving[0]],
+                    batched_wxyzs=data.xquat[index],
+                    batched_positions=data.xpos[index],
+                )
+                self._batches.append((index, handle))
+        self._sent_positions = data.xpos.copy()
+        self._sent_wxyzs = data.xquat.copy()
+        self._overlay_handles: dict[str, viser.ArrowsHandle] = {}
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.display_dt_s / 4):
+            with self._lock:
+                frame, self._frame = self._frame, None
+            if frame is not None:
+                self._send(frame)
+
+    def _send(self, frame: Frame) -> None:
+        moved = (np.abs(frame.positions - self._sent_positions).max(axis=1) > MOVED_M) | (
+            np.abs(frame.wxyzs - self._sent_wxyzs).max(axis=1) > MOVED_QUAT
+        )
+        with self.server.atomic():
+            for body, handle in self._singles.items():
+                if moved[body]:
+                    handle.position = frame.positions[body]
+                    handle.wxyz = frame.wxyzs[body]
+            for index, batch in self._batches:
+                if moved[index].any():
+                    batch.batched_positions = frame.positions[index]
+                    batch.batched_wxyzs = frame.wxyzs[index]
+            self._show_overlays(frame.overlays)
+        self.server.flush()
+        self._sent_positions[moved] = frame.positions[moved]
+        self._sent_wxyzs[moved] = frame.wxyzs[moved]
+        self.frames_sent += 1
+
+    def _show_overlays(self, overlays: tuple[Overlay, ...]) -> None:
+        shown = {overlay.name for overlay in overlays}
+        for name in list(self._overlay_handles):
+            if name not in shown:
+                self._overlay_handles.pop(name).remove()
+        for overlay in overlays:
+            points = np.stack([overlay.origin, overlay.origin + overlay.vector])[None]  # (1, 2, 3)
+            if overlay.name in self._overlay_handles:
+                self._overlay_handles[overlay.name].remove()
+            self._overlay_handles[overlay.name] = self.server.scene.add_arrows(
+                f"/overlays/{overlay.name}",
+                points=points,
+                colors=OVERLAY_COLORS.get(overlay.name, (200, 200, 200)),
+                shaft_radius=0.004,
+                head_radius=0.01,
+                head_length=0.025,
+            )
+
+
+def frame_of(data: mujoco.MjData, overlays: tuple[Overlay, ...]) -> Frame:
+    """A copy of the poses in ``data`` (call it from the thread that steps the physics)."""
+    return Frame(data.xpos.copy(), data.xquat.copy(), overlays)
+
+
+def now() -> float:
+    return time.monotonic()

@@ -1,0 +1,144 @@
+"""The live page in a real browser: Debian's headless Chromium, driven by Playwright.
+
+A fake gamepad (navigator.getGamepads overridden by an init script, which
+applies inside the viewer's frame too) pushes forward, presses a button; the
+keyboard fallback moves the arm. Effects and counts are asserted, not rates:
+WebGL is software-rendered here and starves the page's JavaScript.
+"""
+
+import json
+import shutil
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.server.test_serve import running_server
+
+playwright_api = pytest.importorskip("playwright.sync_api")
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+SCREENSHOTS = Path(__file__).resolve().parents[2] / "docs" / "images"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+FAKE_GAMEPAD = """
+window.__pad = {axes: [0, 0, 0, 0], pressed: [false, false, false]};
+Navigator.prototype.getGamepads = function () {
+  const pad = (window.top && window.top.__pad) || window.__pad;
+  return [{
+    id: "fake flight stick", index: 0, connected: true, mapping: "", timestamp: performance.now(),
+    axes: pad.axes.slice(),
+    buttons: pad.pressed.map((p) => ({pressed: p, touched: p, value: p ? 1 : 0})),
+  }];
+};
+"""
+
+
+def _state(server, token):
+    with urllib.request.urlopen(f"{server}/api/sessions/{token}/state", timeout=10) as response:
+        return json.loads(response.read())
+
+
+def _until(condition, timeout_s=20.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError("timed out")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not Path(CHROMIUM).exists():
+        pytest.fail(f"no Chromium at {CHROMIUM}: install Debian's chromium (.ci/run does)")
+    with playwright_api.sync_playwright() as playwright:
+        launched = playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        yield launched
+        launched.close()
+
+
+@pytest.fixture(scope="module")
+def server():
+    with running_server() as url:
+        yield url
+
+
+def test_sandbox_lists_every_scene_and_system(browser, server):
+    page = browser.new_page(viewport={"width": 1100, "height": 700})
+    page.goto(server)
+    scenes = page.locator("input[name=scene]").evaluate_all("els => els.map(e => e.value)")
+    systems = page.locator("input[name=system]").evaluate_all("els => els.map(e => e.value)")
+    assert scenes == ["banana", "cereal", "cabinet", "rotation", "translation"]
+    assert systems == ["cartesian", "png", "png-vel"]
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SCREENSHOTS / "sandbox.png"))
+    page.close()
+
+
+def test_gamepad_and_keyboard_drive_the_arm(browser, server):
+    context = browser.new_context(viewport={"width": 1280, "height": 760})
+    context.add_init_script(FAKE_GAMEPAD)
+    page = context.new_page()
+    page.goto(server)
+    page.check("input[value=rotation]")
+    page.check("input[value=png]")
+    page.click("button[type=submit]")
+    page.wait_for_url("**/live/*")
+    token = page.url.rstrip("/").split("/")[-1]
+    _until(lambda: page.text_content("#hud-connection") == "connected")
+    start = _state(server, token)
+
+    # Forward on the stick: the browser's y axis is + toward the user, so -1 is forward.
+    page.evaluate("window.__pad.axes[1] = -1")
+    moved = _until(
+        lambda: (
+            (s := _state(server, token))
+            and np.linalg.norm(np.subtract(s["pinch_pos"], start["pinch_pos"])) > 0.05
+            and s
+        )
+    )
+    page.evaluate("window.__pad.axes[1] = 0")
+    step = np.subtract(moved["pinch_pos"], start["pinch_pos"])
+    along = step @ np.array(start["z3"])
+    assert along > 0.9 * np.linalg.norm(step), "the pinch point went along z3"
+    assert abs(step[2]) < 0.005
+
+    # A press of button 0 switches the mode once.
+    page.evaluate("window.__pad.pressed[0] = true")
+    _until(lambda: _state(server, token)["mode_switches"] >= 1)
+    page.evaluate("window.__pad.pressed[0] = false")
+    time.sleep(0.5)
+    assert _state(server, token)["mode_switches"] == 1
+    _until(lambda: page.text_content("#hud-mode") == "rotation")
+
+    # Back to translation, then the keyboard: hold K (back; the stick's push may
+    # have taken the gripper up to the board, as the slow page lets it run on).
+    page.evaluate("window.__pad.pressed[0] = true")
+    _until(lambda: _state(server, token)["mode_switches"] == 2)
+    page.evaluate("window.__pad.pressed[0] = false")
+    before = _state(server, token)
+    page.locator("#hud h2").click()  # focus on the page, away from the buttons
+    page.keyboard.down("KeyK")
+    back = _until(
+        lambda: (
+            (s := _state(server, token))
+            and np.linalg.norm(np.subtract(s["pinch_pos"], before["pinch_pos"])) > 0.03
+            and s
+        )
+    )
+    page.keyboard.up("KeyK")
+    assert np.subtract(back["pinch_pos"], before["pinch_pos"]) @ np.array(before["z3"]) < -0.025
+    page.screenshot(path=str(SCREENSHOTS / "live.png"))
+    context.close()

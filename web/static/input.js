@@ -1,0 +1,127 @@
+// Joystick input for a live session: the Gamepad API, polled on every animation
+// frame and at least at 60 Hz by a timer (animation frames stall when the page is
+// hidden or the 3D view is slow), with a keyboard fallback.
+//
+// A sample is {axes: [x, y, twist], buttons: [...]}, each axis in [-1, 1] after the
+// dead zone: x tilt right +, y tilt forward (away from the user) +, twist
+// counter-clockwise seen from above +. Buttons: "mode", "open", "close".
+"use strict";
+
+const PointAndGoInput = (() => {
+  const STORAGE_KEY = "pointandgo.mapping";
+  const POLL_MS = 16; // the timer's floor: 60 Hz
+
+  // Presets. axes: [index, sign] per stick axis; the browser's y axis is + toward the user.
+  const PRESETS = {
+    "flight-stick": {
+      label: "3-axis flight stick (x, y, twist)",
+      axes: { x: [0, 1], y: [1, -1], twist: [2, -1] },
+      buttons: { mode: 0, open: 1, close: 2 },
+      deadZone: 0.1,
+    },
+    standard: {
+      label: "Standard gamepad (left stick, right stick x as twist)",
+      axes: { x: [0, 1], y: [1, -1], twist: [2, -1] },
+      buttons: { mode: 0, open: 1, close: 2 },
+      deadZone: 0.15,
+    },
+  };
+
+  // Keys that do not clash with the viewer's camera (W A S D Q E and the arrows).
+  const KEYS = {
+    KeyI: ["y", 1], KeyK: ["y", -1], KeyL: ["x", 1], KeyJ: ["x", -1], KeyU: ["twist", 1], KeyO: ["twist", -1],
+  };
+  const KEY_BUTTONS = { KeyM: "mode", KeyC: "close", KeyV: "open" };
+
+  function applyDeadZone(value, deadZone) {
+    const magnitude = Math.abs(value);
+    if (!Number.isFinite(value) || magnitude <= deadZone) return 0;
+    return Math.sign(value) * Math.min(1, (magnitude - deadZone) / (1 - deadZone));
+  }
+
+  function loadMapping() {
+    try {
+      const saved = JSON.parse(localStorage.getItem(STORAGE_KEY));
+      if (saved && saved.axes && saved.buttons) return saved;
+    } catch (error) {
+      console.warn("ignoring a saved joystick mapping that does not parse", error);
+    }
+    return null;
+  }
+
+  function presetFor(pad) {
+    return pad && pad.mapping === "standard" ? PRESETS.standard : PRESETS["flight-stick"];
+  }
+
+  class Input {
+    constructor(onSample) {
+      this.onSample = onSample;
+      this.mapping = loadMapping();
+      this.keysDown = new Set();
+      this.gamepadName = null;
+      this.samplesSent = 0;
+      this.listenTo(window);
+      const tick = () => {
+        this.poll();
+        requestAnimationFrame(tick);
+      };
+      requestAnimationFrame(tick);
+      this.timer = setInterval(() => this.poll(), POLL_MS);
+    }
+
+    // Key events from the page and from same-origin frames (the 3D view).
+    listenTo(target) {
+      target.addEventListener("keydown", (event) => {
+        if (event.code in KEYS || event.code in KEY_BUTTONS) this.keysDown.add(event.code);
+      });
+      target.addEventListener("keyup", (event) => this.keysDown.delete(event.code));
+      target.addEventListener("blur", () => this.keysDown.clear());
+    }
+
+    saveMapping(mapping) {
+      this.mapping = mapping;
+      localStorage.setItem(STORAGE_KEY, JSON.stringify(mapping));
+    }
+
+    gamepadSample() {
+      const pads = navigator.getGamepads ? Array.from(navigator.getGamepads()).filter(Boolean) : [];
+      const pad = pads[0];
+      if (!pad) {
+        this.gamepadName = null;
+        return null;
+      }
+      this.gamepadName = pad.id;
+      const mapping = this.mapping || presetFor(pad);
+      const axis = ([index, sign]) => applyDeadZone(sign * (pad.axes[index] ?? 0), mapping.deadZone);
+      const buttons = Object.entries(mapping.buttons)
+        .filter(([, index]) => pad.buttons[index] && pad.buttons[index].pressed)
+        .map(([name]) => name);
+      return { axes: [axis(mapping.axes.x), axis(mapping.axes.y), axis(mapping.axes.twist)], buttons };
+    }
+
+    keyboardSample() {
+      const axes = { x: 0, y: 0, twist: 0 };
+      for (const code of this.keysDown) {
+        if (code in KEYS) axes[KEYS[code][0]] += KEYS[code][1];
+      }
+      const buttons = [...this.keysDown].filter((code) => code in KEY_BUTTONS).map((code) => KEY_BUTTONS[code]);
+      const clamp = (v) => Math.max(-1, Math.min(1, v));
+      return { axes: [clamp(axes.x), clamp(axes.y), clamp(axes.twist)], buttons };
+    }
+
+    poll() {
+      const now = performance.now();
+      if (this.lastPoll !== undefined && now - this.lastPoll < POLL_MS / 2) return;
+      this.lastPoll = now;
+      const keyboard = this.keyboardSample();
+      const pad = this.gamepadSample();
+      // Keys pressed win over a gamepad at rest; otherwise the gamepad.
+      const keysActive = keyboard.buttons.length > 0 || keyboard.axes.some((v) => v !== 0);
+      const sample = pad && !keysActive ? pad : keyboard;
+      this.samplesSent += 1;
+      this.onSample(sample, pad ? "gamepad" : "keyboard");
+    }
+  }
+
+  return { Input, PRESETS, applyDeadZone };
+})();
