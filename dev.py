@@ -66,7 +66,7 @@ def test() -> None:
 
 def benchmark() -> None:
     install()
-    for script in ("scene_step", "control_step", "tracking"):
+    for script in ("scene_step", "control_step", "tracking", "live_sessions"):
         sh(BIN / "python", f"benchmarks/{script}.py")
 
 

@@ -24,15 +24,23 @@ class InputLatch:
         self._latest = JoystickSample()
         self._pressed: set[str] = set()
         self._received_at: float | None = None
+        self._changed_at: float | None = None
         self.samples = 0
 
     def put(self, sample: JoystickSample, now_s: float) -> None:
         """A new input sample, received at ``now_s`` (monotonic clock) [s]."""
         with self._lock:
             self._pressed |= sample.buttons - self._latest.buttons
+            if sample != self._latest:
+                self._changed_at = now_s
             self._latest = sample
             self._received_at = now_s
             self.samples += 1
+
+    @property
+    def changed_at(self) -> float | None:
+        """When the input last changed [s, monotonic]: the start of its latency to the view."""
+        return self._changed_at
 
     def take(self, now_s: float) -> JoystickSample:
         """The sample for the tick at ``now_s``. If input went quiet, the stick is

@@ -15,6 +15,8 @@ import time
 from collections import deque
 from collections.abc import Callable
 
+import numpy as np
+
 from controllers import MODES, make_system
 from scenes import make_scene
 from server.input_latch import InputLatch
@@ -26,6 +28,7 @@ MAX_LAG_S = 0.25
 """Behind the wall clock by more than this, the loop gives the time up."""
 RATE_WINDOW_S = 1.0
 """The real-time factor is measured over the last second."""
+TICK_COST_SAMPLES = 500
 
 TickListener = Callable[[Tick], None]
 
@@ -56,6 +59,8 @@ class LiveSession:
         self._window: deque[tuple[float, int]] = deque()  # (wall time, ticks run)
         self.ticks = 0
         self.slips = 0
+        self.tick_costs_s: deque[float] = deque(maxlen=TICK_COST_SAMPLES)
+        """Wall time of the last ticks (control, physics, task, view hand-off) [s]."""
         self.last_seen_s = time.monotonic()
         self._thread = threading.Thread(target=self._run, name=f"live-{token[:8]}", daemon=True)
         world = self.teleop.scene
@@ -108,6 +113,8 @@ class LiveSession:
             "real_time_factor": round(self.real_time_factor(), 4),
             "input_stale": self.latch.stale(now),
             "slips": self.slips,
+            "tick_cost_ms": _percentiles_ms(self.tick_costs_s),
+            "input_to_view_ms": _percentiles_ms(self.viewer.latencies_s) if self.viewer else None,
         }
         return record
 
@@ -129,16 +136,26 @@ class LiveSession:
             due += 1
 
     def _tick(self, now: float) -> None:
+        changed_at = self.latch.changed_at
         sample = self.latch.take(now)
         with self._lock:
             tick = self.teleop.tick(sample)
             if self.viewer is not None and self.viewer.wants_frame(now):
                 overlays = self.teleop.system.status().overlays
-                self.viewer.offer(frame_of(self.teleop.scene.data, overlays), now)
+                self.viewer.offer(frame_of(self.teleop.scene.data, overlays, changed_at), now)
         self._latest = tick
+        self.tick_costs_s.append(time.monotonic() - now)
         self.ticks += 1
         self._window.append((now, self.ticks))
         while self._window and now - self._window[0][0] > RATE_WINDOW_S:
             self._window.popleft()
         for listener in self.listeners:
             listener(tick)
+
+
+def _percentiles_ms(samples_s: deque[float]) -> dict[str, float] | None:
+    """Median and 95th percentile of recent samples, in milliseconds (None before any)."""
+    if not samples_s:
+        return None
+    p50, p95 = np.percentile(np.fromiter(samples_s, float), [50, 95])
+    return {"p50": round(1e3 * float(p50), 3), "p95": round(1e3 * float(p95), 3)}

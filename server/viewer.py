@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections import defaultdict
+from collections import defaultdict, deque
 from dataclasses import dataclass
 
 import mujoco
@@ -29,15 +29,18 @@ than MOVED_QUAT, is not sent again."""
 MOVED_QUAT = 1e-5
 OVERLAY_COLORS = {"pointing": (40, 90, 240), "rotation_goal": (245, 140, 20)}
 PARTICIPANT_CAMERA = "user_view"
+LATENCY_SAMPLES = 200
 
 
 @dataclass
 class Frame:
-    """Body poses (nbody, 3) and (nbody, 4) wxyz, and the overlays, at one tick."""
+    """Body poses (nbody, 3) and (nbody, 4) wxyz, and the overlays, at one tick;
+    ``input_changed_at``: when the input this tick acted on last changed [s, monotonic]."""
 
     positions: np.ndarray
     wxyzs: np.ndarray
     overlays: tuple[Overlay, ...]
+    input_changed_at: float | None = None
 
 
 class SceneViewer:
@@ -55,6 +58,9 @@ class SceneViewer:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.frames_sent = 0
+        self.latencies_s: deque[float] = deque(maxlen=LATENCY_SAMPLES)
+        """Input change to the first frame sent that moved something, most recent last."""
+        self._latency_pending_since: float | None = None
         self._build(model, data)
         self._thread = threading.Thread(target=self._run, name="viewer", daemon=True)
         self._thread.start()
@@ -130,6 +136,7 @@ class SceneViewer:
         self._sent_positions = data.xpos.copy()
         self._sent_wxyzs = data.xquat.copy()
         self._overlay_handles: dict[str, viser.ArrowsHandle] = {}
+        self._latency_measured_for: float | None = None
 
     def _run(self) -> None:
         while not self._stop.wait(self.display_dt_s / 4):
@@ -142,6 +149,9 @@ class SceneViewer:
         moved = (np.abs(frame.positions - self._sent_positions).max(axis=1) > MOVED_M) | (
             np.abs(frame.wxyzs - self._sent_wxyzs).max(axis=1) > MOVED_QUAT
         )
+        changed_at = frame.input_changed_at
+        if changed_at is not None and changed_at != self._latency_measured_for:
+            self._latency_pending_since, self._latency_measured_for = changed_at, changed_at
         with self.server.atomic():
             for body, handle in self._singles.items():
                 if moved[body]:
@@ -153,6 +163,9 @@ class SceneViewer:
                     batch.batched_wxyzs = frame.wxyzs[index]
             self._show_overlays(frame.overlays)
         self.server.flush()
+        if self._latency_pending_since is not None and moved.any():
+            self.latencies_s.append(time.monotonic() - self._latency_pending_since)
+            self._latency_pending_since = None
         self._sent_positions[moved] = frame.positions[moved]
         self._sent_wxyzs[moved] = frame.wxyzs[moved]
         self.frames_sent += 1
@@ -176,10 +189,8 @@ class SceneViewer:
             )
 
 
-def frame_of(data: mujoco.MjData, overlays: tuple[Overlay, ...]) -> Frame:
+def frame_of(
+    data: mujoco.MjData, overlays: tuple[Overlay, ...], input_changed_at: float | None = None
+) -> Frame:
     """A copy of the poses in ``data`` (call it from the thread that steps the physics)."""
-    return Frame(data.xpos.copy(), data.xquat.copy(), overlays)
-
-
-def now() -> float:
-    return time.monotonic()
+    return Frame(data.xpos.copy(), data.xquat.copy(), overlays, input_changed_at)

@@ -1,0 +1,119 @@
+"""Live sessions under load: real-time factor, tick cost, input-to-view latency, bytes streamed.
+
+    python benchmarks/live_sessions.py [--sessions 1 4 8] [--seconds 8] [--scene cereal]
+
+Starts `pointandgo serve` as its own process, then for each count N opens N
+live sessions, each with a synthetic input client on the real input
+websocket (60 Hz; the stick alternates between pushed and neutral every
+second, so each change is one latency sample) and a viewer client on the
+relayed viser websocket that counts the bytes it receives. Everything is
+measured by the server (its state endpoint) except the bytes, which the
+viewer clients count after their first second (the initial scene).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import time
+import urllib.request
+from typing import Any
+
+import numpy as np
+import websockets
+
+from server.background import running_server
+
+INPUT_HZ = 60.0
+SWITCH_S = 1.0
+WARMUP_S = 1.0
+VISER_PROTOCOL = websockets.Subprotocol("viser-v1.1.1")
+
+
+def post(url: str, body: dict[str, Any]) -> dict[str, Any]:
+    request = urllib.request.Request(url, json.dumps(body).encode(), {"content-type": "application/json"})
+    with urllib.request.urlopen(request, timeout=30) as response:
+        return json.loads(response.read())
+
+
+def get(url: str) -> dict[str, Any]:
+    with urllib.request.urlopen(url, timeout=30) as response:
+        return json.loads(response.read())
+
+
+async def drive(ws_url: str, seconds: float, phase: float) -> None:
+    async with websockets.connect(ws_url) as socket:
+        start = time.monotonic()
+        while (elapsed := time.monotonic() - start) < seconds:
+            pushed = int((elapsed + phase) / SWITCH_S) % 2 == 0
+            axes = [0.3 * math.sin(elapsed), 0.6, 0.0] if pushed else [0.0, 0.0, 0.0]
+            await socket.send(json.dumps({"type": "input", "axes": axes}))
+            await asyncio.sleep(1 / INPUT_HZ)
+
+
+async def watch(ws_url: str, seconds: float) -> float:
+    """Bytes per second received after the warm-up."""
+    received, start = 0, time.monotonic()
+    async with websockets.connect(ws_url, subprotocols=[VISER_PROTOCOL], max_size=None) as socket:
+        while time.monotonic() - start < seconds:
+            try:
+                message = await asyncio.wait_for(socket.recv(), timeout=0.5)
+            except TimeoutError:
+                continue
+            if time.monotonic() - start > WARMUP_S:
+                received += len(message)
+    return received / (seconds - WARMUP_S)
+
+
+async def load(server: str, tokens: list[str], seconds: float) -> list[float]:
+    ws = server.replace("http", "ws", 1)
+    drivers = [drive(f"{ws}/ws/sessions/{t}/input", seconds, phase=i * 0.13) for i, t in enumerate(tokens)]
+    watchers = [watch(f"{ws}/viewer/{t}/ws", seconds) for t in tokens]
+    results = await asyncio.gather(*drivers, *watchers)
+    return [r for r in results if r is not None]
+
+
+def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]:
+    tokens = [
+        str(post(f"{server}/api/sessions", {"scene": scene, "system": "png", "seed": i})["token"])
+        for i in range(count)
+    ]
+    bytes_per_s = asyncio.run(load(server, tokens, seconds))
+    states = [get(f"{server}/api/sessions/{t}/state") for t in tokens]
+    for token in tokens:
+        urllib.request.urlopen(urllib.request.Request(f"{server}/api/sessions/{token}", method="DELETE"))
+    latencies = [s["input_to_view_ms"] for s in states if s["input_to_view_ms"]]
+    return {
+        "rtf_min": min(float(s["real_time_factor"]) for s in states),
+        "slips": sum(int(s["slips"]) for s in states),
+        "tick_ms_p50": float(np.median([s["tick_cost_ms"]["p50"] for s in states])),
+        "tick_ms_p95": float(max(s["tick_cost_ms"]["p95"] for s in states)),
+        "latency_ms_p50": float(np.median([lat["p50"] for lat in latencies])) if latencies else math.nan,
+        "latency_ms_p95": float(max(lat["p95"] for lat in latencies)) if latencies else math.nan,
+        "kb_per_s": float(np.mean(bytes_per_s)) / 1024,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sessions", type=int, nargs="+", default=[1, 4, 8])
+    parser.add_argument("--seconds", type=float, default=8.0)
+    parser.add_argument("--scene", default="cereal")
+    args = parser.parse_args()
+    print(f"scene {args.scene}, system png, {args.seconds} s per run, `pointandgo serve` in its own process")
+    header = f"{'sessions':>8} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
+    print(f"{header} {'in->view p50 ms':>15} {'p95 ms':>7} {'KB/s/client':>11} {'B/frame':>8}")
+    with running_server() as server:
+        for count in args.sessions:
+            r = run(server, count, args.scene, args.seconds)
+            ticks = f"{r['tick_ms_p50']:>11.3f} {r['tick_ms_p95']:>11.3f}"
+            latency = f"{r['latency_ms_p50']:>15.1f} {r['latency_ms_p95']:>7.1f}"
+            streamed = f"{r['kb_per_s']:>11.1f} {1024 * r['kb_per_s'] / 60:>8.0f}"
+            print(f"{count:>8} {r['rtf_min']:>8.3f} {r['slips']:>5} {ticks} {latency} {streamed}")
+    print("B/frame: bytes per second per viewer / 60 display frames per second")
+
+
+if __name__ == "__main__":
+    main()
