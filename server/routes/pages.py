@@ -31,6 +31,18 @@ def sandbox(request: Request) -> HTMLResponse:
     return templates.TemplateResponse(request, "sandbox.html", {"scenes": scenes, "systems": systems})
 
 
+JOYSTICK_PRESETS = (
+    ("flight-stick", "3-axis flight stick (x, y, twist)"),
+    ("standard", "Standard gamepad (left stick, right stick x as twist)"),
+)
+
+
+@router.get("/joystick", response_class=HTMLResponse)
+def joystick_check(request: Request) -> HTMLResponse:
+    """Live axes and buttons, and the mapping editor (saved per browser)."""
+    return templates.TemplateResponse(request, "joystick.html", {"presets": JOYSTICK_PRESETS})
+
+
 @router.post("/sandbox")
 def start_sandbox(
     sessions: SessionsDep,

@@ -142,3 +142,27 @@ def test_gamepad_and_keyboard_drive_the_arm(browser, server):
     assert np.subtract(back["pinch_pos"], before["pinch_pos"]) @ np.array(before["z3"]) < -0.025
     page.screenshot(path=str(SCREENSHOTS / "live.png"))
     context.close()
+
+
+def test_joystick_check_shows_the_mapped_stick_and_saves_the_mapping(browser, server):
+    context = browser.new_context()
+    context.add_init_script(FAKE_GAMEPAD)
+    page = context.new_page()
+    page.goto(f"{server}/joystick")
+    page.evaluate("window.__pad.axes[1] = -0.8")  # pushed forward
+    _until(lambda: float(page.text_content("#out-y")) > 0.5)
+    assert "fake flight stick" in page.text_content("#device")
+    # Invert y, save: the same push now reads backward, and the mapping survives a reload.
+    page.check("input[name=y-invert]")
+    page.click("#mapping button[type=submit]")
+    _until(lambda: float(page.text_content("#out-y")) < -0.5)
+    page.reload()
+    assert page.is_checked("input[name=y-invert]")
+    page.evaluate("window.__pad.axes[1] = -0.8")
+    _until(lambda: float(page.text_content("#out-y")) < -0.5)
+    # A dead zone: small deflections read 0.
+    page.evaluate("window.__pad.axes[1] = -0.05")
+    _until(lambda: float(page.text_content("#out-y")) == 0.0)
+    page.click("#forget")
+    assert not page.is_checked("input[name=y-invert]")
+    context.close()

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from controllers import JoystickSample, make_system
 from scenes import make_scene
 from server.app import create_app
 from server.scene_meshes import body_meshes
@@ -62,3 +63,21 @@ def test_the_page_and_the_relay_serve_the_sessions_view():
         ) as socket:
             first = socket.receive_bytes()  # viser's scene messages, from the session's own server
             assert len(first) > 0
+
+
+def test_overlays_follow_the_control_system(viewer):
+    scene, view = viewer
+    system = make_system("png")
+    system.reset(scene.arm_q)
+    translation = system.step(scene.arm_q, scene.arm_qd, JoystickSample(), 0.01).status.overlays
+    view.offer(frame_of(scene.data, translation), time.monotonic())
+    time.sleep(0.1)
+    assert set(view._overlay_handles) == {"pointing"}
+    press = JoystickSample(y=0.5, buttons=frozenset({"mode"}))
+    rotation = system.step(scene.arm_q, scene.arm_qd, press, 0.01).status.overlays
+    view.offer(frame_of(scene.data, rotation), time.monotonic())
+    time.sleep(0.1)
+    assert set(view._overlay_handles) == {"pointing", "rotation_goal"}, "the goal shows in rotation mode"
+    view.offer(frame_of(scene.data, translation), time.monotonic())
+    time.sleep(0.1)
+    assert set(view._overlay_handles) == {"pointing"}, "and goes when it ends"

@@ -83,6 +83,11 @@ const PointAndGoInput = (() => {
       localStorage.setItem(STORAGE_KEY, JSON.stringify(mapping));
     }
 
+    forgetMapping() {
+      this.mapping = null;
+      localStorage.removeItem(STORAGE_KEY);
+    }
+
     gamepadSample() {
       const pads = navigator.getGamepads ? Array.from(navigator.getGamepads()).filter(Boolean) : [];
       const pad = pads[0];
