@@ -46,7 +46,11 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
     await websocket.accept(subprotocol=protocol)
     upstream_url = f"ws://127.0.0.1:{session.viewer.port}"
     protocols = [websockets.Subprotocol(protocol)] if protocol else None
-    async with websockets.connect(upstream_url, subprotocols=protocols, max_size=None) as upstream:
+    # No compression on the loopback leg: viser would deflate each frame only for
+    # the relay to inflate it again on the same machine (the browser leg keeps it).
+    async with websockets.connect(
+        upstream_url, subprotocols=protocols, max_size=None, compression=None
+    ) as upstream:
         relays = [
             asyncio.create_task(_to_browser(upstream, websocket)),
             asyncio.create_task(_to_viser(websocket, upstream)),
