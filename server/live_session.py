@@ -155,7 +155,8 @@ class LiveSession:
 
 def _percentiles_ms(samples_s: deque[float]) -> dict[str, float] | None:
     """Median and 95th percentile of recent samples, in milliseconds (None before any)."""
-    if not samples_s:
+    samples = list(samples_s)  # a copy first: other threads append to the deque
+    if not samples:
         return None
-    p50, p95 = np.percentile(np.fromiter(samples_s, float), [50, 95])
+    p50, p95 = np.percentile(samples, [50, 95])
     return {"p50": round(1e3 * float(p50), 3), "p95": round(1e3 * float(p95), 3)}
