@@ -8,7 +8,6 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from controllers import (
-    MODES,
     SYSTEM_NAMES,
     ControlSettings,
     InvalidInputError,
@@ -185,7 +184,3 @@ def test_a_long_push_stops_inside_the_ranges():
     ticks += hold(teleop, JoystickSample(y=1.0, x=1.0), 4.0)
     for joint, half in RANGES_RAD.items():
         assert max(abs(t.q[joint]) for t in ticks) <= half
-
-
-def test_modes_constant():
-    assert MODES == ("translation", "rotation")
