@@ -171,22 +171,32 @@ class SceneViewer:
         self.frames_sent += 1
 
     def _show_overlays(self, overlays: tuple[Overlay, ...]) -> None:
-        shown = {overlay.name for overlay in overlays}
-        for name in list(self._overlay_handles):
-            if name not in shown:
-                self._overlay_handles.pop(name).remove()
-        for overlay in overlays:
-            points = np.stack([overlay.origin, overlay.origin + overlay.vector])[None]  # (1, 2, 3)
-            if overlay.name in self._overlay_handles:
-                self._overlay_handles[overlay.name].remove()
-            self._overlay_handles[overlay.name] = self.server.scene.add_arrows(
-                f"/overlays/{overlay.name}",
-                points=points,
-                colors=OVERLAY_COLORS.get(overlay.name, (200, 200, 200)),
-                shaft_radius=0.004,
-                head_radius=0.01,
-                head_length=0.025,
-            )
+        """Each overlay is an arrow built once along +z and then only moved and turned
+        (hidden while its system does not show it)."""
+        shown = {overlay.name: overlay for overlay in overlays}
+        for name, existing in self._overlay_handles.items():
+            if name not in shown and existing.visible:
+                existing.visible = False
+        for name, overlay in shown.items():
+            length = float(np.linalg.norm(overlay.vector))
+            if length == 0.0:
+                continue
+            handle = self._overlay_handles.get(name)
+            if handle is None:
+                handle = self._overlay_handles[name] = self.server.scene.add_arrows(
+                    f"/overlays/{name}",
+                    points=np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, length]]]),
+                    colors=OVERLAY_COLORS.get(name, (200, 200, 200)),
+                    shaft_radius=0.004,
+                    head_radius=0.01,
+                    head_length=0.025,
+                )
+            turn = np.empty(4)
+            mujoco.mju_quatZ2Vec(turn, overlay.vector / length)
+            handle.position = overlay.origin
+            handle.wxyz = turn
+            if not handle.visible:
+                handle.visible = True
 
 
 def frame_of(

@@ -72,12 +72,16 @@ def test_overlays_follow_the_control_system(viewer):
     translation = system.step(scene.arm_q, scene.arm_qd, JoystickSample(), 0.01).status.overlays
     view.offer(frame_of(scene.data, translation), time.monotonic())
     time.sleep(0.1)
-    assert set(view._overlay_handles) == {"pointing"}
+    assert _shown(view) == {"pointing"}
     press = JoystickSample(y=0.5, buttons=frozenset({"mode"}))
     rotation = system.step(scene.arm_q, scene.arm_qd, press, 0.01).status.overlays
     view.offer(frame_of(scene.data, rotation), time.monotonic())
     time.sleep(0.1)
-    assert set(view._overlay_handles) == {"pointing", "rotation_goal"}, "the goal shows in rotation mode"
+    assert _shown(view) == {"pointing", "rotation_goal"}, "the goal shows in rotation mode"
     view.offer(frame_of(scene.data, translation), time.monotonic())
     time.sleep(0.1)
-    assert set(view._overlay_handles) == {"pointing"}, "and goes when it ends"
+    assert _shown(view) == {"pointing"}, "and goes when it ends"
+
+
+def _shown(view):
+    return {name for name, handle in view._overlay_handles.items() if handle.visible}
