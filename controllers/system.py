@@ -232,7 +232,7 @@ class ControlSystem(ABC):
         plus feedback toward the reference, capped together with the roll. The
         reference then advances by the motion as scaled, so it never runs ahead of
         what the arm was asked to do."""
-        feedforward_scale = self._cap_scale(pinch_velocity, omega)
+        feedforward_scale = self._cap_scale(norm(pinch_velocity), norm(omega))
         feedback_v, feedback_w = self.reference.feedback(self.tool.pinch, self.tool.rot, self.tracks_roll)
         twist = np.empty(6)
         twist[:3] = feedforward_scale * pinch_velocity + feedback_v
@@ -247,11 +247,7 @@ class ControlSystem(ABC):
                 + roll_rate * (2.0 * float(omega_total @ self.tool.rot[:, 2]) + roll_rate),
             )
         )
-        scale = 1.0 / max(
-            1.0,
-            norm(twist[:3]) / self.settings.linear_speed_m_s,
-            spin / self.settings.angular_speed_rad_s,
-        )
+        scale = self._cap_scale(norm(twist[:3]), spin)
         if scale < 1.0:
             twist *= scale
             roll_rate *= scale
@@ -278,9 +274,9 @@ class ControlSystem(ABC):
         velocity = self._ramped_v if lever is None else self._ramped_v - cross(self._ramped_w, lever)
         return Motion(velocity, self._ramped_w, motion.center)
 
-    def _cap_scale(self, velocity: np.ndarray, omega: np.ndarray) -> float:
+    def _cap_scale(self, linear_m_s: float, angular_rad_s: float) -> float:
         """The one end-effector speed cap of every system, as a uniform scale (the twist
-        keeps its axis): pinch speed and the tool's whole angular speed."""
-        linear = norm(velocity) / self.settings.linear_speed_m_s
-        angular = norm(omega) / self.settings.angular_speed_rad_s
+        keeps its axis), from the pinch speed and the tool's whole angular speed."""
+        linear = linear_m_s / self.settings.linear_speed_m_s
+        angular = angular_rad_s / self.settings.angular_speed_rad_s
         return 1.0 / max(1.0, linear, angular)

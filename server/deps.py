@@ -6,8 +6,10 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
 
+from controllers import MODES, ControllerError
+from scenes import SceneError
 from server.live_session import LiveSession
-from server.live_sessions import LiveSessions, UnknownSessionError
+from server.live_sessions import LiveSessions, SessionError, UnknownSessionError
 
 
 def get_sessions(request: Request) -> LiveSessions:
@@ -26,3 +28,16 @@ def get_session(token: str, sessions: SessionsDep) -> LiveSession:
 
 
 SessionDep = Annotated[LiveSession, Depends(get_session)]
+
+
+def open_session(
+    sessions: LiveSessions, scene: str, system: str, seed: int | None, modes: tuple[str, ...] = MODES
+) -> LiveSession:
+    """A new live session, or the HTTP error a request for it deserves: 422 for a
+    name that does not exist (the message lists the valid ones), 503 when full."""
+    try:
+        return sessions.create(scene, system, seed=seed, modes=modes)
+    except (SceneError, ControllerError) as error:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
+    except SessionError as error:
+        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None

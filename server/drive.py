@@ -15,7 +15,7 @@ from typing import Annotated
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from controllers import JoystickSample
-from server.messages import Axis, Button
+from server.messages import Axis, Button, describe
 from server.teleop import Teleoperation, Tick
 
 
@@ -42,10 +42,7 @@ def parse_inputs(lines: Iterable[str]) -> list[InputLine]:
         try:
             line = InputLine.model_validate_json(text)
         except ValidationError as error:
-            details = "; ".join(
-                f"{'.'.join(map(str, e['loc'])) or 'line'}: {e['msg']}" for e in error.errors()
-            )
-            raise InputError(f"input line {number}: {details}") from None
+            raise InputError(f"input line {number}: {describe(error, 'line')}") from None
         if parsed and line.t < parsed[-1].t:
             raise InputError(f"input line {number}: t {line.t} is before the previous line's {parsed[-1].t}")
         parsed.append(line)

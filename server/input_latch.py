@@ -25,7 +25,6 @@ class InputLatch:
         self._pressed: set[str] = set()
         self._received_at: float | None = None
         self._changed_at: float | None = None
-        self.samples = 0
 
     def put(self, sample: JoystickSample, now_s: float) -> None:
         """A new input sample, received at ``now_s`` (monotonic clock) [s]."""
@@ -35,7 +34,6 @@ class InputLatch:
                 self._changed_at = now_s
             self._latest = sample
             self._received_at = now_s
-            self.samples += 1
 
     @property
     def changed_at(self) -> float | None:

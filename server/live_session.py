@@ -13,7 +13,6 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
 
 import numpy as np
 
@@ -29,8 +28,6 @@ MAX_LAG_S = 0.25
 RATE_WINDOW_S = 1.0
 """The real-time factor is measured over the last second."""
 TICK_COST_SAMPLES = 500
-
-TickListener = Callable[[Tick], None]
 
 
 class LiveSession:
@@ -52,7 +49,6 @@ class LiveSession:
         system_ = make_system(system, modes=modes)
         self.teleop = Teleoperation(make_scene(scene), system_, settings.control_dt_s)
         self.latch = InputLatch(settings.input_timeout_s)
-        self.listeners: list[TickListener] = []
         self._lock = threading.Lock()  # the teleoperation: ticks against resets
         self._stop = threading.Event()
         self._latest = self.teleop.reset(seed=seed)
@@ -141,7 +137,7 @@ class LiveSession:
         with self._lock:
             tick = self.teleop.tick(sample)
             if self.viewer is not None and self.viewer.wants_frame(now):
-                overlays = self.teleop.system.status().overlays
+                overlays = self.teleop.status.overlays
                 self.viewer.offer(frame_of(self.teleop.scene.data, overlays, changed_at), now)
         self._latest = tick
         self.tick_costs_s.append(time.monotonic() - now)
@@ -149,8 +145,6 @@ class LiveSession:
         self._window.append((now, self.ticks))
         while self._window and now - self._window[0][0] > RATE_WINDOW_S:
             self._window.popleft()
-        for listener in self.listeners:
-            listener(tick)
 
 
 def _percentiles_ms(samples_s: deque[float]) -> dict[str, float] | None:

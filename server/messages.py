@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from controllers import JoystickSample
 
@@ -38,3 +38,8 @@ class ResetMessage(BaseModel):
 
 ClientMessage = Annotated[InputMessage | ResetMessage, Field(discriminator="type")]
 CLIENT_MESSAGE = TypeAdapter(ClientMessage)
+
+
+def describe(error: ValidationError, whole: str = "message") -> str:
+    """A validation error in one line: each field's path and what is wrong with it."""
+    return "; ".join(f"{'.'.join(map(str, e['loc'])) or whole}: {e['msg']}" for e in error.errors())

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 from pydantic import Field
@@ -18,9 +17,6 @@ class Settings(BaseSettings):
 
     host: str = "127.0.0.1"
     port: Annotated[int, Field(ge=1, le=65535)] = 8000
-    data_dir: Path = Path("data")
-    """Where the embedded SQLite database and other files live."""
-
     control_hz: Annotated[float, Field(ge=60.0, le=500.0)] = 100.0
     """Control rate of a live session (the paper's arm: >= 60 Hz); physics runs at 500 Hz."""
     display_hz: Annotated[float, Field(gt=0.0, le=60.0)] = 60.0

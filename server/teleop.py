@@ -77,12 +77,15 @@ class Teleoperation:
         """A new trial: the scene's start pose (with its noise unless told not) and a fresh system."""
         q_start = self.scene.reset(seed=seed, noise=noise)
         self.system.reset(q_start)
+        self.status = self.system.status()
+        """The control system's status after the last tick (its overlays, frames)."""
         return self.snapshot(self.scene.observe())
 
     def tick(self, joystick: JoystickSample) -> Tick:
         """One control tick: command from the current state, then the physics for ``control_dt_s``."""
         scene = self.scene
         command = self.system.step(scene.arm_q, scene.arm_qd, joystick, self.control_dt_s)
+        self.status = command.status
         scene.apply_joint_velocity(command.qd_rad_s, self.control_dt_s)
         scene.set_gripper(command.gripper)
         scene.step(self.substeps)

@@ -11,7 +11,7 @@ from pydantic import ValidationError
 
 from server.live_session import LiveSession
 from server.live_sessions import UnknownSessionError
-from server.messages import CLIENT_MESSAGE, InputMessage
+from server.messages import CLIENT_MESSAGE, InputMessage, describe
 
 router = APIRouter()
 
@@ -53,7 +53,7 @@ def _handle(text: str, session: LiveSession, max_bytes: int) -> str | None:
     try:
         message = CLIENT_MESSAGE.validate_json(text)
     except ValidationError as error:
-        return "; ".join(f"{'.'.join(map(str, e['loc'])) or 'message'}: {e['msg']}" for e in error.errors())
+        return describe(error)
     if isinstance(message, InputMessage):
         session.latch.put(message.sample(), time.monotonic())
     else:

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Form, HTTPException, Request, status
+from fastapi import APIRouter, Form, Request, status
 from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.templating import Jinja2Templates
 
-from controllers import SYSTEM_NAMES, ControllerError
-from scenes import SCENE_NAMES, TASKS, SceneError
-from server.deps import SessionDep, SessionsDep
-from server.live_sessions import SessionError
+from controllers import SYSTEM_NAMES
+from scenes import SCENE_NAMES, TASKS
+from server.deps import SessionDep, SessionsDep, open_session
 from web import TEMPLATES_DIR
 
 router = APIRouter(tags=["pages"])
@@ -50,12 +49,7 @@ def start_sandbox(
     system: Annotated[str, Form()],
     seed: Annotated[int, Form(ge=0, le=2**31 - 1)] = 0,
 ) -> RedirectResponse:
-    try:
-        session = sessions.create(scene, system, seed=seed)
-    except (SceneError, ControllerError) as error:
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
-    except SessionError as error:
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
+    session = open_session(sessions, scene, system, seed)
     return RedirectResponse(f"/live/{session.token}", status_code=status.HTTP_303_SEE_OTHER)
 
 

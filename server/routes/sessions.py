@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, status
+from fastapi import APIRouter, status
 from pydantic import BaseModel, ConfigDict, Field
 
-from controllers import ControllerError
-from scenes import SceneError
-from server.deps import SessionDep, SessionsDep
-from server.live_sessions import SessionError
+from server.deps import SessionDep, SessionsDep, open_session
 
 router = APIRouter(prefix="/api/sessions", tags=["live sessions"])
 
@@ -43,12 +40,7 @@ class ResetRequest(BaseModel):
 
 @router.post("", status_code=status.HTTP_201_CREATED)
 def create_session(body: SessionCreate, sessions: SessionsDep) -> SessionPublic:
-    try:
-        session = sessions.create(body.scene, body.system, seed=body.seed, modes=body.modes)
-    except (SceneError, ControllerError) as error:
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
-    except SessionError as error:
-        raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
+    session = open_session(sessions, body.scene, body.system, body.seed, body.modes)
     return SessionPublic(
         token=session.token,
         scene=session.scene_name,

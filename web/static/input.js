@@ -59,7 +59,6 @@ const PointAndGoInput = (() => {
       this.mapping = loadMapping();
       this.keysDown = new Set();
       this.gamepadName = null;
-      this.samplesSent = 0;
       this.listenTo(window);
       const tick = () => {
         this.poll();
@@ -123,7 +122,6 @@ const PointAndGoInput = (() => {
       // Keys pressed win over a gamepad at rest; otherwise the gamepad.
       const keysActive = keyboard.buttons.length > 0 || keyboard.axes.some((v) => v !== 0);
       const sample = pad && !keysActive ? pad : keyboard;
-      this.samplesSent += 1;
       this.onSample(sample, pad ? "gamepad" : "keyboard");
     }
   }
