@@ -87,8 +87,7 @@ class Scene:
         integration; recomputing the kinematics makes them match qpos (the
         contacts stay those of the last step, 2 ms old).
         """
-        for _ in range(n):
-            mujoco.mj_step(self.model, self.data)
+        mujoco.mj_step(self.model, self.data, nstep=n)
         mujoco.mj_kinematics(self.model, self.data)
 
     def set_arm_targets(self, q_target_rad: np.ndarray) -> None:
