@@ -2,11 +2,13 @@
 
     python benchmarks/live_sessions.py [--sessions 1 4 8] [--seconds 8] [--scene cereal]
 
-Starts `pointandgo serve` as its own process, then for each count N opens N
-live sessions, each with a synthetic input client on the real input
+Starts `pointandgo serve` as its own process and one warm-up session (the
+first after start-up waits for the fork server's imports, about 0.8 s), then
+for each count N opens N live sessions, each a process of its own, timed as
+it is created. Each gets a synthetic input client on the real input
 websocket (60 Hz; the stick alternates between pushed and neutral every
 second, so each change is one latency sample) and a viewer client on the
-relayed viser websocket that counts the bytes it receives. Everything is
+relayed viser websocket that counts the bytes and messages it receives. Everything is
 measured by the server (its state endpoint) except the bytes, which the
 viewer clients count after their first second (the initial scene).
 """
@@ -43,6 +45,10 @@ def get(url: str) -> dict[str, Any]:
         return json.loads(response.read())
 
 
+def delete(url: str) -> None:
+    urllib.request.urlopen(urllib.request.Request(url, method="DELETE"), timeout=30)
+
+
 async def drive(ws_url: str, seconds: float, phase: float) -> None:
     async with websockets.connect(ws_url) as socket:
         start = time.monotonic()
@@ -53,9 +59,10 @@ async def drive(ws_url: str, seconds: float, phase: float) -> None:
             await asyncio.sleep(1 / INPUT_HZ)
 
 
-async def watch(ws_url: str, seconds: float) -> float:
-    """Bytes per second received after the warm-up."""
-    received, start = 0, time.monotonic()
+async def watch(ws_url: str, seconds: float) -> tuple[float, float]:
+    """Bytes and websocket messages (viser sends a frame's updates as one) per second,
+    received after the warm-up."""
+    received, messages, start = 0, 0, time.monotonic()
     async with websockets.connect(ws_url, subprotocols=[VISER_PROTOCOL], max_size=None) as socket:
         while time.monotonic() - start < seconds:
             try:
@@ -64,10 +71,11 @@ async def watch(ws_url: str, seconds: float) -> float:
                 continue
             if time.monotonic() - start > WARMUP_S:
                 received += len(message)
-    return received / (seconds - WARMUP_S)
+                messages += 1
+    return received / (seconds - WARMUP_S), messages / (seconds - WARMUP_S)
 
 
-async def load(server: str, tokens: list[str], seconds: float) -> list[float]:
+async def load(server: str, tokens: list[str], seconds: float) -> list[tuple[float, float]]:
     ws = server.replace("http", "ws", 1)
     drivers = [drive(f"{ws}/ws/sessions/{t}/input", seconds, phase=i * 0.13) for i, t in enumerate(tokens)]
     watchers = [watch(f"{ws}/viewer/{t}/ws", seconds) for t in tokens]
@@ -76,23 +84,29 @@ async def load(server: str, tokens: list[str], seconds: float) -> list[float]:
 
 
 def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]:
-    tokens = [
-        str(post(f"{server}/api/sessions", {"scene": scene, "system": "png", "seed": i})["token"])
-        for i in range(count)
-    ]
-    bytes_per_s = asyncio.run(load(server, tokens, seconds))
+    tokens, start_s = [], []
+    for i in range(count):
+        begun = time.monotonic()
+        tokens.append(
+            str(post(f"{server}/api/sessions", {"scene": scene, "system": "png", "seed": i})["token"])
+        )
+        start_s.append(time.monotonic() - begun)
+    streamed = asyncio.run(load(server, tokens, seconds))
     states = [get(f"{server}/api/sessions/{t}/state") for t in tokens]
     for token in tokens:
-        urllib.request.urlopen(urllib.request.Request(f"{server}/api/sessions/{token}", method="DELETE"))
+        delete(f"{server}/api/sessions/{token}")
     latencies = [s["input_to_view_ms"] for s in states if s["input_to_view_ms"]]
     return {
+        "start_ms": 1e3 * float(np.median(start_s)),
         "rtf_min": min(float(s["real_time_factor"]) for s in states),
         "slips": sum(int(s["slips"]) for s in states),
         "tick_ms_p50": float(np.median([s["tick_cost_ms"]["p50"] for s in states])),
         "tick_ms_p95": float(max(s["tick_cost_ms"]["p95"] for s in states)),
         "latency_ms_p50": float(np.median([lat["p50"] for lat in latencies])) if latencies else math.nan,
         "latency_ms_p95": float(max(lat["p95"] for lat in latencies)) if latencies else math.nan,
-        "kb_per_s": float(np.mean(bytes_per_s)) / 1024,
+        "kb_per_s": float(np.mean([b for b, _ in streamed])) / 1024,
+        "frames_per_s": float(np.mean([m for _, m in streamed])),
+        "bytes_per_frame": sum(b for b, _ in streamed) / sum(m for _, m in streamed),
     }
 
 
@@ -103,16 +117,23 @@ def main() -> None:
     parser.add_argument("--scene", default="cereal")
     args = parser.parse_args()
     print(f"scene {args.scene}, system png, {args.seconds} s per run, `pointandgo serve` in its own process")
-    header = f"{'sessions':>8} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
-    print(f"{header} {'in->view p50 ms':>15} {'p95 ms':>7} {'KB/s/client':>11} {'B/frame':>8}")
+    header = (
+        f"{'sessions':>8} {'start ms':>8} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
+    )
+    header += f" {'in->view p50 ms':>15} {'p95 ms':>7} {'KB/s/client':>11} {'frames/s':>8} {'B/frame':>8}"
+    print(header)
     with running_server() as server:
+        warm_up = post(f"{server}/api/sessions", {"scene": args.scene, "system": "png"})["token"]
+        delete(f"{server}/api/sessions/{warm_up}")
         for count in args.sessions:
             r = run(server, count, args.scene, args.seconds)
             ticks = f"{r['tick_ms_p50']:>11.3f} {r['tick_ms_p95']:>11.3f}"
             latency = f"{r['latency_ms_p50']:>15.1f} {r['latency_ms_p95']:>7.1f}"
-            streamed = f"{r['kb_per_s']:>11.1f} {1024 * r['kb_per_s'] / 60:>8.0f}"
-            print(f"{count:>8} {r['rtf_min']:>8.3f} {r['slips']:>5} {ticks} {latency} {streamed}")
-    print("B/frame: bytes per second per viewer / 60 display frames per second")
+            streamed = f"{r['kb_per_s']:>11.1f} {r['frames_per_s']:>8.1f} {r['bytes_per_frame']:>8.0f}"
+            started = f"{count:>8} {r['start_ms']:>8.0f} {r['rtf_min']:>8.3f} {r['slips']:>5}"
+            print(f"{started} {ticks} {latency} {streamed}")
+    print("start ms: median time to create a session (its process), over the run's sessions")
+    print("frames/s and B/frame: websocket messages from viser per viewer (one per display frame)")
 
 
 if __name__ == "__main__":

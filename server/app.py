@@ -9,6 +9,7 @@ from collections.abc import AsyncIterator
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
+from server.live_session import start_fork_server
 from server.live_sessions import LiveSessions
 from server.routes import input_socket, pages, sessions, viewer
 from server.settings import Settings
@@ -23,6 +24,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        start_fork_server()  # the first participant waits no longer than the others
         reaper = asyncio.create_task(_reap(app.state.sessions))
         try:
             yield

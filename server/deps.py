@@ -6,10 +6,10 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
 
-from controllers import MODES, ControllerError
-from scenes import SceneError
+from controllers import MODES
+from server.errors import SessionEndedError, SessionError, SessionRefusedError, UnknownSessionError
 from server.live_session import LiveSession
-from server.live_sessions import LiveSessions, SessionError, UnknownSessionError
+from server.live_sessions import LiveSessions
 
 
 def get_sessions(request: Request) -> LiveSessions:
@@ -25,6 +25,8 @@ def get_session(token: str, sessions: SessionsDep) -> LiveSession:
         return sessions.get(token)
     except UnknownSessionError as error:
         raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from None
+    except SessionEndedError as error:
+        raise HTTPException(status.HTTP_410_GONE, str(error)) from None
 
 
 SessionDep = Annotated[LiveSession, Depends(get_session)]
@@ -37,7 +39,7 @@ def open_session(
     name that does not exist (the message lists the valid ones), 503 when full."""
     try:
         return sessions.create(scene, system, seed=seed, modes=modes)
-    except (SceneError, ControllerError) as error:
+    except SessionRefusedError as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
     except SessionError as error:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None

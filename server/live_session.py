@@ -1,37 +1,116 @@
-"""A live session: one scene and one control system, stepped in real time on the server.
+"""A live session: a session loop in a process of its own, and the server's handle on it.
 
-The control loop runs in its own thread at the control rate (physics in
-2 ms steps in between). It keeps to the wall clock: when a tick runs late
-the next ones run back to back until simulated time has caught up, and only
-if it falls more than MAX_LAG_S behind (an overloaded machine) does it give
-up the lost time, counted in ``slips``. Display frames, not physics, are
-what a slow viewer loses.
+Each live session runs its physics, its control system and its viser view
+in its own process. In threads of one process, sessions queue for one
+interpreter lock: eight cereal sessions there slipped behind real time, and
+the 95th percentile from input to view was 72 ms. In processes they run side by side on
+the machine's cores, and a session that crashes takes no other with it.
+The server's process keeps the web: HTTP, the input websockets and the
+relay to each session's viser server.
+
+The two ends talk over a pipe, in the messages below: input and commands
+go to the session; its state comes back STATE_PERIOD_S apart, and a reply
+to each reset. Arrival times are stamped by the server on the machine's
+monotonic clock, which both processes share, so the session measures its
+input-to-view latency from the moment a message arrived.
 """
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
+import multiprocessing.forkserver
+import queue
+import signal
+import sys
 import threading
 import time
-from collections import deque
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from typing import Any
 
-import numpy as np
-
-from controllers import MODES, make_system
-from scenes import make_scene
-from server.input_latch import InputLatch
+from controllers import MODES, ControllerError, JoystickSample
+from scenes import SceneError
+from server.errors import SessionEndedError, SessionError, SessionRefusedError
+from server.session_loop import SessionLoop
 from server.settings import Settings
-from server.teleop import Teleoperation, Tick
-from server.viewer import SceneViewer, frame_of
 
-MAX_LAG_S = 0.25
-"""Behind the wall clock by more than this, the loop gives the time up."""
-RATE_WINDOW_S = 1.0
-"""The real-time factor is measured over the last second."""
-TICK_COST_SAMPLES = 500
+STATE_PERIOD_S = 0.05
+"""A session sends its state to the server this often (the HUD shows it at 10 Hz)."""
+START_TIMEOUT_S = 60.0
+"""Longest wait for a session to start (the first one starts the fork server,
+which imports MuJoCo, pinocchio and viser; later ones take a fraction of a second)."""
+REPLY_TIMEOUT_S = 5.0
+CLOSE_TIMEOUT_S = 2.0
+
+_PROCESSES = multiprocessing.get_context("forkserver")
+# Sessions fork from a server process that has imported the heavy modules once;
+# forking the web server itself is unsafe (its threads) and spawning is slow.
+_PROCESSES.set_forkserver_preload(["server.session_loop"])
+
+
+def start_fork_server() -> None:
+    """Start the process that sessions fork from, without waiting for it: it imports
+    MuJoCo, pinocchio and viser (about a second) while the server starts, so the
+    first participant's session starts as fast as the others (0.1 to 0.2 s)."""
+    multiprocessing.forkserver.ensure_running()
+
+
+State = dict[str, Any]
+"""A session's state: a `pointandgo drive` record plus the loop's health (SessionLoop.state)."""
+
+
+# server -> session
+@dataclass(frozen=True)
+class Input:
+    sample: JoystickSample
+    arrival_s: float
+
+
+@dataclass(frozen=True)
+class Reset:
+    seed: int | None
+    noise: bool
+
+
+@dataclass(frozen=True)
+class Close:
+    pass
+
+
+# session -> server
+@dataclass(frozen=True)
+class Ready:
+    viewer_port: int | None
+    state: State
+
+
+@dataclass(frozen=True)
+class Refused:
+    """Names the registries do not know."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
+class Failed:
+    """Any other reason the session could not start."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
+class Update:
+    state: State
+
+
+@dataclass(frozen=True)
+class ResetDone:
+    state: State
 
 
 class LiveSession:
-    """A running simulation that a participant drives. Thread-safe."""
+    """The server's handle on one live session's process. Thread-safe."""
 
     def __init__(
         self,
@@ -41,116 +120,173 @@ class LiveSession:
         settings: Settings,
         seed: int | None = None,
         modes: tuple[str, ...] = MODES,
-        viewer: bool = False,
     ) -> None:
-        """``viewer``: stream the scene through a viser server of its own (on loopback)."""
+        """Start the session's process and wait until it runs; raises
+        SessionRefusedError for names the registries do not know."""
         self.token = token
         self.scene_name, self.system_name = scene, system
-        system_ = make_system(system, modes=modes)
-        self.teleop = Teleoperation(make_scene(scene), system_, settings.control_dt_s)
-        self.latch = InputLatch(settings.input_timeout_s)
-        self._lock = threading.Lock()  # the teleoperation: ticks against resets
-        self._stop = threading.Event()
-        self._latest = self.teleop.reset(seed=seed)
-        self._window: deque[tuple[float, int]] = deque()  # (wall time, ticks run)
-        self.ticks = 0
-        self.slips = 0
-        self.tick_costs_s: deque[float] = deque(maxlen=TICK_COST_SAMPLES)
-        """Wall time of the last ticks (control, physics, task, view hand-off) [s]."""
         self.last_seen_s = time.monotonic()
-        self._thread = threading.Thread(target=self._run, name=f"live-{token[:8]}", daemon=True)
-        world = self.teleop.scene
-        self.viewer = SceneViewer(world.model, world.data, settings.display_hz) if viewer else None
-
-    def start(self) -> None:
-        self._thread.start()
-
-    def close(self) -> None:
-        """Stop the loop and wait for it (at most a second)."""
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=1.0)
-        if self.viewer is not None:
-            self.viewer.close()
+        self._connection, theirs = _PROCESSES.Pipe()
+        self._process = _PROCESSES.Process(
+            target=_session_process,
+            args=(theirs, scene, system, settings, seed, modes),
+            name=f"session-{token[:8]}",
+            daemon=True,
+        )
+        self._process.start()
+        theirs.close()
+        try:
+            ready = self._await_start()
+        except BaseException:
+            self._stop_process()
+            raise
+        self.viewer_port = ready.viewer_port
+        """The session's viser server on loopback (None: no view)."""
+        self._state = ready.state
+        self._send_lock = threading.Lock()
+        self._reset_lock = threading.Lock()
+        self._resets: queue.SimpleQueue[State | None] = queue.SimpleQueue()
+        self._reader = threading.Thread(target=self._read, name=f"reader-{token[:8]}", daemon=True)
+        self._reader.start()
 
     @property
     def running(self) -> bool:
-        return self._thread.is_alive()
+        return self._process.is_alive()
+
+    @property
+    def pid(self) -> int | None:
+        """The session's process id (for the operator: a session is one process)."""
+        return self._process.pid
+
+    @property
+    def exit_code(self) -> int | None:
+        """The process's exit code once it has ended (negative: killed by that signal)."""
+        return self._process.exitcode
 
     def touch(self) -> None:
         """Someone is still there (a request or a message came in)."""
         self.last_seen_s = time.monotonic()
 
-    def reset(self, seed: int | None = None, noise: bool = True) -> Tick:
-        """A new trial in this session: the scene's start pose and a fresh control system."""
-        with self._lock:
-            self._latest = self.teleop.reset(seed=seed, noise=noise)
-        return self._latest
+    def put_input(self, sample: JoystickSample, arrival_s: float) -> None:
+        """A joystick sample that arrived at ``arrival_s`` (time.monotonic()) [s]."""
+        self._send(Input(sample, arrival_s))
 
-    @property
-    def latest(self) -> Tick:
-        return self._latest
+    def reset(self, seed: int | None = None, noise: bool = True) -> State:
+        """A new trial in this session; its state at the start."""
+        with self._reset_lock:
+            self._send(Reset(seed, noise))
+            try:
+                state = self._resets.get(timeout=REPLY_TIMEOUT_S)
+            except queue.Empty:
+                raise SessionEndedError("the live session did not answer a reset") from None
+        if state is None:
+            raise self.ended_error()
+        return state
 
-    def real_time_factor(self) -> float:
-        """Simulated over wall time across the last second (1.0: real time)."""
-        window = list(self._window)
-        if len(window) < 2 or window[-1][0] <= window[0][0]:
-            return 0.0
-        (t0, n0), (t1, n1) = window[0], window[-1]
-        return (n1 - n0) * self.teleop.control_dt_s / (t1 - t0)
+    def state(self) -> State:
+        """The latest state the session sent (at most STATE_PERIOD_S old while it runs)."""
+        return self._state
 
-    def state(self) -> dict[str, object]:
-        """The latest tick as a `drive` record, plus the loop's health."""
-        record = self._latest.as_record()
-        now = time.monotonic()
-        record |= {
-            "scene": self.scene_name,
-            "system": self.system_name,
-            "real_time_factor": round(self.real_time_factor(), 4),
-            "input_stale": self.latch.stale(now),
-            "slips": self.slips,
-            "tick_cost_ms": _percentiles_ms(self.tick_costs_s),
-            "input_to_view_ms": _percentiles_ms(self.viewer.latencies_s) if self.viewer else None,
-        }
-        return record
+    def close(self) -> None:
+        """Stop the session's process (it has CLOSE_TIMEOUT_S to end by itself)."""
+        with contextlib.suppress(SessionEndedError):
+            self._send(Close())
+        self._stop_process()
+        self._connection.close()
 
-    def _run(self) -> None:
-        dt = self.teleop.control_dt_s
-        start = time.monotonic()
-        due = 0  # ticks the wall clock asks for so far
-        while not self._stop.is_set():
-            now = time.monotonic()
-            behind = now - (start + due * dt)
-            if behind < 0.0:
-                self._stop.wait(-behind)
-                continue
-            if behind > MAX_LAG_S:
-                lost = int(behind / dt)
-                due += lost
-                self.slips += 1
-            self._tick(now)
-            due += 1
+    def _send(self, message: Input | Reset | Close) -> None:
+        with self._send_lock:
+            try:
+                self._connection.send(message)
+            except (OSError, ValueError):  # a broken pipe, or our end already closed
+                raise self.ended_error() from None
 
-    def _tick(self, now: float) -> None:
-        changed_at = self.latch.changed_at
-        sample = self.latch.take(now)
-        with self._lock:
-            tick = self.teleop.tick(sample)
-            if self.viewer is not None and self.viewer.wants_frame(now):
-                overlays = self.teleop.status.overlays
-                self.viewer.offer(frame_of(self.teleop.scene.data, overlays, changed_at), now)
-        self._latest = tick
-        self.tick_costs_s.append(time.monotonic() - now)
-        self.ticks += 1
-        self._window.append((now, self.ticks))
-        while self._window and now - self._window[0][0] > RATE_WINDOW_S:
-            self._window.popleft()
+    def _await_start(self) -> Ready:
+        if not self._connection.poll(START_TIMEOUT_S):
+            raise SessionError(f"the live session did not start within {START_TIMEOUT_S:.0f} s")
+        try:
+            reply = self._connection.recv()
+        except EOFError:
+            self._process.join(CLOSE_TIMEOUT_S)
+            raise self.ended_error() from None
+        match reply:
+            case Ready():
+                return reply
+            case Refused(reason):
+                raise SessionRefusedError(reason)
+            case Failed(reason):
+                raise SessionError(reason)
+        raise SessionError(f"the live session sent {reply!r} before it started")
+
+    def _read(self) -> None:
+        try:
+            while True:
+                match self._connection.recv():
+                    case Update(state):
+                        self._state = state
+                    case ResetDone(state):
+                        self._state = state
+                        self._resets.put(state)
+        except (EOFError, OSError):
+            self._resets.put(None)  # a reset waiting for its reply fails now
+
+    def ended_error(self) -> SessionEndedError:
+        """The error that says this session's process has ended, and how."""
+        self._process.join(0.1)
+        how = "" if self.exit_code is None else f" (exit code {self.exit_code})"
+        return SessionEndedError(f"the live session's process has ended{how}")
+
+    def _stop_process(self) -> None:
+        self._process.join(CLOSE_TIMEOUT_S)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join()
 
 
-def _percentiles_ms(samples_s: deque[float]) -> dict[str, float] | None:
-    """Median and 95th percentile of recent samples, in milliseconds (None before any)."""
-    samples = list(samples_s)  # a copy first: other threads append to the deque
-    if not samples:
-        return None
-    p50, p95 = np.percentile(samples, [50, 95])
-    return {"p50": round(1e3 * float(p50), 3), "p95": round(1e3 * float(p95), 3)}
+def _session_process(*args: Any) -> None:
+    """The session process's main function."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the server's; it closes its sessions
+    serve(*args)
+
+
+def serve(
+    connection: Connection,
+    scene: str,
+    system: str,
+    settings: Settings,
+    seed: int | None = None,
+    modes: tuple[str, ...] = MODES,
+) -> None:
+    """A session's end of the pipe: run the loop, apply what the server sends, send the
+    state back, until the server closes the session or goes away. Exits (SystemExit)
+    if the control loop stops by itself."""
+    try:
+        loop = SessionLoop(scene, system, settings, seed=seed, modes=modes, viewer=settings.viewer)
+    except (SceneError, ControllerError) as error:
+        connection.send(Refused(str(error)))
+        return
+    except Exception as error:
+        connection.send(Failed(f"the live session could not start: {error}"))
+        raise
+    loop.start()
+    try:
+        connection.send(Ready(loop.viewer.port if loop.viewer else None, loop.state()))
+        next_update = time.monotonic() + STATE_PERIOD_S
+        while loop.running:  # if its control thread died, the process ends: the server sees it
+            if connection.poll(max(0.0, next_update - time.monotonic())):
+                match connection.recv():
+                    case Input(sample, arrival_s):
+                        loop.latch.put(sample, arrival_s)
+                    case Reset(seed_, noise):
+                        loop.reset(seed=seed_, noise=noise)
+                        connection.send(ResetDone(loop.state()))
+                    case Close():
+                        return
+            if time.monotonic() >= next_update:
+                connection.send(Update(loop.state()))
+                next_update = time.monotonic() + STATE_PERIOD_S
+        sys.exit("the session's control loop has stopped (its error is above)")
+    except (EOFError, OSError):
+        return  # the server has gone
+    finally:
+        loop.close()

@@ -25,8 +25,9 @@ class Settings(BaseSettings):
     """No input sample for this long and the stick counts as released: the arm stops."""
     session_idle_timeout_s: PositiveSeconds = 60.0
     """A live session nobody has touched for this long is closed."""
-    max_sessions: Annotated[int, Field(ge=1, le=64)] = 16
-    """Live sessions at once; each takes a few percent of a core."""
+    max_sessions: Annotated[int, Field(ge=1, le=64)] = 8
+    """Live sessions at once, each a process of about 45 MB. On 2 cores, 8 cereal
+    sessions keep real time and the latency goal, 12 lose display frames (README)."""
     max_message_bytes: Annotated[int, Field(ge=256, le=65536)] = 4096
     """Larger websocket messages are refused."""
     viewer: bool = True

@@ -5,8 +5,9 @@ that look alike (the cereal particles) share one batched node. Bodies welded
 to the world never move and are never sent again. Each display frame sends
 only the poses of the bodies that moved, inside one ``atomic()`` block, and
 flushes after it (ARCHITECTURE.md: flushing inside the block stalls the
-sender for a frame). The view runs in its own thread, fed by the control
-loop with copies of the poses, so a slow viewer costs frames, never physics.
+sender for a frame). The view runs in its own thread, woken by the control
+loop when it offers a copy of the poses, so a slow viewer costs frames,
+never physics.
 """
 
 from __future__ import annotations
@@ -54,9 +55,10 @@ class SceneViewer:
         self._look_from(model, data, PARTICIPANT_CAMERA)
         self.display_dt_s = 1.0 / display_hz
         self._frame: Frame | None = None
-        self._offered_at = 0.0
+        self._frame_due_s = 0.0
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self._offered = threading.Event()  # a frame waits to be sent
         self.frames_sent = 0
         self.latencies_s: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         """Input change to the first frame sent that moved something, most recent last."""
@@ -70,17 +72,20 @@ class SceneViewer:
         return int(self.server.get_port())
 
     def wants_frame(self, now_s: float) -> bool:
-        """Whether a frame offered now would be shown (the display rate, not the control rate)."""
-        return now_s - self._offered_at >= self.display_dt_s
+        """Whether a frame is due: display_hz of them a second on average, each on the
+        first control tick at or after its due time (a late one is not made up)."""
+        return now_s >= self._frame_due_s
 
     def offer(self, frame: Frame, now_s: float) -> None:
         """The latest poses (from the control loop); only the newest waiting one is sent."""
         with self._lock:
             self._frame = frame
-            self._offered_at = now_s
+            self._frame_due_s = max(self._frame_due_s, now_s - self.display_dt_s) + self.display_dt_s
+        self._offered.set()
 
     def close(self) -> None:
         self._stop.set()
+        self._offered.set()
         self._thread.join(timeout=1.0)
         self.server.stop()
 
@@ -139,9 +144,13 @@ class SceneViewer:
         self._latency_measured_for: float | None = None
 
     def _run(self) -> None:
-        while not self._stop.wait(self.display_dt_s / 4):
+        while True:
+            self._offered.wait()
+            if self._stop.is_set():
+                return
             with self._lock:
                 frame, self._frame = self._frame, None
+                self._offered.clear()
             if frame is not None:
                 self._send(frame)
 

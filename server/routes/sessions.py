@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, status
+from fastapi import APIRouter, HTTPException, status
 from pydantic import BaseModel, ConfigDict, Field
 
 from server.deps import SessionDep, SessionsDep, open_session
+from server.errors import SessionError
 
 router = APIRouter(prefix="/api/sessions", tags=["live sessions"])
 
@@ -58,8 +59,10 @@ def session_state(session: SessionDep) -> dict[str, object]:
 
 @router.post("/{token}/reset")
 def reset_session(body: ResetRequest, session: SessionDep) -> dict[str, object]:
-    session.reset(seed=body.seed, noise=body.noise)
-    return session.state()
+    try:
+        return session.reset(seed=body.seed, noise=body.noise)
+    except SessionError as error:  # its process ended meanwhile
+        raise HTTPException(status.HTTP_410_GONE, str(error)) from None
 
 
 @router.delete("/{token}", status_code=status.HTTP_204_NO_CONTENT)

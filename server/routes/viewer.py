@@ -14,7 +14,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse
 
 from server.deps import SessionDep
-from server.live_sessions import UnknownSessionError
+from server.errors import SessionError
 
 router = APIRouter(tags=["viewer"])
 
@@ -26,7 +26,7 @@ CLOSE_NO_VIEWER = 4404
 
 @router.get("/viewer/{token}/", response_class=HTMLResponse)
 def viewer_page(session: SessionDep) -> HTMLResponse:
-    if session.viewer is None:
+    if session.viewer_port is None:
         return HTMLResponse("this server runs without a 3D view", status_code=404)
     return HTMLResponse(CLIENT_PAGE.read_text())
 
@@ -35,22 +35,27 @@ def viewer_page(session: SessionDep) -> HTMLResponse:
 async def viewer_socket(websocket: WebSocket, token: str) -> None:
     try:
         session = websocket.app.state.sessions.get(token)
-    except UnknownSessionError as error:
+    except SessionError as error:
         await websocket.close(code=CLOSE_NO_VIEWER, reason=str(error))
         return
-    if session.viewer is None:
+    if session.viewer_port is None:
         await websocket.close(code=CLOSE_NO_VIEWER, reason="no 3D view")
         return
     offered = websocket.scope.get("subprotocols", [])
     protocol = next((p for p in offered if p.startswith(SUBPROTOCOL_PREFIX)), None)
     await websocket.accept(subprotocol=protocol)
-    upstream_url = f"ws://127.0.0.1:{session.viewer.port}"
+    upstream_url = f"ws://127.0.0.1:{session.viewer_port}"
     protocols = [websockets.Subprotocol(protocol)] if protocol else None
     # No compression on the loopback leg: viser would deflate each frame only for
     # the relay to inflate it again on the same machine (the browser leg keeps it).
-    async with websockets.connect(
-        upstream_url, subprotocols=protocols, max_size=None, compression=None
-    ) as upstream:
+    try:
+        upstream = await websockets.connect(
+            upstream_url, subprotocols=protocols, max_size=None, compression=None
+        )
+    except (OSError, websockets.InvalidHandshake) as error:  # the session's process has just ended
+        await websocket.close(code=CLOSE_NO_VIEWER, reason=f"the session's view is gone: {error}")
+        return
+    async with upstream:
         relays = [
             asyncio.create_task(_to_browser(upstream, websocket)),
             asyncio.create_task(_to_viser(websocket, upstream)),

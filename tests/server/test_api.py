@@ -1,6 +1,8 @@
 """The live-session API and the input websocket, through FastAPI's TestClient."""
 
 import json
+import os
+import signal
 import time
 
 import pytest
@@ -83,6 +85,28 @@ def test_reset_and_close(client, session):
     assert client.delete(f"/api/sessions/{token}").status_code == 204
     assert client.get(session["state_url"]).status_code == 404
     assert client.delete(f"/api/sessions/{token}").status_code == 404
+
+
+def test_a_session_whose_process_died_is_gone_and_says_so(client, session):
+    token = session["token"]
+    with client.websocket_connect(session["input_url"]) as websocket:
+        _next(websocket, "hud")
+        os.kill(client.app.state.sessions.get(token).pid, signal.SIGKILL)
+        with pytest.raises(WebSocketDisconnect) as closed:
+            _send_input_for(websocket, seconds=3)  # input now fails: the socket is closed for it
+    assert closed.value.code == 4410
+    response = client.get(session["state_url"])
+    assert response.status_code == 410
+    assert "exit code -9" in response.json()["detail"]
+    assert client.get(session["state_url"]).status_code == 404, "then it is forgotten"
+
+
+def _send_input_for(websocket, seconds):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        websocket.send_text(json.dumps({"type": "input", "axes": [0, 0, 0]}))
+        _next(websocket, "hud")
+        time.sleep(0.02)
 
 
 def test_unknown_token(client):

@@ -85,3 +85,26 @@ def test_overlays_follow_the_control_system(viewer):
 
 def _shown(view):
     return {name for name, handle in view._overlay_handles.items() if handle.visible}
+
+
+def test_frames_come_at_the_display_rate_on_control_ticks(viewer):
+    scene, view = viewer
+    frame = frame_of(scene.data, ())
+
+    def frames_offered(ticks):
+        offered = []
+        for now in ticks:
+            if view.wants_frame(now):
+                view.offer(frame, now)
+                offered.append(now)
+        return offered
+
+    control_dt = 0.01  # ticks at 100 Hz, frames asked at 60 Hz
+    offered = frames_offered(1000.0 + control_dt * np.arange(300))
+    assert len(offered) == pytest.approx(180, abs=1), "60 a second over 3 s, not 50 (every other tick)"
+    gaps = np.diff(offered)
+    assert gaps.min() == pytest.approx(control_dt), "each on a control tick"
+    assert gaps.max() == pytest.approx(2 * control_dt)
+    # after 2 s without ticks the missed frames are not made up in a burst
+    after_pause = frames_offered(1005.0 + control_dt * np.arange(100))
+    assert len(after_pause) == pytest.approx(60, abs=1)

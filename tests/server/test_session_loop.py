@@ -1,0 +1,72 @@
+"""A session loop keeps real time, stops the arm when input stops, resets and closes."""
+
+import time
+
+import numpy as np
+import pytest
+
+from controllers import JoystickSample
+from server.session_loop import SessionLoop
+
+
+@pytest.fixture
+def session(settings):
+    live = SessionLoop("banana", "png", settings, seed=1)
+    live.start()
+    yield live
+    live.close()
+
+
+def _wait_for(condition, timeout_s=3.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def test_it_runs_in_real_time(session):
+    wall_start, sim_start = time.monotonic(), session.latest.t
+    time.sleep(1.2)
+    simulated = session.latest.t - sim_start
+    elapsed = time.monotonic() - wall_start
+    assert simulated == pytest.approx(elapsed, rel=0.1)
+    assert session.real_time_factor() == pytest.approx(1.0, abs=0.05)
+    assert session.slips == 0
+
+
+def test_input_drives_the_arm_and_silence_stops_it(session):
+    start = session.latest.pinch_pos
+    session.latch.put(JoystickSample(y=1.0), time.monotonic())
+    # no more input: 0.25 s later the stick counts as released and the arm stops
+    assert _wait_for(lambda: session.latch.stale(time.monotonic()))
+    time.sleep(0.3)
+    stopped_at = session.latest.pinch_pos
+    moved = np.linalg.norm(stopped_at - start)
+    assert 0.005 < moved < 0.04, "moved for about the input timeout, at most 0.1 m/s"
+    time.sleep(0.3)
+    assert np.linalg.norm(session.latest.pinch_pos - stopped_at) < 0.002, "and stays stopped"
+
+
+def test_a_press_switches_the_mode(session):
+    now = time.monotonic()
+    session.latch.put(JoystickSample(buttons=frozenset({"mode"})), now)
+    session.latch.put(JoystickSample(), now + 0.001)
+    assert _wait_for(lambda: session.latest.mode_switches == 1)
+    assert session.latest.mode == "rotation"
+
+
+def test_reset_starts_the_trial_again(session):
+    time.sleep(0.2)
+    assert session.latest.t > 0.1
+    session.reset(seed=4)
+    assert session.latest.t < 0.1
+
+
+def test_close_stops_the_loop(session):
+    session.close()
+    assert not session.running
+    ticks = session.ticks
+    time.sleep(0.1)
+    assert session.ticks == ticks
