@@ -32,7 +32,7 @@ def sandbox(request: Request) -> HTMLResponse:
 
 JOYSTICK_PRESETS = (
     ("flight-stick", "3-axis flight stick (x, y, twist)"),
-    ("standard", "Standard gamepad (left stick, right stick x as twist)"),
+    ("standard", "Standard gamepad (left stick; right stick x or the bumpers twist)"),
 )
 
 

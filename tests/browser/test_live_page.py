@@ -32,11 +32,11 @@ CHROMIUM_ARGS = [
 ]
 
 FAKE_GAMEPAD = """
-window.__pad = {axes: [0, 0, 0, 0], pressed: [false, false, false]};
+window.__pad = {id: "fake flight stick", mapping: "", axes: [0, 0, 0, 0], pressed: Array(8).fill(false)};
 Navigator.prototype.getGamepads = function () {
   const pad = (window.top && window.top.__pad) || window.__pad;
   return [{
-    id: "fake flight stick", index: 0, connected: true, mapping: "", timestamp: performance.now(),
+    id: pad.id, index: 0, connected: true, mapping: pad.mapping, timestamp: performance.now(),
     axes: pad.axes.slice(),
     buttons: pad.pressed.map((p) => ({pressed: p, touched: p, value: p ? 1 : 0})),
   }];
@@ -165,4 +165,25 @@ def test_joystick_check_shows_the_mapped_stick_and_saves_the_mapping(browser, se
     _until(lambda: float(page.text_content("#out-y")) == 0.0)
     page.click("#forget")
     assert not page.is_checked("input[name=y-invert]")
+    context.close()
+
+
+def test_a_standard_gamepad_twists_with_the_right_stick_or_the_bumpers(browser, server):
+    context = browser.new_context()
+    context.add_init_script(FAKE_GAMEPAD)
+    context.add_init_script("window.__pad.id = 'fake gamepad'; window.__pad.mapping = 'standard'")
+    page = context.new_page()
+    page.goto(f"{server}/joystick")
+
+    def twist():
+        return float(page.text_content("#out-twist"))
+
+    page.evaluate("window.__pad.axes[2] = 0.8")  # right stick to the right: clockwise
+    _until(lambda: twist() < -0.5)
+    page.evaluate("window.__pad.axes[2] = 0")
+    page.evaluate("window.__pad.pressed[4] = true")  # left bumper: counter-clockwise, full rate
+    _until(lambda: twist() == 1.0)
+    page.evaluate("window.__pad.pressed[4] = false; window.__pad.pressed[5] = true")
+    _until(lambda: twist() == -1.0)
+    assert page.text_content("#out-buttons") == "-", "the bumpers are not also mode or gripper buttons"
     context.close()

@@ -11,18 +11,21 @@ const PointAndGoInput = (() => {
   const STORAGE_KEY = "pointandgo.mapping";
   const POLL_MS = 16; // the timer's floor: 60 Hz
 
-  // Presets. axes: [index, sign] per stick axis; the browser's y axis is + toward the user.
+  // Presets (named on the joystick check page). axes: [index, sign] per stick axis; the
+  // browser's y axis is + toward the user. twistButtons: [counter-clockwise, clockwise]
+  // button indices that twist at full rate as well as the twist axis, or null.
   const PRESETS = {
     "flight-stick": {
-      label: "3-axis flight stick (x, y, twist)",
       axes: { x: [0, 1], y: [1, -1], twist: [2, -1] },
       buttons: { mode: 0, open: 1, close: 2 },
+      twistButtons: null,
       deadZone: 0.1,
     },
     standard: {
-      label: "Standard gamepad (left stick, right stick x as twist)",
+      // the standard mapping: left stick axes 0 and 1, right stick x axis 2, bumpers 4 and 5
       axes: { x: [0, 1], y: [1, -1], twist: [2, -1] },
       buttons: { mode: 0, open: 1, close: 2 },
+      twistButtons: [4, 5],
       deadZone: 0.15,
     },
   };
@@ -38,6 +41,8 @@ const PointAndGoInput = (() => {
     if (!Number.isFinite(value) || magnitude <= deadZone) return 0;
     return Math.sign(value) * Math.min(1, (magnitude - deadZone) / (1 - deadZone));
   }
+
+  const clamp = (value) => Math.max(-1, Math.min(1, value));
 
   function loadMapping() {
     try {
@@ -97,10 +102,16 @@ const PointAndGoInput = (() => {
       this.gamepadName = pad.id;
       const mapping = this.mapping || presetFor(pad);
       const axis = ([index, sign]) => applyDeadZone(sign * (pad.axes[index] ?? 0), mapping.deadZone);
+      const pressed = (index) => Boolean(pad.buttons[index] && pad.buttons[index].pressed);
       const buttons = Object.entries(mapping.buttons)
-        .filter(([, index]) => pad.buttons[index] && pad.buttons[index].pressed)
+        .filter(([, index]) => pressed(index))
         .map(([name]) => name);
-      return { axes: [axis(mapping.axes.x), axis(mapping.axes.y), axis(mapping.axes.twist)], buttons };
+      let twist = axis(mapping.axes.twist);
+      if (mapping.twistButtons) {
+        const [ccw, cw] = mapping.twistButtons;
+        twist = clamp(twist + (pressed(ccw) ? 1 : 0) - (pressed(cw) ? 1 : 0));
+      }
+      return { axes: [axis(mapping.axes.x), axis(mapping.axes.y), twist], buttons };
     }
 
     keyboardSample() {
@@ -109,7 +120,6 @@ const PointAndGoInput = (() => {
         if (code in KEYS) axes[KEYS[code][0]] += KEYS[code][1];
       }
       const buttons = [...this.keysDown].filter((code) => code in KEY_BUTTONS).map((code) => KEY_BUTTONS[code]);
-      const clamp = (v) => Math.max(-1, Math.min(1, v));
       return { axes: [clamp(axes.x), clamp(axes.y), clamp(axes.twist)], buttons };
     }
 

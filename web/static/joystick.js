@@ -27,6 +27,9 @@
       form[`${axis}-invert`].checked = mapping.axes[axis][1] !== PointAndGoInput.PRESETS["flight-stick"].axes[axis][1];
     }
     for (const button of BUTTONS) form[button].value = mapping.buttons[button];
+    const [ccw, cw] = mapping.twistButtons || ["", ""];
+    form["twist-ccw"].value = ccw;
+    form["twist-cw"].value = cw;
   }
 
   function read() {
@@ -38,7 +41,9 @@
     }
     const buttons = Object.fromEntries(BUTTONS.map((b) => [b, Number(form[b].value)]));
     const deadZone = Math.min(0.9, Math.max(0, Number(form.deadZone.value)));
-    return { axes, buttons, deadZone };
+    const [ccw, cw] = [form["twist-ccw"].value, form["twist-cw"].value];
+    const twistButtons = ccw !== "" && cw !== "" ? [Number(ccw), Number(cw)] : null;
+    return { axes, buttons, twistButtons, deadZone };
   }
 
   form.preset.addEventListener("change", () => show(PointAndGoInput.PRESETS[form.preset.value]));
