@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import multiprocessing.forkserver
+import os
 import queue
 import signal
 import sys
@@ -246,7 +247,10 @@ class LiveSession:
 def _session_process(*args: Any) -> None:
     """The session process's main function."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the server's; it closes its sessions
-    serve(*args)
+    # Its standard output would carry only viser's banner at each start and stop (printed
+    # whatever `verbose` says); errors still go to standard error.
+    with open(os.devnull, "w") as nowhere, contextlib.redirect_stdout(nowhere):
+        serve(*args)
 
 
 def serve(
