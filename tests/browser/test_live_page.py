@@ -187,3 +187,19 @@ def test_a_standard_gamepad_twists_with_the_right_stick_or_the_bumpers(browser, 
     _until(lambda: twist() == -1.0)
     assert page.text_content("#out-buttons") == "-", "the bumpers are not also mode or gripper buttons"
     context.close()
+
+
+def test_the_live_page_says_when_its_session_has_ended(browser, server):
+    body = json.dumps({"scene": "translation", "system": "png"}).encode()
+    created = urllib.request.Request(f"{server}/api/sessions", body, {"content-type": "application/json"})
+    with urllib.request.urlopen(created, timeout=30) as response:
+        token = json.loads(response.read())["token"]
+    page = browser.new_page()
+    page.goto(f"{server}/live/{token}")
+    _until(lambda: page.text_content("#hud-connection") == "connected")
+    closed = urllib.request.Request(f"{server}/api/sessions/{token}", method="DELETE")
+    urllib.request.urlopen(closed, timeout=30)  # the experimenter ends it
+    _until(lambda: page.text_content("#hud-connection").startswith("ended"))
+    time.sleep(1.5)
+    assert page.text_content("#hud-connection").startswith("ended"), "and does not try to reconnect"
+    page.close()

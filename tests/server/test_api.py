@@ -87,24 +87,28 @@ def test_reset_and_close(client, session):
     assert client.delete(f"/api/sessions/{token}").status_code == 404
 
 
-def test_a_session_whose_process_died_is_gone_and_says_so(client, session):
+@pytest.mark.parametrize("sending", [True, False], ids=["page sending input", "silent page"])
+def test_a_session_whose_process_died_is_gone_and_says_so(client, session, sending):
     token = session["token"]
     with client.websocket_connect(session["input_url"]) as websocket:
         _next(websocket, "hud")
         os.kill(client.app.state.sessions.get(token).pid, signal.SIGKILL)
         with pytest.raises(WebSocketDisconnect) as closed:
-            _send_input_for(websocket, seconds=3)  # input now fails: the socket is closed for it
+            _send_input_for(websocket, seconds=3, sending=sending)
     assert closed.value.code == 4410
+    assert "has ended" in closed.value.reason
     response = client.get(session["state_url"])
     assert response.status_code == 410
     assert "exit code -9" in response.json()["detail"]
     assert client.get(session["state_url"]).status_code == 404, "then it is forgotten"
 
 
-def _send_input_for(websocket, seconds):
+def _send_input_for(websocket, seconds, sending=True):
+    """Input at about 50 Hz (or none), reading the HUD, for a while or until the socket closes."""
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        websocket.send_text(json.dumps({"type": "input", "axes": [0, 0, 0]}))
+        if sending:
+            websocket.send_text(json.dumps({"type": "input", "axes": [0, 0, 0]}))
         _next(websocket, "hud")
         time.sleep(0.02)
 

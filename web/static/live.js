@@ -6,13 +6,18 @@
   const inputUrl = new URL(root.dataset.inputUrl, window.location.href);
   inputUrl.protocol = inputUrl.protocol === "https:" ? "wss:" : "ws:";
   const hud = (id) => document.getElementById(id);
+  const SESSION_GONE = [4404, 4410]; // the server's close codes: unknown session, session ended
   let socket = null;
 
   function connect() {
     socket = new WebSocket(inputUrl);
     hud("hud-connection").textContent = "connecting";
     socket.onopen = () => (hud("hud-connection").textContent = "connected");
-    socket.onclose = () => {
+    socket.onclose = (event) => {
+      if (SESSION_GONE.includes(event.code)) {
+        hud("hud-connection").textContent = `ended: ${event.reason || "this session is over"}`;
+        return; // nothing to reconnect to
+      }
       hud("hud-connection").textContent = "reconnecting";
       setTimeout(connect, 1000);
     };
