@@ -11,6 +11,7 @@ from fastapi.templating import Jinja2Templates
 from controllers import SYSTEM_NAMES
 from scenes import SCENE_NAMES, TASKS
 from server.deps import SessionDep, SessionsDep, open_session
+from server.live_session import LiveSession
 from web import TEMPLATES_DIR
 
 router = APIRouter(tags=["pages"])
@@ -55,19 +56,18 @@ def start_sandbox(
 
 @router.get("/live/{token}", response_class=HTMLResponse)
 def live_page(request: Request, session: SessionDep) -> HTMLResponse:
+    return templates.TemplateResponse(request, "live.html", live_view_context(request, session))
+
+
+def live_view_context(request: Request, session: LiveSession) -> dict[str, str]:
+    """What web/templates/live_view.html needs to show a session's view and HUD."""
     token = session.token
-    viewer_url = f"/viewer/{token}/?websocket=" + f"{request.base_url}viewer/{token}/ws".replace(
-        "http", "ws", 1
-    )
-    return templates.TemplateResponse(
-        request,
-        "live.html",
-        {
-            "token": token,
-            "scene": session.scene_name,
-            "system": session.system_name,
-            "instruction": TASKS[session.scene_name].instruction,
-            "input_url": f"/ws/sessions/{token}/input",
-            "viewer_url": viewer_url,
-        },
-    )
+    viewer_socket = f"{request.base_url}viewer/{token}/ws".replace("http", "ws", 1)  # https: wss
+    return {
+        "token": token,
+        "scene": session.scene_name,
+        "system": session.system_name,
+        "instruction": TASKS[session.scene_name].instruction,
+        "input_url": f"/ws/sessions/{token}/input",
+        "viewer_url": f"/viewer/{token}/?websocket={viewer_socket}",
+    }
