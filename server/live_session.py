@@ -43,6 +43,12 @@ START_TIMEOUT_S = 60.0
 which imports MuJoCo, pinocchio and viser; later ones take a fraction of a second)."""
 REPLY_TIMEOUT_S = 5.0
 CLOSE_TIMEOUT_S = 2.0
+SILENCE_TIMEOUT_S = 5.0
+"""A session that has sent nothing for this long (100 state updates) is not responding."""
+SEND_BACKLOG = 60
+"""Messages sent but not yet taken by the session that a send may leave (a second
+of input). The pipe holds about 270 input messages before a send would block; the
+sender counts instead of blocking, on the sessions' acknowledgements (``taken``)."""
 
 _PROCESSES = multiprocessing.get_context("forkserver")
 # Sessions fork from a server process that has imported the heavy modules once;
@@ -70,6 +76,7 @@ class Input:
 
 @dataclass(frozen=True)
 class Reset:
+    number: int  # the reply carries it back
     seed: int | None
     noise: bool
 
@@ -103,15 +110,20 @@ class Failed:
 @dataclass(frozen=True)
 class Update:
     state: State
+    taken: int  # messages the session has taken from the server so far
 
 
 @dataclass(frozen=True)
 class ResetDone:
+    number: int
     state: State
 
 
 class LiveSession:
-    """The server's handle on one live session's process. Thread-safe."""
+    """The server's handle on one live session's process. Thread-safe, and never
+    blocks its caller on the session: a send that would leave more than
+    SEND_BACKLOG messages untaken is refused, so a session that stalls cannot
+    stall the web server's event loop, which sends the input."""
 
     def __init__(
         self,
@@ -144,15 +156,28 @@ class LiveSession:
         self.viewer_port = ready.viewer_port
         """The session's viser server on loopback (None: no view)."""
         self._state = ready.state
+        self._heard_at_s = time.monotonic()
         self._send_lock = threading.Lock()
+        self._sent = self._taken = 0
         self._reset_lock = threading.Lock()
-        self._resets: queue.SimpleQueue[State | None] = queue.SimpleQueue()
-        self._reader = threading.Thread(target=self._read, name=f"reader-{token[:8]}", daemon=True)
-        self._reader.start()
+        self._resets_asked = 0
+        self._resets: queue.SimpleQueue[ResetDone | None] = queue.SimpleQueue()
+        threading.Thread(target=self._read, name=f"reader-{token[:8]}", daemon=True).start()
 
     @property
     def running(self) -> bool:
         return self._process.is_alive()
+
+    @property
+    def responding(self) -> bool:
+        """Whether the session has sent anything within SILENCE_TIMEOUT_S (it sends its
+        state every STATE_PERIOD_S); a hung session is running but not responding."""
+        return time.monotonic() - self._heard_at_s < SILENCE_TIMEOUT_S
+
+    @property
+    def ended(self) -> bool:
+        """Its process has ended, or hangs: either way, the session is over."""
+        return not (self.running and self.responding)
 
     @property
     def pid(self) -> int | None:
@@ -173,34 +198,46 @@ class LiveSession:
         self._send(Input(sample, arrival_s))
 
     def reset(self, seed: int | None = None, noise: bool = True) -> State:
-        """A new trial in this session; its state at the start."""
+        """A new trial in this session; its state at the start. Blocks until the
+        session answers (at most REPLY_TIMEOUT_S)."""
         with self._reset_lock:
-            self._send(Reset(seed, noise))
-            try:
-                state = self._resets.get(timeout=REPLY_TIMEOUT_S)
-            except queue.Empty:
-                raise SessionEndedError("the live session did not answer a reset") from None
-        if state is None:
-            raise self.ended_error()
-        return state
+            self._resets_asked += 1
+            number = self._resets_asked
+            self._send(Reset(number, seed, noise))
+            deadline = time.monotonic() + REPLY_TIMEOUT_S
+            while True:
+                try:
+                    reply = self._resets.get(timeout=max(0.0, deadline - time.monotonic()))
+                except queue.Empty:
+                    raise SessionEndedError("the live session did not answer a reset") from None
+                if reply is None:
+                    raise self.ended_error()
+                if reply.number == number:  # not the late answer to an earlier one
+                    return reply.state
 
     def state(self) -> State:
         """The latest state the session sent (at most STATE_PERIOD_S old while it runs)."""
         return self._state
 
     def close(self) -> None:
-        """Stop the session's process (it has CLOSE_TIMEOUT_S to end by itself)."""
+        """Stop the session's process: it has CLOSE_TIMEOUT_S to end by itself, unless
+        it has stopped responding."""
         with contextlib.suppress(SessionEndedError):
             self._send(Close())
-        self._stop_process()
+        self._stop_process(CLOSE_TIMEOUT_S if self.responding else 0.0)
         self._connection.close()
 
     def _send(self, message: Input | Reset | Close) -> None:
+        """Send a message; refused if the session has ended or has left SEND_BACKLOG
+        messages untaken (then the pipe might be full, and the send would block)."""
         with self._send_lock:
+            if self._sent - self._taken >= SEND_BACKLOG:
+                raise SessionEndedError("the live session is not responding")
             try:
                 self._connection.send(message)
             except (OSError, ValueError):  # a broken pipe, or our end already closed
                 raise self.ended_error() from None
+            self._sent += 1
 
     def _await_start(self) -> Ready:
         if not self._connection.poll(START_TIMEOUT_S):
@@ -222,23 +259,26 @@ class LiveSession:
     def _read(self) -> None:
         try:
             while True:
-                match self._connection.recv():
-                    case Update(state):
+                message = self._connection.recv()
+                self._heard_at_s = time.monotonic()
+                match message:
+                    case Update(state, taken):
+                        self._state, self._taken = state, taken
+                    case ResetDone(_, state):
                         self._state = state
-                    case ResetDone(state):
-                        self._state = state
-                        self._resets.put(state)
+                        self._resets.put(message)
         except (EOFError, OSError):
             self._resets.put(None)  # a reset waiting for its reply fails now
 
     def ended_error(self) -> SessionEndedError:
-        """The error that says this session's process has ended, and how."""
+        """The error that says how this session ended."""
         self._process.join(0.1)
-        how = "" if self.exit_code is None else f" (exit code {self.exit_code})"
-        return SessionEndedError(f"the live session's process has ended{how}")
+        if self._process.is_alive():
+            return SessionEndedError(f"the live session has sent nothing for {SILENCE_TIMEOUT_S:.0f} s")
+        return SessionEndedError(f"the live session's process has ended (exit code {self.exit_code})")
 
-    def _stop_process(self) -> None:
-        self._process.join(CLOSE_TIMEOUT_S)
+    def _stop_process(self, wait_s: float = CLOSE_TIMEOUT_S) -> None:
+        self._process.join(wait_s)
         if self._process.is_alive():
             self._process.kill()
             self._process.join()
@@ -276,18 +316,21 @@ def serve(
     try:
         connection.send(Ready(loop.viewer.port if loop.viewer else None, loop.state()))
         next_update = time.monotonic() + STATE_PERIOD_S
+        taken = 0
         while loop.running:  # if its control thread died, the process ends: the server sees it
             if connection.poll(max(0.0, next_update - time.monotonic())):
-                match connection.recv():
+                message = connection.recv()
+                taken += 1
+                match message:
                     case Input(sample, arrival_s):
                         loop.latch.put(sample, arrival_s)
-                    case Reset(seed_, noise):
+                    case Reset(number, seed_, noise):
                         loop.reset(seed=seed_, noise=noise)
-                        connection.send(ResetDone(loop.state()))
+                        connection.send(ResetDone(number, loop.state()))
                     case Close():
                         return
             if time.monotonic() >= next_update:
-                connection.send(Update(loop.state()))
+                connection.send(Update(loop.state(), taken))
                 next_update = time.monotonic() + STATE_PERIOD_S
         sys.exit("the session's control loop has stopped (its error is above)")
     except (EOFError, OSError):

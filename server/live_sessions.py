@@ -40,15 +40,16 @@ class LiveSessions:
         return session
 
     def get(self, token: str) -> LiveSession:
-        """The running session with that token; one whose process has ended is dropped
-        and reported (SessionEndedError)."""
+        """The running session with that token; one that has ended (its process
+        stopped or hangs) is dropped and reported (SessionEndedError)."""
         try:
             session = self._sessions[token]
         except KeyError:
             raise UnknownSessionError(token) from None
-        if not session.running:
+        if session.ended:
+            error = session.ended_error()
             self._drop(token)
-            raise session.ended_error()
+            raise error
         session.touch()
         return session
 
@@ -64,13 +65,11 @@ class LiveSessions:
         return session is not None
 
     def close_idle(self, now_s: float | None = None) -> list[str]:
-        """Close every session untouched for the idle timeout, or whose process has ended; their tokens."""
+        """Close every session untouched for the idle timeout, or ended; their tokens."""
         now_s = time.monotonic() if now_s is None else now_s
         timeout = self.settings.session_idle_timeout_s
         with self._lock:
-            idle = {
-                t: s for t, s in self._sessions.items() if now_s - s.last_seen_s > timeout or not s.running
-            }
+            idle = {t: s for t, s in self._sessions.items() if now_s - s.last_seen_s > timeout or s.ended}
             for token in idle:
                 del self._sessions[token]
         for session in idle.values():

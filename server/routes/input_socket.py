@@ -70,7 +70,7 @@ def _parse(text: str, max_bytes: int) -> InputMessage | ResetMessage | str:
 
 async def _send_hud(websocket: WebSocket, session: LiveSession) -> None:
     while True:
-        if not session.running:  # its process has ended: say so, even to a page sending nothing
+        if session.ended:  # its process stopped or hangs: say so, even to a page sending nothing
             await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(session.ended_error()))
             return
         state = session.state()

@@ -4,12 +4,14 @@ session whose process ends is noticed and reported, never mistaken for a running
 import multiprocessing
 import os
 import signal
+import threading
 import time
 
 import numpy as np
 import pytest
 
 from controllers import JoystickSample
+from server import live_session
 from server.errors import SessionEndedError, SessionRefusedError
 from server.live_session import STATE_PERIOD_S, LiveSession, Ready, serve
 from server.live_sessions import LiveSessions
@@ -100,6 +102,33 @@ def test_a_crashed_session_is_reported_and_dropped(settings):
         healthy.reset()
     finally:
         sessions.close_all()
+
+
+def test_a_hung_session_never_blocks_the_server_and_is_stopped(settings, monkeypatch):
+    monkeypatch.setattr(live_session, "SILENCE_TIMEOUT_S", 0.5)
+    sessions = LiveSessions(settings)
+    session = sessions.create("rotation", "png")
+    os.kill(session.pid, signal.SIGSTOP)  # alive, but takes nothing and says nothing
+    outcomes = []
+
+    def flood():  # far more input than the pipe and the backlog hold
+        for _ in range(5000):
+            try:
+                session.put_input(JoystickSample(x=0.5), time.monotonic())
+                outcomes.append("queued")
+            except SessionEndedError as error:
+                outcomes.append(str(error))
+
+    sender = threading.Thread(target=flood)
+    sender.start()
+    sender.join(timeout=10)
+    assert not sender.is_alive(), "putting input never blocks (the event loop calls it)"
+    assert "the live session is not responding" in outcomes
+    assert _wait_for(lambda: session.ended)
+    with pytest.raises(SessionEndedError, match="sent nothing"):
+        sessions.get(session.token)
+    assert len(sessions) == 0
+    assert session.exit_code == -signal.SIGKILL, "stopped for good"
 
 
 def test_sessions_whose_process_ended_are_reaped(settings):
