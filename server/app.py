@@ -48,4 +48,4 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 async def _reap(live: LiveSessions) -> None:
     while True:
         await asyncio.sleep(REAP_PERIOD_S)
-        live.close_idle()
+        await asyncio.to_thread(live.close_idle)  # closing waits for processes: not on the loop
