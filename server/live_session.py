@@ -3,10 +3,10 @@
 Each live session runs its physics, its control system and its viser view
 in its own process. In threads of one process, sessions queue for one
 interpreter lock: eight cereal sessions there slipped behind real time, and
-the 95th percentile from input to view was 72 ms. In processes they run side by side on
-the machine's cores, and a session that crashes takes no other with it.
-The server's process keeps the web: HTTP, the input websockets and the
-relay to each session's viser server.
+the 95th percentile from input to view was 72 ms. In processes they run
+side by side on the machine's cores, and a session that crashes or hangs
+takes no other with it. The server's process keeps the web: HTTP, the
+input websockets and the relay to each session's viser server.
 
 The two ends talk over a pipe, in the messages below: input and commands
 go to the session; its state comes back STATE_PERIOD_S apart, and a reply
