@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from server.background import running_server
+from tests.waiting import until
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
@@ -49,14 +50,9 @@ def _state(server, token):
         return json.loads(response.read())
 
 
-def _until(condition, timeout_s=20.0):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError("timed out")
+def _until(condition):
+    """Pages here are slow (software WebGL starves their scripts): wait long, poll gently."""
+    return until(condition, timeout_s=20.0, poll_s=0.1)
 
 
 @pytest.fixture(scope="module")

@@ -94,7 +94,7 @@ def test_a_session_whose_process_died_is_gone_and_says_so(client, session, sendi
         _next(websocket, "hud")
         os.kill(client.app.state.sessions.get(token).pid, signal.SIGKILL)
         with pytest.raises(WebSocketDisconnect) as closed:
-            _send_input_for(websocket, seconds=3, sending=sending)
+            _stay_connected(websocket, seconds=3, send_input=sending)
     assert closed.value.code == 4410
     assert "has ended" in closed.value.reason
     response = client.get(session["state_url"])
@@ -103,11 +103,12 @@ def test_a_session_whose_process_died_is_gone_and_says_so(client, session, sendi
     assert client.get(session["state_url"]).status_code == 404, "then it is forgotten"
 
 
-def _send_input_for(websocket, seconds, sending=True):
-    """Input at about 50 Hz (or none), reading the HUD, for a while or until the socket closes."""
+def _stay_connected(websocket, seconds, send_input=True):
+    """Read the HUD (and send input at about 50 Hz, if asked) for a while, or until
+    the socket closes."""
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        if sending:
+        if send_input:
             websocket.send_text(json.dumps({"type": "input", "axes": [0, 0, 0]}))
         _next(websocket, "hud")
         time.sleep(0.02)

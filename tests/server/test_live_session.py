@@ -16,6 +16,7 @@ from server.errors import SessionEndedError, SessionRefusedError
 from server.live_session import STATE_PERIOD_S, LiveSession, Ready, serve
 from server.live_sessions import LiveSessions
 from server.session_loop import SessionLoop
+from tests.waiting import until
 
 
 @pytest.fixture
@@ -23,15 +24,6 @@ def session(settings):
     live = LiveSession("test-token", "banana", "png", settings, seed=1)
     yield live
     live.close()
-
-
-def _wait_for(condition, timeout_s=3.0):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.01)
-    return False
 
 
 def _push(session, sample, seconds):
@@ -59,7 +51,7 @@ def test_input_sent_to_the_process_drives_the_arm(session):
     assert np.linalg.norm(np.array(session.state()["pinch_pos"]) - start) > 0.01
     session.put_input(JoystickSample(buttons=frozenset({"mode"})), time.monotonic())
     session.put_input(JoystickSample(), time.monotonic())
-    assert _wait_for(lambda: session.state()["mode_switches"] == 1)
+    until(lambda: session.state()["mode_switches"] == 1)
     assert session.state()["mode"] == "rotation"
 
 
@@ -92,7 +84,7 @@ def test_a_crashed_session_is_reported_and_dropped(settings):
     healthy = sessions.create("rotation", "png")
     try:
         os.kill(crashed.pid, signal.SIGKILL)
-        assert _wait_for(lambda: not crashed.running)
+        until(lambda: not crashed.running)
         with pytest.raises(SessionEndedError, match="exit code -9"):
             crashed.reset()
         with pytest.raises(SessionEndedError, match="exit code -9"):
@@ -124,7 +116,7 @@ def test_a_hung_session_never_blocks_the_server_and_is_stopped(settings, monkeyp
     sender.join(timeout=10)
     assert not sender.is_alive(), "putting input never blocks (the event loop calls it)"
     assert "the live session is not responding" in outcomes
-    assert _wait_for(lambda: session.ended)
+    until(lambda: session.ended)
     with pytest.raises(SessionEndedError, match="sent nothing"):
         sessions.get(session.token)
     assert len(sessions) == 0
@@ -135,7 +127,7 @@ def test_sessions_whose_process_ended_are_reaped(settings):
     sessions = LiveSessions(settings)
     session = sessions.create("rotation", "png")
     os.kill(session.pid, signal.SIGKILL)
-    assert _wait_for(lambda: not session.running)
+    until(lambda: not session.running)
     assert sessions.close_idle() == [session.token]
     assert len(sessions) == 0
 

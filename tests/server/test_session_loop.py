@@ -7,6 +7,7 @@ import pytest
 
 from controllers import JoystickSample
 from server.session_loop import SessionLoop
+from tests.waiting import until
 
 
 @pytest.fixture
@@ -15,15 +16,6 @@ def session(settings):
     live.start()
     yield live
     live.close()
-
-
-def _wait_for(condition, timeout_s=3.0):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.01)
-    return False
 
 
 def test_it_runs_in_real_time(session):
@@ -40,7 +32,7 @@ def test_input_drives_the_arm_and_silence_stops_it(session):
     start = session.latest.pinch_pos
     session.latch.put(JoystickSample(y=1.0), time.monotonic())
     # no more input: 0.25 s later the stick counts as released and the arm stops
-    assert _wait_for(lambda: session.latch.stale(time.monotonic()))
+    until(lambda: session.latch.stale(time.monotonic()))
     time.sleep(0.3)
     stopped_at = session.latest.pinch_pos
     moved = np.linalg.norm(stopped_at - start)
@@ -53,7 +45,7 @@ def test_a_press_switches_the_mode(session):
     now = time.monotonic()
     session.latch.put(JoystickSample(buttons=frozenset({"mode"})), now)
     session.latch.put(JoystickSample(), now + 0.001)
-    assert _wait_for(lambda: session.latest.mode_switches == 1)
+    until(lambda: session.latest.mode_switches == 1)
     assert session.latest.mode == "rotation"
 
 
