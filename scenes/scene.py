@@ -50,6 +50,11 @@ class Scene:
         return self.task.name
 
     @property
+    def instruction(self) -> str:
+        """What the participant is asked to do in the current trial, with its target."""
+        return self.task.trial_instruction()
+
+    @property
     def dt(self) -> float:
         """Physics timestep in [s]."""
         return float(self.model.opt.timestep)

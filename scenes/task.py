@@ -85,6 +85,11 @@ class Task(ABC):
         """The task's status in the current state. Called once per control tick,
         so tasks whose success needs history (a dwell, a crossing) keep it here."""
 
+    def trial_instruction(self) -> str:
+        """The instruction for the current trial, naming its target where it has one
+        (default: the task's one instruction)."""
+        return self.instruction
+
     def options(self) -> dict[str, str]:
         """The trial options in force (a target, a goalpost position), for the record."""
         return {}
