@@ -138,12 +138,16 @@ class ControlSystem(ABC):
 
     # --- the contract -------------------------------------------------------
 
-    def reset(self, q: np.ndarray) -> None:
-        """Start afresh at joint positions ``q`` (7,) [rad]: first mode, no switches, gripper open."""
+    def reset(self, q: np.ndarray, gripper: float = 0.0) -> None:
+        """Start afresh at joint positions ``q`` (7,) [rad]: first mode, no switches, and
+        the gripper commanded ``gripper`` (0 open, 1 closed: a task that starts holding
+        something, the rotation task's laser pointer)."""
+        if gripper not in (0.0, 1.0):
+            raise InvalidInputError(f"gripper must be 0 (open) or 1 (closed), got {gripper!r}")
         self._sense(_checked_vector(q, "q"))
         self.mode = self.modes[0]
         self.mode_switches = 0
-        self.gripper = 0.0
+        self.gripper = gripper
         self.theta_align_rad = 0.0
         self._held: frozenset[str] = frozenset()
         self._ramped_v, self._ramped_w = np.zeros(3), np.zeros(3)  # at the pinch

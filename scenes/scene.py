@@ -55,6 +55,12 @@ class Scene:
         return self.task.trial_instruction()
 
     @property
+    def gripper_start_command(self) -> float:
+        """The gripper command a trial starts with: closed (1) if the task starts with
+        something in the gripper, else open (0)."""
+        return 1.0 if self.task.gripper_start > 0.0 else 0.0
+
+    @property
     def dt(self) -> float:
         """Physics timestep in [s]."""
         return float(self.model.opt.timestep)
@@ -70,7 +76,7 @@ class Scene:
         q_start = START_Q_RAD + (self.task.start_noise.sample(rng) if noise else 0.0)
         data.qpos[robot.arm_qpos] = q_start
         self.set_arm_targets(q_start)
-        self.set_gripper(self.task.gripper_start)
+        self.set_gripper(self.gripper_start_command)
         data.qpos[robot.finger_qpos] = self.task.gripper_start * FINGER_TRAVEL_M
         self.task.reset(model, data, rng)
         mujoco.mj_forward(model, data)

@@ -68,7 +68,8 @@ class Task(ABC):
     """The scene's MJCF file in ``scenes/assets`` (it includes the kitchen and the robot)."""
     start_noise: ClassVar[StartNoise] = USER_STUDY_NOISE
     gripper_start: ClassVar[float] = 0.0
-    """Gripper command at the start: 0 open ... 1 closed."""
+    """Finger closure at the start: 0 open ... 1 closed. Above 0 the trial starts
+    with the gripper closed on something (the rotation task's laser pointer)."""
 
     def build(self, spec: mujoco.MjSpec) -> None:  # noqa: B027 - optional hook
         """Add props that are easier to make in code than in MJCF (default: none)."""

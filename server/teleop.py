@@ -76,7 +76,7 @@ class Teleoperation:
     def reset(self, seed: int | None = None, noise: bool = True) -> Tick:
         """A new trial: the scene's start pose (with its noise unless told not) and a fresh system."""
         q_start = self.scene.reset(seed=seed, noise=noise)
-        self.system.reset(q_start)
+        self.system.reset(q_start, gripper=self.scene.gripper_start_command)
         self.status = self.system.status()
         """The control system's status after the last tick (its overlays, frames)."""
         return self.snapshot(self.scene.observe())

@@ -34,7 +34,12 @@ builds its model from it.
         <!-- Two pads 85 mm apart when open; each slides 42.5 mm to close. -->
         <!-- solreflimit 4 ms: the default 20 ms lets a 40 N grip push a finger
              13 mm past its stop; 4 ms holds it within 0.5 mm. -->
-        <joint type="slide" range="0 0.0425" armature="0.01" damping="2" solreflimit="0.004 1"/>
+        <!-- damping 50 N s/m: the gripper's damping, here rather than in its servo,
+             where the physics integrates it implicitly. As the servo's velocity
+             term (200 N s/m on the tendon, more than the fingers' 0.12 kg can take
+             at 2 ms steps) it shook the fingers 1.3 mm each step once they
+             opened off an object, and they never opened fully. Opens in 0.2 s. -->
+        <joint type="slide" range="0 0.0425" armature="0.01" damping="50" solreflimit="0.004 1"/>
         <!-- Pad friction 1.0 (reference says about 0.7 for the real pads;
              torsional friction via condim 4 keeps boxes from pivoting). -->
         <geom condim="4" friction="1.0 0.02 0.001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.15 0.15 0.15 1"/>
@@ -122,10 +127,15 @@ builds its model from it.
     <position name="joint_5" joint="joint_5" class="small"/>
     <position name="joint_6" joint="joint_6" class="small" ctrlrange="-2.09 2.09"/>
     <position name="joint_7" joint="joint_7" class="small"/>
-    <!-- ctrl 0 = open, 1 = closed. Force = kp (0.0425 ctrl - closure) - kv
-         closure_rate on the tendon, so each finger squeezes with half of it:
-         kp 4000 N/m, at most 80 N on the tendon = 40 N grip. -->
-    <general name="gripper" tendon="grip" ctrlrange="0 1" forcerange="-80 80"
-             gainprm="170" biasprm="0 -4000 -200"/>
+    <!-- ctrl 0 = open, 1 = closed. An affine servo on the tendon (the mean finger
+         closure): force = gain ctrl - kp closure, kp 4000 N/m (its damping is the
+         finger joints'), at most 80 N on the tendon (each finger squeezes with half:
+         a 40 N grip). Open drives the closure to 0; closed aims 20 mm past the
+         fingers' stop (gain 4000 x 0.0625 m), so whatever the object's width the
+         grip is the full 40 N, as in a force-limited parallel gripper. Without
+         biastype the bias terms are ignored and "open" only removes the force:
+         the fingers stayed shut. -->
+    <general name="gripper" tendon="grip" ctrlrange="0 1" forcerange="-80 80" biastype="affine"
+             gainprm="250" biasprm="0 -4000 0"/>
   </actuator>
 </mujoco>

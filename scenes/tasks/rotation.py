@@ -132,5 +132,8 @@ class RotationTask(Task):
             progress={"dot_on_board": True, "dot_to_target_m": distance, "dwell_s": dwell},
         )
 
+    def trial_instruction(self) -> str:
+        return f"Point the laser at the {self.target.name} circle and hold it there for one second."
+
     def options(self) -> dict[str, str]:
         return {"target": self.target.name}

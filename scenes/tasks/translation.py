@@ -100,5 +100,8 @@ class TranslationTask(Task):
             },
         )
 
+    def trial_instruction(self) -> str:
+        return f"Move the gripper through the opening of the goalpost on your {self.position_name}."
+
     def options(self) -> dict[str, str]:
         return {"position": self.position_name}

@@ -10,6 +10,7 @@ import pytest
 
 from scenes import make_scene
 from scenes.contacts import body_mask, touching
+from scenes.robot import FINGER_TRAVEL_M
 from tests.scripted import POINT_DOWN, POINT_FORWARD, ScriptedArm
 
 HOLD_S = 5.0
@@ -96,3 +97,64 @@ def test_cereal_pick_and_pour_succeeds():
     status = scene.observe()
     assert status.success
     assert status.progress["particles_spilled"] <= 4
+
+
+GRIP_N = 40.0
+"""The gripper squeezes with 40 N (shared/reference/kinova-gen3.md: a few tens of newtons)."""
+OPEN_GAP_M = 0.085
+"""The pads' gap when open (the reference's 85 mm opening)."""
+OPEN_WITHIN_S = 0.4
+"""Measured: fully open (within 0.1 mm) 0.3 s after the command."""
+
+
+def _finger_gap_m(scene):
+    """Each pad slides FINGER_TRAVEL_M from open to touching the other."""
+    return 2 * FINGER_TRAVEL_M * (1.0 - scene.gripper_closed_fraction)
+
+
+def test_the_gripper_opens_fully_after_closing():
+    scene = make_scene("banana")
+    scene.reset(seed=0, noise=False)
+    assert _finger_gap_m(scene) == pytest.approx(OPEN_GAP_M, abs=1e-4)
+    arm = ScriptedArm(scene)
+    arm.grip(1.0)
+    assert _finger_gap_m(scene) < 0.002, "closed on nothing, the pads meet"
+    arm.grip(0.0, settle_s=OPEN_WITHIN_S)
+    assert _finger_gap_m(scene) == pytest.approx(OPEN_GAP_M, abs=5e-4)
+
+
+@pytest.mark.parametrize("name", ["banana", "cereal"])
+def test_the_grip_is_the_full_force_whatever_the_width(name):
+    """On the banana (about 3 cm), on the cereal box and on nothing at all."""
+    scene = make_scene(name)
+    scene.reset(seed=0, noise=False)
+    grasp = _grasp_banana if name == "banana" else _grasp_cereal_box
+    grasp(scene)
+    gripper = scene.robot.gripper_actuator
+    # the tendon carries both fingers' force: twice the grip
+    assert scene.data.actuator_force[gripper] == pytest.approx(2 * GRIP_N, rel=1e-6)
+    assert scene.gripper_closed_fraction < 0.95, "the object, not the stop, holds the fingers"
+
+
+def test_a_released_grasp_can_be_tried_again():
+    scene = make_scene("banana")
+    scene.reset(seed=0, noise=False)
+    banana = scene.model.body("banana").id
+    rest_position = scene.data.xpos[banana].copy()
+    arm = _grasp_banana(scene)
+    assert _held_by_both_fingers(scene, banana)
+    arm.grip(0.0)  # let go 16 cm above the plate: it falls back
+    arm.wait(1.0)
+    assert not _held_by_both_fingers(scene, banana)
+    assert _finger_gap_m(scene) == pytest.approx(OPEN_GAP_M, abs=5e-4)
+    assert scene.data.xpos[banana][2] < rest_position[2] + 0.02, "the banana fell"
+    # and again, where it now lies: the same grasp, moved as far as the banana moved
+    moved = scene.data.xpos[banana] - rest_position
+    assert abs(moved[2]) < 0.005, "it lies flat on the plate again"
+    grasp_xy = np.array([0.55, -0.22]) + moved[:2]
+    arm.move_to(np.array([*grasp_xy, 0.26]), POINT_DOWN)
+    arm.move_to(np.array([*grasp_xy, 0.142]), POINT_DOWN)
+    arm.grip(1.0)
+    arm.move_to(np.array([*grasp_xy, 0.30]), POINT_DOWN)
+    assert _held_by_both_fingers(scene, banana)
+    assert scene.data.xpos[banana][2] > rest_position[2] + 0.1

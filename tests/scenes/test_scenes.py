@@ -8,6 +8,8 @@ from scenes import SCENE_NAMES, TaskOptionError, UnknownSceneError, make_scene, 
 from scenes.contacts import body_mask, touching
 from scenes.kitchen import TABLE_TOP_Z
 from scenes.robot import HOME_Q_RAD
+from scenes.tasks.rotation import TARGETS
+from scenes.tasks.translation import POSITIONS
 
 SEEDS = (0, 1, 7)
 TWENTY_DEG = np.deg2rad(20)
@@ -56,16 +58,23 @@ def test_user_view_camera_exists(scene):
     assert scene.model.camera("user_view").id >= 0
 
 
+NOISE_SEEDS = range(100)
+REACH = 0.9
+"""Of 100 uniform draws, the largest on each side reaches 0.9 of the half-width but
+with probability 0.9**100 (3e-5): a narrower noise (15 degrees instead of 20 is 0.75)
+fails."""
+
+
 def test_start_noise_is_the_papers(scene):
     widths = PAPER_NOISE[scene.name]
-    starts = np.array([scene.reset(seed) for seed in range(40)]) - HOME_Q_RAD  # (40, 7)
+    starts = np.array([scene.reset(seed) for seed in NOISE_SEEDS]) - HOME_Q_RAD  # (100, 7)
     for joint in range(1, 8):
         offsets = starts[:, joint - 1]
         width = widths.get(joint, 0.0)
         assert np.all(np.abs(offsets) <= width + 1e-12), f"joint {joint}"
         if width:
-            # spread over most of the range, not a constant
-            assert np.ptp(offsets) > width, f"joint {joint} noise barely varies"
+            assert offsets.max() >= REACH * width, f"joint {joint}: noise short of +{width:.3f} rad"
+            assert offsets.min() <= -REACH * width, f"joint {joint}: noise short of -{width:.3f} rad"
 
 
 def test_reset_without_noise_is_the_home_pose(scene):
@@ -128,3 +137,20 @@ def test_arm_in_motion_is_stable(scene):
         scene.step(5)
         assert np.all(np.isfinite(scene.data.qvel))
     assert np.max(np.abs(scene.arm_qd)) < 2.0
+
+
+@pytest.mark.parametrize(
+    ("name", "option", "choices"), [("rotation", "target", TARGETS), ("translation", "position", POSITIONS)]
+)
+def test_the_instruction_names_the_trials_target(name, option, choices):
+    """The participant is told which circle to aim at, and which goalpost to pass."""
+    scene = make_scene(name)
+    told = set()
+    for seed in range(12):
+        scene.reset(seed)
+        chosen = scene.task.options()[option]
+        words = scene.instruction.replace(".", " ").split()
+        assert chosen in words
+        assert not (set(choices) - {chosen}) & set(words), "only this trial's target is named"
+        told.add(chosen)
+    assert told == set(choices), "each target is drawn, and named, in some trial"

@@ -250,6 +250,10 @@ def test_translation_counts_each_touch_of_the_goalpost():
     inside_post = scene.task.half_width + 0.005
     statuses = _through(scene, "left", lateral=inside_post, depths=(0.0,))
     assert statuses[0].progress["touching_goalpost"]
+    for _ in range(5):  # ticks of the same touch
+        still = scene.observe()
+        assert still.progress["touching_goalpost"]
+        assert still.progress["goalpost_touches"] == 1
     _through(scene, "left", lateral=0.0, depths=(-0.15,))
     last = _through(scene, "left", lateral=inside_post, depths=(0.0,))[0]
     assert last.progress["goalpost_touches"] == 2
