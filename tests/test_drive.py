@@ -142,3 +142,23 @@ def test_translation_only_ablation():
     assert {line["mode"] for line in out} == {"translation"}
     assert out[-1]["mode_switches"] == 0
     assert out[-1]["pinch_pos"][2] > out[0]["pinch_pos"][2] + 0.01
+
+
+@pytest.mark.parametrize("system", ["cartesian", "png", "png-vel"])
+def test_close_then_open_opens_the_gripper_again(system):
+    """The newcomer's walk: close at 0 s, open at 2 s (the fingers used to stay shut)."""
+    inputs = lines({"t": 0.0, "buttons": ["close"]}, {"t": 1.0, "buttons": ["open"]})
+    result, out = drive(
+        "--scene", "banana", "--system", system, "--inputs", "-", "--duration", "1.5", inputs=inputs
+    )
+    assert result.exit_code == 0, result.output
+    assert out[100]["gripper"] > 0.99, "closed on nothing"
+    assert out[-1]["gripper"] < 0.01, "open 0.5 s later (the fingers open in 0.3 s)"
+
+
+def test_the_rotation_trial_keeps_its_laser_pointer():
+    """A trial that starts holding something starts with the gripper closed on it."""
+    result, out = drive("--scene", "rotation", "--system", "png", "--duration", "1.0", "--seed", "2")
+    assert result.exit_code == 0, result.output
+    assert min(line["gripper"] for line in out) > 0.99
+    assert all(line["progress"]["dot_on_board"] for line in out)
