@@ -79,10 +79,12 @@ class DifferentialIK:
 
     def solve(
         self, q: np.ndarray, jacobian: np.ndarray, twist: np.ndarray, dt: float, joint7_extra: float = 0.0
-    ) -> np.ndarray:
+    ) -> tuple[np.ndarray, float]:
         """Joint velocities (7,) [rad/s] for ``twist`` (6,) = [linear velocity of the
         Jacobian's point; angular velocity], base frame, plus ``joint7_extra`` [rad/s]
-        on joint 7 (Point and Go's levelling, a roll the twist does not hold)."""
+        on joint 7 (Point and Go's levelling, a roll the twist does not hold), and the
+        fraction of the twist they deliver: below 1 where a joint's speed limit or
+        range slows the whole motion on its path (0 when it is blocked)."""
         # Weighted damped least squares with a null-space bias b (the posture pull):
         # qd = b + Jw^T (Jw Jw^T + l I)^-1 W (twist - J b), Jw = W J, one 6 x 6 solve.
         posture_error = (self.posture_rad - q + np.pi) % (2 * np.pi) - np.pi  # wrapped to [-pi, pi)
@@ -91,18 +93,21 @@ class DifferentialIK:
         residual = self._task_weights * (twist - jacobian @ bias)
         qd = bias + weighted.T @ solve_spd(weighted @ weighted.T + self._damping, residual)
         qd[6] += joint7_extra
+        fraction = 1.0
         speed_ratio = (np.abs(qd) * INVERSE_SPEED_LIMIT).max()
         if speed_ratio > 1.0:
             qd /= speed_ratio
+            fraction = 1.0 / speed_ratio
         if self._within_ranges(q, qd, dt):
-            return qd
+            return qd, fraction
         low, high = self.joint_velocity_bounds(q, dt)
         wanted = weighted @ qd
         resolved = np.minimum(np.maximum(self._saturate(weighted, wanted, qd.copy(), low, high), low), high)
         miss = weighted @ resolved - wanted
         if float(miss @ miss) <= (TWIST_TOLERANCE**2) * float(wanted @ wanted):
-            return resolved
-        return np.minimum(np.maximum(qd * _scale_into(qd, low, high), low), high)
+            return resolved, fraction
+        slowed = _scale_into(qd, low, high)
+        return np.minimum(np.maximum(qd * slowed, low), high), fraction * slowed
 
     def _saturate(
         self, jacobian: np.ndarray, twist: np.ndarray, qd: np.ndarray, low: np.ndarray, high: np.ndarray

@@ -29,7 +29,8 @@ import pinocchio as pin
 
 from controllers.frames import frame2_axes, horizontal_direction, level_theta_align
 from controllers.joystick import JoystickSample
-from controllers.system import STILL, ControlSystem, Motion, Overlay
+from controllers.reference import pointing_error
+from controllers.system import ControlSystem, Motion, Overlay
 
 LEVEL_FEEDFORWARD_MIN = 0.2
 """Below this y2_z (z1 within ~12 degrees of vertical, where every x2 is nearly
@@ -80,12 +81,14 @@ class PointAndGo(ControlSystem):
         return Motion(velocity, sweep, center=self.tool.wrist_center)
 
     def _rotate(self, joystick: JoystickSample) -> Motion:
-        """Position control: the goal becomes the reference; no feed-forward motion."""
+        """Position control: turn the pointing axis toward the goal, at the orientation
+        gain times the angle left (capped, and ramped like any motion, so a jump of
+        the goal neither kicks the arm nor overshoots), about the fingertips."""
         x2, y2 = self._home_axes
         turn = self.settings.alpha_rad * (joystick.y * x2 - joystick.x * y2)
         self._goal_rot = pin.exp3(turn) @ self._home_rot
-        self.reference.rot = self._goal_rot
-        return STILL
+        error = pointing_error(self.reference.rot[:, 2], self._goal_rot[:, 2])
+        return Motion(np.zeros(3), self.settings.orientation_gain_per_s * error)
 
     def _update_z3(self, rot: np.ndarray) -> None:
         """z3 from the pointing axis; while that is near vertical, the last valid z3,

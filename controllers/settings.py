@@ -22,6 +22,12 @@ class ControlSettings:
     (the joystick's steps would otherwise kick the servos)."""
     angular_accel_rad_s2: float = 6.0
     """Largest change of the commanded angular velocity per second: full speed in 0.1 s."""
+    linear_decel_m_s2: float = 3.0
+    """Largest change of the commanded velocity per second while it slows down: a
+    release stops from full speed in 33 ms, 1.7 mm (issue 8: the pinch still within
+    0.10 s and 6 mm of a release, servo transients included)."""
+    angular_decel_rad_s2: float = 18.0
+    """The same for the angular velocity: three times the acceleration."""
     alpha_rad: float = math.radians(45.0)
     """Point and Go position-controlled rotation: the goal at full tilt is
     alpha from home (paper: 45 degrees)."""

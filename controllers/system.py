@@ -94,9 +94,6 @@ class Motion(NamedTuple):
     center: np.ndarray | None = None
 
 
-STILL = Motion(np.zeros(3), np.zeros(3))
-
-
 class Command(NamedTuple):
     qd_rad_s: np.ndarray  # (7,) joint velocity command
     gripper: float  # 0 open ... 1 closed
@@ -151,6 +148,8 @@ class ControlSystem(ABC):
         self.theta_align_rad = 0.0
         self._held: frozenset[str] = frozenset()
         self._ramped_v, self._ramped_w = np.zeros(3), np.zeros(3)  # at the pinch
+        self._delivered_v, self._delivered_w = np.zeros(3), np.zeros(3)  # last tick's, at the pinch
+        self._last_jacobian = self.tool.jacobian
         self._on_reset()
         self._enter_mode()
 
@@ -166,13 +165,20 @@ class ControlSystem(ABC):
         self._sense(q)
         self._press(joystick.buttons - self._held)
         self._held = joystick.buttons
-        motion = self._ramp(self._control(joystick, dt), dt)
+        motion = self._control(joystick, dt)
+        lever = None if motion.center is None else self.tool.pinch - motion.center
+        pinch_velocity = motion.velocity if lever is None else motion.velocity + cross(motion.omega, lever)
+        self._ramp(pinch_velocity, motion.omega, dt)
         twist, roll_rate, scale = self._track(self._ramped_v, self._ramped_w)
-        if scale == 1.0:
-            self.reference.move(motion.velocity, motion.omega, dt, motion.center)
-        else:
-            self.reference.move(scale * motion.velocity, scale * motion.omega, dt, motion.center)
-        qd_command = self.ik.solve(q, self.tool.jacobian, twist, dt, roll_rate * self._joint7_sign)
+        # The Jacobian at mid-tick, extrapolated from its change over the last tick:
+        # the command holds on average over the tick, not only at its start (with
+        # the Jacobian at the start, a turn about the fingertips let them drift
+        # 1.6 mm/s; with this one, 0.7 mm/s).
+        jacobian = self.tool.jacobian
+        mid_jacobian = 1.5 * jacobian - 0.5 * self._last_jacobian
+        self._last_jacobian = jacobian
+        qd_command, delivered = self.ik.solve(q, mid_jacobian, twist, dt, roll_rate * self._joint7_sign)
+        self._advance_reference(scale * delivered, lever, motion.center, dt)
         return Command(qd_command, self.gripper, self.status())
 
     def status(self) -> Status:
@@ -232,15 +238,13 @@ class ControlSystem(ABC):
 
     def _track(self, pinch_velocity: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, float, float]:
         """This tick's tool twist (6,) [pinch velocity; omega], joint-7 roll rate and the
-        scale applied to the commanded motion (``pinch_velocity``, ``omega``): the motion
-        plus feedback toward the reference, capped together with the roll. The
-        reference then advances by the motion as scaled, so it never runs ahead of
-        what the arm was asked to do."""
-        feedforward_scale = self._cap_scale(norm(pinch_velocity), norm(omega))
+        scale applied to the commanded motion (``pinch_velocity``, ``omega``, within
+        the caps already): the motion plus feedback toward the reference, capped
+        together with the roll."""
         feedback_v, feedback_w = self.reference.feedback(self.tool.pinch, self.tool.rot, self.tracks_roll)
         twist = np.empty(6)
-        twist[:3] = feedforward_scale * pinch_velocity + feedback_v
-        twist[3:] = feedforward_scale * omega + feedback_w
+        twist[:3] = pinch_velocity + feedback_v
+        twist[3:] = omega + feedback_w
         roll_rate = self._roll_rate(twist)
         # |omega + roll z1|, the tool's whole angular speed, without forming the vector
         omega_total = twist[3:]
@@ -255,28 +259,46 @@ class ControlSystem(ABC):
         if scale < 1.0:
             twist *= scale
             roll_rate *= scale
-        return twist, roll_rate, feedforward_scale * scale
+        return twist, roll_rate, scale
 
-    def _ramp(self, motion: Motion, dt: float) -> Motion:
-        """The commanded motion, its change limited to the acceleration caps.
+    def _ramp(self, pinch_velocity: np.ndarray, omega: np.ndarray, dt: float) -> None:
+        """Move the ramped motion (``_ramped_v`` at the pinch, ``_ramped_w``) toward the
+        commanded one, capped first, its change limited to the acceleration caps, or
+        to the larger deceleration caps while it slows down.
 
-        The ramp runs on the motion as seen at the pinch (its velocity there,
-        kept in ``_ramped_v``, and omega in ``_ramped_w``), so that a motion about
+        The ramp runs on the motion as seen at the pinch, so that a motion about
         another centre (the sweep's wrist centre) and one about the pinch blend
-        without a jump when the mode changes.
+        without a jump when the mode changes. Capping before the ramp makes a
+        release start slowing at once (a sweep commanded past the cap would
+        otherwise coast at full speed while the ramp came down to it).
         """
-        lever = None if motion.center is None else self.tool.pinch - motion.center
-        pinch_velocity = motion.velocity if lever is None else motion.velocity + cross(motion.omega, lever)
-        dv, dw = pinch_velocity - self._ramped_v, motion.omega - self._ramped_w
-        linear = norm(dv) / (self.settings.linear_accel_m_s2 * dt)
-        excess = max(linear, norm(dw) / (self.settings.angular_accel_rad_s2 * dt))
-        if excess <= 1.0:
-            self._ramped_v, self._ramped_w = pinch_velocity, motion.omega
-            return motion
+        settings = self.settings
+        cap = self._cap_scale(norm(pinch_velocity), norm(omega))
+        dv, dw = cap * pinch_velocity - self._ramped_v, cap * omega - self._ramped_w
+        linear, angular = norm(dv) / dt, norm(dw) / dt
+        excess = max(linear / settings.linear_decel_m_s2, angular / settings.angular_decel_rad_s2)
+        if excess > 1.0:  # a step of the deceleration's size: taken if it slows the motion down
+            v, w = self._ramped_v + dv / excess, self._ramped_w + dw / excess
+            if v @ v > self._ramped_v @ self._ramped_v or w @ w > self._ramped_w @ self._ramped_w:
+                excess = max(linear / settings.linear_accel_m_s2, angular / settings.angular_accel_rad_s2)
+        excess = max(excess, 1.0)
         self._ramped_v = self._ramped_v + dv / excess
         self._ramped_w = self._ramped_w + dw / excess
-        velocity = self._ramped_v if lever is None else self._ramped_v - cross(self._ramped_w, lever)
-        return Motion(velocity, self._ramped_w, motion.center)
+
+    def _advance_reference(
+        self, fraction: float, lever: np.ndarray | None, center: np.ndarray | None, dt: float
+    ) -> None:
+        """Move the reference as the arm is asked to move: the ramped motion, times the
+        ``fraction`` of it this tick's command delivers (the caps with feedback, and a
+        joint limit or speed limit slowing the arm: a blocked arm leaves its reference
+        where it is, not ahead). The robot's velocity interface reaches each command
+        at a constant acceleration over the tick, so the arm travels the mean of the
+        last tick's command and this one's; so does the reference."""
+        v, w = fraction * self._ramped_v, fraction * self._ramped_w
+        mean_v, mean_w = 0.5 * (self._delivered_v + v), 0.5 * (self._delivered_w + w)
+        self._delivered_v, self._delivered_w = v, w
+        velocity = mean_v if lever is None else mean_v - cross(mean_w, lever)
+        self.reference.move(velocity, mean_w, dt, center)
 
     def _cap_scale(self, linear_m_s: float, angular_rad_s: float) -> float:
         """The one end-effector speed cap of every system, as a uniform scale (the twist

@@ -41,8 +41,12 @@ class Scene:
         self._target_low = np.where(limited, ctrl_range[:, 0], -np.inf)  # (7,) [rad]
         self._target_high = np.where(limited, ctrl_range[:, 1], np.inf)
         bias = self.model.actuator_biasprm[self.robot.arm_actuators]
+        self._kp = -bias[:, 1]  # (7,) [N m / rad]
         self._servo_lag_s = bias[:, 2] / bias[:, 1]  # kv / kp [s]
+        self._damping_s = self.model.dof_damping[self.robot.arm_dof] / self._kp  # (7,) [s]
+        self._inertia_index = _arm_block_index(self.model, self.robot.arm_dof)
         self._q_target = np.zeros(7)
+        self._qd_target = np.zeros(7)
         self.reset(seed=0)
 
     @property
@@ -104,20 +108,31 @@ class Scene:
     def set_arm_targets(self, q_target_rad: np.ndarray) -> None:
         """Set the servo targets of joints 1-7 (7,) [rad], clamped to the joint ranges."""
         self._q_target = np.clip(q_target_rad, self._target_low, self._target_high)
+        self._qd_target = np.zeros(7)
         self.data.ctrl[self.robot.arm_actuators] = self._q_target
 
     def apply_joint_velocity(self, qd_rad_s: np.ndarray, dt: float) -> None:
-        """The robot's velocity interface: integrate a joint-velocity command (7,) [rad/s]
-        held for ``dt`` [s] into the servo targets, within the ranges and the lead.
+        """The robot's velocity interface: a joint-velocity command (7,) [rad/s] for the
+        next ``dt`` [s], reached at a constant acceleration over that time.
 
-        A position servo lags a moving target by kv/kp x speed (5 mm at 0.1 m/s,
-        3 degrees at 0.6 rad/s at the wrist) and, when the command stops, goes
-        on to the target: the arm coasts that far.
+        As a drive does, the servo is fed forward what the motion takes: the
+        target at mid-tick, the velocity (so a moving target is not lagged by
+        kv/kp x speed) and the torque of the acceleration through the arm's
+        inertia and of the joints' damping (so starting and stopping do not
+        leave the servo behind, to catch up past the command afterwards).
         """
         q = self.data.qpos[self.robot.arm_qpos]
-        target = np.clip(self._q_target + qd_rad_s * dt, q - TARGET_LEAD_RAD, q + TARGET_LEAD_RAD)
+        start, before = self._q_target, self._qd_target
+        accel = (qd_rad_s - before) / dt
+        mid_velocity = 0.5 * (before + qd_rad_s)
+        rows, cols, addresses = self._inertia_index
+        inertia = np.zeros((7, 7))
+        inertia[rows, cols] = inertia[cols, rows] = self.data.M[addresses]
+        mid = start + (0.5 * dt) * (before + 0.25 * dt * accel)
+        ctrl = mid + (self._servo_lag_s + self._damping_s) * mid_velocity + (inertia @ accel) / self._kp
+        target = np.clip(start + mid_velocity * dt, q - TARGET_LEAD_RAD, q + TARGET_LEAD_RAD)
         self._q_target = np.clip(target, self._target_low, self._target_high)
-        ctrl = self._q_target + self._servo_lag_s * qd_rad_s
+        self._qd_target = np.array(qd_rad_s, dtype=float)
         self.data.ctrl[self.robot.arm_actuators] = np.clip(ctrl, self._target_low, self._target_high)
 
     def set_gripper(self, closed_fraction: float) -> None:
@@ -156,3 +171,19 @@ class Scene:
     def observe(self) -> TaskStatus:
         """The task's status now; call once per control tick."""
         return self.task.observe(self.model, self.data)
+
+
+def _arm_block_index(model: mujoco.MjModel, dofs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the arm's (7, 7) block of the joint-space inertia sits in MuJoCo's sparse
+    lower-triangular ``data.M``: rows, columns (0..6) and addresses of its entries."""
+    position = {int(dof): k for k, dof in enumerate(dofs)}
+    rows, cols, addresses = [], [], []
+    for dof, row in position.items():
+        start = int(model.M_rowadr[dof])
+        for address in range(start, start + int(model.M_rownnz[dof])):
+            col = position.get(int(model.M_colind[address]))
+            if col is not None:
+                rows.append(row)
+                cols.append(col)
+                addresses.append(address)
+    return np.array(rows), np.array(cols), np.array(addresses)
