@@ -9,6 +9,7 @@ from collections.abc import AsyncIterator
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
+from server import error_pages
 from server.live_session import start_fork_server
 from server.live_sessions import LiveSessions
 from server.routes import input_socket, pages, sessions, viewer
@@ -37,6 +38,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(title="pointandgo", lifespan=lifespan)
     app.state.settings = settings
     app.state.sessions = LiveSessions(settings)
+    app.state.drivers = input_socket.Drivers()
+    error_pages.install(app, settings.max_body_bytes)
     app.include_router(sessions.router)
     app.include_router(input_socket.router)
     app.include_router(viewer.router)

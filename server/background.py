@@ -4,12 +4,14 @@ and simulated participants."""
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
 import subprocess
 import sys
 import time
 import urllib.request
 from collections.abc import Iterator
+from pathlib import Path
 
 STARTUP_TIMEOUT_S = 30.0
 
@@ -22,14 +24,21 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def running_server(*options: str) -> Iterator[str]:
-    """The server's base URL, for as long as the block runs; stopped after it."""
+def running_server(
+    *options: str, log: Path | None = None, environment: dict[str, str] | None = None
+) -> Iterator[str]:
+    """The server's base URL, for as long as the block runs; stopped after it. Its
+    log (standard error) goes to ``log`` if given; ``environment`` adds variables
+    (POINTANDGO_* settings)."""
     port = free_port()
-    process = subprocess.Popen(
-        [sys.executable, "-m", "server.cli", "serve", "--port", str(port), *options],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    with contextlib.ExitStack() as files:
+        stderr = files.enter_context(log.open("w")) if log is not None else subprocess.DEVNULL
+        process = subprocess.Popen(
+            [sys.executable, "-m", "server.cli", "serve", "--port", str(port), *options],
+            stdout=subprocess.DEVNULL,
+            stderr=stderr,
+            env={**os.environ, **(environment or {})},
+        )
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + STARTUP_TIMEOUT_S

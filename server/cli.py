@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 from typing import Annotated
@@ -103,12 +104,35 @@ def serve(
     from server.app import create_app
     from server.settings import Settings
 
+    logging.getLogger("uvicorn.error").addFilter(_bad_utf8_in_one_line)
+
     settings = Settings()
     if host is not None:
         settings = settings.model_copy(update={"host": host})
     if port is not None:
         settings = settings.model_copy(update={"port": port})
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+    uvicorn.run(
+        create_app(settings),
+        host=settings.host,
+        port=settings.port,
+        log_level="info",
+        ws_max_size=MAX_WEBSOCKET_FRAME_BYTES,
+    )
+
+
+MAX_WEBSOCKET_FRAME_BYTES = 1 << 20
+"""uvicorn buffers a websocket message whole before the app sees it (16 MiB by
+default): 1 MiB is far above what a page or viser's client sends."""
+
+
+def _bad_utf8_in_one_line(record: logging.LogRecord) -> bool:
+    """uvicorn closes a socket that sends invalid UTF-8 as text (1007, before the app
+    sees the message) and logs it with a traceback of its own decoding: a warning
+    line says all there is to say."""
+    if record.getMessage().startswith("Invalid UTF-8"):
+        record.exc_info, record.exc_text = None, None
+        record.levelno, record.levelname = logging.WARNING, "WARNING"
+    return True
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ import math
 from collections.abc import Iterable, Iterator
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
 
 from controllers import JoystickSample
 from server.messages import Axis, Button, describe
@@ -20,11 +20,12 @@ from server.teleop import Teleoperation, Tick
 
 
 class InputLine(BaseModel):
-    """One line of joystick input."""
+    """One line of joystick input, validated as strictly as the websocket's messages
+    (numbers are JSON numbers: no strings, no booleans)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    t: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+    t: Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
     axes: tuple[Axis, Axis, Axis] = (0.0, 0.0, 0.0)
     buttons: tuple[Button, ...] = ()
 

@@ -1,6 +1,16 @@
-"""Errors of live sessions; each message says why, in words a web page can show."""
+"""Errors of live sessions; each message is a sentence a participant can be shown."""
 
 from __future__ import annotations
+
+SESSION_CLOSED = "This session was closed."
+SESSION_CRASHED = "The simulation stopped unexpectedly."
+SESSION_HUNG = "The simulation stopped responding."
+SESSION_UNKNOWN = "There is no such session: the link may be wrong, or the session ended long ago."
+
+
+def closed_idle(seconds: float) -> str:
+    """Why a session nobody touched for ``seconds`` was closed."""
+    return f"This session was closed after {seconds:.0f} s without input."
 
 
 class SessionError(Exception):
@@ -9,7 +19,7 @@ class SessionError(Exception):
 
 class UnknownSessionError(SessionError, KeyError):
     def __str__(self) -> str:
-        return "no live session with that token (it may have ended)"
+        return SESSION_UNKNOWN
 
 
 class SessionRefusedError(SessionError):
@@ -18,4 +28,4 @@ class SessionRefusedError(SessionError):
 
 
 class SessionEndedError(SessionError):
-    """The session's process is gone (it stopped, or it crashed)."""
+    """The session is over: closed (idle, or asked to), or its process crashed or hung."""

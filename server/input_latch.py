@@ -26,12 +26,20 @@ class InputLatch:
         self._received_at: float | None = None
         self._changed_at: float | None = None
 
-    def put(self, sample: JoystickSample, now_s: float) -> None:
-        """A new input sample, received at ``now_s`` (monotonic clock) [s]."""
+    def put(
+        self,
+        sample: JoystickSample,
+        now_s: float,
+        pressed: frozenset[str] = frozenset(),
+        changed_s: float | None = None,
+    ) -> None:
+        """A new input sample, received at ``now_s`` (monotonic clock) [s]. Input merged
+        on the way (server/pending_input.py) adds the buttons ``pressed`` since the last
+        put, released or not, and when ``sample`` first arrived (``changed_s``)."""
         with self._lock:
-            self._pressed |= sample.buttons - self._latest.buttons
+            self._pressed |= pressed | (sample.buttons - self._latest.buttons)
             if sample != self._latest:
-                self._changed_at = now_s
+                self._changed_at = now_s if changed_s is None else changed_s
             self._latest = sample
             self._received_at = now_s
 

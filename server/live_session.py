@@ -9,15 +9,21 @@ takes no other with it. The server's process keeps the web: HTTP, the
 input websockets and the relay to each session's viser server.
 
 The two ends talk over a pipe, in the messages below: input and commands
-go to the session; its state comes back STATE_PERIOD_S apart, and a reply
-to each reset. Arrival times are stamped by the server on the machine's
+go to the session; its state comes back STATE_PERIOD_S apart, a reply to
+each reset, and an acknowledgement of what it has taken. Input is not
+queued: the server merges it into one pending hand-over (PendingInput) and
+sends that whenever fewer than SEND_WINDOW messages are on their way, so a
+burst of input costs a message or two, never blocks the server and never
+fills the pipe; only the session's own silence (SILENCE_TIMEOUT_S) means it
+is not responding. Arrival times are stamped by the server on the machine's
 monotonic clock, which both processes share, so the session measures its
-input-to-view latency from the moment a message arrived.
+input-to-view latency from the moment the newest input arrived.
 """
 
 from __future__ import annotations
 
 import contextlib
+import logging
 import multiprocessing
 import multiprocessing.forkserver
 import os
@@ -32,7 +38,15 @@ from typing import Any
 
 from controllers import MODES, ControllerError, JoystickSample
 from scenes import SceneError
-from server.errors import SessionEndedError, SessionError, SessionRefusedError
+from server.client_report import ClientReport
+from server.errors import (
+    SESSION_CRASHED,
+    SESSION_HUNG,
+    SessionEndedError,
+    SessionError,
+    SessionRefusedError,
+)
+from server.pending_input import InputHandOver, PendingInput
 from server.session_loop import SessionLoop
 from server.settings import Settings
 
@@ -45,10 +59,11 @@ REPLY_TIMEOUT_S = 5.0
 CLOSE_TIMEOUT_S = 2.0
 SILENCE_TIMEOUT_S = 5.0
 """A session that has sent nothing for this long (100 state updates) is not responding."""
-SEND_BACKLOG = 60
-"""Messages sent but not yet taken by the session that a send may leave (a second
-of input). The pipe holds about 270 input messages before a send would block; the
-sender counts instead of blocking, on the sessions' acknowledgements (``taken``)."""
+SEND_WINDOW = 2
+"""Input messages on their way to the session (sent, not yet acknowledged) before
+further input waits, merged, for an acknowledgement. The pipe holds about 270."""
+
+log = logging.getLogger(__name__)
 
 _PROCESSES = multiprocessing.get_context("forkserver")
 # Sessions fork from a server process that has imported the heavy modules once;
@@ -70,7 +85,12 @@ State = dict[str, Any]
 # server -> session
 @dataclass(frozen=True)
 class Input:
-    sample: JoystickSample
+    hand_over: InputHandOver
+
+
+@dataclass(frozen=True)
+class Client:
+    report: ClientReport
     arrival_s: float
 
 
@@ -110,7 +130,13 @@ class Failed:
 @dataclass(frozen=True)
 class Update:
     state: State
-    taken: int  # messages the session has taken from the server so far
+
+
+@dataclass(frozen=True)
+class Taken:
+    """Input messages the session has taken from the pipe so far."""
+
+    inputs: int
 
 
 @dataclass(frozen=True)
@@ -121,9 +147,9 @@ class ResetDone:
 
 class LiveSession:
     """The server's handle on one live session's process. Thread-safe, and never
-    blocks its caller on the session: a send that would leave more than
-    SEND_BACKLOG messages untaken is refused, so a session that stalls cannot
-    stall the web server's event loop, which sends the input."""
+    blocks its caller on the session: input is merged while SEND_WINDOW messages
+    are on their way, so a session that stalls cannot stall the web server's
+    event loop, which sends the input."""
 
     def __init__(
         self,
@@ -139,6 +165,7 @@ class LiveSession:
         self.token = token
         self.scene_name, self.system_name = scene, system
         self.last_seen_s = time.monotonic()
+        self._end_reason: str | None = None
         self._connection, theirs = _PROCESSES.Pipe()
         self._process = _PROCESSES.Process(
             target=_session_process,
@@ -158,7 +185,9 @@ class LiveSession:
         self._state = ready.state
         self._heard_at_s = time.monotonic()
         self._send_lock = threading.Lock()
-        self._sent = self._taken = 0
+        self._input = PendingInput()
+        self._client: Client | None = None
+        self._inputs_sent = self._inputs_taken = 0
         self._reset_lock = threading.Lock()
         self._resets_asked = 0
         self._resets: queue.SimpleQueue[ResetDone | None] = queue.SimpleQueue()
@@ -176,8 +205,8 @@ class LiveSession:
 
     @property
     def ended(self) -> bool:
-        """Its process has ended, or hangs: either way, the session is over."""
-        return not (self.running and self.responding)
+        """It was closed, or its process has ended or hangs: either way, it is over."""
+        return self._end_reason is not None or not (self.running and self.responding)
 
     @property
     def pid(self) -> int | None:
@@ -194,8 +223,17 @@ class LiveSession:
         self.last_seen_s = time.monotonic()
 
     def put_input(self, sample: JoystickSample, arrival_s: float) -> None:
-        """A joystick sample that arrived at ``arrival_s`` (time.monotonic()) [s]."""
-        self._send(Input(sample, arrival_s))
+        """A joystick sample that arrived at ``arrival_s`` (time.monotonic()) [s]: merged
+        into the pending input, which goes to the session as soon as the pipe has room."""
+        with self._send_lock:
+            self._input.put(sample, arrival_s)
+            self._flush()
+
+    def report_client(self, report: ClientReport, arrival_s: float) -> None:
+        """What the page says about itself (the latest report goes, like input)."""
+        with self._send_lock:
+            self._client = Client(report, arrival_s)
+            self._flush()
 
     def reset(self, seed: int | None = None, noise: bool = True) -> State:
         """A new trial in this session; its state at the start. Blocks until the
@@ -203,13 +241,14 @@ class LiveSession:
         with self._reset_lock:
             self._resets_asked += 1
             number = self._resets_asked
-            self._send(Reset(number, seed, noise))
+            with self._send_lock:
+                self._send(Reset(number, seed, noise))
             deadline = time.monotonic() + REPLY_TIMEOUT_S
             while True:
                 try:
                     reply = self._resets.get(timeout=max(0.0, deadline - time.monotonic()))
                 except queue.Empty:
-                    raise SessionEndedError("the live session did not answer a reset") from None
+                    raise SessionEndedError(SESSION_HUNG) from None
                 if reply is None:
                     raise self.ended_error()
                 if reply.number == number:  # not the late answer to an earlier one
@@ -219,25 +258,40 @@ class LiveSession:
         """The latest state the session sent (at most STATE_PERIOD_S old while it runs)."""
         return self._state
 
-    def close(self) -> None:
-        """Stop the session's process: it has CLOSE_TIMEOUT_S to end by itself, unless
-        it has stopped responding."""
-        with contextlib.suppress(SessionEndedError):
-            self._send(Close())
+    def close(self, reason: str) -> None:
+        """Stop the session's process, for ``reason`` (a sentence for the participant,
+        given to every later request for it): it has CLOSE_TIMEOUT_S to end by itself,
+        unless it has stopped responding."""
+        with self._send_lock:
+            if self._end_reason is None:
+                self._end_reason = reason
+            with contextlib.suppress(SessionEndedError):
+                self._send(Close())
         self._stop_process(CLOSE_TIMEOUT_S if self.responding else 0.0)
         self._connection.close()
 
-    def _send(self, message: Input | Reset | Close) -> None:
-        """Send a message; refused if the session has ended or has left SEND_BACKLOG
-        messages untaken (then the pipe might be full, and the send would block)."""
-        with self._send_lock:
-            if self._sent - self._taken >= SEND_BACKLOG:
-                raise SessionEndedError("the live session is not responding")
-            try:
-                self._connection.send(message)
-            except (OSError, ValueError):  # a broken pipe, or our end already closed
-                raise self.ended_error() from None
-            self._sent += 1
+    def _flush(self) -> None:
+        """Send the pending input and report while fewer than SEND_WINDOW are on their
+        way (call with the send lock held)."""
+        while self._inputs_sent - self._inputs_taken < SEND_WINDOW:
+            hand_over = self._input.take()
+            message: Input | Client
+            if hand_over is not None:
+                message = Input(hand_over)
+            elif self._client is not None:
+                message, self._client = self._client, None
+            else:
+                return
+            self._send(message)
+            self._inputs_sent += 1
+
+    def _send(self, message: Input | Client | Reset | Close) -> None:
+        """Send a message (call with the send lock held). It never blocks for long: at
+        most SEND_WINDOW input messages and one reset at a time are in the pipe."""
+        try:
+            self._connection.send(message)
+        except (OSError, ValueError):  # a broken pipe, or our end already closed
+            raise self.ended_error() from None
 
     def _await_start(self) -> Ready:
         if not self._connection.poll(START_TIMEOUT_S):
@@ -262,20 +316,27 @@ class LiveSession:
                 message = self._connection.recv()
                 self._heard_at_s = time.monotonic()
                 match message:
-                    case Update(state, taken):
-                        self._state, self._taken = state, taken
+                    case Update(state):
+                        self._state = state
+                    case Taken(inputs):
+                        with self._send_lock:
+                            self._inputs_taken = inputs
+                            self._flush()
                     case ResetDone(_, state):
                         self._state = state
                         self._resets.put(message)
-        except (EOFError, OSError):
+        except (EOFError, OSError, SessionEndedError):
             self._resets.put(None)  # a reset waiting for its reply fails now
 
     def ended_error(self) -> SessionEndedError:
-        """The error that says how this session ended."""
+        """The error that says, in words for the participant, how this session ended."""
+        if self._end_reason is not None:
+            return SessionEndedError(self._end_reason)
         self._process.join(0.1)
         if self._process.is_alive():
-            return SessionEndedError(f"the live session has sent nothing for {SILENCE_TIMEOUT_S:.0f} s")
-        return SessionEndedError(f"the live session's process has ended (exit code {self.exit_code})")
+            return SessionEndedError(SESSION_HUNG)
+        log.warning("live session %s: its process ended, exit code %s", self.token[:8], self.exit_code)
+        return SessionEndedError(SESSION_CRASHED)
 
     def _stop_process(self, wait_s: float = CLOSE_TIMEOUT_S) -> None:
         self._process.join(wait_s)
@@ -316,21 +377,28 @@ def serve(
     try:
         connection.send(Ready(loop.viewer.port if loop.viewer else None, loop.state()))
         next_update = time.monotonic() + STATE_PERIOD_S
-        taken = 0
+        taken = acknowledged = 0
         while loop.running:  # if its control thread died, the process ends: the server sees it
-            if connection.poll(max(0.0, next_update - time.monotonic())):
-                message = connection.recv()
-                taken += 1
-                match message:
-                    case Input(sample, arrival_s):
-                        loop.latch.put(sample, arrival_s)
+            timeout = max(0.0, next_update - time.monotonic())
+            while connection.poll(timeout):  # everything waiting, then one acknowledgement
+                timeout = 0.0
+                match connection.recv():
+                    case Input(h):
+                        loop.latch.put(h.sample, h.arrival_s, h.pressed, h.changed_s)
+                        taken += 1
+                    case Client(report, arrival_s):
+                        loop.report_client(report, arrival_s)
+                        taken += 1
                     case Reset(number, seed_, noise):
                         loop.reset(seed=seed_, noise=noise)
                         connection.send(ResetDone(number, loop.state()))
                     case Close():
                         return
+            if taken != acknowledged:
+                connection.send(Taken(taken))
+                acknowledged = taken
             if time.monotonic() >= next_update:
-                connection.send(Update(loop.state(), taken))
+                connection.send(Update(loop.state()))
                 next_update = time.monotonic() + STATE_PERIOD_S
         sys.exit("the session's control loop has stopped (its error is above)")
     except (EOFError, OSError):

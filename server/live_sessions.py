@@ -5,11 +5,17 @@ from __future__ import annotations
 import secrets
 import threading
 import time
+from collections import OrderedDict
 
 from controllers import MODES
-from server.errors import SessionError, UnknownSessionError
+from server.errors import SESSION_CLOSED, SessionEndedError, SessionError, UnknownSessionError, closed_idle
 from server.live_session import LiveSession
 from server.settings import Settings
+
+ENDED_KEPT = 4096
+"""Ended sessions whose token is remembered, with why they ended (about 100 bytes
+each): a page that comes back to one is told it has ended and why, not that it
+never existed."""
 
 
 class LiveSessions:
@@ -18,6 +24,7 @@ class LiveSessions:
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
         self._sessions: dict[str, LiveSession] = {}
+        self._ended: OrderedDict[str, str] = OrderedDict()  # token -> why it ended, oldest first
         self._starting = 0  # sessions whose process is starting, outside the lock
         self._lock = threading.Lock()
 
@@ -27,7 +34,10 @@ class LiveSessions:
         """A new running session (scene and system names are checked by their registries)."""
         with self._lock:
             if len(self._sessions) + self._starting >= self.settings.max_sessions:
-                raise SessionError(f"the server runs at most {self.settings.max_sessions} live sessions")
+                raise SessionError(
+                    f"All {self.settings.max_sessions} live sessions this server runs are in use."
+                    " Please try again in a few minutes."
+                )
             self._starting += 1
         try:
             token = secrets.token_urlsafe(16)
@@ -40,45 +50,63 @@ class LiveSessions:
         return session
 
     def get(self, token: str) -> LiveSession:
-        """The running session with that token; one that has ended (its process
-        stopped or hangs) is dropped and reported (SessionEndedError)."""
-        try:
-            session = self._sessions[token]
-        except KeyError:
-            raise UnknownSessionError(token) from None
+        """The running session with that token. One that has ended (its process
+        stopped or hangs) is dropped; it and every other that has ended are reported
+        with why they ended (SessionEndedError)."""
+        session = self._sessions.get(token)
+        if session is None:
+            with self._lock:
+                reason = self._ended.get(token)
+            if reason is None:
+                raise UnknownSessionError(token)
+            raise SessionEndedError(reason)
         if session.ended:
             error = session.ended_error()
-            self._drop(token)
+            self._drop(token, str(error))
             raise error
         session.touch()
         return session
 
     def close(self, token: str) -> None:
-        if not self._drop(token):
+        """Close a session when asked to (its page is told "This session was closed.")."""
+        if not self._drop(token, SESSION_CLOSED):
             raise UnknownSessionError(token)
 
-    def _drop(self, token: str) -> bool:
+    def _drop(self, token: str, reason: str) -> bool:
         with self._lock:
             session = self._sessions.pop(token, None)
+            if session is not None:
+                self._remember(token, reason)
         if session is not None:
-            session.close()
+            session.close(reason)
         return session is not None
+
+    def _remember(self, token: str, reason: str) -> None:
+        self._ended[token] = reason
+        while len(self._ended) > ENDED_KEPT:
+            self._ended.popitem(last=False)
 
     def close_idle(self, now_s: float | None = None) -> list[str]:
         """Close every session untouched for the idle timeout, or ended; their tokens."""
         now_s = time.monotonic() if now_s is None else now_s
         timeout = self.settings.session_idle_timeout_s
+        closing: dict[str, tuple[LiveSession, str]] = {}
+        for token, session in list(self._sessions.items()):
+            if session.ended:
+                closing[token] = session, str(session.ended_error())
+            elif now_s - session.last_seen_s > timeout:
+                closing[token] = session, closed_idle(timeout)
         with self._lock:
-            idle = {t: s for t, s in self._sessions.items() if now_s - s.last_seen_s > timeout or s.ended}
-            for token in idle:
-                del self._sessions[token]
-        for session in idle.values():
-            session.close()
-        return list(idle)
+            closing = {t: c for t, c in closing.items() if self._sessions.pop(t, None) is not None}
+            for token, (_, reason) in closing.items():
+                self._remember(token, reason)
+        for session, reason in closing.values():
+            session.close(reason)
+        return list(closing)
 
     def close_all(self) -> None:
         for token in list(self._sessions):
-            self._drop(token)
+            self._drop(token, SESSION_CLOSED)
 
     def __len__(self) -> int:
         return len(self._sessions)

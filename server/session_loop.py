@@ -19,6 +19,7 @@ import numpy as np
 
 from controllers import MODES, make_system
 from scenes import make_scene
+from server.client_report import ClientHealth, ClientReport
 from server.input_latch import InputLatch
 from server.settings import Settings
 from server.teleop import Teleoperation, Tick
@@ -51,6 +52,8 @@ class SessionLoop:
         self._lock = threading.Lock()  # the teleoperation: ticks against resets
         self._stop = threading.Event()
         self._latest = self.teleop.reset(seed=seed)
+        self._client = ClientHealth()
+        self._client.reset(time.monotonic())
         self._window: deque[tuple[float, int]] = deque()  # (wall time, ticks run)
         self.ticks = 0
         self.slips = 0
@@ -79,7 +82,13 @@ class SessionLoop:
         """A new trial in this session: the scene's start pose and a fresh control system."""
         with self._lock:
             self._latest = self.teleop.reset(seed=seed, noise=noise)
+            self._client.reset(time.monotonic())
         return self._latest
+
+    def report_client(self, report: ClientReport, arrival_s: float) -> None:
+        """What the page says about itself, arrived at ``arrival_s`` [s, monotonic]."""
+        with self._lock:
+            self._client.report(report, arrival_s)
 
     @property
     def latest(self) -> Tick:
@@ -94,12 +103,21 @@ class SessionLoop:
         return (n1 - n0) * self.teleop.control_dt_s / (t1 - t0)
 
     def state(self) -> dict[str, object]:
-        """The latest tick as a `drive` record, plus the loop's health."""
+        """The latest tick as a `drive` record, plus the trial's instruction, what the
+        system commands the gripper (0 open, 1 closed; ``gripper`` is the closure
+        measured), the page's reports (ClientHealth) and the loop's health."""
         record = self._latest.as_record()
         now = time.monotonic()
+        with self._lock:
+            instruction = self.teleop.scene.instruction
+            gripper_command = self.teleop.system.gripper
+            client = self._client.as_record()
         record |= {
             "scene": self.scene_name,
             "system": self.system_name,
+            "instruction": instruction,
+            "gripper_command": gripper_command,
+            "client": client,
             "real_time_factor": round(self.real_time_factor(), 4),
             "input_stale": self.latch.stale(now),
             "slips": self.slips,

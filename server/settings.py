@@ -21,15 +21,24 @@ class Settings(BaseSettings):
     """Control rate of a live session (the paper's arm: >= 60 Hz); physics runs at 500 Hz."""
     display_hz: Annotated[float, Field(gt=0.0, le=60.0)] = 60.0
     """Most scene frames a viewer is sent per second."""
-    input_timeout_s: PositiveSeconds = 0.25
-    """No input sample for this long and the stick counts as released: the arm stops."""
+    input_timeout_s: PositiveSeconds = 0.15
+    """No input sample for this long and the stick counts as released: the arm stops.
+    The budget: still (pinch below 2 mm/s) within 0.30 s of the last input message,
+    of which a release takes up to 0.10 s (docs/control.md); 0.15 s leaves 0.05 s
+    for the last message's own way, and is still 9 input periods of a 60 Hz page."""
     session_idle_timeout_s: PositiveSeconds = 60.0
     """A live session nobody has touched for this long is closed."""
     max_sessions: Annotated[int, Field(ge=1, le=64)] = 8
     """Live sessions at once, each a process of about 45 MB. On 2 cores, 8 cereal
     sessions keep real time and the latency goal, 12 lose display frames (README)."""
     max_message_bytes: Annotated[int, Field(ge=256, le=65536)] = 4096
-    """Larger websocket messages are refused."""
+    """Larger websocket messages are refused (UTF-8 bytes, not characters)."""
+    max_body_bytes: Annotated[int, Field(ge=1024, le=1_048_576)] = 16_384
+    """Larger HTTP request bodies are refused (413); every body this server takes is
+    a few hundred bytes."""
+    sandbox: bool = True
+    """Whether anyone may start a live session (the sandbox page, POST /api/sessions);
+    off for deployments where only a study's participants may."""
     viewer: bool = True
     """Stream each live session's scene through viser (off for headless tools and tests)."""
 

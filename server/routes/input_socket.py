@@ -1,78 +1,165 @@
-"""The websocket a browser sends joystick input on, and receives the HUD state on."""
+"""The websocket a browser sends joystick input on, and receives the HUD state on.
+
+One page drives a session at a time: the first input, reset or client message
+on a socket makes it the session's driver, and the socket that drove before is
+closed (CLOSE_REPLACED). A socket that only listens to the HUD drives nothing.
+Every socket is accepted first, so that a page always learns, from the close
+code and its reason, why it cannot go on: the page reconnects on none of
+CLOSE_UNKNOWN_SESSION, CLOSE_SESSION_ENDED and CLOSE_REPLACED.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
 import time
+from dataclasses import dataclass
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
 from server.errors import SessionEndedError, SessionError, UnknownSessionError
 from server.live_session import LiveSession
-from server.messages import CLIENT_MESSAGE, InputMessage, ResetMessage, describe
+from server.messages import PAGE_MESSAGE, ClientMessage, InputMessage, ResetMessage, describe
 
 router = APIRouter()
 
 HUD_PERIOD_S = 0.1
 """The HUD state goes to the browser ten times a second."""
-HUD_FIELDS = ("t", "mode", "mode_switches", "success", "input_stale", "real_time_factor")
+HUD_FIELDS = (
+    *("t", "mode", "mode_switches", "success", "input_stale", "real_time_factor"),
+    *("gripper", "gripper_command", "progress", "instruction"),
+)
+CLOSE_UNSUPPORTED = 1003
 CLOSE_UNKNOWN_SESSION = 4404
+CLOSE_REPLACED = 4409
 CLOSE_SESSION_ENDED = 4410
+REPLACED = "This session is now driven from another page."
+TEXT_ONLY = "This socket takes JSON text messages only."
+
+
+@dataclass(frozen=True)
+class Closing:
+    """How the server ends a socket: a close code and a sentence for the participant."""
+
+    code: int
+    reason: str
+
+
+def closing_for(error: SessionError) -> Closing:
+    if isinstance(error, UnknownSessionError):
+        return Closing(CLOSE_UNKNOWN_SESSION, str(error))
+    return Closing(CLOSE_SESSION_ENDED, str(error))
+
+
+class Drivers:
+    """The socket that drives each session (by token), on the event loop's thread."""
+
+    def __init__(self) -> None:
+        self._drivers: dict[str, asyncio.Event] = {}
+
+    def take_over(self, token: str, replaced: asyncio.Event) -> None:
+        """The socket whose ``replaced`` event this is drives the session now; the one
+        before it is told (its event is set)."""
+        previous = self._drivers.get(token)
+        if previous is not replaced:
+            if previous is not None:
+                previous.set()
+            self._drivers[token] = replaced
+
+    def leave(self, token: str, replaced: asyncio.Event) -> None:
+        if self._drivers.get(token) is replaced:
+            del self._drivers[token]
 
 
 @router.websocket("/ws/sessions/{token}/input")
 async def input_socket(websocket: WebSocket, token: str) -> None:
-    sessions = websocket.app.state.sessions
-    settings = websocket.app.state.settings
-    try:
-        session = sessions.get(token)
-    except UnknownSessionError as error:
-        await websocket.close(code=CLOSE_UNKNOWN_SESSION, reason=str(error))
-        return
-    except SessionEndedError as error:
-        await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(error))
-        return
     await websocket.accept()
-    hud = asyncio.create_task(_send_hud(websocket, session))
     try:
-        while True:
-            text = await websocket.receive_text()
-            arrival_s = time.monotonic()
-            session.touch()
-            message = _parse(text, settings.max_message_bytes)
-            if isinstance(message, str):
-                await websocket.send_json({"type": "error", "detail": message})
-            elif isinstance(message, InputMessage):
+        session = websocket.app.state.sessions.get(token)
+    except SessionError as error:
+        await _close(websocket, closing_for(error))
+        return
+    drivers: Drivers = websocket.app.state.drivers
+    replaced = asyncio.Event()
+    jobs = [
+        asyncio.create_task(_receive(websocket, session, drivers, replaced)),
+        asyncio.create_task(_send_hud(websocket, session)),
+        asyncio.create_task(_until_replaced(replaced)),
+    ]
+    try:
+        done, _ = await asyncio.wait(jobs, return_when=asyncio.FIRST_COMPLETED)
+        closing = next(iter(done)).result()
+    except WebSocketDisconnect:  # the page went while a message was being sent to it
+        closing = None
+    finally:
+        drivers.leave(token, replaced)
+        for job in jobs:
+            job.cancel()
+        for job in jobs:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await job
+    if closing is not None:
+        await _close(websocket, closing)
+
+
+async def _close(websocket: WebSocket, closing: Closing) -> None:
+    with contextlib.suppress(RuntimeError):  # the page has gone meanwhile
+        await websocket.close(code=closing.code, reason=closing.reason)
+
+
+async def _until_replaced(replaced: asyncio.Event) -> Closing:
+    await replaced.wait()
+    return Closing(CLOSE_REPLACED, REPLACED)
+
+
+async def _receive(
+    websocket: WebSocket, session: LiveSession, drivers: Drivers, replaced: asyncio.Event
+) -> Closing | None:
+    """Take the page's messages until it goes (None) or must be closed."""
+    max_bytes = websocket.app.state.settings.max_message_bytes
+    while True:
+        received = await websocket.receive()
+        arrival_s = time.monotonic()
+        if received["type"] == "websocket.disconnect":
+            return None
+        text = received.get("text")
+        if text is None:  # a binary frame
+            return Closing(CLOSE_UNSUPPORTED, TEXT_ONLY)
+        session.touch()
+        message = _parse(text, max_bytes)
+        if isinstance(message, str):
+            await websocket.send_json({"type": "error", "detail": message})
+            continue
+        if replaced.is_set():  # replaced since: take nothing more (the socket is closing)
+            return Closing(CLOSE_REPLACED, REPLACED)
+        drivers.take_over(session.token, replaced)
+        try:
+            if isinstance(message, InputMessage):
                 session.put_input(message.sample(), arrival_s)
+            elif isinstance(message, ClientMessage):
+                session.report_client(message.report(), arrival_s)
             else:  # a reset waits for the session's reply: not on the event loop
                 await asyncio.to_thread(session.reset, seed=message.seed)
-    except WebSocketDisconnect:
-        pass
-    except SessionError as error:  # the session's process ended under us
-        await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(error))
-    finally:
-        hud.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await hud
+        except SessionEndedError as error:  # the session's process ended under us
+            return closing_for(error)
 
 
-def _parse(text: str, max_bytes: int) -> InputMessage | ResetMessage | str:
+def _parse(text: str, max_bytes: int) -> InputMessage | ResetMessage | ClientMessage | str:
     """The message, or the error to send back if it is not valid (nothing changes then)."""
-    if len(text.encode()) > max_bytes:
-        return f"message of {len(text.encode())} bytes refused: at most {max_bytes}"
+    size = len(text.encode())
+    if size > max_bytes:
+        return f"message of {size} bytes refused: at most {max_bytes} bytes"
     try:
-        return CLIENT_MESSAGE.validate_json(text)
+        return PAGE_MESSAGE.validate_json(text)
     except ValidationError as error:
         return describe(error)
 
 
-async def _send_hud(websocket: WebSocket, session: LiveSession) -> None:
+async def _send_hud(websocket: WebSocket, session: LiveSession) -> Closing:
     while True:
-        if session.ended:  # its process stopped or hangs: say so, even to a page sending nothing
-            await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(session.ended_error()))
-            return
+        if session.ended:  # closed, or its process stopped or hangs: say so, even to a silent page
+            return closing_for(session.ended_error())
         state = session.state()
         hud = {key: state[key] for key in HUD_FIELDS}
         await websocket.send_json({"type": "hud", **hud, "t": round(hud["t"], 3)})

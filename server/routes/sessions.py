@@ -2,24 +2,27 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Literal
 
-from fastapi import APIRouter, HTTPException, status
-from pydantic import BaseModel, ConfigDict, Field
+from fastapi import APIRouter, HTTPException, Request, status
+from pydantic import BaseModel, ConfigDict, StrictBool, StrictStr
 
 from server.deps import SessionDep, SessionsDep, open_session
 from server.errors import SessionError
+from server.messages import Seed
 
 router = APIRouter(prefix="/api/sessions", tags=["live sessions"])
 
-Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
+SANDBOX_OFF = "sessions are started by the study"
 
 
 class SessionCreate(BaseModel):
+    """Strict, as everything from the wire: names are strings, a seed an integer."""
+
     model_config = ConfigDict(extra="forbid")
 
-    scene: str
-    system: str
+    scene: StrictStr
+    system: StrictStr
     seed: Seed | None = None
     modes: tuple[Literal["translation", "rotation"], ...] = ("translation", "rotation")
 
@@ -36,11 +39,15 @@ class ResetRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     seed: Seed | None = None
-    noise: bool = True
+    noise: StrictBool = True
 
 
 @router.post("", status_code=status.HTTP_201_CREATED)
-def create_session(body: SessionCreate, sessions: SessionsDep) -> SessionPublic:
+def create_session(body: SessionCreate, sessions: SessionsDep, request: Request) -> SessionPublic:
+    """A new live session (refused, 403, when the settings switch the sandbox off:
+    then only a study starts sessions)."""
+    if not request.app.state.settings.sandbox:
+        raise HTTPException(status.HTTP_403_FORBIDDEN, SANDBOX_OFF)
     session = open_session(sessions, body.scene, body.system, body.seed, body.modes)
     return SessionPublic(
         token=session.token,
@@ -66,5 +73,5 @@ def reset_session(body: ResetRequest, session: SessionDep) -> dict[str, object]:
 
 
 @router.delete("/{token}", status_code=status.HTTP_204_NO_CONTENT)
-def close_session(token: str, sessions: SessionsDep, session: SessionDep) -> None:
+def close_session(sessions: SessionsDep, session: SessionDep) -> None:
     sessions.close(session.token)

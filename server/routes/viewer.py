@@ -10,11 +10,12 @@ from pathlib import Path
 
 import viser
 import websockets
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, HTTPException, WebSocket, WebSocketDisconnect, status
 from fastapi.responses import HTMLResponse
 
 from server.deps import SessionDep
 from server.errors import SessionError
+from server.routes.input_socket import CLOSE_SESSION_ENDED, closing_for
 
 router = APIRouter(tags=["viewer"])
 
@@ -22,28 +23,32 @@ CLIENT_PAGE = Path(viser.__file__).parent / "client" / "build" / "index.html"
 """viser's built client: one self-contained page that connects to ?websocket=."""
 SUBPROTOCOL_PREFIX = "viser-v"
 CLOSE_NO_VIEWER = 4404
+NO_VIEWER = "This server runs without a 3D view."
 
 
 @router.get("/viewer/{token}/", response_class=HTMLResponse)
 def viewer_page(session: SessionDep) -> HTMLResponse:
     if session.viewer_port is None:
-        return HTMLResponse("this server runs without a 3D view", status_code=404)
+        raise HTTPException(status.HTTP_404_NOT_FOUND, NO_VIEWER)
     return HTMLResponse(CLIENT_PAGE.read_text())
 
 
 @router.websocket("/viewer/{token}/ws")
 async def viewer_socket(websocket: WebSocket, token: str) -> None:
-    try:
-        session = websocket.app.state.sessions.get(token)
-    except SessionError as error:
-        await websocket.close(code=CLOSE_NO_VIEWER, reason=str(error))
-        return
-    if session.viewer_port is None:
-        await websocket.close(code=CLOSE_NO_VIEWER, reason="no 3D view")
-        return
+    """Accepted first, always: a view of a session that does not exist or has ended is
+    then closed with the input socket's codes and reasons (never refused at the handshake)."""
     offered = websocket.scope.get("subprotocols", [])
     protocol = next((p for p in offered if p.startswith(SUBPROTOCOL_PREFIX)), None)
     await websocket.accept(subprotocol=protocol)
+    try:
+        session = websocket.app.state.sessions.get(token)
+    except SessionError as error:
+        closing = closing_for(error)
+        await websocket.close(code=closing.code, reason=closing.reason)
+        return
+    if session.viewer_port is None:
+        await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
+        return
     upstream_url = f"ws://127.0.0.1:{session.viewer_port}"
     protocols = [websockets.Subprotocol(protocol)] if protocol else None
     # No compression on the loopback leg: viser would deflate each frame only for
@@ -52,8 +57,8 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
         upstream = await websockets.connect(
             upstream_url, subprotocols=protocols, max_size=None, compression=None
         )
-    except (OSError, websockets.InvalidHandshake) as error:  # the session's process has just ended
-        await websocket.close(code=CLOSE_NO_VIEWER, reason=f"the session's view is gone: {error}")
+    except (OSError, websockets.InvalidHandshake):  # the session's process has just ended
+        await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(session.ended_error()))
         return
     async with upstream:
         relays = [
@@ -67,6 +72,10 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
                 asyncio.CancelledError, WebSocketDisconnect, websockets.ConnectionClosed
             ):
                 await task
+    if session.ended:  # its view went with it: tell the page why, as the input socket does
+        closing = closing_for(session.ended_error())
+        with contextlib.suppress(RuntimeError):  # unless the page has gone too
+            await websocket.close(code=closing.code, reason=closing.reason)
 
 
 async def _to_browser(upstream: websockets.ClientConnection, websocket: WebSocket) -> None:

@@ -1,8 +1,10 @@
 """A live session runs in its own process: input goes there, state comes back, and a
 session whose process ends is noticed and reported, never mistaken for a running one."""
 
+import itertools
 import multiprocessing
 import os
+import re
 import signal
 import threading
 import time
@@ -23,7 +25,7 @@ from tests.waiting import until
 def session(settings):
     live = LiveSession("test-token", "banana", "png", settings, seed=1)
     yield live
-    live.close()
+    live.close("the test is over")
 
 
 def _push(session, sample, seconds):
@@ -70,12 +72,13 @@ def test_names_the_registries_do_not_know_are_refused_with_the_valid_ones(settin
         LiveSession("t", "banana", "joystick-magic", settings)
 
 
-def test_close_ends_the_process_by_itself(session):
-    session.close()
+def test_close_ends_the_process_by_itself_and_keeps_the_reason(session):
+    session.close("This session was closed.")
     assert not session.running
     assert session.exit_code == 0, "it stopped when asked, it was not killed"
-    with pytest.raises(SessionEndedError):
-        session.put_input(JoystickSample(y=1.0), time.monotonic())
+    with pytest.raises(SessionEndedError, match=re.escape("This session was closed.")):
+        session.reset()
+    assert str(session.ended_error()) == "This session was closed."
 
 
 def test_a_crashed_session_is_reported_and_dropped(settings):
@@ -85,9 +88,9 @@ def test_a_crashed_session_is_reported_and_dropped(settings):
     try:
         os.kill(crashed.pid, signal.SIGKILL)
         until(lambda: not crashed.running)
-        with pytest.raises(SessionEndedError, match="exit code -9"):
+        with pytest.raises(SessionEndedError, match=re.escape("The simulation stopped unexpectedly.")):
             crashed.reset()
-        with pytest.raises(SessionEndedError, match="exit code -9"):
+        with pytest.raises(SessionEndedError, match=re.escape("The simulation stopped unexpectedly.")):
             sessions.get(crashed.token)
         assert len(sessions) == 1, "it is dropped"
         assert sessions.get(healthy.token).running, "and took no other session with it"
@@ -103,21 +106,18 @@ def test_a_hung_session_never_blocks_the_server_and_is_stopped(settings, monkeyp
     os.kill(session.pid, signal.SIGSTOP)  # alive, but takes nothing and says nothing
     outcomes = []
 
-    def flood():  # far more input than the pipe and the backlog hold
+    def flood():  # far more input than the pipe holds (about 270 messages)
         for _ in range(5000):
-            try:
-                session.put_input(JoystickSample(x=0.5), time.monotonic())
-                outcomes.append("queued")
-            except SessionEndedError as error:
-                outcomes.append(str(error))
+            session.put_input(JoystickSample(x=0.5), time.monotonic())
+            outcomes.append("merged")
 
     sender = threading.Thread(target=flood)
     sender.start()
     sender.join(timeout=10)
     assert not sender.is_alive(), "putting input never blocks (the event loop calls it)"
-    assert "the live session is not responding" in outcomes
+    assert len(outcomes) == 5000, "nor fails: the input waits, merged, for the session"
     until(lambda: session.ended)
-    with pytest.raises(SessionEndedError, match="sent nothing"):
+    with pytest.raises(SessionEndedError, match=re.escape("The simulation stopped responding.")):
         sessions.get(session.token)
     assert len(sessions) == 0
     assert session.exit_code == -signal.SIGKILL, "stopped for good"
@@ -145,3 +145,56 @@ def test_a_session_whose_control_loop_fails_ends_its_process(settings, monkeypat
     with pytest.raises(SystemExit, match="control loop has stopped"):
         serve(theirs, "rotation", "png", settings)
     assert isinstance(ours.recv(), Ready), "it had started"
+
+
+def test_a_burst_of_input_is_merged_not_taken_for_a_hung_session(session):
+    """A page that stalled and flushes sends a second of input at once: the session
+    takes it as what it is, the latest stick and every press in it."""
+    now = time.monotonic()
+    for i in range(1000):  # within a few milliseconds; the pipe holds about 270 messages
+        session.put_input(JoystickSample(x=-1.0), now + i * 1e-6)
+    session.put_input(JoystickSample(buttons=frozenset({"mode"})), time.monotonic())  # pressed,
+    session.put_input(JoystickSample(y=1.0), time.monotonic())  # released at once: still a press
+    _push(session, JoystickSample(y=1.0), 0.3)
+    assert session.responding
+    assert not session.ended
+    until(lambda: session.state()["mode_switches"] == 1)
+    assert session.state()["mode"] == "rotation", "the press in the burst counted, once"
+    time.sleep(2 * STATE_PERIOD_S)
+    assert session.state()["mode_switches"] == 1
+
+
+@pytest.mark.parametrize("system", ["cartesian", "png", "png-vel"])
+def test_the_arm_is_still_within_0_3_s_of_the_last_input_message(settings, system):
+    """Issue 8, item 9: when input stops (a page or its network gone), the pinch is
+    still, below 2 mm/s, within 0.30 s of the last message, and stays so."""
+    session = LiveSession("still", "banana", system, settings, seed=1)
+    try:
+        _push(session, JoystickSample(y=1.0), 1.0)  # full speed forward, 0.1 m/s
+        last_s = time.monotonic()
+        session.put_input(JoystickSample(y=1.0), last_s)
+        states = _watch(session, seconds=1.3)
+    finally:
+        session.close("the test is over")
+    # The session's simulated time runs with the wall clock: t = wall + offset. A state
+    # is sent after its tick, so t - (wall time seen) <= offset; the largest is within
+    # a few ms of it, and below it: the check below starts no later than it should.
+    offset = max(t - seen_s for seen_s, t, _ in states)
+    deadline_t = last_s + offset + 0.30
+    samples = [(t, pinch) for _, t, pinch in states]
+    speeds = [(t0, np.linalg.norm(p1 - p0) / (t1 - t0)) for (t0, p0), (t1, p1) in itertools.pairwise(samples)]
+    assert max(v for t0, v in speeds if t0 < last_s + offset) > 0.05, "it was moving"
+    after = [v for t0, v in speeds if t0 >= deadline_t]
+    assert len(after) >= 15, "states every 50 ms for a second after the deadline"
+    assert max(after) < 0.002, f"{system}: still 0.30 s after the last message, and stays so"
+
+
+def _watch(session, seconds):
+    """Each new state while it comes: (wall time it was seen [s], t [s], pinch (3,) [m])."""
+    seen, end = [], time.monotonic() + seconds
+    while time.monotonic() < end:
+        state = session.state()
+        if not seen or state["t"] != seen[-1][1]:
+            seen.append((time.monotonic(), state["t"], np.array(state["pinch_pos"])))
+        time.sleep(0.001)
+    return seen

@@ -1,0 +1,110 @@
+"""Errors as their asker can read them: JSON under /api, a page in words for people
+everywhere else; every validation error in one short line that never echoes the
+input; and request bodies capped (413) before anything reads them whole."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from fastapi import FastAPI, Request, status
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response
+from fastapi.templating import Jinja2Templates
+from starlette.exceptions import HTTPException
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from server.messages import describe_errors
+from web import TEMPLATES_DIR
+
+API_PREFIX = "/api/"
+templates = Jinja2Templates(directory=TEMPLATES_DIR)
+
+HEADINGS = {
+    status.HTTP_400_BAD_REQUEST: "That request could not be read",
+    status.HTTP_403_FORBIDDEN: "Not open to everyone",
+    status.HTTP_404_NOT_FOUND: "Not found",
+    status.HTTP_405_METHOD_NOT_ALLOWED: "Not found",
+    status.HTTP_410_GONE: "This session has ended",
+    status.HTTP_413_CONTENT_TOO_LARGE: "Too much data",
+    status.HTTP_422_UNPROCESSABLE_CONTENT: "That choice could not be used",
+    status.HTTP_503_SERVICE_UNAVAILABLE: "The server is busy",
+}
+ADVICE = {
+    status.HTTP_410_GONE: "To drive again, start a new session.",
+    status.HTTP_503_SERVICE_UNAVAILABLE: "Nothing is wrong on your side: a place frees up as a session ends.",
+}
+PLAIN_WORDS = {  # Starlette's own details, for the routes it answers itself
+    "Not Found": "There is no page at this address.",
+    "Method Not Allowed": "There is no page at this address.",
+}
+
+
+def error_response(request: Request, status_code: int, detail: str) -> Response:
+    """JSON ``{"detail"}`` for the API, an HTML page for everything else."""
+    if request.url.path.startswith(API_PREFIX):
+        return JSONResponse({"detail": detail}, status_code=status_code)
+    context = {
+        "heading": HEADINGS.get(status_code, "Something went wrong"),
+        "message": PLAIN_WORDS.get(detail, detail),
+        "advice": ADVICE.get(status_code),
+        "start_page": request.app.state.settings.sandbox,  # off, `/` is not there either
+    }
+    return templates.TemplateResponse(request, "error.html", context, status_code=status_code)
+
+
+def validation_detail(errors: Sequence[Mapping[str, Any]]) -> str:
+    return describe_errors(errors, whole="request")
+
+
+async def _http_error(request: Request, error: HTTPException) -> Response:
+    response = error_response(request, error.status_code, str(error.detail))
+    if error.headers:
+        response.headers.update(error.headers)
+    return response
+
+
+async def _validation_error(request: Request, error: RequestValidationError) -> Response:
+    detail = validation_detail(error.errors())
+    return error_response(request, status.HTTP_422_UNPROCESSABLE_CONTENT, detail)
+
+
+def too_large(max_bytes: int) -> str:
+    return f"The request is larger than the {max_bytes} bytes this server takes."
+
+
+class BodyLimit:
+    """Refuse request bodies over ``max_bytes`` (413): at once when the request says
+    its length, and while it streams when it does not."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app, self.max_bytes = app, max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        declared = dict(scope["headers"]).get(b"content-length")
+        if declared is not None and (not declared.isdigit() or int(declared) > self.max_bytes):
+            response = error_response(
+                Request(scope), status.HTTP_413_CONTENT_TOO_LARGE, too_large(self.max_bytes)
+            )
+            await response(scope, receive, send)
+            return
+        received = 0
+
+        async def counted() -> Message:
+            nonlocal received
+            message = await receive()
+            received += len(message.get("body", b""))
+            if received > self.max_bytes:  # inside the route: its error handler answers
+                raise HTTPException(status.HTTP_413_CONTENT_TOO_LARGE, too_large(self.max_bytes))
+            return message
+
+        await self.app(scope, counted, send)
+
+
+def install(app: FastAPI, max_body_bytes: int) -> None:
+    app.exception_handler(HTTPException)(_http_error)
+    app.exception_handler(RequestValidationError)(_validation_error)
+    app.add_middleware(BodyLimit, max_bytes=max_body_bytes)
