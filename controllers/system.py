@@ -276,12 +276,13 @@ class ControlSystem(ABC):
         cap = self._cap_scale(norm(pinch_velocity), norm(omega))
         dv, dw = cap * pinch_velocity - self._ramped_v, cap * omega - self._ramped_w
         linear, angular = norm(dv) / dt, norm(dw) / dt
-        excess = max(linear / settings.linear_decel_m_s2, angular / settings.angular_decel_rad_s2)
-        if excess > 1.0:  # a step of the deceleration's size: taken if it slows the motion down
-            v, w = self._ramped_v + dv / excess, self._ramped_w + dw / excess
-            if v @ v > self._ramped_v @ self._ramped_v or w @ w > self._ramped_w @ self._ramped_w:
-                excess = max(linear / settings.linear_accel_m_s2, angular / settings.angular_accel_rad_s2)
-        excess = max(excess, 1.0)
+        excess = max(1.0, linear / settings.linear_accel_m_s2, angular / settings.angular_accel_rad_s2)
+        if excess > 1.0:  # a step of the deceleration's size instead, if it slows the motion down
+            slowing = max(1.0, linear / settings.linear_decel_m_s2, angular / settings.angular_decel_rad_s2)
+            v, w = self._ramped_v + dv / slowing, self._ramped_w + dw / slowing
+            if v @ v <= self._ramped_v @ self._ramped_v and w @ w <= self._ramped_w @ self._ramped_w:
+                self._ramped_v, self._ramped_w = v, w
+                return
         self._ramped_v = self._ramped_v + dv / excess
         self._ramped_w = self._ramped_w + dw / excess
 

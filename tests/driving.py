@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
+import pinocchio as pin
 from hypothesis import assume
 
 from controllers import MODES, JoystickSample, make_system
@@ -64,6 +67,20 @@ def z_axis(tick: Tick) -> np.ndarray:
     """The tool's pointing axis z1 (3,) from the tick's wxyz quaternion."""
     w, x, y, z = tick.pinch_quat
     return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def pinch_speeds(ticks: list[Tick]) -> np.ndarray:
+    """(n - 1,) the pinch's speed over each tick [m/s], as `pointandgo drive` shows it:
+    its displacement between successive ticks over the tick's length (10 ms)."""
+    path = np.array([tick.pinch_pos for tick in ticks])
+    return np.linalg.norm(np.diff(path, axis=0), axis=1) / np.diff([tick.t for tick in ticks])
+
+
+def tool_speeds(ticks: list[Tick]) -> np.ndarray:
+    """(n - 1,) the tool's angular speed over each tick [rad/s]."""
+    rots = [pin.Quaternion(*tick.pinch_quat).toRotationMatrix() for tick in ticks]
+    turns = [np.linalg.norm(pin.log3(b @ a.T)) for a, b in itertools.pairwise(rots)]
+    return np.array(turns) / np.diff([tick.t for tick in ticks])
 
 
 def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
