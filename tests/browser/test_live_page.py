@@ -6,105 +6,58 @@ keyboard fallback moves the arm. Effects and counts are asserted, not rates:
 WebGL is software-rendered here and starves the page's JavaScript.
 """
 
-import json
-import shutil
 import time
-import urllib.request
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from server.background import running_server
-from tests.waiting import until
-
-playwright_api = pytest.importorskip("playwright.sync_api")
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-SCREENSHOTS = Path(__file__).resolve().parents[2] / "docs" / "images"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-
-FAKE_GAMEPAD = """
-window.__pad = {id: "fake flight stick", mapping: "", axes: [0, 0, 0, 0], pressed: Array(8).fill(false)};
-Navigator.prototype.getGamepads = function () {
-  const pad = (window.top && window.top.__pad) || window.__pad;
-  return [{
-    id: pad.id, index: 0, connected: true, mapping: pad.mapping, timestamp: performance.now(),
-    axes: pad.axes.slice(),
-    buttons: pad.pressed.map((p) => ({pressed: p, touched: p, value: p ? 1 : 0})),
-  }];
-};
-"""
+from tests.browser.conftest import FAKE_GAMEPAD, create_session, state, wait
 
 
-def _state(server, token):
-    with urllib.request.urlopen(f"{server}/api/sessions/{token}/state", timeout=10) as response:
-        return json.loads(response.read())
+def _start_from_the_sandbox(page, server, scene, system):
+    page.goto(server)
+    page.check(f"input[value={scene}]")
+    page.check(f"input[value={system}]")
+    page.click("button[type=submit]")
+    page.wait_for_url("**/live/*")
+    wait(lambda: page.text_content("#hud-connection") == "connected")
+    return page.url.rstrip("/").split("/")[-1]
 
 
-def _until(condition):
-    """Pages here are slow (software WebGL starves their scripts): wait long, poll gently."""
-    return until(condition, timeout_s=20.0, poll_s=0.1)
+def _moved(server, token, start, metres):
+    """The first state whose pinch point is more than ``metres`` from ``start``'s."""
+    return wait(
+        lambda: (
+            (s := state(server, token))
+            and np.linalg.norm(np.subtract(s["pinch_pos"], start["pinch_pos"])) > metres
+            and s
+        )
+    )
 
 
-@pytest.fixture(scope="module")
-def browser():
-    if not Path(CHROMIUM).exists():
-        pytest.fail(f"no Chromium at {CHROMIUM}: install Debian's chromium (.ci/run does)")
-    with playwright_api.sync_playwright() as playwright:
-        launched = playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-        yield launched
-        launched.close()
-
-
-@pytest.fixture(scope="module")
-def server():
-    with running_server() as url:
-        yield url
-
-
-def test_sandbox_lists_every_scene_and_system(browser, server):
+@pytest.mark.pictures
+def test_sandbox_lists_every_scene_and_system(browser, server, picture):
     page = browser.new_page(viewport={"width": 1100, "height": 700})
     page.goto(server)
     scenes = page.locator("input[name=scene]").evaluate_all("els => els.map(e => e.value)")
     systems = page.locator("input[name=system]").evaluate_all("els => els.map(e => e.value)")
     assert scenes == ["banana", "cereal", "cabinet", "rotation", "translation"]
     assert systems == ["cartesian", "png", "png-vel"]
-    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SCREENSHOTS / "sandbox.png"))
+    page.screenshot(path=picture("sandbox.png"))
     page.close()
 
 
-def test_gamepad_and_keyboard_drive_the_arm(browser, server):
+@pytest.mark.pictures
+def test_gamepad_and_keyboard_drive_the_arm(browser, server, picture):
     context = browser.new_context(viewport={"width": 1280, "height": 760})
     context.add_init_script(FAKE_GAMEPAD)
     page = context.new_page()
-    page.goto(server)
-    page.check("input[value=rotation]")
-    page.check("input[value=png]")
-    page.click("button[type=submit]")
-    page.wait_for_url("**/live/*")
-    token = page.url.rstrip("/").split("/")[-1]
-    _until(lambda: page.text_content("#hud-connection") == "connected")
-    start = _state(server, token)
+    token = _start_from_the_sandbox(page, server, "rotation", "png")
+    start = state(server, token)
 
     # Forward on the stick: the browser's y axis is + toward the user, so -1 is forward.
     page.evaluate("window.__pad.axes[1] = -1")
-    moved = _until(
-        lambda: (
-            (s := _state(server, token))
-            and np.linalg.norm(np.subtract(s["pinch_pos"], start["pinch_pos"])) > 0.05
-            and s
-        )
-    )
+    moved = _moved(server, token, start, 0.05)
     page.evaluate("window.__pad.axes[1] = 0")
     step = np.subtract(moved["pinch_pos"], start["pinch_pos"])
     along = step @ np.array(start["z3"])
@@ -113,89 +66,155 @@ def test_gamepad_and_keyboard_drive_the_arm(browser, server):
 
     # A press of button 0 switches the mode once.
     page.evaluate("window.__pad.pressed[0] = true")
-    _until(lambda: _state(server, token)["mode_switches"] >= 1)
+    wait(lambda: state(server, token)["mode_switches"] >= 1)
     page.evaluate("window.__pad.pressed[0] = false")
     time.sleep(0.5)
-    assert _state(server, token)["mode_switches"] == 1
-    _until(lambda: page.text_content("#hud-mode") == "rotation")
+    assert state(server, token)["mode_switches"] == 1
+    wait(lambda: page.text_content("#hud-mode") == "rotation")
 
     # Back to translation, then the keyboard: hold K (back; the stick's push may
     # have taken the gripper up to the board, as the slow page lets it run on).
     page.evaluate("window.__pad.pressed[0] = true")
-    _until(lambda: _state(server, token)["mode_switches"] == 2)
+    wait(lambda: state(server, token)["mode_switches"] == 2)
     page.evaluate("window.__pad.pressed[0] = false")
-    before = _state(server, token)
-    page.locator("#hud h2").click()  # focus on the page, away from the buttons
+    before = state(server, token)
+    page.locator("#hud h1").click()  # focus on the page, away from the buttons
     page.keyboard.down("KeyK")
-    back = _until(
-        lambda: (
-            (s := _state(server, token))
-            and np.linalg.norm(np.subtract(s["pinch_pos"], before["pinch_pos"])) > 0.03
-            and s
-        )
-    )
+    back = _moved(server, token, before, 0.03)
     page.keyboard.up("KeyK")
     assert np.subtract(back["pinch_pos"], before["pinch_pos"]) @ np.array(before["z3"]) < -0.025
-    page.screenshot(path=str(SCREENSHOTS / "live.png"))
+    page.screenshot(path=picture("live.png"))
     context.close()
 
 
-def test_joystick_check_shows_the_mapped_stick_and_saves_the_mapping(browser, server):
-    context = browser.new_context()
-    context.add_init_script(FAKE_GAMEPAD)
+def _tap(page, code):
+    """A key that goes down and up within one task of the page: no sample falls
+    between the two, as when a starved page samples rarely."""
+    page.evaluate(
+        """(code) => {
+          window.dispatchEvent(new KeyboardEvent("keydown", {code}));
+          window.dispatchEvent(new KeyboardEvent("keyup", {code}));
+        }""",
+        code,
+    )
+
+
+def test_a_press_released_before_the_next_sample_counts_once(browser, server):
+    token = create_session(server, "translation")
+    page = browser.new_page()
+    page.goto(f"{server}/live/{token}")
+    wait(lambda: page.text_content("#hud-connection") == "connected")
+    for presses in (1, 2, 3):
+        _tap(page, "KeyM")
+        wait(lambda: state(server, token)["mode_switches"] >= presses)  # noqa: B023
+        time.sleep(0.3)  # a latched press is sent once, not again with the next samples
+        assert state(server, token)["mode_switches"] == presses
+    page.close()
+
+
+def test_with_the_real_view_every_press_arrives(browser, server, record_property):
+    """The issue's presses (400 ms and 60 ms) and a 2 s push, on a page whose 3D view
+    is drawn in software: the presses all count; the send rate and the distance are
+    reported (-s prints them), not asserted (the machine's load sets them)."""
+    context = browser.new_context(viewport={"width": 1280, "height": 760})
     page = context.new_page()
-    page.goto(f"{server}/joystick")
-    page.evaluate("window.__pad.axes[1] = -0.8")  # pushed forward
-    _until(lambda: float(page.text_content("#out-y")) > 0.5)
-    assert "fake flight stick" in page.text_content("#device")
-    # Invert y, save: the same push now reads backward, and the mapping survives a reload.
-    page.check("input[name=y-invert]")
-    page.click("#mapping button[type=submit]")
-    _until(lambda: float(page.text_content("#out-y")) < -0.5)
-    page.reload()
-    assert page.is_checked("input[name=y-invert]")
-    page.evaluate("window.__pad.axes[1] = -0.8")
-    _until(lambda: float(page.text_content("#out-y")) < -0.5)
-    # A dead zone: small deflections read 0.
-    page.evaluate("window.__pad.axes[1] = -0.05")
-    _until(lambda: float(page.text_content("#out-y")) == 0.0)
-    page.click("#forget")
-    assert not page.is_checked("input[name=y-invert]")
+    token = create_session(server, "translation")
+    page.goto(f"{server}/live/{token}")
+    wait(lambda: page.text_content("#hud-connection") == "connected")
+    wait(lambda: state(server, token)["client"] is not None)  # the page reports its rate
+    page.locator("#hud h1").click()
+    for hold_ms in (400, 60, 400, 60):
+        page.keyboard.press("KeyM", delay=hold_ms)
+        time.sleep(0.3)
+    wait(lambda: state(server, token)["mode_switches"] >= 4)
+    time.sleep(1.0)
+    assert state(server, token)["mode_switches"] == 4, "each press once"
+
+    before = state(server, token)  # an even number of switches: translation again
+    page.keyboard.down("KeyI")
+    time.sleep(2.0)
+    page.keyboard.up("KeyI")
+    time.sleep(1.0)
+    after = state(server, token)
+    moved_mm = 1000 * float(np.linalg.norm(np.subtract(after["pinch_pos"], before["pinch_pos"])))
+    client = after["client"]
+    record_property("send_hz", client["send_hz"])
+    record_property("push_2s_mm", moved_mm)
+    print(
+        f"page send rate {client['send_hz']} Hz, view reduced {client['view_reduced']}, "
+        f"slow {client['slow_s']} s; a 2 s push moved {moved_mm:.0f} mm (the cap: 200 mm)"
+    )
+    assert moved_mm > 0.0
     context.close()
 
 
-def test_a_standard_gamepad_twists_with_the_right_stick_or_the_bumpers(browser, server):
-    context = browser.new_context()
-    context.add_init_script(FAKE_GAMEPAD)
-    context.add_init_script("window.__pad.id = 'fake gamepad'; window.__pad.mapping = 'standard'")
-    page = context.new_page()
-    page.goto(f"{server}/joystick")
+BUSY = "setInterval(() => { const end = performance.now() + 80; while (performance.now() < end); }, 100)"
 
-    def twist():
-        return float(page.text_content("#out-twist"))
 
-    page.evaluate("window.__pad.axes[2] = 0.8")  # right stick to the right: clockwise
-    _until(lambda: twist() < -0.5)
-    page.evaluate("window.__pad.axes[2] = 0")
-    page.evaluate("window.__pad.pressed[4] = true")  # left bumper: counter-clockwise, full rate
-    _until(lambda: twist() == 1.0)
-    page.evaluate("window.__pad.pressed[4] = false; window.__pad.pressed[5] = true")
-    _until(lambda: twist() == -1.0)
-    assert page.text_content("#out-buttons") == "-", "the bumpers are not also mode or gripper buttons"
-    context.close()
+def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server):
+    token = create_session(server, "translation")
+    page = browser.new_page()
+    page.goto(f"{server}/live/{token}")
+    wait(lambda: page.text_content("#hud-connection") == "connected")
+    # Keep the page's thread busy 80 ms in every 100 (as a slow 3D view does): it
+    # cannot sample 30 times a second.
+    page.evaluate(BUSY)
+    wait(lambda: page.is_visible("#hud-notice"))
+    assert "too slow" in page.text_content("#hud-notice")
+    assert "fixedDpr=" in page.get_attribute("#view", "src"), "viser's pixel-ratio option"
+    client = wait(lambda: (c := state(server, token)["client"]) and c["view_reduced"] and c)
+    assert client["send_hz"] < 30
+    assert client["slow_s"] > 1.0
+    page.close()
+
+
+def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server):
+    token = create_session(server, "rotation")
+    page = browser.new_page()
+    page.goto(f"{server}/live/{token}")
+    wait(lambda: page.text_content("#hud-connection") == "connected")
+    # Which circle to aim at: the trial's own instruction (it changes at each reset).
+    wait(lambda: page.text_content("#instruction") == state(server, token)["instruction"])
+    assert "circle" in page.text_content("#instruction")
+    assert page.text_content("#hud-progress").startswith("laser dot")
+    assert "% of real time" in page.text_content("#hud-speed")
+    assert page.text_content("#hud-gripper") == "closed", "the trial starts with the laser in hand"
+    page.locator("#hud h1").click()
+    page.keyboard.press("KeyV")
+    wait(lambda: page.text_content("#hud-gripper") == "open")
+    # A mode change is announced in the HUD's live region.
+    region = page.locator("#hud [aria-live=polite]")
+    page.keyboard.press("KeyM")
+    wait(lambda: region.text_content() == "Mode: rotation.")
+    # The page stops sending: the server says input is stale, and the HUD says so.
+    page.evaluate("window.pointandgoInput.onSample = () => false")
+    wait(lambda: page.text_content("#hud-robot").startswith("stopped"))
+    page.close()
 
 
 def test_the_live_page_says_when_its_session_has_ended(browser, server):
-    body = json.dumps({"scene": "translation", "system": "png"}).encode()
-    created = urllib.request.Request(f"{server}/api/sessions", body, {"content-type": "application/json"})
-    with urllib.request.urlopen(created, timeout=30) as response:
-        token = json.loads(response.read())["token"]
+    token = create_session(server, "translation")
     page = browser.new_page()
     page.goto(f"{server}/live/{token}")
-    _until(lambda: page.text_content("#hud-connection") == "connected")
-    closed = urllib.request.Request(f"{server}/api/sessions/{token}", method="DELETE")
-    urllib.request.urlopen(closed, timeout=30)  # the experimenter ends it
-    _until(lambda: page.text_content("#hud-connection").startswith("ended"))
+    wait(lambda: page.text_content("#hud-connection") == "connected")
+    page.request.delete(f"{server}/api/sessions/{token}")  # the experimenter ends it
+    wait(lambda: page.text_content("#hud-connection") == "ended")
+    assert page.text_content("#hud-notice") == "This session was closed."  # the server's words
     time.sleep(1.5)
-    assert page.text_content("#hud-connection").startswith("ended"), "and does not try to reconnect"
+    assert page.text_content("#hud-connection") == "ended", "and does not try to reconnect"
     page.close()
+
+
+def test_a_page_replaced_by_another_says_so_and_stays_away(browser, server):
+    token = create_session(server, "translation")
+    first, second = browser.new_page(), browser.new_page()
+    first.goto(f"{server}/live/{token}")
+    wait(lambda: first.text_content("#hud-connection") == "connected")
+    second.goto(f"{server}/live/{token}")  # it sends input: it drives now
+    wait(lambda: first.text_content("#hud-connection") == "ended")
+    assert first.text_content("#hud-notice") == "This session is now driven from another page."
+    time.sleep(1.5)  # had the first page reconnected, it would have taken over again
+    assert second.text_content("#hud-connection") == "connected"
+    assert first.text_content("#hud-connection") == "ended"
+    first.close()
+    second.close()

@@ -5,6 +5,12 @@
 // A sample is {axes: [x, y, twist], buttons: [...]}, each axis in [-1, 1] after the
 // dead zone: x tilt right +, y tilt forward (away from the user) +, twist
 // counter-clockwise seen from above +. Buttons: "mode", "open", "close".
+//
+// Presses are latched, as the server's input latch does: a button pressed since the
+// last sample was handed over is in the next sample even if it is already released,
+// so a key that went down and up between two samples (a starved page samples
+// rarely) still counts, once. The Gamepad API has no events, so a gamepad button is
+// seen only if it is down at a poll.
 "use strict";
 
 const PointAndGoInput = (() => {
@@ -54,15 +60,24 @@ const PointAndGoInput = (() => {
     return null;
   }
 
-  function presetFor(pad) {
-    return pad && pad.mapping === "standard" ? PRESETS.standard : PRESETS["flight-stick"];
+  function presetName(pad) {
+    return pad && pad.mapping === "standard" ? "standard" : "flight-stick";
+  }
+
+  function firstGamepad() {
+    const pads = navigator.getGamepads ? Array.from(navigator.getGamepads()).filter(Boolean) : [];
+    return pads[0] || null;
   }
 
   class Input {
+    // onSample(sample, source) is called at every poll; it returns false if it could
+    // not hand the sample over (no connection), and the latched presses then wait.
     constructor(onSample) {
       this.onSample = onSample;
       this.mapping = loadMapping();
       this.keysDown = new Set();
+      this.latched = new Set(); // button names pressed since the last sample handed over
+      this.padButtonsDown = new Set();
       this.gamepadName = null;
       this.listenTo(window);
       const tick = () => {
@@ -77,9 +92,15 @@ const PointAndGoInput = (() => {
     listenTo(target) {
       target.addEventListener("keydown", (event) => {
         if (event.code in KEYS || event.code in KEY_BUTTONS) this.keysDown.add(event.code);
+        if (event.code in KEY_BUTTONS && !event.repeat) this.latched.add(KEY_BUTTONS[event.code]);
       });
       target.addEventListener("keyup", (event) => this.keysDown.delete(event.code));
       target.addEventListener("blur", () => this.keysDown.clear());
+    }
+
+    // The mapping in use: the saved one, else the preset for the gamepad seen.
+    mappingFor(pad) {
+      return this.mapping || PRESETS[presetName(pad)];
     }
 
     saveMapping(mapping) {
@@ -93,19 +114,20 @@ const PointAndGoInput = (() => {
     }
 
     gamepadSample() {
-      const pads = navigator.getGamepads ? Array.from(navigator.getGamepads()).filter(Boolean) : [];
-      const pad = pads[0];
+      const pad = firstGamepad();
       if (!pad) {
         this.gamepadName = null;
         return null;
       }
       this.gamepadName = pad.id;
-      const mapping = this.mapping || presetFor(pad);
+      const mapping = this.mappingFor(pad);
       const axis = ([index, sign]) => applyDeadZone(sign * (pad.axes[index] ?? 0), mapping.deadZone);
       const pressed = (index) => Boolean(pad.buttons[index] && pad.buttons[index].pressed);
       const buttons = Object.entries(mapping.buttons)
         .filter(([, index]) => pressed(index))
         .map(([name]) => name);
+      for (const name of buttons) if (!this.padButtonsDown.has(name)) this.latched.add(name);
+      this.padButtonsDown = new Set(buttons);
       let twist = axis(mapping.axes.twist);
       if (mapping.twistButtons) {
         const [ccw, cw] = mapping.twistButtons;
@@ -129,12 +151,15 @@ const PointAndGoInput = (() => {
       this.lastPoll = now;
       const keyboard = this.keyboardSample();
       const pad = this.gamepadSample();
-      // Keys pressed win over a gamepad at rest; otherwise the gamepad.
+      // Keys in use win over a gamepad at rest; otherwise the gamepad.
       const keysActive = keyboard.buttons.length > 0 || keyboard.axes.some((v) => v !== 0);
       const sample = pad && !keysActive ? pad : keyboard;
-      this.onSample(sample, pad ? "gamepad" : "keyboard");
+      const buttons = [...new Set([...sample.buttons, ...this.latched])];
+      if (this.onSample({ axes: sample.axes, buttons }, pad ? "gamepad" : "keyboard") !== false) {
+        this.latched.clear();
+      }
     }
   }
 
-  return { Input, PRESETS, applyDeadZone };
+  return { Input, PRESETS, applyDeadZone, presetName, firstGamepad };
 })();

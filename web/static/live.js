@@ -1,4 +1,10 @@
 // A live session's page: input goes to the server's websocket, the HUD comes back.
+//
+// The page also watches its own input rate. A slow 3D view (software WebGL) starves
+// the page's script, and a page that sends input a few times a second cannot drive
+// the arm; below SLOW_SEND_HZ for more than SLOW_FOR_MS the page says so and lowers
+// what the view costs, a step at a time, and it reports its rate to the server
+// about once a second ({"type": "client"}), so that a trial can be flagged later.
 "use strict";
 
 (() => {
@@ -6,16 +12,61 @@
   const inputUrl = new URL(root.dataset.inputUrl, window.location.href);
   inputUrl.protocol = inputUrl.protocol === "https:" ? "wss:" : "ws:";
   const hud = (id) => document.getElementById(id);
-  const SESSION_GONE = [4404, 4410]; // the server's close codes: unknown session, session ended
+  const view = document.getElementById("view");
+
+  // The server's close codes that mean there is nothing to reconnect to: unknown
+  // session, driven from another page now, session ended. Their reason is a
+  // sentence for the participant; these are for a server that sends none.
+  const SESSION_GONE = {
+    4404: "There is no such session (it may have ended).",
+    4409: "This session is now driven from another page.",
+    4410: "This session has ended.",
+  };
+  const REPORT_MS = 1000; // the client report, about once a second (the contract)
+  const SLOW_SEND_HZ = 30; // below this the arm cannot follow the stick smoothly
+  const SLOW_FOR_MS = 1000;
+  const VIEW_START_MS = 3000; // a view that has just (re)loaded is given this long before it counts
+  // What lowering the view does, step by step. fixedDpr: viser's pixel-ratio URL
+  // option (the view draws a fraction of the pixels, scaled up); maxFps: a cap on the
+  // view's animation frames, so that the page's own script gets time between them
+  // (viser has no frame-rate option of its own). view_reduced also tells the server.
+  const VIEW_STEPS = [
+    { pixelRatio: 1, maxFps: null },
+    { pixelRatio: 0.5, maxFps: 20 },
+    { pixelRatio: 0.25, maxFps: 10 },
+  ];
+  // Measured closure (0 open .. 1 closed): fingers closed on nothing reach about 1.0;
+  // stopped short of GRIPPER_SHUT, they are closed on something.
+  const GRIPPER_SHUT = 0.9;
+  const GRIPPER_MOVING = 0.01; // closure change between two HUD messages (0.1 s) that is motion
+
   let socket = null;
+  let ended = false;
+  let viewStep = 0;
+  let lastHud = null;
+
+  function announce(text) {
+    hud("hud-announce").textContent = text;
+  }
+
+  function setNotice(text) {
+    const notice = hud("hud-notice");
+    notice.textContent = text;
+    notice.hidden = !text;
+  }
 
   function connect() {
     socket = new WebSocket(inputUrl);
     hud("hud-connection").textContent = "connecting";
     socket.onopen = () => (hud("hud-connection").textContent = "connected");
     socket.onclose = (event) => {
-      if (SESSION_GONE.includes(event.code)) {
-        hud("hud-connection").textContent = `ended: ${event.reason || "this session is over"}`;
+      if (event.code in SESSION_GONE) {
+        ended = true;
+        const reason = event.reason || SESSION_GONE[event.code];
+        hud("hud-connection").textContent = "ended";
+        setNotice(reason);
+        announce(reason);
+        hud("reset").disabled = true;
         return; // nothing to reconnect to
       }
       hud("hud-connection").textContent = "reconnecting";
@@ -23,31 +74,179 @@
     };
     socket.onmessage = (event) => {
       const message = JSON.parse(event.data);
-      if (message.type === "hud") {
-        hud("hud-mode").textContent = message.mode;
-        hud("hud-switches").textContent = message.mode_switches;
-        hud("hud-time").textContent = `${message.t.toFixed(1)} s`;
-        hud("hud-success").textContent = message.success ? "done" : "not done";
-      } else if (message.type === "error") {
-        console.error("the server refused a message:", message.detail);
-      }
+      if (message.type === "hud") showHud(message);
+      else if (message.type === "error") console.error("the server refused a message:", message.detail);
     };
   }
 
+  function send(message) {
+    if (!socket || socket.readyState !== WebSocket.OPEN) return false;
+    socket.send(JSON.stringify(message));
+    return true;
+  }
+
+  // ---- the HUD ----
+
+  function showHud(message) {
+    const before = lastHud;
+    hud("hud-mode").textContent = message.mode;
+    hud("hud-switches").textContent = message.mode_switches;
+    hud("hud-time").textContent = `${message.t.toFixed(1)} s`;
+    hud("hud-success").textContent = message.success ? "done" : "not done";
+    hud("hud-gripper").textContent = gripperWords(message, before);
+    hud("hud-progress").textContent = progressWords(message.progress || {});
+    hud("hud-robot").textContent = message.input_stale
+      ? "stopped: no input is reaching it"
+      : "following the input";
+    const rtf = message.real_time_factor;
+    hud("hud-speed").textContent =
+      typeof rtf === "number"
+        ? `${Math.round(rtf * 100)} % of real time${rtf < 0.9 ? " (the server is busy: the arm is slower)" : ""}`
+        : "-";
+    if (message.instruction) hud("instruction").textContent = message.instruction;
+    if (before) {
+      if (message.instruction && message.instruction !== before.instruction) {
+        announce(`New trial. ${message.instruction}`);
+      } else if (message.mode !== before.mode) {
+        announce(`Mode: ${message.mode}.`);
+      } else if (message.success && !before.success) {
+        announce("Task done.");
+      }
+    }
+    lastHud = message;
+  }
+
+  function gripperWords(message, before) {
+    const closure = message.gripper;
+    if (typeof closure !== "number") return "-";
+    const closing = message.gripper_command ?? (closure > 0.5 ? 1 : 0);
+    const moving = before && typeof before.gripper === "number" && Math.abs(closure - before.gripper) > GRIPPER_MOVING;
+    if (closing >= 0.5) {
+      if (moving) return "closing";
+      return closure < GRIPPER_SHUT ? "closed, holding something" : "closed";
+    }
+    if (moving) return "opening";
+    return closure > 0.1 ? "open, not fully" : "open";
+  }
+
+  const cm = (metres) => `${Math.round(metres * 100)} cm`;
+  const times = (n) => (n === 1 ? "once" : `${n} times`);
+
+  // Each task's progress figures (scenes/tasks/*.py) in words; unknown ones as they are.
+  function progressWords(p) {
+    const words = [];
+    if ("door_angle_deg" in p) words.push(`door open ${Math.round(p.door_angle_deg)}°`);
+    if ("particles_in_bowl" in p) {
+      const total = p.particles_in_bowl + (p.particles_in_box ?? 0) + (p.particles_spilled ?? 0);
+      words.push(`cereal in the bowl: ${p.particles_in_bowl} of ${total}`);
+      if (p.particles_spilled) words.push(`${p.particles_spilled} spilled`);
+    }
+    if ("dot_on_board" in p) {
+      if (!p.dot_on_board) words.push("laser dot: off the board");
+      else {
+        words.push(`laser dot: ${cm(p.dot_to_target_m)} from the target`);
+        if (p.dwell_s > 0) words.push(`held on it ${p.dwell_s.toFixed(1)} s`);
+      }
+    }
+    if ("banana_to_bowl_m" in p) {
+      words.push(p.banana_in_bowl ? "banana in the bowl" : `banana ${cm(p.banana_to_bowl_m)} from the bowl`);
+    }
+    if ("pinch_to_opening_m" in p) {
+      words.push(`opening ${cm(p.pinch_to_opening_m)} away`);
+      if (p.goalpost_touches) words.push(`goalpost touched ${times(p.goalpost_touches)}`);
+    }
+    return words.join("; ") || "-";
+  }
+
+  // ---- the input rate, and a cheaper view when it is too low ----
+
+  let sends = 0;
+  let lastReport = performance.now();
+  let slowMs = 0;
+  let settledAt = Infinity; // when the view last (re)loaded, plus VIEW_START_MS
+
+  const perSecond = (hz) => {
+    const n = Math.round(hz);
+    return n === 1 ? "once a second" : `${n} times a second`;
+  };
+
+  function report() {
+    const now = performance.now();
+    const elapsed = now - lastReport;
+    lastReport = now;
+    const sendHz = (sends * 1000) / elapsed;
+    sends = 0;
+    if (!socket || socket.readyState !== WebSocket.OPEN || ended || document.hidden) {
+      slowMs = 0; // a hidden page is throttled by the browser, not slow
+      return;
+    }
+    window.pointandgoLive.sendHz = sendHz;
+    // While the view starts (its script and meshes load) the page is busy anyway.
+    slowMs = sendHz < SLOW_SEND_HZ && now > settledAt ? slowMs + elapsed : 0;
+    if (slowMs > SLOW_FOR_MS && viewStep < VIEW_STEPS.length - 1) {
+      lowerView(sendHz);
+    } else if (slowMs > SLOW_FOR_MS) {
+      setNotice(
+        `This browser is still too slow: it sends the stick ${perSecond(sendHz)} ` +
+          `(${SLOW_SEND_HZ} are needed), so the arm may stop and start. ` +
+          "A computer with graphics acceleration, or fewer other programs, helps.",
+      );
+    } else if (viewStep > 0 && slowMs === 0) {
+      setNotice(`The 3D view is drawn with less detail, so that the stick keeps up (${perSecond(sendHz)}).`);
+    }
+    send({ type: "client", send_hz: Math.round(sendHz * 10) / 10, view_reduced: viewStep > 0 });
+  }
+
+  function lowerView(sendHz) {
+    viewStep += 1;
+    slowMs = 0;
+    settledAt = Infinity; // until the view has loaded again
+    window.pointandgoLive.viewStep = viewStep;
+    const text =
+      `This browser draws the 3D view too slowly: it sent the stick only ${perSecond(sendHz)} ` +
+      `(${SLOW_SEND_HZ} are needed). The view is now drawn with less detail.`;
+    setNotice(text);
+    announce(text);
+    const url = new URL(view.src);
+    url.searchParams.set("fixedDpr", String(VIEW_STEPS[viewStep].pixelRatio * (window.devicePixelRatio || 1)));
+    view.src = url.toString(); // viser reads fixedDpr when it starts
+  }
+
+  // Cap the view's animation frames (it is same-origin): each frame is one long task
+  // on the thread that also runs this page's script.
+  function capFrames(frame, maxFps) {
+    const requestFrame = frame.requestAnimationFrame.bind(frame);
+    let last = 0;
+    frame.requestAnimationFrame = (callback) =>
+      frame.setTimeout(() => {
+        requestFrame((time) => {
+          last = performance.now();
+          callback(time);
+        });
+      }, Math.max(0, last + 1000 / maxFps - performance.now()));
+  }
+
+  // ---- input ----
+
   const input = new PointAndGoInput.Input((sample, source) => {
     hud("hud-input").textContent = source === "gamepad" ? input.gamepadName : "keyboard";
-    if (socket && socket.readyState === WebSocket.OPEN) {
-      socket.send(JSON.stringify({ type: "input", axes: sample.axes, buttons: sample.buttons }));
-    }
+    if (ended) return true; // nobody to send to: presses are dropped, not kept
+    const sent = send({ type: "input", axes: sample.axes, buttons: sample.buttons });
+    if (sent) sends += 1;
+    return sent;
   });
   window.pointandgoInput = input; // for tests and the curious
+  window.pointandgoLive = { sendHz: null, viewStep: 0 };
 
-  // The 3D view is same-origin: its key presses count too.
-  const view = document.getElementById("view");
-  view.addEventListener("load", () => input.listenTo(view.contentWindow));
-
-  hud("reset").addEventListener("click", () => {
-    if (socket && socket.readyState === WebSocket.OPEN) socket.send(JSON.stringify({ type: "reset" }));
+  view.addEventListener("load", () => {
+    const frame = view.contentWindow;
+    input.listenTo(frame); // the 3D view's key presses count too
+    const { maxFps } = VIEW_STEPS[viewStep];
+    if (maxFps) capFrames(frame, maxFps);
+    settledAt = performance.now() + VIEW_START_MS;
   });
+
+  hud("reset").addEventListener("click", () => send({ type: "reset" }));
+  setInterval(report, REPORT_MS);
   connect();
 })();
