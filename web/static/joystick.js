@@ -1,4 +1,8 @@
 // The joystick check page: raw and mapped input, and the mapping editor.
+//
+// The form always shows the mapping in use: the saved one, else the preset for the
+// gamepad seen (a standard gamepad gets the standard preset), so that editing one
+// field changes that field only.
 "use strict";
 
 (() => {
@@ -6,37 +10,56 @@
   const out = (id, value) => (document.getElementById(id).textContent = value);
   const AXES = ["x", "y", "twist"];
   const BUTTONS = ["mode", "open", "close"];
+  const { PRESETS, presetName, firstGamepad } = PointAndGoInput;
+  let shownFor = null; // the gamepad id the preset on show was chosen for
+  let edited = false; // the participant has changed the form since it was last shown
 
   const input = new PointAndGoInput.Input((sample) => {
     AXES.forEach((axis, i) => out(`out-${axis}`, sample.axes[i].toFixed(2)));
     out("out-buttons", sample.buttons.join(", ") || "-");
-    const pad = Array.from(navigator.getGamepads ? navigator.getGamepads() : []).find(Boolean);
+    const pad = firstGamepad();
     if (pad) {
       out("device", `${pad.id} (mapping: ${pad.mapping || "none"})`);
       const pressed = pad.buttons.map((b, i) => (b.pressed ? i : null)).filter((i) => i !== null);
       out("raw", `axes: ${pad.axes.map((a) => a.toFixed(2)).join("  ")}\npressed: ${pressed.join(", ") || "-"}`);
+      if (!input.mapping && !edited && shownFor !== pad.id) showInUse(pad);
     }
   });
   window.pointandgoInput = input;
+
+  // The mapping the page uses now, in the form, with the preset it comes from.
+  function showInUse(pad) {
+    shownFor = pad ? pad.id : null;
+    if (input.mapping) {
+      show(input.mapping);
+      out("in-use", "In use: the mapping saved in this browser.");
+      return;
+    }
+    const name = presetName(pad);
+    form.preset.value = name;
+    show(PRESETS[name]);
+    const label = form.preset.selectedOptions[0].textContent;
+    out("in-use", `In use: the preset "${label}"${pad ? `, for ${pad.id}` : ""}.`);
+  }
 
   function show(mapping) {
     form.deadZone.value = mapping.deadZone;
     for (const axis of AXES) {
       form[`${axis}-index`].value = mapping.axes[axis][0];
-      // The presets already turn the browser's y (toward the user +) into forward +.
-      form[`${axis}-invert`].checked = mapping.axes[axis][1] !== PointAndGoInput.PRESETS["flight-stick"].axes[axis][1];
+      // Both presets already turn the browser's y (toward the user +) into forward +.
+      form[`${axis}-invert`].checked = mapping.axes[axis][1] !== PRESETS["flight-stick"].axes[axis][1];
     }
     for (const button of BUTTONS) form[button].value = mapping.buttons[button];
     const [ccw, cw] = mapping.twistButtons || ["", ""];
     form["twist-ccw"].value = ccw;
     form["twist-cw"].value = cw;
+    edited = false;
   }
 
   function read() {
-    const base = PointAndGoInput.PRESETS[form.preset.value];
     const axes = {};
     for (const axis of AXES) {
-      const sign = base.axes[axis][1] * (form[`${axis}-invert`].checked ? -1 : 1);
+      const sign = PRESETS["flight-stick"].axes[axis][1] * (form[`${axis}-invert`].checked ? -1 : 1);
       axes[axis] = [Number(form[`${axis}-index`].value), sign];
     }
     const buttons = Object.fromEntries(BUTTONS.map((b) => [b, Number(form[b].value)]));
@@ -46,17 +69,26 @@
     return { axes, buttons, twistButtons, deadZone };
   }
 
-  form.preset.addEventListener("change", () => show(PointAndGoInput.PRESETS[form.preset.value]));
-  form.addEventListener("input", () => (input.mapping = read()));
+  // A change is tried at once, and saved only on Save.
+  form.preset.addEventListener("change", () => {
+    show(PRESETS[form.preset.value]);
+    input.mapping = read();
+  });
+  form.addEventListener("input", (event) => {
+    if (event.target === form.preset) return; // its change event shows the whole preset
+    edited = true;
+    input.mapping = read();
+  });
   form.addEventListener("submit", (event) => {
     event.preventDefault();
     input.saveMapping(read());
-    out("saved", "saved");
+    out("saved", "Saved.");
+    out("in-use", "In use: the mapping saved in this browser.");
   });
   document.getElementById("forget").addEventListener("click", () => {
     input.forgetMapping();
-    show(PointAndGoInput.PRESETS[form.preset.value]);
-    out("saved", "using the preset");
+    showInUse(firstGamepad());
+    out("saved", "Using the preset.");
   });
-  show(input.mapping || PointAndGoInput.PRESETS["flight-stick"]);
+  showInUse(firstGamepad());
 })();
