@@ -53,10 +53,6 @@ def error_response(request: Request, status_code: int, detail: str) -> Response:
     return templates.TemplateResponse(request, "error.html", context, status_code=status_code)
 
 
-def validation_detail(errors: Sequence[Mapping[str, Any]]) -> str:
-    return describe_errors(errors, whole="request")
-
-
 async def _http_error(request: Request, error: HTTPException) -> Response:
     response = error_response(request, error.status_code, str(error.detail))
     if error.headers:
@@ -65,7 +61,12 @@ async def _http_error(request: Request, error: HTTPException) -> Response:
 
 
 async def _validation_error(request: Request, error: RequestValidationError) -> Response:
-    detail = validation_detail(error.errors())
+    errors: Sequence[Mapping[str, Any]] = error.errors()
+    if request.url.path.startswith(API_PREFIX):
+        detail = describe_errors(errors, whole="request")
+    else:  # a form's fields by their names, without where in the request they came
+        errors = [{**e, "loc": e["loc"][1:]} for e in errors]
+        detail = f"Please check the form: {describe_errors(errors, whole='form')}."
     return error_response(request, status.HTTP_422_UNPROCESSABLE_CONTENT, detail)
 
 

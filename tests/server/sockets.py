@@ -3,6 +3,8 @@
 import json
 import time
 
+from starlette.websockets import WebSocketDisconnect
+
 
 def next_message(websocket, kind):
     """The next message of a kind (HUD updates arrive in between)."""
@@ -22,3 +24,14 @@ def stay_connected(websocket, seconds, send_input=True):
             websocket.send_text(json.dumps({"type": "input", "axes": [0, 0, 0]}))
         next_message(websocket, "hud")
         time.sleep(0.02)
+
+
+def close_of(websocket, most=100):
+    """How the server closes the socket (WebSocketDisconnect: its code and reason),
+    reading what comes before it (the HUD)."""
+    try:
+        for _ in range(most):
+            websocket.receive_json()
+    except WebSocketDisconnect as closed:
+        return closed
+    raise AssertionError(f"still open after {most} messages")

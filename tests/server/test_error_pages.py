@@ -1,0 +1,56 @@
+"""Pages answer errors with a page in words for people; the API keeps JSON."""
+
+import pytest
+
+
+def _is_page(response):
+    return response.headers["content-type"].startswith("text/html") and "<h1>" in response.text
+
+
+def test_a_page_of_no_session_is_a_page_not_json(client):
+    response = client.get("/live/nope")
+    assert response.status_code == 404
+    assert _is_page(response)
+    assert "There is no such session" in response.text
+    assert "detail" not in response.text
+
+
+def test_the_page_of_an_ended_session_says_how_it_ended(client, session):
+    client.delete(f"/api/sessions/{session['token']}")
+    response = client.get(f"/live/{session['token']}")
+    assert response.status_code == 410
+    assert _is_page(response)
+    assert "This session has ended" in response.text
+    assert "This session was closed." in response.text
+
+
+def test_drive_on_a_full_server_is_a_page_saying_so(client):
+    for _ in range(3):  # conftest: room for three
+        assert client.post("/api/sessions", json={"scene": "rotation", "system": "png"}).status_code == 201
+    response = client.post("/sandbox", data={"scene": "rotation", "system": "png", "seed": "0"})
+    assert response.status_code == 503
+    assert _is_page(response)
+    assert "All 3 live sessions this server runs are in use" in response.text
+
+
+@pytest.mark.parametrize("path", ["/no/such/page", "/live/"])
+def test_an_unknown_address_is_a_page(client, path):
+    response = client.get(path)
+    assert response.status_code == 404
+    assert _is_page(response)
+    assert "There is no page at this address." in response.text
+
+
+def test_a_bad_form_is_a_short_page(client):
+    response = client.post("/sandbox", data={"scene": "rotation", "system": "png", "seed": "-1" * 500})
+    assert response.status_code == 422
+    assert _is_page(response)
+    assert "-1-1" not in response.text, "the input is not echoed"
+
+
+def test_the_api_keeps_json(client):
+    response = client.get("/api/sessions/nope/state")
+    assert response.status_code == 404
+    assert response.json() == {
+        "detail": "There is no such session: the link may be wrong, or the session ended long ago."
+    }
