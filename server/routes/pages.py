@@ -1,10 +1,13 @@
-"""Server-rendered pages: the sandbox (choose a task and a system) and a live session's page."""
+"""Server-rendered pages: the sandbox (choose a task and a system) and a live session's page.
+
+The sandbox can be switched off (Settings.sandbox): then `/` and `POST /sandbox`
+answer a page that says so (404 and 403), and only a study starts sessions."""
 
 from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Form, Request, status
+from fastapi import APIRouter, Depends, Form, HTTPException, Request, status
 from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.templating import Jinja2Templates
 
@@ -15,6 +18,7 @@ from server.live_session import LiveSession
 from web import TEMPLATES_DIR
 
 router = APIRouter(tags=["pages"])
+SANDBOX_OFF = "The sandbox is off on this server: sessions here are started by a study."
 templates = Jinja2Templates(directory=TEMPLATES_DIR)
 
 SYSTEM_SUMMARIES = {
@@ -24,7 +28,16 @@ SYSTEM_SUMMARIES = {
 }
 
 
-@router.get("/", response_class=HTMLResponse)
+def sandbox_on(request: Request) -> None:
+    """Pages of the sandbox exist only while the settings allow it; S's error handler
+    renders the refusal as an HTML page (server/error_pages.py)."""
+    if not request.app.state.settings.sandbox:
+        missing = request.method == "GET"  # the page is not there; a start is refused
+        code = status.HTTP_404_NOT_FOUND if missing else status.HTTP_403_FORBIDDEN
+        raise HTTPException(code, SANDBOX_OFF)
+
+
+@router.get("/", response_class=HTMLResponse, dependencies=[Depends(sandbox_on)])
 def sandbox(request: Request) -> HTMLResponse:
     scenes = [{"name": name, "instruction": TASKS[name].instruction} for name in SCENE_NAMES]
     systems = [{"name": name, "summary": SYSTEM_SUMMARIES[name]} for name in SYSTEM_NAMES]
@@ -43,7 +56,7 @@ def joystick_check(request: Request) -> HTMLResponse:
     return templates.TemplateResponse(request, "joystick.html", {"presets": JOYSTICK_PRESETS})
 
 
-@router.post("/sandbox")
+@router.post("/sandbox", dependencies=[Depends(sandbox_on)])
 def start_sandbox(
     sessions: SessionsDep,
     scene: Annotated[str, Form()],
@@ -67,7 +80,8 @@ def live_view_context(request: Request, session: LiveSession) -> dict[str, str]:
         "token": token,
         "scene": session.scene_name,
         "system": session.system_name,
-        "instruction": TASKS[session.scene_name].instruction,
+        # The current trial's, with its target (the HUD keeps it up to date after a reset).
+        "instruction": str(session.state().get("instruction", TASKS[session.scene_name].instruction)),
         "input_url": f"/ws/sessions/{token}/input",
         "viewer_url": f"/viewer/{token}/?websocket={viewer_socket}",
     }

@@ -171,6 +171,8 @@ def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server):
 def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server):
     token = create_session(server, "rotation")
     page = browser.new_page()
+    served = page.request.get(f"{server}/live/{token}").text()
+    assert state(server, token)["instruction"] in served, "in the page as served, before any script"
     page.goto(f"{server}/live/{token}")
     wait(lambda: page.text_content("#hud-connection") == "connected")
     # Which circle to aim at: the trial's own instruction (it changes at each reset).
