@@ -40,6 +40,17 @@ def start(teleop: Teleoperation, seed: int, offset_fraction: np.ndarray | None =
     return teleop.snapshot(teleop.scene.observe())
 
 
+ACCEL_M_S2 = 1.0
+"""The commanded speed grows at this rate: full speed (0.1 m/s) in 0.1 s."""
+
+
+def expected_travel_m(speed_m_s: float, seconds: float, dt: float = 0.01) -> float:
+    """How far a stick held from rest for ``seconds`` moves the pinch at ``speed_m_s``
+    [m]: the command ramps up at ACCEL_M_S2, and the robot reaches each tick's
+    command by the tick's end, half a tick behind it."""
+    return speed_m_s * (seconds - speed_m_s / (2 * ACCEL_M_S2) - dt / 2)
+
+
 def hold(teleop: Teleoperation, sample: JoystickSample, seconds: float) -> list[Tick]:
     """Hold one joystick sample for ``seconds`` of simulated time; the ticks, in order."""
     return [teleop.tick(sample) for _ in range(round(seconds / teleop.control_dt_s))]

@@ -9,13 +9,14 @@ import itertools
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from controllers import JoystickSample
 from controllers.frames import frame2_axes, level_theta_align
 from tests.driving import (
     angle_deg,
+    expected_travel_m,
     hold,
     hold_in_free_space,
     make_teleop,
@@ -24,7 +25,7 @@ from tests.driving import (
     stopped_at_a_limit,
     z_axis,
 )
-from tests.scripted import POINT_DOWN, ScriptedArm
+from tests.scripted import POINT_DOWN, POINT_FORWARD, ScriptedArm
 
 ALPHA_DEG = 45.0
 LINEAR_M_S = 0.10
@@ -49,23 +50,35 @@ def _x2_tilt_deg(tick):
     return float(np.degrees(np.arcsin(np.clip(tick.x2[2], -1.0, 1.0))))
 
 
+TRAVEL_RTOL = 0.02
+"""Travel against expected_travel_m: measured within 0.35 % over 40 random starts
+free of the joint limits (z3 left unnormalised was 6 % short at a 20 degree pitch)."""
+OFF_PATH_M = 0.0005
+"""Drift off the commanded line: measured at most 0.07 mm over 40 random starts."""
+X2_TILT_DEG = 0.5
+"""x2 kept level by joint 7 while translating: measured at most 0.01 degrees."""
+
+
 @given(seed=seeds, offset=offsets, y=st.floats(0.4, 1.0))
+@example(seed=0, offset=np.array([0, 0, 0, 0, 0, 1.0, 0]), y=1.0)  # pitched 20 degrees further down
 def test_forward_travels_along_z3_without_drift(png, seed, offset, y):
     first = start(png, seed, offset)
     ticks = hold_in_free_space(png, JoystickSample(y=y), 1.5)
     moved = ticks[-1].pinch_pos - first.pinch_pos
     along = moved @ first.z3
-    # travels where the gripper points, at the commanded speed after the servo lag
-    # (or stops short at a joint limit)
-    assert along > 0.7 * y * LINEAR_M_S * 1.5 or (along > 0.01 and stopped_at_a_limit(ticks))
+    # travels where the gripper points, at the commanded speed (or stops short at a joint limit)
+    if stopped_at_a_limit(ticks):
+        assert along > 0.01
+    else:
+        assert along == pytest.approx(expected_travel_m(y * LINEAR_M_S, 1.5), rel=TRAVEL_RTOL)
     off_axis = moved - along * first.z3
-    assert abs(off_axis[2]) < 0.002, "vertical drift"
-    assert np.linalg.norm(off_axis) < 0.003
+    assert np.linalg.norm(off_axis) < OFF_PATH_M, "drift"
     assert angle_deg(z_axis(ticks[-1]), z_axis(first)) < 1.0, "the tool turned"
-    assert all(abs(_x2_tilt_deg(t)) < 2.0 for t in ticks)
+    assert all(abs(_x2_tilt_deg(t)) < X2_TILT_DEG for t in ticks)
 
 
 @given(seed=seeds, offset=offsets)
+@example(seed=0, offset=np.zeros(7))
 def test_backward_into_the_joint_limits_slows_on_the_path(png, seed, offset):
     """From home the arm folds into joint 4's limit within ~10 cm: it must stop on z3."""
     first = start(png, seed, offset)
@@ -79,30 +92,36 @@ def test_backward_into_the_joint_limits_slows_on_the_path(png, seed, offset):
 
 
 @given(seed=seeds, offset=offsets, twist=tilts)
+@example(seed=0, offset=np.zeros(7), twist=-1.0)
 def test_twist_moves_purely_vertically(png, seed, offset, twist):
     first = start(png, seed, offset)
     ticks = hold_in_free_space(png, JoystickSample(twist=twist), 1.5)
     moved = ticks[-1].pinch_pos - first.pinch_pos
     rise = moved[2] * np.sign(twist)
-    assert rise > 0.7 * abs(twist) * LINEAR_M_S * 1.5 or (rise > 0.01 and stopped_at_a_limit(ticks))
-    assert np.linalg.norm(moved[:2]) < 0.003
+    if stopped_at_a_limit(ticks):
+        assert rise > 0.01
+    else:
+        assert rise == pytest.approx(expected_travel_m(abs(twist) * LINEAR_M_S, 1.5), rel=TRAVEL_RTOL)
+    assert np.linalg.norm(moved[:2]) < OFF_PATH_M
     assert angle_deg(z_axis(ticks[-1]), z_axis(first)) < 1.0
-    assert all(abs(_x2_tilt_deg(t)) < 2.0 for t in ticks)
+    assert all(abs(_x2_tilt_deg(t)) < X2_TILT_DEG for t in ticks)
 
 
 @given(seed=seeds, offset=offsets, x=tilts)
+@example(seed=0, offset=np.zeros(7), x=1.0)
 def test_sweep_turns_z3_about_the_wrist_centre(png, seed, offset, x):
     first = start(png, seed, offset)
     ticks = hold_in_free_space(png, JoystickSample(x=x), 1.5)
     last = ticks[-1]
-    assert np.linalg.norm(last.wrist_center - first.wrist_center) < 0.003
+    # measured: the wrist centre within 0.4 mm over 40 random starts
+    assert max(np.linalg.norm(t.wrist_center - first.wrist_center) for t in ticks) < 0.001
     # z3 turned about the vertical, clockwise seen from above for a right tilt
     turn = np.degrees(np.arctan2(np.cross(first.z3, last.z3)[2], first.z3 @ last.z3))
     assert -turn * np.sign(x) > 10.0
     # the fingertips swing (the sweep does not hold the end-effector in place) at constant height
     assert np.linalg.norm(last.pinch_pos - first.pinch_pos) > 0.04
-    assert abs(last.pinch_pos[2] - first.pinch_pos[2]) < 0.003
-    assert all(abs(_x2_tilt_deg(t)) < 2.0 for t in ticks)
+    assert abs(last.pinch_pos[2] - first.pinch_pos[2]) < OFF_PATH_M
+    assert all(abs(_x2_tilt_deg(t)) < X2_TILT_DEG for t in ticks)
 
 
 def _expected_goal_axis(first_tick, y, x):
@@ -114,6 +133,8 @@ def _expected_goal_axis(first_tick, y, x):
 
 
 @given(seed=seeds, offset=offsets, tilt=tilts, axis=st.sampled_from(["x", "y"]))
+@example(seed=0, offset=np.zeros(7), tilt=0.8, axis="x")
+@example(seed=0, offset=np.zeros(7), tilt=-1.0, axis="y")
 def test_position_rotation_follows_the_stick_and_returns_home(png, seed, offset, tilt, axis):
     start(png, seed, offset)
     home = press(png, "mode")
@@ -124,29 +145,70 @@ def test_position_rotation_follows_the_stick_and_returns_home(png, seed, offset,
     held = hold_in_free_space(png, JoystickSample(x=x, y=y), 4.0)
     goal = _expected_goal_axis(home, y, x)
     reached, to_goal = angle_deg(z_axis(held[-1]), z_axis(home)), angle_deg(z_axis(held[-1]), goal)
+    # Measured over 30 random starts: on the arc within 0.02 degrees, at the goal
+    # within 0.06, the fingertips within 0.6 mm, back home within 0.002 degrees.
     if stopped_at_a_limit(held):
         # stopped short by a joint limit, but on the arc from home toward the goal
-        assert reached + to_goal == pytest.approx(ALPHA_DEG * abs(tilt), abs=2.0)
+        assert reached + to_goal == pytest.approx(ALPHA_DEG * abs(tilt), abs=0.5)
         assert reached > 5.0
     else:
         # settles at alpha x tilt from home, about the right axis
-        assert reached == pytest.approx(ALPHA_DEG * abs(tilt), abs=2.0)
-        assert to_goal < 2.0
-    assert np.linalg.norm(held[-1].pinch_pos - home.pinch_pos) < 0.003, "rotates about the fingertips"
+        assert reached == pytest.approx(ALPHA_DEG * abs(tilt), abs=0.5)
+        assert to_goal < 0.5
+    assert np.linalg.norm(held[-1].pinch_pos - home.pinch_pos) < 0.0015, "rotates about the fingertips"
     released = hold_in_free_space(png, JoystickSample(), 4.0)
-    assert angle_deg(z_axis(released[-1]), z_axis(home)) < 1.0, "a neutral stick returns home"
-    assert all(abs(_x2_tilt_deg(t)) < 2.0 for t in held[100:] + released[100:])
+    assert angle_deg(z_axis(released[-1]), z_axis(home)) < 0.1, "a neutral stick returns home"
+    # measured: at most 0.63 degrees over 70 random starts (0.24 in most), where
+    # the turn passes the wrist singularity and joint 7 runs at its speed limit
+    assert all(abs(_x2_tilt_deg(t)) < 1.0 for t in held[100:] + released[100:])
 
 
-def test_forward_tilt_pitches_down_and_right_tilt_turns_right(png):
-    home = start(png, seed=0)
-    press(png, "mode")
-    down = hold(png, JoystickSample(y=1.0), 2.0)[-1]
+@pytest.mark.parametrize("system", ["png", "png-vel"])
+@pytest.mark.parametrize("stick", [{"x": 0.7, "y": 0.7}, {"x": -0.7, "y": 0.7}], ids=["right", "left"])
+def test_x2_stays_level_while_the_tool_turns_about_both_axes(system, stick):
+    """The joint-7 feed-forward cancels what the turn does to x2: measured at most
+    0.04 degrees of tilt here (without the feed-forward: 0.76)."""
+    teleop = make_teleop(system)
+    start(teleop, seed=0)
+    press(teleop, "mode")
+    ticks = hold(teleop, JoystickSample(**stick), 1.0) + hold(teleop, JoystickSample(), 1.0)
+    assert max(abs(_x2_tilt_deg(t)) for t in ticks) < X2_TILT_DEG
+
+
+@pytest.mark.parametrize("system", ["png", "png-vel"])
+def test_forward_tilt_pitches_down_and_right_tilt_turns_right(system):
+    """Both rotation modes, position and velocity control, turn the same way."""
+    teleop = make_teleop(system)
+    home = start(teleop, seed=0)
+    press(teleop, "mode")
+    down = hold(teleop, JoystickSample(y=1.0), 1.5)[-1]
     assert z_axis(down)[2] < z_axis(home)[2] - 0.5
-    hold(png, JoystickSample(), 2.0)
-    right = hold(png, JoystickSample(x=1.0), 2.0)[-1]
+    home = start(teleop, seed=0)
+    press(teleop, "mode")
+    right = hold(teleop, JoystickSample(x=1.0), 1.5)[-1]
     turn = np.cross(z_axis(home), z_axis(right))[2]
     assert turn < -0.5, "clockwise seen from above"
+
+
+def test_travel_along_z3_at_full_speed_when_the_gripper_points_down_steeply():
+    """z3 is z1 projected on the horizontal plane, normalised: pitched 50 degrees
+    down, full stick still travels horizontally at the cap (left unnormalised,
+    it travelled at cos 50 = 64 % of it). Measured after the ramp: within 0.3 %
+    of the cap; 2 % allowed."""
+    teleop = make_teleop("png", scene="banana")
+    start(teleop, seed=0, offset_fraction=np.zeros(7))
+    pitch = pin.exp3(np.radians(50.0) * np.array([0.0, 1.0, 0.0]))  # about +y: z1 from +x toward -z
+    arm = ScriptedArm(teleop.scene)
+    arm.move_to(teleop.snapshot(teleop.scene.observe()).pinch_pos, pitch @ POINT_FORWARD)
+    teleop.system.reset(teleop.scene.arm_q)
+    first = teleop.snapshot(teleop.scene.observe())
+    pointing = z_axis(first)
+    assert np.degrees(np.arcsin(-pointing[2])) == pytest.approx(50.0, abs=1.0), "the start is pitched"
+    ticks = [first, *hold(teleop, JoystickSample(y=1.0), 0.6)]
+    z3 = pointing * np.array([1.0, 1.0, 0.0]) / np.linalg.norm(pointing[:2])
+    steps = np.diff([tick.pinch_pos for tick in ticks], axis=0)[15:] / teleop.control_dt_s  # after the ramp
+    np.testing.assert_allclose(steps @ z3, LINEAR_M_S, rtol=0.02)
+    assert np.abs(steps[:, 2]).max() < 0.002, "horizontally"
 
 
 def test_leaving_rotation_keeps_the_orientation_and_reentering_rehomes(png):
@@ -175,10 +237,13 @@ def test_twist_in_rotation_mode_rolls_the_gripper_and_keeps_x2_level(png):
     roll = 2 * np.degrees(np.arccos(min(1.0, abs(float(w0 @ w1)))))
     assert roll == pytest.approx(np.degrees(0.3), abs=3.0)
     assert angle_deg(z_axis(after), z_axis(before)) < 1.0
-    assert all(abs(_x2_tilt_deg(t)) < 2.0 for t in ticks[50:])
+    # measured: 0.17 degrees (without the feed-forward of theta_align's rate: 2)
+    assert all(abs(_x2_tilt_deg(t)) < X2_TILT_DEG for t in ticks[50:])
 
 
 @given(seed=seeds, tilt=tilts, axis=st.sampled_from(["x", "y"]))
+@example(seed=0, tilt=1.0, axis="x")
+@example(seed=0, tilt=-0.6, axis="y")
 def test_velocity_rotation_keeps_turning_and_stays_when_released(png_vel, seed, tilt, axis):
     start(png_vel, seed)
     home = press(png_vel, "mode")
@@ -186,15 +251,24 @@ def test_velocity_rotation_keeps_turning_and_stays_when_released(png_vel, seed, 
     held = hold_in_free_space(png_vel, JoystickSample(x=x, y=y), 1.0)
     halfway = angle_deg(z_axis(held[49]), z_axis(home))
     turned = angle_deg(z_axis(held[-1]), z_axis(home))
-    commanded = np.degrees(ANGULAR_RAD_S * abs(tilt) * 1.0)
-    assert turned - halfway > 0.35 * commanded, "keeps turning while held"
-    # within the cap (the levelling roll counts against it), after the servo's lag
-    assert 0.75 * commanded < turned < commanded + 1.0
-    # Released, it decelerates within the acceleration cap (0.1 s: ~1.7 degrees
-    # from full speed) and stays.
+    # the way it turns, as in position control: forward tilt pitches the gripper
+    # down, right tilt turns it clockwise seen from above
+    if axis == "y":
+        assert (z_axis(held[-1])[2] - z_axis(home)[2]) * np.sign(tilt) < 0.0
+    else:
+        assert np.cross(z_axis(home), z_axis(held[-1]))[2] * np.sign(tilt) < 0.0
+    # Measured over 40 random starts and these examples: 0.946-1.00 of the turn at
+    # the commanded rate after the 6 rad/s^2 ramp (at full tilt the levelling roll
+    # takes a share of the cap), 0.50 of it in the second half second; after a
+    # release at most 0.55 degrees more (the 18 rad/s^2 stop), then 0.014.
+    rate = ANGULAR_RAD_S * abs(tilt)
+    commanded = np.degrees(rate * (1.0 - rate / (2 * 6.0)))
+    assert turned - halfway > 0.45 * commanded, "keeps turning while held"
+    # within the cap (the levelling roll counts against it)
+    assert 0.92 * commanded < turned < commanded * 1.01
     released = hold_in_free_space(png_vel, JoystickSample(), 1.5)
-    assert angle_deg(z_axis(released[50]), z_axis(held[-1])) < 2.5
-    assert angle_deg(z_axis(released[-1]), z_axis(released[50])) < 0.5, "stays where it is"
+    assert angle_deg(z_axis(released[50]), z_axis(held[-1])) < 1.0
+    assert angle_deg(z_axis(released[-1]), z_axis(released[50])) < 0.1, "stays where it is"
 
 
 def test_pointing_straight_down_keeps_the_last_valid_z3():
