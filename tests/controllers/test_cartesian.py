@@ -3,13 +3,14 @@
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from controllers import JoystickSample
 from tests.driving import (
     angle_deg,
     at_a_speed_limit,
+    expected_travel_m,
     hold,
     hold_in_free_space,
     make_teleop,
@@ -21,6 +22,7 @@ from tests.driving import (
 
 seeds = st.integers(0, 2**31 - 1)
 offsets = st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7).map(np.array)
+LINEAR_M_S = 0.10
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +42,8 @@ def _rotation_vector(first_quat, last_quat):
 @given(
     seed=seeds, offset=offsets, axis=st.sampled_from(["x", "y", "twist"]), sign=st.sampled_from([-1.0, 1.0])
 )
+@example(seed=0, offset=np.zeros(7), axis="x", sign=1.0)
+@example(seed=0, offset=np.zeros(7), axis="twist", sign=-1.0)
 def test_translation_moves_along_the_base_axes(cartesian, seed, offset, axis, sign):
     first = start(cartesian, seed, offset)
     stick = {"x": 0.0, "y": 0.0, "twist": 0.0, axis: sign}
@@ -48,12 +52,18 @@ def test_translation_moves_along_the_base_axes(cartesian, seed, offset, axis, si
     # y: +x of the base; x: toward the user's right (-y); twist: up (+z)
     expected = {"y": np.array([1.0, 0, 0]), "x": np.array([0, -1.0, 0]), "twist": np.array([0, 0, 1.0])}[axis]
     along = moved @ expected * sign
-    assert along > 0.07 or (along > 0.01 and stopped_at_a_limit(ticks))
-    assert np.linalg.norm(moved - along * sign * expected) < 0.003
+    # Measured over 40 random starts free of the limits: within 0.55 % of the
+    # ramp's distance, and 0.07 mm off the axis.
+    if stopped_at_a_limit(ticks):
+        assert along > 0.01
+    else:
+        assert along == pytest.approx(expected_travel_m(LINEAR_M_S, 1.0), rel=0.02)
+    assert np.linalg.norm(moved - along * sign * expected) < 0.0005
     assert angle_deg(z_axis(ticks[-1]), z_axis(first)) < 1.0
 
 
 @given(seed=seeds, offset=offsets, axis=st.sampled_from([0, 1, 2]))
+@example(seed=0, offset=np.zeros(7), axis=0)
 def test_rotation_turns_about_the_tools_own_axes(cartesian, seed, offset, axis):
     start(cartesian, seed, offset)
     entered = press(cartesian, "mode")
@@ -64,12 +74,14 @@ def test_rotation_turns_about_the_tools_own_axes(cartesian, seed, offset, axis):
     # Angular velocity, once under way, about the tool's own axis (which stays put
     # while the tool turns about it), at half the full speed.
     omega = _rotation_vector(ticks[40].pinch_quat, ticks[90].pinch_quat) / 0.5
+    # Measured over 40 random starts: within 0.4 % of the speed, 0.25 degrees of
+    # the axis, the fingertips within 0.15 mm.
     if stopped_at_a_limit(ticks) or at_a_speed_limit(ticks[40:91], cartesian.control_dt_s):
-        assert np.linalg.norm(omega) <= 0.5 * 0.6 * 1.05
+        assert np.linalg.norm(omega) <= 0.5 * 0.6 * 1.02
     else:
-        assert np.linalg.norm(omega) == pytest.approx(0.5 * 0.6, rel=0.05)
-    assert angle_deg(omega, tool_axis) < 2.0
-    assert np.linalg.norm(ticks[-1].pinch_pos - entered.pinch_pos) < 0.003, "turns about the fingertips"
+        assert np.linalg.norm(omega) == pytest.approx(0.5 * 0.6, rel=0.02)
+    assert angle_deg(omega, tool_axis) < 1.0
+    assert np.linalg.norm(ticks[-1].pinch_pos - entered.pinch_pos) < 0.001, "turns about the fingertips"
 
 
 def test_same_input_turns_the_tool_differently_in_different_poses(cartesian):

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from controllers import (
@@ -137,11 +137,24 @@ sticks = st.builds(
 )
 
 
+HAND_OVERS = [
+    JoystickSample(y=1.0),
+    JoystickSample(x=-1.0, y=-1.0, twist=1.0),
+    JoystickSample(x=1.0, buttons=frozenset({"mode"})),
+    JoystickSample(x=-1.0, y=1.0),
+    JoystickSample(twist=-1.0, buttons=frozenset({"mode"})),
+]
+"""Full-stick motions handing over to each other, with reversals and mode switches."""
+
+
 @given(
     name=st.sampled_from(SYSTEM_NAMES),
     phases=st.lists(sticks, min_size=3, max_size=6),
     seed=st.integers(0, 999),
 )
+@example(name="cartesian", phases=HAND_OVERS, seed=7)
+@example(name="png", phases=HAND_OVERS, seed=7)
+@example(name="png-vel", phases=HAND_OVERS, seed=7)
 def test_speed_caps_and_joint_ranges_hold_under_any_input(name, phases, seed):
     teleop = make_teleop(name)
     start(teleop, seed)
@@ -166,13 +179,12 @@ def test_speed_caps_and_joint_ranges_hold_under_any_input(name, phases, seed):
             for joint, half in RANGES_RAD.items():
                 assert abs(now.q[joint]) <= half
             positions.append(now.pinch_pos)
-    # Measured with physics, over 50 ms: within the cap but for the position
-    # servos' transient when one motion hands over to another and the joints
-    # reverse while accelerating (measured: up to 21 % over, for a few ticks).
-    window = 5
-    path = np.array(positions)
-    speeds = np.linalg.norm(path[window:] - path[:-window], axis=1) / (window * dt)
-    assert speeds.max() <= LINEAR_CAP_M_S * 1.25
+    # Measured with physics, over every tick: within 3 % of the cap (issue 8), as
+    # one motion hands over to another and the joints reverse (measured: 1.2 %
+    # at most over 450 random sequences; it was 21 % before the servo's
+    # acceleration feed-forward).
+    speeds = np.linalg.norm(np.diff(positions, axis=0), axis=1) / dt
+    assert speeds.max() <= LINEAR_CAP_M_S * 1.03
 
 
 def test_a_long_push_stops_inside_the_ranges():

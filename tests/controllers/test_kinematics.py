@@ -4,11 +4,12 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from controllers import FRAMES, Kinematics, UnknownFrameError
 from scenes import make_scene
+from scenes.robot import HOME_Q_RAD
 
 JOINT_BOUNDS_RAD = [(-np.pi, np.pi), (-2.24, 2.24), (-np.pi, np.pi), (-2.57, 2.57)]
 JOINT_BOUNDS_RAD += [(-np.pi, np.pi), (-2.09, 2.09), (-np.pi, np.pi)]
@@ -26,6 +27,7 @@ def scene():
 
 
 @given(q=joint_configs)
+@example(q=HOME_Q_RAD)
 def test_matches_mujoco_to_a_nanometre(kinematics, scene, q):
     scene.data.qpos[scene.robot.arm_qpos] = q
     mujoco.mj_forward(scene.model, scene.data)
@@ -37,6 +39,7 @@ def test_matches_mujoco_to_a_nanometre(kinematics, scene, q):
 
 
 @given(q=joint_configs)
+@example(q=HOME_Q_RAD)
 def test_jacobian_matches_mujoco(kinematics, scene, q):
     scene.data.qpos[scene.robot.arm_qpos] = q
     mujoco.mj_forward(scene.model, scene.data)
@@ -49,6 +52,7 @@ def test_jacobian_matches_mujoco(kinematics, scene, q):
 
 
 @given(q=joint_configs)
+@example(q=HOME_Q_RAD)
 def test_jacobian_matches_finite_differences(kinematics, q):
     h = 1e-6
     for frame in FRAMES:
