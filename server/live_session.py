@@ -68,7 +68,11 @@ log = logging.getLogger(__name__)
 _PROCESSES = multiprocessing.get_context("forkserver")
 # Sessions fork from a server process that has imported the heavy modules once;
 # forking the web server itself is unsafe (its threads) and spawning is slow.
-_PROCESSES.set_forkserver_preload(["server.session_loop"])
+# Memory a session shares with it costs once, not per session: viser imports rich
+# (for its banner) only as its server starts, which cost each session 6 MB of its
+# own (benchmarks/session_memory.py), so rich is imported here too.
+FORK_SERVER_PRELOAD = ["server.session_loop", "rich.console", "rich.panel", "rich.table", "rich._emoji_codes"]
+_PROCESSES.set_forkserver_preload(FORK_SERVER_PRELOAD)
 
 
 def start_fork_server() -> None:

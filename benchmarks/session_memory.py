@@ -1,0 +1,112 @@
+"""Memory of live sessions: RSS, PSS and USS of each process, with 1 and 8 sessions.
+
+    python benchmarks/session_memory.py [--sessions 1 8] [--scene banana] [--seconds 3]
+
+Starts `pointandgo serve` as its own process, opens N live sessions, each with
+an input client and a viewer client (as benchmarks/live_sessions.py does),
+and after ``--seconds`` of driving reads /proc/<pid>/smaps_rollup of every
+process the server runs: the web server, the fork server that sessions fork
+from, and each session. RSS counts every page a process maps, shared or not;
+PSS splits each shared page among the processes that share it (the sum of PSS
+is what the processes cost the machine); USS counts the pages only that
+process has (what closing it gives back).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from live_sessions import delete, drive, post, watch  # beside this script
+
+from server.background import running_server
+
+MB = 1024 * 1024
+
+
+@dataclass(frozen=True)
+class Memory:
+    rss: int
+    pss: int
+    uss: int  # bytes
+
+
+def memory(pid: int) -> Memory:
+    fields = {}
+    for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines()[1:]:
+        name, value, *_ = line.split()
+        fields[name.rstrip(":")] = int(value) * 1024  # kB
+    return Memory(fields["Rss"], fields["Pss"], fields["Private_Clean"] + fields["Private_Dirty"])
+
+
+def children(pid: int) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:  # it ended meanwhile
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def command_line(pid: int) -> str:
+    return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+
+
+def processes() -> dict[str, list[int]]:
+    """The server's processes by role: web server, fork server, sessions."""
+    (server,) = (p for p in children(os.getpid()) if "server.cli serve" in command_line(p))
+    helpers = children(server)
+    (fork_server,) = (p for p in helpers if "forkserver" in command_line(p))
+    return {"web server": [server], "fork server": [fork_server], "session": children(fork_server)}
+
+
+async def drive_and_measure(server: str, tokens: list[str], seconds: float) -> dict[str, list[Memory]]:
+    ws = server.replace("http", "ws", 1)
+    drivers = [drive(f"{ws}/ws/sessions/{t}/input", seconds + 1, phase=0.1 * i) for i, t in enumerate(tokens)]
+    watchers = [watch(f"{ws}/viewer/{t}/ws", seconds + 1) for t in tokens]
+    running = asyncio.gather(*drivers, *watchers)
+    await asyncio.sleep(seconds)  # measured while every client is still connected
+    measured = {role: [memory(pid) for pid in pids] for role, pids in processes().items()}
+    await running
+    return measured
+
+
+def mb(value: float) -> str:
+    return f"{value / MB:8.1f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sessions", type=int, nargs="+", default=[1, 8])
+    parser.add_argument("--scene", default="banana")
+    parser.add_argument("--seconds", type=float, default=3.0)
+    args = parser.parse_args()
+    print(f"scene {args.scene}, system png, viewer and input clients, measured after {args.seconds} s")
+    print(f"{'sessions':>8} {'process':>12} {'RSS MB':>8} {'PSS MB':>8} {'USS MB':>8}")
+    with running_server() as server:
+        for count in args.sessions:
+            body = {"scene": args.scene, "system": "png"}
+            tokens = [str(post(f"{server}/api/sessions", body)["token"]) for _ in range(count)]
+            measured = asyncio.run(drive_and_measure(server, tokens, args.seconds))
+            for token in tokens:
+                delete(f"{server}/api/sessions/{token}")
+            for role, figures in measured.items():
+                label = f"{role}" if len(figures) == 1 else f"{role} (median)"
+                row = [np.median([getattr(f, k) for f in figures]) for k in ("rss", "pss", "uss")]
+                print(f"{count:>8} {label:>12} {mb(row[0])} {mb(row[1])} {mb(row[2])}")
+            total = sum(f.pss for figures in measured.values() for f in figures)
+            per_session = (total - sum(f.pss for f in measured["web server"])) / count
+            print(f"{count:>8} {'all, PSS':>12} {mb(total)}   ({mb(per_session).strip()} MB a session")
+            print(f"{'':>8} {'':>12}    with its share of the fork server)")
+
+
+if __name__ == "__main__":
+    main()
