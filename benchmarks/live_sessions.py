@@ -10,7 +10,8 @@ websocket (60 Hz; the stick alternates between pushed and neutral every
 second, so each change is one latency sample) and a viewer client on the
 relayed viser websocket that counts the bytes and messages it receives. Everything is
 measured by the server (its state endpoint) except the bytes, which the
-viewer clients count after their first second (the initial scene).
+viewer clients count after their first second (the initial scene), and each
+session process's memory, read from /proc a second before the run ends.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import websockets
+from process_memory import MB, Memory, memory, processes  # beside this script
 
 from server.background import running_server
 
@@ -75,12 +77,18 @@ async def watch(ws_url: str, seconds: float) -> tuple[float, float]:
     return received / (seconds - WARMUP_S), messages / (seconds - WARMUP_S)
 
 
-async def load(server: str, tokens: list[str], seconds: float) -> list[tuple[float, float]]:
+async def load(
+    server: str, tokens: list[str], seconds: float
+) -> tuple[list[tuple[float, float]], list[Memory]]:
+    """What each viewer received, and each session's memory near the end of the run."""
     ws = server.replace("http", "ws", 1)
     drivers = [drive(f"{ws}/ws/sessions/{t}/input", seconds, phase=i * 0.13) for i, t in enumerate(tokens)]
     watchers = [watch(f"{ws}/viewer/{t}/ws", seconds) for t in tokens]
-    results = await asyncio.gather(*drivers, *watchers)
-    return [r for r in results if r is not None]
+    running = asyncio.gather(*drivers, *watchers)
+    await asyncio.sleep(seconds - 1.0)
+    sessions = [memory(pid) for pid in processes()["session"]]
+    results = await running
+    return [r for r in results if r is not None], sessions
 
 
 def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]:
@@ -91,7 +99,7 @@ def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]
             str(post(f"{server}/api/sessions", {"scene": scene, "system": "png", "seed": i})["token"])
         )
         start_s.append(time.monotonic() - begun)
-    streamed = asyncio.run(load(server, tokens, seconds))
+    streamed, memories = asyncio.run(load(server, tokens, seconds))
     states = [get(f"{server}/api/sessions/{t}/state") for t in tokens]
     for token in tokens:
         delete(f"{server}/api/sessions/{token}")
@@ -107,6 +115,8 @@ def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]
         "kb_per_s": float(np.mean([b for b, _ in streamed])) / 1024,
         "frames_per_s": float(np.mean([m for _, m in streamed])),
         "bytes_per_frame": sum(b for b, _ in streamed) / sum(m for _, m in streamed),
+        "pss_mb": float(np.median([m.pss for m in memories])) / MB,
+        "uss_mb": float(np.median([m.uss for m in memories])) / MB,
     }
 
 
@@ -121,6 +131,7 @@ def main() -> None:
         f"{'sessions':>8} {'start ms':>8} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
     )
     header += f" {'in->view p50 ms':>15} {'p95 ms':>7} {'KB/s/client':>11} {'frames/s':>8} {'B/frame':>8}"
+    header += f" {'PSS MB':>6} {'USS MB':>6}"
     print(header)
     with running_server() as server:
         warm_up = post(f"{server}/api/sessions", {"scene": args.scene, "system": "png"})["token"]
@@ -131,9 +142,11 @@ def main() -> None:
             latency = f"{r['latency_ms_p50']:>15.1f} {r['latency_ms_p95']:>7.1f}"
             streamed = f"{r['kb_per_s']:>11.1f} {r['frames_per_s']:>8.1f} {r['bytes_per_frame']:>8.0f}"
             started = f"{count:>8} {r['start_ms']:>8.0f} {r['rtf_min']:>8.3f} {r['slips']:>5}"
-            print(f"{started} {ticks} {latency} {streamed}")
+            memory_mb = f"{r['pss_mb']:>6.1f} {r['uss_mb']:>6.1f}"
+            print(f"{started} {ticks} {latency} {streamed} {memory_mb}")
     print("start ms: median time to create a session (its process), over the run's sessions")
     print("frames/s and B/frame: websocket messages from viser per viewer (one per display frame)")
+    print("PSS, USS: a session process's memory, median over the sessions (benchmarks/process_memory.py)")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,26 @@
+"""`drive`'s input lines are read as strictly as the websocket's messages."""
+
+import pytest
+
+from server.drive import InputError, parse_inputs
+
+
+@pytest.mark.parametrize(
+    ("line", "problem"),
+    [
+        ('{"t": 0, "axes": ["0.5", "0", "0"]}', "axes.0: Input should be a valid number"),
+        ('{"t": 0, "axes": [true, false, true]}', "axes.0: Input should be a valid number"),
+        ('{"t": "1", "axes": [0, 0, 0]}', "t: Input should be a valid number"),
+        ('{"t": false}', "t: Input should be a valid number"),
+        ('{"t": 0, "axes": [0, NaN, 0]}', "axes.1: Input should be a finite number"),
+    ],
+)
+def test_numbers_must_be_numbers(line, problem):
+    with pytest.raises(InputError, match=r"input line 2: ") as refused:
+        parse_inputs(['{"t": 0}', line])
+    assert problem in str(refused.value)
+
+
+def test_integers_are_numbers():
+    (line,) = parse_inputs(['{"t": 1, "axes": [0, 1, -1]}'])
+    assert line.axes == (0.0, 1.0, -1.0)
