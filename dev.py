@@ -2,9 +2,11 @@
 """Set-up and chores, with nothing but Python: the README's two commands.
 
     python3 dev.py run         install into .venv, then start the web server (http://127.0.0.1:8000)
-    python3 dev.py test        install into .venv with the dev tools, then lint, type-check and test
+    python3 dev.py test        the system packages the tests need, .venv with the dev tools, then
+                               lint, type-check and test
     python3 dev.py benchmark   print the benchmarks' figures
-    python3 dev.py pictures    re-render the scene pictures in docs/images/
+    python3 dev.py pictures    refresh the README's pictures in docs/images/: the scenes, the
+                               control frames, and screenshots of the pages (the browser tests)
 
 Standard library only, so it runs on a machine that has just Python >= 3.11.
 """
@@ -12,6 +14,8 @@ Standard library only, so it runs on a machine that has just Python >= 3.11.
 from __future__ import annotations
 
 import os
+import shlex
+import shutil
 import subprocess
 import sys
 import venv
@@ -21,6 +25,9 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PICTURE_OPTIONS = ("--width", "960", "--height", "600")
+SYSTEM_PACKAGES = ("libegl1", "libgl1-mesa-dri", "chromium")
+"""Debian packages the tests need: EGL and Mesa's software rasteriser for MuJoCo's
+offscreen rendering (tests/test_cli.py), Chromium for the browser tests."""
 
 
 def sh(*command: str | Path) -> None:
@@ -33,6 +40,41 @@ def sh(*command: str | Path) -> None:
 def _env() -> dict[str, str]:
     # Offscreen rendering without a display: EGL (Debian: libegl1, libgl1-mesa-dri).
     return {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+
+
+def missing_system_packages() -> list[str]:
+    """The SYSTEM_PACKAGES that dpkg does not list as installed (all of them, if there is
+    no dpkg: then the machine is not Debian and the check below says what to do)."""
+    if shutil.which("dpkg-query") is None:
+        return list(SYSTEM_PACKAGES)
+    missing = []
+    for package in SYSTEM_PACKAGES:
+        status = subprocess.run(
+            ["dpkg-query", "-W", "-f=${Status}", package], capture_output=True, text=True, check=False
+        )
+        if "install ok installed" not in status.stdout:
+            missing.append(package)
+    return missing
+
+
+def install_system_packages() -> None:
+    """Install the missing SYSTEM_PACKAGES with apt-get as root; where that cannot be
+    done (not root, no apt-get), stop at once with the command that would."""
+    missing = missing_system_packages()
+    if not missing:
+        return
+    if shutil.which("apt-get") is None:
+        sys.exit(
+            f"the tests need {', '.join(missing)} (Debian's names): EGL, Mesa's software "
+            "OpenGL and Chromium at /usr/bin/chromium; install them, then run this again"
+        )
+    command = ["apt-get", "install", "-y", "--no-install-recommends", *missing]
+    if getattr(os, "geteuid", lambda: -1)() != 0:
+        sys.exit(f"the tests need Debian packages that are missing: run\n  sudo {shlex.join(command)}")
+    apt_env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    for step in (["apt-get", "update", "-qq"], command):
+        if subprocess.run(step, env=apt_env, check=False).returncode != 0:
+            sys.exit(f"could not install {', '.join(missing)}: `{' '.join(step)}` failed")
 
 
 def install(extras: str = "") -> None:
@@ -57,6 +99,7 @@ def run() -> None:
 
 
 def test() -> None:
+    install_system_packages()
     install("[dev]")
     sh(BIN / "ruff", "check", ".")
     sh(BIN / "ruff", "format", "--check", ".")
@@ -71,7 +114,8 @@ def benchmark() -> None:
 
 
 def pictures() -> None:
-    install()
+    install_system_packages()
+    install("[dev]")
     for name in scene_names():
         out = f"docs/images/scene-{name}.png"
         sh(BIN / "pointandgo", "render", "--scene", name, "--out", out, *PICTURE_OPTIONS)
@@ -79,6 +123,8 @@ def pictures() -> None:
         out = f"docs/images/frames-{system}.png"
         view = ("--scene", "banana", "--camera", "gripper_view", "--seed", "3", "--frames", system)
         sh(BIN / "pointandgo", "render", *view, "--out", out, "--width", "800", "--height", "500")
+    # The pages (sandbox.png, live.png): the browser tests that take them, writing here.
+    sh(BIN / "pytest", "tests/browser", "-q", "-m", "pictures", "--pictures", "docs/images")
 
 
 COMMANDS = {"run": run, "test": test, "benchmark": benchmark, "pictures": pictures}

@@ -27,13 +27,13 @@
   const SLOW_FOR_MS = 1000;
   const VIEW_START_MS = 3000; // a view that has just (re)loaded is given this long before it counts
   // What lowering the view does, step by step. fixedDpr: viser's pixel-ratio URL
-  // option (the view draws a fraction of the pixels, scaled up); maxFps: a cap on the
+  // option (the view draws a fraction of the pixels, scaled up); frames: a cap on the
   // view's animation frames, so that the page's own script gets time between them
   // (viser has no frame-rate option of its own). view_reduced also tells the server.
   const VIEW_STEPS = [
-    { pixelRatio: 1, maxFps: null },
-    { pixelRatio: 0.5, maxFps: 20 },
-    { pixelRatio: 0.25, maxFps: 10 },
+    { pixelRatio: 1, frames: null },
+    { pixelRatio: 0.5, frames: { maxFps: 20, idleRatio: 1 } },
+    { pixelRatio: 0.25, frames: { maxFps: 10, idleRatio: 2 } },
   ];
   // Measured closure (0 open .. 1 closed): fingers closed on nothing reach about 1.0;
   // stopped short of GRIPPER_SHUT, they are closed on something.
@@ -213,17 +213,25 @@
   }
 
   // Cap the view's animation frames (it is same-origin): each frame is one long task
-  // on the thread that also runs this page's script.
-  function capFrames(frame, maxFps) {
+  // on the thread that also runs this page's script. Frames come at most maxFps a
+  // second, and after each the page gets idle time of at least idleRatio times the
+  // frame's own length, however slow frames get.
+  function capFrames(frame, { maxFps, idleRatio }) {
     const requestFrame = frame.requestAnimationFrame.bind(frame);
-    let last = 0;
-    frame.requestAnimationFrame = (callback) =>
-      frame.setTimeout(() => {
-        requestFrame((time) => {
-          last = performance.now();
-          callback(time);
-        });
-      }, Math.max(0, last + 1000 / maxFps - performance.now()));
+    let start = -Infinity;
+    let length = 0;
+    frame.requestAnimationFrame = (callback) => {
+      const due = Math.max(start + 1000 / maxFps, start + length * (1 + idleRatio));
+      return frame.setTimeout(
+        () =>
+          requestFrame((time) => {
+            start = performance.now();
+            callback(time);
+            length = performance.now() - start;
+          }),
+        Math.max(0, due - performance.now()),
+      );
+    };
   }
 
   // ---- input ----
@@ -241,8 +249,8 @@
   view.addEventListener("load", () => {
     const frame = view.contentWindow;
     input.listenTo(frame); // the 3D view's key presses count too
-    const { maxFps } = VIEW_STEPS[viewStep];
-    if (maxFps) capFrames(frame, maxFps);
+    const { frames } = VIEW_STEPS[viewStep];
+    if (frames) capFrames(frame, frames);
     settledAt = performance.now() + VIEW_START_MS;
   });
 
