@@ -148,7 +148,7 @@ class ControlSystem(ABC):
         self.theta_align_rad = 0.0
         self._held: frozenset[str] = frozenset()
         self._ramped_v, self._ramped_w = np.zeros(3), np.zeros(3)  # at the pinch
-        self._delivered_v, self._delivered_w = np.zeros(3), np.zeros(3)  # last tick's, at the pinch
+        self._delivered_v, self._delivered_w = np.zeros(3), np.zeros(3)  # last tick's, at the base origin
         self._last_jacobian = self.tool.jacobian
         self._on_reset()
         self._enter_mode()
@@ -178,7 +178,7 @@ class ControlSystem(ABC):
         mid_jacobian = 1.5 * jacobian - 0.5 * self._last_jacobian
         self._last_jacobian = jacobian
         qd_command, delivered = self.ik.solve(q, mid_jacobian, twist, dt, roll_rate * self._joint7_sign)
-        self._advance_reference(scale * delivered, lever, motion.center, dt)
+        self._advance_reference(scale * delivered, motion.center, dt)
         return Command(qd_command, self.gripper, self.status())
 
     def status(self) -> Status:
@@ -286,20 +286,21 @@ class ControlSystem(ABC):
         self._ramped_v = self._ramped_v + dv / excess
         self._ramped_w = self._ramped_w + dw / excess
 
-    def _advance_reference(
-        self, fraction: float, lever: np.ndarray | None, center: np.ndarray | None, dt: float
-    ) -> None:
+    def _advance_reference(self, fraction: float, center: np.ndarray | None, dt: float) -> None:
         """Move the reference as the arm is asked to move: the ramped motion, times the
         ``fraction`` of it this tick's command delivers (the caps with feedback, and a
         joint limit or speed limit slowing the arm: a blocked arm leaves its reference
         where it is, not ahead). The robot's velocity interface reaches each command
-        at a constant acceleration over the tick, so the arm travels the mean of the
-        last tick's command and this one's; so does the reference."""
-        v, w = fraction * self._ramped_v, fraction * self._ramped_w
-        mean_v, mean_w = 0.5 * (self._delivered_v + v), 0.5 * (self._delivered_w + w)
-        self._delivered_v, self._delivered_w = v, w
-        velocity = mean_v if lever is None else mean_v - cross(mean_w, lever)
-        self.reference.move(velocity, mean_w, dt, center)
+        at a constant acceleration over the tick, so the arm moves by the mean of the
+        last tick's command and this one's, and so does the reference. The mean is
+        taken of twists at one point, the base origin: the pinch moves between ticks
+        (averaged at the pinch, a sweep's centre would drift 0.4 mm in 2 s)."""
+        omega = fraction * self._ramped_w
+        at_origin = fraction * self._ramped_v - cross(omega, self.tool.pinch)
+        mean_v, mean_w = 0.5 * (self._delivered_v + at_origin), 0.5 * (self._delivered_w + omega)
+        self._delivered_v, self._delivered_w = at_origin, omega
+        point = self.tool.pinch if center is None else center
+        self.reference.move(mean_v + cross(mean_w, point), mean_w, dt, center)
 
     def _cap_scale(self, linear_m_s: float, angular_rad_s: float) -> float:
         """The one end-effector speed cap of every system, as a uniform scale (the twist
