@@ -95,3 +95,19 @@ def test_a_binary_frame_closes_with_1003_and_invalid_utf8_with_1007_without_trac
     written = log.read_text()
     assert "Invalid UTF-8" in written
     assert "Traceback" not in written
+
+
+def test_a_view_open_when_its_session_is_deleted_is_told_why(server):
+    url, _ = server
+    token = _create(url)["token"]
+    viewer_url = url.replace("http", "ws", 1) + f"/viewer/{token}/ws"
+
+    async def delete_once_it_shows(socket):
+        await asyncio.wait_for(socket.recv(), timeout=10)  # the scene has come
+        request = urllib.request.Request(f"{url}/api/sessions/{token}", method="DELETE")
+        await asyncio.to_thread(urllib.request.urlopen, request, timeout=30)
+
+    closed = asyncio.run(
+        _close_of(viewer_url, [websockets.Subprotocol("viser-v1.1.1")], send=delete_once_it_shows)
+    )
+    assert closed == (4410, "This session was closed.")
