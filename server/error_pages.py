@@ -28,6 +28,7 @@ HEADINGS = {
     status.HTTP_410_GONE: "This session has ended",
     status.HTTP_413_CONTENT_TOO_LARGE: "Too much data",
     status.HTTP_422_UNPROCESSABLE_CONTENT: "That choice could not be used",
+    status.HTTP_500_INTERNAL_SERVER_ERROR: "Something went wrong",
     status.HTTP_503_SERVICE_UNAVAILABLE: "The server is busy",
 }
 ADVICE = {
@@ -70,6 +71,14 @@ async def _validation_error(request: Request, error: RequestValidationError) -> 
     return error_response(request, status.HTTP_422_UNPROCESSABLE_CONTENT, detail)
 
 
+SERVER_FAULT = "Something went wrong on the server. It has been noted; please try again."
+
+
+async def _server_error(request: Request, error: Exception) -> Response:
+    """A bug: the page says so in words (the traceback still goes to the log)."""
+    return error_response(request, status.HTTP_500_INTERNAL_SERVER_ERROR, SERVER_FAULT)
+
+
 def too_large(max_bytes: int) -> str:
     return f"The request is larger than the {max_bytes} bytes this server takes."
 
@@ -108,4 +117,5 @@ class BodyLimit:
 def install(app: FastAPI, max_body_bytes: int) -> None:
     app.exception_handler(HTTPException)(_http_error)
     app.exception_handler(RequestValidationError)(_validation_error)
+    app.exception_handler(Exception)(_server_error)
     app.add_middleware(BodyLimit, max_bytes=max_body_bytes)

@@ -1,6 +1,9 @@
 """Pages answer errors with a page in words for people; the API keeps JSON."""
 
 import pytest
+from fastapi.testclient import TestClient
+
+from server.app import create_app
 
 
 def _is_page(response):
@@ -54,3 +57,18 @@ def test_the_api_keeps_json(client):
     assert response.json() == {
         "detail": "There is no such session: the link may be wrong, or the session ended long ago."
     }
+
+
+def test_a_fault_of_the_server_is_a_page_in_words(settings):
+    app = create_app(settings)
+
+    @app.get("/broken")
+    def broken() -> None:
+        raise RuntimeError("a bug")
+
+    with TestClient(app, raise_server_exceptions=False) as client:
+        response = client.get("/broken")
+    assert response.status_code == 500
+    assert _is_page(response)
+    assert "Something went wrong on the server." in response.text
+    assert "a bug" not in response.text
