@@ -27,6 +27,9 @@ class ToolReference:
         self.pos = np.zeros(3)
         self.rot = np.eye(3)
         self._behind = False
+        # the arm's pose and the errors past their leash at the last feedback
+        self._arm_pos, self._arm_rot = self.pos, self.rot
+        self._past_leash_pos, self._past_leash_rot = np.zeros(3), np.zeros(3)
 
     def hold(self, pos: np.ndarray, rot: np.ndarray) -> None:
         """Make the current pose the reference."""
@@ -39,9 +42,14 @@ class ToolReference:
     ) -> None:
         """Advance by a twist held for ``dt``: translate at ``velocity`` (3,) [m/s] and turn
         at ``omega`` (3,) [rad/s] about ``center`` (3,) (default: the reference pinch).
-        Does nothing while the arm is more than a leash behind (see :meth:`feedback`)."""
+        Does nothing while the arm is more than a leash behind (see :meth:`feedback`),
+        unless the motion leads back toward the arm: then the block is over (the
+        stick turned away from the contact), the reference starts again from the
+        arm's pose, and no pull toward the obstacle slows the way out."""
         if self._behind:
-            return
+            if not self._leads_back(velocity, omega, center):
+                return
+            self.hold(self._arm_pos, self._arm_rot)
         if omega.any():
             turn = pin.exp3(omega * dt)
             pivot = self.pos if center is None else center
@@ -62,10 +70,19 @@ class ToolReference:
         error_rot = pin.log3(self.rot @ rot.T) if track_roll else pointing_error(rot[:, 2], self.rot[:, 2])
         distance, angle = norm(error_pos), norm(error_rot)
         self._behind = distance > settings.leash_m or angle > settings.leash_rad
+        if self._behind:
+            self._arm_pos, self._arm_rot = pos, rot
+            self._past_leash_pos = error_pos if distance > settings.leash_m else np.zeros(3)
+            self._past_leash_rot = error_rot if angle > settings.leash_rad else np.zeros(3)
         # gain x error, the error saturated at its leash
         position_scale = settings.position_gain_per_s * min(1.0, settings.leash_m / max(distance, 1e-300))
         rotation_scale = settings.orientation_gain_per_s * min(1.0, settings.leash_rad / max(angle, 1e-300))
         return position_scale * error_pos, rotation_scale * error_rot
+
+    def _leads_back(self, velocity: np.ndarray, omega: np.ndarray, center: np.ndarray | None) -> bool:
+        """Whether the motion would shrink an error that is past its leash."""
+        at_reference = velocity if center is None else velocity + cross(omega, self.pos - center)
+        return float(at_reference @ self._past_leash_pos) < 0.0 or float(omega @ self._past_leash_rot) < 0.0
 
 
 def pointing_error(z_now: np.ndarray, z_goal: np.ndarray) -> np.ndarray:

@@ -12,9 +12,10 @@ START_Q_RAD = HOME_Q_RAD
 """The shared start pose: Kinova's home, arm raised in front of the user,
 gripper pointing forward and level, clear of every prop in every scene."""
 
-TARGET_LEAD_RAD = 0.2
-"""How far a joint's integrated target may run ahead of the joint: a blocked
-joint must not wind its target up into a large force."""
+HOLD_LEAD_RAD = 0.003
+"""How far a joint's target may stay ahead of the joint against the command (what
+holding a load the gravity compensation does not carry takes: a 0.4 kg box at
+0.7 m needs 1.4 mrad on joint 2); more was wound up against an obstacle."""
 
 SETTLE_S = 0.3
 """Physics time run at reset with the arm held still, so that props (and the
@@ -45,6 +46,9 @@ class Scene:
         self._servo_lag_s = bias[:, 2] / bias[:, 1]  # kv / kp [s]
         self._damping_s = self.model.dof_damping[self.robot.arm_dof] / self._kp  # (7,) [s]
         self._inertia_index = _arm_block_index(self.model, self.robot.arm_dof)
+        # (7,) [rad] the lead of a target over its joint at which the servo's torque
+        # saturates: any further lead of a blocked joint is wind-up, no more force
+        self._max_lead_rad = self.model.actuator_forcerange[self.robot.arm_actuators, 1] / self._kp
         self._q_target = np.zeros(7)
         self._qd_target = np.zeros(7)
         self.reset(seed=0)
@@ -122,7 +126,12 @@ class Scene:
         leave the servo behind, to catch up past the command afterwards).
         """
         q = self.data.qpos[self.robot.arm_qpos]
-        start, before = self._q_target, self._qd_target
+        # A joint held back (by contact) lets its target lead it by no more than the
+        # servo's torque needs, and a command turning away lets go of that lead at
+        # once: the way out of a contact starts at the command's speed.
+        lead = self._q_target - q
+        hold = np.where(lead * qd_rad_s < 0.0, HOLD_LEAD_RAD, self._max_lead_rad)
+        start, before = q + np.clip(lead, -hold, hold), self._qd_target
         accel = (qd_rad_s - before) / dt
         mid_velocity = 0.5 * (before + qd_rad_s)
         rows, cols, addresses = self._inertia_index
@@ -130,7 +139,7 @@ class Scene:
         inertia[rows, cols] = inertia[cols, rows] = self.data.M[addresses]
         mid = start + (0.5 * dt) * (before + 0.25 * dt * accel)
         ctrl = mid + (self._servo_lag_s + self._damping_s) * mid_velocity + (inertia @ accel) / self._kp
-        target = np.clip(start + mid_velocity * dt, q - TARGET_LEAD_RAD, q + TARGET_LEAD_RAD)
+        target = np.clip(start + mid_velocity * dt, q - self._max_lead_rad, q + self._max_lead_rad)
         self._q_target = np.clip(target, self._target_low, self._target_high)
         self._qd_target = np.array(qd_rad_s, dtype=float)
         self.data.ctrl[self.robot.arm_actuators] = np.clip(ctrl, self._target_low, self._target_high)
