@@ -27,6 +27,8 @@ class ToolReference:
         self.pos = np.zeros(3)
         self.rot = np.eye(3)
         self._behind = False
+        self._half_step = np.zeros(3)  # half of the last move's displacement [m]
+        self._half_turn: np.ndarray | None = None  # half of its turn [rad]; None: none
         # the arm's pose and the errors past their leash at the last feedback
         self._arm_pos, self._arm_rot = self.pos, self.rot
         self._past_leash_pos, self._past_leash_rot = np.zeros(3), np.zeros(3)
@@ -36,6 +38,8 @@ class ToolReference:
         self.pos = np.array(pos, dtype=float)
         self.rot = np.array(rot, dtype=float)
         self._behind = False
+        self._half_step = np.zeros(3)
+        self._half_turn = None
 
     def move(
         self, velocity: np.ndarray, omega: np.ndarray, dt: float, center: np.ndarray | None = None
@@ -48,26 +52,46 @@ class ToolReference:
         arm's pose, and no pull toward the obstacle slows the way out."""
         if self._behind:
             if not self._leads_back(velocity, omega, center):
+                self._half_step, self._half_turn = np.zeros(3), None
                 return
             self.hold(self._arm_pos, self._arm_rot)
+        start = self.pos
+        self._half_turn = None
         if omega.any():
+            self._half_turn = (0.5 * dt) * omega
             turn = pin.exp3(omega * dt)
             pivot = self.pos if center is None else center
             self.pos = pivot + turn @ (self.pos - pivot)
             self.rot = turn @ self.rot
         if velocity.any():
             self.pos = self.pos + velocity * dt
+        self._half_step = 0.5 * (self.pos - start)
 
     def feedback(self, pos: np.ndarray, rot: np.ndarray, track_roll: bool) -> tuple[np.ndarray, np.ndarray]:
         """Corrective linear (3,) [m/s] and angular (3,) [rad/s] velocities toward the
         reference, from the arm's pose; each error is saturated at its leash.
 
+        The robot's velocity interface reaches each command by the end of its
+        tick, so the arm moves half a tick's motion less than the reference at
+        each change of speed, and at a steady speed keeps half a tick behind
+        it: the tool is compared with the reference less half its last move
+        (else, after a stop, the feedback would still be closing that half
+        tick, 0.5 mm at full speed, at 2 mm/s; and in a sweep the orientation's
+        half tick, pulled in about the pinch, moved the wrist centre 0.4 mm).
+
         With ``track_roll`` false only the pointing axis z1 is corrected, and
         roll about it is left to another controller (Point and Go's joint 7).
         """
         settings = self.settings
-        error_pos = self.pos - pos
-        error_rot = pin.log3(self.rot @ rot.T) if track_roll else pointing_error(rot[:, 2], self.rot[:, 2])
+        error_pos = self.pos - self._half_step - pos
+        half_turn = self._half_turn
+        if track_roll:
+            error_rot = pin.log3(self.rot @ rot.T)
+            if half_turn is not None:
+                error_rot = error_rot - half_turn  # to first order in the half turn (mrad)
+        else:
+            goal = self.rot[:, 2] if half_turn is None else self.rot[:, 2] - cross(half_turn, self.rot[:, 2])
+            error_rot = pointing_error(rot[:, 2], goal)
         distance, angle = norm(error_pos), norm(error_rot)
         self._behind = distance > settings.leash_m or angle > settings.leash_rad
         if self._behind:

@@ -148,7 +148,6 @@ class ControlSystem(ABC):
         self.theta_align_rad = 0.0
         self._held: frozenset[str] = frozenset()
         self._ramped_v, self._ramped_w = np.zeros(3), np.zeros(3)  # at the pinch
-        self._delivered_v, self._delivered_w = np.zeros(3), np.zeros(3)  # last tick's, at the base origin
         self._last_jacobian = self.tool.jacobian
         self._on_reset()
         self._enter_mode()
@@ -178,7 +177,7 @@ class ControlSystem(ABC):
         mid_jacobian = 1.5 * jacobian - 0.5 * self._last_jacobian
         self._last_jacobian = jacobian
         qd_command, delivered = self.ik.solve(q, mid_jacobian, twist, dt, roll_rate * self._joint7_sign)
-        self._advance_reference(scale * delivered, motion.center, dt)
+        self._advance_reference(scale * delivered, lever, motion.center, dt)
         return Command(qd_command, self.gripper, self.status())
 
     def status(self) -> Status:
@@ -274,33 +273,35 @@ class ControlSystem(ABC):
         """
         settings = self.settings
         cap = self._cap_scale(norm(pinch_velocity), norm(omega))
-        dv, dw = cap * pinch_velocity - self._ramped_v, cap * omega - self._ramped_w
+        if cap < 1.0:
+            pinch_velocity, omega = cap * pinch_velocity, cap * omega
+        dv, dw = pinch_velocity - self._ramped_v, omega - self._ramped_w
         linear, angular = norm(dv) / dt, norm(dw) / dt
-        excess = max(1.0, linear / settings.linear_accel_m_s2, angular / settings.angular_accel_rad_s2)
-        if excess > 1.0:  # a step of the deceleration's size instead, if it slows the motion down
-            slowing = max(1.0, linear / settings.linear_decel_m_s2, angular / settings.angular_decel_rad_s2)
-            v, w = self._ramped_v + dv / slowing, self._ramped_w + dw / slowing
-            if v @ v <= self._ramped_v @ self._ramped_v and w @ w <= self._ramped_w @ self._ramped_w:
-                self._ramped_v, self._ramped_w = v, w
-                return
-        self._ramped_v = self._ramped_v + dv / excess
-        self._ramped_w = self._ramped_w + dw / excess
+        excess = max(linear / settings.linear_accel_m_s2, angular / settings.angular_accel_rad_s2)
+        if excess <= 1.0:  # within one tick's acceleration (and at a steady speed)
+            self._ramped_v, self._ramped_w = pinch_velocity, omega
+            return
+        # a step of the deceleration's size instead, if it slows the motion down
+        slowing = max(1.0, linear / settings.linear_decel_m_s2, angular / settings.angular_decel_rad_s2)
+        v, w = self._ramped_v + dv / slowing, self._ramped_w + dw / slowing
+        if v @ v <= self._ramped_v @ self._ramped_v and w @ w <= self._ramped_w @ self._ramped_w:
+            self._ramped_v, self._ramped_w = v, w
+        else:
+            self._ramped_v, self._ramped_w = self._ramped_v + dv / excess, self._ramped_w + dw / excess
 
-    def _advance_reference(self, fraction: float, center: np.ndarray | None, dt: float) -> None:
+    def _advance_reference(
+        self, fraction: float, lever: np.ndarray | None, center: np.ndarray | None, dt: float
+    ) -> None:
         """Move the reference as the arm is asked to move: the ramped motion, times the
         ``fraction`` of it this tick's command delivers (the caps with feedback, and a
         joint limit or speed limit slowing the arm: a blocked arm leaves its reference
-        where it is, not ahead). The robot's velocity interface reaches each command
-        at a constant acceleration over the tick, so the arm moves by the mean of the
-        last tick's command and this one's, and so does the reference. The mean is
-        taken of twists at one point, the base origin: the pinch moves between ticks
-        (averaged at the pinch, a sweep's centre would drift 0.4 mm in 2 s)."""
-        omega = fraction * self._ramped_w
-        at_origin = fraction * self._ramped_v - cross(omega, self.tool.pinch)
-        mean_v, mean_w = 0.5 * (self._delivered_v + at_origin), 0.5 * (self._delivered_w + omega)
-        self._delivered_v, self._delivered_w = at_origin, omega
-        point = self.tool.pinch if center is None else center
-        self.reference.move(mean_v + cross(mean_w, point), mean_w, dt, center)
+        where it is, not ahead)."""
+        velocity, omega = self._ramped_v, self._ramped_w
+        if fraction != 1.0:
+            velocity, omega = fraction * velocity, fraction * omega
+        if lever is not None:
+            velocity = velocity - cross(omega, lever)
+        self.reference.move(velocity, omega, dt, center)
 
     def _cap_scale(self, linear_m_s: float, angular_rad_s: float) -> float:
         """The one end-effector speed cap of every system, as a uniform scale (the twist
