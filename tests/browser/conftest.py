@@ -5,8 +5,10 @@ Screenshots go to each test's temporary folder; `python3 dev.py pictures` runs t
 tests marked ``pictures`` with ``--pictures docs/images`` to refresh the README's.
 """
 
+import contextlib
 import json
 import shutil
+import urllib.error
 import urllib.request
 from pathlib import Path
 
@@ -86,6 +88,22 @@ def create_session(server, scene, system="png"):
     request = urllib.request.Request(f"{server}/api/sessions", body, {"content-type": "application/json"})
     with urllib.request.urlopen(request, timeout=30) as response:
         return json.loads(response.read())["token"]
+
+
+def delete_session(server, token):
+    request = urllib.request.Request(f"{server}/api/sessions/{token}", method="DELETE")
+    with contextlib.suppress(urllib.error.HTTPError):  # already ended: nothing to do
+        urllib.request.urlopen(request, timeout=30)
+
+
+@pytest.fixture
+def sessions(server):
+    """Tokens of the sessions a test starts (add them to the list), ended after it: a
+    session left running costs the next tests a share of this machine's two cores."""
+    tokens = []
+    yield tokens
+    for token in tokens:
+        delete_session(server, token)
 
 
 @pytest.fixture(scope="module")

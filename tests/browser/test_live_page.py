@@ -14,14 +14,16 @@ import pytest
 from tests.browser.conftest import FAKE_GAMEPAD, create_session, state, wait
 
 
-def _start_from_the_sandbox(page, server, scene, system):
+def _start_from_the_sandbox(page, server, sessions, scene, system):
     page.goto(server)
     page.check(f"input[value={scene}]")
     page.check(f"input[value={system}]")
     page.click("button[type=submit]")
     page.wait_for_url("**/live/*")
+    token = page.url.rstrip("/").split("/")[-1]
+    sessions.append(token)
     wait(lambda: page.text_content("#hud-connection") == "connected")
-    return page.url.rstrip("/").split("/")[-1]
+    return token
 
 
 def _moved(server, token, start, metres):
@@ -48,11 +50,11 @@ def test_sandbox_lists_every_scene_and_system(browser, server, picture):
 
 
 @pytest.mark.pictures
-def test_gamepad_and_keyboard_drive_the_arm(browser, server, picture):
+def test_gamepad_and_keyboard_drive_the_arm(browser, server, sessions, picture):
     context = browser.new_context(viewport={"width": 1280, "height": 760})
     context.add_init_script(FAKE_GAMEPAD)
     page = context.new_page()
-    token = _start_from_the_sandbox(page, server, "rotation", "png")
+    token = _start_from_the_sandbox(page, server, sessions, "rotation", "png")
     start = state(server, token)
 
     # Forward on the stick: the browser's y axis is + toward the user, so -1 is forward.
@@ -99,8 +101,9 @@ def _tap(page, code):
     )
 
 
-def test_a_press_released_before_the_next_sample_counts_once(browser, server):
+def test_a_press_released_before_the_next_sample_counts_once(browser, server, sessions):
     token = create_session(server, "translation")
+    sessions.append(token)
     page = browser.new_page()
     page.goto(f"{server}/live/{token}")
     wait(lambda: page.text_content("#hud-connection") == "connected")
@@ -112,13 +115,14 @@ def test_a_press_released_before_the_next_sample_counts_once(browser, server):
     page.close()
 
 
-def test_with_the_real_view_every_press_arrives(browser, server, record_property):
+def test_with_the_real_view_every_press_arrives(browser, server, sessions, record_property):
     """The issue's presses (400 ms and 60 ms) and a 2 s push, on a page whose 3D view
     is drawn in software: the presses all count; the send rate and the distance are
     reported (-s prints them), not asserted (the machine's load sets them)."""
     context = browser.new_context(viewport={"width": 1280, "height": 760})
     page = context.new_page()
     token = create_session(server, "translation")
+    sessions.append(token)
     page.goto(f"{server}/live/{token}")
     wait(lambda: page.text_content("#hud-connection") == "connected")
     wait(lambda: state(server, token)["client"] is not None)  # the page reports its rate
@@ -151,8 +155,9 @@ def test_with_the_real_view_every_press_arrives(browser, server, record_property
 BUSY = "setInterval(() => { const end = performance.now() + 80; while (performance.now() < end); }, 100)"
 
 
-def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server):
+def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server, sessions):
     token = create_session(server, "translation")
+    sessions.append(token)
     page = browser.new_page()
     page.goto(f"{server}/live/{token}")
     wait(lambda: page.text_content("#hud-connection") == "connected")
@@ -168,8 +173,9 @@ def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server):
     page.close()
 
 
-def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server):
+def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sessions):
     token = create_session(server, "rotation")
+    sessions.append(token)
     page = browser.new_page()
     served = page.request.get(f"{server}/live/{token}").text()
     assert state(server, token)["instruction"] in served, "in the page as served, before any script"
@@ -194,8 +200,9 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server):
     page.close()
 
 
-def test_the_live_page_says_when_its_session_has_ended(browser, server):
+def test_the_live_page_says_when_its_session_has_ended(browser, server, sessions):
     token = create_session(server, "translation")
+    sessions.append(token)
     page = browser.new_page()
     page.goto(f"{server}/live/{token}")
     wait(lambda: page.text_content("#hud-connection") == "connected")
@@ -207,8 +214,9 @@ def test_the_live_page_says_when_its_session_has_ended(browser, server):
     page.close()
 
 
-def test_a_page_replaced_by_another_says_so_and_stays_away(browser, server):
+def test_a_page_replaced_by_another_says_so_and_stays_away(browser, server, sessions):
     token = create_session(server, "translation")
+    sessions.append(token)
     first, second = browser.new_page(), browser.new_page()
     first.goto(f"{server}/live/{token}")
     wait(lambda: first.text_content("#hud-connection") == "connected")

@@ -25,7 +25,7 @@
   const REPORT_MS = 1000; // the client report, about once a second (the contract)
   const SLOW_SEND_HZ = 30; // below this the arm cannot follow the stick smoothly
   const SLOW_FOR_MS = 1000;
-  const VIEW_START_MS = 3000; // a view that has just (re)loaded is given this long before it counts
+  const VIEW_START_MS = 3000; // a view (re)loading is given this long before the rate counts
   // What lowering the view does, step by step. fixedDpr: viser's pixel-ratio URL
   // option (the view draws a fraction of the pixels, scaled up); frames: a cap on the
   // view's animation frames, so that the page's own script gets time between them
@@ -163,7 +163,7 @@
   let sends = 0;
   let lastReport = performance.now();
   let slowMs = 0;
-  let settledAt = Infinity; // when the view last (re)loaded, plus VIEW_START_MS
+  let settledAt = performance.now() + VIEW_START_MS; // the view's last (re)load, plus VIEW_START_MS
 
   const perSecond = (hz) => {
     const n = Math.round(hz);
@@ -182,25 +182,26 @@
     }
     window.pointandgoLive.sendHz = sendHz;
     // While the view starts (its script and meshes load) the page is busy anyway.
-    slowMs = sendHz < SLOW_SEND_HZ && now > settledAt ? slowMs + elapsed : 0;
+    const measured = now > settledAt;
+    slowMs = sendHz < SLOW_SEND_HZ && measured ? slowMs + elapsed : 0;
     if (slowMs > SLOW_FOR_MS && viewStep < VIEW_STEPS.length - 1) {
-      lowerView(sendHz);
+      lowerView(sendHz, now);
     } else if (slowMs > SLOW_FOR_MS) {
       setNotice(
         `This browser is still too slow: it sends the stick ${perSecond(sendHz)} ` +
           `(${SLOW_SEND_HZ} are needed), so the arm may stop and start. ` +
           "A computer with graphics acceleration, or fewer other programs, helps.",
       );
-    } else if (viewStep > 0 && slowMs === 0) {
+    } else if (viewStep > 0 && measured && sendHz >= SLOW_SEND_HZ) {
       setNotice(`The 3D view is drawn with less detail, so that the stick keeps up (${perSecond(sendHz)}).`);
     }
     send({ type: "client", send_hz: Math.round(sendHz * 10) / 10, view_reduced: viewStep > 0 });
   }
 
-  function lowerView(sendHz) {
+  function lowerView(sendHz, now) {
     viewStep += 1;
     slowMs = 0;
-    settledAt = Infinity; // until the view has loaded again
+    settledAt = now + VIEW_START_MS;
     window.pointandgoLive.viewStep = viewStep;
     const text =
       `This browser draws the 3D view too slowly: it sent the stick only ${perSecond(sendHz)} ` +
@@ -251,7 +252,6 @@
     input.listenTo(frame); // the 3D view's key presses count too
     const { frames } = VIEW_STEPS[viewStep];
     if (frames) capFrames(frame, frames);
-    settledAt = performance.now() + VIEW_START_MS;
   });
 
   hud("reset").addEventListener("click", () => send({ type: "reset" }));
