@@ -82,3 +82,23 @@ def test_every_control_has_its_own_name(browser, server, axis):
     assert page.get_by_role("checkbox", name=f"invert {axis}", exact=True).count() == 1
     assert page.get_by_role("spinbutton", name="clockwise twist button", exact=True).count() == 1
     page.context.close()
+
+
+def test_a_saved_mapping_that_cannot_be_used_is_ignored(browser, server):
+    broken = "localStorage.setItem('pointandgo.mapping', JSON.stringify({axes: {}, buttons: {}}))"
+    page = _joystick_page(browser, server, broken)
+    page.evaluate("window.__pad.axes[1] = -0.8")  # pushed forward: the preset reads it
+    wait(lambda: float(page.text_content("#out-y")) > 0.5)
+    page.context.close()
+
+
+def test_a_mapping_typed_wrong_is_neither_used_nor_saved(browser, server):
+    page = _joystick_page(browser, server)
+    page.get_by_role("spinbutton", name="Dead zone").fill("5")
+    wait(lambda: "dead zone" in page.text_content("#problems"))
+    page.evaluate("window.__pad.axes[1] = -0.8")  # the preset's dead zone (0.1) still in use
+    wait(lambda: float(page.text_content("#out-y")) > 0.5)
+    page.click("#mapping button[type=submit]")
+    assert page.text_content("#saved").startswith("Not saved")
+    assert page.evaluate("localStorage.getItem('pointandgo.mapping')") is None
+    page.context.close()

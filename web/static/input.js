@@ -50,10 +50,44 @@ const PointAndGoInput = (() => {
 
   const clamp = (value) => Math.max(-1, Math.min(1, value));
 
+  const MAX_AXIS = 15;
+  const MAX_BUTTON = 31;
+  const MAX_DEAD_ZONE = 0.9;
+  const isIndex = (value, max) => Number.isInteger(value) && value >= 0 && value <= max;
+
+  // What is wrong with a mapping (saved, or typed on the joystick page), in words; none if
+  // it can be used.
+  function mappingProblems(mapping) {
+    if (!mapping || typeof mapping !== "object") return ["not a mapping"];
+    const problems = [];
+    for (const axis of ["x", "y", "twist"]) {
+      const [index, sign] = (mapping.axes && mapping.axes[axis]) || [];
+      if (!isIndex(index, MAX_AXIS)) problems.push(`${axis} axis: a number from 0 to ${MAX_AXIS}`);
+      if (sign !== 1 && sign !== -1) problems.push(`${axis} axis: a sign of 1 or -1`);
+    }
+    for (const button of ["mode", "open", "close"]) {
+      if (!isIndex(mapping.buttons && mapping.buttons[button], MAX_BUTTON)) {
+        problems.push(`${button} button: a number from 0 to ${MAX_BUTTON}`);
+      }
+    }
+    const twist = mapping.twistButtons;
+    if (twist !== null && !(Array.isArray(twist) && twist.length === 2 && twist.every((b) => isIndex(b, MAX_BUTTON)))) {
+      problems.push(`twist buttons: both empty, or both numbers from 0 to ${MAX_BUTTON}`);
+    }
+    const deadZone = mapping.deadZone;
+    if (typeof deadZone !== "number" || !(deadZone >= 0 && deadZone <= MAX_DEAD_ZONE)) {
+      problems.push(`dead zone: a number from 0 to ${MAX_DEAD_ZONE}`);
+    }
+    return problems;
+  }
+
   function loadMapping() {
     try {
       const saved = JSON.parse(localStorage.getItem(STORAGE_KEY));
-      if (saved && saved.axes && saved.buttons) return saved;
+      if (saved === null) return null;
+      const problems = mappingProblems(saved);
+      if (problems.length === 0) return saved;
+      console.warn("ignoring a saved joystick mapping that cannot be used:", problems.join("; "));
     } catch (error) {
       console.warn("ignoring a saved joystick mapping that does not parse", error);
     }
@@ -161,5 +195,5 @@ const PointAndGoInput = (() => {
     }
   }
 
-  return { Input, PRESETS, applyDeadZone, presetName, firstGamepad };
+  return { Input, PRESETS, applyDeadZone, presetName, firstGamepad, mappingProblems };
 })();

@@ -56,17 +56,21 @@
     edited = false;
   }
 
+  // The mapping the form says, or null (and what is wrong, on the page) if it cannot be used.
   function read() {
+    const number = (name) => (form[name].value === "" ? NaN : Number(form[name].value));
     const axes = {};
     for (const axis of AXES) {
       const sign = PRESETS["flight-stick"].axes[axis][1] * (form[`${axis}-invert`].checked ? -1 : 1);
-      axes[axis] = [Number(form[`${axis}-index`].value), sign];
+      axes[axis] = [number(`${axis}-index`), sign];
     }
-    const buttons = Object.fromEntries(BUTTONS.map((b) => [b, Number(form[b].value)]));
-    const deadZone = Math.min(0.9, Math.max(0, Number(form.deadZone.value)));
+    const buttons = Object.fromEntries(BUTTONS.map((b) => [b, number(b)]));
     const [ccw, cw] = [form["twist-ccw"].value, form["twist-cw"].value];
-    const twistButtons = ccw !== "" && cw !== "" ? [Number(ccw), Number(cw)] : null;
-    return { axes, buttons, twistButtons, deadZone };
+    const twistButtons = ccw === "" && cw === "" ? null : [number("twist-ccw"), number("twist-cw")];
+    const mapping = { axes, buttons, twistButtons, deadZone: number("deadZone") };
+    const problems = PointAndGoInput.mappingProblems(mapping);
+    out("problems", problems.length ? `Not used yet: ${problems.join("; ")}.` : "");
+    return problems.length ? null : mapping;
   }
 
   // A change is tried at once, and saved only on Save.
@@ -77,11 +81,17 @@
   form.addEventListener("input", (event) => {
     if (event.target === form.preset) return; // its change event shows the whole preset
     edited = true;
-    input.mapping = read();
+    const mapping = read();
+    if (mapping) input.mapping = mapping; // until it can be used, the last good one stays
   });
   form.addEventListener("submit", (event) => {
     event.preventDefault();
-    input.saveMapping(read());
+    const mapping = read();
+    if (!mapping) {
+      out("saved", "Not saved: see above.");
+      return;
+    }
+    input.saveMapping(mapping);
     out("saved", "Saved.");
     out("in-use", "In use: the mapping saved in this browser.");
   });
