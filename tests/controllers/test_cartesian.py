@@ -53,9 +53,10 @@ def test_translation_moves_along_the_base_axes(cartesian, seed, offset, axis, si
     expected = {"y": np.array([1.0, 0, 0]), "x": np.array([0, -1.0, 0]), "twist": np.array([0, 0, 1.0])}[axis]
     along = moved @ expected * sign
     # Measured over 40 random starts free of the limits: within 0.55 % of the
-    # ramp's distance, and 0.07 mm off the axis.
-    if stopped_at_a_limit(ticks):
-        assert along > 0.01
+    # ramp's distance (slower only at a joint's range or speed limit), and 0.07 mm
+    # off the axis.
+    if stopped_at_a_limit(ticks) or at_a_speed_limit(ticks, cartesian.control_dt_s):
+        assert 0.01 < along < expected_travel_m(LINEAR_M_S, 1.0) * 1.02
     else:
         assert along == pytest.approx(expected_travel_m(LINEAR_M_S, 1.0), rel=0.02)
     assert np.linalg.norm(moved - along * sign * expected) < 0.0005

@@ -16,6 +16,7 @@ from controllers import JoystickSample
 from controllers.frames import frame2_axes, level_theta_align
 from tests.driving import (
     angle_deg,
+    at_a_speed_limit,
     expected_travel_m,
     hold,
     hold_in_free_space,
@@ -52,7 +53,8 @@ def _x2_tilt_deg(tick):
 
 TRAVEL_RTOL = 0.02
 """Travel against expected_travel_m: measured within 0.35 % over 40 random starts
-free of the joint limits (z3 left unnormalised was 6 % short at a 20 degree pitch)."""
+free of the joint limits and speed limits (z3 left unnormalised was 6 % short at
+a 20 degree pitch)."""
 OFF_PATH_M = 0.0005
 """Drift off the commanded line: measured at most 0.07 mm over 40 random starts."""
 X2_TILT_DEG = 0.5
@@ -66,11 +68,13 @@ def test_forward_travels_along_z3_without_drift(png, seed, offset, y):
     ticks = hold_in_free_space(png, JoystickSample(y=y), 1.5)
     moved = ticks[-1].pinch_pos - first.pinch_pos
     along = moved @ first.z3
-    # travels where the gripper points, at the commanded speed (or stops short at a joint limit)
-    if stopped_at_a_limit(ticks):
-        assert along > 0.01
+    # travels where the gripper points, at the commanded speed (or slower: stopped
+    # short at a joint limit, or slowed where a joint reaches its speed limit)
+    expected = expected_travel_m(y * LINEAR_M_S, 1.5)
+    if stopped_at_a_limit(ticks) or at_a_speed_limit(ticks, png.control_dt_s):
+        assert 0.01 < along < expected * (1 + TRAVEL_RTOL)
     else:
-        assert along == pytest.approx(expected_travel_m(y * LINEAR_M_S, 1.5), rel=TRAVEL_RTOL)
+        assert along == pytest.approx(expected, rel=TRAVEL_RTOL)
     off_axis = moved - along * first.z3
     assert np.linalg.norm(off_axis) < OFF_PATH_M, "drift"
     assert angle_deg(z_axis(ticks[-1]), z_axis(first)) < 1.0, "the tool turned"
@@ -98,10 +102,11 @@ def test_twist_moves_purely_vertically(png, seed, offset, twist):
     ticks = hold_in_free_space(png, JoystickSample(twist=twist), 1.5)
     moved = ticks[-1].pinch_pos - first.pinch_pos
     rise = moved[2] * np.sign(twist)
-    if stopped_at_a_limit(ticks):
-        assert rise > 0.01
+    expected = expected_travel_m(abs(twist) * LINEAR_M_S, 1.5)
+    if stopped_at_a_limit(ticks) or at_a_speed_limit(ticks, png.control_dt_s):
+        assert 0.01 < rise < expected * (1 + TRAVEL_RTOL)
     else:
-        assert rise == pytest.approx(expected_travel_m(abs(twist) * LINEAR_M_S, 1.5), rel=TRAVEL_RTOL)
+        assert rise == pytest.approx(expected, rel=TRAVEL_RTOL)
     assert np.linalg.norm(moved[:2]) < OFF_PATH_M
     assert angle_deg(z_axis(ticks[-1]), z_axis(first)) < 1.0
     assert all(abs(_x2_tilt_deg(t)) < X2_TILT_DEG for t in ticks)
