@@ -93,7 +93,7 @@ def test_same_seed_same_run():
 def test_drive_holds_the_speed_cap_and_stops_on_a_release(system, stick):
     """Issue 8: 0.106-0.113 m/s against the 0.100 cap as each motion started (pinch
     displacement over each tick); issue 9: Point and Go's sweep coasted 12.6 mm after
-    a release. Within 3 % of the cap on every tick (measured: 1.2 %) and at most
+    a release. Within 3 % of the cap on every tick (measured: 0.5 %) and at most
     6 mm after the release (measured: 1.7 mm), as the issue requires."""
     inputs = lines({"t": 0.0, "axes": stick}, {"t": 0.6, "axes": [0, 0, 0]})
     result, out = drive(

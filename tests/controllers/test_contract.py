@@ -180,7 +180,7 @@ def test_speed_caps_and_joint_ranges_hold_under_any_input(name, phases, seed):
                 assert abs(now.q[joint]) <= half
             positions.append(now.pinch_pos)
     # Measured with physics, over every tick: within 3 % of the cap (issue 8), as
-    # one motion hands over to another and the joints reverse (measured: 1.2 %
+    # one motion hands over to another and the joints reverse (measured: 0.8 %
     # at most over 450 random sequences; it was 21 % before the servo's
     # acceleration feed-forward).
     speeds = np.linalg.norm(np.diff(positions, axis=0), axis=1) / dt

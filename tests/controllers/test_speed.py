@@ -14,7 +14,7 @@ from tests.driving import hold, make_teleop, pinch_speeds, press, stopped_at_a_l
 LINEAR_CAP_M_S, ANGULAR_CAP_RAD_S = 0.10, 0.6  # the paper's one cap for every system
 ACCEL_M_S2 = 1.0  # full speed in 0.1 s
 CAP_TOLERANCE = 0.03
-"""Issue 8: within 3 % of the cap over every tick. Measured worst: 1.2 % over the
+"""Issue 8: within 3 % of the cap over every tick. Measured worst: 0.8 % over the
 pinch cap and 1.3 % over the angular cap, in 450 random input sequences (the
 position servos settling as one motion hands over to another)."""
 STILL_M_S = 0.002  # "still": the pinch below 2 mm/s, and staying below
