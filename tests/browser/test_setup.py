@@ -1,0 +1,69 @@
+"""The README's test command does the set-up the browser tests need: `python3 dev.py
+test` installs the missing Debian packages as root, or stops at once with the one
+command that would; .ci/run only calls it."""
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import dev
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def machine(monkeypatch):
+    """A Debian machine where chromium is missing: the commands dev.py runs are recorded."""
+    installed = {"libegl1", "libgl1-mesa-dri"}
+    commands = []
+
+    def run(command, **_):
+        commands.append(command)
+        if command[0] == "dpkg-query":
+            status = "install ok installed" if command[-1] in installed else "unknown ok not-installed"
+            return subprocess.CompletedProcess(command, 0, stdout=status)
+        return subprocess.CompletedProcess(command, 0)
+
+    monkeypatch.setattr(dev.subprocess, "run", run)
+    monkeypatch.setattr(dev.shutil, "which", lambda name: f"/usr/bin/{name}")
+    return commands
+
+
+def _apt(commands):
+    return [command for command in commands if command[0] == "apt-get"]
+
+
+def test_as_root_the_missing_packages_are_installed(machine, monkeypatch):
+    monkeypatch.setattr(dev.os, "geteuid", lambda: 0)
+    dev.install_system_packages()
+    update, install = _apt(machine)
+    assert update[:2] == ["apt-get", "update"]
+    assert install[:2] == ["apt-get", "install"]
+    assert install[-1] == "chromium"
+    assert "libegl1" not in install, "only what is missing"
+
+
+def test_without_root_it_stops_at_once_with_the_command_that_would(machine, monkeypatch):
+    monkeypatch.setattr(dev.os, "geteuid", lambda: 1000)
+    with pytest.raises(SystemExit) as stopped:
+        dev.install_system_packages()
+    assert "sudo apt-get install -y --no-install-recommends chromium" in str(stopped.value)
+    assert _apt(machine) == [], "nothing tried"
+
+
+def test_the_test_command_sets_up_before_anything_else(monkeypatch):
+    steps = []
+    monkeypatch.setattr(dev, "install_system_packages", lambda: steps.append("system packages"))
+    monkeypatch.setattr(dev, "install", lambda extras="": steps.append("venv"))
+    monkeypatch.setattr(dev, "sh", lambda *command: steps.append(Path(str(command[0])).name))
+    dev.test()
+    assert steps[:2] == ["system packages", "venv"]
+    assert steps[-1] == "pytest"
+
+
+def test_ci_runs_the_readme_command_only():
+    script = (ROOT / ".ci" / "run").read_text()
+    commands = [line for line in script.splitlines() if line and not line.startswith("#")]
+    assert commands[-1] == "python3 dev.py test"
+    assert "apt-get" not in "\n".join(commands), "dev.py test installs the packages"
