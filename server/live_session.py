@@ -12,9 +12,10 @@ The two ends talk over a pipe, in the messages below: input and commands
 go to the session; its state comes back STATE_PERIOD_S apart, a reply to
 each reset, and an acknowledgement of what it has taken. Input is not
 queued: the server merges it into one pending hand-over (PendingInput) and
-sends that whenever fewer than SEND_WINDOW messages are on their way, so a
-burst of input costs a message or two, never blocks the server and never
-fills the pipe; only the session's own silence (SILENCE_TIMEOUT_S) means it
+sends that whenever fewer than SEND_WINDOW messages are on their way (the
+session acknowledges them with its state, or sooner in a burst), so a burst
+of input costs a few messages, never blocks the server and never fills the
+pipe; only the session's own silence (SILENCE_TIMEOUT_S) means it
 is not responding. Arrival times are stamped by the server on the machine's
 monotonic clock, which both processes share, so the session measures its
 input-to-view latency from the moment the newest input arrived.
@@ -59,9 +60,13 @@ REPLY_TIMEOUT_S = 5.0
 CLOSE_TIMEOUT_S = 2.0
 SILENCE_TIMEOUT_S = 5.0
 """A session that has sent nothing for this long (100 state updates) is not responding."""
-SEND_WINDOW = 2
+SEND_WINDOW = 8
 """Input messages on their way to the session (sent, not yet acknowledged) before
 further input waits, merged, for an acknowledgement. The pipe holds about 270."""
+ACK_EVERY = SEND_WINDOW // 2
+"""The session acknowledges input with each state update, and at once when it has
+taken this many since: a page's 60 to 180 messages a second need no message more,
+and a burst goes on as fast as the session takes it."""
 
 log = logging.getLogger(__name__)
 
@@ -134,11 +139,12 @@ class Failed:
 @dataclass(frozen=True)
 class Update:
     state: State
+    taken: int  # input messages the session has taken from the pipe so far
 
 
 @dataclass(frozen=True)
 class Taken:
-    """Input messages the session has taken from the pipe so far."""
+    """Input messages the session has taken from the pipe so far (between updates)."""
 
     inputs: int
 
@@ -320,17 +326,22 @@ class LiveSession:
                 message = self._connection.recv()
                 self._heard_at_s = time.monotonic()
                 match message:
-                    case Update(state):
+                    case Update(state, inputs):
                         self._state = state
+                        self._acknowledged(inputs)
                     case Taken(inputs):
-                        with self._send_lock:
-                            self._inputs_taken = inputs
-                            self._flush()
+                        self._acknowledged(inputs)
                     case ResetDone(_, state):
                         self._state = state
                         self._resets.put(message)
         except (EOFError, OSError, SessionEndedError):
             self._resets.put(None)  # a reset waiting for its reply fails now
+
+    def _acknowledged(self, inputs: int) -> None:
+        """The session has taken ``inputs`` input messages so far: send what waits."""
+        with self._send_lock:
+            self._inputs_taken = inputs
+            self._flush()
 
     def ended_error(self) -> SessionEndedError:
         """The error that says, in words for the participant, how this session ended."""
@@ -384,7 +395,7 @@ def serve(
         taken = acknowledged = 0
         while loop.running:  # if its control thread died, the process ends: the server sees it
             timeout = max(0.0, next_update - time.monotonic())
-            while connection.poll(timeout):  # everything waiting, then one acknowledgement
+            while connection.poll(timeout):  # everything waiting, then at most one acknowledgement
                 timeout = 0.0
                 match connection.recv():
                     case Input(h):
@@ -398,12 +409,13 @@ def serve(
                         connection.send(ResetDone(number, loop.state()))
                     case Close():
                         return
-            if taken != acknowledged:
+            if time.monotonic() >= next_update:
+                connection.send(Update(loop.state(), taken))
+                next_update = time.monotonic() + STATE_PERIOD_S
+                acknowledged = taken
+            elif taken - acknowledged >= ACK_EVERY:
                 connection.send(Taken(taken))
                 acknowledged = taken
-            if time.monotonic() >= next_update:
-                connection.send(Update(loop.state()))
-                next_update = time.monotonic() + STATE_PERIOD_S
         sys.exit("the session's control loop has stopped (its error is above)")
     except (EOFError, OSError):
         return  # the server has gone
