@@ -195,7 +195,7 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sess
     page.keyboard.press("KeyM")
     wait(lambda: region.text_content() == "Mode: rotation.")
     # The page stops sending: the server says input is stale, and the HUD says so.
-    page.evaluate("window.pointandgoInput.onSample = () => false")
+    page.evaluate("window.pointandgoInput.onSample = () => {}")
     wait(lambda: page.text_content("#hud-robot").startswith("stopped"))
     page.close()
 

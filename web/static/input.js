@@ -104,8 +104,8 @@ const PointAndGoInput = (() => {
   }
 
   class Input {
-    // onSample(sample, source) is called at every poll; it returns false if it could
-    // not hand the sample over (no connection), and the latched presses then wait.
+    // onSample(sample, source) is called at every poll. A press is in one sample only:
+    // one made while the page cannot send (no connection) is dropped, not acted on later.
     constructor(onSample) {
       this.onSample = onSample;
       this.mapping = loadMapping();
@@ -189,9 +189,8 @@ const PointAndGoInput = (() => {
       const keysActive = keyboard.buttons.length > 0 || keyboard.axes.some((v) => v !== 0);
       const sample = pad && !keysActive ? pad : keyboard;
       const buttons = [...new Set([...sample.buttons, ...this.latched])];
-      if (this.onSample({ axes: sample.axes, buttons }, pad ? "gamepad" : "keyboard") !== false) {
-        this.latched.clear();
-      }
+      this.latched.clear();
+      this.onSample({ axes: sample.axes, buttons }, pad ? "gamepad" : "keyboard");
     }
   }
 

@@ -239,10 +239,7 @@
 
   const input = new PointAndGoInput.Input((sample, source) => {
     hud("hud-input").textContent = source === "gamepad" ? input.gamepadName : "keyboard";
-    if (ended) return true; // nobody to send to: presses are dropped, not kept
-    const sent = send({ type: "input", axes: sample.axes, buttons: sample.buttons });
-    if (sent) sends += 1;
-    return sent;
+    if (!ended && send({ type: "input", axes: sample.axes, buttons: sample.buttons })) sends += 1;
   });
   window.pointandgoInput = input; // for tests and the curious
   window.pointandgoLive = { sendHz: null, viewStep: 0 };
