@@ -52,7 +52,7 @@ class PointAndGo(ControlSystem):
         z3 = horizontal_direction(rot[:, 2], self.settings.vertical_cos)
         self._z3: np.ndarray = z3 if z3 is not None else rot[:, 0] * np.array([1.0, 1.0, 0.0])
         self._z3 /= np.linalg.norm(self._z3)
-        self._goal_rot: np.ndarray | None = None
+        self._goal_z: np.ndarray | None = None  # (3,) the rotation goal's pointing axis
         self._last_rot = rot
         self._theta_rate = 0.0
 
@@ -60,7 +60,7 @@ class PointAndGo(ControlSystem):
         self._home_rot = self.tool.rot
         # The goal turns about home's level frame 2: x2 horizontal, y2 up.
         self._home_axes = frame2_axes(self._home_rot, level_theta_align(self._home_rot))
-        self._goal_rot = None
+        self._goal_z = None
 
     def _control(self, joystick: JoystickSample, dt: float) -> Motion:
         self._update_z3(self.tool.rot)
@@ -86,8 +86,8 @@ class PointAndGo(ControlSystem):
         the goal neither kicks the arm nor overshoots), about the fingertips."""
         x2, y2 = self._home_axes
         turn = self.settings.alpha_rad * (joystick.y * x2 - joystick.x * y2)
-        self._goal_rot = pin.exp3(turn) @ self._home_rot
-        error = pointing_error(self.reference.rot[:, 2], self._goal_rot[:, 2])
+        self._goal_z = pin.exp3(turn) @ self._home_rot[:, 2]
+        error = pointing_error(self.reference.rot[:, 2], self._goal_z)
         return Motion(np.zeros(3), self.settings.orientation_gain_per_s * error)
 
     def _update_z3(self, rot: np.ndarray) -> None:
@@ -122,13 +122,13 @@ class PointAndGo(ControlSystem):
 
     def _overlays(self) -> Callable[[], tuple[Overlay, ...]]:
         pinch, z3 = self.tool.pinch, self._z3
-        goal = self._goal_rot if self.mode == "rotation" else None
+        goal = self._goal_z if self.mode == "rotation" else None
 
         def overlays() -> tuple[Overlay, ...]:
             pointing = Overlay("pointing", pinch, POINTER_LENGTH_M * z3)
             if goal is None:
                 return (pointing,)
-            return pointing, Overlay("rotation_goal", pinch, POINTER_LENGTH_M * goal[:, 2])
+            return pointing, Overlay("rotation_goal", pinch, POINTER_LENGTH_M * goal)
 
         return overlays
 

@@ -18,6 +18,10 @@ import pinocchio as pin
 from controllers.settings import ControlSettings
 from controllers.vec3 import cross, norm
 
+NO_STEP = np.zeros(3)
+NO_STEP.setflags(write=False)
+"""The half step of a reference that did not move (read only)."""
+
 
 class ToolReference:
     """Reference pinch position (3,) and tool rotation (3, 3), base frame."""
@@ -27,7 +31,7 @@ class ToolReference:
         self.pos = np.zeros(3)
         self.rot = np.eye(3)
         self._behind = False
-        self._half_step = np.zeros(3)  # half of the last move's displacement [m]
+        self._half_step = NO_STEP  # half of the last move's displacement [m]
         self._half_turn: np.ndarray | None = None  # half of its turn [rad]; None: none
         # the arm's pose and the errors past their leash at the last feedback
         self._arm_pos, self._arm_rot = self.pos, self.rot
@@ -38,7 +42,7 @@ class ToolReference:
         self.pos = np.array(pos, dtype=float)
         self.rot = np.array(rot, dtype=float)
         self._behind = False
-        self._half_step = np.zeros(3)
+        self._half_step = NO_STEP
         self._half_turn = None
 
     def move(
@@ -52,19 +56,23 @@ class ToolReference:
         arm's pose, and no pull toward the obstacle slows the way out."""
         if self._behind:
             if not self._leads_back(velocity, omega, center):
-                self._half_step, self._half_turn = np.zeros(3), None
+                self._half_step, self._half_turn = NO_STEP, None
                 return
             self.hold(self._arm_pos, self._arm_rot)
+        if not omega.any():
+            self._half_turn = None
+            if velocity.any():
+                self._half_step = (0.5 * dt) * velocity
+                self.pos = self.pos + velocity * dt
+            else:
+                self._half_step = NO_STEP
+            return
         start = self.pos
-        self._half_turn = None
-        if omega.any():
-            self._half_turn = (0.5 * dt) * omega
-            turn = pin.exp3(omega * dt)
-            pivot = self.pos if center is None else center
-            self.pos = pivot + turn @ (self.pos - pivot)
-            self.rot = turn @ self.rot
-        if velocity.any():
-            self.pos = self.pos + velocity * dt
+        self._half_turn = (0.5 * dt) * omega
+        turn = pin.exp3(omega * dt)
+        pivot = self.pos if center is None else center
+        self.pos = pivot + turn @ (self.pos - pivot) + velocity * dt
+        self.rot = turn @ self.rot
         self._half_step = 0.5 * (self.pos - start)
 
     def feedback(self, pos: np.ndarray, rot: np.ndarray, track_roll: bool) -> tuple[np.ndarray, np.ndarray]:
