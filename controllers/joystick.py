@@ -20,12 +20,18 @@ class JoystickSample:
     ``twist`` counter-clockwise seen from above (+); each in [-1, 1].
     ``buttons`` are those held down in this sample; a control system acts
     once on each press (the sample where a button goes down).
+
+    ``present`` is False when no input is arriving (the page or its network
+    has stalled): not a stick at rest but nobody at the stick. Every system
+    then holds the tool where it is; a neutral stick would instead send
+    Point and Go's position-controlled rotation back to where the mode began.
     """
 
     x: float = 0.0
     y: float = 0.0
     twist: float = 0.0
     buttons: frozenset[str] = frozenset()
+    present: bool = True
 
     def __post_init__(self) -> None:
         for name in AXES:
@@ -34,6 +40,8 @@ class JoystickSample:
                 raise InvalidInputError(f"joystick {name} must be a number, got {value!r}")
             if not math.isfinite(value) or not -1.0 <= value <= 1.0:
                 raise InvalidInputError(f"joystick {name} must be finite and in [-1, 1], got {value!r}")
+        if not isinstance(self.present, bool):
+            raise InvalidInputError(f"joystick present must be True or False, got {self.present!r}")
         unknown = set(self.buttons) - set(BUTTONS)
         if unknown:
             raise InvalidInputError(f"unknown buttons {sorted(unknown)}; valid buttons: {', '.join(BUTTONS)}")

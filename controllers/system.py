@@ -94,6 +94,10 @@ class Motion(NamedTuple):
     center: np.ndarray | None = None
 
 
+STILL = Motion(np.zeros(3), np.zeros(3))
+"""No motion: what a system is asked for while no input arrives."""
+
+
 class Command(NamedTuple):
     qd_rad_s: np.ndarray  # (7,) joint velocity command
     gripper: float  # 0 open ... 1 closed
@@ -164,7 +168,7 @@ class ControlSystem(ABC):
         self._sense(q)
         self._press(joystick.buttons - self._held)
         self._held = joystick.buttons
-        motion = self._control(joystick, dt)
+        motion = self._control(joystick, dt) if joystick.present else STILL
         lever = None if motion.center is None else self.tool.pinch - motion.center
         pinch_velocity = motion.velocity if lever is None else motion.velocity + cross(motion.omega, lever)
         self._ramp(pinch_velocity, motion.omega, dt)

@@ -65,6 +65,8 @@ def test_translation_moves_along_the_base_axes(cartesian, seed, offset, axis, si
 
 @given(seed=seeds, offset=offsets, axis=st.sampled_from([0, 1, 2]))
 @example(seed=0, offset=np.zeros(7), axis=0)
+# joint 6 turns through 0 (the wrist singularity), joints 5 and 7 at their speed limits
+@example(seed=1189, offset=np.array([0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0]), axis=1)
 def test_rotation_turns_about_the_tools_own_axes(cartesian, seed, offset, axis):
     start(cartesian, seed, offset)
     entered = press(cartesian, "mode")
@@ -78,10 +80,14 @@ def test_rotation_turns_about_the_tools_own_axes(cartesian, seed, offset, axis):
     # Measured over 40 random starts: within 0.4 % of the speed, 0.25 degrees of
     # the axis, the fingertips within 0.15 mm.
     if stopped_at_a_limit(ticks) or at_a_speed_limit(ticks[40:91], cartesian.control_dt_s):
+        # Slowed by a limit, and where the wrist passes its singularity the damped IK
+        # gives up orientation before position (docs/control.md): measured 2.5 degrees
+        # off the axis in the worst start found (seed 1189 above).
         assert np.linalg.norm(omega) <= 0.5 * 0.6 * 1.02
+        assert angle_deg(omega, tool_axis) < 4.0
     else:
         assert np.linalg.norm(omega) == pytest.approx(0.5 * 0.6, rel=0.02)
-    assert angle_deg(omega, tool_axis) < 1.0
+        assert angle_deg(omega, tool_axis) < 1.0
     assert np.linalg.norm(ticks[-1].pinch_pos - entered.pinch_pos) < 0.001, "turns about the fingertips"
 
 

@@ -296,3 +296,22 @@ def test_pointing_straight_down_keeps_the_last_valid_z3():
     hold(teleop, JoystickSample(x=1.0), 0.5)
     after = teleop.system.status().overlays[0].vector
     assert angle_deg(before, after) > 5.0
+
+
+@pytest.mark.parametrize("system", ["png", "cartesian"])
+@pytest.mark.parametrize("mode", ["translation", "rotation"])
+def test_with_no_input_arriving_the_tool_holds_where_it_is(system, mode):
+    """Nobody at the stick (input stopped arriving) is not a stick at rest: the tool
+    stops where it is, even in Point and Go's position-controlled rotation, where a
+    neutral stick would turn it back to where the mode began (0.6 x 45 = 27 degrees
+    away here). Still within 0.1 s of the cut and, 1 s on, moved no further than the
+    stop (2.5 mm: the stop of a release) or turned 1 degree."""
+    teleop = make_teleop(system)
+    start(teleop, seed=3)
+    if mode == "rotation":
+        press(teleop, "mode")
+    moving = hold(teleop, JoystickSample(y=0.6), 1.0)[-1]
+    absent = hold(teleop, JoystickSample(present=False), 1.0)
+    assert np.linalg.norm(absent[-1].pinch_pos - moving.pinch_pos) < 0.0025
+    assert angle_deg(z_axis(absent[-1]), z_axis(moving)) < 1.0
+    assert np.linalg.norm(absent[-1].pinch_pos - absent[10].pinch_pos) < 0.0002, "still after 0.1 s"
