@@ -19,9 +19,14 @@ from tests.waiting import until
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+# WebGL and the page's compositing both on SwiftShader (software GPU) in the GPU
+# process, as a browser with a GPU composites. With --disable-gpu the compositing is
+# software too: each frame of the 3D view is then read back (glReadPixels) on the
+# page's main thread, which waits for SwiftShader to finish drawing; traced here, that
+# wait was 9.6 s of 10.5 s of main-thread work, and the page sent input ~6 times a
+# second. SOFTWARE_COMPOSITING is that worst case, for the test that shows it.
 CHROMIUM_ARGS = [
     "--no-sandbox",
-    "--disable-gpu",
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
     "--disable-background-networking",
@@ -29,6 +34,7 @@ CHROMIUM_ARGS = [
     "--disable-sync",
     "--no-first-run",
 ]
+SOFTWARE_COMPOSITING = ["--disable-gpu"]
 
 # navigator.getGamepads overridden in every frame (the viewer's too); the top page's
 # window.__pad is the one pad's state, which a test changes with page.evaluate.
@@ -106,14 +112,29 @@ def sessions(server):
         delete_session(server, token)
 
 
-@pytest.fixture(scope="module")
-def browser():
+@pytest.fixture(scope="session")
+def playwright():
     if not Path(CHROMIUM).exists():
         pytest.fail(f"no Chromium at {CHROMIUM}: `python3 dev.py test` installs it (Debian's chromium)")
-    with playwright_api.sync_playwright() as playwright:
-        launched = playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+    with playwright_api.sync_playwright() as running:
+        yield running
+
+
+@contextlib.contextmanager
+def chromium(playwright, *extra_args):
+    """Debian's Chromium, headless, with CHROMIUM_ARGS and ``extra_args``."""
+    args = [*CHROMIUM_ARGS, *extra_args]
+    launched = playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=args)
+    try:
         yield launched
+    finally:
         launched.close()
+
+
+@pytest.fixture(scope="module")
+def browser(playwright):
+    with chromium(playwright) as launched:
+        yield launched
 
 
 @pytest.fixture(scope="module")

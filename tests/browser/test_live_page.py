@@ -11,7 +11,14 @@ import time
 import numpy as np
 import pytest
 
-from tests.browser.conftest import FAKE_GAMEPAD, create_session, state, wait
+from tests.browser.conftest import (
+    FAKE_GAMEPAD,
+    SOFTWARE_COMPOSITING,
+    chromium,
+    create_session,
+    state,
+    wait,
+)
 
 
 def _start_from_the_sandbox(page, server, sessions, scene, system):
@@ -115,41 +122,45 @@ def test_a_press_released_before_the_next_sample_counts_once(browser, server, se
     page.close()
 
 
-def test_with_the_real_view_every_press_arrives(browser, server, sessions, record_property):
+@pytest.mark.parametrize("compositing", ["gpu", "software"])
+def test_with_the_real_view_every_press_arrives(playwright, server, sessions, record_property, compositing):
     """The issue's presses (400 ms and 60 ms) and a 2 s push, on a page whose 3D view
-    is drawn in software: the presses all count; the send rate and the distance are
-    reported (-s prints them), not asserted (the machine's load sets them)."""
-    context = browser.new_context(viewport={"width": 1280, "height": 760})
-    page = context.new_page()
-    token = create_session(server, "translation")
-    sessions.append(token)
-    page.goto(f"{server}/live/{token}")
-    wait(lambda: page.text_content("#hud-connection") == "connected")
-    wait(lambda: state(server, token)["client"] is not None)  # the page reports its rate
-    page.locator("#hud h1").click()
-    for hold_ms in (400, 60, 400, 60):
-        page.keyboard.press("KeyM", delay=hold_ms)
-        time.sleep(0.3)
-    wait(lambda: state(server, token)["mode_switches"] >= 4)
-    time.sleep(1.0)
-    assert state(server, token)["mode_switches"] == 4, "each press once"
+    is drawn by SwiftShader, composited on the (software) GPU as a browser with a GPU
+    does, or in software (the worst case: see conftest.CHROMIUM_ARGS). The presses
+    all count; the send rate and the distance are printed (-s) and recorded, not
+    asserted (the machine's load sets them)."""
+    extra_args = SOFTWARE_COMPOSITING if compositing == "software" else []
+    with chromium(playwright, *extra_args) as browser:
+        page = browser.new_page(viewport={"width": 1280, "height": 760})
+        token = create_session(server, "banana")  # free space ahead: 2 s of push can go 200 mm
+        sessions.append(token)
+        page.goto(f"{server}/live/{token}")
+        wait(lambda: page.text_content("#hud-connection") == "connected")
+        wait(lambda: state(server, token)["client"] is not None)  # the page reports its rate
+        page.locator("#hud h1").click()
+        for hold_ms in (400, 60, 400, 60):
+            page.keyboard.press("KeyM", delay=hold_ms)
+            time.sleep(0.3)
+        wait(lambda: state(server, token)["mode_switches"] >= 4)
+        time.sleep(1.0)
+        assert state(server, token)["mode_switches"] == 4, "each press once"
 
-    before = state(server, token)  # an even number of switches: translation again
-    page.keyboard.down("KeyI")
-    time.sleep(2.0)
-    page.keyboard.up("KeyI")
-    time.sleep(1.0)
-    after = state(server, token)
+        before = state(server, token)  # an even number of switches: translation again
+        page.keyboard.down("KeyI")
+        time.sleep(2.0)
+        page.keyboard.up("KeyI")
+        time.sleep(1.0)
+        after = state(server, token)
     moved_mm = 1000 * float(np.linalg.norm(np.subtract(after["pinch_pos"], before["pinch_pos"])))
     client = after["client"]
     record_property("send_hz", client["send_hz"])
     record_property("push_2s_mm", moved_mm)
     print(
-        f"page send rate {client['send_hz']} Hz, view reduced {client['view_reduced']}, "
-        f"slow {client['slow_s']} s; a 2 s push moved {moved_mm:.0f} mm (the cap: 200 mm)"
+        f"{compositing} compositing: page send rate {client['send_hz']} Hz, view reduced "
+        f"{client['view_reduced']}, slow {client['slow_s']} s; a 2 s push moved {moved_mm:.0f} mm "
+        "(the cap: 200 mm)"
     )
     assert moved_mm > 0.0
-    context.close()
 
 
 BUSY = "setInterval(() => { const end = performance.now() + 80; while (performance.now() < end); }, 100)"
@@ -164,9 +175,10 @@ def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server, 
     # Keep the page's thread busy 80 ms in every 100 (as a slow 3D view does): it
     # cannot sample 30 times a second.
     page.evaluate(BUSY)
-    wait(lambda: page.is_visible("#hud-notice"))
+    wait(lambda: page.is_visible("#hud-notice"))  # first its frames are capped ...
     assert "too slow" in page.text_content("#hud-notice")
-    assert "fixedDpr=" in page.get_attribute("#view", "src"), "viser's pixel-ratio option"
+    assert page.evaluate("document.getElementById('view').contentWindow.pointandgoFrameCap.maxFps") == 20
+    wait(lambda: "fixedDpr=" in page.get_attribute("#view", "src"))  # ... then viser's pixel ratio
     client = wait(lambda: (c := state(server, token)["client"]) and c["view_reduced"] and c)
     assert client["send_hz"] < 30
     assert client["slow_s"] > 1.0

@@ -25,14 +25,25 @@
   const REPORT_MS = 1000; // the client report, about once a second (the contract)
   const SLOW_SEND_HZ = 30; // below this the arm cannot follow the stick smoothly
   const SLOW_FOR_MS = 1000;
-  const VIEW_START_MS = 3000; // a view (re)loading is given this long before the rate counts
-  // What lowering the view does, step by step. fixedDpr: viser's pixel-ratio URL
-  // option (the view draws a fraction of the pixels, scaled up); frames: a cap on the
-  // view's animation frames, so that the page's own script gets time between them
-  // (viser has no frame-rate option of its own). view_reduced also tells the server.
+  // A pause longer than this between two sends counts as that pause's rate (1000 / pause
+  // Hz): a page that sends 35 times a second in bursts, with a 470 ms pause each second
+  // (measured here with software compositing), lets the arm stop each second (the
+  // server releases the stick after 0.15 s without input).
+  const PAUSE_MS = 100;
+  // While the view starts (script, scene, shaders: seconds after its load event) the
+  // page is busy anyway: after each (re)load of the view the rate counts once it has
+  // been fast once, or VIEW_LOAD_MS on. A frame cap is given CAP_SETTLE_MS to tell.
+  const VIEW_LOAD_MS = 10000;
+  const CAP_SETTLE_MS = 3000;
+  // What lowering the view does, step by step. frames: a cap on the view's animation
+  // frames, so that the page's own script gets time between them (viser has no
+  // frame-rate option of its own), applied at once; pixelRatio: viser's fixedDpr URL
+  // option (the view draws a fraction of the pixels, scaled up), which it reads only
+  // when it starts: the view reloads, and stalls the page for a few seconds, so that
+  // is done once, last. view_reduced also tells the server.
   const VIEW_STEPS = [
     { pixelRatio: 1, frames: null },
-    { pixelRatio: 0.5, frames: { maxFps: 20, idleRatio: 1 } },
+    { pixelRatio: 1, frames: { maxFps: 20, idleRatio: 1 } },
     { pixelRatio: 0.25, frames: { maxFps: 10, idleRatio: 2 } },
   ];
   // Measured closure (0 open .. 1 closed): fingers closed on nothing reach about 1.0;
@@ -161,9 +172,12 @@
   // ---- the input rate, and a cheaper view when it is too low ----
 
   let sends = 0;
+  let lastSend = null;
+  let longestPause = 0; // between two sends, since the last report [ms]
   let lastReport = performance.now();
   let slowMs = 0;
-  let settledAt = performance.now() + VIEW_START_MS; // the view's last (re)load, plus VIEW_START_MS
+  let loadingSince = performance.now(); // the view's (re)load began; null once the rate counts
+  let quietUntil = 0;
 
   const perSecond = (hz) => {
     const n = Math.round(hz);
@@ -174,15 +188,22 @@
     const now = performance.now();
     const elapsed = now - lastReport;
     lastReport = now;
-    const sendHz = (sends * 1000) / elapsed;
+    const pause = Math.max(longestPause, lastSend === null ? 0 : now - lastSend);
+    // The rate the page kept up: its sends over the last second, or what its longest
+    // pause amounts to, if that was long enough to stop the arm.
+    const sendHz = Math.min((sends * 1000) / elapsed, pause > PAUSE_MS ? 1000 / pause : Infinity);
     sends = 0;
+    longestPause = 0;
     if (!socket || socket.readyState !== WebSocket.OPEN || ended || document.hidden) {
       slowMs = 0; // a hidden page is throttled by the browser, not slow
+      lastSend = null;
       return;
     }
     window.pointandgoLive.sendHz = sendHz;
-    // While the view starts (its script and meshes load) the page is busy anyway.
-    const measured = now > settledAt;
+    if (loadingSince !== null && (sendHz >= SLOW_SEND_HZ || now - loadingSince > VIEW_LOAD_MS)) {
+      loadingSince = null;
+    }
+    const measured = loadingSince === null && now > quietUntil;
     slowMs = sendHz < SLOW_SEND_HZ && measured ? slowMs + elapsed : 0;
     if (slowMs > SLOW_FOR_MS && viewStep < VIEW_STEPS.length - 1) {
       lowerView(sendHz, now);
@@ -201,34 +222,49 @@
   function lowerView(sendHz, now) {
     viewStep += 1;
     slowMs = 0;
-    settledAt = now + VIEW_START_MS;
     window.pointandgoLive.viewStep = viewStep;
     const text =
       `This browser draws the 3D view too slowly: it sent the stick only ${perSecond(sendHz)} ` +
       `(${SLOW_SEND_HZ} are needed). The view is now drawn with less detail.`;
     setNotice(text);
     announce(text);
+    const { pixelRatio, frames } = VIEW_STEPS[viewStep];
+    if (pixelRatio === VIEW_STEPS[viewStep - 1].pixelRatio) {
+      capFrames(view.contentWindow, frames);
+      quietUntil = now + CAP_SETTLE_MS;
+      return;
+    }
+    loadingSince = now;
     const url = new URL(view.src);
-    url.searchParams.set("fixedDpr", String(VIEW_STEPS[viewStep].pixelRatio * (window.devicePixelRatio || 1)));
-    view.src = url.toString(); // viser reads fixedDpr when it starts
+    url.searchParams.set("fixedDpr", String(pixelRatio * (window.devicePixelRatio || 1)));
+    view.src = url.toString(); // its load event caps its frames
   }
 
   // Cap the view's animation frames (it is same-origin): each frame is one long task
   // on the thread that also runs this page's script. Frames come at most maxFps a
   // second, and after each the page gets idle time of at least idleRatio times the
-  // frame's own length, however slow frames get.
-  function capFrames(frame, { maxFps, idleRatio }) {
+  // frame's own length (its script and its drawing), however slow frames get.
+  function capFrames(frame, cap) {
+    if (frame.pointandgoFrameCap) {
+      Object.assign(frame.pointandgoFrameCap, cap); // already capped: a new cap
+      return;
+    }
+    frame.pointandgoFrameCap = { ...cap };
     const requestFrame = frame.requestAnimationFrame.bind(frame);
     let start = -Infinity;
     let length = 0;
     frame.requestAnimationFrame = (callback) => {
+      const { maxFps, idleRatio } = frame.pointandgoFrameCap;
       const due = Math.max(start + 1000 / maxFps, start + length * (1 + idleRatio));
       return frame.setTimeout(
         () =>
           requestFrame((time) => {
-            start = performance.now();
+            const began = performance.now();
+            start = began;
             callback(time);
-            length = performance.now() - start;
+            // A timer runs after the frame's rendering update, so this counts the wait
+            // for the drawing too (in software compositing, a read-back of the canvas).
+            frame.setTimeout(() => (length = performance.now() - began), 0);
           }),
         Math.max(0, due - performance.now()),
       );
@@ -239,7 +275,12 @@
 
   const input = new PointAndGoInput.Input((sample, source) => {
     hud("hud-input").textContent = source === "gamepad" ? input.gamepadName : "keyboard";
-    if (!ended && send({ type: "input", axes: sample.axes, buttons: sample.buttons })) sends += 1;
+    if (!ended && send({ type: "input", axes: sample.axes, buttons: sample.buttons })) {
+      const now = performance.now();
+      if (lastSend !== null) longestPause = Math.max(longestPause, now - lastSend);
+      lastSend = now;
+      sends += 1;
+    }
   });
   window.pointandgoInput = input; // for tests and the curious
   window.pointandgoLive = { sendHz: null, viewStep: 0 };
