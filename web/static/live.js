@@ -1,10 +1,12 @@
 // A live session's page: input goes to the server's websocket, the HUD comes back.
 //
-// The page also watches its own input rate. A slow 3D view (software WebGL) starves
-// the page's script, and a page that sends input a few times a second cannot drive
-// the arm; below SLOW_SEND_HZ for more than SLOW_FOR_MS the page says so and lowers
-// what the view costs, a step at a time, and it reports its rate to the server
-// about once a second ({"type": "client"}), so that a trial can be flagged later.
+// The page also watches its own input rate. A slow 3D view starves the page's script
+// (in a browser that composites in software, each frame of the view is read back on
+// the page's thread, which waits for the drawing), and a page that sends input a few
+// times a second cannot drive the arm; below SLOW_SEND_HZ for more than SLOW_FOR_MS
+// the page says so and lowers what the view costs, a step at a time. It reports its
+// rate to the server about once a second ({"type": "client"}), so that a trial can be
+// flagged later.
 "use strict";
 
 (() => {
@@ -260,7 +262,7 @@
         () =>
           requestFrame((time) => {
             const began = performance.now();
-            start = began;
+            start = began; // the next frame's due time counts from here
             callback(time);
             // A timer runs after the frame's rendering update, so this counts the wait
             // for the drawing too (in software compositing, a read-back of the canvas).
