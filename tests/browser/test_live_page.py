@@ -3,7 +3,8 @@
 A fake gamepad (navigator.getGamepads overridden by an init script, which
 applies inside the viewer's frame too) pushes forward, presses a button; the
 keyboard fallback moves the arm. Effects and counts are asserted, not rates:
-WebGL is software-rendered here and starves the page's JavaScript.
+the 3D view is drawn in software (SwiftShader) on a shared two-core machine, so
+rates are printed and recorded, never asserted.
 """
 
 import time
