@@ -203,10 +203,19 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sess
     page.locator("#hud h1").click()
     page.keyboard.press("KeyV")
     wait(lambda: page.text_content("#hud-gripper") == "open")
-    # A mode change is announced in the HUD's live region.
+    # A mode change is announced in the HUD's live region, and so is a new trial's target.
     region = page.locator("#hud [aria-live=polite]")
     page.keyboard.press("KeyM")
     wait(lambda: region.text_content() == "Mode: rotation.")
+    first = state(server, token)["instruction"]
+    for _ in range(12):  # each reset draws the target anew: one soon names another circle
+        page.click("#reset")
+        time.sleep(0.5)
+        if (instruction := state(server, token)["instruction"]) != first:
+            break
+    assert instruction != first
+    wait(lambda: region.text_content() == f"New trial. {instruction}")
+    assert page.text_content("#instruction") == instruction
     # The page stops sending: the server says input is stale, and the HUD says so.
     page.evaluate("window.pointandgoInput.onSample = () => {}")
     wait(lambda: page.text_content("#hud-robot").startswith("stopped"))
