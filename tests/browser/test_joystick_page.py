@@ -102,3 +102,13 @@ def test_a_mapping_typed_wrong_is_neither_used_nor_saved(browser, server):
     assert page.text_content("#saved").startswith("Not saved")
     assert page.evaluate("localStorage.getItem('pointandgo.mapping')") is None
     page.context.close()
+
+
+@pytest.mark.parametrize("reading", ["-7", "1.5"])  # NaN and Infinity read 0 already
+def test_a_broken_axis_reading_moves_nothing(browser, server, reading):
+    page = _joystick_page(browser, server)
+    page.evaluate("window.__pad.axes[1] = -0.8")
+    wait(lambda: float(page.text_content("#out-y")) > 0.5)
+    page.evaluate(f"window.__pad.axes[1] = {reading}")  # outside the Gamepad API's [-1, 1]
+    wait(lambda: float(page.text_content("#out-y")) == 0.0)
+    page.context.close()

@@ -42,9 +42,13 @@ const PointAndGoInput = (() => {
   };
   const KEY_BUTTONS = { KeyM: "mode", KeyC: "close", KeyV: "open" };
 
+  // The Gamepad API reports axes in [-1, 1]; a little past that is a device's rounding,
+  // far past it (or NaN) a broken reading, which must not move the arm.
+  const AXIS_MAX_READING = 1.05;
+
   function applyDeadZone(value, deadZone) {
     const magnitude = Math.abs(value);
-    if (!Number.isFinite(value) || magnitude <= deadZone) return 0;
+    if (!Number.isFinite(value) || magnitude <= deadZone || magnitude > AXIS_MAX_READING) return 0;
     return Math.sign(value) * Math.min(1, (magnitude - deadZone) / (1 - deadZone));
   }
 
