@@ -48,7 +48,6 @@ from server.errors import (
     SessionRefusedError,
 )
 from server.pending_input import InputHandOver, PendingInput
-from server.session_loop import SessionLoop
 from server.settings import Settings
 
 STATE_PERIOD_S = 0.05
@@ -380,6 +379,11 @@ def serve(
     """A session's end of the pipe: run the loop, apply what the server sends, send the
     state back, until the server closes the session or goes away. Exits (SystemExit)
     if the control loop stops by itself."""
+    # Imported here, not at the top: the fork server preloads it for the sessions,
+    # and the web server, which imports this module too, needs none of it (trimesh
+    # and the viewer cost it some 30 MB).
+    from server.session_loop import SessionLoop
+
     try:
         loop = SessionLoop(scene, system, settings, seed=seed, modes=modes, viewer=settings.viewer)
     except (SceneError, ControllerError) as error:
