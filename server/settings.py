@@ -34,8 +34,9 @@ class Settings(BaseSettings):
     sessions: each costs about 25 MB of its own (USS) and, with 8 running, about 37 MB
     with its share of what is shared (PSS), beside the web server (190 MB RSS, 87 MB
     of its own) and the fork server (205 MB RSS, 20 MB of its own), measured by
-    benchmarks/session_memory.py (banana, a viewer and an input client each). On 2 cores, 8 cereal sessions keep real time and the latency goal,
-    12 lose display frames (README)."""
+    benchmarks/session_memory.py (banana, a viewer and an input client each). On
+    2 cores, 8 cereal sessions keep real time and the latency goal, 12 lose display
+    frames (README)."""
     max_message_bytes: Annotated[int, Field(ge=256, le=65536)] = 4096
     """Larger websocket messages are refused (UTF-8 bytes, not characters)."""
     max_body_bytes: Annotated[int, Field(ge=1024, le=1_048_576)] = 16_384
