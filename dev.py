@@ -109,7 +109,7 @@ def test() -> None:
 
 def benchmark() -> None:
     install()
-    for script in ("scene_step", "control_step", "tracking", "live_sessions"):
+    for script in ("scene_step", "control_step", "tracking", "live_sessions", "session_memory"):
         sh(BIN / "python", f"benchmarks/{script}.py")
 
 

@@ -3,9 +3,9 @@
 Input messages arrive whenever the browser sends them (about 60 Hz); the
 control loop ticks at its own rate (100 Hz). The latch hands each tick the
 last axes and the buttons held, plus any press that came and went between two
-ticks (a press is never lost), and releases the stick when no input has
-arrived for the timeout (the robot stops if the browser or its network stalls;
-a slow page, its script starved by software WebGL, stalls for that long).
+ticks (a press is never lost), and says that nobody is at the stick when no
+input has arrived for the timeout (``present`` False: the control system
+holds the tool where it is, if the browser or its network stalls).
 """
 
 from __future__ import annotations
@@ -49,14 +49,14 @@ class InputLatch:
         return self._changed_at
 
     def take(self, now_s: float) -> JoystickSample:
-        """The sample for the tick at ``now_s``. If input went quiet, the stick is
-        released but the buttons stay as they were: a button still held when input
-        comes back is not pressed again."""
+        """The sample for the tick at ``now_s``. If input went quiet, the sample is
+        absent (no axes, ``present`` False) but the buttons stay as they were: a
+        button still held when input comes back is not pressed again."""
         with self._lock:
             pressed, self._pressed = self._pressed, set()
             latest = self._latest
             if self.stale(now_s):
-                return JoystickSample(buttons=latest.buttons | pressed)
+                return JoystickSample(buttons=latest.buttons | pressed, present=False)
             if not pressed - latest.buttons:
                 return latest
             return JoystickSample(latest.x, latest.y, latest.twist, latest.buttons | pressed)

@@ -6,10 +6,10 @@ from server.input_latch import InputLatch
 TIMEOUT_S = 0.25
 
 
-def test_no_input_yet_is_neutral():
+def test_no_input_yet_is_nobody_at_the_stick():
     latch = InputLatch(TIMEOUT_S)
     assert latch.stale(0.0)
-    assert latch.take(0.0) == JoystickSample()
+    assert latch.take(0.0) == JoystickSample(present=False)
 
 
 def test_the_latest_axes_hold_until_the_timeout():
@@ -17,8 +17,8 @@ def test_the_latest_axes_hold_until_the_timeout():
     latch.put(JoystickSample(y=0.7), now_s=1.0)
     assert latch.take(1.1).y == 0.7
     assert latch.take(1.0 + TIMEOUT_S - 1e-3).y == 0.7
-    # quiet for longer than the timeout: the stick counts as released
-    assert latch.take(1.0 + TIMEOUT_S + 1e-3) == JoystickSample()
+    # quiet for longer than the timeout: nobody is at the stick (the tool holds)
+    assert latch.take(1.0 + TIMEOUT_S + 1e-3) == JoystickSample(present=False)
     # and input coming back resumes it
     latch.put(JoystickSample(y=-0.2), now_s=2.0)
     assert latch.take(2.01).y == -0.2
@@ -46,6 +46,7 @@ def test_a_stall_with_a_button_held_is_not_a_second_press():
     assert latch.take(0.01).buttons == {"mode"}
     stalled = latch.take(0.5)  # quiet for twice the timeout
     assert (stalled.x, stalled.y, stalled.twist) == (0.0, 0.0, 0.0), "the stick is released"
+    assert not stalled.present
     assert stalled.buttons == {"mode"}, "the button is not: no release, so no new press"
     latch.put(JoystickSample(y=1.0, buttons=frozenset({"mode"})), now_s=0.6)
     assert latch.take(0.61).buttons == {"mode"}

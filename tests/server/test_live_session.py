@@ -189,6 +189,34 @@ def test_the_arm_is_still_within_0_3_s_of_the_last_input_message(settings, syste
     assert max(after) < 0.002, f"{system}: still 0.30 s after the last message, and stays so"
 
 
+def _pointing_axis(state):
+    """The tool's pointing axis z1 (3,) from the state's wxyz pinch quaternion."""
+    w, x, y, z = state["pinch_quat"]
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def test_a_lost_connection_holds_a_position_controlled_rotation(settings):
+    """In Point and Go's rotation mode a neutral stick turns the tool back to where
+    the mode began; input that stops arriving must not: the tool stays turned."""
+    session = LiveSession("hold", "rotation", "png", settings, seed=1)
+    try:
+        _push(session, JoystickSample(), 0.2)
+        _push(session, JoystickSample(buttons=frozenset({"mode"})), 0.05)
+        home = _pointing_axis(session.state())
+        _push(session, JoystickSample(y=0.6), 1.5)  # 0.6 x 45 = 27 degrees from home
+        time.sleep(0.05)
+        cut = _pointing_axis(session.state())
+        time.sleep(1.0)  # nothing arrives
+        held = _pointing_axis(session.state())
+    finally:
+        session.close("the test is over")
+    assert session.state()["mode"] == "rotation"
+    turned = np.degrees(np.arccos(np.clip(cut @ home, -1.0, 1.0)))
+    assert turned > 20.0, "it had turned"
+    drift = np.degrees(np.arccos(np.clip(held @ cut, -1.0, 1.0)))
+    assert drift < 2.0, "and stays turned: 2 degrees allow for the stop (0.04 s at 0.6 rad/s)"
+
+
 def _watch(session, seconds):
     """Each new state while it comes: (wall time it was seen [s], t [s], pinch (3,) [m])."""
     seen, end = [], time.monotonic() + seconds
