@@ -108,7 +108,7 @@ def test() -> None:
 
 
 def benchmark() -> None:
-    install()
+    install("[dev]")  # psutil, for the memory figures
     for script in ("scene_step", "control_step", "tracking", "live_sessions", "session_memory"):
         sh(BIN / "python", f"benchmarks/{script}.py")
 

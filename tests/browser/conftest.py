@@ -112,8 +112,11 @@ def sessions(server):
         delete_session(server, token)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def playwright():
+    """Per module: Playwright's sync API keeps an event loop running in the main
+    thread while it is open, and asyncio.run() in later tests (tests/server) would
+    refuse to start beside it."""
     if not Path(CHROMIUM).exists():
         pytest.fail(f"no Chromium at {CHROMIUM}: `python3 dev.py test` installs it (Debian's chromium)")
     with playwright_api.sync_playwright() as running:
