@@ -34,6 +34,20 @@ def _start_from_the_sandbox(page, server, sessions, scene, system):
     return token
 
 
+def _open_live(page, server, sessions, scene):
+    """A new session of ``scene`` (ended after the test), its live page open and
+    connected; the session's token."""
+    token = create_session(server, scene)
+    sessions.append(token)
+    _connect(page, server, token)
+    return token
+
+
+def _connect(page, server, token):
+    page.goto(f"{server}/live/{token}")
+    wait(lambda: page.text_content("#hud-connection") == "connected")
+
+
 def _moved(server, token, start, metres):
     """The first state whose pinch point is more than ``metres`` from ``start``'s."""
     return wait(
@@ -110,11 +124,8 @@ def _tap(page, code):
 
 
 def test_a_press_released_before_the_next_sample_counts_once(browser, server, sessions):
-    token = create_session(server, "translation")
-    sessions.append(token)
     page = browser.new_page()
-    page.goto(f"{server}/live/{token}")
-    wait(lambda: page.text_content("#hud-connection") == "connected")
+    token = _open_live(page, server, sessions, "translation")
     for presses in (1, 2, 3):
         _tap(page, "KeyM")
         wait(lambda: state(server, token)["mode_switches"] >= presses)  # noqa: B023
@@ -133,10 +144,7 @@ def test_with_the_real_view_every_press_arrives(playwright, server, sessions, re
     extra_args = SOFTWARE_COMPOSITING if compositing == "software" else []
     with chromium(playwright, *extra_args) as browser:
         page = browser.new_page(viewport={"width": 1280, "height": 760})
-        token = create_session(server, "banana")  # free space ahead: 2 s of push can go 200 mm
-        sessions.append(token)
-        page.goto(f"{server}/live/{token}")
-        wait(lambda: page.text_content("#hud-connection") == "connected")
+        token = _open_live(page, server, sessions, "banana")  # free space ahead: 200 mm in 2 s
         wait(lambda: state(server, token)["client"] is not None)  # the page reports its rate
         page.locator("#hud h1").click()
         for hold_ms in (400, 60, 400, 60):
@@ -168,11 +176,8 @@ BUSY = "setInterval(() => { const end = performance.now() + 80; while (performan
 
 
 def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server, sessions):
-    token = create_session(server, "translation")
-    sessions.append(token)
     page = browser.new_page()
-    page.goto(f"{server}/live/{token}")
-    wait(lambda: page.text_content("#hud-connection") == "connected")
+    token = _open_live(page, server, sessions, "translation")
     # Keep the page's thread busy 80 ms in every 100 (as a slow 3D view does): it
     # cannot sample 30 times a second.
     page.evaluate(BUSY)
@@ -192,8 +197,7 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sess
     page = browser.new_page()
     served = page.request.get(f"{server}/live/{token}").text()
     assert state(server, token)["instruction"] in served, "in the page as served, before any script"
-    page.goto(f"{server}/live/{token}")
-    wait(lambda: page.text_content("#hud-connection") == "connected")
+    _connect(page, server, token)
     # Which circle to aim at: the trial's own instruction (it changes at each reset).
     wait(lambda: page.text_content("#instruction") == state(server, token)["instruction"])
     assert "circle" in page.text_content("#instruction")
@@ -223,11 +227,8 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sess
 
 
 def test_the_live_page_says_when_its_session_has_ended(browser, server, sessions):
-    token = create_session(server, "translation")
-    sessions.append(token)
     page = browser.new_page()
-    page.goto(f"{server}/live/{token}")
-    wait(lambda: page.text_content("#hud-connection") == "connected")
+    token = _open_live(page, server, sessions, "translation")
     page.request.delete(f"{server}/api/sessions/{token}")  # the experimenter ends it
     wait(lambda: page.text_content("#hud-connection") == "ended")
     assert page.text_content("#hud-notice") == "This session was closed."  # the server's words
@@ -240,8 +241,7 @@ def test_a_page_replaced_by_another_says_so_and_stays_away(browser, server, sess
     token = create_session(server, "translation")
     sessions.append(token)
     first, second = browser.new_page(), browser.new_page()
-    first.goto(f"{server}/live/{token}")
-    wait(lambda: first.text_content("#hud-connection") == "connected")
+    _connect(first, server, token)
     second.goto(f"{server}/live/{token}")  # it sends input: it drives now
     wait(lambda: first.text_content("#hud-connection") == "ended")
     assert first.text_content("#hud-notice") == "This session is now driven from another page."
