@@ -45,7 +45,8 @@ class Scene:
         self._kp = -bias[:, 1]  # (7,) [N m / rad]
         self._servo_lag_s = bias[:, 2] / bias[:, 1]  # kv / kp [s]
         self._damping_s = self.model.dof_damping[self.robot.arm_dof] / self._kp  # (7,) [s]
-        self._inertia_index = _arm_block_index(self.model, self.robot.arm_dof)
+        self._accel_nv = np.zeros(self.model.nv)  # (nv,) buffers for mj_mulM
+        self._torque_nv = np.zeros(self.model.nv)
         # (7,) [rad] the lead of a target over its joint at which the servo's torque
         # saturates: any further lead of a blocked joint is wind-up, no more force
         self._max_lead_rad = self.model.actuator_forcerange[self.robot.arm_actuators, 1] / self._kp
@@ -134,11 +135,13 @@ class Scene:
         start, before = q + np.clip(lead, -hold, hold), self._qd_target
         accel = (qd_rad_s - before) / dt
         mid_velocity = 0.5 * (before + qd_rad_s)
-        rows, cols, addresses = self._inertia_index
-        inertia = np.zeros((7, 7))
-        inertia[rows, cols] = inertia[cols, rows] = self.data.M[addresses]
+        # the torque of that acceleration through the joint-space inertia (the arm's
+        # rows of M times the arm's accelerations: nothing else is commanded)
+        self._accel_nv[self.robot.arm_dof] = accel
+        mujoco.mj_mulM(self.model, self.data, self._torque_nv, self._accel_nv)
+        torque = self._torque_nv[self.robot.arm_dof]
         mid = start + (0.5 * dt) * (before + 0.25 * dt * accel)
-        ctrl = mid + (self._servo_lag_s + self._damping_s) * mid_velocity + (inertia @ accel) / self._kp
+        ctrl = mid + (self._servo_lag_s + self._damping_s) * mid_velocity + torque / self._kp
         target = np.clip(start + mid_velocity * dt, q - self._max_lead_rad, q + self._max_lead_rad)
         self._q_target = np.clip(target, self._target_low, self._target_high)
         self._qd_target = np.array(qd_rad_s, dtype=float)
@@ -180,19 +183,3 @@ class Scene:
     def observe(self) -> TaskStatus:
         """The task's status now; call once per control tick."""
         return self.task.observe(self.model, self.data)
-
-
-def _arm_block_index(model: mujoco.MjModel, dofs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Where the arm's (7, 7) block of the joint-space inertia sits in MuJoCo's sparse
-    lower-triangular ``data.M``: rows, columns (0..6) and addresses of its entries."""
-    position = {int(dof): k for k, dof in enumerate(dofs)}
-    rows, cols, addresses = [], [], []
-    for dof, row in position.items():
-        start = int(model.M_rowadr[dof])
-        for address in range(start, start + int(model.M_rownnz[dof])):
-            col = position.get(int(model.M_colind[address]))
-            if col is not None:
-                rows.append(row)
-                cols.append(col)
-                addresses.append(address)
-    return np.array(rows), np.array(cols), np.array(addresses)

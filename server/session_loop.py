@@ -52,6 +52,8 @@ class SessionLoop:
         self._lock = threading.Lock()  # the teleoperation: ticks against resets
         self._stop = threading.Event()
         self._latest = self.teleop.reset(seed=seed)
+        self._instruction = self.teleop.scene.instruction
+        self._client_lock = threading.Lock()
         self._client = ClientHealth()
         self._client.reset(time.monotonic())
         self._window: deque[tuple[float, int]] = deque()  # (wall time, ticks run)
@@ -82,12 +84,14 @@ class SessionLoop:
         """A new trial in this session: the scene's start pose and a fresh control system."""
         with self._lock:
             self._latest = self.teleop.reset(seed=seed, noise=noise)
+            self._instruction = self.teleop.scene.instruction
+        with self._client_lock:
             self._client.reset(time.monotonic())
         return self._latest
 
     def report_client(self, report: ClientReport, arrival_s: float) -> None:
         """What the page says about itself, arrived at ``arrival_s`` [s, monotonic]."""
-        with self._lock:
+        with self._client_lock:
             self._client.report(report, arrival_s)
 
     @property
@@ -108,15 +112,12 @@ class SessionLoop:
         measured), the page's reports (ClientHealth) and the loop's health."""
         record = self._latest.as_record()
         now = time.monotonic()
-        with self._lock:
-            instruction = self.teleop.scene.instruction
-            gripper_command = self.teleop.system.gripper
+        with self._client_lock:  # not the control lock: a tick holds that
             client = self._client.as_record()
         record |= {
             "scene": self.scene_name,
             "system": self.system_name,
-            "instruction": instruction,
-            "gripper_command": gripper_command,
+            "instruction": self._instruction,
             "client": client,
             "real_time_factor": round(self.real_time_factor(), 4),
             "input_stale": self.latch.stale(now),

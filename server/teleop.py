@@ -34,6 +34,7 @@ class Tick:
     x2: np.ndarray
     z3: np.ndarray | None
     gripper: float  # measured closure, 0 open ... 1 closed
+    gripper_command: float  # what the system commands: 0 open, 1 closed
     task: TaskStatus
 
     def as_record(self) -> dict[str, object]:
@@ -54,6 +55,7 @@ class Tick:
             "x2": vector(self.x2),
             "z3": vector(self.z3),
             "gripper": self.gripper,
+            "gripper_command": self.gripper_command,
             "success": self.task.success,
             "progress": self.task.progress,
         }
@@ -107,5 +109,6 @@ class Teleoperation:
             x2=x2,
             z3=horizontal_direction(rot[:, 2], self.system.settings.vertical_cos),
             gripper=scene.gripper_closed_fraction,
+            gripper_command=self.system.gripper,
             task=task,
         )
