@@ -22,7 +22,7 @@ class Settings(BaseSettings):
     display_hz: Annotated[float, Field(gt=0.0, le=60.0)] = 60.0
     """Most scene frames a viewer is sent per second."""
     input_timeout_s: PositiveSeconds = 0.15
-    """No input sample for this long and the stick counts as released: the arm stops.
+    """No input sample for this long and nobody is at the stick: every system holds the tool.
     The budget: still (pinch below 2 mm/s) within 0.30 s of the last input message,
     of which a release takes up to 0.10 s (docs/control.md); 0.15 s leaves 0.05 s
     for the last message's own way, and is still 9 input periods of a 60 Hz page."""

@@ -29,7 +29,7 @@ SYSTEM_SUMMARIES = {
 
 
 def sandbox_on(request: Request) -> None:
-    """Pages of the sandbox exist only while the settings allow it; S's error handler
+    """Pages of the sandbox exist only while the settings allow it; the app's error handler
     renders the refusal as an HTML page (server/error_pages.py)."""
     if not request.app.state.settings.sandbox:
         missing = request.method == "GET"  # the page is not there; a start is refused
@@ -81,7 +81,7 @@ def live_view_context(request: Request, session: LiveSession) -> dict[str, str]:
         "scene": session.scene_name,
         "system": session.system_name,
         # The current trial's, with its target (the HUD keeps it up to date after a reset).
-        "instruction": str(session.state().get("instruction", TASKS[session.scene_name].instruction)),
+        "instruction": str(session.state()["instruction"]),
         "input_url": f"/ws/sessions/{token}/input",
         "viewer_url": f"/viewer/{token}/?websocket={viewer_socket}",
     }

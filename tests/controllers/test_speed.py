@@ -97,7 +97,7 @@ RELEASES = {
 
 @pytest.mark.parametrize("motion", RELEASES)
 def test_a_release_stops_the_pinch_at_once(teleop, motion):
-    """Issue 9: Point and Go's sweep coasted 12.6 mm after a release. Required: at
+    """Issue 8: Point and Go's sweep coasted 12.6 mm after a release. Required: at
     most 6 mm, and still within 0.10 s (the server's input timeout adds to it).
     The command slows at 3 m/s^2 (1.7 mm from full speed); measured: 1.7 mm and
     still after 0.04 s in every system and mode. Allowed: 2.5 mm, 0.06 s.

@@ -18,6 +18,7 @@ from server.errors import SessionEndedError, SessionRefusedError
 from server.live_session import STATE_PERIOD_S, LiveSession, Ready, serve
 from server.live_sessions import LiveSessions
 from server.session_loop import SessionLoop
+from tests.driving import angle_deg
 from tests.waiting import until
 
 
@@ -211,10 +212,8 @@ def test_a_lost_connection_holds_a_position_controlled_rotation(settings):
     finally:
         session.close("the test is over")
     assert session.state()["mode"] == "rotation"
-    turned = np.degrees(np.arccos(np.clip(cut @ home, -1.0, 1.0)))
-    assert turned > 20.0, "it had turned"
-    drift = np.degrees(np.arccos(np.clip(held @ cut, -1.0, 1.0)))
-    assert drift < 2.0, "and stays turned: 2 degrees allow for the stop (0.04 s at 0.6 rad/s)"
+    assert angle_deg(cut, home) > 20.0, "it had turned"
+    assert angle_deg(held, cut) < 2.0, "and stays turned: 2 degrees allow for the stop (0.04 s at 0.6 rad/s)"
 
 
 def _watch(session, seconds):

@@ -31,7 +31,7 @@ def test_it_runs_in_real_time(session):
 def test_input_drives_the_arm_and_silence_stops_it(session):
     start = session.latest.pinch_pos
     session.latch.put(JoystickSample(y=1.0), time.monotonic())
-    # no more input: 0.25 s later the stick counts as released and the arm stops
+    # no more input: after input_timeout_s nobody is at the stick and the arm stops
     until(lambda: session.latch.stale(time.monotonic()))
     time.sleep(0.3)
     stopped_at = session.latest.pinch_pos

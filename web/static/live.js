@@ -30,7 +30,7 @@
   // A pause longer than this between two sends counts as that pause's rate (1000 / pause
   // Hz): a page that sends 35 times a second in bursts, with a 470 ms pause each second
   // (measured here with software compositing), lets the arm stop each second (the
-  // server releases the stick after 0.15 s without input).
+  // server holds the arm after 0.15 s without input).
   const PAUSE_MS = 100;
   // While the view starts (script, scene, shaders: seconds after its load event) the
   // page is busy anyway: after each (re)load of the view the rate counts once it has
@@ -132,7 +132,7 @@
   function gripperWords(message, before) {
     const closure = message.gripper;
     if (typeof closure !== "number") return "-";
-    const closing = message.gripper_command ?? (closure > 0.5 ? 1 : 0);
+    const closing = message.gripper_command;
     const moving = before && typeof before.gripper === "number" && Math.abs(closure - before.gripper) > GRIPPER_MOVING;
     if (closing >= 0.5) {
       if (moving) return "closing";
