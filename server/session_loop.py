@@ -53,6 +53,8 @@ class SessionLoop:
         self._stop = threading.Event()
         self._latest = self.teleop.reset(seed=seed)
         self._instruction = self.teleop.scene.instruction
+        self.trial = 1
+        """The trial's number in this session: 1, then one more at each reset."""
         self._client_lock = threading.Lock()
         self._client = ClientHealth()
         self._client.reset(time.monotonic())
@@ -85,6 +87,7 @@ class SessionLoop:
         with self._lock:
             self._latest = self.teleop.reset(seed=seed, noise=noise)
             self._instruction = self.teleop.scene.instruction
+            self.trial += 1
         with self._client_lock:
             self._client.reset(time.monotonic())
         return self._latest
@@ -117,6 +120,7 @@ class SessionLoop:
         record |= {
             "scene": self.scene_name,
             "system": self.system_name,
+            "trial": self.trial,
             "instruction": self._instruction,
             "client": client,
             "real_time_factor": round(self.real_time_factor(), 4),

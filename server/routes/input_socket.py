@@ -28,7 +28,7 @@ HUD_PERIOD_S = 0.1
 """The HUD state goes to the browser ten times a second."""
 HUD_FIELDS = (
     *("t", "mode", "mode_switches", "success", "input_stale", "real_time_factor"),
-    *("gripper", "gripper_command", "progress", "instruction"),
+    *("gripper", "gripper_command", "progress", "trial", "instruction"),
 )
 CLOSE_UNSUPPORTED = 1003
 CLOSE_UNKNOWN_SESSION = 4404

@@ -250,3 +250,16 @@ def test_a_page_replaced_by_another_says_so_and_stays_away(browser, server, sess
     assert first.text_content("#hud-connection") == "ended"
     first.close()
     second.close()
+
+
+def test_every_reset_is_announced_as_a_new_trial(browser, server, sessions):
+    """A task without a target keeps its instruction: the trial's number tells."""
+    page = browser.new_page()
+    token = _open_live(page, server, sessions, "banana")
+    region = page.locator("#hud [aria-live=polite]")
+    for trial in (2, 3):
+        page.click("#reset")
+        wait(lambda: state(server, token)["trial"] == trial)  # noqa: B023
+        wait(lambda: region.text_content().startswith("New trial."))
+        page.evaluate("document.querySelector('#hud [aria-live=polite]').textContent = ''")
+    page.close()

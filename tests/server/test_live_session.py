@@ -61,8 +61,10 @@ def test_input_sent_to_the_process_drives_the_arm(session):
 def test_reset_answers_with_the_new_trial(session):
     time.sleep(0.3)
     assert session.state()["t"] > 0.2
+    assert session.state()["trial"] == 1
     state = session.reset(seed=4)
     assert state["t"] < 0.1
+    assert state["trial"] == 2, "numbered: a page can tell a new trial from the same one"
     assert session.state()["t"] < 0.2
 
 

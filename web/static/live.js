@@ -118,7 +118,7 @@
         : "-";
     if (message.instruction) hud("instruction").textContent = message.instruction;
     if (before) {
-      if (message.instruction && message.instruction !== before.instruction) {
+      if (message.trial !== before.trial) {
         announce(`New trial. ${message.instruction}`);
       } else if (message.mode !== before.mode) {
         announce(`Mode: ${message.mode}.`);
