@@ -10,7 +10,7 @@ from tests.server.sockets import close_of, next_message
 from tests.waiting import until
 
 HUD_FIELDS = {"type", "t", "mode", "mode_switches", "success", "input_stale", "real_time_factor"}
-HUD_FIELDS |= {"gripper", "gripper_command", "progress", "instruction"}
+HUD_FIELDS |= {"gripper", "gripper_command", "progress", "trial", "instruction"}
 
 
 def _input(axes=(0, 0, 0), buttons=()):
@@ -73,6 +73,7 @@ def test_the_hud_has_the_contract_fields(client, session):
     assert "door" in hud["instruction"].lower(), "the cabinet task's own words"
     assert hud["gripper_command"] in (0.0, 1.0)
     assert isinstance(hud["progress"], dict)
+    assert hud["trial"] == 1, "the session's first trial"
 
 
 def test_the_state_has_the_instruction_and_the_gripper_command(client, session):
