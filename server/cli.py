@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import os
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -15,6 +17,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from controllers import MODES, SYSTEM_NAMES, ControllerError, make_system
 from scenes import SCENE_NAMES, SceneError, make_scene
+from study.metrics import DEFAULT_PAUSE_S
 
 MAX_DRIVE_S = 3600.0
 """An hour of simulated time is the longest drive (a whole study session)."""
@@ -94,6 +97,25 @@ def drive_command(
 
 
 @app.command()
+def metrics(
+    pause_ms: Annotated[
+        float, typer.Option(min=1.0, max=10_000.0, help="Shortest neutral stick that counts as a pause.")
+    ] = 1000 * DEFAULT_PAUSE_S,
+) -> None:
+    """A trial's metrics from its tick records (JSON lines on standard input: a `drive`
+    run or a trial's exported log), as one JSON object."""
+    from study.metrics import MetricsError, trial_metrics
+
+    try:
+        records = [_json_line(number, line) for number, line in enumerate(sys.stdin, start=1) if line.strip()]
+        result = trial_metrics(records, pause_threshold_s=pause_ms / 1000)
+    except MetricsError as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(code=2) from None
+    typer.echo(json.dumps(result.as_record()))
+
+
+@app.command()
 def serve(
     host: Annotated[str | None, typer.Option(help="Interface to listen on [default: settings].")] = None,
     port: Annotated[int | None, typer.Option(min=1, max=65535, help="Port [default: 8000].")] = None,
@@ -118,6 +140,18 @@ def serve(
         log_level="info",
         ws_max_size=MAX_WEBSOCKET_FRAME_BYTES,
     )
+
+
+def _json_line(number: int, line: str) -> dict[str, object]:
+    from study.metrics import MetricsError
+
+    try:
+        record = json.loads(line)
+    except json.JSONDecodeError:
+        raise MetricsError(f"line {number} is not JSON") from None
+    if not isinstance(record, dict):
+        raise MetricsError(f"line {number} is not a JSON object")
+    return record
 
 
 MAX_WEBSOCKET_FRAME_BYTES = 1 << 20

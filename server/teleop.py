@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers import ControlSystem, JoystickSample
+from controllers import NEUTRAL, ControlSystem, JoystickSample
 from controllers.frames import frame2_axes, horizontal_direction
 from scenes import Scene, TaskStatus
 
@@ -36,6 +36,8 @@ class Tick:
     gripper: float  # measured closure, 0 open ... 1 closed
     gripper_command: float  # what the system commands: 0 open, 1 closed
     task: TaskStatus
+    joystick: JoystickSample = NEUTRAL
+    """The sample this tick's command was made from (neutral for a trial's start)."""
 
     def as_record(self) -> dict[str, object]:
         """The tick as plain data (the fields of a `pointandgo drive` line)."""
@@ -56,6 +58,8 @@ class Tick:
             "z3": vector(self.z3),
             "gripper": self.gripper,
             "gripper_command": self.gripper_command,
+            "axes": [self.joystick.x, self.joystick.y, self.joystick.twist],
+            "buttons": sorted(self.joystick.buttons),
             "success": self.task.success,
             "progress": self.task.progress,
         }
@@ -91,9 +95,9 @@ class Teleoperation:
         scene.apply_joint_velocity(command.qd_rad_s, self.control_dt_s)
         scene.set_gripper(command.gripper)
         scene.step(self.substeps)
-        return self.snapshot(scene.observe())
+        return self.snapshot(scene.observe(), joystick)
 
-    def snapshot(self, task: TaskStatus) -> Tick:
+    def snapshot(self, task: TaskStatus, joystick: JoystickSample = NEUTRAL) -> Tick:
         scene, robot = self.scene, self.scene.robot
         rot = scene.site_rot(robot.pinch_site)
         x2, _ = frame2_axes(rot, self.system.theta_align_rad)
@@ -111,4 +115,5 @@ class Teleoperation:
             gripper=scene.gripper_closed_fraction,
             gripper_command=self.system.gripper,
             task=task,
+            joystick=joystick,
         )
