@@ -43,3 +43,16 @@ def open_session(
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
     except SessionError as error:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
+
+
+SANDBOX_OFF = "The sandbox is off on this server: sessions here are started by a study."
+
+
+def sandbox_on(request: Request) -> None:
+    """Sessions outside a study exist only while the settings allow the sandbox: a
+    page asked for is not there (404), a session asked for is refused (403); the
+    app's error handlers answer JSON under /api and a page elsewhere."""
+    if not request.app.state.settings.sandbox:
+        missing = request.method == "GET"
+        code = status.HTTP_404_NOT_FOUND if missing else status.HTTP_403_FORBIDDEN
+        raise HTTPException(code, SANDBOX_OFF)

@@ -7,18 +7,17 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, Form, HTTPException, Request, status
+from fastapi import APIRouter, Depends, Form, Request, status
 from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.templating import Jinja2Templates
 
 from controllers import SYSTEM_NAMES
 from scenes import SCENE_NAMES, TASKS
-from server.deps import SessionDep, SessionsDep, open_session
+from server.deps import SessionDep, SessionsDep, open_session, sandbox_on
 from server.live_session import LiveSession
 from web import TEMPLATES_DIR
 
 router = APIRouter(tags=["pages"])
-SANDBOX_OFF = "The sandbox is off on this server: sessions here are started by a study."
 templates = Jinja2Templates(directory=TEMPLATES_DIR)
 
 SYSTEM_SUMMARIES = {
@@ -26,15 +25,6 @@ SYSTEM_SUMMARIES = {
     "png": "Point and Go: go where the gripper points, sweep with the wrist; position-controlled rotation.",
     "png-vel": "Point and Go with velocity-controlled rotation (the paper's ablation).",
 }
-
-
-def sandbox_on(request: Request) -> None:
-    """Pages of the sandbox exist only while the settings allow it; the app's error handler
-    renders the refusal as an HTML page (server/error_pages.py)."""
-    if not request.app.state.settings.sandbox:
-        missing = request.method == "GET"  # the page is not there; a start is refused
-        code = status.HTTP_404_NOT_FOUND if missing else status.HTTP_403_FORBIDDEN
-        raise HTTPException(code, SANDBOX_OFF)
 
 
 @router.get("/", response_class=HTMLResponse, dependencies=[Depends(sandbox_on)])

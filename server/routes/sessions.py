@@ -4,16 +4,14 @@ from __future__ import annotations
 
 from typing import Literal
 
-from fastapi import APIRouter, HTTPException, Request, status
+from fastapi import APIRouter, Depends, HTTPException, status
 from pydantic import BaseModel, ConfigDict, StrictBool, StrictStr
 
-from server.deps import SessionDep, SessionsDep, open_session
+from server.deps import SessionDep, SessionsDep, open_session, sandbox_on
 from server.errors import SessionError
 from server.messages import Seed
 
 router = APIRouter(prefix="/api/sessions", tags=["live sessions"])
-
-SANDBOX_OFF = "sessions are started by the study"
 
 
 class SessionCreate(BaseModel):
@@ -42,12 +40,10 @@ class ResetRequest(BaseModel):
     noise: StrictBool = True
 
 
-@router.post("", status_code=status.HTTP_201_CREATED)
-def create_session(body: SessionCreate, sessions: SessionsDep, request: Request) -> SessionPublic:
+@router.post("", status_code=status.HTTP_201_CREATED, dependencies=[Depends(sandbox_on)])
+def create_session(body: SessionCreate, sessions: SessionsDep) -> SessionPublic:
     """A new live session (refused, 403, when the settings switch the sandbox off:
     then only a study starts sessions)."""
-    if not request.app.state.settings.sandbox:
-        raise HTTPException(status.HTTP_403_FORBIDDEN, SANDBOX_OFF)
     session = open_session(sessions, body.scene, body.system, body.seed, body.modes)
     return SessionPublic(
         token=session.token,

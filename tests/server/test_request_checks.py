@@ -80,7 +80,7 @@ def test_without_the_sandbox_nobody_starts_a_session():
     with TestClient(create_app(Settings(viewer=False, sandbox=False))) as client:
         response = client.post("/api/sessions", json=CREATE)
         assert response.status_code == 403
-        assert response.json()["detail"] == "sessions are started by the study"
+        assert "sessions here are started by a study" in response.json()["detail"]
         assert len(client.app.state.sessions) == 0
 
 
