@@ -78,7 +78,7 @@ async def input_socket(websocket: WebSocket, token: str) -> None:
     try:
         session = websocket.app.state.sessions.get(token)
     except SessionError as error:
-        await _close(websocket, closing_for(error))
+        await close_with(websocket, closing_for(error))
         return
     drivers: Drivers = websocket.app.state.drivers
     replaced = asyncio.Event()
@@ -100,10 +100,10 @@ async def input_socket(websocket: WebSocket, token: str) -> None:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await job
     if closing is not None:
-        await _close(websocket, closing)
+        await close_with(websocket, closing)
 
 
-async def _close(websocket: WebSocket, closing: Closing) -> None:
+async def close_with(websocket: WebSocket, closing: Closing) -> None:
     with contextlib.suppress(RuntimeError):  # the page has gone meanwhile
         await websocket.close(code=closing.code, reason=closing.reason)
 

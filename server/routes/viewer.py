@@ -15,7 +15,7 @@ from fastapi.responses import HTMLResponse
 
 from server.deps import SessionDep
 from server.errors import SessionError
-from server.routes.input_socket import CLOSE_SESSION_ENDED, closing_for
+from server.routes.input_socket import CLOSE_SESSION_ENDED, close_with, closing_for
 
 router = APIRouter(tags=["viewer"])
 
@@ -43,8 +43,7 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
     try:
         session = websocket.app.state.sessions.get(token)
     except SessionError as error:
-        closing = closing_for(error)
-        await websocket.close(code=closing.code, reason=closing.reason)
+        await close_with(websocket, closing_for(error))
         return
     if session.viewer_port is None:
         await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
@@ -73,9 +72,7 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
             ):
                 await task
     if session.ended:  # its view went with it: tell the page why, as the input socket does
-        closing = closing_for(session.ended_error())
-        with contextlib.suppress(RuntimeError):  # unless the page has gone too
-            await websocket.close(code=closing.code, reason=closing.reason)
+        await close_with(websocket, closing_for(session.ended_error()))
 
 
 async def _to_browser(upstream: websockets.ClientConnection, websocket: WebSocket) -> None:
