@@ -123,8 +123,8 @@ def serve(
     """Run the web server: live sessions, their JSON API and input websockets."""
     import uvicorn
 
-    from server.app import create_app
     from server.settings import Settings
+    from server.webapp.app import create_app
 
     logging.getLogger("uvicorn.error").addFilter(_bad_utf8_in_one_line)
 

@@ -15,8 +15,8 @@ from typing import Annotated
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
 
 from controllers import JoystickSample
-from server.messages import Axis, Button, describe
 from server.teleop import Teleoperation, Tick
+from server.webapp.messages import Axis, Button, describe
 
 
 class InputLine(BaseModel):

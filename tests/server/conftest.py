@@ -3,8 +3,8 @@
 import pytest
 from fastapi.testclient import TestClient
 
-from server.app import create_app
 from server.settings import Settings
+from server.webapp.app import create_app
 
 
 @pytest.fixture

@@ -2,7 +2,7 @@
 
 import pytest
 
-from server.client_report import MAX_REPORT_GAP_S, SLOW_SEND_HZ, ClientHealth, ClientReport
+from server.live.client_report import MAX_REPORT_GAP_S, SLOW_SEND_HZ, ClientHealth, ClientReport
 
 SLOW, WELL = ClientReport(send_hz=SLOW_SEND_HZ - 20, view_reduced=True), ClientReport(60.0, False)
 

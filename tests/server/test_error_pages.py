@@ -3,7 +3,7 @@
 import pytest
 from fastapi.testclient import TestClient
 
-from server.app import create_app
+from server.webapp.app import create_app
 
 
 def _is_page(response):

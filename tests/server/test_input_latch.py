@@ -1,7 +1,7 @@
 """The input latch between the websocket and the control loop."""
 
 from controllers import JoystickSample
-from server.input_latch import InputLatch
+from server.live.input_latch import InputLatch
 
 TIMEOUT_S = 0.25
 

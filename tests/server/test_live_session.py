@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from controllers import JoystickSample
-from server import live_session
-from server.errors import SessionEndedError, SessionRefusedError
-from server.live_session import STATE_PERIOD_S, LiveSession, Ready, serve
-from server.live_sessions import LiveSessions
-from server.session_loop import SessionLoop
+from server.live import session as live_session
+from server.live.errors import SessionEndedError, SessionRefusedError
+from server.live.loop import SessionLoop
+from server.live.session import STATE_PERIOD_S, LiveSession, Ready, serve
+from server.live.sessions import LiveSessions
 from tests.driving import angle_deg
 from tests.waiting import until
 

@@ -1,8 +1,8 @@
 """Input merged between hand-overs: the latest stick, every press, the newest stamp."""
 
 from controllers import JoystickSample
-from server.input_latch import InputLatch
-from server.pending_input import PendingInput
+from server.live.input_latch import InputLatch
+from server.live.pending_input import PendingInput
 
 MODE = frozenset({"mode"})
 

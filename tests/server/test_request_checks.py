@@ -7,8 +7,8 @@ import json
 import pytest
 from fastapi.testclient import TestClient
 
-from server.app import create_app
 from server.settings import Settings
+from server.webapp.app import create_app
 
 CREATE = {"scene": "rotation", "system": "png"}
 

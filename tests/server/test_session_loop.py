@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers import JoystickSample
-from server.session_loop import SessionLoop
+from server.live.loop import SessionLoop
 from tests.waiting import until
 
 

@@ -9,10 +9,10 @@ from fastapi.testclient import TestClient
 
 from controllers import JoystickSample, make_system
 from scenes import make_scene
-from server.app import create_app
-from server.scene_meshes import body_meshes
+from server.live.scene_meshes import body_meshes
+from server.live.viewer import SceneViewer, frame_of
 from server.settings import Settings
-from server.viewer import SceneViewer, frame_of
+from server.webapp.app import create_app
 
 
 def test_every_visible_body_has_a_mesh_and_alike_bodies_share_a_key():

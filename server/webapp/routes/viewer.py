@@ -13,9 +13,9 @@ import websockets
 from fastapi import APIRouter, HTTPException, WebSocket, WebSocketDisconnect, status
 from fastapi.responses import HTMLResponse
 
-from server.deps import SessionDep
-from server.errors import SessionError
-from server.routes.input_socket import CLOSE_SESSION_ENDED, close_with, closing_for
+from server.live.errors import SessionError
+from server.webapp.deps import SessionDep
+from server.webapp.routes.input_socket import CLOSE_SESSION_ENDED, close_with, closing_for
 
 router = APIRouter(tags=["viewer"])
 

@@ -7,9 +7,9 @@ from typing import Annotated
 from fastapi import Depends, HTTPException, Request, status
 
 from controllers import MODES
-from server.errors import SessionEndedError, SessionError, SessionRefusedError, UnknownSessionError
-from server.live_session import LiveSession
-from server.live_sessions import LiveSessions
+from server.live.errors import SessionEndedError, SessionError, SessionRefusedError, UnknownSessionError
+from server.live.session import LiveSession
+from server.live.sessions import LiveSessions
 
 
 def get_sessions(request: Request) -> LiveSessions:

@@ -13,8 +13,8 @@ from fastapi.templating import Jinja2Templates
 
 from controllers import SYSTEM_NAMES
 from scenes import SCENE_NAMES, TASKS
-from server.deps import SessionDep, SessionsDep, open_session, sandbox_on
-from server.live_session import LiveSession
+from server.live.session import LiveSession
+from server.webapp.deps import SessionDep, SessionsDep, open_session, sandbox_on
 from web import TEMPLATES_DIR
 
 router = APIRouter(tags=["pages"])

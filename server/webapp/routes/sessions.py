@@ -7,9 +7,9 @@ from typing import Literal
 from fastapi import APIRouter, Depends, HTTPException, status
 from pydantic import BaseModel, ConfigDict, StrictBool, StrictStr
 
-from server.deps import SessionDep, SessionsDep, open_session, sandbox_on
-from server.errors import SessionError
-from server.messages import Seed
+from server.live.errors import SessionError
+from server.webapp.deps import SessionDep, SessionsDep, open_session, sandbox_on
+from server.webapp.messages import Seed
 
 router = APIRouter(prefix="/api/sessions", tags=["live sessions"])
 

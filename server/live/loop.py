@@ -1,6 +1,6 @@
 """A session loop: one scene and one control system, stepped in real time.
 
-Each live session runs one in a process of its own (server/live_session.py).
+Each live session runs one in a process of its own (server/live/session.py).
 The control loop runs in its own thread at the control rate (physics in
 2 ms steps in between). It keeps to the wall clock: when a tick runs late
 the next ones run back to back until simulated time has caught up, and only
@@ -19,11 +19,11 @@ import numpy as np
 
 from controllers import MODES, make_system
 from scenes import make_scene
-from server.client_report import ClientHealth, ClientReport
-from server.input_latch import InputLatch
+from server.live.client_report import ClientHealth, ClientReport
+from server.live.input_latch import InputLatch
+from server.live.viewer import SceneViewer, frame_of
 from server.settings import Settings
 from server.teleop import Teleoperation, Tick
-from server.viewer import SceneViewer, frame_of
 
 MAX_LAG_S = 0.25
 """Behind the wall clock by more than this, the loop gives the time up."""

@@ -9,7 +9,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, Strict, TypeAdapter, ValidationError
 
 from controllers import JoystickSample
-from server.client_report import ClientReport
+from server.live.client_report import ClientReport
 
 Axis = Annotated[float, Strict(), Field(ge=-1.0, le=1.0, allow_inf_nan=False)]
 """A stick axis after dead-zone handling (strict: an integer is a number, true is not)."""

@@ -9,11 +9,11 @@ from collections.abc import AsyncIterator
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
-from server import error_pages
-from server.live_session import start_fork_server
-from server.live_sessions import LiveSessions
-from server.routes import input_socket, pages, sessions, viewer
+from server.live.session import start_fork_server
+from server.live.sessions import LiveSessions
 from server.settings import Settings
+from server.webapp import error_pages
+from server.webapp.routes import input_socket, pages, sessions, viewer
 from web import STATIC_DIR
 
 REAP_PERIOD_S = 5.0

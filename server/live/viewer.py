@@ -22,7 +22,7 @@ import numpy as np
 import viser
 
 from controllers import Overlay
-from server.scene_meshes import body_meshes
+from server.live.scene_meshes import body_meshes
 
 MOVED_M = 1e-5
 """A body whose position changed less than this, and whose orientation less

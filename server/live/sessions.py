@@ -8,8 +8,14 @@ import time
 from collections import OrderedDict
 
 from controllers import MODES
-from server.errors import SESSION_CLOSED, SessionEndedError, SessionError, UnknownSessionError, closed_idle
-from server.live_session import LiveSession
+from server.live.errors import (
+    SESSION_CLOSED,
+    SessionEndedError,
+    SessionError,
+    UnknownSessionError,
+    closed_idle,
+)
+from server.live.session import LiveSession
 from server.settings import Settings
 
 ENDED_KEPT = 4096

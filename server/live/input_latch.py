@@ -34,7 +34,7 @@ class InputLatch:
         changed_s: float | None = None,
     ) -> None:
         """A new input sample, received at ``now_s`` (monotonic clock) [s]. Input merged
-        on the way (server/pending_input.py) adds the buttons ``pressed`` since the last
+        on the way (server/live/pending_input.py) adds the buttons ``pressed`` since the last
         put, released or not, and when ``sample`` first arrived (``changed_s``)."""
         with self._lock:
             self._pressed |= pressed | (sample.buttons - self._latest.buttons)

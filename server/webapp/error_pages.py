@@ -14,7 +14,7 @@ from fastapi.templating import Jinja2Templates
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from server.messages import describe_errors
+from server.webapp.messages import describe_errors
 from web import TEMPLATES_DIR
 
 API_PREFIX = "/api/"

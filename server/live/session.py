@@ -39,15 +39,15 @@ from typing import Any
 
 from controllers import MODES, ControllerError, JoystickSample
 from scenes import SceneError
-from server.client_report import ClientReport
-from server.errors import (
+from server.live.client_report import ClientReport
+from server.live.errors import (
     SESSION_CRASHED,
     SESSION_HUNG,
     SessionEndedError,
     SessionError,
     SessionRefusedError,
 )
-from server.pending_input import InputHandOver, PendingInput
+from server.live.pending_input import InputHandOver, PendingInput
 from server.settings import Settings
 
 STATE_PERIOD_S = 0.05
@@ -75,7 +75,7 @@ _PROCESSES = multiprocessing.get_context("forkserver")
 # Memory a session shares with it costs once, not per session: viser imports rich
 # (for its banner) only as its server starts, which cost each session 6 MB of its
 # own (benchmarks/session_memory.py), so rich is imported here too.
-FORK_SERVER_PRELOAD = ["server.session_loop", "rich.console", "rich.panel", "rich.table", "rich._emoji_codes"]
+FORK_SERVER_PRELOAD = ["server.live.loop", "rich.console", "rich.panel", "rich.table", "rich._emoji_codes"]
 _PROCESSES.set_forkserver_preload(FORK_SERVER_PRELOAD)
 
 
@@ -382,7 +382,7 @@ def serve(
     # Imported here, not at the top: the fork server preloads it for the sessions,
     # and the web server, which imports this module too, needs none of it (trimesh
     # and the viewer cost it some 30 MB).
-    from server.session_loop import SessionLoop
+    from server.live.loop import SessionLoop
 
     try:
         loop = SessionLoop(scene, system, settings, seed=seed, modes=modes, viewer=settings.viewer)

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
-from server.errors import SessionEndedError, SessionError, UnknownSessionError
-from server.live_session import LiveSession
-from server.messages import PAGE_MESSAGE, ClientMessage, InputMessage, ResetMessage, describe
+from server.live.errors import SessionEndedError, SessionError, UnknownSessionError
+from server.live.session import LiveSession
+from server.webapp.messages import PAGE_MESSAGE, ClientMessage, InputMessage, ResetMessage, describe
 
 router = APIRouter()
 
