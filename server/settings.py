@@ -45,6 +45,12 @@ class Settings(BaseSettings):
     sandbox: bool = True
     """Whether anyone may start a live session (the sandbox page, POST /api/sessions);
     off for deployments where only a study's participants may."""
+    database_url: str = "sqlite:///data/pointandgo.db"
+    """The study database (SQLAlchemy URL): a SQLite file under ./data by default,
+    or PostgreSQL through psycopg 3 (postgresql+psycopg://user@host/name)."""
+    trial_reconnect_grace_s: PositiveSeconds = 15.0
+    """A study trial whose page has been away (no driving socket) this long is
+    interrupted, and runs again; a reload within it returns to the same trial."""
     viewer: bool = True
     """Stream each live session's scene through viser (off for headless tools and tests)."""
 

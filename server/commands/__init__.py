@@ -1,0 +1,1 @@
+"""Sub-commands of `pointandgo` that come in groups (`pointandgo db ...`, `pointandgo study ...`)."""
