@@ -1,0 +1,312 @@
+"""The study's tables (SQLModel over SQLAlchemy): studies, participants, trials, their
+tick logs and events, questionnaire responses and rankings.
+
+The schema changes only through Alembic (`migrations/`); nothing here creates a
+table. Every row carries the ``preset_version`` it was made under. Times are
+timezone-aware UTC on every database (:class:`UTCDateTime`); JSON columns hold
+plain JSON values and are stored whole: assign a new value to change one (an
+in-place edit of a loaded list or dict is not seen by the session).
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any
+
+import sqlalchemy as sa
+from sqlmodel import Field, SQLModel
+
+NAMING_CONVENTION = {
+    "ix": "ix_%(table_name)s_%(column_0_N_name)s",
+    "uq": "uq_%(table_name)s_%(column_0_N_name)s",
+    "ck": "ck_%(table_name)s_%(constraint_name)s",
+    "fk": "fk_%(table_name)s_%(column_0_name)s_%(referred_table_name)s",
+    "pk": "pk_%(table_name)s",
+}
+"""Every constraint and index has a stable name, so that a migration (and SQLite's
+batch mode, which rebuilds a table) can name the one it changes."""
+
+SQLModel.metadata.naming_convention = NAMING_CONVENTION
+
+PARTICIPANT_STATUSES = ("enrolled", "active", "finished", "withdrawn", "excluded")
+TRIAL_KINDS = ("practice", "recorded", "free")
+TRIAL_OUTCOMES = ("running", "success", "timeout", "interrupted", "abandoned", "invalidated")
+EVENT_KINDS = ("start", "mode_switch", "gripper", "success", "timeout", "interrupted")
+INSTRUMENTS = ("tlx", "likert", "demographics")
+RANKING_KINDS = ("ranking", "preference")
+
+DEFAULT_DEAD_ZONE = 0.1
+"""A participant's stick dead zone before the joystick page sets one: the default of
+the standard gamepad mapping in web/static/input.js (fraction of full deflection)."""
+
+
+def utc_now() -> datetime:
+    """The current time, timezone-aware, in UTC."""
+    return datetime.now(UTC)
+
+
+class UTCDateTime(sa.TypeDecorator[datetime]):
+    """``DateTime(timezone=True)`` that stores UTC and always reads back aware UTC.
+
+    SQLite has no time zone type (SQLAlchemy stores text and reads naive values);
+    PostgreSQL reads ``timestamptz`` in the connection's zone. A naive value is
+    refused: its zone would be a guess.
+    """
+
+    impl = sa.DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: datetime | None, dialect: sa.Dialect) -> datetime | None:
+        if value is None:
+            return None
+        if value.utcoffset() is None:
+            raise ValueError(f"a stored time must be timezone-aware (UTC), got the naive {value.isoformat()}")
+        return value.astimezone(UTC)
+
+    def process_result_value(self, value: datetime | None, dialect: sa.Dialect) -> datetime | None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
+            return value.replace(tzinfo=UTC)
+        return value.astimezone(UTC)
+
+
+def _one_of(column: str, values: tuple[str, ...]) -> str:
+    listed = ", ".join(f"'{value}'" for value in values)
+    return f"{column} IN ({listed})"
+
+
+def _created() -> Any:
+    return Field(default_factory=utc_now, sa_type=UTCDateTime)
+
+
+def _moment() -> Any:
+    return Field(default=None, sa_type=UTCDateTime)
+
+
+class Study(SQLModel, table=True):
+    """One run of a protocol preset with its participants."""
+
+    __tablename__ = "study"
+    __table_args__ = (
+        sa.CheckConstraint("next_slot >= 0", name="next_slot"),
+        sa.CheckConstraint("seed >= 0", name="seed"),
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    name: str
+    preset: str
+    """The preset's name (study/presets/<preset>.toml)."""
+    preset_version: str
+    protocol: dict[str, Any] = Field(sa_type=sa.JSON)
+    """The whole preset as loaded at creation: a later edit of its file changes nothing here."""
+    settings: dict[str, Any] = Field(sa_type=sa.JSON)
+    """alpha_deg [deg], linear_speed_m_s [m/s], angular_speed_rad_s [rad/s],
+    trial_time_limit_s [s], pause_threshold_s [s], task_order ("paper" | "shuffled")."""
+    seed: int = Field(sa_type=sa.BigInteger)
+    """The study's seed: scene seeds and shuffles derive from it (0 ≤ seed < 2**63, BIGINT)."""
+    next_slot: int = 0
+    """The counterbalancing counter: the Latin-square row the next new participant gets."""
+    created_at: datetime = _created()
+    closed_at: datetime | None = _moment()
+
+
+class Participant(SQLModel, table=True):
+    """One person's place in a study: their secret link, orders, input settings and answers about them."""
+
+    __tablename__ = "participant"
+    __table_args__ = (
+        sa.UniqueConstraint("study_id", "code"),
+        sa.CheckConstraint(_one_of("status", PARTICIPANT_STATUSES), name="status"),
+        sa.CheckConstraint("slot >= 0", name="slot"),
+        sa.CheckConstraint("step >= 0", name="step"),
+        sa.CheckConstraint("dead_zone >= 0 AND dead_zone < 1", name="dead_zone"),
+        sa.CheckConstraint("speed_scale > 0", name="speed_scale"),
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    study_id: int = Field(foreign_key="study.id", index=True)
+    preset_version: str
+    code: str
+    """The participant's code within the study, e.g. "P01"."""
+    token: str = Field(unique=True, index=True)
+    """The secret of the participant's link /p/{token} (secrets.token_urlsafe(24): 192 bits)."""
+    slot: int
+    """The Latin-square row handed out at enrolment (0-based)."""
+    system_order: list[str] = Field(sa_type=sa.JSON)
+    """Real system names in the order the participant meets them."""
+    task_order: list[str] = Field(sa_type=sa.JSON)
+    """Scene names in the order the participant does them."""
+    dead_zone: float = DEFAULT_DEAD_ZONE
+    """Stick dead zone, a fraction of full deflection in [0, 1)."""
+    speed_scale: float = 1.0
+    """Factor on the study's speed caps for this participant (> 0)."""
+    mapping: dict[str, Any] | None = Field(default=None, sa_type=sa.JSON)
+    """The joystick page's mapping of gamepad axes, buttons and keys to controls."""
+    age: int | None = None
+    """[years]"""
+    gender: str | None = None
+    handedness: str | None = None
+    robot_experience: str | None = None
+    joystick_experience: str | None = None
+    consented_at: datetime | None = _moment()
+    step: int = 0
+    """Index of the current step in the participant's plan (study.flow.plan)."""
+    status: str = "enrolled"
+    created_at: datetime = _created()
+    last_seen_at: datetime | None = _moment()
+    finished_at: datetime | None = _moment()
+
+
+class Trial(SQLModel, table=True):
+    """One run of a trial step: what was run, how it ended and its metrics.
+
+    At most one trial per participant is running at a time; a trial has an end
+    time exactly when it is no longer running.
+    """
+
+    __tablename__ = "trial"
+    __table_args__ = (
+        sa.UniqueConstraint("participant_id", "step_key", "attempt"),
+        sa.Index(
+            "ix_trial_one_running_per_participant",
+            "participant_id",
+            unique=True,
+            sqlite_where=sa.text("outcome = 'running'"),
+            postgresql_where=sa.text("outcome = 'running'"),
+        ),
+        sa.CheckConstraint(_one_of("kind", TRIAL_KINDS), name="kind"),
+        sa.CheckConstraint(_one_of("outcome", TRIAL_OUTCOMES), name="outcome"),
+        sa.CheckConstraint("(outcome = 'running') = (ended_at IS NULL)", name="ended_when_not_running"),
+        sa.CheckConstraint('"index" >= 1', name="index"),
+        sa.CheckConstraint("attempt >= 1", name="attempt"),
+        sa.CheckConstraint("seed >= 0", name="seed"),
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    participant_id: int = Field(foreign_key="participant.id", index=True)
+    preset_version: str
+    step_key: str
+    """The key of the plan step this trial runs (study.flow.Step.key), e.g. "b1-trial-2"."""
+    block: int
+    system: str
+    """The real system name (never shown to the participant)."""
+    task: str
+    """The scene name."""
+    kind: str
+    index: int
+    """1-based, within the block and the kind."""
+    attempt: int = 1
+    """1 + the earlier interrupted or invalidated runs of this step."""
+    seed: int = Field(sa_type=sa.BigInteger)
+    """The scene's seed (start noise and the task's randomness; 0 ≤ seed < 2**63, BIGINT)."""
+    scene_options: dict[str, Any] = Field(default_factory=dict, sa_type=sa.JSON)
+    modes: list[str] = Field(sa_type=sa.JSON)
+    """The modes the system allows in this trial."""
+    settings: dict[str, Any] = Field(sa_type=sa.JSON)
+    """The control settings used (speed caps, alpha, dead zone, ...)."""
+    started_at: datetime = _created()
+    ended_at: datetime | None = _moment()
+    outcome: str = "running"
+    outcome_reason: str | None = None
+    """Why a trial was interrupted, abandoned or invalidated, in words."""
+    completion_time_s: float | None = None
+    """[s] of simulated time, study.metrics' definition (as are the metrics below)."""
+    mode_switches: int | None = None
+    pauses: int | None = None
+    path_length_m: float | None = None
+    """[m], of the pinch point."""
+    time_in_mode_s: dict[str, float] | None = Field(default=None, sa_type=sa.JSON)
+    """Mode name -> [s]."""
+    pause_threshold_s: float | None = None
+    """[s], the threshold the pauses were counted with."""
+    ticks: int | None = None
+    """Control ticks recorded (100 Hz)."""
+
+
+class TickBatch(SQLModel, table=True):
+    """Consecutive control ticks of one trial, encoded by study.ticklog.encode_batch."""
+
+    __tablename__ = "tick_batch"
+    __table_args__ = (
+        sa.UniqueConstraint("trial_id", "seq"),
+        sa.CheckConstraint("seq >= 0", name="seq"),
+        sa.CheckConstraint("first_tick >= 0", name="first_tick"),
+        sa.CheckConstraint("n_ticks >= 0", name="n_ticks"),
+        sa.CheckConstraint("t_last >= t_first", name="t_order"),
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    trial_id: int = Field(foreign_key="trial.id")
+    """Indexed by the (trial_id, seq) unique constraint."""
+    preset_version: str
+    seq: int
+    """0-based number of the batch within the trial."""
+    first_tick: int
+    """0-based index in the trial of the batch's first tick."""
+    n_ticks: int
+    t_first: float
+    """Simulated time of the first tick [s]."""
+    t_last: float
+    """Simulated time of the last tick [s]."""
+    data: bytes = Field(sa_type=sa.LargeBinary)
+
+
+class TrialEvent(SQLModel, table=True):
+    """A moment of a trial: its start, a mode switch, the gripper, success, timeout, interruption."""
+
+    __tablename__ = "trial_event"
+    __table_args__ = (sa.CheckConstraint(_one_of("kind", EVENT_KINDS), name="kind"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    trial_id: int = Field(foreign_key="trial.id", index=True)
+    preset_version: str
+    tick: int
+    """0-based index in the trial of the tick it happened at."""
+    t: float
+    """Simulated time [s]."""
+    kind: str
+    detail: dict[str, Any] = Field(default_factory=dict, sa_type=sa.JSON)
+
+
+class Response(SQLModel, table=True):
+    """A submitted questionnaire: NASA-TLX, the Likert items, or the demographics."""
+
+    __tablename__ = "response"
+    __table_args__ = (
+        sa.UniqueConstraint("participant_id", "step_key"),
+        sa.CheckConstraint(_one_of("instrument", INSTRUMENTS), name="instrument"),
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    participant_id: int = Field(foreign_key="participant.id")
+    """Indexed by the (participant_id, step_key) unique constraint."""
+    preset_version: str
+    step_key: str
+    instrument: str
+    block: int | None = None
+    system: str | None = None
+    """The real name of the system rated (none for the demographics)."""
+    task: str | None = None
+    answers: dict[str, Any] = Field(sa_type=sa.JSON)
+    submitted_at: datetime = _created()
+
+
+class Ranking(SQLModel, table=True):
+    """The systems ranked at the end of a study, or the one preferred."""
+
+    __tablename__ = "ranking"
+    __table_args__ = (
+        sa.UniqueConstraint("participant_id", "step_key"),
+        sa.CheckConstraint(_one_of("kind", RANKING_KINDS), name="kind"),
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    participant_id: int = Field(foreign_key="participant.id")
+    """Indexed by the (participant_id, step_key) unique constraint."""
+    preset_version: str
+    step_key: str
+    kind: str
+    systems: list[str] = Field(sa_type=sa.JSON)
+    """Real system names, best first; a preference is a list of one."""
+    submitted_at: datetime = _created()
