@@ -10,13 +10,15 @@ from scenes.task import Task
 from scenes.tasks.banana import BananaTask
 from scenes.tasks.cabinet import CabinetTask
 from scenes.tasks.cereal import CerealTask
+from scenes.tasks.practice import PracticeTask
 from scenes.tasks.rotation import RotationTask
 from scenes.tasks.translation import TranslationTask
 
 TASKS: dict[str, type[Task]] = {
-    task.name: task for task in (BananaTask, CerealTask, CabinetTask, RotationTask, TranslationTask)
+    task.name: task
+    for task in (BananaTask, CerealTask, CabinetTask, RotationTask, TranslationTask, PracticeTask)
 }
-"""The user study's three tasks, then the two ablation experiments."""
+"""The user study's three tasks, the two ablation experiments, then the tutorials' free practice."""
 
 SCENE_NAMES: tuple[str, ...] = tuple(TASKS)
 

@@ -1,1 +1,1 @@
-"""The five task scenes of the Point and Go paper."""
+"""The five task scenes of the Point and Go paper, and free practice for the tutorials."""
