@@ -1,0 +1,1 @@
+"""Study trials at run time: their live sessions, their recording, their ends."""
