@@ -1,0 +1,1 @@
+"""The migrations, one file each, oldest first by their number."""
