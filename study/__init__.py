@@ -1,6 +1,37 @@
-"""The user study's domain: metrics now; tables, protocols, counterbalancing and the
-participant flow to come. Imports neither FastAPI nor viser, nor the simulator."""
+"""The user study's domain: protocol presets, counterbalancing, questionnaires, the
+participant flow's plan, metrics, tick logs and the tables they are stored in.
+Imports neither FastAPI nor viser, nor the simulator."""
 
+from study.counterbalance import order_for_slot, williams_square
+from study.errors import (
+    AnswerError,
+    CounterbalanceError,
+    PlanError,
+    PresetError,
+    StepError,
+    StudyError,
+    UnknownPresetError,
+)
 from study.metrics import DEFAULT_PAUSE_S, TrialMetrics, trial_metrics
+from study.presets import PRESET_NAMES, Preset, StudySettings, SystemSpec, TaskSpec, load_preset
 
-__all__ = ["DEFAULT_PAUSE_S", "TrialMetrics", "trial_metrics"]
+__all__ = [
+    "DEFAULT_PAUSE_S",
+    "PRESET_NAMES",
+    "AnswerError",
+    "CounterbalanceError",
+    "PlanError",
+    "Preset",
+    "PresetError",
+    "StepError",
+    "StudyError",
+    "StudySettings",
+    "SystemSpec",
+    "TaskSpec",
+    "TrialMetrics",
+    "UnknownPresetError",
+    "load_preset",
+    "order_for_slot",
+    "trial_metrics",
+    "williams_square",
+]

@@ -1,0 +1,192 @@
+"""The built-in presets against the paper's protocols, and the loader's refusals."""
+
+from pathlib import Path
+
+import pytest
+
+import controllers
+from scenes.registry import SCENE_NAMES
+from scenes.tasks.rotation import TARGETS
+from scenes.tasks.translation import POSITIONS
+from study.errors import PresetError, StudyError, UnknownPresetError
+from study.presets import (
+    CONTROL_MODES,
+    PLANNED_SYSTEMS,
+    PRESET_DIR,
+    PRESET_NAMES,
+    Preset,
+    load_preset,
+    load_preset_file,
+)
+
+USER, ROTATION, TRANSLATION = "paper-user-study", "paper-rotation-study", "paper-translation-study"
+
+
+def test_the_three_experiments_of_the_paper_are_built_in():
+    assert set(PRESET_NAMES) == {USER, ROTATION, TRANSLATION}
+
+
+@pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
+def test_every_preset_names_real_scenes_modes_and_systems(name):
+    preset = load_preset(name)
+    assert preset.name == name
+    assert preset.version
+    assert set(preset.task_names) <= set(SCENE_NAMES)
+    assert set(preset.system_names) <= set(controllers.SYSTEM_NAMES) | PLANNED_SYSTEMS.keys()
+    assert set(CONTROL_MODES) == set(controllers.MODES)
+
+
+@pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
+def test_every_preset_uses_the_papers_alpha_the_speed_caps_and_the_study_defaults(name):
+    settings = load_preset(name).settings
+    defaults = controllers.ControlSettings()
+    assert settings.alpha_deg == 45.0
+    assert settings.linear_speed_m_s == defaults.linear_speed_m_s
+    assert settings.angular_speed_rad_s == defaults.angular_speed_rad_s
+    assert settings.trial_time_limit_s == 5 * 60
+    assert settings.pause_threshold_s == 0.1
+    assert settings.start_noise is True
+
+
+@pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
+def test_the_paper_gave_a_tutorial_and_one_practice_trial_per_system(name):
+    preset = load_preset(name)
+    assert preset.tutorial
+    assert preset.practice_trials == 1
+
+
+def test_the_user_study():
+    preset = load_preset(USER)
+    assert preset.system_names == ("png", "cartesian", "scl")
+    assert preset.task_names == ("banana", "cereal", "cabinet")
+    assert preset.task_order == "paper"
+    assert preset.recorded_trials == 2
+    assert preset.questionnaires_per_block == ["tlx", "likert"]
+    assert preset.final is None
+    assert all(system.modes == list(CONTROL_MODES) for system in preset.systems if system.name != "scl")
+
+
+def test_until_scl_exists_the_user_study_runs_without_it_and_says_so():
+    preset = load_preset(USER)
+    usable = preset.usable(controllers.SYSTEM_NAMES)
+    assert usable.system_names == ("png", "cartesian")
+    assert "scl" in usable.notes
+    assert usable.notes.startswith(preset.notes)
+    assert usable.usable(controllers.SYSTEM_NAMES) == usable
+    assert preset.usable([*controllers.SYSTEM_NAMES, "scl"]) is preset
+
+
+def test_the_rotation_study():
+    preset = load_preset(ROTATION)
+    assert preset.system_names == ("png", "png-vel", "cartesian")
+    assert all(system.modes == ["rotation"] for system in preset.systems)
+    assert preset.task_names == ("rotation",)
+    assert preset.recorded_trials == 5
+    assert preset.questionnaires_per_block == []
+    assert preset.final == "ranking"
+    targets = [options["target"] for options in preset.tasks[0].trial_options]
+    assert sorted(targets) == sorted(TARGETS)
+
+
+def test_the_translation_study_covers_both_goalposts_twice_in_a_balanced_order():
+    preset = load_preset(TRANSLATION)
+    assert preset.system("png").modes == ["translation"]
+    assert preset.system("cartesian").modes == list(CONTROL_MODES)
+    assert preset.task_names == ("translation",)
+    assert preset.questionnaires_per_block == []
+    assert preset.final == "preference"
+    positions = [options["position"] for options in preset.tasks[0].trial_options]
+    assert sorted(positions) == sorted([*POSITIONS, *POSITIONS])
+    mean_place = {p: sum(i for i, q in enumerate(positions) if q == p) / 2 for p in POSITIONS}
+    assert len(set(mean_place.values())) == 1
+
+
+def test_a_preset_survives_the_round_trip_through_a_studys_stored_protocol():
+    preset = load_preset(TRANSLATION)
+    assert Preset.from_protocol(preset.protocol()) == preset
+
+
+def test_an_unknown_preset_lists_the_valid_ones():
+    with pytest.raises(UnknownPresetError) as raised:
+        load_preset("paper-user-studdy")
+    assert isinstance(raised.value, StudyError)
+    for name in PRESET_NAMES:
+        assert name in str(raised.value)
+
+
+def test_a_system_that_is_neither_implemented_nor_planned_is_refused():
+    data = load_preset(USER).protocol() | {"systems": [{"name": "png"}, {"name": "pgn"}]}
+    with pytest.raises(PresetError, match=r"'pgn'.*valid systems: cartesian, png, png-vel"):
+        Preset.from_protocol(data).usable(controllers.SYSTEM_NAMES)
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+def edited(tmp_path: Path, old: str, new: str, preset: str = TRANSLATION) -> Path:
+    text = (PRESET_DIR / f"{preset}.toml").read_text()
+    assert old in text
+    return write(tmp_path, preset, text.replace(old, new, 1))
+
+
+def test_a_lab_can_edit_a_copy_of_a_preset(tmp_path):
+    path = edited(tmp_path, "recorded_trials = 4", "recorded_trials = 5")
+    path = write(
+        tmp_path,
+        TRANSLATION,
+        path.read_text().replace(
+            '    { position = "left" },\n]', '    { position = "left" },\n    { position = "left" },\n]'
+        ),
+    )
+    assert load_preset_file(path).recorded_trials == 5
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("alpha_deg = 45.0", "alpha_deg = 120.0", r"settings\.alpha_deg"),
+        ("alpha_deg = 45.0", 'alpha_deg = "45"', r"settings\.alpha_deg"),
+        ("start_noise = true", 'start_noise = "yes"', r"settings\.start_noise"),
+        ("trial_time_limit_s = 300.0", "trial_time_limit_s = 0", r"settings\.trial_time_limit_s"),
+        ("recorded_trials = 4", "recorded_trials = 3", r"trial_options"),
+        ('final = "preference"', 'final = "vote"', r"final"),
+        ('modes = ["translation"]', 'modes = ["sweep"]', r"systems\[1\]\.modes"),
+        ('modes = ["translation"]', "modes = []", r"systems\[1\]\.modes"),
+        ('task_order = "paper"', 'task_order = "random"', r"task_order"),
+        ('version = "1.0"', "", r"version"),
+        ('version = "1.0"', 'version = "1.0"\ncolour = "blue"', r"colour"),
+        ('name = "cartesian"', 'name = "png"', r"systems"),
+    ],
+)
+def test_a_bad_field_is_refused_naming_the_file_and_the_field(tmp_path, old, new, field):
+    path = edited(tmp_path, old, new)
+    with pytest.raises(PresetError, match=field) as raised:
+        load_preset_file(path)
+    assert str(raised.value).startswith(str(path))
+
+
+def test_a_name_that_differs_from_the_file_is_refused(tmp_path):
+    path = edited(tmp_path, 'version = "1.0"', 'name = "other"\nversion = "1.0"')
+    with pytest.raises(PresetError, match="name"):
+        load_preset_file(path)
+
+
+def test_a_file_that_is_not_toml_is_refused_naming_it(tmp_path):
+    path = write(tmp_path, "broken", "version = \n")
+    with pytest.raises(PresetError, match=r"broken\.toml.*TOML"):
+        load_preset_file(path)
+
+
+def test_a_missing_file_is_refused_naming_it(tmp_path):
+    with pytest.raises(PresetError, match="missing"):
+        load_preset_file(tmp_path / "missing.toml")
+
+
+def test_a_ranking_needs_two_systems():
+    data = load_preset(ROTATION).protocol()
+    data["systems"] = data["systems"][:1]
+    with pytest.raises(PresetError, match="final"):
+        Preset.from_protocol(data)
