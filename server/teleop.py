@@ -27,6 +27,7 @@ class Tick:
     mode: str
     mode_switches: int
     q: np.ndarray  # (7,) [rad]
+    qd: np.ndarray  # (7,) [rad/s]
     pinch_pos: np.ndarray
     pinch_quat: np.ndarray  # (4,) wxyz; its z axis is the pointing axis z1
     flange_pos: np.ndarray
@@ -50,6 +51,7 @@ class Tick:
             "mode": self.mode,
             "mode_switches": self.mode_switches,
             "q": vector(self.q),
+            "qd": vector(self.qd),
             "pinch_pos": vector(self.pinch_pos),
             "pinch_quat": vector(self.pinch_quat),
             "flange_pos": vector(self.flange_pos),
@@ -60,6 +62,7 @@ class Tick:
             "gripper_command": self.gripper_command,
             "axes": [self.joystick.x, self.joystick.y, self.joystick.twist],
             "buttons": sorted(self.joystick.buttons),
+            "present": self.joystick.present,
             "success": self.task.success,
             "progress": self.task.progress,
         }
@@ -106,6 +109,7 @@ class Teleoperation:
             mode=self.system.mode,
             mode_switches=self.system.mode_switches,
             q=scene.arm_q,
+            qd=scene.arm_qd,
             pinch_pos=scene.site_pos(robot.pinch_site),
             pinch_quat=scene.site_quat(robot.pinch_site),
             flange_pos=scene.site_pos(robot.flange_site),

@@ -7,6 +7,12 @@ the next ones run back to back until simulated time has caught up, and only
 if it falls more than MAX_LAG_S behind (an overloaded machine) does it give
 up the lost time, counted in ``slips``. Display frames, not physics, are
 what a slow viewer loses.
+
+A study trial's session records every tick from the trial's start (the
+control thread keeps each Tick; the session's main thread takes them in
+batches, server/live/session.py) and ends the trial itself: at the first tick
+of success, or when the trial's simulated time reaches its time limit. After
+the end the arm holds where it is and input is ignored.
 """
 
 from __future__ import annotations
@@ -14,13 +20,15 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
+from typing import Any
 
 import numpy as np
 
-from controllers import MODES, make_system
+from controllers import MODES, ControlSettings, JoystickSample, make_system
 from scenes import make_scene
 from server.live.client_report import ClientHealth, ClientReport
 from server.live.input_latch import InputLatch
+from server.live.session import TrialSpec
 from server.live.viewer import SceneViewer, frame_of
 from server.settings import Settings
 from server.teleop import Teleoperation, Tick
@@ -30,6 +38,52 @@ MAX_LAG_S = 0.25
 RATE_WINDOW_S = 1.0
 """The real-time factor is measured over the last second."""
 TICK_COST_SAMPLES = 500
+TIME_LIMIT_EPS_S = 1e-9
+"""Simulated time is a sum of control steps: the limit is reached within its rounding."""
+HOLD = JoystickSample(present=False)
+"""The sample a trial's arm gets after the trial's end: nobody at the stick, so it holds."""
+
+
+class TrialRecording:
+    """The ticks of a study trial not yet taken, and how the trial ended. The control
+    thread adds; the session's main thread takes. Thread-safe."""
+
+    def __init__(self, spec: TrialSpec, start: Tick, start_s: float) -> None:
+        """``start``: the trial's start (tick 0), at ``start_s`` [s, monotonic]."""
+        self.spec = spec
+        self._lock = threading.Lock()
+        self._pending: list[tuple[int, Tick]] = [(0, start)]
+        self._first_s = start_s
+        self.ticks = 1
+        """Ticks recorded so far, the start included."""
+        self.outcome: str | None = None
+        """"success" or "timeout" once the trial is over (None while it runs)."""
+
+    @property
+    def over(self) -> bool:
+        return self.outcome is not None
+
+    def add(self, tick: Tick, now_s: float) -> None:
+        """A tick of the running trial, run at ``now_s`` [s, monotonic]; ends the trial
+        on success or at the time limit."""
+        with self._lock:
+            if not self._pending:
+                self._first_s = now_s
+            self._pending.append((self.ticks, tick))
+            self.ticks += 1
+            limit = self.spec.time_limit_s
+            if tick.task.success:
+                self.outcome = "success"
+            elif limit is not None and tick.t >= limit - TIME_LIMIT_EPS_S:
+                self.outcome = "timeout"
+
+    def take(self) -> tuple[list[dict[str, Any]], float]:
+        """The records added since the last take (``tick`` numbered from the trial's
+        start, ``present`` added), and when the first of them ran [s, monotonic]."""
+        with self._lock:
+            pending, self._pending = self._pending, []
+            first_s = self._first_s
+        return [tick.as_record() | {"tick": index} for index, tick in pending], first_s
 
 
 class SessionLoop:
@@ -43,15 +97,26 @@ class SessionLoop:
         seed: int | None = None,
         modes: tuple[str, ...] = MODES,
         viewer: bool = False,
+        scene_options: dict[str, object] | None = None,
+        control: ControlSettings | None = None,
+        trial: TrialSpec | None = None,
     ) -> None:
-        """``viewer``: stream the scene through a viser server of its own (on loopback)."""
+        """``viewer``: stream the scene through a viser server of its own (on loopback).
+        ``scene_options`` go to the task, ``control`` to the control system; a ``trial``
+        starts from its own seed and noise and is recorded (``recording``)."""
         self.scene_name, self.system_name = scene, system
-        system_ = make_system(system, modes=modes)
-        self.teleop = Teleoperation(make_scene(scene), system_, settings.control_dt_s)
+        system_ = make_system(system, control, modes=modes)
+        self.teleop = Teleoperation(
+            make_scene(scene, **(scene_options or {})), system_, settings.control_dt_s
+        )
         self.latch = InputLatch(settings.input_timeout_s)
         self._lock = threading.Lock()  # the teleoperation: ticks against resets
         self._stop = threading.Event()
-        self._latest = self.teleop.reset(seed=seed)
+        if trial is not None:
+            seed = trial.seed
+        self._latest = self.teleop.reset(seed=seed, noise=trial.noise if trial is not None else True)
+        self.recording = TrialRecording(trial, self._latest, time.monotonic()) if trial is not None else None
+        """The study trial this session records (None: a sandbox session)."""
         self._instruction = self.teleop.scene.instruction
         self.trial = 1
         """The trial's number in this session: 1, then one more at each reset."""
@@ -83,7 +148,8 @@ class SessionLoop:
         return self._thread.is_alive()
 
     def reset(self, seed: int | None = None, noise: bool = True) -> Tick:
-        """A new trial in this session: the scene's start pose and a fresh control system."""
+        """A new trial in this session: the scene's start pose and a fresh control system
+        (a study trial's session is not reset: LiveSession refuses it)."""
         with self._lock:
             self._latest = self.teleop.reset(seed=seed, noise=noise)
             self._instruction = self.teleop.scene.instruction
@@ -121,6 +187,9 @@ class SessionLoop:
             "scene": self.scene_name,
             "system": self.system_name,
             "trial": self.trial,
+            "trial_over": self.recording is not None and self.recording.over,
+            "outcome": self.recording.outcome if self.recording is not None else None,
+            "time_limit_s": self.recording.spec.time_limit_s if self.recording is not None else None,
             "instruction": self._instruction,
             "client": client,
             "real_time_factor": round(self.real_time_factor(), 4),
@@ -151,8 +220,13 @@ class SessionLoop:
     def _tick(self, now: float) -> None:
         changed_at = self.latch.changed_at
         sample = self.latch.take(now)
+        recording = self.recording
+        if recording is not None and recording.over:
+            sample = HOLD
         with self._lock:
             tick = self.teleop.tick(sample)
+            if recording is not None and not recording.over:
+                recording.add(tick, now)
             if self.viewer is not None and self.viewer.wants_frame(now):
                 overlays = self.teleop.status.overlays
                 self.viewer.offer(frame_of(self.teleop.scene.data, overlays, changed_at), now)

@@ -19,11 +19,19 @@ pipe; only the session's own silence (SILENCE_TIMEOUT_S) means it
 is not responding. Arrival times are stamped by the server on the machine's
 monotonic clock, which both processes share, so the session measures its
 input-to-view latency from the moment the newest input arrived.
+
+A study trial's session records its trial (server/live/loop.py) and sends the
+log back in batches, every LOG_BATCH_S: `Ticks`, each with the tick-log blob
+(study/ticklog.py) and the trial's events in it; it ends the trial itself and
+says so (`TrialEnded`) after the last batch. The server's handle gives both
+to its `TrialListener` (a Recorder writes them: one process writes the
+database). A session process that dies loses at most the batch it was making.
 """
 
 from __future__ import annotations
 
 import contextlib
+import inspect
 import logging
 import multiprocessing
 import multiprocessing.forkserver
@@ -34,11 +42,13 @@ import sys
 import threading
 import time
 from dataclasses import dataclass
+from dataclasses import fields as dataclass_fields
 from multiprocessing.connection import Connection
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
-from controllers import MODES, ControllerError, JoystickSample
+from controllers import MODES, ControllerError, ControlSettings, JoystickSample
 from scenes import SceneError
+from scenes.registry import TASKS
 from server.live.client_report import ClientReport
 from server.live.errors import (
     SESSION_CRASHED,
@@ -49,6 +59,10 @@ from server.live.errors import (
 )
 from server.live.pending_input import InputHandOver, PendingInput
 from server.settings import Settings
+from study.ticklog import encode_batch, events_of
+
+if TYPE_CHECKING:
+    from server.live.loop import TrialRecording
 
 STATE_PERIOD_S = 0.05
 """A session sends its state to the server this often (the HUD shows it at 10 Hz)."""
@@ -66,6 +80,9 @@ ACK_EVERY = SEND_WINDOW // 2
 """The session acknowledges input with each state update, and at once when it has
 taken this many since: a page's 60 to 180 messages a second need no message more,
 and a burst goes on as fast as the session takes it."""
+LOG_BATCH_S = 0.25
+"""A study trial's ticks go to the server this often (25 ticks at 100 Hz): within the
+issue's bound of one second from a tick to the database, with the Recorder's commit."""
 
 log = logging.getLogger(__name__)
 
@@ -88,6 +105,18 @@ def start_fork_server() -> None:
 
 State = dict[str, Any]
 """A session's state: a `pointandgo drive` record plus the loop's health (SessionLoop.state)."""
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """A study trial run by a session: the Trial row's ``trial_id``, its scene ``seed``,
+    whether the start pose has the task's ``noise``, and its ``time_limit_s`` of
+    simulated time (None: no limit, a free practice)."""
+
+    trial_id: int
+    seed: int
+    noise: bool = True
+    time_limit_s: float | None = None
 
 
 # server -> session
@@ -154,6 +183,74 @@ class ResetDone:
     state: State
 
 
+@dataclass(frozen=True)
+class Ticks:
+    """A batch of a trial's tick log: ``n`` ticks from ``first_tick`` (0-based in the
+    trial), simulated ``t_first`` to ``t_last`` [s], encoded in ``blob``
+    (study.ticklog.encode_batch), with the trial's ``events`` among them (dicts:
+    ``tick``, ``t``, ``kind``, ``detail``). ``seq`` numbers the batches from 0;
+    ``first_tick_s`` is when its first tick ran [s, time.monotonic()]."""
+
+    trial_id: int
+    seq: int
+    first_tick: int
+    blob: bytes
+    n: int
+    t_first: float
+    t_last: float
+    events: tuple[dict[str, Any], ...]
+    first_tick_s: float
+
+
+@dataclass(frozen=True)
+class TrialEnded:
+    """The trial is over (after its last Ticks): ``outcome`` "success" or "timeout",
+    after ``ticks`` ticks recorded (its start included)."""
+
+    trial_id: int
+    outcome: str
+    ticks: int
+
+
+class TrialListener(Protocol):
+    """What a study trial's session tells: called in the LiveSession's reader thread, in
+    the order sent, so it must not block long (put the batch in a queue)."""
+
+    def on_ticks(self, batch: Ticks) -> None: ...
+
+    def on_trial_end(self, ended: TrialEnded) -> None: ...
+
+
+def control_settings(control: dict[str, float] | None) -> ControlSettings | None:
+    """ControlSettings from a dict of its fields (alpha, speed caps: ``alpha_rad``,
+    ``linear_speed_m_s``, ``angular_speed_rad_s``, ...); unknown or invalid fields are
+    refused (SessionRefusedError) with the valid ones."""
+    if control is None:
+        return None
+    valid = [field.name for field in dataclass_fields(ControlSettings)]
+    unknown = sorted(set(control) - set(valid))
+    if unknown:
+        raise SessionRefusedError(f"unknown control settings {unknown}; valid: {', '.join(valid)}")
+    try:
+        return ControlSettings(**control)
+    except ControllerError as error:
+        raise SessionRefusedError(str(error)) from None
+
+
+def check_scene_options(scene: str, options: dict[str, Any] | None) -> None:
+    """Refuse (SessionRefusedError) options the scene's task does not take, naming the
+    ones it does (their values are the task's to check, when the session starts)."""
+    task = TASKS.get(scene)
+    if task is None or not options:
+        return  # an unknown scene is refused by the session, with the valid scenes
+    valid = [name for name in inspect.signature(task.__init__).parameters if name != "self"]
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise SessionRefusedError(
+            f"unknown options {unknown} for scene {scene!r}; valid: {', '.join(valid) or 'none'}"
+        )
+
+
 class LiveSession:
     """The server's handle on one live session's process. Thread-safe, and never
     blocks its caller on the session: input is merged while SEND_WINDOW messages
@@ -168,17 +265,31 @@ class LiveSession:
         settings: Settings,
         seed: int | None = None,
         modes: tuple[str, ...] = MODES,
+        scene_options: dict[str, Any] | None = None,
+        control: dict[str, float] | None = None,
+        trial: TrialSpec | None = None,
+        listener: TrialListener | None = None,
     ) -> None:
         """Start the session's process and wait until it runs; raises
-        SessionRefusedError for names the registries do not know."""
+        SessionRefusedError for names the registries do not know, and for scene
+        options or control settings (ControlSettings fields) that are not valid.
+        A ``trial`` (it starts from its own seed and noise) is recorded and its log
+        given to ``listener``."""
+        check_scene_options(scene, scene_options)
+        settings_ = control_settings(control)
         self.token = token
         self.scene_name, self.system_name = scene, system
+        self.trial = trial
+        """The study trial this session runs (None: a sandbox session)."""
+        self.trial_ended: TrialEnded | None = None
+        """How the trial ended, once the session has said so."""
+        self._listener = listener
         self.last_seen_s = time.monotonic()
         self._end_reason: str | None = None
         self._connection, theirs = _PROCESSES.Pipe()
         self._process = _PROCESSES.Process(
             target=_session_process,
-            args=(theirs, scene, system, settings, seed, modes),
+            args=(theirs, scene, system, settings, seed, modes, scene_options, settings_, trial),
             name=f"session-{token[:8]}",
             daemon=True,
         )
@@ -246,7 +357,10 @@ class LiveSession:
 
     def reset(self, seed: int | None = None, noise: bool = True) -> State:
         """A new trial in this session; its state at the start. Blocks until the
-        session answers (at most REPLY_TIMEOUT_S)."""
+        session answers (at most REPLY_TIMEOUT_S). A study trial runs once: its
+        session refuses (SessionError)."""
+        if self.trial is not None:
+            raise SessionError("A study trial runs once: it cannot be restarted.")
         with self._reset_lock:
             self._resets_asked += 1
             number = self._resets_asked
@@ -333,8 +447,23 @@ class LiveSession:
                     case ResetDone(_, state):
                         self._state = state
                         self._resets.put(message)
+                    case Ticks():
+                        self._tell("on_ticks", message)
+                    case TrialEnded():
+                        self.trial_ended = message
+                        self._tell("on_trial_end", message)
         except (EOFError, OSError, SessionEndedError):
             self._resets.put(None)  # a reset waiting for its reply fails now
+
+    def _tell(self, hook: str, message: Ticks | TrialEnded) -> None:
+        """Give the listener a batch or the end; its failure is logged, and the
+        session's messages keep being read."""
+        if self._listener is None:
+            return
+        try:
+            getattr(self._listener, hook)(message)
+        except Exception:
+            log.exception("live session %s: the trial listener failed on %s", self.token[:8], message)
 
     def _acknowledged(self, inputs: int) -> None:
         """The session has taken ``inputs`` input messages so far: send what waits."""
@@ -375,17 +504,30 @@ def serve(
     settings: Settings,
     seed: int | None = None,
     modes: tuple[str, ...] = MODES,
+    scene_options: dict[str, Any] | None = None,
+    control: ControlSettings | None = None,
+    trial: TrialSpec | None = None,
 ) -> None:
     """A session's end of the pipe: run the loop, apply what the server sends, send the
-    state back, until the server closes the session or goes away. Exits (SystemExit)
-    if the control loop stops by itself."""
+    state back (and a trial's log), until the server closes the session or goes
+    away. Exits (SystemExit) if the control loop stops by itself."""
     # Imported here, not at the top: the fork server preloads it for the sessions,
     # and the web server, which imports this module too, needs none of it (trimesh
     # and the viewer cost it some 30 MB).
     from server.live.loop import SessionLoop
 
     try:
-        loop = SessionLoop(scene, system, settings, seed=seed, modes=modes, viewer=settings.viewer)
+        loop = SessionLoop(
+            scene,
+            system,
+            settings,
+            seed=seed,
+            modes=modes,
+            viewer=settings.viewer,
+            scene_options=scene_options,
+            control=control,
+            trial=trial,
+        )
     except (SceneError, ControllerError) as error:
         connection.send(Refused(str(error)))
         return
@@ -396,9 +538,13 @@ def serve(
     try:
         connection.send(Ready(loop.viewer.port if loop.viewer else None, loop.state()))
         next_update = time.monotonic() + STATE_PERIOD_S
+        log_ = _TrialLogSender(connection, loop.recording) if loop.recording is not None else None
         taken = acknowledged = 0
         while loop.running:  # if its control thread died, the process ends: the server sees it
-            timeout = max(0.0, next_update - time.monotonic())
+            if log_ is not None:
+                log_.send_due()
+            wake = next_update if log_ is None else min(next_update, log_.next_batch_s)
+            timeout = max(0.0, wake - time.monotonic())
             while connection.poll(timeout):  # everything waiting, then at most one acknowledgement
                 timeout = 0.0
                 match connection.recv():
@@ -425,3 +571,62 @@ def serve(
         return  # the server has gone
     finally:
         loop.close()
+
+
+class _TrialLogSender:
+    """The session's side of a trial's log: a batch every LOG_BATCH_S, and at the
+    trial's end the last batch, then TrialEnded (once)."""
+
+    def __init__(self, connection: Connection, recording: TrialRecording) -> None:
+        self.connection, self.recording = connection, recording
+        self.next_batch_s = time.monotonic() + LOG_BATCH_S
+        self._seq = 0
+        self._previous: dict[str, Any] | None = None  # the last record sent
+        self._ended = False
+
+    def send_due(self) -> None:
+        """Send a batch if one is due, and the end once the trial is over."""
+        if self._ended:
+            return
+        over = self.recording.over  # read before taking: no tick is added after it
+        if over or time.monotonic() >= self.next_batch_s:
+            self._send_batch(over)
+            self.next_batch_s = time.monotonic() + LOG_BATCH_S
+        if over:
+            spec = self.recording.spec
+            self.connection.send(TrialEnded(spec.trial_id, str(self.recording.outcome), self.recording.ticks))
+            self._ended = True
+
+    def _send_batch(self, last: bool) -> None:
+        records, first_s = self.recording.take()
+        if not records:
+            return
+        spec = self.recording.spec
+        events = events_of(records, self._previous)
+        if self._previous is None:
+            detail = {"seed": spec.seed, "noise": spec.noise, "time_limit_s": spec.time_limit_s}
+            events.insert(0, {"tick": 0, "t": records[0]["t"], "kind": "start", "detail": detail})
+        if last and self.recording.outcome == "timeout":
+            end = records[-1]
+            events.append(
+                {
+                    "tick": end["tick"],
+                    "t": end["t"],
+                    "kind": "timeout",
+                    "detail": {"limit_s": spec.time_limit_s},
+                }
+            )
+        batch = Ticks(
+            trial_id=spec.trial_id,
+            seq=self._seq,
+            first_tick=int(records[0]["tick"]),
+            blob=encode_batch(records),
+            n=len(records),
+            t_first=float(records[0]["t"]),
+            t_last=float(records[-1]["t"]),
+            events=tuple(events),
+            first_tick_s=first_s,
+        )
+        self.connection.send(batch)
+        self._seq += 1
+        self._previous = records[-1]

@@ -6,6 +6,7 @@ import secrets
 import threading
 import time
 from collections import OrderedDict
+from typing import Any
 
 from controllers import MODES
 from server.live.errors import (
@@ -15,7 +16,7 @@ from server.live.errors import (
     UnknownSessionError,
     closed_idle,
 )
-from server.live.session import LiveSession
+from server.live.session import LiveSession, TrialListener, TrialSpec
 from server.settings import Settings
 
 ENDED_KEPT = 4096
@@ -35,9 +36,19 @@ class LiveSessions:
         self._lock = threading.Lock()
 
     def create(
-        self, scene: str, system: str, seed: int | None = None, modes: tuple[str, ...] = MODES
+        self,
+        scene: str,
+        system: str,
+        seed: int | None = None,
+        modes: tuple[str, ...] = MODES,
+        *,
+        scene_options: dict[str, Any] | None = None,
+        control: dict[str, float] | None = None,
+        trial: TrialSpec | None = None,
+        listener: TrialListener | None = None,
     ) -> LiveSession:
-        """A new running session (scene and system names are checked by their registries)."""
+        """A new running session (scene and system names are checked by their registries;
+        the rest as LiveSession takes them: a study ``trial`` is recorded for ``listener``)."""
         with self._lock:
             if len(self._sessions) + self._starting >= self.settings.max_sessions:
                 raise SessionError(
@@ -47,7 +58,18 @@ class LiveSessions:
             self._starting += 1
         try:
             token = secrets.token_urlsafe(16)
-            session = LiveSession(token, scene, system, self.settings, seed=seed, modes=modes)
+            session = LiveSession(
+                token,
+                scene,
+                system,
+                self.settings,
+                seed=seed,
+                modes=modes,
+                scene_options=scene_options,
+                control=control,
+                trial=trial,
+                listener=listener,
+            )
             with self._lock:
                 self._sessions[token] = session
         finally:
