@@ -124,11 +124,13 @@ def serve(
     host: Annotated[str | None, typer.Option(help="Interface to listen on [default: settings].")] = None,
     port: Annotated[int | None, typer.Option(min=1, max=65535, help="Port [default: 8000].")] = None,
 ) -> None:
-    """Run the web server: live sessions, their JSON API and input websockets."""
+    """Migrate the study database to the newest schema, then run the web server: live
+    sessions, the participants' pages, their JSON API and input websockets."""
     import uvicorn
 
     from server.settings import Settings
     from server.webapp.app import create_app
+    from study.database import DatabaseError, upgrade
 
     logging.getLogger("uvicorn.error").addFilter(_bad_utf8_in_one_line)
 
@@ -137,6 +139,12 @@ def serve(
         settings = settings.model_copy(update={"host": host})
     if port is not None:
         settings = settings.model_copy(update={"port": port})
+    try:
+        revision = upgrade(settings.database_url)
+    except DatabaseError as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(code=2) from None
+    typer.echo(f"study database at revision {revision}", err=True)
     uvicorn.run(
         create_app(settings),
         host=settings.host,

@@ -78,7 +78,12 @@ def make_engine(url: str) -> sa.Engine:
         timeout = {} if given else {"connect_timeout": POSTGRESQL_CONNECT_TIMEOUT_S}
         return sa.create_engine(parsed, pool_pre_ping=True, connect_args=timeout)
     assert parsed.database is not None
-    Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
+    folder = Path(parsed.database).parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise DatabaseError(f"cannot create the folder {folder} for {_shown(parsed)}: {reason}") from None
     # A pooled connection is used by one thread at a time; requests and the recorder
     # thread take connections from the pool, so sqlite3's same-thread check is off.
     engine = sa.create_engine(parsed, connect_args={"check_same_thread": False})
@@ -117,7 +122,11 @@ def head_revision() -> str:
 
 
 def current_revision(url: str) -> str | None:
-    """The revision the database at ``url`` is at; None for a database never migrated."""
+    """The revision the database at ``url`` is at; None for a database never migrated
+    (a SQLite file that does not exist is not created)."""
+    parsed = database_url(url)
+    if parsed.get_backend_name() == "sqlite" and not Path(str(parsed.database)).exists():
+        return None
     engine = make_engine(url)
     try:
         with _connected(engine) as connection:
@@ -174,6 +183,11 @@ def _migrate(url: str, action: Callable[[Config], None]) -> None:
                 action(config)
             except CommandError as error:
                 raise DatabaseError(f"cannot migrate {_shown(engine.url)}: {error}") from None
+            except sa.exc.DBAPIError as error:
+                raise DatabaseError(
+                    f"the database {_shown(engine.url)} refused the migration (nothing was changed):"
+                    f" {_first_line(error)}"
+                ) from None
             if connection.dialect.name == "sqlite":
                 _check_foreign_keys(connection)
     finally:
@@ -210,11 +224,16 @@ def _check_foreign_keys(connection: sa.Connection) -> None:
 def _connected(engine: sa.Engine) -> Iterator[sa.Connection]:
     try:
         connection = engine.connect()
-    except sa.exc.OperationalError as error:
-        reason = str(error.orig).strip().splitlines()[0] if error.orig is not None else str(error)
-        raise DatabaseError(f"cannot open the database {_shown(engine.url)}: {reason}") from None
+    except sa.exc.DBAPIError as error:
+        raise DatabaseError(f"cannot open the database {_shown(engine.url)}: {_first_line(error)}") from None
     with connection:
         yield connection
+
+
+def _first_line(error: sa.exc.DBAPIError) -> str:
+    """The driver's own message, without SQLAlchemy's statement and background link."""
+    lines = str(error.orig).strip().splitlines()
+    return lines[0] if lines else type(error.orig).__name__
 
 
 def _shown(url: sa.URL) -> str:
