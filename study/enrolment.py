@@ -1,0 +1,214 @@
+"""Studies and their participants: creating a study from a preset, enrolling people
+into it, and taking them out of it (withdrawn, excluded).
+
+A participant's system order is the Latin-square row of their *slot*
+(:func:`study.counterbalance.order_for_slot`). Slots are handed out from the
+study's counter (``Study.next_slot``: 0, 1, 2, …), except that the slot of a
+withdrawn or excluded participant goes to the next one enrolled: the freed
+slot handed out first (the lowest) is taken first. A slot is free when every
+participant who has held it has left the study.
+
+Every function here that writes is one transaction: it commits when it
+succeeds and rolls back, storing nothing, when it fails.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import random
+import secrets
+from collections.abc import Collection
+from typing import Literal
+
+import sqlalchemy as sa
+from sqlmodel import Session, col, func, select
+
+from study.counterbalance import order_for_slot
+from study.errors import StudyError
+from study.presets import Preset, load_preset
+from study.tables import Participant, Study, Trial, utc_now
+
+SEED_LIMIT = 2**63
+"""Seeds are stored as BIGINT (signed 64 bits): 0 ≤ seed < 2**63."""
+
+TOKEN_BYTES = 24
+"""A link token's randomness: secrets.token_urlsafe(24) is 192 bits (the issue asks ≥ 128)."""
+
+MAX_PARTICIPANTS = 1000
+"""Most participants made at once by :func:`create_study` (a lab study has tens)."""
+
+LEFT_STATUSES = ("withdrawn", "excluded")
+"""A participant in one of these has left the study, and their slot is free."""
+
+LEAVING_REASONS = {"withdrawn": "the participant withdrew", "excluded": "the participant was excluded"}
+"""The outcome reason of a trial still running when its participant leaves."""
+
+
+class EnrolmentError(StudyError, ValueError):
+    """A study or participant change that cannot be made; the message says what can."""
+
+
+def derive_seed(study_seed: int, *parts: object) -> int:
+    """A seed in [0, 2**63) that is a fixed function of the study's seed and ``parts``
+    (a participant's code, a step key, an attempt): the same inputs give the same
+    seed on every machine and Python version (BLAKE2b, not ``hash``)."""
+    text = "/".join(str(part) for part in (study_seed, *parts))
+    digest = hashlib.blake2b(text.encode(), digest_size=8).digest()
+    return int.from_bytes(digest, "big") % SEED_LIMIT
+
+
+def create_study(
+    session: Session,
+    preset: str | Preset,
+    participants: int,
+    *,
+    known_systems: Collection[str],
+    name: str | None = None,
+    seed: int | None = None,
+) -> tuple[Study, list[Participant]]:
+    """A new study run from ``preset`` (a built-in preset's name, or a loaded one) with
+    ``participants`` people enrolled.
+
+    ``known_systems`` are the systems that exist (``controllers.SYSTEM_NAMES``):
+    the preset's others are left out (:meth:`Preset.usable`). The study stores
+    the preset as used, so a later edit of its file changes nothing here.
+    ``seed`` (default: drawn at random) fixes every shuffle and scene seed.
+    """
+    loaded = load_preset(preset) if isinstance(preset, str) else preset
+    usable = loaded.usable(known_systems)
+    if isinstance(participants, bool) or not 0 <= participants <= MAX_PARTICIPANTS:
+        raise EnrolmentError(
+            f"participants: a whole number from 0 to {MAX_PARTICIPANTS}, got {participants!r}"
+        )
+    if seed is None:
+        seed = secrets.randbelow(SEED_LIMIT)
+    elif isinstance(seed, bool) or not 0 <= seed < SEED_LIMIT:
+        raise EnrolmentError(f"seed: a whole number from 0 to 2**63 - 1, got {seed!r}")
+    created = utc_now()
+    study = Study(
+        name=name or f"{usable.title}, {created:%Y-%m-%d %H:%M} UTC",
+        preset=usable.name,
+        preset_version=usable.version,
+        protocol=usable.protocol(),
+        settings={**usable.settings.model_dump(mode="json"), "task_order": usable.task_order},
+        seed=seed,
+        created_at=created,
+    )
+    try:
+        session.add(study)
+        session.flush()
+        enrolled = [_enrol(session, study, usable) for _ in range(participants)]
+        session.commit()
+    except BaseException:
+        session.rollback()
+        raise
+    return study, enrolled
+
+
+def enrol(session: Session, study: Study) -> Participant:
+    """A new participant of ``study``: the next code (P01, P02, …), a secret token,
+    a slot (a freed one first, else the counter's next) and its system order."""
+    try:
+        _lock_study(session, study)
+        if study.closed_at is not None:
+            raise EnrolmentError(f"study {study.id} ({study.name}) is closed: it takes no new participants")
+        participant = _enrol(session, study, Preset.from_protocol(study.protocol))
+        session.commit()
+    except BaseException:
+        session.rollback()
+        raise
+    return participant
+
+
+def withdraw(session: Session, participant: Participant) -> Participant:
+    """The participant withdrew: their slot goes to the next participant enrolled."""
+    return release_slot(session, participant, "withdrawn")
+
+
+def exclude(session: Session, participant: Participant) -> Participant:
+    """The experimenter excluded the participant: their slot goes to the next one enrolled."""
+    return release_slot(session, participant, "excluded")
+
+
+def release_slot(
+    session: Session, participant: Participant, status: Literal["withdrawn", "excluded"]
+) -> Participant:
+    """Take ``participant`` out of their study with ``status``; a trial of theirs still
+    running ends as abandoned. What they have done so far stays stored."""
+    if status not in LEFT_STATUSES:
+        raise EnrolmentError(f"status: one of {', '.join(LEFT_STATUSES)}, got {status!r}")
+    try:
+        now = utc_now()
+        session.execute(
+            sa.update(Participant).where(col(Participant.id) == participant.id).values(last_seen_at=now)
+        )
+        session.refresh(participant)
+        if participant.status in LEFT_STATUSES:
+            raise EnrolmentError(
+                f"participant {participant.code} is already {participant.status}; "
+                f"only an enrolled, active or finished participant can be {status}"
+            )
+        session.execute(
+            sa.update(Trial)
+            .where(col(Trial.participant_id) == participant.id, col(Trial.outcome) == "running")
+            .values(outcome="abandoned", outcome_reason=LEAVING_REASONS[status], ended_at=now)
+        )
+        participant.status = status
+        session.add(participant)
+        session.commit()
+    except BaseException:
+        session.rollback()
+        raise
+    return participant
+
+
+def free_slots(session: Session, study: Study) -> list[int]:
+    """The slots of ``study`` that participants who left hold and nobody else does, lowest first."""
+    held = select(Participant.slot).where(
+        col(Participant.study_id) == study.id, col(Participant.status).not_in(LEFT_STATUSES)
+    )
+    freed = (
+        select(Participant.slot)
+        .where(
+            col(Participant.study_id) == study.id,
+            col(Participant.status).in_(LEFT_STATUSES),
+            col(Participant.slot).not_in(held),
+        )
+        .distinct()
+        .order_by(col(Participant.slot))
+    )
+    return list(session.exec(freed))
+
+
+def _lock_study(session: Session, study: Study) -> None:
+    """Hold the study's row for this transaction (two enrolments at once take turns) and reload it."""
+    session.execute(sa.update(Study).where(col(Study.id) == study.id).values(next_slot=Study.next_slot))
+    session.refresh(study)
+
+
+def _enrol(session: Session, study: Study, preset: Preset) -> Participant:
+    assert study.id is not None  # flushed
+    freed = free_slots(session, study)
+    if freed:
+        slot = freed[0]
+    else:
+        slot = study.next_slot
+        study.next_slot = slot + 1
+        session.add(study)
+    enrolled = session.exec(select(func.count()).where(col(Participant.study_id) == study.id)).one()
+    code = f"P{enrolled + 1:02d}"
+    tasks = list(preset.task_names)
+    if preset.task_order == "shuffled":
+        random.Random(derive_seed(study.seed, "task-order", code)).shuffle(tasks)
+    participant = Participant(
+        study_id=study.id,
+        preset_version=study.preset_version,
+        code=code,
+        token=secrets.token_urlsafe(TOKEN_BYTES),
+        slot=slot,
+        system_order=order_for_slot(preset.system_names, slot),
+        task_order=tasks,
+    )
+    session.add(participant)
+    session.flush()
+    return participant
