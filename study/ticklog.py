@@ -157,6 +157,8 @@ def _event(record: Record, kind: str, detail: dict[str, Any]) -> dict[str, Any]:
 
 
 def _column(name: str, values: list[Any], dtype: str, shape: tuple[int, ...]) -> np.ndarray:
+    if not values:
+        return np.zeros(shape, dtype)
     try:
         array = np.asarray(values, dtype=np.float64 if dtype.endswith("f8") else None)
         if array.shape != shape:
@@ -210,8 +212,8 @@ def _json_safe(progress: list[Any]) -> list[Any]:
 def _shuffled(array: np.ndarray) -> bytes:
     """Component by component (a (n, k) column as k series), each series' bytes grouped
     by their place in the value."""
-    n = array.shape[0]
-    series = np.ascontiguousarray(array.reshape(n, -1).T)  # (k, n)
+    n, k = array.shape[0], int(np.prod(array.shape[1:], dtype=np.int64))
+    series = np.ascontiguousarray(array.reshape(n, k).T)  # (k, n)
     width = array.dtype.itemsize
     return series.view(np.uint8).reshape(series.shape[0], n, width).transpose(0, 2, 1).tobytes()
 
