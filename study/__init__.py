@@ -12,6 +12,7 @@ from study.errors import (
     StudyError,
     UnknownPresetError,
 )
+from study.flow import Step, plan, system_labels
 from study.metrics import DEFAULT_PAUSE_S, TrialMetrics, trial_metrics
 from study.presets import PRESET_NAMES, Preset, StudySettings, SystemSpec, TaskSpec, load_preset
 
@@ -23,6 +24,7 @@ __all__ = [
     "PlanError",
     "Preset",
     "PresetError",
+    "Step",
     "StepError",
     "StudyError",
     "StudySettings",
@@ -32,6 +34,8 @@ __all__ = [
     "UnknownPresetError",
     "load_preset",
     "order_for_slot",
+    "plan",
+    "system_labels",
     "trial_metrics",
     "williams_square",
 ]
