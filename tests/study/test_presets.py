@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 import controllers
-from scenes.registry import SCENE_NAMES
+from scenes.registry import SCENE_NAMES, make_task
 from scenes.tasks.rotation import TARGETS
 from scenes.tasks.translation import POSITIONS
 from study.errors import PresetError, StudyError, UnknownPresetError
@@ -34,6 +34,13 @@ def test_every_preset_names_real_scenes_modes_and_systems(name):
     assert set(preset.task_names) <= set(SCENE_NAMES)
     assert set(preset.system_names) <= set(controllers.SYSTEM_NAMES) | PLANNED_SYSTEMS.keys()
     assert set(CONTROL_MODES) == set(controllers.MODES)
+
+
+@pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
+def test_every_trials_scene_options_are_options_of_its_scene(name):
+    for task in load_preset(name).tasks:
+        for options in task.trial_options:
+            assert make_task(task.scene, **options).options() == options
 
 
 @pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])

@@ -92,15 +92,23 @@ def test_every_mark_is_accepted_and_stored_as_an_int():
     assert validate_tlx(tlx(mental=55.0))["mental"] == 55
 
 
+NOT_MARKS = [52, 52.5, 55.5, -5, 105, True, False, "50", None, [50], math.nan, math.inf]
+NOT_POINTS = [0, 8, 3.5, True, "4", None, -1]
+
+
 @pytest.mark.parametrize(
-    "value", [52, 52.5, 55.5, -5, 105, True, False, "50", None, [50], math.nan, math.inf]
+    ("questionnaire", "value"), [("tlx", v) for v in NOT_MARKS] + [("likert", v) for v in NOT_POINTS]
 )
-def test_a_tlx_rating_that_is_not_a_mark_is_refused_naming_the_subscale(value):
+def test_a_rating_that_is_not_on_the_scale_is_refused_naming_the_item(questionnaire, value):
+    validate, answers, key, title, valid = {
+        "tlx": (validate_tlx, tlx, "temporal", "Temporal Demand", "0, 5, 10"),
+        "likert": (validate_likert, likert, "precise", "Precise", "1 to 7"),
+    }[questionnaire]
     with pytest.raises(AnswerError) as raised:
-        validate_tlx(tlx(temporal=value))
-    assert raised.value.item == "temporal"
-    assert "Temporal Demand" in str(raised.value)
-    assert "0, 5, 10" in raised.value.valid
+        validate(answers(**{key: value}))
+    assert raised.value.item == key
+    assert title in str(raised.value)
+    assert valid in raised.value.valid
 
 
 def test_every_tlx_subscale_needs_an_answer():
@@ -131,15 +139,6 @@ def test_every_likert_point_is_accepted():
     for point in LIKERT_POINTS:
         assert validate_likert(likert(undo=point))["undo"] == point
     assert validate_likert(likert(prefer=7.0))["prefer"] == 7
-
-
-@pytest.mark.parametrize("value", [0, 8, 3.5, True, "4", None, -1])
-def test_a_likert_rating_off_the_seven_points_is_refused_naming_the_item(value):
-    with pytest.raises(AnswerError) as raised:
-        validate_likert(likert(precise=value))
-    assert raised.value.item == "precise"
-    assert "Precise" in str(raised.value)
-    assert "1 to 7" in raised.value.valid
 
 
 def test_every_likert_item_needs_an_answer_and_no_other_key_is_taken():
