@@ -9,6 +9,7 @@ here, so no ``alembic.ini`` is needed.
 
 from __future__ import annotations
 
+from argparse import Namespace
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -107,8 +108,9 @@ def _sqlite_pragmas(dbapi_connection: Any, _record: object) -> None:
 
 def alembic_config() -> Config:
     """Alembic's configuration for the ``migrations`` package, built in code: new
-    migration files are named ``<revision>_<slug of the message>.py``."""
-    config = Config()
+    migration files are named ``<revision>_<slug of the message>.py``. Alembic's own
+    messages ("Generating ...") are dropped: callers say what happened."""
+    config = Config(cmd_opts=Namespace(quiet=True))
     config.set_main_option("script_location", str(MIGRATIONS_DIR))
     config.set_main_option("file_template", "%%(rev)s_%%(slug)s")
     return config

@@ -1,13 +1,29 @@
 """Test-wide set-up."""
 
 import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
 
+import pytest
+import sqlalchemy as sa
 from hypothesis import settings
+
+from study.database import make_engine
+from tests import databases
 
 # MuJoCo chooses its OpenGL backend at first import; offscreen rendering on a
 # machine without a display needs EGL (.ci/run installs Debian's libegl1 and
 # libgl1-mesa-dri). Must run before any test module imports mujoco.
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+# No test touches ./data nor a database of the environment: Settings() (and every
+# server a test starts, which inherits the variable) use a SQLite file of this run,
+# migrated at the start of the session (_default_database). Set at import, before
+# any test module makes a Settings.
+_DEFAULT_DATABASE_FOLDER = Path(tempfile.mkdtemp(prefix="pointandgo-tests-"))
+os.environ["POINTANDGO_DATABASE_URL"] = databases.sqlite_url(_DEFAULT_DATABASE_FOLDER / "pointandgo.db")
 
 # Property tests that simulate: a few examples each in CI, many on demand
 # (HYPOTHESIS_PROFILE=thorough). No deadline: a simulated example takes ~0.1 s.
@@ -17,3 +33,59 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 settings.register_profile("ci", max_examples=12, deadline=None, derandomize=True)
 settings.register_profile("thorough", max_examples=80, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+@pytest.fixture(scope="session")
+def sqlite_template(tmp_path_factory) -> Path:
+    """A SQLite file migrated to head, copied for each test that needs one."""
+    return databases.migrated_sqlite_template(tmp_path_factory.mktemp("template") / "head.db")
+
+
+@pytest.fixture(scope="session")
+def postgresql_template() -> Iterator[str]:
+    """The name of a PostgreSQL database migrated to head, cloned for each test."""
+    databases.require_postgresql()
+    name = databases.migrated_postgresql_template()
+    yield name
+    databases.drop_postgresql_database(name)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _default_database(sqlite_template) -> Iterator[str]:
+    """The database of Settings() in tests: at head, shared by the session. A test that
+    reads or writes rows uses `database_url` or `engine` instead, its own database."""
+    url = databases.copy_sqlite(sqlite_template, _DEFAULT_DATABASE_FOLDER / "pointandgo.db")
+    yield url
+    shutil.rmtree(_DEFAULT_DATABASE_FOLDER, ignore_errors=True)
+
+
+@pytest.fixture(params=databases.BACKENDS)
+def database_url(request, tmp_path) -> Iterator[str]:
+    """The URL of a database of this test's own, at head (the newest schema): a SQLite
+    file, or a PostgreSQL database dropped after the test."""
+    if request.param == "sqlite":
+        yield databases.copy_sqlite(request.getfixturevalue("sqlite_template"), tmp_path / "study.db")
+        return
+    name = databases.unique_name()
+    yield databases.create_postgresql_database(name, template=request.getfixturevalue("postgresql_template"))
+    databases.drop_postgresql_database(name)
+
+
+@pytest.fixture(params=databases.BACKENDS)
+def empty_database_url(request, tmp_path) -> Iterator[str]:
+    """The URL of an empty database of this test's own (no table: never migrated)."""
+    if request.param == "sqlite":
+        yield databases.sqlite_url(tmp_path / "empty.db")
+        return
+    databases.require_postgresql()
+    name = databases.unique_name()
+    yield databases.create_postgresql_database(name)
+    databases.drop_postgresql_database(name)
+
+
+@pytest.fixture
+def engine(database_url) -> Iterator[sa.Engine]:
+    """An engine on this test's own database, at head."""
+    made = make_engine(database_url)
+    yield made
+    made.dispose()

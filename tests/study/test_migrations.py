@@ -1,0 +1,139 @@
+"""The migrations: an empty database to head on SQLite and PostgreSQL, the schema they
+make is the one study/tables.py declares, and back down to an empty database."""
+
+import ast
+import shutil
+
+import pytest
+import sqlalchemy as sa
+from alembic.autogenerate import compare_metadata
+from alembic.runtime.migration import MigrationContext
+from alembic.script import ScriptDirectory
+from sqlmodel import Session, SQLModel, select
+from typer.testing import CliRunner
+
+from server.cli import app
+from study import database
+from study.tables import Study
+
+runner = CliRunner()
+
+TABLES = {"study", "participant", "trial", "tick_batch", "trial_event", "response", "ranking"}
+
+
+def _table_names(url):
+    engine = database.make_engine(url)
+    try:
+        return set(sa.inspect(engine).get_table_names()) - {"alembic_version"}
+    finally:
+        engine.dispose()
+
+
+def _study():
+    return Study(name="pilot", preset="p", preset_version="1", protocol={}, settings={}, seed=1)
+
+
+def test_the_metadata_declares_the_study_tables():
+    assert set(SQLModel.metadata.tables) == TABLES
+
+
+def test_an_empty_database_migrates_to_head(empty_database_url):
+    assert database.current_revision(empty_database_url) is None
+
+    reached = database.upgrade(empty_database_url)
+
+    assert reached == database.head_revision()
+    assert database.current_revision(empty_database_url) == reached
+    assert _table_names(empty_database_url) == TABLES
+
+
+def test_the_migrated_schema_is_the_one_the_tables_declare(empty_database_url):
+    database.upgrade(empty_database_url)
+    engine = database.make_engine(empty_database_url)
+    try:
+        with engine.connect() as connection:
+            context = MigrationContext.configure(connection, opts={"compare_type": True})
+            assert compare_metadata(context, SQLModel.metadata) == []
+            inspector = sa.inspect(connection)
+            for name, table in SQLModel.metadata.tables.items():
+                declared = {c.name for c in table.constraints if isinstance(c, sa.CheckConstraint)}
+                assert {c["name"] for c in inspector.get_check_constraints(name)} == declared, name
+    finally:
+        engine.dispose()
+
+
+def test_upgrading_a_database_at_head_changes_nothing(database_url):
+    engine = database.make_engine(database_url)
+    with Session(engine) as session:
+        session.add(_study())
+        session.commit()
+
+    assert database.upgrade(database_url) == database.head_revision()
+
+    with Session(engine) as session:
+        assert [study.name for study in session.exec(select(Study))] == ["pilot"]
+    engine.dispose()
+
+
+def test_downgrade_to_base_drops_every_table_and_upgrade_rebuilds_them(database_url):
+    assert database.downgrade(database_url, "base") is None
+    assert _table_names(database_url) == set()
+
+    assert database.upgrade(database_url) == database.head_revision()
+    assert _table_names(database_url) == TABLES
+
+
+def test_a_revision_the_migrations_do_not_know_is_a_database_error(database_url):
+    with pytest.raises(database.DatabaseError, match="cannot migrate"):
+        database.upgrade(database_url, "9999")
+    assert database.current_revision(database_url) == database.head_revision()
+
+
+def test_the_migrations_form_one_line_with_one_head():
+    scripts = ScriptDirectory.from_config(database.alembic_config())
+    assert scripts.get_heads() == [database.head_revision()]
+    assert [script.revision for script in scripts.walk_revisions("base", "heads")][-1] == "0001"
+
+
+def test_no_migration_imports_the_application():
+    """A migration spells its types in SQLAlchemy: a later change of study/ (or sqlmodel)
+    must not change what an old migration does."""
+    for path in sorted((database.MIGRATIONS_DIR / "versions").glob("[0-9]*.py")):
+        imported = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                imported |= {alias.name.split(".")[0] for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module is not None:
+                imported.add(node.module.split(".")[0])
+        assert imported <= {"__future__", "collections", "sqlalchemy", "alembic"}, path.name
+
+
+@pytest.fixture
+def migrations_copy(tmp_path, monkeypatch):
+    """The migrations in a folder of the test's own, so that writing one leaves the
+    project's untouched."""
+    copy = tmp_path / "migrations"
+    shutil.copytree(database.MIGRATIONS_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(database, "MIGRATIONS_DIR", copy)
+    return copy
+
+
+def test_db_revision_at_head_writes_a_migration_with_nothing_to_do(database_url, migrations_copy):
+    result = runner.invoke(app, ["db", "revision", "-m", "Add a note", "--url", database_url])
+
+    assert result.exit_code == 0, result.output
+    written = migrations_copy / "versions" / "0002_add_a_note.py"
+    assert result.stdout.strip() == str(written)
+    module = ast.parse(written.read_text())
+    functions = {node.name: node for node in module.body if isinstance(node, ast.FunctionDef)}
+    for name in ("upgrade", "downgrade"):
+        assert [type(statement) for statement in functions[name].body] == [ast.Pass], name
+    assert database.head_revision() == "0002"
+
+
+def test_db_revision_refuses_a_database_behind_head(empty_database_url, migrations_copy):
+    result = runner.invoke(app, ["db", "revision", "-m", "Add a note", "--url", empty_database_url])
+
+    assert result.exit_code == 2
+    assert "run pointandgo db upgrade first" in result.stderr
+    assert not list((migrations_copy / "versions").glob("0002*"))
