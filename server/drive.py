@@ -1,8 +1,13 @@
 """`pointandgo drive`: a control system on a scene, with physics, from JSON lines to JSON lines.
 
-Input, one JSON object a line: ``{"t": 0.0, "axes": [x, y, twist], "buttons": ["mode"]}``.
-The axes hold until the next line's ``t``; a listed button is pressed once, at
-``t`` (down for one tick, then up). Output: one JSON object per control tick.
+Input, one JSON object a line: ``{"t": 0.0, "axes": [x, y, twist], "buttons": ["mode"]}``,
+and ``"present": false`` where nobody was at the stick (a live session's input
+stalled: every system holds the tool). The axes and ``present`` hold until the
+next line's ``t``; a listed button is down for the tick ``t`` falls in (pressed
+once; a line in each of several ticks holds it down). Output: one JSON object
+per control tick, with the joystick sample the tick took (``axes``,
+``buttons``, ``present``): a trial's log turned back into lines
+(server/replay.py ``drive_lines``) drives the same run again.
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ import math
 from collections.abc import Iterable, Iterator
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, Strict, StrictBool, ValidationError
 
 from controllers import JoystickSample
 from server.teleop import Teleoperation, Tick
@@ -28,6 +33,7 @@ class InputLine(BaseModel):
     t: Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
     axes: tuple[Axis, Axis, Axis] = (0.0, 0.0, 0.0)
     buttons: tuple[Button, ...] = ()
+    present: StrictBool = True
 
 
 class InputError(ValueError):
@@ -51,19 +57,20 @@ def parse_inputs(lines: Iterable[str]) -> list[InputLine]:
 
 
 def joystick_stream(inputs: list[InputLine], control_dt_s: float, ticks: int) -> Iterator[JoystickSample]:
-    """The joystick sample for each control tick: axes held, buttons down for one tick."""
+    """The joystick sample for each control tick: axes and presence held, buttons down
+    for one tick."""
     upcoming = iter(inputs)
     line = next(upcoming, None)
-    axes = (0.0, 0.0, 0.0)
+    axes, present = (0.0, 0.0, 0.0), True
     for tick in range(ticks):
         tick_end = (tick + 1) * control_dt_s
         pressed: set[str] = set()
         # Lines whose time falls in this tick take effect at its start.
         while line is not None and line.t < tick_end - 1e-9:
-            axes = line.axes
+            axes, present = line.axes, line.present
             pressed.update(line.buttons)
             line = next(upcoming, None)
-        yield JoystickSample(x=axes[0], y=axes[1], twist=axes[2], buttons=frozenset(pressed))
+        yield JoystickSample(x=axes[0], y=axes[1], twist=axes[2], buttons=frozenset(pressed), present=present)
 
 
 def drive(
