@@ -20,9 +20,9 @@ their current step in it. The rules:
   seed, the participant, the step and the attempt, so a study replays exactly.
 - Every write is one transaction that first locks the participant's row (an
   UPDATE of ``last_seen_at``): two submits at once, from two tabs or two server
-  workers, take turns, and the second sees the first's result. A unique
-  constraint violation (a response stored meanwhile) rolls back and returns
-  the current view.
+  workers, take turns, and the second sees the first's result. Should a unique
+  constraint still be violated (the step stored meanwhile), the write rolls
+  back and the current view is returned.
 
 The view is blind: systems appear only by their labels (System A, B, …).
 """
@@ -97,8 +97,7 @@ def participant_by_token(session: Session, token: str) -> Participant:
 
 def participant_plan(session: Session, participant: Participant) -> list[Step]:
     """Every step of the participant's session, in order."""
-    study = _study(session, participant)
-    return plan(Preset.from_protocol(study.protocol), participant.system_order, participant.task_order)
+    return _plan(_study(session, participant), participant)
 
 
 def current_step(session: Session, participant: Participant) -> Step:
@@ -124,7 +123,7 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
     "kind", "outcome", "attempt"} of the current step's latest trial, or None}``.
     """
     study = _study(session, participant)
-    steps = plan(Preset.from_protocol(study.protocol), participant.system_order, participant.task_order)
+    steps = _plan(study, participant)
     labels = system_labels(participant.system_order)
     step = steps[participant.step]
     latest = session.exec(
@@ -168,6 +167,9 @@ def complete_step(
         session.commit()
     except IntegrityError:
         session.rollback()
+        done = [step.key for step in participant_plan(session, participant)[: participant.step]]
+        if key not in done:
+            raise
     except BaseException:
         session.rollback()
         raise
@@ -189,7 +191,7 @@ def start_trial(session: Session, participant: Participant, key: str) -> Trial:
         now = _lock(session, participant)
         _refuse_if_left(participant)
         study = _study(session, participant)
-        steps = plan(Preset.from_protocol(study.protocol), participant.system_order, participant.task_order)
+        steps = _plan(study, participant)
         step = _require_current(steps, participant.step, key)
         if step.kind not in ("trial", "tutorial"):
             raise TrialError(
@@ -279,6 +281,10 @@ def interrupt_running(session: Session, reason: str) -> int:
 def _stored_id(row: Participant | Trial) -> int:
     assert row.id is not None  # flushed or loaded
     return row.id
+
+
+def _plan(study: Study, participant: Participant) -> list[Step]:
+    return plan(Preset.from_protocol(study.protocol), participant.system_order, participant.task_order)
 
 
 def _study(session: Session, participant: Participant) -> Study:
