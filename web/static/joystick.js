@@ -2,7 +2,8 @@
 //
 // The form always shows the mapping in use: the saved one, else the preset for the
 // gamepad seen (a standard gamepad gets the standard preset), so that editing one
-// field changes that field only.
+// field changes that field only. Beside the gamepad's numbers, any key, switch,
+// gamepad button or axis can be added to each control by pressing it ("Add").
 "use strict";
 
 (() => {
@@ -10,9 +11,12 @@
   const out = (id, value) => (document.getElementById(id).textContent = value);
   const AXES = ["x", "y", "twist"];
   const BUTTONS = ["mode", "open", "close"];
-  const { PRESETS, presetName, firstGamepad } = PointAndGoInput;
+  const { PRESETS, CONTROLS, DEFAULT_INPUTS, presetName, firstGamepad, describeBinding } = PointAndGoInput;
+  const LEARN_TRAVEL = 0.5; // an axis moved this far from where it rested when Add was pressed
   let shownFor = null; // the gamepad id the preset on show was chosen for
   let edited = false; // the participant has changed the form since it was last shown
+  let inputs = structuredClone(DEFAULT_INPUTS); // the form's keys, switches and other inputs
+  let learning = null; // {control, axes, pressed}: waiting for the input to add to control
 
   const input = new PointAndGoInput.Input((sample) => {
     AXES.forEach((axis, i) => out(`out-${axis}`, sample.axes[i].toFixed(2)));
@@ -22,7 +26,8 @@
       out("device", `${pad.id} (mapping: ${pad.mapping || "none"})`);
       const pressed = pad.buttons.map((b, i) => (b.pressed ? i : null)).filter((i) => i !== null);
       out("raw", `axes: ${pad.axes.map((a) => a.toFixed(2)).join("  ")}\npressed: ${pressed.join(", ") || "-"}`);
-      if (!input.mapping && !edited && shownFor !== pad.id) showInUse(pad);
+      if (!input.mapping && !edited && !learning && shownFor !== pad.id) showInUse(pad);
+      if (learning) learnFromGamepad(pad);
     }
   });
   window.pointandgoInput = input;
@@ -45,33 +50,116 @@
   function show(mapping) {
     form.deadZone.value = mapping.deadZone;
     for (const axis of AXES) {
-      form[`${axis}-index`].value = mapping.axes[axis][0];
+      const chosen = mapping.axes[axis];
+      form[`${axis}-index`].value = chosen ? chosen[0] : "";
       // Both presets already turn the browser's y (toward the user +) into forward +.
-      form[`${axis}-invert`].checked = mapping.axes[axis][1] !== PRESETS["flight-stick"].axes[axis][1];
+      form[`${axis}-invert`].checked = Boolean(chosen) && chosen[1] !== PRESETS["flight-stick"].axes[axis][1];
     }
-    for (const button of BUTTONS) form[button].value = mapping.buttons[button];
+    for (const button of BUTTONS) form[button].value = mapping.buttons[button] ?? "";
     const [ccw, cw] = mapping.twistButtons || ["", ""];
     form["twist-ccw"].value = ccw;
     form["twist-cw"].value = cw;
+    inputs = structuredClone(mapping.inputs || DEFAULT_INPUTS);
+    showInputs();
     edited = false;
+  }
+
+  function showInputs() {
+    for (const control of CONTROLS) {
+      out(`inputs-${control}`, inputs[control].map(describeBinding).join(", ") || "none");
+    }
   }
 
   // The mapping the form says, or null (and what is wrong, on the page) if it cannot be used.
   function read() {
     const number = (name) => (form[name].value === "" ? NaN : Number(form[name].value));
+    const optional = (name) => (form[name].value === "" ? null : number(name));
     const axes = {};
     for (const axis of AXES) {
       const sign = PRESETS["flight-stick"].axes[axis][1] * (form[`${axis}-invert`].checked ? -1 : 1);
-      axes[axis] = [number(`${axis}-index`), sign];
+      const index = optional(`${axis}-index`);
+      axes[axis] = index === null ? null : [index, sign];
     }
-    const buttons = Object.fromEntries(BUTTONS.map((b) => [b, number(b)]));
+    const buttons = Object.fromEntries(BUTTONS.map((b) => [b, optional(b)]));
     const [ccw, cw] = [form["twist-ccw"].value, form["twist-cw"].value];
     const twistButtons = ccw === "" && cw === "" ? null : [number("twist-ccw"), number("twist-cw")];
-    const mapping = { axes, buttons, twistButtons, deadZone: number("deadZone") };
+    const mapping = { axes, buttons, twistButtons, deadZone: number("deadZone"), inputs: structuredClone(inputs) };
     const problems = PointAndGoInput.mappingProblems(mapping);
     out("problems", problems.length ? `Not used yet: ${problems.join("; ")}.` : "");
     return problems.length ? null : mapping;
   }
+
+  function changed() {
+    edited = true;
+    const mapping = read();
+    if (mapping) input.mapping = mapping; // until it can be used, the last good one stays
+  }
+
+  // ---- adding any input to a control by pressing it ----
+
+  function startLearning(control, button) {
+    const pad = firstGamepad();
+    learning = {
+      control,
+      button,
+      axes: pad ? pad.axes.slice() : [],
+      pressed: pad ? pad.buttons.map((b) => b.pressed) : [],
+    };
+    const words = button.getAttribute("aria-label").replace(/^Add an input for /, "");
+    out("learning", `Now press the key or switch, press the gamepad button or move the axis for ${words}. Escape cancels.`);
+  }
+
+  function learned(binding) {
+    const { control, button } = learning;
+    learning = null;
+    const same = (b) => JSON.stringify(b) === JSON.stringify(binding);
+    if (!inputs[control].some(same)) inputs[control].push(binding);
+    showInputs();
+    changed();
+    out("learning", `Added ${describeBinding(binding)}. Save to keep it.`);
+    button.focus();
+  }
+
+  function learnFromGamepad(pad) {
+    const button = pad.buttons.findIndex((b, i) => b.pressed && !learning.pressed[i]);
+    if (button >= 0) {
+      learned({ button });
+      return;
+    }
+    const axis = pad.axes.findIndex((value, i) => Math.abs(value - (learning.axes[i] ?? 0)) > LEARN_TRAVEL);
+    if (axis >= 0) learned({ axis, sign: pad.axes[axis] > (learning.axes[axis] ?? 0) ? 1 : -1 });
+  }
+
+  // Before any other listener (the input's own), so that the key only names itself.
+  window.addEventListener(
+    "keydown",
+    (event) => {
+      if (!learning || event.repeat) return;
+      event.preventDefault();
+      event.stopImmediatePropagation();
+      if (event.code === "Escape") {
+        const { button } = learning;
+        learning = null;
+        out("learning", "Nothing added.");
+        button.focus();
+        return;
+      }
+      if (event.code) learned({ key: event.code });
+    },
+    true,
+  );
+
+  form.addEventListener("click", (event) => {
+    const learn = event.target.closest("[data-learn]");
+    const clear = event.target.closest("[data-clear]");
+    if (learn) startLearning(learn.dataset.learn, learn);
+    if (clear) {
+      inputs[clear.dataset.clear] = [];
+      showInputs();
+      changed();
+      out("learning", "Cleared.");
+    }
+  });
 
   // A change is tried at once, and saved only on Save.
   form.preset.addEventListener("change", () => {
@@ -80,9 +168,7 @@
   });
   form.addEventListener("input", (event) => {
     if (event.target === form.preset) return; // its change event shows the whole preset
-    edited = true;
-    const mapping = read();
-    if (mapping) input.mapping = mapping; // until it can be used, the last good one stays
+    changed();
   });
   form.addEventListener("submit", (event) => {
     event.preventDefault();
@@ -100,5 +186,11 @@
     showInUse(firstGamepad());
     out("saved", "Using the preset.");
   });
+  // For the study's joystick step: the mapping in use now (null: the preset), or
+  // undefined when the form holds one that cannot be used.
+  window.pointandgoMapping = () => {
+    if (!edited) return input.mapping;
+    return read() ?? undefined;
+  };
   showInUse(firstGamepad());
 })();

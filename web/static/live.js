@@ -16,10 +16,12 @@
   const hud = (id) => document.getElementById(id);
   const view = document.getElementById("view");
 
-  // The server's close codes that mean there is nothing to reconnect to: unknown
-  // session, driven from another page now, session ended. Their reason is a
+  // The server's close codes that mean there is nothing to reconnect to: a study
+  // trial's result stored, unknown session, driven from another page now, session
+  // ended. The page learns of it from a "pointandgo:ended" event. Their reason is a
   // sentence for the participant; these are for a server that sends none.
   const SESSION_GONE = {
+    4000: "This trial is over.",
     4404: "There is no such session (it may have ended).",
     4409: "This session is now driven from another page.",
     4410: "This session has ended.",
@@ -79,7 +81,8 @@
         hud("hud-connection").textContent = "ended";
         setNotice(reason);
         announce(reason);
-        hud("reset").disabled = true;
+        if (hud("reset")) hud("reset").disabled = true;
+        window.dispatchEvent(new CustomEvent("pointandgo:ended", { detail: { code: event.code, reason } }));
         return; // nothing to reconnect to
       }
       hud("hud-connection").textContent = "reconnecting";
@@ -127,6 +130,7 @@
       }
     }
     lastHud = message;
+    window.pointandgoLive.hud = message;
   }
 
   function gripperWords(message, before) {
@@ -275,6 +279,32 @@
 
   // ---- input ----
 
+  const KEY_WORDS = {
+    "y+": "forward (y)", "y-": "back (y)", "x-": "left (x)", "x+": "right (x)",
+    "twist+": "twist left", "twist-": "twist right",
+    mode: "switch mode", close: "close the gripper", open: "open the gripper",
+  };
+
+  // The keys of the mapping in use, one row per control that has any.
+  function showKeys(inUse) {
+    const table = document.getElementById("keys");
+    const inputs = inUse.inputs || PointAndGoInput.DEFAULT_INPUTS;
+    for (const [control, words] of Object.entries(KEY_WORDS)) {
+      const keys = inputs[control].filter((binding) => binding.key !== undefined);
+      if (keys.length === 0) continue;
+      const row = table.insertRow();
+      const cell = row.insertCell();
+      for (const binding of keys) {
+        const kbd = document.createElement("kbd");
+        kbd.textContent = PointAndGoInput.describeBinding(binding).replace(/^key /, "");
+        cell.append(kbd, " ");
+      }
+      row.insertCell().textContent = words;
+    }
+  }
+
+  // A study participant's mapping comes with the page; otherwise the one saved here.
+  const mapping = root.dataset.mapping ? JSON.parse(root.dataset.mapping) : null;
   const input = new PointAndGoInput.Input((sample, source) => {
     hud("hud-input").textContent = source === "gamepad" ? input.gamepadName : "keyboard";
     if (!ended && send({ type: "input", axes: sample.axes, buttons: sample.buttons })) {
@@ -283,9 +313,9 @@
       lastSend = now;
       sends += 1;
     }
-  });
+  }, { mapping, claimKeys: true });
   window.pointandgoInput = input; // for tests and the curious
-  window.pointandgoLive = { sendHz: null, viewStep: 0 };
+  window.pointandgoLive = { sendHz: null, viewStep: 0, hud: null };
 
   view.addEventListener("load", () => {
     const frame = view.contentWindow;
@@ -294,7 +324,8 @@
     if (frames) capFrames(frame, frames);
   });
 
-  hud("reset").addEventListener("click", () => send({ type: "reset" }));
+  if (hud("reset")) hud("reset").addEventListener("click", () => send({ type: "reset" }));
+  showKeys(input.mappingFor(PointAndGoInput.firstGamepad()));
   setInterval(report, REPORT_MS);
   connect();
 })();

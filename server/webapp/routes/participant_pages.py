@@ -1,0 +1,189 @@
+"""The participant's pages: /p/{token} shows the current step (web/templates/participant/),
+whose script posts to the participant's JSON API and reloads into the next one.
+
+Blind like the API: the pages name systems by their labels only. The real name
+picks the tutorial's words and its frames picture on the server; the picture is
+served under a neutral address (/p/{token}/tutorial.png).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Request, status
+from fastapi.responses import FileResponse, HTMLResponse
+from fastapi.templating import Jinja2Templates
+
+from server.trials.runner import TrialRunner
+from server.webapp.deps import DatabaseDep, TrialsDep
+from server.webapp.routes.pages import JOYSTICK_PRESETS
+from server.webapp.routes.participant_api import describe_task, participant, trial_urls
+from study import progress
+from study.enrolment import LEFT_STATUSES
+from study.flow import Step
+from study.questionnaires import AGES, DEMOGRAPHICS, LIKERT_ITEMS, LIKERT_POINTS, TLX_MARKS, TLX_SUBSCALES
+from study.tables import Participant
+from web import STATIC_DIR, TEMPLATES_DIR
+
+router = APIRouter(tags=["participant pages"])
+templates = Jinja2Templates(directory=TEMPLATES_DIR)
+
+TUTORIAL_PICTURES = STATIC_DIR / "tutorial"
+"""One frames picture per system, <system>.png (scenes' render of the control frames)."""
+TUTORIAL_CAPTIONS = {
+    "png": (
+        "Blue: the way the gripper points along the table, where forward goes. Green: the "
+        "upright line through the wrist that a sideways tilt sweeps the gripper around. "
+        "Red: the gripper's level sideways axis, which a forward tilt turns it about in rotation mode."
+    ),
+    "cartesian": (
+        "The gripper's own axes, red, green and blue: in rotation mode it turns about them, "
+        "so the same tilt turns it differently when it is held differently."
+    ),
+}
+TUTORIAL_CAPTIONS["png-vel"] = TUTORIAL_CAPTIONS["png"]
+
+POINT_AND_GO_TRANSLATION = (
+    "Tilt forward or back: the gripper goes forward or back the way it points, level with the table.",
+    "Tilt left or right: the gripper sweeps, turning about the wrist, so the way it points turns too.",
+    "Twist the stick: the gripper goes up (twist left) or down (twist right).",
+)
+GUIDES: dict[str, dict[str, tuple[str, ...]]] = {
+    "png": {
+        "translation": POINT_AND_GO_TRANSLATION,
+        "rotation": (
+            "Entering rotation mode remembers how the gripper is held: that is home.",
+            "Tilt: the gripper tips as far as you tilt, up to an eighth of a turn (45°) from "
+            "home; let go of the stick and it goes back home.",
+            "Twist: the gripper rolls about the way it points.",
+            "Leave rotation mode to keep the new way it is held; enter again to tip further.",
+        ),
+    },
+    "png-vel": {
+        "translation": POINT_AND_GO_TRANSLATION,
+        "rotation": (
+            "Tilt: the gripper keeps tipping while you tilt, faster the further you tilt; "
+            "let go of the stick and it stays where it is.",
+            "Twist: the gripper rolls about the way it points.",
+        ),
+    },
+    "cartesian": {
+        "translation": (
+            "Tilt forward or back: the gripper moves away from you or toward you.",
+            "Tilt left or right: the gripper moves to your left or right.",
+            "Twist the stick: the gripper goes up (twist left) or down (twist right).",
+            "The gripper keeps the way it is held while it moves.",
+        ),
+        "rotation": (
+            "The gripper turns about its own axes (the picture) and stays where it is:",
+            "Tilt forward or back, or left or right, to tip it; twist to roll it.",
+        ),
+    },
+}
+"""What each system's modes do, in words for participants (docs/control.md), never its name."""
+
+PLACES = ("1st (best)", "2nd", "3rd", "4th", "5th", "6th")
+
+
+def _heading(view: dict[str, Any]) -> str:
+    return f"Step {view['number']} of {view['total']}: {view['step']['title']}"
+
+
+def _minutes(seconds: float) -> str:
+    minutes = seconds / 60
+    return f"{minutes:g} minute{'' if minutes == 1 else 's'}" if minutes >= 1 else f"{seconds:g} seconds"
+
+
+def _live(
+    request: Request, trials: TrialRunner, found: Participant, view: dict[str, Any]
+) -> dict[str, Any] | None:
+    """The live view's context for the running trial of this step, or None."""
+    running = view["trial"]
+    live = trials.live(found.token) if running and running["outcome"] == "running" else None
+    if live is None:
+        return None
+    input_url, viewer_url = trial_urls(request, live)
+    step = view["step"]
+    return {
+        "token": live.token,
+        "scene": step["task"],
+        "system": step["system"],
+        "instruction": step["instruction"],
+        "input_url": input_url,
+        "viewer_url": viewer_url,
+        "hud_heading": _heading(view),
+        "mapping": found.mapping,
+    }
+
+
+def _step_context(
+    request: Request, trials: TrialRunner, found: Participant, view: dict[str, Any], step: Step
+) -> dict[str, Any]:
+    shown = view["step"]
+    kind = shown["kind"]
+    if kind == "about_you":
+        return {"questions": DEMOGRAPHICS, "age_min": AGES.start, "age_max": AGES.stop - 1}
+    if kind == "joystick":
+        return {"layout": "participant/base.html", "presets": JOYSTICK_PRESETS}
+    if kind == "tutorial":
+        assert step.system is not None  # a tutorial is about one system
+        return {
+            "guide": GUIDES.get(step.system, {}),
+            "picture_caption": TUTORIAL_CAPTIONS.get(step.system, ""),
+            "picture_url": f"/p/{found.token}/tutorial.png",
+            "live": _live(request, trials, found, view),
+        }
+    if kind == "trial":
+        latest = view["trial"]
+        return {
+            "practice": shown["trial_kind"] == "practice",
+            "time_limit": _minutes(shown["time_limit_s"]),
+            "interrupted": latest is not None and latest["outcome"] == "interrupted",
+            "live": _live(request, trials, found, view),
+        }
+    if kind == "tlx":
+        return {"items": TLX_SUBSCALES, "marks": list(TLX_MARKS)}
+    if kind == "likert":
+        return {"items": LIKERT_ITEMS, "marks": list(LIKERT_POINTS)}
+    if kind == "ranking":
+        return {"places": PLACES[: len(view["labels"])]}
+    return {}
+
+
+@router.get("/p/{token}", response_class=HTMLResponse)
+def participant_page(request: Request, token: str, session: DatabaseDep, trials: TrialsDep) -> HTMLResponse:
+    """The participant's current step (the same step at every reopening of the link)."""
+    found = participant(session, token)
+    view = progress.view(session, found, describe_task)
+    shown = view["step"]
+    context: dict[str, Any] = {
+        "heading": _heading(view),
+        "number": view["number"],
+        "total": view["total"],
+        "key": shown["key"],
+        "kind": shown["kind"],
+        "api": f"/api/p/{token}",
+        "label": shown["system"],
+        "task": shown["task"],
+        "modes": shown["modes"],
+        "instruction": shown["instruction"],
+        "labels": view["labels"],
+        "code": view["code"],
+        "left": found.status in LEFT_STATUSES,
+    }
+    if context["left"]:
+        return templates.TemplateResponse(request, "participant/finish.html", context)
+    step = progress.current_step(session, found)
+    context.update(_step_context(request, trials, found, view, step))
+    return templates.TemplateResponse(request, f"participant/{shown['kind']}.html", context)
+
+
+@router.get("/p/{token}/tutorial.png", response_class=FileResponse)
+def tutorial_picture(token: str, session: DatabaseDep) -> FileResponse:
+    """The frames picture of the system the current tutorial step is about."""
+    found = participant(session, token)
+    step = progress.current_step(session, found)
+    picture = TUTORIAL_PICTURES / f"{step.system}.png"
+    if step.kind != "tutorial" or not picture.is_file():
+        raise HTTPException(status.HTTP_404_NOT_FOUND, "There is no picture at this step.")
+    return FileResponse(picture, media_type="image/png", headers={"cache-control": "no-store"})

@@ -1,0 +1,298 @@
+"""The participant's JSON API, /api/p/{token}, on a real database (SQLite and
+PostgreSQL) and real live sessions: a shortened plan walked through the API only.
+
+The plan (one task, two systems, one recorded trial each, a 1 s time limit so that
+each trial ends by timeout on its own): welcome, consent, about you, joystick, then
+per system a tutorial, the trial, NASA-TLX and Likert, then a ranking and the end.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlmodel import Session, col, select
+
+from controllers import SYSTEM_NAMES
+from server.settings import Settings
+from server.webapp.app import create_app
+from server.webapp.routes.participant_api import BODIES, LikertAnswers, TlxAnswers
+from study.enrolment import create_study
+from study.presets import load_preset_file
+from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
+from study.tables import Participant, Ranking, Response, TickBatch, Trial
+
+SHORT_PRESET = """
+version = "test-1"
+title = "Shortened study"
+description = "One task, two systems, one trial each."
+notes = ""
+task_order = "paper"
+tutorial = true
+practice_trials = 0
+recorded_trials = 1
+questionnaires_per_block = ["tlx", "likert"]
+final = "ranking"
+
+[settings]
+alpha_deg = 45.0
+linear_speed_m_s = 0.10
+angular_speed_rad_s = 0.6
+trial_time_limit_s = {limit}
+pause_threshold_s = 0.1
+start_noise = true
+
+[[systems]]
+name = "png"
+modes = ["translation", "rotation"]
+
+[[systems]]
+name = "cartesian"
+modes = ["translation", "rotation"]
+
+[[tasks]]
+scene = "banana"
+"""
+TIME_LIMIT_S = 1.0
+"""Short, so that each trial ends by timeout (simulated time) within a few seconds."""
+TLX = {subscale.key: 5 * (i + 3) for i, subscale in enumerate(TLX_SUBSCALES)}
+LIKERT = {item.key: 1 + i for i, item in enumerate(LIKERT_ITEMS)}
+TRIAL_END_TIMEOUT_S = 60.0
+
+
+def short_preset(tmp_path: Path, limit: float = TIME_LIMIT_S):
+    path = tmp_path / "short-study.toml"
+    path.write_text(SHORT_PRESET.format(limit=limit))
+    return load_preset_file(path)
+
+
+@pytest.fixture
+def study(database_url, engine, tmp_path) -> tuple[str, list[Participant]]:
+    with Session(engine) as session:
+        _, participants = create_study(session, short_preset(tmp_path), 2, known_systems=SYSTEM_NAMES, seed=7)
+        for participant in participants:
+            session.refresh(participant)
+            session.expunge(participant)
+    return database_url, participants
+
+
+@pytest.fixture
+def client(study) -> Iterator[TestClient]:
+    database_url, _ = study
+    settings = Settings(viewer=False, max_sessions=2, database_url=database_url)
+    with TestClient(create_app(settings)) as test_client:
+        yield test_client
+
+
+@pytest.fixture
+def token(study) -> str:
+    return study[1][0].token
+
+
+def view(client, token):
+    response = client.get(f"/api/p/{token}")
+    assert response.status_code == 200, response.text
+    return response.json()
+
+
+def submit(client, token, key, body):
+    return client.post(f"/api/p/{token}/steps/{key}", json=body)
+
+
+def submit_ok(client, token, key, body):
+    response = submit(client, token, key, body)
+    assert response.status_code == 200, response.text
+    return response.json()
+
+
+def wait_for_trial_end(client, token) -> None:
+    deadline = time.monotonic() + TRIAL_END_TIMEOUT_S
+    while client.get(f"/api/p/{token}/trial").status_code != 404:
+        assert time.monotonic() < deadline, "the trial did not end by its time limit"
+        time.sleep(0.2)
+
+
+def test_every_step_kind_has_a_body_and_the_ratings_are_the_instruments_items():
+    assert set(BODIES) == {
+        *("welcome", "consent", "about_you", "joystick", "tutorial"),
+        *("tlx", "likert", "ranking", "preference", "finish"),
+    }
+    assert set(TlxAnswers.model_fields) == {subscale.key for subscale in TLX_SUBSCALES}
+    assert set(LikertAnswers.model_fields) == {item.key for item in LIKERT_ITEMS}
+
+
+def test_an_unknown_link_is_404_in_words(client):
+    for response in (
+        client.get("/api/p/not-a-token"),
+        submit(client, "not-a-token", "welcome", {}),
+        client.post("/api/p/not-a-token/trial"),
+        client.get("/api/p/not-a-token/trial"),
+    ):
+        assert response.status_code == 404
+        assert response.json() == {"detail": "This link is not valid."}
+
+
+def test_the_view_starts_at_welcome_with_labels_only(client, token):
+    shown = view(client, token)
+    assert shown["number"] == 1
+    assert shown["total"] == 14
+    assert shown["step"]["key"] == "welcome"
+    assert shown["labels"] == ["System A", "System B"]
+    assert shown["trial"] is None
+
+
+def test_a_step_out_of_turn_is_409_and_names_the_current_step(client, token):
+    response = submit(client, token, "consent", {"consent": True})
+    assert response.status_code == 409
+    assert "welcome" in response.json()["detail"]
+    assert view(client, token)["step"]["key"] == "welcome"
+
+
+@pytest.mark.parametrize(
+    ("key", "before", "body"),
+    [
+        ("welcome", [], {"extra": 1}),
+        ("consent", ["welcome"], {"consent": "yes"}),
+        ("consent", ["welcome"], {"consent": False}),
+        ("consent", ["welcome"], {}),
+        ("about-you", ["welcome", "consent"], {"age": "34"}),
+        ("about-you", ["welcome", "consent"], {"age": 7}),
+        ("about-you", ["welcome", "consent"], {"handedness": "sideways"}),
+        ("about-you", ["welcome", "consent"], {"shoe_size": 44}),
+        ("joystick", ["welcome", "consent", "about-you"], {"mapping": {"deadZone": 0.1}}),
+        ("joystick", ["welcome", "consent", "about-you"], {"mapping": "flight-stick"}),
+    ],
+)
+def test_a_bad_body_is_422_in_one_line_and_changes_nothing(client, token, study, key, before, body):
+    answers = {"consent": {"consent": True}}
+    for earlier in before:
+        submit_ok(client, token, earlier, answers.get(earlier, {}))
+    shown = view(client, token)
+    response = submit(client, token, key, body)
+    assert response.status_code == 422, response.text
+    detail = response.json()["detail"]
+    assert isinstance(detail, str)
+    assert "\n" not in detail
+    assert view(client, token) == shown
+
+
+def test_a_bad_mapping_is_refused_by_its_field(client, token):
+    for key, body in (("welcome", {}), ("consent", {"consent": True}), ("about-you", {})):
+        submit_ok(client, token, key, body)
+    mapping = _mapping()
+    mapping["axes"]["x"] = [0, 0]  # a sign of 0
+    response = submit(client, token, "joystick", {"mapping": mapping})
+    assert response.status_code == 422
+    assert "mapping.axes.x" in response.json()["detail"]
+    mapping = _mapping()
+    mapping["inputs"]["mode"] = [{"key": "Key M"}]
+    response = submit(client, token, "joystick", {"mapping": mapping})
+    assert response.status_code == 422
+    assert "mapping.inputs.mode" in response.json()["detail"]
+
+
+def _mapping() -> dict:
+    """A mapping the joystick page could save: a switch on button 7 as the mode button,
+    Space as close, an axis as a one-way twist."""
+    return {
+        "deadZone": 0.2,
+        "axes": {"x": [0, 1], "y": [1, -1], "twist": None},
+        "buttons": {"mode": None, "open": 1, "close": 2},
+        "twistButtons": None,
+        "inputs": {
+            "x+": [{"key": "KeyL"}],
+            "x-": [{"key": "KeyJ"}],
+            "y+": [{"key": "KeyI"}],
+            "y-": [{"key": "KeyK"}],
+            "twist+": [{"axis": 5, "sign": 1}],
+            "twist-": [{"key": "KeyO"}],
+            "mode": [{"button": 7}, {"key": "KeyM"}],
+            "open": [{"key": "KeyV"}],
+            "close": [{"key": "Space"}],
+        },
+    }
+
+
+def test_a_participant_walks_the_plan_through_the_api(client, study, engine):
+    _database_url, (walker, other) = study
+    token = walker.token
+    submit_ok(client, token, "welcome", {})
+    submit_ok(client, token, "consent", {"consent": True})
+    submit_ok(client, token, "about-you", {"age": 40, "handedness": "left", "gender": "woman"})
+    shown = submit_ok(client, token, "joystick", {"mapping": _mapping()})
+    assert shown["step"]["kind"] == "tutorial"
+    seen = [shown]
+
+    for block in (1, 2):
+        tutorial = f"b{block}-tutorial"
+        assert view(client, token)["step"]["key"] == tutorial
+        started = client.post(f"/api/p/{token}/trial")  # "Try it": free practice
+        assert started.status_code == 200, started.text
+        status_now = client.get(f"/api/p/{token}/trial").json()
+        assert status_now["kind"] == "free"
+        assert status_now["live"]
+        assert status_now["step"] == tutorial
+        seen.append(submit_ok(client, token, tutorial, {}))  # Continue ends the practice
+        assert client.get(f"/api/p/{token}/trial").status_code == 404
+
+        trial_key = f"b{block}-trial-1"
+        assert submit(client, token, trial_key, {}).status_code == 409  # a trial is done by its trial
+        first = client.post(f"/api/p/{token}/trial").json()
+        again = client.post(f"/api/p/{token}/trial").json()  # a reload joins the same trial
+        assert again["trial"] == first["trial"]
+        assert first["step"] == trial_key
+        assert first["input_url"].startswith("/ws/sessions/")
+        wait_for_trial_end(client, token)
+        after = view(client, token)
+        seen.append(after)
+        assert after["step"]["key"] == f"b{block}-tlx"
+
+        submit_ok(client, token, f"b{block}-tlx", TLX)
+        assert submit_ok(client, token, f"b{block}-tlx", TLX)["step"]["key"] == f"b{block}-likert"  # double
+        seen.append(submit_ok(client, token, f"b{block}-likert", LIKERT))
+
+    assert submit(client, token, "ranking", {"order": ["System A", "System A"]}).status_code == 422
+    done = submit_ok(client, token, "ranking", {"order": ["System B", "System A"]})
+    submit_ok(client, token, "ranking", {"order": ["System B", "System A"]})  # a double submit
+    assert done["step"]["kind"] == "finish"
+    assert done["status"] == "finished"
+    seen.append(done)
+
+    with Session(engine) as session:
+        stored = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        assert stored.age == 40
+        assert stored.handedness == "left"
+        assert stored.consented_at is not None
+        assert stored.mapping == _mapping()
+        assert stored.dead_zone == 0.2
+        responses = session.exec(select(Response).where(col(Response.participant_id) == stored.id)).all()
+        by_key = {response.step_key: response for response in responses}
+        assert sorted(by_key) == sorted(["about-you", "b1-tlx", "b1-likert", "b2-tlx", "b2-likert"])
+        assert len(responses) == 5, "a double submit stores one response"
+        assert by_key["b1-tlx"].answers == TLX
+        assert by_key["b2-likert"].answers == LIKERT
+        assert [by_key["b1-tlx"].system, by_key["b2-tlx"].system] == stored.system_order
+        ranking = session.exec(select(Ranking).where(col(Ranking.participant_id) == stored.id)).one()
+        assert ranking.systems == list(reversed(stored.system_order))  # System B first
+        trials = session.exec(select(Trial).where(col(Trial.participant_id) == stored.id)).all()
+        recorded = [trial for trial in trials if trial.kind == "recorded"]
+        assert [trial.outcome for trial in recorded] == ["timeout", "timeout"]
+        assert sorted(trial.outcome for trial in trials if trial.kind == "free") == ["abandoned", "abandoned"]
+        for trial in recorded:
+            batches = session.exec(select(TickBatch).where(col(TickBatch.trial_id) == trial.id)).all()
+            assert sum(batch.n_ticks for batch in batches) == trial.ticks > 0
+
+    text = json.dumps(seen)
+    for name in SYSTEM_NAMES:
+        assert f'"{name}"' not in text, f"the real system name {name} reached the participant"
+    assert other.token not in text
+
+
+def test_the_openapi_document_has_the_participant_routes(client):
+    paths = client.get("/openapi.json").json()["paths"]
+    assert {"/api/p/{token}", "/api/p/{token}/steps/{key}", "/api/p/{token}/trial"} <= set(paths)
+    assert paths["/api/p/{token}"]["get"]["tags"] == ["participant"]

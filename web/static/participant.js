@@ -1,0 +1,188 @@
+// A study participant's pages: each step's form is posted to the participant's JSON
+// API (/api/p/{token}/steps/{key}), then the page reloads into the next step. A
+// trial step's Start (a tutorial's "Try it") posts /api/p/{token}/trial; while the
+// trial runs the page asks the API how it stands, and says when it has ended.
+//
+// Errors are said in words beside the control they are about (each group's
+// #error-<field>, which the group points to with aria-describedby), the rest beside
+// the button; nothing is sent while a required answer is missing.
+"use strict";
+
+(() => {
+  const main = document.getElementById("main");
+  const api = main.dataset.api;
+  const key = main.dataset.key;
+  const kind = main.dataset.kind;
+  const TRIAL_POLL_MS = 1000;
+  const RETRY_WORDS = "The server could not be reached. Check the connection and try again.";
+
+  const say = (id, text) => {
+    const place = document.getElementById(id);
+    if (place) place.textContent = text;
+    return place;
+  };
+
+  async function call(method, path, body) {
+    let response;
+    try {
+      response = await fetch(`${api}${path}`, {
+        method,
+        headers: body === undefined ? {} : { "content-type": "application/json" },
+        body: body === undefined ? undefined : JSON.stringify(body),
+      });
+    } catch {
+      return { ok: false, status: 0, detail: RETRY_WORDS };
+    }
+    const payload = await response.json().catch(() => ({}));
+    return { ok: response.ok, status: response.status, detail: payload.detail, payload };
+  }
+
+  // ---- the body of each step kind ----
+
+  const checked = (form, name) => form.querySelector(`input[name="${name}"]:checked`);
+
+  function ratings(form) {
+    const answers = {};
+    const missing = [];
+    for (const group of form.querySelectorAll("fieldset[data-field]")) {
+      const name = group.dataset.field;
+      const choice = checked(form, name);
+      if (choice) answers[name] = Number(choice.value);
+      else missing.push([name, `Please choose a mark for "${group.querySelector(".item-title").textContent}".`]);
+    }
+    return { body: answers, missing };
+  }
+
+  const BODIES = {
+    consent: (form) =>
+      form.consent.checked
+        ? { body: { consent: true } }
+        : { missing: [["consent", "To take part, please tick the box to say you agree."]] },
+    about_you: (form) => {
+      const body = {};
+      for (const field of form.querySelectorAll("input, select")) {
+        if (field.value === "") continue;
+        body[field.name] = field.type === "number" ? Number(field.value) : field.value;
+      }
+      if (form.age.validity.badInput) return { missing: [["age", "Age: please type a whole number of years, or leave it empty."]] };
+      return { body };
+    },
+    joystick: () => {
+      const mapping = window.pointandgoMapping();
+      if (mapping === undefined) return { missing: [["form", "The mapping above cannot be used yet: see what it says."]] };
+      return { body: { mapping } };
+    },
+    tlx: ratings,
+    likert: ratings,
+    ranking: (form) => {
+      const order = [...form.querySelectorAll("select[name=order]")].map((select) => select.value);
+      if (order.some((label) => label === "")) return { missing: [["order", "Please choose a system for every place."]] };
+      if (new Set(order).size !== order.length) return { missing: [["order", "Each system goes in one place only."]] };
+      return { body: { order } };
+    },
+    preference: (form) => {
+      const choice = checked(form, "choice");
+      return choice ? { body: { choice: choice.value } } : { missing: [["choice", "Please choose a system."]] };
+    },
+  };
+
+  function clearErrors(form) {
+    for (const place of form.querySelectorAll(".problems")) place.textContent = "";
+    for (const field of form.querySelectorAll("[aria-invalid]")) field.removeAttribute("aria-invalid");
+  }
+
+  // Each problem beside its control, the first one focused.
+  function showProblems(form, problems) {
+    let first = null;
+    for (const [field, words] of problems) {
+      const place = (field !== "form" && say(`error-${field}`, words)) || say("form-error", words);
+      const group = form.querySelector(`[data-field="${field}"]`);
+      const control = group ? group.querySelector("input, select") : null;
+      if (control) control.setAttribute("aria-invalid", "true");
+      first = first || control || place;
+    }
+    if (first) first.focus();
+  }
+
+  // The server's one line ("answers.mental: Field required; ...") split back onto the
+  // controls it names; what names none goes beside the button.
+  function serverProblems(form, detail) {
+    const fields = new Set([...form.querySelectorAll("[data-field]")].map((group) => group.dataset.field));
+    return String(detail || "That could not be saved.")
+      .split("; ")
+      .map((problem) => {
+        const path = problem.split(":")[0].split(".");
+        return [path.find((part) => fields.has(part)) || "form", problem];
+      });
+  }
+
+  const form = document.getElementById("step-form");
+  if (form) {
+    form.addEventListener("submit", async (event) => {
+      event.preventDefault();
+      clearErrors(form);
+      const { body = {}, missing = [] } = (BODIES[kind] || (() => ({})))(form);
+      if (missing.length) {
+        showProblems(form, missing);
+        return;
+      }
+      const button = form.querySelector("button[type=submit]");
+      button.disabled = true;
+      const answer = await call("POST", `/steps/${encodeURIComponent(key)}`, body);
+      if (answer.ok || answer.status === 409) {
+        window.location.reload(); // 409: another tab went on meanwhile; show where things are
+        return;
+      }
+      button.disabled = false;
+      showProblems(form, serverProblems(form, answer.detail));
+    });
+  }
+
+  // ---- trials ----
+
+  const start = document.getElementById("start-trial");
+  if (start) {
+    start.addEventListener("click", async () => {
+      start.disabled = true;
+      say("start-error", "Starting…");
+      const answer = await call("POST", "/trial");
+      if (answer.ok) {
+        window.location.reload();
+        return;
+      }
+      start.disabled = false;
+      say("start-error", answer.detail || RETRY_WORDS);
+      start.focus();
+    });
+  }
+
+  const ENDINGS = {
+    success: "Task done: this run has ended.",
+    timeout: "Time is up: this run has ended.",
+  };
+
+  // A running trial is watched until it ends (its socket closes, or the API no longer
+  // has it running); the page then says so, and Continue goes on to the next step.
+  const ended = document.getElementById("trial-ended");
+  if (ended) {
+    let done = false;
+    const TRIAL_OVER = 4000; // the input socket's close code once the trial's result is stored
+    const finish = (event) => {
+      if (done) return;
+      done = true;
+      const hud = window.pointandgoLive && window.pointandgoLive.hud;
+      const other = event && event.detail.code !== TRIAL_OVER ? event.detail.reason : null;
+      say("trial-ended-text", other || ENDINGS[hud && hud.outcome] || "This run has ended.");
+      ended.hidden = false;
+      document.getElementById("continue").focus();
+    };
+    document.getElementById("continue").addEventListener("click", () => window.location.reload());
+    window.addEventListener("pointandgo:ended", finish);
+    const watch = async () => {
+      const answer = await call("GET", "/trial");
+      if (answer.status === 404 || (answer.ok && answer.payload.step !== key)) finish(null);
+      if (!done) setTimeout(watch, TRIAL_POLL_MS);
+    };
+    setTimeout(watch, TRIAL_POLL_MS);
+  }
+})();
