@@ -48,7 +48,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from controllers import MODES, ControllerError, ControlSettings, JoystickSample
 from scenes import SceneError
-from scenes.registry import TASKS
+from scenes.registry import TASKS, make_task
 from server.live.client_report import ClientReport
 from server.live.errors import (
     SESSION_CRASHED,
@@ -238,17 +238,26 @@ def control_settings(control: dict[str, float] | None) -> ControlSettings | None
 
 
 def check_scene_options(scene: str, options: dict[str, Any] | None) -> None:
-    """Refuse (SessionRefusedError) options the scene's task does not take, naming the
-    ones it does (their values are the task's to check, when the session starts)."""
+    """Refuse (SessionRefusedError) options the scene's task does not take or whose
+    values it refuses, naming the options it takes (a task is made without its
+    scene: a fraction of a millisecond)."""
     task = TASKS.get(scene)
     if task is None or not options:
         return  # an unknown scene is refused by the session, with the valid scenes
-    valid = [name for name in inspect.signature(task.__init__).parameters if name != "self"]
-    unknown = sorted(set(options) - set(valid))
+    valid = (
+        ", ".join(name for name in inspect.signature(task.__init__).parameters if name != "self") or "none"
+    )
+    unknown = sorted(set(options) - set(inspect.signature(task.__init__).parameters) - {"self"})
     if unknown:
+        raise SessionRefusedError(f"unknown options {unknown} for scene {scene!r}; valid: {valid}")
+    try:
+        make_task(scene, **options)
+    except SceneError as error:
+        raise SessionRefusedError(str(error)) from None
+    except (TypeError, ValueError) as error:
         raise SessionRefusedError(
-            f"unknown options {unknown} for scene {scene!r}; valid: {', '.join(valid) or 'none'}"
-        )
+            f"options {options} for scene {scene!r} are not valid ({error}); options: {valid}"
+        ) from None
 
 
 class LiveSession:
