@@ -95,9 +95,10 @@ class LiveSessions:
         session.touch()
         return session
 
-    def close(self, token: str) -> None:
-        """Close a session when asked to (its page is told "This session was closed.")."""
-        if not self._drop(token, SESSION_CLOSED):
+    def close(self, token: str, reason: str = SESSION_CLOSED) -> None:
+        """Close a session when asked to, for ``reason`` (its page is told; by default
+        "This session was closed.")."""
+        if not self._drop(token, reason):
             raise UnknownSessionError(token)
 
     def _drop(self, token: str, reason: str) -> bool:

@@ -227,3 +227,12 @@ def _watch(session, seconds):
             seen.append((time.monotonic(), state["t"], np.array(state["pinch_pos"])))
         time.sleep(0.001)
     return seen
+
+
+def test_sessions_closed_with_a_reason_keep_it(settings):
+    sessions = LiveSessions(settings)
+    session = sessions.create("rotation", "png")
+    sessions.close(session.token, "This trial is over.")
+    assert len(sessions) == 0, "it no longer counts against max_sessions"
+    with pytest.raises(SessionEndedError, match=re.escape("This trial is over.")):
+        sessions.get(session.token)

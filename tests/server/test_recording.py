@@ -4,6 +4,8 @@ Recorder is given is never lost."""
 
 import logging
 import multiprocessing
+import os
+import signal
 import threading
 import time
 
@@ -210,14 +212,16 @@ def test_closing_while_the_database_fails_keeps_the_batches(engine, monkeypatch)
 
 
 class _Listener:
-    """What the trial runner does with a trial's messages: batches to the Recorder."""
+    """What the trial runner does with a trial's messages: batches to the Recorder (if any)."""
 
-    def __init__(self, recorder):
-        self.recorder, self.arrivals, self.ended = recorder, [], None
+    def __init__(self, recorder=None):
+        self.recorder, self.batches, self.arrivals, self.ended = recorder, [], [], None
 
     def on_ticks(self, batch):
         self.arrivals.append(time.monotonic() - batch.first_tick_s)
-        self.recorder.put(batch)
+        self.batches.append(batch)
+        if self.recorder is not None:
+            self.recorder.put(batch)
 
     def on_trial_end(self, ended):
         self.ended = ended
@@ -334,3 +338,22 @@ def test_settings_a_session_cannot_run_are_refused(settings, options, problem):
 
     with pytest.raises(SessionRefusedError, match=problem):
         LiveSession("refused", "cabinet", "png", settings, **options).close("not refused?")
+
+
+def test_a_killed_session_loses_at_most_the_batch_it_was_making(settings):
+    """Every batch sent before a SIGKILL is whole and in order; what is lost is less
+    than the batch period (and the time its sending takes)."""
+    listener = _Listener()
+    trial = TrialSpec(1, seed=1, time_limit_s=None)
+    session = LiveSession("killed", "banana", "png", settings, trial=trial, listener=listener)
+    try:
+        until(lambda: session.state()["t"] > 1.0)
+        t_killed = session.state()["t"]
+        os.kill(session.pid, signal.SIGKILL)
+        until(lambda: not session.running)
+    finally:
+        session.close("the test is over")
+    records = [r for b in listener.batches for r in decode_batch(b.blob)]
+    assert [r["tick"] for r in records] == list(range(len(records)))
+    assert records[-1]["t"] >= t_killed - LOG_BATCH_S - 0.1, "the state lags its tick by at most 0.05 s"
+    assert listener.ended is None
