@@ -1,6 +1,8 @@
 """The study database on SQLite and PostgreSQL: the engine's settings, what the schema
 refuses, and every table's values read back as written."""
 
+import threading
+import time
 from datetime import UTC, datetime, timedelta, timezone
 
 import pytest
@@ -124,6 +126,36 @@ def test_sqlite_runs_in_wal_mode_with_foreign_keys_and_a_busy_timeout(tmp_path):
     finally:
         engine.dispose()
     assert (tmp_path / "new" / "folder" / "study.db").is_file()
+
+
+def test_writers_in_two_threads_wait_their_turn(engine):
+    """The recorder thread and a request may write at once: the second waits for the
+    first's commit (SQLite's busy timeout, PostgreSQL's row locks) instead of failing."""
+    first_holds_its_transaction = threading.Event()
+    failures = []
+
+    def second_writer():
+        first_holds_its_transaction.wait()
+        try:
+            with Session(engine) as session:
+                session.add(_study(name="second"))
+                session.commit()
+        except sa.exc.OperationalError as error:
+            failures.append(error)
+
+    thread = threading.Thread(target=second_writer)
+    thread.start()
+    with Session(engine) as session:
+        session.add(_study(name="first"))
+        session.flush()
+        first_holds_its_transaction.set()
+        time.sleep(0.2)  # the second writer reaches the lock meanwhile
+        session.commit()
+    thread.join()
+
+    assert failures == []
+    with Session(engine) as session:
+        assert sorted(study.name for study in session.exec(select(Study))) == ["first", "second"]
 
 
 @pytest.mark.parametrize(

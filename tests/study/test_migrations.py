@@ -137,3 +137,39 @@ def test_db_revision_refuses_a_database_behind_head(empty_database_url, migratio
     assert result.exit_code == 2
     assert "run pointandgo db upgrade first" in result.stderr
     assert not list((migrations_copy / "versions").glob("0002*"))
+
+
+FAILING_MIGRATION = """
+import sqlalchemy as sa
+from alembic import op
+
+revision = "0002"
+down_revision = "0001"
+branch_labels = None
+depends_on = None
+
+
+def upgrade():
+    op.create_table("note", sa.Column("id", sa.Integer(), primary_key=True))
+    op.add_column("study", sa.Column("note", sa.String(), nullable=True))
+    op.execute("INSERT INTO no_such_table VALUES (1)")
+
+
+def downgrade():
+    pass
+"""
+
+
+def test_a_migration_that_fails_changes_nothing(database_url, migrations_copy):
+    (migrations_copy / "versions" / "0002_fails.py").write_text(FAILING_MIGRATION)
+
+    with pytest.raises(database.DatabaseError, match="refused the migration"):
+        database.upgrade(database_url)
+
+    assert database.current_revision(database_url) == "0001"
+    assert _table_names(database_url) == TABLES
+    engine = database.make_engine(database_url)
+    try:
+        assert "note" not in {column["name"] for column in sa.inspect(engine).get_columns("study")}
+    finally:
+        engine.dispose()
