@@ -162,6 +162,27 @@ def release_slot(
     return participant
 
 
+def study_by_id(session: Session, study_id: int) -> Study:
+    """The study with ``study_id``; the error lists the studies there are."""
+    study = session.get(Study, study_id)
+    if study is None:
+        ids = [str(found) for found in session.exec(select(Study.id).order_by(col(Study.id)))]
+        raise EnrolmentError(f"no study has id {study_id}; the studies: {', '.join(ids) or 'none yet'}")
+    return study
+
+
+def participant_by_code(session: Session, study: Study, code: str) -> Participant:
+    """The participant of ``study`` with ``code`` ("P01"); the error lists the codes there are."""
+    participants = session.exec(
+        select(Participant).where(col(Participant.study_id) == study.id).order_by(col(Participant.id))
+    ).all()
+    for participant in participants:
+        if participant.code == code:
+            return participant
+    codes = ", ".join(participant.code for participant in participants) or "none yet"
+    raise EnrolmentError(f"study {study.id} has no participant {code!r}; its participants: {codes}")
+
+
 def free_slots(session: Session, study: Study) -> list[int]:
     """The slots of ``study`` that participants who left hold and nobody else does, lowest first."""
     held = select(Participant.slot).where(

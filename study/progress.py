@@ -161,6 +161,8 @@ def complete_step(
     trial (:func:`finish_trial`), not here. Completing a tutorial ends its free
     practice trial if one still runs (abandoned: ended by the participant).
     """
+    if not isinstance(body, Mapping):
+        raise AnswerError("body", f"got {type(body).__name__}", "a JSON object of the step's answers")
     try:
         _lock(session, participant)
         _complete(session, participant, key, body)
@@ -548,7 +550,7 @@ def _end(
         trial.pauses = metrics.pauses
         trial.path_length_m = metrics.path_length_m
         trial.time_in_mode_s = dict(metrics.time_in_mode_s)
-        trial.pause_threshold_s = trial.settings["pause_threshold_s"]
+        trial.pause_threshold_s = trial.settings.get("pause_threshold_s")
     if outcome == "interrupted":
         tick, t = _last_tick(session, trial)
         session.add(

@@ -112,3 +112,38 @@ def test_list_shows_each_study_with_its_participants_by_status(invoke):
     assert "2 enrolled" in first
     assert "Second" in second
     assert "no participants" in second
+
+
+def test_a_withdrawn_participants_slot_goes_to_the_one_enrolled_next(invoke, database_url):
+    created = json.loads(
+        invoke("create", "--preset", "paper-rotation-study", "--participants", "3", "--json").stdout
+    )
+    study, (_, second, _) = str(created["study"]), created["participants"]
+    left = invoke("withdraw", "--study", study, "--code", "P02")
+    assert left.exit_code == 0, left.output
+    assert "P02" in left.stdout
+    assert "slot 1" in left.stdout
+    added = json.loads(invoke("enrol", "--study", study, "--participants", "2", "--json").stdout)
+    assert added["study"] == created["study"]
+    assert [p["code"] for p in added["participants"]] == ["P04", "P05"]
+    assert added["participants"][0]["order"] == second["order"]
+    by_code = {p.code: p for p in stored(database_url)}
+    assert (by_code["P02"].status, by_code["P04"].slot, by_code["P05"].slot) == ("withdrawn", 1, 3)
+
+
+def test_exclude_names_what_is_there_when_the_study_or_code_is_unknown(invoke, database_url):
+    created = json.loads(
+        invoke("create", "--preset", "paper-rotation-study", "--participants", "2", "--json").stdout
+    )
+    study = str(created["study"])
+    unknown_study = invoke("exclude", "--study", "99", "--code", "P01")
+    assert unknown_study.exit_code == 2
+    assert f"the studies: {study}" in unknown_study.stderr
+    unknown_code = invoke("exclude", "--study", study, "--code", "P7")
+    assert unknown_code.exit_code == 2
+    assert "P01, P02" in unknown_code.stderr
+    assert invoke("exclude", "--study", study, "--code", "P01").exit_code == 0
+    again = invoke("withdraw", "--study", study, "--code", "P01")
+    assert again.exit_code == 2
+    assert "already excluded" in again.stderr
+    assert [p.status for p in stored(database_url)] == ["excluded", "enrolled"]

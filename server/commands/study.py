@@ -1,20 +1,43 @@
-"""`pointandgo study ...`: studies made from protocol presets (the experimenter's view:
-real system names)."""
+"""`pointandgo study ...`: studies made from protocol presets, and their participants
+(the experimenter's view: real system names). Every command works on the database
+of the settings (POINTANDGO_DATABASE_URL), migrated to the newest schema first."""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
-from typing import Annotated, Any, TypeVar
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Annotated, Any, Literal, TypeVar
 
 import typer
 
 from study.errors import StudyError
 from study.presets import PRESET_NAMES
 
+if TYPE_CHECKING:
+    from sqlmodel import Session
+
+    from study.tables import Participant
+
 T = TypeVar("T")
 
-app = typer.Typer(help="Studies: create one from a protocol preset.", no_args_is_help=True)
+app = typer.Typer(
+    help="Studies: create one from a protocol preset, enrol and withdraw participants.", no_args_is_help=True
+)
+
+MAX_AT_ONCE = 1000
+"""Most participants one command enrols (study.enrolment.MAX_PARTICIPANTS)."""
+
+JsonOption = Annotated[
+    bool,
+    typer.Option("--json", help='One JSON object: {"study", "participants": [{"code", "link", "order"}]}.'),
+]
+BaseUrlOption = Annotated[
+    str | None,
+    typer.Option(help="Where participants reach this server [default: http://HOST:PORT of the settings]."),
+]
+StudyOption = Annotated[int, typer.Option("--study", help="The study's id (see pointandgo study list).")]
+CodeOption = Annotated[str, typer.Option("--code", help='The participant\'s code, e.g. "P02".')]
 
 
 @app.command()
@@ -24,61 +47,124 @@ def create(
         int | None,
         typer.Option(
             min=0,
-            max=1000,
+            max=MAX_AT_ONCE,
             help="Participants to enrol now [default: one of each Latin-square order of its systems].",
         ),
     ] = None,
-    as_json: Annotated[
-        bool,
-        typer.Option(
-            "--json", help='One JSON object: {"study", "participants": [{"code", "link", "order"}]}.'
-        ),
-    ] = False,
+    as_json: JsonOption = False,
     name: Annotated[
         str | None, typer.Option(help="The study's name [default: the preset's title and the date].")
     ] = None,
-    base_url: Annotated[
-        str | None,
-        typer.Option(
-            help="Where participants reach this server [default: http://HOST:PORT of the settings]."
-        ),
-    ] = None,
+    base_url: BaseUrlOption = None,
 ) -> None:
-    """Create a study from a preset, with its participants, in the database of the
-    settings (migrated to the newest schema first); print each participant's code,
-    link and system order."""
-    from sqlmodel import Session
-
+    """Create a study from a preset, with its participants; print each participant's
+    code, link and system order."""
     from controllers import SYSTEM_NAMES
-    from server.settings import Settings
     from study.counterbalance import williams_square
-    from study.database import make_engine, upgrade
     from study.enrolment import create_study
     from study.presets import load_preset
 
-    settings = Settings()
     loaded = _or_exit(lambda: load_preset(preset))
     usable = _or_exit(lambda: loaded.usable(SYSTEM_NAMES))
     count = len(williams_square(len(usable.systems))) if participants is None else participants
+    with _database() as (session, links):
+        study, enrolled = _or_exit(
+            lambda: create_study(session, usable, count, known_systems=SYSTEM_NAMES, name=name)
+        )
+        left_out = [system for system in loaded.system_names if system not in usable.system_names]
+        if left_out:
+            typer.echo(f"note: not implemented yet, so left out: {', '.join(left_out)}", err=True)
+        summary = f"study {study.id}: {study.name} (preset {study.preset} {study.preset_version})"
+        _print(study.id, summary, enrolled, base_url or links, as_json)
+
+
+@app.command()
+def enrol(
+    study: StudyOption,
+    participants: Annotated[int, typer.Option(min=1, max=MAX_AT_ONCE, help="How many to enrol.")] = 1,
+    as_json: JsonOption = False,
+    base_url: BaseUrlOption = None,
+) -> None:
+    """Enrol more participants into a study (freed slots of withdrawn or excluded
+    participants first); print their codes, links and system orders."""
+    from study.enrolment import enrol as enrol_one
+    from study.enrolment import study_by_id
+
+    with _database() as (session, links):
+        found = _or_exit(lambda: study_by_id(session, study))
+        enrolled = [_or_exit(lambda: enrol_one(session, found)) for _ in range(participants)]
+        _print(found.id, f"study {found.id}: {found.name}", enrolled, base_url or links, as_json)
+
+
+@app.command()
+def withdraw(study: StudyOption, code: CodeOption) -> None:
+    """Mark a participant withdrawn: their link changes nothing any more, what they
+    did stays stored, and their slot goes to the next participant enrolled."""
+    _leave(study, code, "withdrawn")
+
+
+@app.command()
+def exclude(study: StudyOption, code: CodeOption) -> None:
+    """Mark a participant excluded (as withdraw, by the experimenter's decision)."""
+    _leave(study, code, "excluded")
+
+
+@app.command(name="list")
+def list_studies() -> None:
+    """Print every study: id, name, preset and version, and its participants by status."""
+    from sqlmodel import col, func, select
+
+    from study.tables import Participant, Study
+
+    with _database() as (session, _):
+        counts: dict[Any, dict[str, int]] = {}
+        tally = select(Participant.study_id, Participant.status, func.count()).group_by(
+            col(Participant.study_id), col(Participant.status)
+        )
+        for study_id, status, n in session.exec(tally):
+            counts.setdefault(study_id, {})[status] = n
+        for study in session.exec(select(Study).order_by(col(Study.id))):
+            by_status = ", ".join(f"{n} {status}" for status, n in sorted(counts.get(study.id, {}).items()))
+            closed = "" if study.closed_at is None else ", closed"
+            typer.echo(
+                f"{study.id}  {study.name}  ({study.preset} {study.preset_version}{closed}): "
+                f"{by_status or 'no participants'}"
+            )
+
+
+def _leave(study: int, code: str, status: Literal["withdrawn", "excluded"]) -> None:
+    from study.enrolment import participant_by_code, release_slot, study_by_id
+
+    with _database() as (session, _):
+        found = _or_exit(lambda: study_by_id(session, study))
+        participant = _or_exit(lambda: participant_by_code(session, found, code))
+        _or_exit(lambda: release_slot(session, participant, status))
+        typer.echo(f"{participant.code} of study {found.id} is {status}: slot {participant.slot} is free")
+
+
+@contextmanager
+def _database() -> Iterator[tuple[Session, str]]:
+    """A session on the settings' database (upgraded first) and the default base of links."""
+    from sqlmodel import Session
+
+    from server.settings import Settings
+    from study.database import make_engine, upgrade
+
+    settings = Settings()
     _or_exit(lambda: upgrade(settings.database_url))
     engine = make_engine(settings.database_url)
     try:
         with Session(engine) as session:
-            study, enrolled = _or_exit(
-                lambda: create_study(session, usable, count, known_systems=SYSTEM_NAMES, name=name)
-            )
-            links = (base_url or f"http://{settings.host}:{settings.port}").rstrip("/")
-            rows = [
-                {"code": p.code, "link": f"{links}/p/{p.token}", "order": list(p.system_order)}
-                for p in enrolled
-            ]
-            summary = f"study {study.id}: {study.name} (preset {study.preset} {study.preset_version})"
-            study_id = study.id
+            yield session, f"http://{settings.host}:{settings.port}"
     finally:
         engine.dispose()
-    left_out = [system for system in loaded.system_names if system not in usable.system_names]
-    if left_out:
-        typer.echo(f"note: not implemented yet, so left out: {', '.join(left_out)}", err=True)
+
+
+def _print(
+    study_id: int | None, summary: str, enrolled: Sequence[Participant], base_url: str, as_json: bool
+) -> None:
+    links = base_url.rstrip("/")
+    rows = [{"code": p.code, "link": f"{links}/p/{p.token}", "order": list(p.system_order)} for p in enrolled]
     if as_json:
         typer.echo(json.dumps({"study": study_id, "participants": rows}))
         return
@@ -87,43 +173,9 @@ def create(
         typer.echo(f"{row['code']}  {row['link']}  {', '.join(row['order'])}")
 
 
-@app.command(name="list")
-def list_studies() -> None:
-    """Print every study in the database of the settings: id, name, preset and version,
-    and its participants by status."""
-    from sqlmodel import Session, col, func, select
-
-    from server.settings import Settings
-    from study.database import make_engine, upgrade
-    from study.tables import Participant, Study
-
-    settings = Settings()
-    _or_exit(lambda: upgrade(settings.database_url))
-    engine = make_engine(settings.database_url)
-    try:
-        with Session(engine) as session:
-            counts: dict[Any, dict[str, int]] = {}
-            tally = select(Participant.study_id, Participant.status, func.count()).group_by(
-                col(Participant.study_id), col(Participant.status)
-            )
-            for study_id, status, n in session.exec(tally):
-                counts.setdefault(study_id, {})[status] = n
-            for study in session.exec(select(Study).order_by(col(Study.id))):
-                by_status = ", ".join(
-                    f"{n} {status}" for status, n in sorted(counts.get(study.id, {}).items())
-                )
-                closed = "" if study.closed_at is None else ", closed"
-                typer.echo(
-                    f"{study.id}  {study.name}  ({study.preset} {study.preset_version}{closed}): "
-                    f"{by_status or 'no participants'}"
-                )
-    finally:
-        engine.dispose()
-
-
 def _or_exit(action: Callable[[], T]) -> T:
-    """The action's result; a preset or database that cannot be used ends the command
-    with its reason in one line and exit code 2."""
+    """The action's result; a preset, study or database that cannot be used ends the
+    command with its reason in one line and exit code 2."""
     try:
         return action()
     except StudyError as error:
