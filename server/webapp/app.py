@@ -12,31 +12,53 @@ from fastapi.staticfiles import StaticFiles
 from server.live.session import start_fork_server
 from server.live.sessions import LiveSessions
 from server.settings import Settings
+from server.trials.recorder import Recorder
+from server.trials.runner import TrialRunner
 from server.webapp import error_pages
-from server.webapp.routes import input_socket, pages, sessions, viewer
+from server.webapp.routes import input_socket, pages, participant_api, participant_pages, sessions, viewer
+from study.database import DatabaseError, current_revision, head_revision, make_engine
 from web import STATIC_DIR
 
 REAP_PERIOD_S = 5.0
 """How often idle live sessions are looked for."""
+TRIAL_WATCH_PERIOD_S = 1.0
+"""How often running trials are checked: a trial whose session died, or whose page
+has been away for longer than the grace, is interrupted within this of it."""
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
+    """The app on ``settings.database_url``, which must be at the schema's head
+    (`pointandgo serve` and `pointandgo db upgrade` migrate it)."""
     settings = settings or Settings()
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         start_fork_server()  # the first participant waits no longer than the others
-        reaper = asyncio.create_task(_reap(app.state.sessions))
+        await asyncio.to_thread(_require_head, settings.database_url)
+        recorder = Recorder(app.state.engine)
+        trials = TrialRunner(app.state.sessions, app.state.engine, recorder, settings)
+        app.state.recorder, app.state.trials = recorder, trials
+        await asyncio.to_thread(trials.interrupt_left_running)
+        jobs = [
+            asyncio.create_task(_reap(app.state.sessions)),
+            asyncio.create_task(_watch_trials(trials, app.state.drivers)),
+        ]
         try:
             yield
         finally:
-            reaper.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await reaper
+            for job in jobs:
+                job.cancel()
+            for job in jobs:
+                with contextlib.suppress(asyncio.CancelledError):
+                    await job
+            await asyncio.to_thread(trials.close)  # interrupts the running trials, with their logs
+            await asyncio.to_thread(recorder.close)
             app.state.sessions.close_all()
+            app.state.engine.dispose()
 
     app = FastAPI(title="pointandgo", lifespan=lifespan)
     app.state.settings = settings
+    app.state.engine = make_engine(settings.database_url)  # connects at its first use
     app.state.sessions = LiveSessions(settings)
     app.state.drivers = input_socket.Drivers()
     error_pages.install(app, settings.max_body_bytes)
@@ -44,11 +66,29 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(input_socket.router)
     app.include_router(viewer.router)
     app.include_router(pages.router)
+    app.include_router(participant_api.router)
+    app.include_router(participant_pages.router)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     return app
+
+
+def _require_head(url: str) -> None:
+    """Refuse to run on a database whose schema is not the one this code writes."""
+    current, head = current_revision(url), head_revision()
+    if current != head:
+        raise DatabaseError(
+            f"the study database is at revision {current or 'none (never migrated)'}, not at {head}: "
+            "run `pointandgo db upgrade` (`pointandgo serve` does it at start)"
+        )
 
 
 async def _reap(live: LiveSessions) -> None:
     while True:
         await asyncio.sleep(REAP_PERIOD_S)
         await asyncio.to_thread(live.close_idle)  # closing waits for processes: not on the loop
+
+
+async def _watch_trials(trials: TrialRunner, drivers: input_socket.Drivers) -> None:
+    while True:
+        await asyncio.sleep(TRIAL_WATCH_PERIOD_S)
+        trials.watch(drivers.driving)  # on the loop, which keeps the drivers; it never blocks

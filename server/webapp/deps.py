@@ -1,15 +1,43 @@
-"""FastAPI dependencies: the live sessions and the session a request names."""
+"""FastAPI dependencies: the study database, the live sessions and the session a
+request names, and the trial runner."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
+from sqlmodel import Session
 
 from controllers import MODES
-from server.live.errors import SessionEndedError, SessionError, SessionRefusedError, UnknownSessionError
+from server.live.errors import (
+    SESSION_UNKNOWN,
+    SessionEndedError,
+    SessionError,
+    SessionRefusedError,
+    UnknownSessionError,
+)
 from server.live.session import LiveSession
 from server.live.sessions import LiveSessions
+from server.trials.runner import TrialRunner
+
+
+def get_database(request: Request) -> Iterator[Session]:
+    """A database session for the request, closed after it (the study's functions
+    commit their own writes)."""
+    with Session(request.app.state.engine) as session:
+        yield session
+
+
+DatabaseDep = Annotated[Session, Depends(get_database)]
+
+
+def get_trials(request: Request) -> TrialRunner:
+    trials: TrialRunner = request.app.state.trials
+    return trials
+
+
+TrialsDep = Annotated[TrialRunner, Depends(get_trials)]
 
 
 def get_sessions(request: Request) -> LiveSessions:
@@ -30,6 +58,17 @@ def get_session(token: str, sessions: SessionsDep) -> LiveSession:
 
 
 SessionDep = Annotated[LiveSession, Depends(get_session)]
+
+
+def get_sandbox_session(session: SessionDep) -> LiveSession:
+    """A session outside any study: a study trial's session is not there for the
+    sandbox's API and pages (404), which would show its system's name or restart it."""
+    if session.trial is not None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, SESSION_UNKNOWN)
+    return session
+
+
+SandboxSessionDep = Annotated[LiveSession, Depends(get_sandbox_session)]
 
 
 def open_session(

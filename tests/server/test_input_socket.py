@@ -9,8 +9,9 @@ import numpy as np
 from tests.server.sockets import close_of, next_message
 from tests.waiting import until
 
-HUD_FIELDS = {"type", "t", "mode", "mode_switches", "success", "input_stale", "real_time_factor"}
+HUD_FIELDS = {"type", "t", "system", "mode", "mode_switches", "success", "input_stale", "real_time_factor"}
 HUD_FIELDS |= {"gripper", "gripper_command", "progress", "trial", "instruction"}
+HUD_FIELDS |= {"trial_over", "outcome", "time_limit_s"}
 
 
 def _input(axes=(0, 0, 0), buttons=()):
@@ -74,6 +75,8 @@ def test_the_hud_has_the_contract_fields(client, session):
     assert hud["gripper_command"] in (0.0, 1.0)
     assert isinstance(hud["progress"], dict)
     assert hud["trial"] == 1, "the session's first trial"
+    assert hud["system"] == "png", "the sandbox names its systems"
+    assert (hud["trial_over"], hud["outcome"], hud["time_limit_s"]) == (False, None, None), "no study trial"
 
 
 def test_the_state_has_the_instruction_and_the_gripper_command(client, session):

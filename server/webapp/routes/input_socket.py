@@ -5,7 +5,12 @@ on a socket makes it the session's driver, and the socket that drove before is
 closed (CLOSE_REPLACED). A socket that only listens to the HUD drives nothing.
 Every socket is accepted first, so that a page always learns, from the close
 code and its reason, why it cannot go on: the page reconnects on none of
-CLOSE_UNKNOWN_SESSION, CLOSE_SESSION_ENDED and CLOSE_REPLACED.
+CLOSE_UNKNOWN_SESSION, CLOSE_SESSION_ENDED, CLOSE_REPLACED and CLOSE_TRIAL_OVER.
+
+A study trial's session is blind: its HUD names the system by the participant's
+label (System A), never by its name, and the page cannot restart the trial.
+When the trial's end is stored the runner closes the session, and its sockets
+close with CLOSE_TRIAL_OVER: the page goes on to its next step.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from pydantic import ValidationError
 
 from server.live.errors import SessionEndedError, SessionError, UnknownSessionError
 from server.live.session import LiveSession
+from server.trials.runner import TrialRunner
 from server.webapp.messages import PAGE_MESSAGE, ClientMessage, InputMessage, ResetMessage, describe
 
 router = APIRouter()
@@ -27,15 +33,19 @@ router = APIRouter()
 HUD_PERIOD_S = 0.1
 """The HUD state goes to the browser ten times a second."""
 HUD_FIELDS = (
-    *("t", "mode", "mode_switches", "success", "input_stale", "real_time_factor"),
+    *("t", "system", "mode", "mode_switches", "success", "input_stale", "real_time_factor"),
     *("gripper", "gripper_command", "progress", "trial", "instruction"),
+    *("trial_over", "outcome", "time_limit_s"),
 )
 CLOSE_UNSUPPORTED = 1003
 CLOSE_UNKNOWN_SESSION = 4404
 CLOSE_REPLACED = 4409
 CLOSE_SESSION_ENDED = 4410
+CLOSE_TRIAL_OVER = 4000
+"""A study trial's end is stored: the page goes on (the reason says how it ended)."""
 REPLACED = "This session is now driven from another page."
 TEXT_ONLY = "This socket takes JSON text messages only."
+NO_RESTART = "A study trial runs once: it cannot be restarted from the page."
 
 
 @dataclass(frozen=True)
@@ -46,9 +56,17 @@ class Closing:
     reason: str
 
 
-def closing_for(error: SessionError) -> Closing:
+FINISHED = ("success", "timeout", "abandoned")
+"""Trial outcomes after which the page goes on (an interrupted trial runs again)."""
+
+
+def closing_for(error: SessionError, trial_outcome: str | None = None) -> Closing:
+    """How a socket to a session that is gone ends; ``trial_outcome``: how the study
+    trial the session ran ended, once that is stored."""
     if isinstance(error, UnknownSessionError):
         return Closing(CLOSE_UNKNOWN_SESSION, str(error))
+    if trial_outcome in FINISHED:
+        return Closing(CLOSE_TRIAL_OVER, str(error))
     return Closing(CLOSE_SESSION_ENDED, str(error))
 
 
@@ -71,20 +89,25 @@ class Drivers:
         if self._drivers.get(token) is replaced:
             del self._drivers[token]
 
+    def driving(self, token: str) -> bool:
+        """Whether a socket drives the session now."""
+        return token in self._drivers
+
 
 @router.websocket("/ws/sessions/{token}/input")
 async def input_socket(websocket: WebSocket, token: str) -> None:
     await websocket.accept()
+    trials: TrialRunner = websocket.app.state.trials
     try:
         session = websocket.app.state.sessions.get(token)
     except SessionError as error:
-        await close_with(websocket, closing_for(error))
+        await close_with(websocket, closing_for(error, trials.stored_outcome(token)))
         return
     drivers: Drivers = websocket.app.state.drivers
     replaced = asyncio.Event()
     jobs = [
         asyncio.create_task(_receive(websocket, session, drivers, replaced)),
-        asyncio.create_task(_send_hud(websocket, session)),
+        asyncio.create_task(_send_hud(websocket, session, trials)),
         asyncio.create_task(_until_replaced(replaced)),
     ]
     try:
@@ -133,6 +156,9 @@ async def _receive(
             continue
         if replaced.is_set():  # replaced since: take nothing more (the socket is closing)
             return Closing(CLOSE_REPLACED, REPLACED)
+        if isinstance(message, ResetMessage) and session.trial is not None:
+            await websocket.send_json({"type": "error", "detail": NO_RESTART})
+            continue
         drivers.take_over(session.token, replaced)
         try:
             if isinstance(message, InputMessage):
@@ -156,11 +182,19 @@ def _parse(text: str, max_bytes: int) -> InputMessage | ResetMessage | ClientMes
         return describe(error)
 
 
-async def _send_hud(websocket: WebSocket, session: LiveSession) -> Closing:
+async def _send_hud(websocket: WebSocket, session: LiveSession, trials: TrialRunner) -> Closing:
     while True:
         if session.ended:  # closed, or its process stopped or hangs: say so, even to a silent page
-            return closing_for(session.ended_error())
-        state = session.state()
-        hud = {key: state[key] for key in HUD_FIELDS}
-        await websocket.send_json({"type": "hud", **hud, "t": round(hud["t"], 3)})
+            return closing_for(session.ended_error(), trials.stored_outcome(session.token))
+        await websocket.send_json(hud_of(session, trials))
         await asyncio.sleep(HUD_PERIOD_S)
+
+
+def hud_of(session: LiveSession, trials: TrialRunner) -> dict[str, object]:
+    """The HUD message of the session's latest state. A study trial's names its system
+    by the participant's label only (None if the runner no longer knows it)."""
+    state = session.state()
+    hud = {key: state[key] for key in HUD_FIELDS}
+    if session.trial is not None:
+        hud["system"] = trials.label_for(session.token)
+    return {"type": "hud", **hud, "t": round(state["t"], 3)}

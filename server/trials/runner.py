@@ -1,0 +1,410 @@
+"""Study trials at run time: one live session per running trial, from its start to its stored end.
+
+The runner starts a participant's current trial step (study.progress.start_trial
+makes the Trial row: scene, options, system, modes, seed, control settings and
+time limit) in a live session of its own, and hands the session's tick batches
+to the Recorder. When the session says the trial is over (success, or the
+time limit), the runner flushes the Recorder, computes the metrics from the
+stored log (study.metrics.trial_metrics, the study's pause threshold), stores
+the end (study.progress.finish_trial, which moves the participant on) and
+only then closes the session: a page that goes on when its socket closes
+finds its next step.
+
+A trial is interrupted, and its step runs again as attempt + 1, when its
+session's process ends or stops responding, when its page has had no driving
+socket for Settings.trial_reconnect_grace_s (:meth:`TrialRunner.watch`), and
+when the server stops; trials a killed server left running are interrupted
+when the next one starts (:meth:`TrialRunner.interrupt_left_running`).
+
+Every database write happens in the web server's process. The session's end
+arrives on its reader thread, which must not block: it is queued, and the
+runner's own thread stores the ends, one at a time.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import queue
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from dataclasses import fields as dataclass_fields
+from typing import Any
+
+import sqlalchemy as sa
+from sqlmodel import Session, col, select
+
+from controllers import ControlSettings
+from server.live.errors import SessionError
+from server.live.session import LiveSession, Ticks, TrialEnded, TrialSpec
+from server.live.sessions import LiveSessions
+from server.settings import Settings
+from server.trials.recorder import Recorder
+from study.flow import system_labels
+from study.metrics import MetricsError, TrialMetrics, trial_metrics
+from study.progress import finish_trial, interrupt_running, participant_by_token, start_trial
+from study.tables import TickBatch, Trial
+from study.ticklog import decode_batch
+
+log = logging.getLogger(__name__)
+
+TRIAL_OVER = "This trial is over."
+"""Why a trial's session closes once its end is stored (the page goes on)."""
+TRIAL_STOPPED = "This trial was stopped before its end; it will start again."
+"""Why an interrupted trial's session closes, for a page that is still there."""
+SESSION_LOST = "the live session's process ended or stopped responding"
+SERVER_STOPPED = "the server stopped while the trial ran"
+SERVER_RESTARTED = "the server was restarted while the trial ran (it had stopped or been killed)"
+ABANDONED = "the participant went on before ending the free practice"
+FLUSH_TIMEOUT_S = 5.0
+"""Longest wait for the Recorder's commit of a trial's last batches (it commits
+within a second) before the trial's end is stored from what is there."""
+CONTROL_FIELDS = tuple(field.name for field in dataclass_fields(ControlSettings))
+"""What of a Trial's settings the control system takes (alpha, the speed caps)."""
+ENDED_KEPT = 4096
+"""Sessions of ended trials remembered with their label and outcome (a page that
+is told why its trial's socket closed, or reloads its HUD late, still gets them)."""
+
+
+def page_away(grace_s: float) -> str:
+    """Why a trial whose page left for longer than ``grace_s`` [s] was interrupted."""
+    return f"the page had no input connection for more than {grace_s:g} s"
+
+
+def start_failed(error: Exception) -> str:
+    return f"its live session could not start: {error}"
+
+
+@dataclass(frozen=True)
+class TrialRun:
+    """What a live session needs of a Trial row (read while its database session is
+    open), and the label of its system."""
+
+    trial_id: int
+    step_key: str
+    task: str
+    system: str
+    label: str
+    modes: tuple[str, ...]
+    scene_options: dict[str, Any]
+    control: dict[str, float]
+    """The ControlSettings fields among the trial's settings (alpha, the speed caps)."""
+    spec: TrialSpec
+    pause_threshold_s: float
+
+    @classmethod
+    def of(cls, trial: Trial, labels: dict[str, str]) -> TrialRun:
+        assert trial.id is not None  # a stored row
+        settings = trial.settings
+        return cls(
+            trial_id=trial.id,
+            step_key=trial.step_key,
+            task=trial.task,
+            system=trial.system,
+            label=labels[trial.system],
+            modes=tuple(trial.modes),
+            scene_options=dict(trial.scene_options),
+            control={name: settings[name] for name in CONTROL_FIELDS if name in settings},
+            spec=TrialSpec(trial.id, trial.seed, settings["start_noise"], settings["time_limit_s"]),
+            pause_threshold_s=settings["pause_threshold_s"],
+        )
+
+
+@dataclass
+class SessionTrial:
+    """What the web side may know of the trial a session runs: its label (never
+    the system's name) and, once stored, how the trial ended."""
+
+    trial_id: int
+    label: str
+    outcome: str | None = None
+
+
+@dataclass
+class LiveTrial:
+    """A running trial and its session (None while the session starts)."""
+
+    trial_id: int
+    participant_token: str
+    pause_threshold_s: float
+    session: LiveSession | None = None
+    away_since_s: float | None = field(default_factory=time.monotonic)
+    """Since when no socket drives its session (time.monotonic() [s]; None: one does).
+    A new trial's page has the grace to connect."""
+    ending: bool = False
+    """Someone is storing its end (the first to claim it; later ends are dropped)."""
+    ended: threading.Event = field(default_factory=threading.Event)
+    """Set once its end is stored (or storing it failed) and its session closed."""
+
+
+@dataclass(frozen=True)
+class Ending:
+    """A trial's end to store: its ``outcome``, and for an interruption the ``reason``."""
+
+    trial_id: int
+    outcome: str
+    reason: str | None = None
+
+
+class TrialRunner:
+    """Starts, records and ends the study trials of a server. Thread-safe."""
+
+    def __init__(
+        self, sessions: LiveSessions, engine: sa.Engine, recorder: Recorder, settings: Settings
+    ) -> None:
+        self._sessions = sessions
+        self._engine = engine
+        self._recorder = recorder
+        self._grace_s = settings.trial_reconnect_grace_s
+        self._lock = threading.Lock()
+        self._live: dict[int, LiveTrial] = {}  # by trial id
+        self._by_session: OrderedDict[str, SessionTrial] = OrderedDict()  # by session token
+        self._opened: set[int] = set()  # trials a session was opened for (never opened twice)
+        self._starts: dict[str, threading.Lock] = {}  # one start at a time per participant
+        self._endings: queue.SimpleQueue[Ending | None] = queue.SimpleQueue()
+        self._worker = threading.Thread(target=self._store_endings, name="trial-ends", daemon=True)
+        self._worker.start()
+
+    # ---- the participant's side -------------------------------------------------
+
+    def start(self, participant_token: str, key: str) -> LiveSession:
+        """The live session of the participant's current trial step ``key``: the one
+        running, else a new trial's. Blocks while a session starts (a fraction of a
+        second). Raises what study.progress raises (unknown link, wrong step, a step
+        that has no trial) and SessionError when no session can be opened."""
+        with self._start_lock(participant_token):
+            run = self._trial_to_run(participant_token, key)
+            with self._lock:
+                live = self._live.get(run.trial_id)
+            if live is not None and live.session is not None:
+                return live.session
+            return self._open(participant_token, run)
+
+    def live(self, participant_token: str) -> LiveSession | None:
+        """The session of the participant's running trial, if it runs here."""
+        with self._lock:
+            for live in self._live.values():
+                if live.participant_token == participant_token and not live.ending:
+                    return live.session
+        return None
+
+    def abandon(self, participant_token: str) -> None:
+        """End the participant's running trial here as abandoned (they went on from a
+        tutorial's free practice), waiting until it is stored."""
+        with self._lock:
+            running = [t.trial_id for t in self._live.values() if t.participant_token == participant_token]
+        for trial_id in running:
+            self._end(Ending(trial_id, "abandoned", ABANDONED))
+
+    def label_for(self, session_token: str) -> str | None:
+        """The label ("System A") of the system a study trial's session runs, or None
+        for a session that is not a study trial's (the sandbox keeps real names)."""
+        with self._lock:
+            known = self._by_session.get(session_token)
+        return None if known is None else known.label
+
+    def stored_outcome(self, session_token: str) -> str | None:
+        """How the session's trial ended, once that is stored (None before, and for
+        sessions that are not a study trial's)."""
+        with self._lock:
+            known = self._by_session.get(session_token)
+        return None if known is None else known.outcome
+
+    # ---- the session's side (its reader thread) -----------------------------------
+
+    def on_ticks(self, batch: Ticks) -> None:
+        self._recorder.put(batch)
+
+    def on_trial_end(self, ended: TrialEnded) -> None:
+        self._endings.put(Ending(ended.trial_id, ended.outcome))
+
+    # ---- the server's side ------------------------------------------------------
+
+    def watch(self, driven: Callable[[str], bool], now_s: float | None = None) -> None:
+        """Interrupt (in the runner's thread) every trial whose session has ended or
+        hangs, or whose page has had no driving socket for the grace; ``driven(token)``
+        says whether a socket drives a session now. Never blocks: call it often."""
+        now_s = time.monotonic() if now_s is None else now_s
+        with self._lock:
+            running = [live for live in self._live.values() if live.session is not None and not live.ending]
+        for live in running:
+            session = live.session
+            assert session is not None
+            if session.ended:
+                self._endings.put(Ending(live.trial_id, "interrupted", SESSION_LOST))
+            elif driven(session.token):
+                live.away_since_s = None
+            elif live.away_since_s is None:
+                live.away_since_s = now_s
+            elif now_s - live.away_since_s > self._grace_s:
+                self._endings.put(Ending(live.trial_id, "interrupted", page_away(self._grace_s)))
+
+    def interrupt_left_running(self) -> int:
+        """At start: every trial still running in the database was cut off with the
+        server before; each is interrupted. Returns how many were."""
+        with Session(self._engine) as db:
+            count = interrupt_running(db, SERVER_RESTARTED)
+        if count:
+            log.warning("%d trial(s) left running by the last server were interrupted", count)
+        return count
+
+    def close(self) -> None:
+        """The server stops: interrupt every running trial, then stop the runner's thread."""
+        with self._lock:
+            running = list(self._live)
+        for trial_id in running:
+            self._end(Ending(trial_id, "interrupted", SERVER_STOPPED))
+        self._endings.put(None)
+        self._worker.join()
+
+    # ---- starting ---------------------------------------------------------------
+
+    @contextlib.contextmanager
+    def _start_lock(self, participant_token: str) -> Iterator[None]:
+        with self._lock:
+            lock = self._starts.setdefault(participant_token, threading.Lock())
+        with lock:
+            yield
+
+    def _trial_to_run(self, participant_token: str, key: str) -> TrialRun:
+        """The trial to run for step ``key``. A running trial whose session has gone (not
+        yet seen by :meth:`watch`), or that no session of this server runs, is
+        interrupted first, so that the step runs again as a new attempt."""
+        for _ in range(2):
+            with Session(self._engine) as db:
+                participant = participant_by_token(db, participant_token)
+                run = TrialRun.of(start_trial(db, participant, key), system_labels(participant.system_order))
+            with self._lock:
+                live = self._live.get(run.trial_id)
+                lost = run.trial_id in self._opened and live is None
+            if live is not None and live.session is not None and live.session.ended:
+                self._end(Ending(run.trial_id, "interrupted", SESSION_LOST))
+            elif live is not None and live.ending:
+                live.ended.wait()
+            elif lost:
+                self._store(run.trial_id, "interrupted", SESSION_LOST, live=None)
+            else:
+                return run
+        raise RuntimeError(f"trial {run.trial_id} of step {key!r} was still running after its interruption")
+
+    def _open(self, participant_token: str, run: TrialRun) -> LiveSession:
+        live = LiveTrial(run.trial_id, participant_token, run.pause_threshold_s)
+        with self._lock:
+            self._live[run.trial_id] = live
+            self._opened.add(run.trial_id)
+        try:
+            session = self._sessions.create(
+                run.task,
+                run.system,
+                modes=run.modes,
+                scene_options=dict(run.scene_options),
+                control=dict(run.control),
+                trial=run.spec,
+                listener=self,
+            )
+        except Exception as error:
+            self._end(Ending(run.trial_id, "interrupted", start_failed(error)))
+            raise
+        with self._lock:
+            live.session = session
+            self._remember(session.token, SessionTrial(run.trial_id, run.label))
+        log.info("trial %d (%s) runs in live session %s", run.trial_id, run.step_key, session.token[:8])
+        return session
+
+    def _remember(self, session_token: str, known: SessionTrial) -> None:
+        self._by_session[session_token] = known
+        while len(self._by_session) > ENDED_KEPT + len(self._live):
+            self._by_session.popitem(last=False)
+
+    # ---- ending -----------------------------------------------------------------
+
+    def _store_endings(self) -> None:
+        while (ending := self._endings.get()) is not None:
+            try:
+                self._end(ending)
+            except Exception:
+                log.exception("trial %d: its end (%s) could not be stored", ending.trial_id, ending.outcome)
+
+    def _claim(self, trial_id: int) -> LiveTrial | None:
+        """The live trial, for the one caller that stores its end (None: not running
+        here, or its end is being stored already)."""
+        with self._lock:
+            live = self._live.get(trial_id)
+            if live is None or live.ending:
+                return None
+            live.ending = True
+            return live
+
+    def _end(self, ending: Ending) -> None:
+        """Store a trial's end and close its session. A finished trial's session is
+        closed after its end is stored; an interrupted or abandoned one's first, so
+        that no batch arrives after the log is read."""
+        live = self._claim(ending.trial_id)
+        if live is None:
+            return
+        finished = ending.outcome in ("success", "timeout")
+        try:
+            if not finished:
+                self._close(live, TRIAL_STOPPED if ending.outcome == "interrupted" else TRIAL_OVER)
+            self._store(ending.trial_id, ending.outcome, ending.reason, live)
+        finally:
+            self._close(live, TRIAL_OVER)
+            with self._lock:
+                del self._live[ending.trial_id]
+            live.ended.set()
+
+    def _store(self, trial_id: int, outcome: str, reason: str | None, live: LiveTrial | None) -> None:
+        if not self._recorder.flush(FLUSH_TIMEOUT_S):
+            log.error(
+                "trial %d: the recorder did not commit its batches within %g s", trial_id, FLUSH_TIMEOUT_S
+            )
+        with Session(self._engine) as db:
+            records = stored_records(db, trial_id)
+            pause_s = live.pause_threshold_s if live is not None else _pause_threshold(db, trial_id)
+            trial = finish_trial(
+                db, trial_id, outcome, _metrics(trial_id, records, pause_s), reason=reason, ticks=len(records)
+            )
+            stored = trial.outcome
+        if live is not None and live.session is not None:
+            with self._lock:
+                known = self._by_session.get(live.session.token)
+                if known is not None:
+                    known.outcome = stored
+        log.info("trial %d ended: %s (%d ticks stored)", trial_id, stored, len(records))
+
+    def _close(self, live: LiveTrial, reason: str) -> None:
+        """Close the trial's session (the first reason given is the one its page is told)
+        and drop it from the live sessions, so that it no longer counts against their cap."""
+        if live.session is None:
+            return
+        live.session.close(reason)
+        with contextlib.suppress(SessionError):
+            self._sessions.get(live.session.token)  # drops an ended session, with its reason
+
+
+def stored_records(db: Session, trial_id: int) -> list[dict[str, Any]]:
+    """A trial's tick records as stored, in order (decoded TickBatch rows)."""
+    batches = db.exec(
+        select(TickBatch).where(col(TickBatch.trial_id) == trial_id).order_by(col(TickBatch.seq))
+    )
+    return [record for batch in batches for record in decode_batch(batch.data)]
+
+
+def _pause_threshold(db: Session, trial_id: int) -> float:
+    trial = db.get(Trial, trial_id)
+    assert trial is not None
+    return float(trial.settings["pause_threshold_s"])
+
+
+def _metrics(trial_id: int, records: list[dict[str, Any]], pause_threshold_s: float) -> TrialMetrics | None:
+    """The trial's metrics from its stored records (None: nothing was stored)."""
+    if not records:
+        return None
+    try:
+        return trial_metrics(records, pause_threshold_s=pause_threshold_s)
+    except MetricsError:
+        log.exception("trial %d: no metrics from its stored log", trial_id)
+        return None

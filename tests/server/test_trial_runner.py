@@ -1,0 +1,353 @@
+"""Study trials at run time, on a real database and real live sessions (no viewer):
+started, driven, ended by the time limit or by success, interrupted when their
+session's process dies or their page stays away, and blind on the page's socket."""
+
+import contextlib
+import json
+import os
+import signal
+import threading
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlmodel import Session, col, select
+
+from controllers import SYSTEM_NAMES, JoystickSample
+from server.live.errors import SessionError
+from server.live.sessions import LiveSessions
+from server.settings import Settings
+from server.trials.recorder import Recorder
+from server.trials.runner import (
+    ABANDONED,
+    SERVER_RESTARTED,
+    SESSION_LOST,
+    TRIAL_OVER,
+    TrialRunner,
+    page_away,
+    stored_records,
+)
+from server.webapp.app import create_app
+from server.webapp.routes.input_socket import CLOSE_TRIAL_OVER, NO_RESTART
+from study.enrolment import create_study
+from study.metrics import trial_metrics
+from study.presets import Preset, StudySettings, SystemSpec, TaskSpec
+from study.progress import complete_step, current_step, participant_by_token, start_trial
+from study.tables import Participant, Trial, TrialEvent
+from tests.server.sockets import close_of, next_message
+from tests.waiting import until
+
+CONTROL_DT_S = 0.01
+TOWARD_RED = {"x": -0.38, "y": -0.28}
+"""A steady tilt that points the laser of the rotation scene at its red target (Point
+and Go's rotation is position control: the tilt sets the pointing direction, which
+is the same whatever the start roll of joint 7). Found by a sweep of `drive` runs:
+the dot rests 1 mm from the target's centre; the target is 30 mm in radius."""
+TRIAL_END_S = 20.0
+"""Longest wait for a trial of a few simulated seconds to be over and stored [s]
+(sessions start in a second, the first in up to a few on a loaded machine)."""
+GRACE_S = 2.0
+
+
+FIRST_STEPS = (("welcome", {}), ("consent", {"consent": True}), ("about-you", {}), ("joystick", {}))
+"""What a participant answers before a study's first block."""
+
+
+def _preset(*, time_limit_s=300.0, tutorial=False):
+    """One system (Point and Go, rotation mode only), the rotation scene's red target,
+    two recorded trials; before them the system's tutorial if asked."""
+    return Preset(
+        name="runner-test",
+        version="1.0",
+        title="Trials at run time",
+        systems=[SystemSpec(name="png", modes=["rotation"])],
+        tasks=[TaskSpec(scene="rotation", trial_options=[{"target": "red"}, {"target": "red"}])],
+        tutorial=tutorial,
+        practice_trials=0,
+        recorded_trials=2,
+        settings=StudySettings(trial_time_limit_s=time_limit_s, pause_threshold_s=0.1),
+    )
+
+
+def _participant(engine, **preset):
+    """The link token of a participant who is at the study's first trial step."""
+    with Session(engine) as db:
+        _, (participant,) = create_study(db, _preset(**preset), 1, known_systems=SYSTEM_NAMES, seed=11)
+        for key, body in FIRST_STEPS:
+            complete_step(db, participant, key, body)
+        return participant.token
+
+
+def _step(engine, token):
+    with Session(engine) as db:
+        return current_step(db, participant_by_token(db, token)).key
+
+
+def _trial(engine, trial_id):
+    with Session(engine) as db:
+        return db.get(Trial, trial_id)
+
+
+def _trials(engine, token):
+    with Session(engine) as db:
+        participant = participant_by_token(db, token)
+        query = select(Trial).where(col(Trial.participant_id) == participant.id).order_by(col(Trial.id))
+        return list(db.exec(query))
+
+
+def _events(engine, trial_id):
+    with Session(engine) as db:
+        rows = db.exec(select(TrialEvent).where(col(TrialEvent.trial_id) == trial_id).order_by(TrialEvent.id))
+        return [(event.kind, event.tick) for event in rows]
+
+
+def _records(engine, trial_id):
+    with Session(engine) as db:
+        return stored_records(db, trial_id)
+
+
+def _ended(engine, trial_id):
+    return until(
+        lambda: (trial := _trial(engine, trial_id)).outcome != "running" and trial, timeout_s=TRIAL_END_S
+    )
+
+
+@contextlib.contextmanager
+def _stick(session, x=0.0, y=0.0, twist=0.0):
+    """A hand on the stick: the sample goes to the session every 20 ms (a page sends at
+    about 60 Hz) until the block ends or the session does."""
+    sample = JoystickSample(x=x, y=y, twist=twist, buttons=frozenset())
+    done = threading.Event()
+
+    def hold():
+        while not done.wait(0.02):
+            try:
+                session.put_input(sample, time.monotonic())
+            except SessionError:
+                return
+
+    holder = threading.Thread(target=hold, daemon=True)
+    holder.start()
+    try:
+        yield
+    finally:
+        done.set()
+        holder.join()
+
+
+@pytest.fixture
+def settings(database_url):
+    return Settings(viewer=False, max_sessions=3, database_url=database_url, trial_reconnect_grace_s=GRACE_S)
+
+
+@pytest.fixture
+def runner(engine, settings):
+    sessions = LiveSessions(settings)
+    recorder = Recorder(engine)
+    trials = TrialRunner(sessions, engine, recorder, settings)
+    yield trials
+    trials.close()
+    recorder.close()
+    sessions.close_all()
+
+
+def test_a_trial_at_its_time_limit_times_out_with_its_metrics_and_the_step_moves_on(engine, runner):
+    token = _participant(engine, time_limit_s=1.5)
+    session = runner.start(token, "b1-trial-1")
+    trial_id = session.trial.trial_id
+    with _stick(session, **TOWARD_RED):
+        trial = _ended(engine, trial_id)
+    assert trial.outcome == "timeout"
+    records = _records(engine, trial_id)
+    assert [r["tick"] for r in records] == list(range(len(records))), "every tick, once, in order"
+    assert trial.ticks == len(records)
+    assert 1.5 <= records[-1]["t"] < 1.5 + CONTROL_DT_S, "the last tick is the one that reaches the limit"
+    expected = trial_metrics(records, pause_threshold_s=0.1)
+    assert trial.completion_time_s == pytest.approx(expected.completion_time_s)
+    assert trial.completion_time_s == pytest.approx(records[-1]["t"] - records[0]["t"])
+    assert trial.path_length_m == pytest.approx(expected.path_length_m)
+    assert records[-1]["axes"] == [TOWARD_RED["x"], TOWARD_RED["y"], 0.0], "the stick, as the system took it"
+    assert records[-1]["progress"]["dot_to_target_m"] < records[0]["progress"]["dot_to_target_m"] - 0.05
+    assert trial.time_in_mode_s == pytest.approx({"rotation": trial.completion_time_s})
+    assert (trial.mode_switches, trial.pauses, trial.pause_threshold_s) == (0, 0, 0.1)
+    events = _events(engine, trial_id)
+    assert events[0] == ("start", 0)
+    assert events[-1] == ("timeout", len(records) - 1)
+    assert _step(engine, token) == "b1-trial-2"
+    assert session.ended
+    assert runner.stored_outcome(session.token) == "timeout"
+    assert runner.live(token) is None
+
+
+def test_a_trial_ends_at_its_first_success(engine, runner):
+    token = _participant(engine)
+    session = runner.start(token, "b1-trial-1")
+    trial_id = session.trial.trial_id
+    with _stick(session, **TOWARD_RED):
+        trial = _ended(engine, trial_id)
+    assert trial.outcome == "success"
+    records = _records(engine, trial_id)
+    first_success = next(i for i, record in enumerate(records) if record["success"])
+    assert first_success == len(records) - 1, "the trial's log ends at its first success"
+    assert trial.completion_time_s == pytest.approx(records[-1]["t"])
+    assert records[-1]["progress"]["dwell_s"] >= 1.0, "the dot dwelt a second on the target"
+    assert ("success", first_success) in _events(engine, trial_id)
+    assert _step(engine, token) == "b1-trial-2"
+
+
+def test_starting_a_running_trial_again_returns_its_session(engine, runner):
+    token = _participant(engine)
+    first = runner.start(token, "b1-trial-1")
+    assert runner.start(token, "b1-trial-1") is first
+    assert runner.live(token) is first
+    assert len(_trials(engine, token)) == 1
+
+
+def test_a_killed_session_interrupts_its_trial_and_the_step_runs_again_as_attempt_2(engine, runner):
+    token = _participant(engine)
+    session = runner.start(token, "b1-trial-1")
+    trial_id = session.trial.trial_id
+    with _stick(session, **TOWARD_RED):
+        until(lambda: len(_records(engine, trial_id)) >= 25, timeout_s=TRIAL_END_S)
+        os.kill(session.pid, signal.SIGKILL)
+        until(lambda: session.ended, timeout_s=10.0)
+    runner.watch(lambda _token: True)
+    trial = _ended(engine, trial_id)
+    assert (trial.outcome, trial.outcome_reason) == ("interrupted", SESSION_LOST)
+    assert trial.ticks == len(_records(engine, trial_id)) >= 25, "what was recorded stays"
+    assert _events(engine, trial_id)[-1][0] == "interrupted"
+    assert _step(engine, token) == "b1-trial-1", "the step stays"
+    again = runner.start(token, "b1-trial-1")
+    second = _trial(engine, again.trial.trial_id)
+    assert (second.step_key, second.attempt, second.outcome) == ("b1-trial-1", 2, "running")
+    assert second.seed != trial.seed, "a new start pose: the participant has seen the first"
+
+
+def test_a_start_after_the_session_died_unseen_interrupts_it_first(engine, runner):
+    """The page asks again before the runner's watch has seen the dead process."""
+    token = _participant(engine)
+    session = runner.start(token, "b1-trial-1")
+    os.kill(session.pid, signal.SIGKILL)
+    until(lambda: session.ended, timeout_s=10.0)
+    again = runner.start(token, "b1-trial-1")
+    first, second = _trials(engine, token)
+    assert (first.outcome, first.outcome_reason) == ("interrupted", SESSION_LOST)
+    assert (second.id, second.attempt) == (again.trial.trial_id, 2)
+
+
+def test_a_page_away_longer_than_the_grace_interrupts_its_trial(engine, runner):
+    token = _participant(engine)
+    session = runner.start(token, "b1-trial-1")
+    trial_id = session.trial.trial_id
+    now = time.monotonic()
+    runner.watch(lambda _token: True, now_s=now)  # a socket drives it
+    runner.watch(lambda _token: False, now_s=now + 1.0)  # the page goes
+    runner.watch(lambda _token: False, now_s=now + 1.0 + GRACE_S - 0.1)
+    time.sleep(0.5)
+    assert _trial(engine, trial_id).outcome == "running", "a reload within the grace finds its trial"
+    assert runner.start(token, "b1-trial-1") is session
+    runner.watch(lambda _token: False, now_s=now + 1.0 + GRACE_S + 0.1)
+    trial = _ended(engine, trial_id)
+    assert (trial.outcome, trial.outcome_reason) == ("interrupted", page_away(GRACE_S))
+    until(lambda: session.ended)
+    assert _step(engine, token) == "b1-trial-1"
+
+
+def test_a_page_that_comes_back_within_the_grace_keeps_its_trial(engine, runner):
+    token = _participant(engine)
+    session = runner.start(token, "b1-trial-1")
+    now = time.monotonic()
+    runner.watch(lambda _token: False, now_s=now + GRACE_S - 0.5)  # never connected yet
+    runner.watch(lambda _token: True, now_s=now + GRACE_S - 0.1)  # it connects
+    runner.watch(lambda _token: False, now_s=now + GRACE_S + 1.0)  # and goes again
+    runner.watch(lambda _token: False, now_s=now + 2 * GRACE_S)  # less than the grace since
+    time.sleep(0.5)
+    assert _trial(engine, session.trial.trial_id).outcome == "running"
+
+
+def test_a_tutorials_free_practice_has_no_limit_and_ends_abandoned(engine, runner):
+    token = _participant(engine, tutorial=True)
+    session = runner.start(token, "b1-tutorial")
+    trial = _trial(engine, session.trial.trial_id)
+    assert (trial.kind, trial.task, trial.settings["time_limit_s"]) == ("free", "practice", None)
+    assert session.trial.time_limit_s is None
+    with _stick(session, y=0.5):
+        until(lambda: len(_records(engine, trial.id)) >= 50, timeout_s=TRIAL_END_S)
+    runner.abandon(token)
+    ended = _trial(engine, trial.id)
+    assert (ended.outcome, ended.outcome_reason) == ("abandoned", ABANDONED)
+    assert ended.ticks == len(_records(engine, trial.id)) >= 50
+    assert ended.path_length_m > 0.0
+    assert session.ended
+    assert _step(engine, token) == "b1-tutorial", "the participant's Continue completes the step"
+
+
+def test_trials_left_running_by_a_stopped_server_are_interrupted(engine, runner):
+    token = _participant(engine)
+    with Session(engine) as db:
+        left = start_trial(db, participant_by_token(db, token), "b1-trial-1").id
+    assert runner.interrupt_left_running() == 1
+    trial = _trial(engine, left)
+    assert (trial.outcome, trial.outcome_reason) == ("interrupted", SERVER_RESTARTED)
+    session = runner.start(token, "b1-trial-1")
+    assert _trial(engine, session.trial.trial_id).attempt == 2
+
+
+def test_a_session_that_cannot_start_leaves_no_trial_running(engine, runner, settings):
+    token = _participant(engine)
+    full = [runner._sessions.create("rotation", "png") for _ in range(settings.max_sessions)]
+    with pytest.raises(SessionError, match="in use"):
+        runner.start(token, "b1-trial-1")
+    (trial,) = _trials(engine, token)
+    assert trial.outcome == "interrupted"
+    assert "could not start" in trial.outcome_reason
+    for session in full:
+        runner._sessions.close(session.token)
+    assert _trial(engine, runner.start(token, "b1-trial-1").trial.trial_id).attempt == 2
+
+
+# ---- the page's socket: blind, and told when the trial is over ------------------------
+
+
+@pytest.fixture
+def client(settings):
+    with TestClient(create_app(settings)) as test_client:
+        yield test_client
+
+
+def _input(x=0.0, y=0.0):
+    return json.dumps({"type": "input", "axes": [x, y, 0.0]})
+
+
+def test_a_trials_socket_names_the_system_by_its_label_and_closes_once_the_end_is_stored(engine, client):
+    token = _participant(engine, time_limit_s=1.0)
+    session = client.app.state.trials.start(token, "b1-trial-1")
+    texts = []
+    with client.websocket_connect(f"/ws/sessions/{session.token}/input") as websocket:
+        websocket.send_text(json.dumps({"type": "reset"}))
+        refused = next_message(websocket, "error")
+        assert refused["detail"] == NO_RESTART
+        for _ in range(5):
+            websocket.send_text(_input(**TOWARD_RED))
+            hud = next_message(websocket, "hud")
+            texts.append(json.dumps(hud))
+        assert hud["system"] == "System A"
+        assert hud["time_limit_s"] == 1.0
+        closed = close_of(websocket, most=1000)
+    assert (closed.code, closed.reason) == (CLOSE_TRIAL_OVER, TRIAL_OVER)
+    assert _trial(engine, session.trial.trial_id).outcome == "timeout", "stored before the socket closed"
+    assert _step(engine, token) == "b1-trial-2"
+    assert not any("png" in text for text in texts), "the real name never reaches the page"
+    with client.websocket_connect(f"/ws/sessions/{session.token}/input") as late:
+        assert close_of(late).code == CLOSE_TRIAL_OVER, "a page that comes back is told the same"
+
+
+def test_the_sandbox_api_does_not_know_a_trials_session(engine, client):
+    token = _participant(engine)
+    session = client.app.state.trials.start(token, "b1-trial-1")
+    with Session(engine) as db:
+        participant = db.exec(select(Participant).where(col(Participant.token) == token)).one()
+        assert participant.status == "active"
+    assert client.get(f"/api/sessions/{session.token}/state").status_code == 404
+    assert client.post(f"/api/sessions/{session.token}/reset", json={}).status_code == 404
+    assert client.get(f"/live/{session.token}").status_code == 404
