@@ -2,7 +2,9 @@
 make is the one study/tables.py declares, and back down to an empty database."""
 
 import ast
+import fnmatch
 import shutil
+import tomllib
 
 import pytest
 import sqlalchemy as sa
@@ -106,6 +108,21 @@ def test_no_migration_imports_the_application():
             elif isinstance(node, ast.ImportFrom) and node.module is not None:
                 imported.add(node.module.split(".")[0])
         assert imported <= {"__future__", "collections", "sqlalchemy", "alembic"}, path.name
+
+
+def test_the_migrations_ship_in_the_package():
+    """An installed pointandgo migrates too: every folder of migrations/ is a package
+    and every other file is package data (pyproject.toml)."""
+    pyproject = tomllib.loads((database.MIGRATIONS_DIR.parent / "pyproject.toml").read_text())
+    patterns = pyproject["tool"]["setuptools"]["package-data"]["migrations"]
+    for path in database.MIGRATIONS_DIR.rglob("*"):
+        if "__pycache__" in path.parts or path.is_dir():
+            continue
+        relative = path.relative_to(database.MIGRATIONS_DIR)
+        if path.suffix == ".py":
+            assert (path.parent / "__init__.py").is_file(), relative
+        else:
+            assert any(fnmatch.fnmatch(str(relative), pattern) for pattern in patterns), relative
 
 
 @pytest.fixture
