@@ -1,11 +1,12 @@
 """Study trials logging under load: the live figures with logging on and off, and what the log costs.
 
-    python benchmarks/study_logging.py [--sessions 8] [--seconds 10] [--scene cereal] [--url URL]
+    python benchmarks/study_logging.py [--sessions 8] [--seconds 10] [--scene cereal] [--postgresql [SERVER]]
 
 This process plays the web server's part: it holds the live sessions (each a
 process of its own, with its viser view) and the Recorder, the one writer of
-trial logs, on a real database (by default a SQLite file in a temporary
-folder; ``--url`` for PostgreSQL, which it migrates to head). Each session
+trial logs, on a real database (a SQLite file in a temporary folder, or with
+``--postgresql`` a database it creates on that server, migrates to head and
+drops at the end). Each session
 gets an input client at 60 Hz (the stick alternates between pushed and
 neutral every second, as in benchmarks/live_sessions.py, handed to the session
 as the input socket hands it: LiveSession.put_input) and a viewer client on
@@ -18,9 +19,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import math
+import secrets
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +41,8 @@ from server.trials.recorder import Recorder
 from study.database import make_engine, upgrade
 from study.tables import Participant, Study, Trial
 
+POSTGRESQL_SERVER = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
+"""The machine's PostgreSQL (the tests' server: trust authentication on loopback)."""
 INPUT_HZ = 60.0
 SWITCH_S = 1.0
 VISER_PROTOCOL = websockets.Subprotocol("viser-v1.1.1")
@@ -177,18 +183,44 @@ def _live_figures(states: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+@contextlib.contextmanager
+def database(postgresql: str | None) -> Iterator[str]:
+    """The URL of a fresh study database at head, removed after the block."""
+    if postgresql is None:
+        with tempfile.TemporaryDirectory(prefix="pointandgo-bench-") as folder:
+            url = f"sqlite:///{Path(folder) / 'study.db'}"
+            upgrade(url)
+            yield url
+        return
+    server = sa.create_engine(postgresql, isolation_level="AUTOCOMMIT")
+    name = f"pointandgo_bench_{secrets.token_hex(4)}"
+    with server.connect() as connection:
+        connection.execute(sa.text(f'CREATE DATABASE "{name}"'))
+    try:
+        url = sa.make_url(postgresql).set(database=name).render_as_string(hide_password=False)
+        upgrade(url)
+        yield url
+    finally:
+        with server.connect() as connection:
+            connection.execute(sa.text(f'DROP DATABASE "{name}" WITH (FORCE)'))
+        server.dispose()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sessions", type=int, default=8)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--scene", default="cereal")
-    parser.add_argument("--url", help="the study database [default: a SQLite file in a temporary folder]")
+    parser.add_argument(
+        "--postgresql",
+        nargs="?",
+        const=POSTGRESQL_SERVER,
+        help=f"log into a database made on this PostgreSQL server [{POSTGRESQL_SERVER}] instead of SQLite",
+    )
     args = parser.parse_args()
     start_fork_server()
     settings = Settings(viewer=True, max_sessions=max(8, args.sessions))
-    with tempfile.TemporaryDirectory(prefix="pointandgo-bench-") as folder:
-        url = args.url or f"sqlite:///{Path(folder) / 'study.db'}"
-        upgrade(url)
+    with database(args.postgresql) as url:
         engine = make_engine(url)
         recorder = Recorder(engine)
         print(
