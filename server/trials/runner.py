@@ -38,7 +38,7 @@ import sqlalchemy as sa
 from sqlmodel import Session, col, select
 
 from controllers import ControlSettings
-from server.live.errors import SessionError
+from server.live.errors import UnknownSessionError
 from server.live.session import LiveSession, Ticks, TrialEnded, TrialSpec
 from server.live.sessions import LiveSessions
 from server.settings import Settings
@@ -378,11 +378,9 @@ class TrialRunner:
     def _close(self, live: LiveTrial, reason: str) -> None:
         """Close the trial's session (the first reason given is the one its page is told)
         and drop it from the live sessions, so that it no longer counts against their cap."""
-        if live.session is None:
-            return
-        live.session.close(reason)
-        with contextlib.suppress(SessionError):
-            self._sessions.get(live.session.token)  # drops an ended session, with its reason
+        if live.session is not None:
+            with contextlib.suppress(UnknownSessionError):  # dropped already: it had ended
+                self._sessions.close(live.session.token, reason)
 
 
 def stored_records(db: Session, trial_id: int) -> list[dict[str, Any]]:

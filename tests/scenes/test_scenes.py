@@ -20,6 +20,7 @@ PAPER_NOISE = {
     "cabinet": {5: TWENTY_DEG, 6: TWENTY_DEG, 7: np.pi},
     "rotation": {7: np.pi},
     "translation": {5: TWENTY_DEG, 7: np.pi},
+    "practice": {5: TWENTY_DEG, 6: TWENTY_DEG, 7: np.pi},  # the tutorials start as the user study
 }
 
 
@@ -28,15 +29,15 @@ def scene(request):
     return make_scene(request.param)
 
 
-def test_registry_has_the_five_scenes():
-    assert set(SCENE_NAMES) == {"banana", "cereal", "cabinet", "rotation", "translation"}
+def test_registry_has_the_five_scenes_and_the_practice():
+    assert set(SCENE_NAMES) == {"banana", "cereal", "cabinet", "rotation", "translation", "practice"}
 
 
 def test_unknown_scene_lists_the_valid_names():
     with pytest.raises(UnknownSceneError) as error:
         make_task("kitchen")
     assert str(error.value) == (
-        "unknown scene 'kitchen'; valid scenes: banana, cereal, cabinet, rotation, translation"
+        "unknown scene 'kitchen'; valid scenes: banana, cereal, cabinet, rotation, translation, practice"
     )
 
 

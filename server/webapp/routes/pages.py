@@ -14,7 +14,7 @@ from fastapi.templating import Jinja2Templates
 from controllers import SYSTEM_NAMES
 from scenes import SCENE_NAMES, TASKS
 from server.live.session import LiveSession
-from server.webapp.deps import SessionDep, SessionsDep, open_session, sandbox_on
+from server.webapp.deps import SandboxSessionDep, SessionsDep, open_session, sandbox_on
 from web import TEMPLATES_DIR
 
 router = APIRouter(tags=["pages"])
@@ -58,7 +58,7 @@ def start_sandbox(
 
 
 @router.get("/live/{token}", response_class=HTMLResponse)
-def live_page(request: Request, session: SessionDep) -> HTMLResponse:
+def live_page(request: Request, session: SandboxSessionDep) -> HTMLResponse:
     return templates.TemplateResponse(request, "live.html", live_view_context(request, session))
 
 

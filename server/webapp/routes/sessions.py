@@ -1,4 +1,7 @@
-"""The JSON API of live sessions: create, state, reset, close."""
+"""The JSON API of the sandbox's live sessions: create, state, reset, close.
+
+A study trial's session is not found here (404): its state names the real
+system, and a reset or a close would cut its trial short."""
 
 from __future__ import annotations
 
@@ -8,7 +11,7 @@ from fastapi import APIRouter, Depends, HTTPException, status
 from pydantic import BaseModel, ConfigDict, StrictBool, StrictStr
 
 from server.live.errors import SessionError
-from server.webapp.deps import SessionDep, SessionsDep, open_session, sandbox_on
+from server.webapp.deps import SandboxSessionDep, SessionsDep, open_session, sandbox_on
 from server.webapp.messages import Seed
 
 router = APIRouter(prefix="/api/sessions", tags=["live sessions"])
@@ -55,13 +58,13 @@ def create_session(body: SessionCreate, sessions: SessionsDep) -> SessionPublic:
 
 
 @router.get("/{token}/state")
-def session_state(session: SessionDep) -> dict[str, object]:
+def session_state(session: SandboxSessionDep) -> dict[str, object]:
     """The latest control tick, as a `pointandgo drive` line, with the loop's real-time factor."""
     return session.state()
 
 
 @router.post("/{token}/reset")
-def reset_session(body: ResetRequest, session: SessionDep) -> dict[str, object]:
+def reset_session(body: ResetRequest, session: SandboxSessionDep) -> dict[str, object]:
     try:
         return session.reset(seed=body.seed, noise=body.noise)
     except SessionError as error:  # its process ended meanwhile
@@ -69,5 +72,5 @@ def reset_session(body: ResetRequest, session: SessionDep) -> dict[str, object]:
 
 
 @router.delete("/{token}", status_code=status.HTTP_204_NO_CONTENT)
-def close_session(sessions: SessionsDep, session: SessionDep) -> None:
+def close_session(sessions: SessionsDep, session: SandboxSessionDep) -> None:
     sessions.close(session.token)
