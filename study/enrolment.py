@@ -17,7 +17,9 @@ from __future__ import annotations
 import hashlib
 import random
 import secrets
-from collections.abc import Collection
+from collections.abc import Collection, Iterator
+from contextlib import contextmanager
+from datetime import datetime
 from typing import Literal
 
 import sqlalchemy as sa
@@ -94,29 +96,21 @@ def create_study(
         seed=seed,
         created_at=created,
     )
-    try:
+    with committed(session):
         session.add(study)
         session.flush()
         enrolled = [_enrol(session, study, usable) for _ in range(participants)]
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
     return study, enrolled
 
 
 def enrol(session: Session, study: Study) -> Participant:
     """A new participant of ``study``: the next code (P01, P02, …), a secret token,
     a slot (a freed one first, else the counter's next) and its system order."""
-    try:
+    with committed(session):
         _lock_study(session, study)
         if study.closed_at is not None:
             raise EnrolmentError(f"study {study.id} ({study.name}) is closed: it takes no new participants")
         participant = _enrol(session, study, Preset.from_protocol(study.protocol))
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
     return participant
 
 
@@ -137,12 +131,8 @@ def release_slot(
     running ends as abandoned. What they have done so far stays stored."""
     if status not in LEFT_STATUSES:
         raise EnrolmentError(f"status: one of {', '.join(LEFT_STATUSES)}, got {status!r}")
-    try:
-        now = utc_now()
-        session.execute(
-            sa.update(Participant).where(col(Participant.id) == participant.id).values(last_seen_at=now)
-        )
-        session.refresh(participant)
+    with committed(session):
+        now = lock_participant(session, participant)
         if participant.status in LEFT_STATUSES:
             raise EnrolmentError(
                 f"participant {participant.code} is already {participant.status}; "
@@ -155,10 +145,6 @@ def release_slot(
         )
         participant.status = status
         session.add(participant)
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
     return participant
 
 
@@ -199,6 +185,35 @@ def free_slots(session: Session, study: Study) -> list[int]:
         .order_by(col(Participant.slot))
     )
     return list(session.exec(freed))
+
+
+@contextmanager
+def committed(session: Session) -> Iterator[None]:
+    """One transaction: committed when the block ends, rolled back (nothing stored)
+    when it raises."""
+    try:
+        yield
+        session.commit()
+    except BaseException:
+        session.rollback()
+        raise
+
+
+def lock_participant(session: Session, participant: Participant) -> datetime:
+    """Hold the participant's row until the transaction ends and reload it; returns now.
+
+    Make it the transaction's first statement: the UPDATE (of ``last_seen_at``)
+    takes the row lock on PostgreSQL and the database's write lock on SQLite, so
+    concurrent writers of one participant take turns, and each reads what the
+    one before it committed.
+    """
+    now = utc_now()
+    session.execute(
+        sa.update(Participant).where(col(Participant.id) == participant.id).values(last_seen_at=now),
+        execution_options={"synchronize_session": False},
+    )
+    session.refresh(participant)
+    return now
 
 
 def _lock_study(session: Session, study: Study) -> None:

@@ -34,11 +34,10 @@ from collections.abc import Callable, Mapping
 from datetime import datetime
 from typing import Any
 
-import sqlalchemy as sa
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, col, func, select
 
-from study.enrolment import LEFT_STATUSES, derive_seed
+from study.enrolment import LEFT_STATUSES, committed, derive_seed, lock_participant
 from study.errors import AnswerError, StepError, StudyError
 from study.flow import Step, plan, system_labels
 from study.metrics import TrialMetrics
@@ -164,17 +163,13 @@ def complete_step(
     if not isinstance(body, Mapping):
         raise AnswerError("body", f"got {type(body).__name__}", "a JSON object of the step's answers")
     try:
-        _lock(session, participant)
-        _complete(session, participant, key, body)
-        session.commit()
+        with committed(session):
+            lock_participant(session, participant)
+            _complete(session, participant, key, body)
     except IntegrityError:
-        session.rollback()
         done = [step.key for step in participant_plan(session, participant)[: participant.step]]
         if key not in done:
             raise
-    except BaseException:
-        session.rollback()
-        raise
     return view(session, participant, describe)
 
 
@@ -190,35 +185,29 @@ def start_trial(session: Session, participant: Participant, key: str) -> Trial:
     The live session stores the trial's "start" event itself (tick 0).
     """
     try:
-        now = _lock(session, participant)
-        _refuse_if_left(participant)
-        study = _study(session, participant)
-        steps = _plan(study, participant)
-        step = _require_current(steps, participant.step, key)
-        if step.kind not in ("trial", "tutorial"):
-            raise TrialError(
-                f"step {key!r} is a {step.kind} step and has no trial; trials run in trial and tutorial steps"
-            )
-        running = running_trial(session, participant)
-        if running is not None:
+        with committed(session):
+            now = lock_participant(session, participant)
+            _refuse_if_left(participant)
+            study = _study(session, participant)
+            step = _require_current(_plan(study, participant), participant.step, key)
+            if step.kind not in ("trial", "tutorial"):
+                raise TrialError(
+                    f"step {key!r} is a {step.kind} step and has no trial; trials run in trial and"
+                    " tutorial steps"
+                )
+            running = running_trial(session, participant)
+            if running is None:
+                return _new_trial(session, study, participant, step, now)
             if running.step_key != key:
                 raise TrialError(
                     f"trial {running.id} of step {running.step_key!r} is still running; end it first"
                 )
-            session.commit()
             return running
-        trial = _new_trial(session, study, participant, step, now)
-        session.commit()
     except IntegrityError:
-        session.rollback()
         started = running_trial(session, participant)
         if started is None or started.step_key != key:
             raise
         return started
-    except BaseException:
-        session.rollback()
-        raise
-    return trial
 
 
 def finish_trial(
@@ -243,13 +232,13 @@ def finish_trial(
         raise TrialError(f"outcome: one of {', '.join(ENDED_OUTCOMES)}, got {outcome!r}")
     if ticks is not None and (isinstance(ticks, bool) or ticks < 0):
         raise TrialError(f"ticks: a whole number >= 0, got {ticks!r}")
-    try:
+    with committed(session):
         trial = session.get(Trial, trial_id)
         if trial is None:
             raise TrialError(f"no trial has id {trial_id}")
         participant = session.get(Participant, trial.participant_id)
         assert participant is not None  # the foreign key
-        now = _lock(session, participant)
+        now = lock_participant(session, participant)
         session.refresh(trial)
         if trial.outcome == "running":
             _end(session, trial, outcome, now, reason=reason, ticks=ticks, metrics=metrics)
@@ -257,10 +246,6 @@ def finish_trial(
                 steps = participant_plan(session, participant)
                 if steps[participant.step].key == trial.step_key:
                     _advance(participant, steps, now)
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
     return trial
 
 
@@ -268,15 +253,11 @@ def interrupt_running(session: Session, reason: str) -> int:
     """Mark every running trial interrupted (at server start: their sessions died with
     the last server); returns how many were. Each runs again at its participant's
     next start."""
-    try:
+    with committed(session):
         now = utc_now()
         running = list(session.exec(select(Trial).where(col(Trial.outcome) == "running")))
         for trial in running:
             _end(session, trial, "interrupted", now, reason=reason)
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
     return len(running)
 
 
@@ -293,22 +274,6 @@ def _study(session: Session, participant: Participant) -> Study:
     study = session.get(Study, participant.study_id)
     assert study is not None  # the foreign key
     return study
-
-
-def _lock(session: Session, participant: Participant) -> datetime:
-    """Hold the participant's row until the transaction ends and reload it; returns now.
-
-    The UPDATE is the transaction's first statement: on PostgreSQL it takes the
-    row lock, on SQLite the database's write lock, so concurrent writers of one
-    participant take turns and each reads what the one before committed.
-    """
-    now = utc_now()
-    session.execute(
-        sa.update(Participant).where(col(Participant.id) == participant.id).values(last_seen_at=now),
-        execution_options={"synchronize_session": False},
-    )
-    session.refresh(participant)
-    return now
 
 
 def _refuse_if_left(participant: Participant) -> None:
