@@ -193,31 +193,53 @@ def test_a_double_submit_stores_one_response_and_returns_the_current_view(sessio
     assert response.answers["mental"] == 50
 
 
-def test_two_submits_at_once_from_two_sessions_store_one_response(engine, session, participant):
-    walk_to(session, participant, "b1-tlx")
-    token = participant.token
-    barrier = threading.Barrier(2)
-    views, errors = [], []
+def at_once(engine, token, *actions):
+    """Run each ``action(session, participant)`` in a thread and a database session of
+    its own, released together; their results, in order."""
+    barrier = threading.Barrier(len(actions))
+    results, errors = [None] * len(actions), []
 
-    def submit(mental):
+    def run(number, action):
         try:
             with Session(engine) as own:
                 mine = participant_by_token(own, token)
                 barrier.wait()
-                views.append(complete_step(own, mine, "b1-tlx", {**TLX, "mental": mental}))
+                results[number] = action(own, mine)
         except BaseException as error:
             errors.append(error)
 
-    threads = [threading.Thread(target=submit, args=(mental,)) for mental in (10, 90)]
+    threads = [threading.Thread(target=run, args=pair) for pair in enumerate(actions)]
     for thread in threads:
         thread.start()
     for thread in threads:
         thread.join()
     assert errors == []
+    return results
+
+
+def test_two_submits_at_once_from_two_sessions_store_one_response(engine, session, participant):
+    walk_to(session, participant, "b1-tlx")
+    views = at_once(
+        engine,
+        participant.token,
+        lambda own, mine: complete_step(own, mine, "b1-tlx", {**TLX, "mental": 10}),
+        lambda own, mine: complete_step(own, mine, "b1-tlx", {**TLX, "mental": 90}),
+    )
     assert [v["step"]["key"] for v in views] == ["b1-likert", "b1-likert"]
     assert count(session, Response, step_key="b1-tlx") == 1
     session.refresh(participant)
     assert current_step(session, participant).key == "b1-likert"
+
+
+def test_two_starts_at_once_open_one_trial(engine, session, participant):
+    walk_to(session, participant, "b1-practice-1")
+    started = at_once(
+        engine,
+        participant.token,
+        *[lambda own, mine: start_trial(own, mine, "b1-practice-1").id] * 2,
+    )
+    assert started[0] == started[1]
+    assert count(session, Trial, step_key="b1-practice-1") == 1
 
 
 def test_answers_for_a_step_not_yet_reached_are_refused_and_store_nothing(session, participant):
