@@ -1,0 +1,178 @@
+"""Issue 9, Durability: a real `pointandgo serve` killed with SIGKILL mid-trial loses at
+most the last second of samples and no trial, answer or event before it; on restart
+the trial is interrupted, the participant is at the same step and runs it again.
+
+The participant is driven through the JSON API and the input websocket, as a page
+drives them; the database is read directly, by another engine, after the kill."""
+
+import asyncio
+import json
+import os
+import signal
+import subprocess
+import sys
+import urllib.request
+
+import psutil
+import pytest
+import websockets
+from sqlmodel import Session, col, select
+
+from server.background import running_server
+from server.live.session import STATE_PERIOD_S
+from server.trials.runner import SERVER_RESTARTED
+from study.database import make_engine
+from study.tables import Participant, Response, TickBatch, Trial, TrialEvent
+from study.ticklog import decode_batch
+from tests.databases import sqlite_url
+from tests.waiting import until
+
+DRIVE_S = 2.5
+"""Input sent over the websocket before the kill [s]; the presses come in its first second."""
+PRESSES_BY_S = 1.0
+LOSS_BOUND_S = 1.0
+"""The issue's bound: at most the last second of samples is lost."""
+ABOUT_YOU = {"age": 34, "gender": "", "handedness": "right", "robot_experience": "none"}
+STUDY_CREATE = (sys.executable, "-m", "server.cli", "study", "create")
+GONE_WITHIN_S = 10.0
+"""The killed server's processes (its fork server, the trial's session) see their pipes close
+and exit within this [s]."""
+
+
+@pytest.fixture
+def environment(tmp_path):
+    return {"POINTANDGO_DATABASE_URL": sqlite_url(tmp_path / "study.db"), "POINTANDGO_VIEWER": "false"}
+
+
+def _api(url, path, body=None):
+    data = None if body is None else json.dumps(body).encode()
+    request = urllib.request.Request(f"{url}{path}", data=data, headers={"content-type": "application/json"})
+    with urllib.request.urlopen(request, timeout=30) as response:
+        return json.loads(response.read())
+
+
+def _create_study(environment):
+    """One participant of the paper's user study (`pointandgo study create`); their token."""
+    made = subprocess.run(
+        [*STUDY_CREATE, "--preset", "paper-user-study", "--participants", "1", "--json"],
+        env={**os.environ, **environment},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    (participant,) = json.loads(made.stdout)["participants"]
+    return participant["link"].rsplit("/", 1)[1]
+
+
+def _walk_to_the_first_trial(url, token):
+    """Welcome, consent, about you, the joystick check and the first system's tutorial."""
+    for key, body in (
+        ("welcome", {}),
+        ("consent", {"consent": True}),
+        ("about-you", ABOUT_YOU),
+        ("joystick", {"mapping": None}),
+    ):
+        _api(url, f"/api/p/{token}/steps/{key}", body)
+    tutorial = _api(url, f"/api/p/{token}")["step"]
+    assert tutorial["kind"] == "tutorial"
+    view = _api(url, f"/api/p/{token}/steps/{tutorial['key']}", {})
+    assert view["step"]["kind"] == "trial"
+    return view["step"]["key"]
+
+
+def _message(seconds):
+    """The stick over the drive: forward, a mode press and release, the gripper
+    closed, then a slow sweep; every press in the first PRESSES_BY_S."""
+    if 0.4 <= seconds < 0.45:
+        return {"type": "input", "axes": [0.0, 0.0, 0.0], "buttons": ["mode"]}
+    if 0.7 <= seconds < 0.75:
+        return {"type": "input", "axes": [0.0, 0.0, 0.0], "buttons": ["close"]}
+    if seconds < 0.4:
+        return {"type": "input", "axes": [0.0, 0.6, 0.0]}
+    return {"type": "input", "axes": [0.3, 0.0, 0.0]}
+
+
+async def _drive_then_kill(ws_url, server_pid):
+    """Send input at 60 Hz for DRIVE_S, then SIGKILL the server as soon as the next HUD
+    comes; the last HUD before the kill."""
+    async with websockets.connect(ws_url) as socket:
+        loop = asyncio.get_running_loop()
+        start = loop.time()
+        latest = {}
+
+        async def read():
+            async for text in socket:
+                message = json.loads(text)
+                if message["type"] == "hud":
+                    latest.update(message)
+
+        reader = asyncio.create_task(read())
+        while (elapsed := loop.time() - start) < DRIVE_S:
+            await socket.send(json.dumps(_message(elapsed)))
+            await asyncio.sleep(1 / 60)
+        seen = latest.get("t")
+        while latest.get("t") == seen:
+            await asyncio.sleep(0.001)
+        last_hud = dict(latest)
+        os.kill(server_pid, signal.SIGKILL)
+        reader.cancel()
+    return last_hud
+
+
+def _server_process(url):
+    port = url.rsplit(":", 1)[1]
+    return next(child for child in psutil.Process().children() if port in child.cmdline())
+
+
+def _gone(processes):
+    return all(not p.is_running() or p.status() == psutil.STATUS_ZOMBIE for p in processes)
+
+
+def test_a_server_killed_mid_trial_loses_at_most_a_second_and_resumes_the_participant(environment):
+    engine = make_engine(environment["POINTANDGO_DATABASE_URL"])
+    with running_server(environment=environment) as url:
+        token = _create_study(environment)
+        key = _walk_to_the_first_trial(url, token)
+        started = _api(url, f"/api/p/{token}/trial", {})
+        server = _server_process(url)
+        processes = server.children(recursive=True)  # its fork server and the trial's session
+        ws_url = url.replace("http", "ws", 1) + started["input_url"]
+        last_hud = asyncio.run(_drive_then_kill(ws_url, server.pid))
+        until(lambda: not server.is_running() or server.status() == psutil.STATUS_ZOMBIE, timeout_s=5.0)
+    assert len(processes) >= 2, "the server had its fork server and the trial's session"
+    until(lambda: _gone(processes), timeout_s=GONE_WITHIN_S)
+
+    with Session(engine) as db:
+        participant = db.exec(select(Participant).where(col(Participant.token) == token)).one()
+        trial = db.get(Trial, started["trial"])
+        batches = list(
+            db.exec(select(TickBatch).where(col(TickBatch.trial_id) == trial.id).order_by(col(TickBatch.seq)))
+        )
+        events = list(db.exec(select(TrialEvent).where(col(TrialEvent.trial_id) == trial.id)))
+        responses = list(db.exec(select(Response).where(col(Response.participant_id) == participant.id)))
+    assert (trial.step_key, trial.outcome, trial.attempt) == (key, "running", 1), "the trial is not lost"
+    assert participant.consented_at is not None
+    assert (participant.age, participant.handedness, participant.robot_experience) == (34, "right", "none")
+    assert [(r.step_key, r.answers["age"]) for r in responses] == [("about-you", 34)]
+    records = [record for batch in batches for record in decode_batch(batch.data)]
+    assert [batch.seq for batch in batches] == list(range(len(batches)))
+    assert [record["tick"] for record in records] == list(range(len(records))), "no tick lost in between"
+    trial_time_at_kill_s = last_hud["t"] + STATE_PERIOD_S
+    assert records[-1]["t"] >= trial_time_at_kill_s - LOSS_BOUND_S, "at most the last second is lost"
+    kinds = [event.kind for event in events]
+    assert kinds.count("start") == 1
+    assert last_hud["mode_switches"] == 1
+    assert kinds.count("mode_switch") == 1, "the press made more than a second before the kill"
+    assert last_hud["gripper_command"] == 1.0
+    assert "gripper" in kinds
+
+    with running_server(environment=environment) as url:
+        with Session(engine) as db:
+            interrupted = db.get(Trial, trial.id)
+        assert (interrupted.outcome, interrupted.outcome_reason) == ("interrupted", SERVER_RESTARTED)
+        assert _api(url, f"/api/p/{token}")["step"]["key"] == key, "the participant is at the same step"
+        again = _api(url, f"/api/p/{token}/trial", {})
+        with Session(engine) as db:
+            second = db.get(Trial, again["trial"])
+        assert (second.step_key, second.attempt, second.outcome) == (key, 2, "running")
+    engine.dispose()
