@@ -48,12 +48,12 @@ class TrialRecording:
     """The ticks of a study trial not yet taken, and how the trial ended. The control
     thread adds; the session's main thread takes. Thread-safe."""
 
-    def __init__(self, spec: TrialSpec, start: Tick, start_s: float) -> None:
-        """``start``: the trial's start (tick 0), at ``start_s`` [s, monotonic]."""
+    def __init__(self, spec: TrialSpec, start: Tick) -> None:
+        """``start``: the trial's start (tick 0); the trial's clock starts with the loop."""
         self.spec = spec
         self._lock = threading.Lock()
         self._pending: list[tuple[int, Tick]] = [(0, start)]
-        self._first_s = start_s
+        self._first_s: float | None = None  # when the first pending tick ran [s, monotonic]
         self.ticks = 1
         """Ticks recorded so far, the start included."""
         self.outcome: str | None = None
@@ -67,7 +67,7 @@ class TrialRecording:
         """A tick of the running trial, run at ``now_s`` [s, monotonic]; ends the trial
         on success or at the time limit."""
         with self._lock:
-            if not self._pending:
+            if self._first_s is None:
                 self._first_s = now_s
             self._pending.append((self.ticks, tick))
             self.ticks += 1
@@ -79,11 +79,13 @@ class TrialRecording:
 
     def take(self) -> tuple[list[dict[str, Any]], float]:
         """The records added since the last take (``tick`` numbered from the trial's
-        start, ``present`` added), and when the first of them ran [s, monotonic]."""
+        start, ``present`` added), and when the first of them ran [s, monotonic] (the
+        start counts as run with the first tick after it: the loop's clock starts there)."""
         with self._lock:
             pending, self._pending = self._pending, []
-            first_s = self._first_s
-        return [tick.as_record() | {"tick": index} for index, tick in pending], first_s
+            first_s, self._first_s = self._first_s, None
+        records = [tick.as_record() | {"tick": index} for index, tick in pending]
+        return records, time.monotonic() if first_s is None else first_s
 
 
 class SessionLoop:
@@ -115,7 +117,7 @@ class SessionLoop:
         if trial is not None:
             seed = trial.seed
         self._latest = self.teleop.reset(seed=seed, noise=trial.noise if trial is not None else True)
-        self.recording = TrialRecording(trial, self._latest, time.monotonic()) if trial is not None else None
+        self.recording = TrialRecording(trial, self._latest) if trial is not None else None
         """The study trial this session records (None: a sandbox session)."""
         self._instruction = self.teleop.scene.instruction
         self.trial = 1
