@@ -22,8 +22,8 @@ from __future__ import annotations
 import json
 import struct
 import zlib
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -131,6 +131,36 @@ def decode_batch(blob: bytes) -> list[dict[str, Any]]:
         raise
     except (zlib.error, struct.error, ValueError, KeyError, TypeError, IndexError) as error:
         raise TickLogError(f"a corrupt tick-log batch (version {VERSION}): {error}") from None
+
+
+class StoredBatch(Protocol):
+    """What :func:`records_of` reads of a batch (a ``study.tables.TickBatch`` row has it)."""
+
+    seq: int
+    first_tick: int
+    n_ticks: int
+    data: bytes
+
+
+def records_of(batches: Iterable[StoredBatch]) -> list[dict[str, Any]]:
+    """A trial's log from its stored batches (in any order), checked whole: batches
+    0, 1, 2 ..., each beginning at the tick after the one before, with the ticks it
+    says it holds. A gap is a TickLogError naming it, never a shorter log."""
+    records: list[dict[str, Any]] = []
+    for expected_seq, batch in enumerate(sorted(batches, key=lambda b: b.seq)):
+        if batch.seq != expected_seq or batch.first_tick != len(records):
+            raise TickLogError(
+                f"the log is not whole: batch {batch.seq} begins at tick {batch.first_tick}, where batch"
+                f" {expected_seq} at tick {len(records)} was due (a log is batches 0, 1, ... from tick 0)"
+            )
+        decoded = decode_batch(batch.data)
+        last = batch.first_tick + batch.n_ticks - 1
+        if [record["tick"] for record in decoded] != list(range(batch.first_tick, last + 1)):
+            raise TickLogError(
+                f"batch {batch.seq} does not hold the ticks {batch.first_tick} to {last} it names"
+            )
+        records += decoded
+    return records
 
 
 def events_of(records: Sequence[Record], previous: Record | None = None) -> list[dict[str, Any]]:

@@ -10,7 +10,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from study import StudyError
-from study.ticklog import MAGIC, TICK_FIELDS, TickLogError, decode_batch, encode_batch, events_of
+from study.ticklog import MAGIC, TICK_FIELDS, TickLogError, decode_batch, encode_batch, events_of, records_of
 
 EXACT = ("tick", "t", "axes", "buttons", "present", "mode", "success")
 FLOAT32 = ("q", "qd", "gripper", "gripper_command", "pinch_pos", "pinch_quat")
@@ -205,3 +205,37 @@ def test_events_continue_across_batches():
     split = [*events_of(records[:2]), *events_of(records[2:], records[1])]
     assert split == events_of(records)
     assert events_of(records[2:]) == [], "without the record before, a batch's first is no change"
+
+
+class _Row:
+    def __init__(self, seq, first_tick, n_ticks, data):
+        self.seq, self.first_tick, self.n_ticks, self.data = seq, first_tick, n_ticks, data
+
+
+def _stored(*spans):
+    """Stored batches holding ticks [first, first + n) each, numbered in order."""
+    return [
+        _Row(seq, first, n, encode_batch(_ticks(first + n)[first:])) for seq, (first, n) in enumerate(spans)
+    ]
+
+
+def test_a_trials_log_is_its_batches_in_order():
+    batches = _stored((0, 25), (25, 25), (50, 7))
+    records = records_of(reversed(batches))
+    assert [r["tick"] for r in records] == list(range(57))
+
+
+@pytest.mark.parametrize(
+    ("batches", "problem"),
+    [
+        (_stored((0, 25), (25, 25))[1:], "batch 1 begins at tick 25, where batch 0 at tick 0 was due"),
+        (
+            [_stored((0, 25), (25, 25), (50, 25))[i] for i in (0, 2)],
+            "batch 2 begins at tick 50, where batch 1",
+        ),
+        ([_Row(0, 0, 30, encode_batch(_ticks(25)))], "batch 0 does not hold the ticks 0 to 29 it names"),
+    ],
+)
+def test_a_log_with_a_gap_is_refused_not_shortened(batches, problem):
+    with pytest.raises(TickLogError, match=problem):
+        records_of(batches)
