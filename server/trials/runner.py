@@ -55,7 +55,7 @@ TRIAL_OVER = "This trial is over."
 """Why a trial's session closes once its end is stored (the page goes on)."""
 TRIAL_STOPPED = "This trial was stopped before its end; it will start again."
 """Why an interrupted trial's session closes, for a page that is still there."""
-SESSION_LOST = "the live session's process ended or stopped responding"
+NOT_STORED = "its end could not be stored while its live session ran (it has ended since)"
 SERVER_STOPPED = "the server stopped while the trial ran"
 SERVER_RESTARTED = "the server was restarted while the trial ran (it had stopped or been killed)"
 ABANDONED = "the participant went on before ending the free practice"
@@ -72,6 +72,11 @@ is told why its trial's socket closed, or reloads its HUD late, still gets them)
 def page_away(grace_s: float) -> str:
     """Why a trial whose page left for longer than ``grace_s`` [s] was interrupted."""
     return f"the page had no input connection for more than {grace_s:g} s"
+
+
+def session_ended(why: str) -> str:
+    """Why a trial whose session ended by itself (``why``: the session's words) was interrupted."""
+    return f"its live session ended: {why}"
 
 
 def start_failed(error: Exception) -> str:
@@ -142,11 +147,13 @@ class LiveTrial:
 
 @dataclass(frozen=True)
 class Ending:
-    """A trial's end to store: its ``outcome``, and for an interruption the ``reason``."""
+    """A trial's end to store: its ``outcome``, and for an interruption the ``reason``,
+    or ``session_ended``: the session ended by itself (its own words give the reason)."""
 
     trial_id: int
     outcome: str
     reason: str | None = None
+    session_ended: bool = False
 
 
 class TrialRunner:
@@ -193,11 +200,12 @@ class TrialRunner:
 
     def abandon(self, participant_token: str) -> None:
         """End the participant's running trial here as abandoned (they went on from a
-        tutorial's free practice), waiting until it is stored."""
+        tutorial's free practice); returns once its end is stored."""
         with self._lock:
-            running = [t.trial_id for t in self._live.values() if t.participant_token == participant_token]
-        for trial_id in running:
-            self._end(Ending(trial_id, "abandoned", ABANDONED))
+            running = [t for t in self._live.values() if t.participant_token == participant_token]
+        for live in running:
+            self._end(Ending(live.trial_id, "abandoned", ABANDONED))
+            live.ended.wait()  # also when its end was being stored already
 
     def label_for(self, session_token: str) -> str | None:
         """The label ("System A") of the system a study trial's session runs, or None
@@ -234,7 +242,7 @@ class TrialRunner:
             session = live.session
             assert session is not None
             if session.ended:
-                self._endings.put(Ending(live.trial_id, "interrupted", SESSION_LOST))
+                self._endings.put(Ending(live.trial_id, "interrupted", session_ended=True))
             elif driven(session.token):
                 live.away_since_s = None
             elif live.away_since_s is None:
@@ -281,11 +289,11 @@ class TrialRunner:
                 live = self._live.get(run.trial_id)
                 lost = run.trial_id in self._opened and live is None
             if live is not None and live.session is not None and live.session.ended:
-                self._end(Ending(run.trial_id, "interrupted", SESSION_LOST))
+                self._end(Ending(run.trial_id, "interrupted", session_ended=True))
             elif live is not None and live.ending:
                 live.ended.wait()
             elif lost:
-                self._store(run.trial_id, "interrupted", SESSION_LOST, live=None)
+                self._store(run.trial_id, "interrupted", NOT_STORED, live=None)
             else:
                 return run
         raise RuntimeError(f"trial {run.trial_id} of step {key!r} was still running after its interruption")
@@ -341,15 +349,21 @@ class TrialRunner:
     def _end(self, ending: Ending) -> None:
         """Store a trial's end and close its session. A finished trial's session is
         closed after its end is stored; an interrupted or abandoned one's first, so
-        that no batch arrives after the log is read."""
+        that no batch arrives after the log is read. A trial its session has reported
+        over (success, timeout) ends so, whatever cut it off since."""
         live = self._claim(ending.trial_id)
         if live is None:
             return
-        finished = ending.outcome in ("success", "timeout")
+        session = live.session
+        reported = None if session is None else session.trial_ended
+        outcome = ending.outcome if reported is None else reported.outcome
+        reason = None if reported is not None else ending.reason
+        if reported is None and ending.session_ended and session is not None:
+            reason = session_ended(str(session.ended_error()))  # before we close it, which says why
         try:
-            if not finished:
-                self._close(live, TRIAL_STOPPED if ending.outcome == "interrupted" else TRIAL_OVER)
-            self._store(ending.trial_id, ending.outcome, ending.reason, live)
+            if outcome not in ("success", "timeout"):
+                self._close(live, TRIAL_STOPPED if outcome == "interrupted" else TRIAL_OVER)
+            self._store(ending.trial_id, outcome, reason, live)
         finally:
             self._close(live, TRIAL_OVER)
             with self._lock:

@@ -14,17 +14,17 @@ from fastapi.testclient import TestClient
 from sqlmodel import Session, col, select
 
 from controllers import SYSTEM_NAMES, JoystickSample
-from server.live.errors import SessionError
+from server.live.errors import SESSION_CRASHED, SessionError
 from server.live.sessions import LiveSessions
 from server.settings import Settings
 from server.trials.recorder import Recorder
 from server.trials.runner import (
     ABANDONED,
     SERVER_RESTARTED,
-    SESSION_LOST,
     TRIAL_OVER,
     TrialRunner,
     page_away,
+    session_ended,
     stored_records,
 )
 from server.webapp.app import create_app
@@ -213,7 +213,7 @@ def test_a_killed_session_interrupts_its_trial_and_the_step_runs_again_as_attemp
         until(lambda: session.ended, timeout_s=10.0)
     runner.watch(lambda _token: True)
     trial = _ended(engine, trial_id)
-    assert (trial.outcome, trial.outcome_reason) == ("interrupted", SESSION_LOST)
+    assert (trial.outcome, trial.outcome_reason) == ("interrupted", session_ended(SESSION_CRASHED))
     assert trial.ticks == len(_records(engine, trial_id)) >= 25, "what was recorded stays"
     assert _events(engine, trial_id)[-1][0] == "interrupted"
     assert _step(engine, token) == "b1-trial-1", "the step stays"
@@ -231,7 +231,7 @@ def test_a_start_after_the_session_died_unseen_interrupts_it_first(engine, runne
     until(lambda: session.ended, timeout_s=10.0)
     again = runner.start(token, "b1-trial-1")
     first, second = _trials(engine, token)
-    assert (first.outcome, first.outcome_reason) == ("interrupted", SESSION_LOST)
+    assert (first.outcome, first.outcome_reason) == ("interrupted", session_ended(SESSION_CRASHED))
     assert (second.id, second.attempt) == (again.trial.trial_id, 2)
 
 
