@@ -19,6 +19,7 @@ from server.trials import recorder as recorder_module
 from server.trials.recorder import Recorder
 from study.tables import Participant, Study, TickBatch, Trial, TrialEvent
 from study.ticklog import decode_batch, encode_batch
+from tests.ticks import tick_records
 from tests.waiting import until
 
 DB_BOUND_S = 1.0
@@ -67,30 +68,8 @@ def _trial(engine, preset_version="7"):
         return trial.id
 
 
-def _records(first, n):
-    return [
-        {
-            "tick": first + i,
-            "t": (first + i) * 0.01,
-            "axes": [0.0, 0.5, 0.0],
-            "buttons": [],
-            "present": True,
-            "mode": "translation",
-            "q": [0.0] * 7,
-            "qd": [0.0] * 7,
-            "gripper": 0.0,
-            "gripper_command": 0.0,
-            "pinch_pos": [0.5, 0.0, 0.4 + 0.001 * i],
-            "pinch_quat": [1.0, 0.0, 0.0, 0.0],
-            "success": False,
-            "progress": {"banana_in_bowl": False},
-        }
-        for i in range(n)
-    ]
-
-
 def _batch(trial_id, seq, n=25, events=()):
-    records = _records(seq * n, n)
+    records = tick_records(n, seq * n, progress=[{"banana_in_bowl": False}] * n)
     return Ticks(
         trial_id=trial_id,
         seq=seq,

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from study import StudyError
 from study.ticklog import MAGIC, TICK_FIELDS, TickLogError, decode_batch, encode_batch, events_of, records_of
+from tests.ticks import tick_records
 
 EXACT = ("tick", "t", "axes", "buttons", "present", "mode", "success")
 FLOAT32 = ("q", "qd", "gripper", "gripper_command", "pinch_pos", "pinch_quat")
@@ -69,25 +70,6 @@ def _float32_close(stored, given):
     return math.isclose(stored, given, rel_tol=2**-23, abs_tol=1e-30)
 
 
-def _ticks(n, **changes):
-    base = {
-        "t": 0.0,
-        "axes": [0.0, 0.0, 0.0],
-        "buttons": [],
-        "present": True,
-        "mode": "translation",
-        "q": [0.0] * 7,
-        "qd": [0.0] * 7,
-        "gripper": 0.0,
-        "gripper_command": 0.0,
-        "pinch_pos": [0.5, 0.0, 0.4],
-        "pinch_quat": [1.0, 0.0, 0.0, 0.0],
-        "success": False,
-        "progress": {},
-    }
-    return [base | {"tick": i, "t": i * 0.01} | {k: v[i] for k, v in changes.items()} for i in range(n)]
-
-
 @given(batches())
 @example([])
 def test_a_batch_round_trips(records):
@@ -114,7 +96,7 @@ def test_axes_are_bit_exact(values):
     """The joystick sample is what replays a trial: not a bit of it may change."""
     n = len(values) // 3
     axes = [values[3 * i : 3 * i + 3] for i in range(n)]
-    stored = decode_batch(encode_batch(_ticks(n, axes=axes)))
+    stored = decode_batch(encode_batch(tick_records(n, axes=axes)))
     assert [r["axes"] for r in stored] == axes
     assert all(
         struct.pack("<3d", *r["axes"]) == struct.pack("<3d", *g) for r, g in zip(stored, axes, strict=True)
@@ -127,12 +109,12 @@ def test_a_second_of_ticks_is_compact():
     n = 100
     axes = [[math.sin(i / 7), math.cos(i / 11), 0.0] for i in range(n)]
     q = [[0.1 * math.sin(i / 50 + j) for j in range(7)] for i in range(n)]
-    blob = encode_batch(_ticks(n, axes=axes, q=q, qd=q))
+    blob = encode_batch(tick_records(n, axes=axes, q=q, qd=q))
     assert len(blob) < 10_000
 
 
 def test_a_record_without_a_field_is_refused_by_name():
-    record = _ticks(1)[0]
+    record = tick_records(1)[0]
     del record["qd"]
     with pytest.raises(TickLogError, match=r"record 1 has no qd \(a record has tick, t, axes"):
         encode_batch([record])
@@ -144,7 +126,7 @@ def test_a_record_without_a_field_is_refused_by_name():
 )
 def test_values_that_cannot_be_stored_are_refused(field, value, problem):
     with pytest.raises(TickLogError, match=problem):
-        encode_batch(_ticks(1, **{field: [value]}))
+        encode_batch(tick_records(1, **{field: [value]}))
 
 
 @pytest.mark.parametrize(
@@ -167,13 +149,13 @@ def test_foreign_and_corrupt_blobs_are_refused(blob, problem):
 
 @pytest.mark.parametrize("cut", [1, 10, 100])
 def test_a_truncated_batch_is_refused(cut):
-    blob = encode_batch(_ticks(20))
+    blob = encode_batch(tick_records(20))
     with pytest.raises(TickLogError, match="corrupt"):
         decode_batch(blob[:-cut])
 
 
 def test_a_batch_with_a_column_cut_short_is_refused():
-    payload = zlib.decompress(encode_batch(_ticks(20))[5:])
+    payload = zlib.decompress(encode_batch(tick_records(20))[5:])
     with pytest.raises(TickLogError, match="cut short"):
         decode_batch(MAGIC + bytes([1]) + zlib.compress(payload[:-8]))
     with pytest.raises(TickLogError, match="after its last column"):
@@ -184,7 +166,7 @@ def test_events_are_the_changes_of_mode_and_gripper_and_the_first_success():
     modes = ["translation", "translation", "rotation", "rotation", "translation", "translation"]
     gripper = [0.0, 0.0, 0.0, 1.0, 1.0, 0.0]
     success = [False, False, False, False, True, True]
-    records = _ticks(6, mode=modes, gripper_command=gripper, success=success)
+    records = tick_records(6, mode=modes, gripper_command=gripper, success=success)
     events = events_of(records)
     assert [(e["tick"], e["kind"]) for e in events] == [
         (2, "mode_switch"),
@@ -201,7 +183,7 @@ def test_events_are_the_changes_of_mode_and_gripper_and_the_first_success():
 
 def test_events_continue_across_batches():
     """A batch's first record is compared with the last one of the batch before."""
-    records = _ticks(4, mode=["translation", "translation", "rotation", "rotation"])
+    records = tick_records(4, mode=["translation", "translation", "rotation", "rotation"])
     split = [*events_of(records[:2]), *events_of(records[2:], records[1])]
     assert split == events_of(records)
     assert events_of(records[2:]) == [], "without the record before, a batch's first is no change"
@@ -214,9 +196,7 @@ class _Row:
 
 def _stored(*spans):
     """Stored batches holding ticks [first, first + n) each, numbered in order."""
-    return [
-        _Row(seq, first, n, encode_batch(_ticks(first + n)[first:])) for seq, (first, n) in enumerate(spans)
-    ]
+    return [_Row(seq, first, n, encode_batch(tick_records(n, first))) for seq, (first, n) in enumerate(spans)]
 
 
 def test_a_trials_log_is_its_batches_in_order():
@@ -233,7 +213,7 @@ def test_a_trials_log_is_its_batches_in_order():
             [_stored((0, 25), (25, 25), (50, 25))[i] for i in (0, 2)],
             "batch 2 begins at tick 50, where batch 1",
         ),
-        ([_Row(0, 0, 30, encode_batch(_ticks(25)))], "batch 0 does not hold the ticks 0 to 29 it names"),
+        ([_Row(0, 0, 30, encode_batch(tick_records(25)))], "does not hold the ticks 0 to 29 it names"),
     ],
 )
 def test_a_log_with_a_gap_is_refused_not_shortened(batches, problem):
