@@ -47,7 +47,7 @@ from study.flow import system_labels
 from study.metrics import MetricsError, TrialMetrics, trial_metrics
 from study.progress import finish_trial, interrupt_running, participant_by_token, start_trial
 from study.tables import TickBatch, Trial
-from study.ticklog import decode_batch
+from study.ticklog import TickLogError, records_of
 
 log = logging.getLogger(__name__)
 
@@ -98,7 +98,6 @@ class TrialRun:
     control: dict[str, float]
     """The ControlSettings fields among the trial's settings (alpha, the speed caps)."""
     spec: TrialSpec
-    pause_threshold_s: float
 
     @classmethod
     def of(cls, trial: Trial, labels: dict[str, str]) -> TrialRun:
@@ -114,7 +113,6 @@ class TrialRun:
             scene_options=dict(trial.scene_options),
             control={name: settings[name] for name in CONTROL_FIELDS if name in settings},
             spec=TrialSpec(trial.id, trial.seed, settings["start_noise"], settings["time_limit_s"]),
-            pause_threshold_s=settings["pause_threshold_s"],
         )
 
 
@@ -134,7 +132,6 @@ class LiveTrial:
 
     trial_id: int
     participant_token: str
-    pause_threshold_s: float
     session: LiveSession | None = None
     away_since_s: float | None = field(default_factory=time.monotonic)
     """Since when no socket drives its session (time.monotonic() [s]; None: one does).
@@ -299,7 +296,7 @@ class TrialRunner:
         raise RuntimeError(f"trial {run.trial_id} of step {key!r} was still running after its interruption")
 
     def _open(self, participant_token: str, run: TrialRun) -> LiveSession:
-        live = LiveTrial(run.trial_id, participant_token, run.pause_threshold_s)
+        live = LiveTrial(run.trial_id, participant_token)
         with self._lock:
             self._live[run.trial_id] = live
             self._opened.add(run.trial_id)
@@ -376,18 +373,14 @@ class TrialRunner:
                 "trial %d: the recorder did not commit its batches within %g s", trial_id, FLUSH_TIMEOUT_S
             )
         with Session(self._engine) as db:
-            records = stored_records(db, trial_id)
-            pause_s = live.pause_threshold_s if live is not None else _pause_threshold(db, trial_id)
-            trial = finish_trial(
-                db, trial_id, outcome, _metrics(trial_id, records, pause_s), reason=reason, ticks=len(records)
-            )
-            stored = trial.outcome
+            metrics, ticks = _stored_metrics(db, trial_id)
+            stored = finish_trial(db, trial_id, outcome, metrics, reason=reason, ticks=ticks).outcome
         if live is not None and live.session is not None:
             with self._lock:
                 known = self._by_session.get(live.session.token)
                 if known is not None:
                     known.outcome = stored
-        log.info("trial %d ended: %s (%d ticks stored)", trial_id, stored, len(records))
+        log.info("trial %d ended: %s (%d ticks stored)", trial_id, stored, ticks)
 
     def _close(self, live: LiveTrial, reason: str) -> None:
         """Close the trial's session (the first reason given is the one its page is told)
@@ -397,26 +390,20 @@ class TrialRunner:
                 self._sessions.close(live.session.token, reason)
 
 
-def stored_records(db: Session, trial_id: int) -> list[dict[str, Any]]:
-    """A trial's tick records as stored, in order (decoded TickBatch rows)."""
-    batches = db.exec(
-        select(TickBatch).where(col(TickBatch.trial_id) == trial_id).order_by(col(TickBatch.seq))
-    )
-    return [record for batch in batches for record in decode_batch(batch.data)]
-
-
-def _pause_threshold(db: Session, trial_id: int) -> float:
+def _stored_metrics(db: Session, trial_id: int) -> tuple[TrialMetrics | None, int]:
+    """The trial's metrics from its stored log (with the study's pause threshold, in
+    its settings), and the ticks stored. No metrics from an empty log, nor from one
+    that is not whole (a batch could not be written: the Recorder logged it)."""
     trial = db.get(Trial, trial_id)
-    assert trial is not None
-    return float(trial.settings["pause_threshold_s"])
-
-
-def _metrics(trial_id: int, records: list[dict[str, Any]], pause_threshold_s: float) -> TrialMetrics | None:
-    """The trial's metrics from its stored records (None: nothing was stored)."""
-    if not records:
-        return None
+    if trial is None:
+        return None, 0  # finish_trial says so
+    batches = list(db.exec(select(TickBatch).where(col(TickBatch.trial_id) == trial_id)))
+    ticks = sum(batch.n_ticks for batch in batches)
     try:
-        return trial_metrics(records, pause_threshold_s=pause_threshold_s)
-    except MetricsError:
+        records = records_of(batches)
+        if not records:
+            return None, ticks
+        return trial_metrics(records, pause_threshold_s=trial.settings["pause_threshold_s"]), ticks
+    except (TickLogError, MetricsError):
         log.exception("trial %d: no metrics from its stored log", trial_id)
-        return None
+        return None, ticks

@@ -25,7 +25,6 @@ from server.trials.runner import (
     TrialRunner,
     page_away,
     session_ended,
-    stored_records,
 )
 from server.webapp.app import create_app
 from server.webapp.routes.input_socket import CLOSE_TRIAL_OVER, NO_RESTART
@@ -33,7 +32,8 @@ from study.enrolment import create_study
 from study.metrics import trial_metrics
 from study.presets import Preset, StudySettings, SystemSpec, TaskSpec
 from study.progress import complete_step, current_step, participant_by_token, start_trial
-from study.tables import Participant, Trial, TrialEvent
+from study.tables import Participant, TickBatch, Trial, TrialEvent
+from study.ticklog import records_of
 from tests.server.sockets import close_of, next_message
 from tests.waiting import until
 
@@ -102,8 +102,9 @@ def _events(engine, trial_id):
 
 
 def _records(engine, trial_id):
+    """The trial's log as stored, checked whole (no batch missing)."""
     with Session(engine) as db:
-        return stored_records(db, trial_id)
+        return records_of(db.exec(select(TickBatch).where(col(TickBatch.trial_id) == trial_id)))
 
 
 def _ended(engine, trial_id):
