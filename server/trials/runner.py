@@ -136,6 +136,8 @@ class LiveTrial:
     away_since_s: float | None = field(default_factory=time.monotonic)
     """Since when no socket drives its session (time.monotonic() [s]; None: one does).
     A new trial's page has the grace to connect."""
+    ready: threading.Event = field(default_factory=threading.Event)
+    """Set once its session has started (or failed to): an end waits for it."""
     ending: bool = False
     """Someone is storing its end (the first to claim it; later ends are dropped)."""
     ended: threading.Event = field(default_factory=threading.Event)
@@ -311,11 +313,13 @@ class TrialRunner:
                 listener=self,
             )
         except Exception as error:
+            live.ready.set()
             self._end(Ending(run.trial_id, "interrupted", start_failed(error)))
             raise
         with self._lock:
             live.session = session
             self._remember(session.token, SessionTrial(run.trial_id, run.label))
+        live.ready.set()
         log.info("trial %d (%s) runs in live session %s", run.trial_id, run.step_key, session.token[:8])
         return session
 
@@ -351,6 +355,7 @@ class TrialRunner:
         live = self._claim(ending.trial_id)
         if live is None:
             return
+        live.ready.wait()  # a trial can end before its session is handed over to us
         session = live.session
         reported = None if session is None else session.trial_ended
         outcome = ending.outcome if reported is None else reported.outcome
