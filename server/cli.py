@@ -7,7 +7,7 @@ import logging
 import os
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -81,10 +81,20 @@ def drive_command(
         float | None, typer.Option(help="Simulated seconds [default: last input t + 1, or 5].")
     ] = None,
     modes: Annotated[str, typer.Option(help="Modes allowed, comma-separated (ablations).")] = ",".join(MODES),
+    control: Annotated[
+        str | None,
+        typer.Option(help='ControlSettings fields as JSON, e.g. {"alpha_rad": 0.785} [default: defaults].'),
+    ] = None,
+    scene_options: Annotated[
+        str | None, typer.Option(help="The task's options, a JSON object (a study trial's scene_options).")
+    ] = None,
 ) -> None:
     """Run a control system on a scene with physics, headless: joystick JSON lines in,
-    one JSON line per control tick out."""
+    one JSON line per control tick out. With a study trial's seed, modes, control
+    settings and scene options, its logged inputs drive the same trial again."""
     from server.drive import InputError, drive, parse_inputs, tick_json
+    from server.live.errors import SessionRefusedError
+    from server.live.session import check_scene_options, control_settings
     from server.teleop import Teleoperation
 
     try:
@@ -92,8 +102,13 @@ def drive_command(
         if duration is not None and not (0.0 < duration <= MAX_DRIVE_S):
             raise InputError(f"duration must be in (0, {MAX_DRIVE_S}] s, got {duration}")
         seconds = duration if duration is not None else (lines[-1].t + 1.0 if lines else 5.0)
-        teleop = Teleoperation(make_scene(scene), make_system(system, modes=tuple(modes.split(","))))
-    except (InputError, SceneError, ControllerError) as error:
+        settings = control_settings(_numbers("--control", _json_object("--control", control)))
+        options = _json_object("--scene-options", scene_options) or {}
+        check_scene_options(scene, options)
+        teleop = Teleoperation(
+            make_scene(scene, **options), make_system(system, settings, modes=tuple(modes.split(",")))
+        )
+    except (InputError, SceneError, ControllerError, SessionRefusedError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(code=2) from None
     for tick in drive(teleop, lines, seconds, seed=seed, noise=not no_noise):
@@ -152,6 +167,31 @@ def serve(
         log_level="info",
         ws_max_size=MAX_WEBSOCKET_FRAME_BYTES,
     )
+
+
+def _json_object(option: str, text: str | None) -> dict[str, Any] | None:
+    from server.drive import InputError
+
+    if text is None:
+        return None
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        raise InputError(f'{option} is not JSON: give an object such as {{"name": value}}') from None
+    if not isinstance(value, dict):
+        raise InputError(f"{option} must be a JSON object, got {type(value).__name__}")
+    return value
+
+
+def _numbers(option: str, values: dict[str, Any] | None) -> dict[str, float] | None:
+    from server.drive import InputError
+
+    if values is None:
+        return None
+    for name, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(f"{option}: {name} must be a number, got {json.dumps(value)}")
+    return values
 
 
 def _json_line(number: int, line: str) -> dict[str, object]:
