@@ -21,6 +21,7 @@ from server.trials.recorder import Recorder
 from server.trials.runner import (
     ABANDONED,
     SERVER_RESTARTED,
+    SERVER_STOPPED,
     TRIAL_OVER,
     TrialRunner,
     page_away,
@@ -352,3 +353,27 @@ def test_the_sandbox_api_does_not_know_a_trials_session(engine, client):
     assert client.get(f"/api/sessions/{session.token}/state").status_code == 404
     assert client.post(f"/api/sessions/{session.token}/reset", json={}).status_code == 404
     assert client.get(f"/live/{session.token}").status_code == 404
+
+
+def test_the_app_interrupts_a_trial_whose_page_left_for_longer_than_the_grace(engine, client):
+    """The app's watch: a socket that drove and went, and no other for GRACE_S."""
+    token = _participant(engine)
+    session = client.app.state.trials.start(token, "b1-trial-1")
+    with client.websocket_connect(f"/ws/sessions/{session.token}/input") as websocket:
+        for _ in range(5):
+            websocket.send_text(_input(**TOWARD_RED))
+            next_message(websocket, "hud")
+    left_at = time.monotonic()
+    trial = _ended(engine, session.trial.trial_id)
+    assert time.monotonic() - left_at > GRACE_S, "not before the grace is over"
+    assert (trial.outcome, trial.outcome_reason) == ("interrupted", page_away(GRACE_S))
+
+
+def test_a_server_that_stops_interrupts_its_running_trials(engine, settings):
+    token = _participant(engine)
+    with TestClient(create_app(settings)) as test_client:
+        trial_id = test_client.app.state.trials.start(token, "b1-trial-1").trial.trial_id
+        until(lambda: _records(engine, trial_id), timeout_s=TRIAL_END_S)
+    trial = _trial(engine, trial_id)
+    assert (trial.outcome, trial.outcome_reason) == ("interrupted", SERVER_STOPPED)
+    assert trial.ticks == len(_records(engine, trial_id)) > 0, "its log is stored before the server goes"
