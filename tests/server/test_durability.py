@@ -30,6 +30,8 @@ from tests.waiting import until
 DRIVE_S = 2.5
 """Input sent over the websocket before the kill [s]; the presses come in its first second."""
 PRESSES_BY_S = 1.0
+NEXT_HUD_S = 2.0
+"""The HUD comes ten times a second; a session that sends none for this long is broken."""
 LOSS_BOUND_S = 1.0
 """The issue's bound: at most the last second of samples is lost."""
 ABOUT_YOU = {"age": 34, "gender": "", "handedness": "right", "robot_experience": "none"}
@@ -111,8 +113,10 @@ async def _drive_then_kill(ws_url, server_pid):
             await socket.send(json.dumps(_message(elapsed)))
             await asyncio.sleep(1 / 60)
         seen = latest.get("t")
-        while latest.get("t") == seen:
+        deadline = loop.time() + NEXT_HUD_S
+        while latest.get("t") == seen and loop.time() < deadline:
             await asyncio.sleep(0.001)
+        assert latest.get("t") != seen, f"no new HUD within {NEXT_HUD_S} s"
         last_hud = dict(latest)
         os.kill(server_pid, signal.SIGKILL)
         reader.cancel()
