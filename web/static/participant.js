@@ -171,8 +171,10 @@
       if (done) return;
       done = true;
       const hud = window.pointandgoLive && window.pointandgoLive.hud;
-      const other = event && event.detail.code !== TRIAL_OVER ? event.detail.reason : null;
-      say("trial-ended-text", other || ENDINGS[hud && hud.outcome] || "This run has ended.");
+      // How it ended: from the HUD if its last message said, else the socket's reason.
+      const over = !event || event.detail.code === TRIAL_OVER;
+      const outcome = over && hud ? ENDINGS[hud.outcome] : null;
+      say("trial-ended-text", outcome || (event && event.detail.reason) || "This run has ended.");
       ended.hidden = false;
       document.getElementById("continue").focus();
     };

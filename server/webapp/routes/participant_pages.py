@@ -94,17 +94,17 @@ def _minutes(seconds: float) -> str:
     return f"{minutes:g} minute{'' if minutes == 1 else 's'}" if minutes >= 1 else f"{seconds:g} seconds"
 
 
-def _live(
-    request: Request, trials: TrialRunner, found: Participant, view: dict[str, Any]
-) -> dict[str, Any] | None:
-    """The live view's context for the running trial of this step, or None."""
+def _live(request: Request, trials: TrialRunner, found: Participant, view: dict[str, Any]) -> dict[str, Any]:
+    """What web/templates/live_view.html needs to show the running trial of this step
+    (``live`` false when none runs here)."""
     running = view["trial"]
     live = trials.live(found.token) if running and running["outcome"] == "running" else None
     if live is None:
-        return None
+        return {"live": False}
     input_url, viewer_url = trial_urls(request, live)
     step = view["step"]
     return {
+        "live": True,
         "token": live.token,
         "scene": step["task"],
         "system": step["system"],
@@ -131,7 +131,7 @@ def _step_context(
             "guide": GUIDES.get(step.system, {}),
             "picture_caption": TUTORIAL_CAPTIONS.get(step.system, ""),
             "picture_url": f"/p/{found.token}/tutorial.png",
-            "live": _live(request, trials, found, view),
+            **_live(request, trials, found, view),
         }
     if kind == "trial":
         latest = view["trial"]
@@ -139,7 +139,7 @@ def _step_context(
             "practice": shown["trial_kind"] == "practice",
             "time_limit": _minutes(shown["time_limit_s"]),
             "interrupted": latest is not None and latest["outcome"] == "interrupted",
-            "live": _live(request, trials, found, view),
+            **_live(request, trials, found, view),
         }
     if kind == "tlx":
         return {"items": TLX_SUBSCALES, "marks": list(TLX_MARKS)}

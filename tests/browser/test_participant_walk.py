@@ -1,0 +1,310 @@
+"""One participant's whole walk in a real browser (Debian's Chromium through
+Playwright), on a real server and database: a shortened study of one task, two
+systems and one recorded trial each, with a fake gamepad and the keyboard.
+
+Every page of the walk is checked with axe-core (no violations), by its title and
+heading ("Step 4 of 14: ..."), for blinding (no real system name in the page or
+the messages it receives), and photographed; one questionnaire is answered by
+keyboard alone. Then every answer, trial and tick batch is looked for in the
+database. Each trial ends by its time limit (5 s here), with the stick pushed.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from axe_playwright_python.sync_playwright import Axe
+from sqlmodel import Session, col, select
+
+from controllers import SYSTEM_NAMES
+from server.background import running_server
+from study.database import make_engine, upgrade
+from study.enrolment import create_study
+from study.presets import load_preset_file
+from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
+from study.tables import Participant, Ranking, Response, TickBatch, Trial, TrialEvent
+from tests.browser.conftest import FAKE_GAMEPAD, wait
+from tests.databases import sqlite_url
+from tests.server.test_participant_api import SHORT_PRESET
+
+TIME_LIMIT_S = 5.0
+"""Each trial ends by timeout this long (simulated time) after its start."""
+STEPS = 14
+REAL_NAMES = re.compile(
+    r"(?<![.\w])(png|png-vel|cartesian|scl)(?![\w-])|Point and Go|Cartesian", re.IGNORECASE
+)
+"""A real system's name as a word (not the .png of a picture's address), or its long name."""
+TLX_BY_KEYBOARD = {subscale.key: 5 * (i + 2) for i, subscale in enumerate(TLX_SUBSCALES)}
+LIKERT = {item.key: 7 - i for i, item in enumerate(LIKERT_ITEMS)}
+TRIAL_END_TIMEOUT_S = 60.0
+SCREENSHOT_TIMEOUT_MS = 90_000
+"""A page with the 3D view drawn in software can take long to settle for a screenshot."""
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """A migrated SQLite database with a shortened study and two participants: the
+    walker's token, the other's, and the database's URL."""
+    folder = tmp_path_factory.mktemp("walk")
+    url = sqlite_url(folder / "study.db")
+    upgrade(url)
+    preset_file = folder / "short-study.toml"
+    preset_file.write_text(SHORT_PRESET.format(limit=TIME_LIMIT_S))
+    engine = make_engine(url)
+    with Session(engine) as session:
+        _, participants = create_study(
+            session, load_preset_file(preset_file), 2, known_systems=SYSTEM_NAMES, seed=11
+        )
+        tokens = [participant.token for participant in participants]
+    engine.dispose()
+    return url, tokens[0], tokens[1]
+
+
+@pytest.fixture(scope="module")
+def study_server(study, tmp_path_factory):
+    url, _, _ = study
+    log = tmp_path_factory.mktemp("walk-log") / "server.log"
+    with running_server(log=log, environment={"POINTANDGO_DATABASE_URL": url}) as server:
+        yield server
+
+
+class Walk:
+    """The participant's browser page, and what every page of the walk is checked for."""
+
+    def __init__(self, page, picture, other_token: str) -> None:
+        self.page, self.picture, self.other_token = page, picture, other_token
+        self.number = 0
+        self.received: list[str] = []
+        page.on("websocket", self._listen)
+
+    def _listen(self, socket) -> None:
+        if "/ws/sessions/" in socket.url:
+            socket.on("framereceived", lambda payload: self.received.append(str(payload)))
+
+    def arrive(self, number: int, title: str, name: str) -> None:
+        """The page of step ``number`` is on show: its title, heading, blinding and axe."""
+        page = self.page
+        heading = f"Step {number} of {STEPS}: {title}"
+        wait(lambda: page.title().startswith(heading))
+        assert page.title() == f"{heading} - Robot arm study"
+        assert page.get_by_role("heading", level=1).first.text_content().strip() == heading
+        html = page.content()
+        assert not REAL_NAMES.search(html), REAL_NAMES.search(html)
+        assert self.other_token not in html
+        results = Axe().run(page)
+        assert results.violations_count == 0, results.generate_report()
+        page.screenshot(
+            path=self.picture(f"participant-{number:02d}-{name}.png"), timeout=SCREENSHOT_TIMEOUT_MS
+        )
+        self.number = number
+
+    def press(self, name: str) -> None:
+        self.page.get_by_role("button", name=name, exact=True).click()
+
+    def run_trial(self, drive) -> None:
+        """Start, wait for the live view, ``drive`` it, and go on once the trial has ended."""
+        page = self.page
+        self.press("Start")
+        wait(lambda: page.locator("#hud-connection").text_content() == "connected")
+        drive(page)
+        ended = page.locator("#trial-ended")
+        ended.wait_for(timeout=TRIAL_END_TIMEOUT_S * 1000)
+        assert "over" in ended.text_content() or "Time is up" in ended.text_content()
+        assert page.evaluate("document.activeElement.id") == "continue"
+
+
+def _answer_scale(page, title: str, mark: int) -> None:
+    group = page.get_by_role("group", name=re.compile(f"^{re.escape(title)}"))
+    group.get_by_role("radio", name=re.compile(f"^{mark}(,|$)")).check()
+
+
+def _tlx_by_keyboard(page) -> None:
+    """Each group: Tab into it, Space takes its first mark (0), each arrow the next
+    (5 more); then Tab to Continue and Enter. Focus is visible all the way."""
+    page.get_by_role("heading", level=1).click()  # the start of the tab order: here
+    for key in (subscale.key for subscale in TLX_SUBSCALES):
+        page.keyboard.press("Tab")
+        assert page.evaluate("document.activeElement.name") == key
+        page.keyboard.press("Space")
+        for _ in range(TLX_BY_KEYBOARD[key] // 5):
+            page.keyboard.press("ArrowRight")
+        outline = page.evaluate("getComputedStyle(document.activeElement).outlineStyle")
+        assert outline != "none", "the focused mark shows its focus"
+    page.keyboard.press("Tab")
+    assert page.evaluate("document.activeElement.textContent") == "Continue"
+    page.keyboard.press("Enter")
+
+
+def _push_forward_and_switch_mode(page) -> None:
+    page.evaluate("window.__pad.axes[1] = -1")  # the stick pushed forward
+    wait(lambda: page.locator("#hud-time").text_content() != "0.0 s")
+    page.evaluate("window.__pad.pressed[0] = true")  # the mode button
+    wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
+    page.evaluate("window.__pad.pressed[0] = false; window.__pad.axes[1] = 0")
+
+
+def _keys_and_the_mapped_switch(page) -> None:
+    """Drive with the keyboard: I forward, and Space, mapped to mode on the joystick step."""
+    page.get_by_role("heading", level=1).click()
+    page.keyboard.down("KeyI")
+    page.keyboard.press("Space")
+    wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
+    page.keyboard.up("KeyI")
+
+
+@pytest.mark.pictures
+def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server, picture):
+    url, token, other_token = study
+    context = browser.new_context(viewport={"width": 1280, "height": 720})
+    context.add_init_script(FAKE_GAMEPAD)
+    page = context.new_page()
+    walk = Walk(page, picture, other_token)
+    page.goto(f"{study_server}/p/{token}")
+
+    walk.arrive(1, "Welcome", "welcome")
+    walk.press("Start")
+
+    walk.arrive(2, "Consent", "consent")
+    walk.press("I agree: continue")  # not ticked: said beside the box, nothing sent
+    error = page.locator("#error-consent")
+    wait(lambda: "tick the box" in error.text_content())
+    assert page.get_by_role("checkbox").get_attribute("aria-describedby") == "error-consent"
+    page.get_by_role("checkbox", name=re.compile("I agree to take part")).check()
+    walk.press("I agree: continue")
+
+    walk.arrive(3, "About you", "about-you")
+    page.get_by_role("spinbutton", name="Your age in years").fill("40")
+    page.get_by_role("textbox", name="Your gender, in your own words").fill("woman")
+    page.get_by_role("combobox", name="Which hand do you use most?").select_option("left")
+    walk.press("Continue")
+
+    walk.arrive(4, "Your joystick", "joystick")
+    page.evaluate("window.__pad.axes[1] = -0.8")
+    wait(lambda: float(page.text_content("#out-y")) > 0.5)
+    page.evaluate("window.__pad.axes[1] = 0")
+    page.get_by_role("button", name="Add an input for switch mode").click()
+    page.keyboard.press("Space")
+    wait(lambda: "key Space" in page.text_content("#inputs-mode"))
+    walk.press("Continue with this mapping")
+
+    walk.arrive(5, "System A: how it works", "tutorial")
+    picture_url = page.get_by_role("img").get_attribute("src")
+    assert picture_url == f"/p/{token}/tutorial.png"
+    assert page.request.get(f"{study_server}{picture_url}").headers["content-type"] == "image/png"
+    walk.press("Try it")
+    wait(lambda: page.locator("#hud-connection").text_content() == "connected")
+    walk.arrive(5, "System A: how it works", "tutorial-try")
+    walk.press("Continue")
+
+    walk.arrive(6, "System A: trial 1 of 1", "trial")
+    walk.run_trial(_push_forward_and_switch_mode)
+    page.screenshot(path=picture("participant-06-trial-ended.png"), timeout=SCREENSHOT_TIMEOUT_MS)
+    walk.press("Continue")
+
+    walk.arrive(7, "System A: how demanding it was", "tlx")
+    walk.press("Continue")  # nothing chosen: each group says so, the first is focused
+    wait(lambda: page.locator("#error-mental").text_content() != "")
+    assert page.evaluate("document.activeElement.name") == "mental"
+    assert page.locator("input[type=radio]:checked").count() == 0, "nothing is preselected"
+    _tlx_by_keyboard(page)
+
+    walk.arrive(8, "System A: what you think of it", "likert")
+    for item in LIKERT_ITEMS:
+        _answer_scale(page, item.title, LIKERT[item.key])
+    walk.press("Continue")
+
+    walk.arrive(9, "System B: how it works", "tutorial-b")
+    walk.press("Continue")
+
+    walk.arrive(10, "System B: trial 1 of 1", "trial-b")
+    walk.run_trial(_keys_and_the_mapped_switch)
+    walk.press("Continue")
+
+    walk.arrive(11, "System B: how demanding it was", "tlx-b")
+    for subscale in TLX_SUBSCALES:
+        _answer_scale(page, subscale.title, 50)
+    walk.press("Continue")
+
+    walk.arrive(12, "System B: what you think of it", "likert-b")
+    for item in LIKERT_ITEMS:
+        _answer_scale(page, item.title, 4)
+    walk.press("Continue")
+
+    walk.arrive(13, "Rank the systems", "ranking")
+    page.get_by_role("combobox", name="1st (best)").select_option("System B")
+    page.get_by_role("combobox", name="2nd").select_option("System B")
+    walk.press("Continue")  # a system twice: said, nothing sent
+    wait(lambda: "one place only" in page.locator("#error-order").text_content())
+    page.get_by_role("combobox", name="2nd").select_option("System A")
+    walk.press("Continue")
+
+    walk.arrive(14, "Thank you", "finish")
+    page.reload()  # the link brings the participant back to where they are
+    walk.arrive(14, "Thank you", "finish")
+    received = "\n".join(walk.received)
+    assert '"System A"' in received, "the HUD names the system by its label"
+    assert not REAL_NAMES.search(received), REAL_NAMES.search(received)
+    context.close()
+
+    _everything_is_in_the_database(url, token)
+
+
+def _everything_is_in_the_database(url: str, token: str) -> None:
+    engine = make_engine(url)
+    with Session(engine) as session:
+        stored = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        assert stored.status == "finished"
+        assert (stored.age, stored.gender, stored.handedness) == (40, "woman", "left")
+        assert stored.consented_at is not None
+        assert stored.mapping is not None
+        assert {"key": "Space"} in stored.mapping["inputs"]["mode"]
+        responses = {
+            r.step_key: r
+            for r in session.exec(select(Response).where(col(Response.participant_id) == stored.id))
+        }
+        assert sorted(responses) == sorted(["about-you", "b1-tlx", "b1-likert", "b2-tlx", "b2-likert"])
+        assert responses["b1-tlx"].answers == TLX_BY_KEYBOARD
+        assert responses["b1-likert"].answers == LIKERT
+        assert responses["b2-tlx"].answers == {subscale.key: 50 for subscale in TLX_SUBSCALES}
+        assert [responses["b1-tlx"].system, responses["b2-tlx"].system] == stored.system_order
+        ranking = session.exec(select(Ranking).where(col(Ranking.participant_id) == stored.id)).one()
+        assert ranking.systems == [stored.system_order[1], stored.system_order[0]]
+
+        trials = session.exec(select(Trial).where(col(Trial.participant_id) == stored.id)).all()
+        recorded = sorted((t for t in trials if t.kind == "recorded"), key=lambda t: t.block)
+        assert [(t.step_key, t.outcome) for t in recorded] == [
+            ("b1-trial-1", "timeout"),
+            ("b2-trial-1", "timeout"),
+        ]
+        assert [t.outcome for t in trials if t.kind == "free"] == ["abandoned"]
+        for trial in recorded:
+            batches = session.exec(
+                select(TickBatch).where(col(TickBatch.trial_id) == trial.id).order_by(col(TickBatch.seq))
+            ).all()
+            assert [b.seq for b in batches] == list(range(len(batches)))
+            assert sum(b.n_ticks for b in batches) == trial.ticks
+            assert batches[-1].t_last >= TIME_LIMIT_S - 0.02
+            assert trial.mode_switches is not None
+            assert trial.mode_switches >= 1
+            kinds = {
+                e.kind for e in session.exec(select(TrialEvent).where(col(TrialEvent.trial_id) == trial.id))
+            }
+            assert {"start", "mode_switch", "timeout"} <= kinds
+    engine.dispose()
+
+
+def test_an_unknown_link_says_so_in_words(browser, study_server):
+    page = browser.new_page()
+    response = page.goto(f"{study_server}/p/not-a-link")
+    assert response is not None
+    assert response.status == 404
+    assert "This link is not valid." in page.text_content("main")
+    page.close()
+
+
+def test_the_participant_pages_load_nothing_from_another_site():
+    templates = Path(__file__).resolve().parents[2] / "web" / "templates"
+    for template in [*templates.glob("participant/*.html"), templates / "live_view.html"]:
+        assert not re.search(r"(src|href)=\"(https?:)?//", template.read_text()), template.name
