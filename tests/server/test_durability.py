@@ -41,9 +41,14 @@ GONE_WITHIN_S = 10.0
 and exit within this [s]."""
 
 
-@pytest.fixture
-def environment(tmp_path):
-    return {"POINTANDGO_DATABASE_URL": sqlite_url(tmp_path / "study.db"), "POINTANDGO_VIEWER": "false"}
+@pytest.fixture(params=[False, True], ids=["no-view", "view"])
+def environment(request, tmp_path):
+    """The server's settings: a SQLite file of the test's own; with each session's 3D
+    view (its viser server, threads and a port) or without."""
+    return {
+        "POINTANDGO_DATABASE_URL": sqlite_url(tmp_path / "study.db"),
+        "POINTANDGO_VIEWER": str(request.param).lower(),
+    }
 
 
 def _api(url, path, body=None):
