@@ -153,14 +153,19 @@ def runner(engine, settings):
     sessions.close_all()
 
 
-def test_a_trial_at_its_time_limit_times_out_with_its_metrics_and_the_step_moves_on(engine, runner):
-    token = _participant(engine, time_limit_s=1.5)
+def _aim_at_red(engine, runner, **preset):
+    """The first trial run with the stick held toward the red target until it ends:
+    the participant's token, the trial's session, its stored row and its log."""
+    token = _participant(engine, **preset)
     session = runner.start(token, "b1-trial-1")
-    trial_id = session.trial.trial_id
     with _stick(session, **TOWARD_RED):
-        trial = _ended(engine, trial_id)
+        trial = _ended(engine, session.trial.trial_id)
+    return token, session, trial, _records(engine, trial.id)
+
+
+def test_a_trial_at_its_time_limit_times_out_with_its_metrics_and_the_step_moves_on(engine, runner):
+    token, session, trial, records = _aim_at_red(engine, runner, time_limit_s=1.5)
     assert trial.outcome == "timeout"
-    records = _records(engine, trial_id)
     assert [r["tick"] for r in records] == list(range(len(records))), "every tick, once, in order"
     assert trial.ticks == len(records)
     assert 1.5 <= records[-1]["t"] < 1.5 + CONTROL_DT_S, "the last tick is the one that reaches the limit"
@@ -172,7 +177,7 @@ def test_a_trial_at_its_time_limit_times_out_with_its_metrics_and_the_step_moves
     assert records[-1]["progress"]["dot_to_target_m"] < records[0]["progress"]["dot_to_target_m"] - 0.05
     assert trial.time_in_mode_s == pytest.approx({"rotation": trial.completion_time_s})
     assert (trial.mode_switches, trial.pauses, trial.pause_threshold_s) == (0, 0, 0.1)
-    events = _events(engine, trial_id)
+    events = _events(engine, trial.id)
     assert events[0] == ("start", 0)
     assert events[-1] == ("timeout", len(records) - 1)
     assert _step(engine, token) == "b1-trial-2"
@@ -182,18 +187,13 @@ def test_a_trial_at_its_time_limit_times_out_with_its_metrics_and_the_step_moves
 
 
 def test_a_trial_ends_at_its_first_success(engine, runner):
-    token = _participant(engine)
-    session = runner.start(token, "b1-trial-1")
-    trial_id = session.trial.trial_id
-    with _stick(session, **TOWARD_RED):
-        trial = _ended(engine, trial_id)
+    token, _, trial, records = _aim_at_red(engine, runner)
     assert trial.outcome == "success"
-    records = _records(engine, trial_id)
     first_success = next(i for i, record in enumerate(records) if record["success"])
     assert first_success == len(records) - 1, "the trial's log ends at its first success"
     assert trial.completion_time_s == pytest.approx(records[-1]["t"])
     assert records[-1]["progress"]["dwell_s"] >= 1.0, "the dot dwelt a second on the target"
-    assert ("success", first_success) in _events(engine, trial_id)
+    assert ("success", first_success) in _events(engine, trial.id)
     assert _step(engine, token) == "b1-trial-2"
 
 
