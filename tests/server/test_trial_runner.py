@@ -377,3 +377,19 @@ def test_a_server_that_stops_interrupts_its_running_trials(engine, settings):
     trial = _trial(engine, trial_id)
     assert (trial.outcome, trial.outcome_reason) == ("interrupted", SERVER_STOPPED)
     assert trial.ticks == len(_records(engine, trial_id)) > 0, "its log is stored before the server goes"
+
+
+def test_a_trial_its_session_reported_over_ends_so_though_cut_off_before_it_was_stored(
+    engine, runner, monkeypatch
+):
+    """The page goes (or the session dies) between the session's end and its storing:
+    the trial still ran to its end, and is stored as it ended."""
+    monkeypatch.setattr(runner, "on_trial_end", lambda ended: None)  # the end is not stored yet
+    token = _participant(engine, time_limit_s=1.0)
+    session = runner.start(token, "b1-trial-1")
+    with _stick(session, **TOWARD_RED):
+        until(lambda: session.trial_ended, timeout_s=TRIAL_END_S)
+    runner.watch(lambda _token: False, now_s=time.monotonic() + 2 * GRACE_S)
+    trial = _ended(engine, session.trial.trial_id)
+    assert (trial.outcome, trial.outcome_reason) == ("timeout", None)
+    assert _step(engine, token) == "b1-trial-2"
