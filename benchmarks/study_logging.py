@@ -21,6 +21,7 @@ import argparse
 import asyncio
 import contextlib
 import math
+import os
 import secrets
 import tempfile
 import time
@@ -137,6 +138,7 @@ def trials(engine: sa.Engine, count: int, scene: str) -> list[int]:
 def run(
     settings: Settings, count: int, scene: str, seconds: float, logged: tuple[sa.Engine, Recorder] | None
 ) -> dict[str, Any]:
+    began = time.monotonic()  # trials start as their sessions do
     live = LiveSessions(settings)
     listeners: list[Counted] = []
     trial_ids = trials(logged[0], count, scene) if logged else [None] * count
@@ -148,11 +150,10 @@ def run(
         listeners.append(Counted(logged[1]))
         spec = TrialSpec(trial_id, seed=i, noise=True, time_limit_s=None)
         made.append(live.create(scene, "png", trial=spec, listener=listeners[-1]))
-    began = time.monotonic()
     asyncio.run(load(made, seconds))
     states = [s.state() for s in made]
     live.close_all()
-    result: dict[str, Any] = _live_figures(states)
+    result: dict[str, Any] = _live_figures(states) | {"load": os.getloadavg()[0]}
     if logged is not None:
         recorder = logged[1]
         flushed = recorder.flush(30.0)
@@ -210,6 +211,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sessions", type=int, default=8)
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--rounds", type=int, default=2, help="rounds of logging off, then on")
     parser.add_argument("--scene", default="cereal")
     parser.add_argument(
         "--postgresql",
@@ -220,39 +222,42 @@ def main() -> None:
     args = parser.parse_args()
     start_fork_server()
     settings = Settings(viewer=True, max_sessions=max(8, args.sessions))
+    rows: list[tuple[str, dict[str, Any]]] = []
     with database(args.postgresql) as url:
         engine = make_engine(url)
-        recorder = Recorder(engine)
         print(
             f"{args.sessions} sessions, scene {args.scene}, system png, {args.seconds} s per run,"
-            f" database {engine.url}"
+            f" {args.rounds} rounds of logging off then on, database {engine.url}"
         )
         warm_up = LiveSessions(settings)
         warm_up.create(args.scene, "png")
         warm_up.close_all()
-        off = run(settings, args.sessions, args.scene, args.seconds, None)
-        on = run(settings, args.sessions, args.scene, args.seconds, (engine, recorder))
-        recorder.close()
+        for _ in range(args.rounds):
+            rows.append(("off", run(settings, args.sessions, args.scene, args.seconds, None)))
+            recorder = Recorder(engine)
+            rows.append(("on", run(settings, args.sessions, args.scene, args.seconds, (engine, recorder))))
+            recorder.close()
         engine.dispose()
     print(
-        f"{'logging':>8} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
+        f"{'logging':>8} {'load':>5} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
         f" {'in->view p50 ms':>15} {'p95 ms':>7}"
     )
-    for name, r in (("off", off), ("on", on)):
+    for name, r in rows:
         print(
-            f"{name:>8} {r['rtf_min']:>8.3f} {r['slips']:>5} {r['tick_ms_p50']:>11.3f}"
+            f"{name:>8} {r['load']:>5.1f} {r['rtf_min']:>8.3f} {r['slips']:>5} {r['tick_ms_p50']:>11.3f}"
             f" {r['tick_ms_p95']:>11.3f} {r['latency_ms_p50']:>15.1f} {r['latency_ms_p95']:>7.1f}"
         )
-    print(f"tick log: {on['bytes_per_trial_s'] / 1024:.2f} KiB per second of trial, {on['batches']} batches")
-    print(
-        f"database writes: {on['commit_ms_per_trial_s']:.2f} ms per second of trial"
-        f" (commit p50 {on['commit_ms_p50']:.1f} ms, max {on['commit_ms_max']:.1f} ms;"
-        f" the writer busy {100 * on['writer_busy']:.1f} % of the wall time)"
-    )
-    print(
-        f"tick to database: at most {on['delay_s_max']:.3f} s;"
-        f" flushed {on['flushed']}, failed batches {on['failed']}"
-    )
+    for on in (r for name, r in rows if name == "on"):
+        print(
+            f"logging: {on['bytes_per_trial_s'] / 1024:.2f} KiB per second of trial"
+            f" ({on['batches']} batches);"
+            f" database writes {on['commit_ms_per_trial_s']:.2f} ms per second of trial"
+            f" (commit p50 {on['commit_ms_p50']:.1f} ms, max {on['commit_ms_max']:.1f} ms;"
+            f" the writer busy {100 * on['writer_busy']:.1f} % of the wall time);"
+            f" tick to database at most {on['delay_s_max']:.3f} s;"
+            f" flushed {on['flushed']}, failed {on['failed']}"
+        )
+    print("load: the machine's 1-minute load average at the end of the run (2 cores)")
 
 
 if __name__ == "__main__":
