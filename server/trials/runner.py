@@ -51,10 +51,14 @@ from study.ticklog import TickLogError, records_of
 
 log = logging.getLogger(__name__)
 
-TRIAL_OVER = "This trial is over."
-"""Why a trial's session closes once its end is stored (the page goes on)."""
-TRIAL_STOPPED = "This trial was stopped before its end; it will start again."
-"""Why an interrupted trial's session closes, for a page that is still there."""
+TRIAL_CLOSINGS = {
+    "success": "Task done: this run has ended.",
+    "timeout": "Time is up: this run has ended.",
+    "abandoned": "This practice has ended.",
+    "interrupted": "This run was stopped before its end; it will start again.",
+}
+"""Why a trial's session closes, by the trial's outcome: its page is told (a finished
+trial's once its end is stored, and the page goes on; an interrupted one's first)."""
 NOT_STORED = "its end could not be stored while its live session ran (it has ended since)"
 SERVER_STOPPED = "the server stopped while the trial ran"
 SERVER_RESTARTED = "the server was restarted while the trial ran (it had stopped or been killed)"
@@ -364,10 +368,10 @@ class TrialRunner:
             reason = session_ended(str(session.ended_error()))  # before we close it, which says why
         try:
             if outcome not in ("success", "timeout"):
-                self._close(live, TRIAL_STOPPED if outcome == "interrupted" else TRIAL_OVER)
+                self._close(live, TRIAL_CLOSINGS[outcome])
             self._store(ending.trial_id, outcome, reason, live)
         finally:
-            self._close(live, TRIAL_OVER)
+            self._close(live, TRIAL_CLOSINGS[outcome])
             with self._lock:
                 del self._live[ending.trial_id]
             live.ended.set()

@@ -65,7 +65,7 @@ def test_sandbox_lists_every_scene_and_system(browser, server, picture):
     page.goto(server)
     scenes = page.locator("input[name=scene]").evaluate_all("els => els.map(e => e.value)")
     systems = page.locator("input[name=system]").evaluate_all("els => els.map(e => e.value)")
-    assert scenes == ["banana", "cereal", "cabinet", "rotation", "translation"]
+    assert scenes == ["banana", "cereal", "cabinet", "rotation", "translation", "practice"]
     assert systems == ["cartesian", "png", "png-vel"]
     page.screenshot(path=picture("sandbox.png"))
     page.close()

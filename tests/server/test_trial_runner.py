@@ -12,6 +12,7 @@ import time
 import pytest
 from fastapi.testclient import TestClient
 from sqlmodel import Session, col, select
+from starlette.websockets import WebSocketDisconnect
 
 from controllers import SYSTEM_NAMES, JoystickSample
 from server.live.errors import SESSION_CRASHED, SessionError
@@ -22,7 +23,7 @@ from server.trials.runner import (
     ABANDONED,
     SERVER_RESTARTED,
     SERVER_STOPPED,
-    TRIAL_OVER,
+    TRIAL_CLOSINGS,
     TrialRunner,
     page_away,
     session_ended,
@@ -252,6 +253,7 @@ def test_a_page_away_longer_than_the_grace_interrupts_its_trial(engine, runner):
     trial = _ended(engine, trial_id)
     assert (trial.outcome, trial.outcome_reason) == ("interrupted", page_away(GRACE_S))
     until(lambda: session.ended)
+    assert str(session.ended_error()) == TRIAL_CLOSINGS["interrupted"], "what a page still there is told"
     assert _step(engine, token) == "b1-trial-1"
 
 
@@ -280,7 +282,7 @@ def test_a_tutorials_free_practice_has_no_limit_and_ends_abandoned(engine, runne
     assert (ended.outcome, ended.outcome_reason) == ("abandoned", ABANDONED)
     assert ended.ticks == len(_records(engine, trial.id)) >= 50
     assert ended.path_length_m > 0.0
-    assert session.ended
+    assert str(session.ended_error()) == TRIAL_CLOSINGS["abandoned"]
     assert _step(engine, token) == "b1-tutorial", "the participant's Continue completes the step"
 
 
@@ -329,19 +331,23 @@ def test_a_trials_socket_names_the_system_by_its_label_and_closes_once_the_end_i
         websocket.send_text(json.dumps({"type": "reset"}))
         refused = next_message(websocket, "error")
         assert refused["detail"] == NO_RESTART
-        for _ in range(5):
-            websocket.send_text(_input(**TOWARD_RED))
-            hud = next_message(websocket, "hud")
-            texts.append(json.dumps(hud))
-        assert hud["system"] == "System A"
-        assert hud["time_limit_s"] == 1.0
-        closed = close_of(websocket, most=1000)
-    assert (closed.code, closed.reason) == (CLOSE_TRIAL_OVER, TRIAL_OVER)
+        websocket.send_text(_input(**TOWARD_RED))
+        try:
+            while True:
+                texts.append(websocket.receive_text())
+        except WebSocketDisconnect as closed_by_server:
+            closed = closed_by_server
+    assert (closed.code, closed.reason) == (CLOSE_TRIAL_OVER, TRIAL_CLOSINGS["timeout"])
     assert _trial(engine, session.trial.trial_id).outcome == "timeout", "stored before the socket closed"
     assert _step(engine, token) == "b1-trial-2"
-    assert not any("png" in text for text in texts), "the real name never reaches the page"
+    huds = [json.loads(text) for text in texts]
+    assert {hud["system"] for hud in huds} == {"System A"}
+    assert {hud["time_limit_s"] for hud in huds} == {1.0}
+    assert huds[-1]["t"] > 0.5, "the HUD came all along"
+    assert not any(name in text for text in texts for name in SYSTEM_NAMES), "no real name reaches the page"
     with client.websocket_connect(f"/ws/sessions/{session.token}/input") as late:
-        assert close_of(late).code == CLOSE_TRIAL_OVER, "a page that comes back is told the same"
+        again = close_of(late)
+    assert (again.code, again.reason) == (closed.code, closed.reason), "a page back later is told the same"
 
 
 def test_the_sandbox_api_does_not_know_a_trials_session(engine, client):
