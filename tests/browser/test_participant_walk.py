@@ -70,11 +70,22 @@ def study_server(study, tmp_path_factory):
         yield server
 
 
+README_PICTURES = {"welcome", "consent", "joystick", "tutorial", "trial-ended", "tlx", "ranking"}
+"""The steps photographed for the README (--pictures docs/images); the others go to tmp."""
+VIEWPORT = {"width": 1280, "height": 720}
+ZOOMED = {"width": 640, "height": 360}
+"""1280 x 720 at 200 % zoom, in CSS pixels."""
+MIN_TARGET_PX = 44
+"""Buttons, fields and marks are at least this big on every side (WCAG 2.5.5's size)."""
+TARGETS = "main button, main select, main input[type=number], main input[type=text], .mark, .check label"
+
+
 class Walk:
     """The participant's browser page, and what every page of the walk is checked for."""
 
-    def __init__(self, page, picture, other_token: str) -> None:
-        self.page, self.picture, self.other_token = page, picture, other_token
+    def __init__(self, page, picture, tmp_path: Path, other_token: str) -> None:
+        self.page, self.other_token = page, other_token
+        self.picture, self.tmp_path = picture, tmp_path
         self.number = 0
         self.received: list[str] = []
         page.on("websocket", self._listen)
@@ -95,10 +106,25 @@ class Walk:
         assert self.other_token not in html
         results = Axe().run(page)
         assert results.violations_count == 0, results.generate_report()
-        page.screenshot(
-            path=self.picture(f"participant-{number:02d}-{name}.png"), timeout=SCREENSHOT_TIMEOUT_MS
+        small = page.locator(TARGETS).evaluate_all(
+            f"""els => els.filter((e) => e.offsetParent !== null).map((e) => e.getBoundingClientRect())
+                .filter((r) => r.width < {MIN_TARGET_PX} || r.height < {MIN_TARGET_PX}).length"""
         )
+        assert small == 0, f"{small} targets smaller than {MIN_TARGET_PX} px"
+        page.set_viewport_size(ZOOMED)
+        overflow = page.evaluate(
+            "document.documentElement.scrollWidth - document.documentElement.clientWidth"
+        )
+        assert overflow <= 0, "at 200 % zoom the page reflows instead of scrolling sideways"
+        page.set_viewport_size(VIEWPORT)
         self.number = number
+        self.shoot(name)
+
+    def shoot(self, step: str) -> None:
+        """A screenshot of the step: for the README if it is one of README_PICTURES."""
+        name = f"participant-{self.number:02d}-{step}.png"
+        path = self.picture(name) if step in README_PICTURES else str(self.tmp_path / name)
+        self.page.screenshot(path=path, timeout=SCREENSHOT_TIMEOUT_MS)
 
     def press(self, name: str) -> None:
         self.page.get_by_role("button", name=name, exact=True).click()
@@ -155,12 +181,12 @@ def _keys_and_the_mapped_switch(page) -> None:
 
 
 @pytest.mark.pictures
-def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server, picture):
+def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server, picture, tmp_path):
     url, token, other_token = study
-    context = browser.new_context(viewport={"width": 1280, "height": 720})
+    context = browser.new_context(viewport=VIEWPORT)
     context.add_init_script(FAKE_GAMEPAD)
     page = context.new_page()
-    walk = Walk(page, picture, other_token)
+    walk = Walk(page, picture, tmp_path, other_token)
     page.goto(f"{study_server}/p/{token}")
 
     walk.arrive(1, "Welcome", "welcome")
@@ -187,6 +213,10 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     page.get_by_role("button", name="Add an input for switch mode").click()
     page.keyboard.press("Space")
     wait(lambda: "key Space" in page.text_content("#inputs-mode"))
+    page.get_by_role("button", name="Add an input for close the gripper").click()
+    page.evaluate("window.__pad.pressed[5] = true")  # a switch that presents itself as a gamepad button
+    wait(lambda: "gamepad button 5" in page.text_content("#inputs-close"))
+    page.evaluate("window.__pad.pressed[5] = false")
     walk.press("Continue with this mapping")
 
     walk.arrive(5, "System A: how it works", "tutorial")
@@ -200,7 +230,7 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
 
     walk.arrive(6, "System A: trial 1 of 1", "trial")
     walk.run_trial(_push_forward_and_switch_mode)
-    page.screenshot(path=picture("participant-06-trial-ended.png"), timeout=SCREENSHOT_TIMEOUT_MS)
+    walk.shoot("trial-ended")
     walk.press("Continue")
 
     walk.arrive(7, "System A: how demanding it was", "tlx")
@@ -260,6 +290,7 @@ def _everything_is_in_the_database(url: str, token: str) -> None:
         assert stored.consented_at is not None
         assert stored.mapping is not None
         assert {"key": "Space"} in stored.mapping["inputs"]["mode"]
+        assert {"button": 5} in stored.mapping["inputs"]["close"]
         responses = {
             r.step_key: r
             for r in session.exec(select(Response).where(col(Response.participant_id) == stored.id))
