@@ -244,10 +244,13 @@ def check_scene_options(scene: str, options: dict[str, Any] | None) -> None:
     task = TASKS.get(scene)
     if task is None or not options:
         return  # an unknown scene is refused by the session, with the valid scenes
-    valid = (
-        ", ".join(name for name in inspect.signature(task.__init__).parameters if name != "self") or "none"
-    )
-    unknown = sorted(set(options) - set(inspect.signature(task.__init__).parameters) - {"self"})
+    taken = [
+        parameter.name
+        for parameter in list(inspect.signature(task).parameters.values())
+        if parameter.kind in (parameter.POSITIONAL_OR_KEYWORD, parameter.KEYWORD_ONLY)
+    ]
+    valid = ", ".join(taken) or "none"
+    unknown = sorted(set(options) - set(taken))
     if unknown:
         raise SessionRefusedError(f"unknown options {unknown} for scene {scene!r}; valid: {valid}")
     try:

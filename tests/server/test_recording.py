@@ -308,6 +308,10 @@ def test_a_trial_ends_at_its_first_success(settings, monkeypatch):
             {"scene_options": {"colour": "red"}},
             r"unknown options \['colour'\] for scene 'cabinet'; valid: open_angle_deg",
         ),
+        (
+            {"scene_options": {"goal": 3}, "scene": "banana"},
+            r"unknown options \['goal'\] for scene 'banana'; valid: none",
+        ),
         ({"scene_options": {"open_angle_deg": "wide"}}, r"options .* for scene 'cabinet' are not valid"),
         ({"scene_options": {"open_angle_deg": 150.0}}, r"open_angle_deg must be in \(.*, 120\], got 150"),
     ],
@@ -315,8 +319,9 @@ def test_a_trial_ends_at_its_first_success(settings, monkeypatch):
 def test_settings_a_session_cannot_run_are_refused(settings, options, problem):
     from server.live.errors import SessionRefusedError
 
+    options = {"scene": "cabinet"} | options
     with pytest.raises(SessionRefusedError, match=problem):
-        LiveSession("refused", "cabinet", "png", settings, **options).close("not refused?")
+        LiveSession("refused", options.pop("scene"), "png", settings, **options).close("not refused?")
 
 
 def test_a_killed_session_loses_at_most_the_batch_it_was_making(settings):

@@ -12,10 +12,8 @@ from typer.testing import CliRunner
 
 from controllers import JoystickSample
 from server.cli import app
-from server.drive import drive, parse_inputs
 from server.live.session import LiveSession, TrialSpec
 from server.replay import ReplayError, ReplaySpec, drive_lines, replay_error_m, resimulate
-from server.teleop import Teleoperation
 from study.tables import Trial
 from study.ticklog import decode_batch
 from tests.waiting import until
@@ -136,24 +134,21 @@ def test_a_wrong_seed_does_not_replay(recorded):
 
 
 def test_the_log_drives_the_same_run_with_pointandgo_drive(recorded):
-    """The exported log, as `pointandgo drive` input lines, drives the same pinch path."""
+    """The exported log, as `pointandgo drive` input lines, with the trial's seed and
+    control settings, drives the same pinch path from the command line."""
     spec, listener = recorded
     records = listener.records()
-    lines = [json.dumps(line) for line in drive_lines(records)]
-    assert any('"present": false' in line for line in lines)
-    teleop = Teleoperation(*_scene_and_system(spec))
-    duration_s = records[-1]["t"]
-    ticks = list(drive(teleop, parse_inputs(lines), duration_s, seed=spec.seed, noise=spec.noise))
-    assert len(ticks) == len(records)
-    error = max(math.dist(t.pinch_pos, r["pinch_pos"]) for t, r in zip(ticks, records, strict=True))
+    lines = "".join(json.dumps(line) + "\n" for line in drive_lines(records))
+    assert '"present": false' in lines
+    arguments = ["--scene", spec.scene, "--system", spec.system, "--seed", str(spec.seed)]
+    arguments += ["--control", json.dumps(spec.control), "--duration", str(records[-1]["t"]), "--inputs", "-"]
+    result = CliRunner().invoke(app, ["drive", *arguments], input=lines)
+    assert result.exit_code == 0, result.output
+    driven = [json.loads(line) for line in result.stdout.splitlines()]
+    assert len(driven) == len(records)
+    error = max(math.dist(d["pinch_pos"], r["pinch_pos"]) for d, r in zip(driven, records, strict=True))
     assert error <= REPLAY_TOLERANCE_M
-
-
-def _scene_and_system(spec):
-    from controllers import ControlSettings, make_system
-    from scenes import make_scene
-
-    return make_scene(spec.scene), make_system(spec.system, ControlSettings(**spec.control))
+    assert [d["present"] for d in driven] == [r["present"] for r in records]
 
 
 def test_the_drive_command_takes_the_lines_and_records_presence():
