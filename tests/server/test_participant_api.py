@@ -23,6 +23,7 @@ from server.webapp.app import create_app
 from server.webapp.routes.participant_api import BODIES, LikertAnswers, TlxAnswers
 from study.enrolment import create_study
 from study.presets import load_preset_file
+from study.progress import participant_plan
 from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.tables import Participant, Ranking, Response, TickBatch, Trial
 
@@ -296,3 +297,78 @@ def test_the_openapi_document_has_the_participant_routes(client):
     paths = client.get("/openapi.json").json()["paths"]
     assert {"/api/p/{token}", "/api/p/{token}/steps/{key}", "/api/p/{token}/trial"} <= set(paths)
     assert paths["/api/p/{token}"]["get"]["tags"] == ["participant"]
+
+
+def _at_step(engine, token: str, key: str) -> None:
+    """Set-up: the participant moved straight to step ``key`` (the steps before it are
+    walked in test_a_participant_walks_the_plan_through_the_api)."""
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        found.step = [step.key for step in participant_plan(session, found)].index(key)
+        found.status = "active"
+        session.add(found)
+        session.commit()
+
+
+@pytest.fixture
+def preference_study(database_url, engine, tmp_path) -> tuple[str, str]:
+    preset = short_preset(tmp_path).model_copy(update={"final": "preference"})
+    with Session(engine) as session:
+        _, (participant,) = create_study(session, preset, 1, known_systems=SYSTEM_NAMES, seed=3)
+        token = participant.token
+    return database_url, token
+
+
+def test_a_preference_is_one_label_and_is_stored_as_the_real_system(preference_study, engine):
+    database_url, token = preference_study
+    settings = Settings(viewer=False, max_sessions=1, database_url=database_url)
+    with TestClient(create_app(settings)) as client:
+        _at_step(engine, token, "preference")
+        page = client.get(f"/p/{token}")
+        assert page.status_code == 200
+        assert page.text.count('type="radio" name="choice"') == 2
+        assert submit(client, token, "preference", {"choice": "System C"}).status_code == 422
+        assert submit(client, token, "preference", {"choice": ["System A"]}).status_code == 422
+        done = submit_ok(client, token, "preference", {"choice": "System B"})
+        assert done["step"]["kind"] == "finish"
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        ranking = session.exec(select(Ranking).where(col(Ranking.participant_id) == found.id)).one()
+        assert ranking.kind == "preference"
+        assert ranking.systems == [found.system_order[1]]
+
+
+@pytest.mark.parametrize(
+    ("key", "heading"),
+    [
+        ("welcome", "Step 1 of 14: Welcome"),
+        ("joystick", "Step 4 of 14: Your joystick"),
+        ("b1-tutorial", "Step 5 of 14: System A: how it works"),
+        ("b1-trial-1", "Step 6 of 14: System A: trial 1 of 1"),
+        ("b2-tlx", "Step 11 of 14: System B: how demanding it was"),
+        ("b2-likert", "Step 12 of 14: System B: what you think of it"),
+        ("ranking", "Step 13 of 14: Rank the systems"),
+    ],
+)
+def test_each_step_has_its_page_named_by_its_step(client, token, engine, key, heading):
+    _at_step(engine, token, key)
+    page = client.get(f"/p/{token}")
+    assert page.status_code == 200
+    assert f"<title>{heading} - Robot arm study</title>" in page.text
+    assert f"<h1>{heading}</h1>" in page.text
+    assert not any(f'"{name}"' in page.text or f">{name}<" in page.text for name in SYSTEM_NAMES)
+
+
+def test_the_tutorial_picture_has_a_neutral_address_and_is_there_only_at_a_tutorial(client, token, engine):
+    assert client.get(f"/p/{token}/tutorial.png").status_code == 404
+    _at_step(engine, token, "b1-tutorial")
+    picture = client.get(f"/p/{token}/tutorial.png")
+    assert picture.status_code == 200
+    assert picture.headers["content-type"] == "image/png"
+    assert picture.content.startswith(b"\x89PNG")
+
+
+def test_an_unknown_link_is_a_page_in_words(client):
+    page = client.get("/p/not-a-token")
+    assert page.status_code == 404
+    assert "This link is not valid." in page.text
