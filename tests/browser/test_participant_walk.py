@@ -165,7 +165,10 @@ def _tlx_by_keyboard(page) -> None:
 
 def _push_forward_and_switch_mode(page) -> None:
     page.evaluate("window.__pad.axes[1] = -1")  # the stick pushed forward
-    wait(lambda: page.locator("#hud-time").text_content() != "0.0 s")
+    wait(lambda: page.evaluate("window.pointandgoLive.hud && window.pointandgoLive.hud.t > 0.5"))
+    assert page.locator("#hud-time").text_content().endswith(" of 0:05"), (
+        "the time is shown against the limit"
+    )
     page.evaluate("window.__pad.pressed[0] = true")  # the mode button
     wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
     page.evaluate("window.__pad.pressed[0] = false; window.__pad.axes[1] = 0")
@@ -331,7 +334,9 @@ def test_an_unknown_link_says_so_in_words(browser, study_server):
     response = page.goto(f"{study_server}/p/not-a-link")
     assert response is not None
     assert response.status == 404
-    assert "This link is not valid." in page.text_content("main")
+    assert page.title() == "This link is not valid - Robot arm study"
+    results = Axe().run(page)
+    assert results.violations_count == 0, results.generate_report()
     page.close()
 
 

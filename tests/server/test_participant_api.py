@@ -368,7 +368,10 @@ def test_the_tutorial_picture_has_a_neutral_address_and_is_there_only_at_a_tutor
     assert picture.content.startswith(b"\x89PNG")
 
 
-def test_an_unknown_link_is_a_page_in_words(client):
-    page = client.get("/p/not-a-token")
+@pytest.mark.parametrize("path", ["/p/not-a-token", "/p/not-a-token/tutorial.png"])
+def test_an_unknown_link_is_a_participant_page_that_leads_nowhere_else(client, path):
+    page = client.get(path)
     assert page.status_code == 404
-    assert "This link is not valid." in page.text
+    assert "<title>This link is not valid - Robot arm study</title>" in page.text
+    assert 'href="/"' not in page.text
+    assert "pointandgo" not in page.text

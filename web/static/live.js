@@ -54,6 +54,7 @@
   // stopped short of GRIPPER_SHUT, they are closed on something.
   const GRIPPER_SHUT = 0.9;
   const GRIPPER_MOVING = 0.01; // closure change between two HUD messages (0.1 s) that is motion
+  const LAST_MINUTE_S = 60; // a trial with a time limit announces its last minute
 
   let socket = null;
   let ended = false;
@@ -105,9 +106,10 @@
 
   function showHud(message) {
     const before = lastHud;
+    const limit = message.time_limit_s;
     hud("hud-mode").textContent = message.mode;
     hud("hud-switches").textContent = message.mode_switches;
-    hud("hud-time").textContent = `${message.t.toFixed(1)} s`;
+    hud("hud-time").textContent = timeWords(message.t, message.time_limit_s);
     hud("hud-success").textContent = message.success ? "done" : "not done";
     hud("hud-gripper").textContent = gripperWords(message, before);
     hud("hud-progress").textContent = progressWords(message.progress || {});
@@ -127,10 +129,19 @@
         announce(`Mode: ${message.mode}.`);
       } else if (message.success && !before.success) {
         announce("Task done.");
+      } else if (limit && before.t < limit - LAST_MINUTE_S && message.t >= limit - LAST_MINUTE_S) {
+        announce("One minute left.");
       }
     }
     lastHud = message;
     window.pointandgoLive.hud = message;
+  }
+
+  const clock = (seconds) => `${Math.floor(seconds / 60)}:${String(Math.floor(seconds % 60)).padStart(2, "0")}`;
+
+  // A study trial's time against its limit ("0:41 of 5:00"); else the time so far.
+  function timeWords(t, limit) {
+    return typeof limit === "number" ? `${clock(Math.min(t, limit))} of ${clock(limit)}` : `${t.toFixed(1)} s`;
   }
 
   function gripperWords(message, before) {

@@ -15,6 +15,9 @@
   const kind = main.dataset.kind;
   const TRIAL_POLL_MS = 1000;
   const RETRY_WORDS = "The server could not be reached. Check the connection and try again.";
+  // Every step starts at its top: a reload into the next step (or into a started
+  // trial) must not keep the scroll position of the one before.
+  history.scrollRestoration = "manual";
 
   const say = (id, text) => {
     const place = document.getElementById(id);

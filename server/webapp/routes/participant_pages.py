@@ -10,14 +10,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, HTTPException, Request, status
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi import APIRouter, Request, status
+from fastapi.responses import FileResponse, HTMLResponse, PlainTextResponse, Response
 from fastapi.templating import Jinja2Templates
 
 from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.routes.pages import JOYSTICK_PRESETS
-from server.webapp.routes.participant_api import describe_task, participant, trial_urls
+from server.webapp.routes.participant_api import NOT_VALID, describe_task, trial_urls
 from study import progress
 from study.enrolment import LEFT_STATUSES
 from study.flow import Step
@@ -150,10 +150,22 @@ def _step_context(
     return {}
 
 
+def _not_valid(request: Request) -> HTMLResponse:
+    """A link no participant has: said in the participant's own layout, which names no
+    system and leads nowhere else (the sandbox's pages would)."""
+    context = {"heading": NOT_VALID, "kind": "not-valid", "api": "", "key": ""}
+    return templates.TemplateResponse(
+        request, "participant/not_valid.html", context, status_code=status.HTTP_404_NOT_FOUND
+    )
+
+
 @router.get("/p/{token}", response_class=HTMLResponse)
 def participant_page(request: Request, token: str, session: DatabaseDep, trials: TrialsDep) -> HTMLResponse:
     """The participant's current step (the same step at every reopening of the link)."""
-    found = participant(session, token)
+    try:
+        found = progress.participant_by_token(session, token)
+    except progress.UnknownParticipantError:
+        return _not_valid(request)
     view = progress.view(session, found, describe_task)
     shown = view["step"]
     context: dict[str, Any] = {
@@ -179,11 +191,14 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
 
 
 @router.get("/p/{token}/tutorial.png", response_class=FileResponse)
-def tutorial_picture(token: str, session: DatabaseDep) -> FileResponse:
+def tutorial_picture(request: Request, token: str, session: DatabaseDep) -> Response:
     """The frames picture of the system the current tutorial step is about."""
-    found = participant(session, token)
+    try:
+        found = progress.participant_by_token(session, token)
+    except progress.UnknownParticipantError:
+        return _not_valid(request)
     step = progress.current_step(session, found)
     picture = TUTORIAL_PICTURES / f"{step.system}.png"
     if step.kind != "tutorial" or not picture.is_file():
-        raise HTTPException(status.HTTP_404_NOT_FOUND, "There is no picture at this step.")
+        return PlainTextResponse("There is no picture at this step.", status.HTTP_404_NOT_FOUND)
     return FileResponse(picture, media_type="image/png", headers={"cache-control": "no-store"})
