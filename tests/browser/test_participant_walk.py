@@ -137,7 +137,7 @@ class Walk:
         drive(page)
         ended = page.locator("#trial-ended")
         ended.wait_for(timeout=TRIAL_END_TIMEOUT_S * 1000)
-        assert "over" in ended.text_content() or "Time is up" in ended.text_content()
+        assert "Time is up" in ended.text_content(), "the page says how the run ended"
         assert page.evaluate("document.activeElement.id") == "continue"
 
 

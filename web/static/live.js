@@ -80,10 +80,13 @@
         ended = true;
         const reason = event.reason || SESSION_GONE[event.code];
         hud("hud-connection").textContent = "ended";
-        setNotice(reason);
-        announce(reason);
         if (hud("reset")) hud("reset").disabled = true;
-        window.dispatchEvent(new CustomEvent("pointandgo:ended", { detail: { code: event.code, reason } }));
+        // A page that says it itself (a study trial's) cancels the event: said once.
+        const ending = new CustomEvent("pointandgo:ended", { cancelable: true, detail: { code: event.code, reason } });
+        if (window.dispatchEvent(ending)) {
+          setNotice(reason);
+          announce(reason);
+        }
         return; // nothing to reconnect to
       }
       hud("hud-connection").textContent = "reconnecting";
@@ -113,9 +116,11 @@
     hud("hud-success").textContent = message.success ? "done" : "not done";
     hud("hud-gripper").textContent = gripperWords(message, before);
     hud("hud-progress").textContent = progressWords(message.progress || {});
-    hud("hud-robot").textContent = message.input_stale
-      ? "stopped: no input is reaching it"
-      : "following the input";
+    hud("hud-robot").textContent = message.trial_over
+      ? "holding still: the run has ended"
+      : message.input_stale
+        ? "stopped: no input is reaching it"
+        : "following the input";
     const rtf = message.real_time_factor;
     hud("hud-speed").textContent =
       typeof rtf === "number"

@@ -171,13 +171,13 @@
     let done = false;
     const TRIAL_OVER = 4000; // the input socket's close code once the trial's result is stored
     const finish = (event) => {
+      if (event) event.preventDefault(); // said here, once (not also in the HUD's notice)
       if (done) return;
       done = true;
       const hud = window.pointandgoLive && window.pointandgoLive.hud;
-      // How it ended: from the HUD if its last message said, else the socket's reason.
-      const over = !event || event.detail.code === TRIAL_OVER;
-      const outcome = over && hud ? ENDINGS[hud.outcome] : null;
-      say("trial-ended-text", outcome || (event && event.detail.reason) || "This run has ended.");
+      // How it ended: the socket's reason says (from the stored outcome), else the last HUD.
+      const outcome = hud && (!event || event.detail.code === TRIAL_OVER) ? ENDINGS[hud.outcome] : null;
+      say("trial-ended-text", (event && event.detail.reason) || outcome || "This run has ended.");
       ended.hidden = false;
       document.getElementById("continue").focus();
     };

@@ -17,7 +17,7 @@ from fastapi.templating import Jinja2Templates
 from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.routes.pages import JOYSTICK_PRESETS
-from server.webapp.routes.participant_api import NOT_VALID, describe_task, trial_urls
+from server.webapp.routes.participant_api import describe_task, trial_urls
 from study import progress
 from study.enrolment import LEFT_STATUSES
 from study.flow import Step
@@ -81,6 +81,12 @@ GUIDES: dict[str, dict[str, tuple[str, ...]]] = {
     },
 }
 """What each system's modes do, in words for participants (docs/control.md), never its name."""
+
+NOT_VALID_HEADING = "This link is not valid"
+NOT_VALID_MESSAGE = (
+    "No one taking part in the study has this link. Check that you copied the whole link "
+    "(a mail program sometimes breaks a long link in two), or ask the experimenter for yours."
+)
 
 PLACES = ("1st (best)", "2nd", "3rd", "4th", "5th", "6th")
 
@@ -153,9 +159,9 @@ def _step_context(
 def _not_valid(request: Request) -> HTMLResponse:
     """A link no participant has: said in the participant's own layout, which names no
     system and leads nowhere else (the sandbox's pages would)."""
-    context = {"heading": NOT_VALID, "kind": "not-valid", "api": "", "key": ""}
+    context = {"heading": NOT_VALID_HEADING, "message": NOT_VALID_MESSAGE, "advice": None}
     return templates.TemplateResponse(
-        request, "participant/not_valid.html", context, status_code=status.HTTP_404_NOT_FOUND
+        request, "participant/error.html", context, status_code=status.HTTP_404_NOT_FOUND
     )
 
 
