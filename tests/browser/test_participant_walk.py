@@ -220,6 +220,10 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     page.evaluate("window.__pad.pressed[5] = true")  # a switch that presents itself as a gamepad button
     wait(lambda: "gamepad button 5" in page.text_content("#inputs-close"))
     page.evaluate("window.__pad.pressed[5] = false")
+    page.get_by_role("button", name="Add an input for forward (y +)").click()
+    page.evaluate("window.__pad.axes[3] = 1")  # a sip-and-puff device that presents itself as an axis
+    wait(lambda: "gamepad axis 3 +" in page.text_content("[id='inputs-y+']"))
+    page.evaluate("window.__pad.axes[3] = 0")
     walk.press("Continue with this mapping")
 
     walk.arrive(5, "System A: how it works", "tutorial")
@@ -294,6 +298,7 @@ def _everything_is_in_the_database(url: str, token: str) -> None:
         assert stored.mapping is not None
         assert {"key": "Space"} in stored.mapping["inputs"]["mode"]
         assert {"button": 5} in stored.mapping["inputs"]["close"]
+        assert {"axis": 3, "sign": 1} in stored.mapping["inputs"]["y+"]
         responses = {
             r.step_key: r
             for r in session.exec(select(Response).where(col(Response.participant_id) == stored.id))
