@@ -1,6 +1,10 @@
 """Errors as their asker can read them: JSON under /api, a page in words for people
 everywhere else; every validation error in one short line that never echoes the
-input; and request bodies capped (413) before anything reads them whole."""
+input; and request bodies capped (413) before anything reads them whole.
+
+Under a participant's link (/p/…) the page is the participant's: the study's
+calm layout, blind (nothing names a system, the app or the sandbox, and no link
+leads there)."""
 
 from __future__ import annotations
 
@@ -18,6 +22,7 @@ from server.webapp.messages import describe_errors
 from web import TEMPLATES_DIR
 
 API_PREFIX = "/api/"
+PARTICIPANT_PREFIX = "/p/"
 templates = Jinja2Templates(directory=TEMPLATES_DIR)
 
 HEADINGS = {
@@ -35,6 +40,10 @@ ADVICE = {
     status.HTTP_410_GONE: "To drive again, start a new session.",
     status.HTTP_503_SERVICE_UNAVAILABLE: "Nothing is wrong on your side: a place frees up as a session ends.",
 }
+PARTICIPANT_ADVICE = {
+    status.HTTP_404_NOT_FOUND: "Check that you copied the whole link, or ask the experimenter for it.",
+    status.HTTP_503_SERVICE_UNAVAILABLE: "Nothing is wrong on your side: please try again in a few minutes.",
+}
 PLAIN_WORDS = {  # Starlette's own details, for the routes it answers itself
     "Not Found": "There is no page at this address.",
     "Method Not Allowed": "There is no page at this address.",
@@ -45,6 +54,8 @@ def error_response(request: Request, status_code: int, detail: str) -> Response:
     """JSON ``{"detail"}`` for the API, an HTML page for everything else."""
     if request.url.path.startswith(API_PREFIX):
         return JSONResponse({"detail": detail}, status_code=status_code)
+    if request.url.path.startswith(PARTICIPANT_PREFIX):
+        return _participant_page(request, status_code, detail)
     context = {
         "heading": HEADINGS.get(status_code, "Something went wrong"),
         "message": PLAIN_WORDS.get(detail, detail),
@@ -52,6 +63,15 @@ def error_response(request: Request, status_code: int, detail: str) -> Response:
         "start_page": request.app.state.settings.sandbox,  # off, `/` is not there either
     }
     return templates.TemplateResponse(request, "error.html", context, status_code=status_code)
+
+
+def _participant_page(request: Request, status_code: int, detail: str) -> Response:
+    context = {
+        "heading": HEADINGS.get(status_code, "Something went wrong"),
+        "message": PLAIN_WORDS.get(detail, detail),
+        "advice": PARTICIPANT_ADVICE.get(status_code),
+    }
+    return templates.TemplateResponse(request, "participant/error.html", context, status_code=status_code)
 
 
 async def _http_error(request: Request, error: HTTPException) -> Response:

@@ -1,5 +1,7 @@
 """Pages answer errors with a page in words for people; the API keeps JSON."""
 
+import re
+
 import pytest
 from fastapi.testclient import TestClient
 
@@ -72,3 +74,36 @@ def test_a_fault_of_the_server_is_a_page_in_words(settings):
     assert _is_page(response)
     assert "Something went wrong on the server." in response.text
     assert "a bug" not in response.text
+
+
+def _blind_participant_page(response):
+    """The participant's layout, and nothing that names a system, the app or the sandbox."""
+    text = response.text
+    assert _is_page(response)
+    assert "Robot arm study" in text
+    assert not re.search(r"\b(png|cartesian|scl)\b|Point and Go|pointandgo", text)
+    assert 'href="/"' not in text, "no way to the sandbox"
+
+
+@pytest.mark.parametrize("path", ["/p/", "/p/some-token/no-such-page"])
+def test_an_unknown_address_under_a_participants_link_is_the_participants_page(client, path):
+    """Walk finding 1: the sandbox's error page named the app (whose system is Point
+    and Go) and led to the sandbox, which lists every system by its name."""
+    response = client.get(path)
+    assert response.status_code == 404
+    _blind_participant_page(response)
+    assert "ask the experimenter" in response.text
+
+
+def test_a_fault_under_a_participants_link_is_the_participants_page(settings):
+    app = create_app(settings)
+
+    @app.get("/p/{token}/broken")
+    def broken(token: str) -> None:
+        raise RuntimeError("a bug in png")
+
+    with TestClient(app, raise_server_exceptions=False) as client:
+        response = client.get("/p/some-token/broken")
+    assert response.status_code == 500
+    _blind_participant_page(response)
+    assert "Something went wrong on the server." in response.text
