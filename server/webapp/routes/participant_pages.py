@@ -88,6 +88,9 @@ NOT_VALID_MESSAGE = (
     "(a mail program sometimes breaks a long link in two), or ask the experimenter for yours."
 )
 
+TEMPLATES = {"tlx": "ratings", "likert": "ratings"}
+"""Step kinds whose page is another kind's template (web/templates/participant/)."""
+
 PLACES = ("1st (best)", "2nd", "3rd", "4th", "5th", "6th")
 
 
@@ -148,9 +151,11 @@ def _step_context(
             **_live(request, trials, found, view),
         }
     if kind == "tlx":
-        return {"items": TLX_SUBSCALES, "marks": list(TLX_MARKS)}
+        intro = "for each question, choose the mark that fits how the task felt, from one end to the other."
+        return {"items": TLX_SUBSCALES, "marks": list(TLX_MARKS), "intro": intro}
     if kind == "likert":
-        return {"items": LIKERT_ITEMS, "marks": list(LIKERT_POINTS)}
+        intro = "for each question, choose from 1 (the least) to 7 (the most)."
+        return {"items": LIKERT_ITEMS, "marks": list(LIKERT_POINTS), "intro": intro}
     if kind == "ranking":
         return {"places": PLACES[: len(view["labels"])]}
     return {}
@@ -193,7 +198,8 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
         return templates.TemplateResponse(request, "participant/finish.html", context)
     step = progress.current_step(session, found)
     context.update(_step_context(request, trials, found, view, step))
-    return templates.TemplateResponse(request, f"participant/{shown['kind']}.html", context)
+    template = TEMPLATES.get(shown["kind"], shown["kind"])
+    return templates.TemplateResponse(request, f"participant/{template}.html", context)
 
 
 @router.get("/p/{token}/tutorial.png", response_class=FileResponse)
