@@ -18,7 +18,9 @@ when the next one starts (:meth:`TrialRunner.interrupt_left_running`).
 
 Every database write happens in the web server's process. The session's end
 arrives on its reader thread, which must not block: it is queued, and the
-runner's own thread stores the ends, one at a time.
+runner's own thread stores the ends, one at a time. One server process runs a
+database's trials (`pointandgo serve` is one): a second would take the first's
+running trials for ones left by a stopped server.
 """
 
 from __future__ import annotations
