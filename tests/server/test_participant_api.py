@@ -375,3 +375,17 @@ def test_an_unknown_link_is_a_participant_page_that_leads_nowhere_else(client, p
     assert "<title>This link is not valid - Robot arm study</title>" in page.text
     assert 'href="/"' not in page.text
     assert "pointandgo" not in page.text
+
+
+def test_a_withdrawn_participant_sees_that_their_part_has_ended_and_changes_nothing(client, token, engine):
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        found.status = "withdrawn"
+        session.add(found)
+        session.commit()
+    page = client.get(f"/p/{token}")
+    assert page.status_code == 200
+    assert "Your part in this study has ended" in page.text
+    assert submit(client, token, "welcome", {}).status_code == 409
+    assert client.post(f"/api/p/{token}/trial").status_code == 409
+    assert view(client, token)["number"] == 1
