@@ -9,6 +9,7 @@ import signal
 import threading
 import time
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from sqlmodel import Session, col, select
@@ -55,14 +56,14 @@ FIRST_STEPS = (("welcome", {}), ("consent", {"consent": True}), ("about-you", {}
 """What a participant answers before a study's first block."""
 
 
-def _preset(*, time_limit_s=300.0, tutorial=False):
-    """One system (Point and Go, rotation mode only), the rotation scene's red target,
-    two recorded trials; before them the system's tutorial if asked."""
+def _preset(*, time_limit_s=300.0, tutorial=False, modes=("rotation",)):
+    """One system (Point and Go, in rotation mode only unless asked), the rotation
+    scene's red target, two recorded trials; before them the system's tutorial if asked."""
     return Preset(
         name="runner-test",
         version="1.0",
         title="Trials at run time",
-        systems=[SystemSpec(name="png", modes=["rotation"])],
+        systems=[SystemSpec(name="png", modes=list(modes))],
         tasks=[TaskSpec(scene="rotation", trial_options=[{"target": "red"}, {"target": "red"}])],
         tutorial=tutorial,
         practice_trials=0,
@@ -399,3 +400,32 @@ def test_a_trial_its_session_reported_over_ends_so_though_cut_off_before_it_was_
     trial = _ended(engine, session.trial.trial_id)
     assert (trial.outcome, trial.outcome_reason) == ("timeout", None)
     assert _step(engine, token) == "b1-trial-2"
+
+
+def _steady_speed_m_s(records):
+    """The pinch speed [m/s] over the last half of the ticks that took a full forward stick."""
+    pushed = [i for i, record in enumerate(records) if i > 0 and record["axes"] == [0.0, 1.0, 0.0]]
+    steady = pushed[len(pushed) // 2 :]
+    positions = np.array([record["pinch_pos"] for record in records])  # (n, 3) base frame [m]
+    steps_m = np.linalg.norm(positions[steady] - positions[np.subtract(steady, 1)], axis=1)
+    return float(np.median(steps_m)) / CONTROL_DT_S
+
+
+def test_the_participants_speed_scale_reaches_the_session(engine, runner):
+    """The study's speed cap times the participant's speed scale is the speed the arm
+    goes at full stick: half the scale, half the speed."""
+    token = _participant(engine, time_limit_s=1.5, modes=["translation"])
+    speeds = []
+    for key, scale in (("b1-trial-1", 1.0), ("b1-trial-2", 0.5)):
+        with Session(engine) as db:
+            participant = participant_by_token(db, token)
+            participant.speed_scale = scale
+            db.add(participant)
+            db.commit()
+        session = runner.start(token, key)
+        with _stick(session, y=1.0):
+            trial = _ended(engine, session.trial.trial_id)
+        assert trial.settings["linear_speed_m_s"] == pytest.approx(0.10 * scale)
+        speeds.append(_steady_speed_m_s(_records(engine, trial.id)))
+    assert speeds[0] == pytest.approx(0.10, rel=0.05), "the study's cap at full stick"
+    assert speeds[1] == pytest.approx(0.05, rel=0.05)
