@@ -40,7 +40,7 @@ from server.live.session import LiveSession
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.messages import describe
 from study import progress
-from study.errors import AnswerError, StepError, StudyError
+from study.errors import AnswerError, StudyError
 from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.tables import Participant
 
@@ -304,7 +304,7 @@ def _answers_errors() -> Iterator[None]:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
     except ValidationError as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, describe(error, whole="body")) from None
-    except (StepError, progress.TrialError, StudyError) as error:
+    except StudyError as error:  # a step out of turn (StepError), a trial that cannot start (TrialError)
         raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
     except SessionError:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, BUSY) from None
