@@ -1,0 +1,234 @@
+"""A trial's life on the database: started at the participant's current trial
+step, ended once (success, timeout, interrupted, abandoned, invalidated), and
+run again after an interruption.
+
+- A practice or recorded trial that ends with success or timeout completes its
+  step; any other end leaves the step to run again. A tutorial's free practice
+  never completes its step (the participant's "Continue" does).
+- A trial cut off (closed tab, dropped network, server restart) is interrupted:
+  the step stays, and the next start runs it again as attempt + 1 with a new
+  seed, drawn like the first from the study's seed (the participant has seen
+  the first start pose; a fresh one from the same start-noise distribution
+  keeps the trial a fair draw of its condition). Seeds are a fixed function of
+  the study's seed, the participant, the step and the attempt, so a study
+  replays exactly.
+- The first end of a trial wins: its own end and a reaper may race.
+- The live session stores the "start" and "timeout" events with its ticks;
+  only an interruption's event is written here (no session is left to say it).
+"""
+
+from __future__ import annotations
+
+import math
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy.exc import IntegrityError
+from sqlmodel import Session, col, func, select
+
+from study.enrolment import committed, derive_seed, lock_participant
+from study.errors import StudyError
+from study.flow import Step
+from study.metrics import TrialMetrics
+from study.participant_state import (
+    advance,
+    participant_plan,
+    plan_of,
+    refuse_if_left,
+    require_current,
+    row_id,
+    running_trial,
+    study_of,
+)
+from study.tables import TRIAL_OUTCOMES, Participant, Study, TickBatch, Trial, TrialEvent, utc_now
+
+ENDED_OUTCOMES = tuple(outcome for outcome in TRIAL_OUTCOMES if outcome != "running")
+ADVANCING_OUTCOMES = ("success", "timeout")
+"""A practice or recorded trial that ends so completes its step; any other end leaves it to run again."""
+
+
+class TrialError(StudyError):
+    """A trial that cannot be started or ended as asked; the message says what can."""
+
+
+def start_trial(session: Session, participant: Participant, key: str) -> Trial:
+    """The trial of the current step ``key`` (a trial step, or a tutorial's free
+    practice): the one running, else a new one with the next attempt number.
+
+    ``Trial.settings`` holds everything a run (and its replay) needs
+    (:func:`trial_settings`).
+    """
+    try:
+        with committed(session):
+            now = lock_participant(session, participant)
+            refuse_if_left(participant)
+            study = study_of(session, participant)
+            step = require_current(plan_of(study, participant), participant.step, key)
+            if step.kind not in ("trial", "tutorial"):
+                raise TrialError(
+                    f"step {key!r} is a {step.kind} step and has no trial; trials run in trial and"
+                    " tutorial steps"
+                )
+            running = running_trial(session, participant)
+            if running is None:
+                return _new_trial(session, study, participant, step, now)
+            if running.step_key != key:
+                raise TrialError(
+                    f"trial {running.id} of step {running.step_key!r} is still running; end it first"
+                )
+            return running
+    except IntegrityError:
+        started = running_trial(session, participant)
+        if started is None or started.step_key != key:
+            raise
+        return started
+
+
+def finish_trial(
+    session: Session,
+    trial_id: int,
+    outcome: str,
+    metrics: TrialMetrics | None = None,
+    *,
+    reason: str | None = None,
+    ticks: int | None = None,
+) -> Trial:
+    """End a running trial with ``outcome`` (one of :data:`ENDED_OUTCOMES`), its
+    ``metrics`` (computed from its stored ticks with the trial's
+    ``settings["pause_threshold_s"]``), why (``reason``, for the experimenter)
+    and ``ticks``, the number of tick records stored (tick 0, the start, included).
+
+    A trial that has already ended is returned as it is (the first end wins).
+    An interruption is stored as an event at the trial's last stored tick.
+    """
+    if outcome not in ENDED_OUTCOMES:
+        raise TrialError(f"outcome: one of {', '.join(ENDED_OUTCOMES)}, got {outcome!r}")
+    if ticks is not None and (isinstance(ticks, bool) or not isinstance(ticks, int) or ticks < 0):
+        raise TrialError(f"ticks: a whole number >= 0, got {ticks!r}")
+    with committed(session):
+        trial = session.get(Trial, trial_id)
+        if trial is None:
+            raise TrialError(f"no trial has id {trial_id}")
+        participant = session.get(Participant, trial.participant_id)
+        assert participant is not None  # the foreign key
+        now = lock_participant(session, participant)
+        session.refresh(trial)
+        if trial.outcome == "running":
+            end_trial(session, trial, outcome, now, reason=reason, ticks=ticks, metrics=metrics)
+            if outcome in ADVANCING_OUTCOMES and trial.kind != "free":
+                steps = participant_plan(session, participant)
+                if steps[participant.step].key == trial.step_key:
+                    advance(participant, steps, now)
+    return trial
+
+
+def interrupt_running(session: Session, reason: str) -> int:
+    """Mark every running trial interrupted (at server start: their sessions died with
+    the last server); returns how many were. Each runs again at its participant's
+    next start."""
+    with committed(session):
+        now = utc_now()
+        running = list(session.exec(select(Trial).where(col(Trial.outcome) == "running")))
+        for trial in running:
+            end_trial(session, trial, "interrupted", now, reason=reason)
+    return len(running)
+
+
+def trial_settings(study_settings: dict[str, Any], participant: Participant, *, free: bool) -> dict[str, Any]:
+    """What a trial runs (and replays) with: the ``controllers.ControlSettings``
+    fields ``alpha_rad`` [rad], ``linear_speed_m_s`` [m/s] and
+    ``angular_speed_rad_s`` [rad/s] (the study's caps times the participant's
+    speed scale), ``dead_zone`` (fraction of full deflection), ``speed_scale``,
+    ``start_noise``, ``time_limit_s`` [s] (None for a tutorial's free practice)
+    and ``pause_threshold_s`` [s]."""
+    return {
+        "alpha_rad": math.radians(study_settings["alpha_deg"]),
+        "linear_speed_m_s": study_settings["linear_speed_m_s"] * participant.speed_scale,
+        "angular_speed_rad_s": study_settings["angular_speed_rad_s"] * participant.speed_scale,
+        "dead_zone": participant.dead_zone,
+        "speed_scale": participant.speed_scale,
+        "start_noise": study_settings["start_noise"],
+        "time_limit_s": None if free else study_settings["trial_time_limit_s"],
+        "pause_threshold_s": study_settings["pause_threshold_s"],
+    }
+
+
+def end_trial(
+    session: Session,
+    trial: Trial,
+    outcome: str,
+    now: datetime,
+    *,
+    reason: str | None = None,
+    ticks: int | None = None,
+    metrics: TrialMetrics | None = None,
+) -> None:
+    """Store the end of a running trial at ``now`` (UTC), in the caller's transaction."""
+    trial.outcome = outcome
+    trial.outcome_reason = reason
+    trial.ended_at = now
+    if ticks is not None:
+        trial.ticks = ticks
+    if metrics is not None:
+        trial.completion_time_s = metrics.completion_time_s
+        trial.mode_switches = metrics.mode_switches
+        trial.pauses = metrics.pauses
+        trial.path_length_m = metrics.path_length_m
+        trial.time_in_mode_s = dict(metrics.time_in_mode_s)
+        trial.pause_threshold_s = trial.settings.get("pause_threshold_s")
+    if outcome == "interrupted":
+        tick, t = _last_tick(session, trial)
+        session.add(
+            TrialEvent(
+                trial_id=row_id(trial),
+                preset_version=trial.preset_version,
+                tick=tick,
+                t=t,
+                kind=outcome,
+                detail={} if reason is None else {"reason": reason},
+            )
+        )
+    session.add(trial)
+    session.flush()
+
+
+def _new_trial(session: Session, study: Study, participant: Participant, step: Step, now: datetime) -> Trial:
+    if step.system is None or step.block is None or step.task is None or step.trial_kind is None:
+        raise TrialError(f"step {step.key!r} ({step.kind}) names no system, block, task and kind of trial")
+    earlier = session.exec(
+        select(func.count()).where(
+            col(Trial.participant_id) == participant.id, col(Trial.step_key) == step.key
+        )
+    ).one()
+    attempt = earlier + 1
+    trial = Trial(
+        participant_id=row_id(participant),
+        preset_version=participant.preset_version,
+        step_key=step.key,
+        block=step.block,
+        system=step.system,
+        task=step.task,
+        kind=step.trial_kind,
+        index=attempt if step.index is None else step.index,
+        attempt=attempt,
+        seed=derive_seed(study.seed, participant.code, step.key, attempt),
+        scene_options=dict(step.scene_options),
+        modes=list(step.modes),
+        settings=trial_settings(study.settings, participant, free=step.trial_kind == "free"),
+        started_at=now,
+    )
+    if participant.status == "enrolled":
+        participant.status = "active"
+    session.add_all([trial, participant])
+    session.flush()
+    return trial
+
+
+def _last_tick(session: Session, trial: Trial) -> tuple[int, float]:
+    """The index and simulated time [s] of the trial's last stored tick (0, 0.0 if none is)."""
+    last = session.exec(
+        select(TickBatch).where(col(TickBatch.trial_id) == trial.id).order_by(col(TickBatch.seq).desc())
+    ).first()
+    if last is None or last.n_ticks == 0:
+        return 0, 0.0
+    return last.first_tick + last.n_ticks - 1, last.t_last
