@@ -11,15 +11,18 @@ database. Each trial ends by its time limit (5 s here), with the stick pushed.
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
 import pytest
 from axe_playwright_python.sync_playwright import Axe
+from pydantic import ValidationError
 from sqlmodel import Session, col, select
 
 from controllers import SYSTEM_NAMES
 from server.background import running_server
+from server.webapp.routes.participant_api import InputMapping
 from study.database import make_engine, upgrade
 from study.enrolment import create_study
 from study.presets import load_preset_file
@@ -349,3 +352,61 @@ def test_the_participant_pages_load_nothing_from_another_site():
     templates = Path(__file__).resolve().parents[2] / "web" / "templates"
     for template in [*templates.glob("participant/*.html"), templates / "live_view.html"]:
         assert not re.search(r"(src|href)=\"(https?:)?//", template.read_text()), template.name
+
+
+def _mapping(*path: str, value: object = None) -> dict:
+    """A mapping the joystick page could save, with the field at ``path`` set to ``value``."""
+    mapping: dict = {
+        "deadZone": 0.1,
+        "axes": {"x": [0, 1], "y": [1, -1], "twist": None},
+        "buttons": {"mode": 0, "open": None, "close": 2},
+        "twistButtons": [4, 5],
+        "inputs": {
+            name: [] for name in ("x+", "x-", "y+", "y-", "twist+", "twist-", "mode", "open", "close")
+        },
+    }
+    mapping["inputs"]["mode"] = [{"key": "Space"}, {"button": 7}, {"axis": 3, "sign": -1}]
+    if path:
+        *parents, last = path
+        place = mapping
+        for parent in parents:
+            place = place[parent]
+        place[last] = value
+    return mapping
+
+
+USABLE = [_mapping(), {key: value for key, value in _mapping().items() if key != "inputs"}]
+"""The second: no ``inputs``, the page's default keys."""
+NOT_USABLE = [
+    _mapping("axes", "x", value=[0, 0]),
+    _mapping("axes", "y", value=[16, 1]),
+    _mapping("axes", "twist", value=[2, True]),
+    _mapping("buttons", "mode", value=-1),
+    _mapping("buttons", "open", value=32),
+    _mapping("deadZone", value=0.95),
+    _mapping("deadZone", value="0.1"),
+    _mapping("twistButtons", value=[4]),
+    _mapping("inputs", "mode", value=[{"key": "a b"}]),
+    _mapping("inputs", "mode", value=[{"key": "KeyA", "button": 1}]),
+    _mapping("inputs", "close", value=[{"axis": 1}]),
+    _mapping("inputs", "y+", value=[{"button": 1}] * 9),
+    _mapping("inputs", "jump", value=[]),
+]
+
+
+def _server_takes(mapping: dict) -> bool:
+    try:
+        InputMapping.model_validate_json(json.dumps(mapping))
+    except ValidationError:
+        return False
+    return True
+
+
+def test_the_page_and_the_server_accept_the_same_mappings(browser, study_server):
+    """input.js's mappingProblems and the API's InputMapping are one contract."""
+    page = browser.new_page()
+    page.goto(f"{study_server}/joystick")
+    for mapping in [*USABLE, *NOT_USABLE]:
+        by_page = page.evaluate("(m) => PointAndGoInput.mappingProblems(m).length === 0", mapping)
+        assert by_page == _server_takes(mapping) == (mapping in USABLE), mapping
+    page.close()
