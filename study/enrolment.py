@@ -17,9 +17,7 @@ from __future__ import annotations
 import hashlib
 import random
 import secrets
-from collections.abc import Collection, Iterator
-from contextlib import contextmanager
-from datetime import datetime
+from collections.abc import Collection
 from typing import Literal
 
 import sqlalchemy as sa
@@ -29,6 +27,7 @@ from study.counterbalance import order_for_slot
 from study.errors import StudyError
 from study.presets import Preset, load_preset
 from study.tables import Participant, Study, Trial, utc_now
+from study.transaction import committed, lock_participant, lock_study
 
 SEED_LIMIT = 2**63
 """Seeds are stored as BIGINT (signed 64 bits): 0 ≤ seed < 2**63."""
@@ -78,13 +77,10 @@ def create_study(
     """
     loaded = load_preset(preset) if isinstance(preset, str) else preset
     usable = loaded.usable(known_systems)
-    if isinstance(participants, bool) or not 0 <= participants <= MAX_PARTICIPANTS:
-        raise EnrolmentError(
-            f"participants: a whole number from 0 to {MAX_PARTICIPANTS}, got {participants!r}"
-        )
+    _check_count(participants, low=0)
     if seed is None:
         seed = secrets.randbelow(SEED_LIMIT)
-    elif isinstance(seed, bool) or not 0 <= seed < SEED_LIMIT:
+    elif isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT:
         raise EnrolmentError(f"seed: a whole number from 0 to 2**63 - 1, got {seed!r}")
     created = utc_now()
     study = Study(
@@ -106,12 +102,21 @@ def create_study(
 def enrol(session: Session, study: Study) -> Participant:
     """A new participant of ``study``: the next code (P01, P02, …), a secret token,
     a slot (a freed one first, else the counter's next) and its system order."""
+    (participant,) = enrol_many(session, study, 1)
+    return participant
+
+
+def enrol_many(session: Session, study: Study, participants: int) -> list[Participant]:
+    """``participants`` new participants of ``study``, as :func:`enrol`, in one
+    transaction: all of them or (on an error) none."""
+    _check_count(participants, low=1)
     with committed(session):
-        _lock_study(session, study)
+        lock_study(session, study)
         if study.closed_at is not None:
             raise EnrolmentError(f"study {study.id} ({study.name}) is closed: it takes no new participants")
-        participant = _enrol(session, study, Preset.from_protocol(study.protocol))
-    return participant
+        preset = Preset.from_protocol(study.protocol)
+        enrolled = [_enrol(session, study, preset) for _ in range(participants)]
+    return enrolled
 
 
 def withdraw(session: Session, participant: Participant) -> Participant:
@@ -187,39 +192,12 @@ def free_slots(session: Session, study: Study) -> list[int]:
     return list(session.exec(freed))
 
 
-@contextmanager
-def committed(session: Session) -> Iterator[None]:
-    """One transaction: committed when the block ends, rolled back (nothing stored)
-    when it raises."""
-    try:
-        yield
-        session.commit()
-    except BaseException:
-        session.rollback()
-        raise
-
-
-def lock_participant(session: Session, participant: Participant) -> datetime:
-    """Hold the participant's row until the transaction ends and reload it; returns now.
-
-    Make it the transaction's first statement: the UPDATE (of ``last_seen_at``)
-    takes the row lock on PostgreSQL and the database's write lock on SQLite, so
-    concurrent writers of one participant take turns, and each reads what the
-    one before it committed.
-    """
-    now = utc_now()
-    session.execute(
-        sa.update(Participant).where(col(Participant.id) == participant.id).values(last_seen_at=now),
-        execution_options={"synchronize_session": False},
-    )
-    session.refresh(participant)
-    return now
-
-
-def _lock_study(session: Session, study: Study) -> None:
-    """Hold the study's row for this transaction (two enrolments at once take turns) and reload it."""
-    session.execute(sa.update(Study).where(col(Study.id) == study.id).values(next_slot=Study.next_slot))
-    session.refresh(study)
+def _check_count(participants: int, *, low: int) -> None:
+    whole = isinstance(participants, int) and not isinstance(participants, bool)
+    if not whole or not low <= participants <= MAX_PARTICIPANTS:
+        raise EnrolmentError(
+            f"participants: a whole number from {low} to {MAX_PARTICIPANTS}, got {participants!r}"
+        )
 
 
 def _enrol(session: Session, study: Study, preset: Preset) -> Participant:

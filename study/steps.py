@@ -18,7 +18,6 @@ from typing import Any
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
-from study.enrolment import committed, lock_participant
 from study.errors import AnswerError, StepError
 from study.flow import Step, system_labels
 from study.participant_state import (
@@ -37,6 +36,7 @@ from study.questionnaires import (
     validate_tlx,
 )
 from study.tables import Participant, Ranking, Response, utc_now
+from study.transaction import committed, lock_participant
 from study.trials import end_trial
 from study.view import DescribeTask, view
 

@@ -26,7 +26,7 @@ from typing import Any
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, col, func, select
 
-from study.enrolment import committed, derive_seed, lock_participant
+from study.enrolment import derive_seed
 from study.errors import StudyError
 from study.flow import Step
 from study.metrics import TrialMetrics
@@ -41,6 +41,7 @@ from study.participant_state import (
     study_of,
 )
 from study.tables import TRIAL_OUTCOMES, Participant, Study, TickBatch, Trial, TrialEvent, utc_now
+from study.transaction import committed, lock_participant
 
 ENDED_OUTCOMES = tuple(outcome for outcome in TRIAL_OUTCOMES if outcome != "running")
 ADVANCING_OUTCOMES = ("success", "timeout")

@@ -7,26 +7,32 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 import typer
+from sqlmodel import Session, col, func, select
 
+from controllers import SYSTEM_NAMES
+from server.settings import Settings
+from study.counterbalance import williams_square
+from study.database import make_engine, upgrade
+from study.enrolment import (
+    MAX_PARTICIPANTS,
+    create_study,
+    enrol_many,
+    participant_by_code,
+    release_slot,
+    study_by_id,
+)
 from study.errors import StudyError
-from study.presets import PRESET_NAMES
-
-if TYPE_CHECKING:
-    from sqlmodel import Session
-
-    from study.tables import Participant
+from study.presets import PRESET_NAMES, load_preset
+from study.tables import Participant, Study
 
 T = TypeVar("T")
 
 app = typer.Typer(
     help="Studies: create one from a protocol preset, enrol and withdraw participants.", no_args_is_help=True
 )
-
-MAX_AT_ONCE = 1000
-"""Most participants one command enrols (study.enrolment.MAX_PARTICIPANTS)."""
 
 JsonOption = Annotated[
     bool,
@@ -47,7 +53,7 @@ def create(
         int | None,
         typer.Option(
             min=0,
-            max=MAX_AT_ONCE,
+            max=MAX_PARTICIPANTS,
             help="Participants to enrol now [default: one of each Latin-square order of its systems].",
         ),
     ] = None,
@@ -59,11 +65,6 @@ def create(
 ) -> None:
     """Create a study from a preset, with its participants; print each participant's
     code, link and system order."""
-    from controllers import SYSTEM_NAMES
-    from study.counterbalance import williams_square
-    from study.enrolment import create_study
-    from study.presets import load_preset
-
     loaded = _or_exit(lambda: load_preset(preset))
     usable = _or_exit(lambda: loaded.usable(SYSTEM_NAMES))
     count = len(williams_square(len(usable.systems))) if participants is None else participants
@@ -81,18 +82,15 @@ def create(
 @app.command()
 def enrol(
     study: StudyOption,
-    participants: Annotated[int, typer.Option(min=1, max=MAX_AT_ONCE, help="How many to enrol.")] = 1,
+    participants: Annotated[int, typer.Option(min=1, max=MAX_PARTICIPANTS, help="How many to enrol.")] = 1,
     as_json: JsonOption = False,
     base_url: BaseUrlOption = None,
 ) -> None:
     """Enrol more participants into a study (freed slots of withdrawn or excluded
     participants first); print their codes, links and system orders."""
-    from study.enrolment import enrol as enrol_one
-    from study.enrolment import study_by_id
-
     with _database() as (session, links):
         found = _or_exit(lambda: study_by_id(session, study))
-        enrolled = [_or_exit(lambda: enrol_one(session, found)) for _ in range(participants)]
+        enrolled = _or_exit(lambda: enrol_many(session, found, participants))
         _print(found.id, f"study {found.id}: {found.name}", enrolled, base_url or links, as_json)
 
 
@@ -112,10 +110,6 @@ def exclude(study: StudyOption, code: CodeOption) -> None:
 @app.command(name="list")
 def list_studies() -> None:
     """Print every study: id, name, preset and version, and its participants by status."""
-    from sqlmodel import col, func, select
-
-    from study.tables import Participant, Study
-
     with _database() as (session, _):
         counts: dict[Any, dict[str, int]] = {}
         tally = select(Participant.study_id, Participant.status, func.count()).group_by(
@@ -133,8 +127,6 @@ def list_studies() -> None:
 
 
 def _leave(study: int, code: str, status: Literal["withdrawn", "excluded"]) -> None:
-    from study.enrolment import participant_by_code, release_slot, study_by_id
-
     with _database() as (session, _):
         found = _or_exit(lambda: study_by_id(session, study))
         participant = _or_exit(lambda: participant_by_code(session, found, code))
@@ -145,11 +137,6 @@ def _leave(study: int, code: str, status: Literal["withdrawn", "excluded"]) -> N
 @contextmanager
 def _database() -> Iterator[tuple[Session, str]]:
     """A session on the settings' database (upgraded first) and the default base of links."""
-    from sqlmodel import Session
-
-    from server.settings import Settings
-    from study.database import make_engine, upgrade
-
     settings = Settings()
     _or_exit(lambda: upgrade(settings.database_url))
     engine = make_engine(settings.database_url)

@@ -7,12 +7,14 @@ import threading
 from collections import Counter
 
 import pytest
+from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, func, select
 
 from study.enrolment import (
     EnrolmentError,
     create_study,
     enrol,
+    enrol_many,
     exclude,
     free_slots,
     release_slot,
@@ -155,8 +157,9 @@ def test_an_unknown_preset_or_bad_numbers_store_nothing(engine):
     with Session(engine) as session:
         with pytest.raises(UnknownPresetError, match="paper-user-study"):
             create_study(session, "no-such-preset", 2, known_systems=KNOWN)
-        with pytest.raises(EnrolmentError, match="from 0 to 1000"):
-            create_study(session, "paper-user-study", -1, known_systems=KNOWN)
+        for participants in (-1, 1001, "2", 2.0, True, None):
+            with pytest.raises(EnrolmentError, match="from 0 to 1000"):
+                create_study(session, "paper-user-study", participants, known_systems=KNOWN)
         with pytest.raises(EnrolmentError, match="seed"):
             create_study(session, "paper-user-study", 1, known_systems=KNOWN, seed=2**63)
         assert count(session, Study) == 0
@@ -172,6 +175,27 @@ def test_a_closed_study_takes_no_one(engine):
         with pytest.raises(EnrolmentError, match="closed"):
             enrol(session, study)
         assert count(session, Participant) == 1
+
+
+def test_enrolling_several_stores_all_of_them_or_none(engine, monkeypatch):
+    with Session(engine) as session:
+        study, _ = create_study(session, "paper-rotation-study", 1, known_systems=KNOWN)
+        assert [p.slot for p in enrol_many(session, study, 3)] == [1, 2, 3]
+        for participants in (0, -1, "2", 2.0, True):
+            with pytest.raises(EnrolmentError, match="from 1 to 1000"):
+                enrol_many(session, study, participants)
+        monkeypatch.setattr("secrets.token_urlsafe", lambda nbytes: "the-same-token-twice")
+        with pytest.raises(IntegrityError):
+            enrol_many(session, study, 2)
+        session.refresh(study)
+        assert (count(session, Participant), study.next_slot) == (4, 4)
+        monkeypatch.undo()
+        study.closed_at = utc_now()
+        session.add(study)
+        session.commit()
+        with pytest.raises(EnrolmentError, match="closed"):
+            enrol_many(session, study, 2)
+        assert count(session, Participant) == 4
 
 
 def test_enrolments_at_once_get_distinct_codes_and_slots(engine):
