@@ -220,8 +220,10 @@ def _gender(value: object) -> str:
     if not isinstance(value, str):
         raise AnswerError("gender", f"{value!r} is not text", valid)
     text = value.strip()
-    if len(text) > GENDER_MAX_CHARS or not text.isprintable():
-        raise AnswerError("gender", f"{len(text)} characters, or a line break or control character", valid)
+    if len(text) > GENDER_MAX_CHARS:
+        raise AnswerError("gender", f"{len(text)} characters is too long", valid)
+    if not text.isprintable():
+        raise AnswerError("gender", "holds a line break or a control character", valid)
     return text
 
 

@@ -40,10 +40,15 @@ def test_the_first_row_alternates_from_both_ends():
     assert first_row(5) == (0, 1, 4, 2, 3)
 
 
-def test_three_conditions_give_all_six_orders():
+def test_three_conditions_give_the_references_six_orders_in_its_order():
     assert sorted(williams_square(3)) == sorted(itertools.permutations(range(3)))
-    orders = {"".join(order_for_slot(["A", "B", "C"], slot)) for slot in range(6)}
-    assert orders == {"ABC", "BCA", "CAB", "CBA", "ACB", "BAC"}
+    orders = ["".join(order_for_slot(["A", "B", "C"], slot)) for slot in range(6)]
+    assert orders == ["ABC", "BCA", "CAB", "CBA", "ACB", "BAC"]
+
+
+def test_four_conditions_give_the_square_built_by_hand():
+    # first row 0, 1, n-1, 2 = 0, 1, 3, 2; row r adds r mod 4; n even: no reversed rows
+    assert williams_square(4) == [(0, 1, 3, 2), (1, 2, 0, 3), (2, 3, 1, 0), (3, 0, 2, 1)]
 
 
 def test_one_condition_has_one_order():
@@ -51,13 +56,20 @@ def test_one_condition_has_one_order():
     assert order_for_slot(["png"], 7) == ["png"]
 
 
-@given(slot=st.integers(min_value=0, max_value=10**6), n=st.integers(min_value=1, max_value=8))
-def test_a_slot_gets_its_row_and_the_rows_repeat(slot, n):
+@pytest.mark.parametrize("n", range(1, 9))
+def test_the_first_slots_take_each_row_once_in_turn(n):
     conditions = [f"system-{i}" for i in range(n)]
     rows = williams_square(n)
-    order = order_for_slot(conditions, slot)
-    assert order == [conditions[i] for i in rows[slot % len(rows)]]
-    assert order_for_slot(conditions, slot + len(rows)) == order
+    assert [order_for_slot(conditions, slot) for slot in range(len(rows))] == [
+        [conditions[i] for i in row] for row in rows
+    ]
+
+
+@given(slot=st.integers(min_value=0, max_value=10**6), n=st.integers(min_value=1, max_value=8))
+def test_the_orders_repeat_after_one_cycle_of_rows(slot, n):
+    conditions = [f"system-{i}" for i in range(n)]
+    cycle = 2 * n if n % 2 else n
+    assert order_for_slot(conditions, slot + cycle) == order_for_slot(conditions, slot)
 
 
 @given(start=st.integers(min_value=0, max_value=10**6), n=st.integers(min_value=2, max_value=6))

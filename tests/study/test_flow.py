@@ -115,11 +115,11 @@ def test_the_translation_study_passes_both_goalposts_twice_with_each_system():
 
 
 def test_trial_steps_run_in_real_scenes():
-    scenes = {*SCENE_NAMES, PRACTICE_SCENE}
+    assert PRACTICE_SCENE in SCENE_NAMES
     for preset in PRESETS.values():
         for step in plan(preset, list(preset.system_names), list(preset.task_names)):
             if step.kind in ("trial", "tutorial"):
-                assert step.task in scenes
+                assert step.task in SCENE_NAMES
 
 
 def test_keys_are_stable_and_say_where_they_are():

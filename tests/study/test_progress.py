@@ -424,19 +424,66 @@ def test_a_trial_carries_the_settings_it_runs_with_and_a_seed_fixed_by_the_study
     assert all(0 <= trial.seed < 2**63 for trial in trials)
 
 
-def test_every_view_of_a_walk_is_blind(session, participant):
+def refusals(session, participant):
+    """What a participant is told when they act out of turn or send a bad body at their current step."""
+    step = current_step(session, participant)
+    told = []
+    for action in (
+        lambda: complete_step(session, participant, "no-such-step", {}),
+        lambda: complete_step(session, participant, step.key, {"bogus": 1}),
+        lambda: complete_step(session, participant, step.key, ["not", "an", "object"]),
+        lambda: start_trial(session, participant, step.key),
+        lambda: start_trial(session, participant, "no-such-step"),
+    ):
+        try:
+            action()
+        except (StepError, AnswerError, TrialError) as error:
+            told.append(str(error))
+    return told
+
+
+def test_every_view_and_every_refusal_of_a_walk_is_blind(session, participant):
     shown = []
     while True:
         shown.append(json.dumps(view(session, participant, describe)))
-        if current_step(session, participant).kind == "finish":
-            break
         step = current_step(session, participant)
+        if step.kind == "finish":
+            break
         if step.kind in ("trial", "tutorial"):
             start_trial(session, participant, step.key)
             shown.append(json.dumps(view(session, participant, describe)))
+        shown += refusals(session, participant)
         do_step(session, participant)
-    text = "\n".join(shown).lower()
+    text = "\n".join(shown)
     for name in REAL_NAMES:
-        assert name not in text
-    assert "System A" in text.replace("system a", "System A")
+        assert name not in text.lower()
+    assert "System A" in text
+    assert "System B" in text
     assert all(json.loads(one)["step"]["instruction"] for one in shown if '"trial_kind": "recorded"' in one)
+
+
+def test_a_body_that_is_not_an_object_is_refused(session, participant):
+    with pytest.raises(AnswerError, match="JSON object") as refused:
+        complete_step(session, participant, "welcome", ["ok"])
+    assert refused.value.item == "body"
+    assert current_step(session, participant).key == "welcome"
+
+
+@pytest.mark.parametrize("ticks", [-1, 2.5, "12", True])
+def test_a_tick_count_that_is_not_a_whole_number_ends_nothing(session, participant, ticks):
+    walk_to(session, participant, "b1-practice-1")
+    trial = start_trial(session, participant, "b1-practice-1")
+    with pytest.raises(TrialError, match="whole number"):
+        finish_trial(session, trial.id, "success", METRICS, ticks=ticks)
+    session.refresh(trial)
+    assert (trial.outcome, trial.ticks) == ("running", None)
+    assert current_step(session, participant).key == "b1-practice-1"
+
+
+@pytest.mark.parametrize("outcome", ["abandoned", "invalidated"])
+def test_a_trial_that_ends_without_success_or_timeout_runs_again(session, participant, outcome):
+    walk_to(session, participant, "b1-trial-1")
+    first = start_trial(session, participant, "b1-trial-1")
+    finish_trial(session, first.id, outcome, reason="the experimenter's decision")
+    assert current_step(session, participant).key == "b1-trial-1"
+    assert start_trial(session, participant, "b1-trial-1").attempt == 2

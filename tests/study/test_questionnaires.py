@@ -205,6 +205,7 @@ def test_full_demographics_are_kept():
     assert validate_demographics(answers) == answers | {"gender": "non-binary"}
     assert validate_demographics({"gender": "prefer not to say"})["gender"] == "prefer not to say"
     assert validate_demographics({"age": 18.0})["age"] == 18
+    assert validate_demographics({"gender": "x" * 64})["gender"] == "x" * 64
 
 
 @pytest.mark.parametrize(
@@ -217,6 +218,7 @@ def test_full_demographics_are_kept():
         ("age", True),
         ("gender", "x" * 65),
         ("gender", "line\nbreak"),
+        ("gender", "tab\there"),
         ("gender", 3),
         ("handedness", "ambidextrous"),
         ("robot_experience", "lots"),
