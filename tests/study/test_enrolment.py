@@ -22,7 +22,8 @@ from study.enrolment import (
 )
 from study.errors import UnknownPresetError
 from study.presets import Preset, load_preset
-from study.tables import Participant, Study, Trial, utc_now
+from study.progress import complete_step, start_trial
+from study.tables import Participant, Study, utc_now
 
 KNOWN = ("png", "png-vel", "cartesian")
 """The systems implemented (controllers.SYSTEM_NAMES): no scl yet."""
@@ -106,21 +107,10 @@ def test_freed_slots_are_taken_lowest_first_and_a_slot_freed_twice_is_free_again
 def test_leaving_ends_a_running_trial_as_abandoned(engine):
     with Session(engine) as session:
         _, (participant,) = create_study(session, "paper-rotation-study", 1, known_systems=KNOWN)
-        trial = Trial(
-            participant_id=participant.id,
-            preset_version=participant.preset_version,
-            step_key="b1-trial-1",
-            block=1,
-            system="png",
-            task="rotation",
-            kind="recorded",
-            index=1,
-            seed=1,
-            modes=["rotation"],
-            settings={},
-        )
-        session.add(trial)
-        session.commit()
+        opening = {"welcome": {}, "consent": {"consent": True}, "about-you": {}, "joystick": {}}
+        for key, body in opening.items():
+            complete_step(session, participant, key, body)
+        trial = start_trial(session, participant, "b1-tutorial")
         withdraw(session, participant)
         session.refresh(trial)
         assert (participant.status, trial.outcome) == ("withdrawn", "abandoned")
