@@ -207,7 +207,22 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     walk.press("I agree: continue")
 
     walk.arrive(3, "About you", "about-you")
-    page.get_by_role("spinbutton", name="Your age in years").fill("40")
+    age = page.get_by_role("spinbutton", name="Your age in years")
+    for typed in ("17", "12.5"):
+        age.fill(typed)
+        walk.press("Continue")
+        wait(lambda: "whole number of years, from 18 to 120" in page.text_content("#error-age"))
+        assert age.get_attribute("aria-invalid") == "true"
+        assert page.title().startswith("Step 3 of"), "nothing was sent"
+    age.fill("40")
+    # The server's own refusal (as study.questionnaires words it) goes beside its field, whole.
+    refusal = "age: 40 is not a valid age; valid: a whole number of years from 18 to 120, or no answer"
+    page.route("**/steps/about-you", lambda route: route.fulfill(status=422, json={"detail": refusal}))
+    walk.press("Continue")
+    said = "40 is not a valid age. It can be a whole number of years from 18 to 120, or no answer."
+    wait(lambda: page.text_content("#error-age") == said)
+    assert page.text_content("#form-error") == ""
+    page.unroute("**/steps/about-you")
     page.get_by_role("textbox", name="Your gender, in your own words").fill("woman")
     page.get_by_role("combobox", name="Which hand do you use most?").select_option("left")
     walk.press("Continue")

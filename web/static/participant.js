@@ -67,7 +67,11 @@
         if (field.value === "") continue;
         body[field.name] = field.type === "number" ? Number(field.value) : field.value;
       }
-      if (form.age.validity.badInput) return { missing: [["age", "Age: please type a whole number of years, or leave it empty."]] };
+      const age = form.age;
+      const years = Number(age.value);
+      if (age.validity.badInput || (age.value !== "" && !(Number.isInteger(years) && years >= age.min && years <= age.max))) {
+        return { missing: [["age", `Please type your age as a whole number of years, from ${age.min} to ${age.max}, or leave it empty.`]] };
+      }
       return { body };
     },
     joystick: () => {
@@ -107,16 +111,22 @@
     if (first) first.focus();
   }
 
-  // The server's one line ("answers.mental: Field required; ...") split back onto the
-  // controls it names; what names none goes beside the button.
+  // The server's one line split back onto the controls it names ("mental: Field
+  // required; effort: ..."), each without its field's name, which the control shows; an
+  // answer's "valid: ..." stays with its problem. What names no control goes beside the button.
   function serverProblems(form, detail) {
     const fields = new Set([...form.querySelectorAll("[data-field]")].map((group) => group.dataset.field));
-    return String(detail || "That could not be saved.")
-      .split("; ")
-      .map((problem) => {
-        const path = problem.split(":")[0].split(".");
-        return [path.find((part) => fields.has(part)) || "form", problem];
-      });
+    const problems = [];
+    for (const part of String(detail || "That could not be saved.").split("; ")) {
+      if (part.startsWith("valid: ") && problems.length) {
+        problems[problems.length - 1][1] += `. It can be ${part.slice("valid: ".length)}.`;
+        continue;
+      }
+      const colon = part.indexOf(": ");
+      const field = colon < 0 ? null : part.slice(0, colon).split(".").find((name) => fields.has(name));
+      problems.push(field ? [field, part.slice(colon + 2)] : ["form", part]);
+    }
+    return problems;
   }
 
   const form = document.getElementById("step-form");
