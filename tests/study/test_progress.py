@@ -1,7 +1,7 @@
 """The participant flow's state machine on the database (SQLite and PostgreSQL): a walk
 through a shortened plan, resume at the exact step, double submits (one after the
 other and at once), steps out of turn, bad answers, interrupted trials, the end of
-the plan, and blind views."""
+the plan, and blind views and refusals for every preset."""
 
 import json
 import math
@@ -10,11 +10,12 @@ import threading
 import pytest
 from sqlmodel import Session, func, select
 
+import controllers
 from scenes.registry import make_task
 from study.enrolment import create_study, withdraw
 from study.errors import AnswerError, StepError
 from study.metrics import TrialMetrics
-from study.presets import Preset, load_preset
+from study.presets import PLANNED_SYSTEMS, PRESET_NAMES, Preset, load_preset
 from study.progress import (
     ParticipantClosedError,
     TrialError,
@@ -33,8 +34,9 @@ from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.tables import Ranking, Response, Trial, TrialEvent
 
 SYSTEMS = ("png", "cartesian")
-REAL_NAMES = ("png", "png-vel", "cartesian", "scl")
-"""Every real system name: none may appear in what a participant is shown."""
+SPELLED_OUT = ("point and go", "point-and-go", "state-conditioned")
+REAL_NAMES = (*controllers.SYSTEM_NAMES, *PLANNED_SYSTEMS, *SPELLED_OUT)
+"""Every real system name, short and spelled out: none may appear in what a participant is shown."""
 
 SHORT = Preset.from_protocol(
     {
@@ -442,7 +444,10 @@ def refusals(session, participant):
     return told
 
 
-def test_every_view_and_every_refusal_of_a_walk_is_blind(session, participant):
+@pytest.mark.parametrize("preset", ["short-walk", *PRESET_NAMES])
+def test_every_view_and_every_refusal_of_a_walk_is_blind(session, preset):
+    protocol = SHORT if preset == "short-walk" else load_preset(preset)
+    _, (participant,) = create_study(session, protocol, 1, known_systems=controllers.SYSTEM_NAMES, seed=7)
     shown = []
     while True:
         shown.append(json.dumps(view(session, participant, describe)))
