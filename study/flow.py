@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 from study.errors import PlanError
-from study.presets import Preset, SystemSpec, TaskSpec
+from study.presets import MAX_SYSTEMS, Preset, SystemSpec, TaskSpec
 
 PRACTICE_SCENE = "practice"
 """The scene of a tutorial's free practice (scenes/tasks/practice.py)."""
@@ -120,10 +120,8 @@ def system_labels(system_order: Sequence[str]) -> dict[str, str]:
     first system they meet, "System B" the second, …"""
     if isinstance(system_order, str) or len(set(system_order)) != len(system_order):
         raise PlanError(f"system_order must be distinct system names, got {system_order!r}")
-    if len(system_order) > len(string.ascii_uppercase):
-        raise PlanError(
-            f"at most {len(string.ascii_uppercase)} systems can be labelled, got {len(system_order)}"
-        )
+    if len(system_order) > MAX_SYSTEMS:
+        raise PlanError(f"at most {MAX_SYSTEMS} systems can be labelled, got {len(system_order)}")
     return {
         name: f"System {letter}" for name, letter in zip(system_order, string.ascii_uppercase, strict=False)
     }
