@@ -190,8 +190,9 @@ class DemographicQuestion:
 
 PREFER_NOT_TO_SAY = "prefer not to say"
 AGES = range(18, 121)
-"""Adults only (the consent is the participant's own)."""
+"""Ages a participant may give [years]: adults only (the consent is the participant's own)."""
 GENDER_MAX_CHARS = 64
+"""The longest gender answer [characters], on one line."""
 HANDEDNESS = ("left", "right", "both", PREFER_NOT_TO_SAY)
 EXPERIENCE = ("none", "a little", "some", "a lot")
 
