@@ -147,3 +147,21 @@ def test_exclude_names_what_is_there_when_the_study_or_code_is_unknown(invoke, d
     assert again.exit_code == 2
     assert "already excluded" in again.stderr
     assert [p.status for p in stored(database_url)] == ["excluded", "enrolled"]
+
+
+def test_participants_lists_every_link_again_with_its_status(invoke, database_url):
+    created = json.loads(
+        invoke("create", "--preset", "paper-rotation-study", "--participants", "3", "--json").stdout
+    )
+    study = str(created["study"])
+    assert invoke("withdraw", "--study", study, "--code", "P02").exit_code == 0
+    listed = invoke("participants", "--study", study, "--json")
+    assert listed.exit_code == 0, listed.output
+    shown = json.loads(listed.stdout)
+    assert shown["study"] == created["study"]
+    statuses = [p.pop("status") for p in shown["participants"]]
+    assert shown["participants"] == created["participants"]
+    assert statuses == ["enrolled", "withdrawn", "enrolled"]
+    unknown = invoke("participants", "--study", "99")
+    assert unknown.exit_code == 2
+    assert f"the studies: {study}" in unknown.stderr

@@ -107,6 +107,19 @@ def exclude(study: StudyOption, code: CodeOption) -> None:
     _leave(study, code, "excluded")
 
 
+@app.command()
+def participants(study: StudyOption, as_json: JsonOption = False, base_url: BaseUrlOption = None) -> None:
+    """Print every participant of a study with their code, link, system order and
+    status (a link lost since the study was made can be handed out again)."""
+    with _database() as (session, links):
+        found = _or_exit(lambda: study_by_id(session, study))
+        everyone = session.exec(
+            select(Participant).where(col(Participant.study_id) == found.id).order_by(col(Participant.id))
+        ).all()
+        summary = f"study {found.id}: {found.name}"
+        _print(found.id, summary, everyone, base_url or links, as_json, with_status=True)
+
+
 @app.command(name="list")
 def list_studies() -> None:
     """Print every study: id, name, preset and version, and its participants by status."""
@@ -148,16 +161,27 @@ def _database() -> Iterator[tuple[Session, str]]:
 
 
 def _print(
-    study_id: int | None, summary: str, enrolled: Sequence[Participant], base_url: str, as_json: bool
+    study_id: int | None,
+    summary: str,
+    enrolled: Sequence[Participant],
+    base_url: str,
+    as_json: bool,
+    *,
+    with_status: bool = False,
 ) -> None:
     links = base_url.rstrip("/")
-    rows = [{"code": p.code, "link": f"{links}/p/{p.token}", "order": list(p.system_order)} for p in enrolled]
+    rows: list[dict[str, Any]] = [
+        {"code": p.code, "link": f"{links}/p/{p.token}", "order": list(p.system_order)}
+        | ({"status": p.status} if with_status else {})
+        for p in enrolled
+    ]
     if as_json:
         typer.echo(json.dumps({"study": study_id, "participants": rows}))
         return
     typer.echo(summary)
     for row in rows:
-        typer.echo(f"{row['code']}  {row['link']}  {', '.join(row['order'])}")
+        status = f"  {row['status']}" if with_status else ""
+        typer.echo(f"{row['code']}  {row['link']}  {', '.join(row['order'])}{status}")
 
 
 def _or_exit(action: Callable[[], T]) -> T:
