@@ -36,7 +36,7 @@ TOKEN_BYTES = 24
 """A link token's randomness: secrets.token_urlsafe(24) is 192 bits (the issue asks ≥ 128)."""
 
 MAX_PARTICIPANTS = 1000
-"""Most participants made at once by :func:`create_study` (a lab study has tens)."""
+"""Most participants made at once by :func:`create_study` or :func:`enrol_many` (a lab study has tens)."""
 
 LEFT_STATUSES = ("withdrawn", "excluded")
 """A participant in one of these has left the study, and their slot is free."""
