@@ -31,6 +31,7 @@ from study.tables import Participant, Ranking, Response, TickBatch, Trial, Trial
 from tests.browser.conftest import FAKE_GAMEPAD, wait
 from tests.databases import sqlite_url
 from tests.server.test_participant_api import SHORT_PRESET
+from tests.waiting import until
 
 TIME_LIMIT_S = 5.0
 """Each trial ends by timeout this long (simulated time) after its start."""
@@ -44,6 +45,12 @@ LIKERT = {item.key: 7 - i for i, item in enumerate(LIKERT_ITEMS)}
 TRIAL_END_TIMEOUT_S = 60.0
 SCREENSHOT_TIMEOUT_MS = 90_000
 """A page with the 3D view drawn in software can take long to settle for a screenshot."""
+
+
+def live_wait(condition):
+    """A live session's page on a loaded machine (sessions start, the view is drawn in
+    software): a longer wait than the other pages'."""
+    return until(condition, timeout_s=TRIAL_END_TIMEOUT_S, poll_s=0.1)
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +143,7 @@ class Walk:
         """Start, wait for the live view, ``drive`` it, and go on once the trial has ended."""
         page = self.page
         self.press("Start")
-        wait(lambda: page.locator("#hud-connection").text_content() == "connected")
+        live_wait(lambda: page.locator("#hud-connection").text_content() == "connected")
         drive(page)
         ended = page.locator("#trial-ended")
         ended.wait_for(timeout=TRIAL_END_TIMEOUT_S * 1000)
@@ -168,12 +175,12 @@ def _tlx_by_keyboard(page) -> None:
 
 def _push_forward_and_switch_mode(page) -> None:
     page.evaluate("window.__pad.axes[1] = -1")  # the stick pushed forward
-    wait(lambda: page.evaluate("window.pointandgoLive.hud && window.pointandgoLive.hud.t > 0.5"))
+    live_wait(lambda: page.evaluate("window.pointandgoLive.hud && window.pointandgoLive.hud.t > 0.5"))
     assert page.locator("#hud-time").text_content().endswith(" of 0:05"), (
         "the time is shown against the limit"
     )
     page.evaluate("window.__pad.pressed[0] = true")  # the mode button
-    wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
+    live_wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
     page.evaluate("window.__pad.pressed[0] = false; window.__pad.axes[1] = 0")
 
 
@@ -182,7 +189,7 @@ def _keys_and_the_mapped_switch(page) -> None:
     page.get_by_role("heading", level=1).click()
     page.keyboard.down("KeyI")
     page.keyboard.press("Space")
-    wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
+    live_wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
     page.keyboard.up("KeyI")
 
 
@@ -249,7 +256,7 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     assert picture_url == f"/p/{token}/tutorial.png"
     assert page.request.get(f"{study_server}{picture_url}").headers["content-type"] == "image/png"
     walk.press("Try it")
-    wait(lambda: page.locator("#hud-connection").text_content() == "connected")
+    live_wait(lambda: page.locator("#hud-connection").text_content() == "connected")
     walk.arrive(5, "System A: how it works", "tutorial-try")
     walk.press("Continue")
 

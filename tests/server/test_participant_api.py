@@ -389,3 +389,31 @@ def test_a_withdrawn_participant_sees_that_their_part_has_ended_and_changes_noth
     assert submit(client, token, "welcome", {}).status_code == 409
     assert client.post(f"/api/p/{token}/trial").status_code == 409
     assert view(client, token)["number"] == 1
+
+
+@pytest.fixture
+def rotation_study(database_url, engine) -> tuple[str, str]:
+    with Session(engine) as session:
+        _, (participant,) = create_study(
+            session, "paper-rotation-study", 1, known_systems=SYSTEM_NAMES, seed=5
+        )
+        token = participant.token
+    return database_url, token
+
+
+def test_a_one_mode_tutorial_says_nothing_of_switching_modes(rotation_study, engine):
+    database_url, token = rotation_study
+    settings = Settings(viewer=False, max_sessions=1, database_url=database_url)
+    with Session(engine) as session, TestClient(create_app(settings)) as client:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        tutorials = [step for step in participant_plan(session, found) if step.kind == "tutorial"]
+        assert len(tutorials) == 3
+        for step in tutorials:
+            _at_step(engine, token, step.key)
+            text = client.get(f"/p/{token}").text
+            assert "has one mode" in text
+            assert "Leave rotation mode" not in text
+            assert "switches between them" not in text
+            assert "Blue:" not in text, "the caption says only what the rotation mode uses"
+            if step.system == "png":
+                assert "Home is how the gripper is held at the start." in text

@@ -305,7 +305,9 @@
   function showKeys(inUse) {
     const table = document.getElementById("keys");
     const inputs = inUse.inputs || PointAndGoInput.DEFAULT_INPUTS;
+    const oneMode = root.dataset.modes !== undefined && root.dataset.modes.split(" ").length === 1;
     for (const [control, words] of Object.entries(KEY_WORDS)) {
+      if (control === "mode" && oneMode) continue; // the mode button does nothing then
       const keys = inputs[control].filter((binding) => binding.key !== undefined);
       if (keys.length === 0) continue;
       const row = table.insertRow();

@@ -8,6 +8,7 @@ served under a neutral address (/p/{token}/tutorial.png).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 from fastapi import APIRouter, Request, status
@@ -30,57 +31,90 @@ templates = Jinja2Templates(directory=TEMPLATES_DIR)
 
 TUTORIAL_PICTURES = STATIC_DIR / "tutorial"
 """One frames picture per system, <system>.png (scenes' render of the control frames)."""
-TUTORIAL_CAPTIONS = {
-    "png": (
-        "Blue: the way the gripper points along the table, where forward goes. Green: the "
-        "upright line through the wrist that a sideways tilt sweeps the gripper around. "
-        "Red: the gripper's level sideways axis, which a forward tilt turns it about in rotation mode."
-    ),
-    "cartesian": (
-        "The gripper's own axes, red, green and blue: in rotation mode it turns about them, "
-        "so the same tilt turns it differently when it is held differently."
-    ),
-}
-TUTORIAL_CAPTIONS["png-vel"] = TUTORIAL_CAPTIONS["png"]
 
-POINT_AND_GO_TRANSLATION = (
-    "Tilt forward or back: the gripper goes forward or back the way it points, level with the table.",
-    "Tilt left or right: the gripper sweeps, turning about the wrist, so the way it points turns too.",
-    "Twist the stick: the gripper goes up (twist left) or down (twist right).",
+
+@dataclass(frozen=True)
+class ModeGuide:
+    """What a system's mode does, in words for participants (docs/control.md), never its name."""
+
+    lines: tuple[str, ...]
+    """What the stick does in this mode."""
+    switching: tuple[str, ...] = ()
+    """Said first where the mode button switches to and from this mode."""
+    alone: tuple[str, ...] = ()
+    """Said first instead where this is the only mode (the mode button does nothing)."""
+    caption: str = ""
+    """What the frames picture shows of this mode."""
+
+
+POINT_AND_GO_TRANSLATION = ModeGuide(
+    lines=(
+        "Tilt forward or back: the gripper goes forward or back the way it points, level with the table.",
+        "Tilt left or right: the gripper sweeps, turning about the wrist, so the way it points turns too.",
+        "Twist the stick: the gripper goes up (twist left) or down (twist right).",
+    ),
+    caption="Blue: the way the gripper points along the table, where forward goes. Green: the upright "
+    "line through the wrist that a sideways tilt sweeps the gripper around.",
 )
-GUIDES: dict[str, dict[str, tuple[str, ...]]] = {
+POINT_AND_GO_CAPTION = "Red: the gripper's level sideways axis, which a forward tilt tips it about."
+GUIDES: dict[str, dict[str, ModeGuide]] = {
     "png": {
         "translation": POINT_AND_GO_TRANSLATION,
-        "rotation": (
-            "Entering rotation mode remembers how the gripper is held: that is home.",
-            "Tilt: the gripper tips as far as you tilt, up to an eighth of a turn (45°) from "
-            "home; let go of the stick and it goes back home.",
-            "Twist: the gripper rolls about the way it points.",
-            "Leave rotation mode to keep the new way it is held; enter again to tip further.",
+        "rotation": ModeGuide(
+            lines=(
+                "Tilt: the gripper tips as far as you tilt, up to an eighth of a turn (45°) from "
+                "home; let go of the stick and it goes back home.",
+                "Twist: the gripper rolls about the way it points.",
+            ),
+            switching=(
+                "Entering rotation mode remembers how the gripper is held: that is home.",
+                "Leave rotation mode to keep the new way it is held; enter again to tip further.",
+            ),
+            alone=("Home is how the gripper is held at the start.",),
+            caption=POINT_AND_GO_CAPTION,
         ),
     },
     "png-vel": {
         "translation": POINT_AND_GO_TRANSLATION,
-        "rotation": (
-            "Tilt: the gripper keeps tipping while you tilt, faster the further you tilt; "
-            "let go of the stick and it stays where it is.",
-            "Twist: the gripper rolls about the way it points.",
+        "rotation": ModeGuide(
+            lines=(
+                "Tilt: the gripper keeps tipping while you tilt, faster the further you tilt; "
+                "let go of the stick and it stays where it is.",
+                "Twist: the gripper rolls about the way it points.",
+            ),
+            caption=POINT_AND_GO_CAPTION,
         ),
     },
     "cartesian": {
-        "translation": (
-            "Tilt forward or back: the gripper moves away from you or toward you.",
-            "Tilt left or right: the gripper moves to your left or right.",
-            "Twist the stick: the gripper goes up (twist left) or down (twist right).",
-            "The gripper keeps the way it is held while it moves.",
+        "translation": ModeGuide(
+            lines=(
+                "Tilt forward or back: the gripper moves away from you or toward you.",
+                "Tilt left or right: the gripper moves to your left or right.",
+                "Twist the stick: the gripper goes up (twist left) or down (twist right).",
+                "The gripper keeps the way it is held while it moves.",
+            ),
         ),
-        "rotation": (
-            "The gripper turns about its own axes (the picture) and stays where it is:",
-            "Tilt forward or back, or left or right, to tip it; twist to roll it.",
+        "rotation": ModeGuide(
+            lines=(
+                "The gripper turns about its own axes (the picture) and stays where it is:",
+                "tilt forward or back, or left or right, to tip it; twist to roll it.",
+            ),
+            caption="The gripper's own axes, red, green and blue: it turns about them, so the same "
+            "tilt turns it differently when it is held differently.",
         ),
     },
 }
-"""What each system's modes do, in words for participants (docs/control.md), never its name."""
+
+
+def _guide(system: str, modes: list[str]) -> tuple[dict[str, tuple[str, ...]], str]:
+    """The words for each of ``modes`` of ``system``, and the picture's caption for them."""
+    guides = {mode: GUIDES[system][mode] for mode in modes if mode in GUIDES.get(system, {})}
+    lines = {
+        mode: (guide.switching if len(modes) > 1 else guide.alone) + guide.lines
+        for mode, guide in guides.items()
+    }
+    return lines, " ".join(guide.caption for guide in guides.values() if guide.caption)
+
 
 NOT_VALID_HEADING = "This link is not valid"
 NOT_VALID_MESSAGE = (
@@ -136,9 +170,10 @@ def _step_context(
         return {"layout": "participant/base.html", "presets": JOYSTICK_PRESETS}
     if kind == "tutorial":
         assert step.system is not None  # a tutorial is about one system
+        guide, caption = _guide(step.system, shown["modes"])
         return {
-            "guide": GUIDES.get(step.system, {}),
-            "picture_caption": TUTORIAL_CAPTIONS.get(step.system, ""),
+            "guide": guide,
+            "picture_caption": caption,
             "picture_url": f"/p/{found.token}/tutorial.png",
             **_live(request, trials, found, view),
         }
