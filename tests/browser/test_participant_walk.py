@@ -238,9 +238,14 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     page.evaluate("window.__pad.axes[1] = -0.8")
     wait(lambda: float(page.text_content("#out-y")) > 0.5)
     page.evaluate("window.__pad.axes[1] = 0")
-    page.get_by_role("button", name="Add an input for switch mode").click()
+    add_mode = page.get_by_role("button", name="Add an input for switch mode")
+    add_mode.focus()  # by keyboard: Enter on "Add", then the key to add
+    page.keyboard.press("Enter")
     page.keyboard.press("Space")
     wait(lambda: "key Space" in page.text_content("#inputs-mode"))
+    assert (
+        page.evaluate("document.activeElement.getAttribute('aria-label')") == "Add an input for switch mode"
+    )
     page.get_by_role("button", name="Add an input for close the gripper").click()
     page.evaluate("window.__pad.pressed[5] = true")  # a switch that presents itself as a gamepad button
     wait(lambda: "gamepad button 5" in page.text_content("#inputs-close"))
