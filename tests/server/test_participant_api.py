@@ -297,6 +297,10 @@ def test_the_openapi_document_has_the_participant_routes(client):
     paths = client.get("/openapi.json").json()["paths"]
     assert {"/api/p/{token}", "/api/p/{token}/steps/{key}", "/api/p/{token}/trial"} <= set(paths)
     assert paths["/api/p/{token}"]["get"]["tags"] == ["participant"]
+    # What a simulated participant must handle is documented.
+    assert {"200", "404"} <= set(paths["/api/p/{token}"]["get"]["responses"])
+    assert {"200", "404", "409", "422"} <= set(paths["/api/p/{token}/steps/{key}"]["post"]["responses"])
+    assert {"200", "404", "409", "503"} <= set(paths["/api/p/{token}/trial"]["post"]["responses"])
 
 
 def _at_step(engine, token: str, key: str) -> None:

@@ -40,11 +40,17 @@ from server.live.session import LiveSession
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.messages import describe
 from study import progress
-from study.errors import AnswerError, StudyError
+from study.errors import AnswerError, StepError
 from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.tables import Participant
 
-router = APIRouter(prefix="/api/p", tags=["participant"])
+Documented = dict[int | str, dict[str, Any]]
+NOT_VALID_DOC: Documented = {404: {"description": "The link is not valid (no participant has this token)."}}
+OUT_OF_TURN_DOC: Documented = {
+    409: {"description": "Not the current step (the message names it), or no trial can start now."}
+}
+BUSY_DOC: Documented = {503: {"description": "No live session can be opened now: the server is full."}}
+router = APIRouter(prefix="/api/p", tags=["participant"], responses=NOT_VALID_DOC)
 
 NOT_VALID = "This link is not valid."
 NO_TRIAL = "No trial is running now."
@@ -295,7 +301,9 @@ class TrialStatus(BaseModel):
 
 @contextmanager
 def _answers_errors() -> Iterator[None]:
-    """study's errors as HTTP answers (their messages are for the participant)."""
+    """study's errors that a participant can meet as HTTP answers (their messages name
+    steps and labels only). Any other (a study whose stored protocol cannot be used)
+    is a fault of the server: its message, which may name systems, goes to the log."""
     try:
         yield
     except progress.UnknownParticipantError:
@@ -304,7 +312,7 @@ def _answers_errors() -> Iterator[None]:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
     except ValidationError as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, describe(error, whole="body")) from None
-    except StudyError as error:  # a step out of turn (StepError), a trial that cannot start (TrialError)
+    except (StepError, progress.TrialError) as error:  # out of turn; a trial that cannot start now
         raise HTTPException(status.HTTP_409_CONFLICT, str(error)) from None
     except SessionError:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, BUSY) from None
@@ -322,7 +330,7 @@ def where(token: str, session: DatabaseDep) -> ParticipantView:
     return ParticipantView.model_validate(progress.view(session, found, describe_task))
 
 
-@router.post("/{token}/steps/{key}")
+@router.post("/{token}/steps/{key}", responses=OUT_OF_TURN_DOC)
 def submit(
     token: str,
     key: str,
@@ -351,7 +359,7 @@ def trial_urls(request: Request, live: LiveSession) -> tuple[str, str]:
     return f"/ws/sessions/{live.token}/input", f"/viewer/{live.token}/?websocket={viewer_socket}"
 
 
-@router.post("/{token}/trial")
+@router.post("/{token}/trial", responses={**OUT_OF_TURN_DOC, **BUSY_DOC})
 def start(token: str, request: Request, session: DatabaseDep, trials: TrialsDep) -> TrialStarted:
     """Start the current step's trial (a tutorial's free practice), or join the one
     already running: its live session's input socket and 3D view."""
