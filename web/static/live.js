@@ -26,6 +26,8 @@
     4409: "This session is now driven from another page.",
     4410: "This session has ended.",
   };
+  const CONNECTION_LOST =
+    "The connection to the robot dropped, and the robot has stopped. Trying again: you do not need to do anything.";
   const REPORT_MS = 1000; // the client report, about once a second (the contract)
   const SLOW_SEND_HZ = 30; // below this the arm cannot follow the stick smoothly
   const SLOW_FOR_MS = 1000;
@@ -74,7 +76,10 @@
   function connect() {
     socket = new WebSocket(inputUrl);
     hud("hud-connection").textContent = "connecting";
-    socket.onopen = () => (hud("hud-connection").textContent = "connected");
+    socket.onopen = () => {
+      hud("hud-connection").textContent = "connected";
+      if (hud("hud-notice").textContent === CONNECTION_LOST) setNotice("");
+    };
     socket.onclose = (event) => {
       if (event.code in SESSION_GONE) {
         ended = true;
@@ -90,6 +95,8 @@
         return; // nothing to reconnect to
       }
       hud("hud-connection").textContent = "reconnecting";
+      hud("hud-robot").textContent = "stopped: reconnecting";
+      setNotice(CONNECTION_LOST);
       setTimeout(connect, 1000);
     };
     socket.onmessage = (event) => {

@@ -173,21 +173,33 @@
     success: "Task done: this run has ended.",
     timeout: "Time is up: this run has ended.",
   };
+  const CUT_OFF = "This run was cut off before its end. It will start again from the beginning.";
+  const TRIAL_OVER = 4000; // the input socket's close code once the trial's result is stored
+
+  // How a run ended, in words: the socket's reason once its result is stored (it says
+  // how); else what the participant's view says now: the step still to do (the run was
+  // cut off: it runs again), the next step (it ended: the last HUD may say how), or
+  // the run still going on elsewhere (another page drives it: the socket's reason).
+  async function endWords(event) {
+    if (event && event.detail.code === TRIAL_OVER && event.detail.reason) return event.detail.reason;
+    const hud = window.pointandgoLive && window.pointandgoLive.hud;
+    const answer = await call("GET", "");
+    if (answer.ok && answer.payload.step.key !== key) return ENDINGS[hud && hud.outcome] || "This run has ended.";
+    const trial = answer.ok ? answer.payload.trial : null;
+    if (trial && trial.outcome !== "running") return CUT_OFF;
+    return (event && event.detail.reason) || "This run has ended.";
+  }
 
   // A running trial is watched until it ends (its socket closes, or the API no longer
   // has it running); the page then says so, and Continue goes on to the next step.
   const ended = document.getElementById("trial-ended");
   if (ended) {
     let done = false;
-    const TRIAL_OVER = 4000; // the input socket's close code once the trial's result is stored
-    const finish = (event) => {
+    const finish = async (event) => {
       if (event) event.preventDefault(); // said here, once (not also in the HUD's notice)
       if (done) return;
       done = true;
-      const hud = window.pointandgoLive && window.pointandgoLive.hud;
-      // How it ended: the socket's reason says (from the stored outcome), else the last HUD.
-      const outcome = hud && (!event || event.detail.code === TRIAL_OVER) ? ENDINGS[hud.outcome] : null;
-      say("trial-ended-text", (event && event.detail.reason) || outcome || "This run has ended.");
+      say("trial-ended-text", await endWords(event));
       ended.hidden = false;
       document.getElementById("continue").focus();
     };
