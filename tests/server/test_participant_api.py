@@ -389,7 +389,8 @@ def test_a_withdrawn_participant_sees_that_their_part_has_ended_and_changes_noth
         session.commit()
     page = client.get(f"/p/{token}")
     assert page.status_code == 200
-    assert "Your part in this study has ended" in page.text
+    assert "<h1>Your part in this study has ended</h1>" in page.text
+    assert "Step 1 of" not in page.text
     assert submit(client, token, "welcome", {}).status_code == 409
     assert client.post(f"/api/p/{token}/trial").status_code == 409
     assert view(client, token)["number"] == 1
@@ -421,3 +422,23 @@ def test_a_one_mode_tutorial_says_nothing_of_switching_modes(rotation_study, eng
             assert "Blue:" not in text, "the caption says only what the rotation mode uses"
             if step.system == "png":
                 assert "Home is how the gripper is held at the start." in text
+
+
+def test_the_welcome_and_the_consent_say_what_this_study_has(rotation_study, engine, client, token):
+    """The shortened study: questions after each system and a ranking; the rotation study:
+    three systems and a ranking, no questions after each."""
+    for page in (client.get(f"/p/{token}").text, _consent_page(client, token)):
+        assert "ranking" in page or "in order" in page
+    _, rotation_token = rotation_study
+    welcome = client.get(f"/p/{rotation_token}").text
+    assert "System A, System B and System C" in welcome
+    assert "After using each system" not in welcome
+    consent = _consent_page(client, rotation_token)
+    assert "questions after each system" not in consent
+    assert "Your ranking of the systems." in consent
+
+
+def _consent_page(client, token: str) -> str:
+    if "Step 1 of" in client.get(f"/p/{token}").text:
+        submit_ok(client, token, "welcome", {})
+    return client.get(f"/p/{token}").text

@@ -116,7 +116,9 @@
     if (!inputs[control].some(same)) inputs[control].push(binding);
     showInputs();
     changed();
-    out("learning", `Added ${describeBinding(binding)}. Save to keep it.`);
+    // On its own the page keeps a mapping with Save; in a study, Continue keeps it.
+    const keep = document.getElementById("step-form") ? "" : " Save to keep it.";
+    out("learning", `Added ${describeBinding(binding)}.${keep}`);
     button.focus();
   }
 

@@ -122,6 +122,8 @@ NOT_VALID_MESSAGE = (
     "(a mail program sometimes breaks a long link in two), or ask the experimenter for yours."
 )
 
+LEFT_HEADING = "Your part in this study has ended"
+
 TEMPLATES = {"tlx": "ratings", "likert": "ratings"}
 """Step kinds whose page is another kind's template (web/templates/participant/)."""
 
@@ -230,7 +232,10 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
         "left": found.status in LEFT_STATUSES,
     }
     if context["left"]:
+        context.update(heading=LEFT_HEADING, number=None, kind="finish")
         return templates.TemplateResponse(request, "participant/finish.html", context)
+    if shown["kind"] in ("welcome", "consent"):  # they say what is to come, and what is recorded
+        context["kinds"] = {step.kind for step in progress.participant_plan(session, found)}
     step = progress.current_step(session, found)
     context.update(_step_context(request, trials, found, view, step))
     template = TEMPLATES.get(shown["kind"], shown["kind"])
