@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import psutil
 import sqlalchemy as sa
 import websockets
 from sqlmodel import Session
@@ -150,10 +151,17 @@ def run(
         listeners.append(Counted(logged[1]))
         spec = TrialSpec(trial_id, seed=i, noise=True, time_limit_s=None)
         made.append(live.create(scene, "png", trial=spec, listener=listeners[-1]))
+    processes = [psutil.Process(s.pid) for s in made]
+    web = psutil.Process()
+    t0, cpu0, web0, wall0 = _simulated_s(made), _cpu_s(processes), _cpu_s([web]), time.monotonic()
     asyncio.run(load(made, seconds))
+    t1, cpu1, web1, wall1 = _simulated_s(made), _cpu_s(processes), _cpu_s([web]), time.monotonic()
     states = [s.state() for s in made]
     live.close_all()
-    result: dict[str, Any] = _live_figures(states) | {"load": os.getloadavg()[0]}
+    result: dict[str, Any] = _live_figures(states) | {
+        "session_cpu_ms_per_s": 1e3 * (cpu1 - cpu0) / (t1 - t0),
+        "web_cpu": (web1 - web0) / (wall1 - wall0),
+    }
     if logged is not None:
         recorder = logged[1]
         flushed = recorder.flush(30.0)
@@ -170,6 +178,16 @@ def run(
             "batches": sum(lst.batches for lst in listeners),
         }
     return result
+
+
+def _cpu_s(processes: list[psutil.Process]) -> float:
+    """CPU time (user + system, all threads) the processes have used so far [s]."""
+    return sum(sum(p.cpu_times()[:2]) for p in processes)
+
+
+def _simulated_s(sessions: list[LiveSession]) -> float:
+    """Simulated time the sessions have run so far, summed [s]."""
+    return sum(float(s.state()["t"]) for s in sessions)
 
 
 def _live_figures(states: list[dict[str, Any]]) -> dict[str, Any]:
@@ -223,6 +241,7 @@ def main() -> None:
     start_fork_server()
     settings = Settings(viewer=True, max_sessions=max(8, args.sessions))
     rows: list[tuple[str, dict[str, Any]]] = []
+    load_before = os.getloadavg()[0]
     with database(args.postgresql) as url:
         engine = make_engine(url)
         print(
@@ -239,13 +258,14 @@ def main() -> None:
             recorder.close()
         engine.dispose()
     print(
-        f"{'logging':>8} {'load':>5} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
-        f" {'in->view p50 ms':>15} {'p95 ms':>7}"
+        f"{'logging':>8} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
+        f" {'in->view p50 ms':>15} {'p95 ms':>7} {'session CPU ms/s':>16} {'web CPU %':>9}"
     )
     for name, r in rows:
         print(
-            f"{name:>8} {r['load']:>5.1f} {r['rtf_min']:>8.3f} {r['slips']:>5} {r['tick_ms_p50']:>11.3f}"
+            f"{name:>8} {r['rtf_min']:>8.3f} {r['slips']:>5} {r['tick_ms_p50']:>11.3f}"
             f" {r['tick_ms_p95']:>11.3f} {r['latency_ms_p50']:>15.1f} {r['latency_ms_p95']:>7.1f}"
+            f" {r['session_cpu_ms_per_s']:>16.1f} {100 * r['web_cpu']:>9.1f}"
         )
     for on in (r for name, r in rows if name == "on"):
         print(
@@ -257,7 +277,11 @@ def main() -> None:
             f" tick to database at most {on['delay_s_max']:.3f} s;"
             f" flushed {on['flushed']}, failed {on['failed']}"
         )
-    print("load: the machine's 1-minute load average at the end of the run (2 cores)")
+    print("session CPU ms/s: a session process's CPU time per second of its simulated time (mean)")
+    print(
+        "web CPU %: this process's CPU time per wall second (input, pipes, Recorder, and the viewer clients)"
+    )
+    print(f"the machine's 1-minute load average before the run: {load_before:.2f} (2 cores)")
 
 
 if __name__ == "__main__":
