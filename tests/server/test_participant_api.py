@@ -360,6 +360,8 @@ def test_each_step_has_its_page_named_by_its_step(client, token, engine, key, he
     assert page.status_code == 200
     assert f"<title>{heading} - Robot arm study</title>" in page.text
     assert f"<h1>{heading}</h1>" in page.text
+    if key == "ranking":
+        assert "System A is the first system you used and System B the second." in page.text
     assert not any(f'"{name}"' in page.text or f">{name}<" in page.text for name in SYSTEM_NAMES)
 
 

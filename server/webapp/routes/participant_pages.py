@@ -127,6 +127,8 @@ LEFT_HEADING = "Your part in this study has ended"
 TEMPLATES = {"tlx": "ratings", "likert": "ratings"}
 """Step kinds whose page is another kind's template (web/templates/participant/)."""
 
+ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth")
+"""A reminder on the final steps: System A is the first system the participant used (study.flow)."""
 PLACES = ("1st (best)", "2nd", "3rd", "4th", "5th", "6th")
 
 
@@ -194,7 +196,9 @@ def _step_context(
         intro = "for each question, choose from 1 (the least) to 7 (the most)."
         return {"items": LIKERT_ITEMS, "marks": list(LIKERT_POINTS), "intro": intro}
     if kind == "ranking":
-        return {"places": PLACES[: len(view["labels"])]}
+        return {"places": PLACES[: len(view["labels"])], "ordinals": ORDINALS}
+    if kind == "preference":
+        return {"ordinals": ORDINALS}
     return {}
 
 
