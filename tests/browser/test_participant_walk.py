@@ -185,7 +185,10 @@ def _push_forward_and_switch_mode(page) -> None:
 
 
 def _keys_and_the_mapped_switch(page) -> None:
-    """Drive with the keyboard: I forward, and Space, mapped to mode on the joystick step."""
+    """The gamepad unplugged (said), then drive with the keyboard: I forward, and Space,
+    mapped to mode on the joystick step."""
+    page.evaluate("Navigator.prototype.getGamepads = () => []")
+    live_wait(lambda: "no longer seen" in page.text_content("#hud-notice"))
     page.get_by_role("heading", level=1).click()
     page.keyboard.down("KeyI")
     page.keyboard.press("Space")

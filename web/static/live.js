@@ -302,6 +302,21 @@
 
   // ---- input ----
 
+  const GAMEPAD_GONE =
+    "Your joystick or gamepad is no longer seen: plug it in again, or press one of its buttons. " +
+    "The keyboard still works.";
+
+  // A gamepad that goes away mid-run is said: for many participants it is the only way to drive.
+  function sourceChanged(before, now) {
+    if (before === "gamepad" && now === "keyboard") {
+      setNotice(GAMEPAD_GONE);
+      announce(GAMEPAD_GONE);
+    } else if (before === "keyboard" && now === "gamepad" && hud("hud-notice").textContent === GAMEPAD_GONE) {
+      setNotice("");
+      announce("Your joystick or gamepad is back.");
+    }
+  }
+
   const KEY_WORDS = {
     "y+": "forward (y)", "y-": "back (y)", "x-": "left (x)", "x+": "right (x)",
     "twist+": "twist left", "twist-": "twist right",
@@ -330,8 +345,11 @@
 
   // A study participant's mapping comes with the page; otherwise the one saved here.
   const mapping = root.dataset.mapping ? JSON.parse(root.dataset.mapping) : null;
+  let lastSource = null;
   const input = new PointAndGoInput.Input((sample, source) => {
     hud("hud-input").textContent = source === "gamepad" ? input.gamepadName : "keyboard";
+    if (source !== lastSource) sourceChanged(lastSource, source);
+    lastSource = source;
     if (!ended && send({ type: "input", axes: sample.axes, buttons: sample.buttons })) {
       const now = performance.now();
       if (lastSend !== null) longestPause = Math.max(longestPause, now - lastSend);
