@@ -290,7 +290,7 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
 
     walk.arrive(10, "System B: trial 1 of 1", "trial-b")
     walk.run_trial(_keys_and_the_mapped_switch)
-    walk.press("Continue")
+    page.keyboard.press("Space")  # mapped to mode, and yet it presses the focused Continue
 
     walk.arrive(11, "System B: how demanding it was", "tlx-b")
     for subscale in TLX_SUBSCALES:

@@ -170,6 +170,9 @@ const PointAndGoInput = (() => {
     return pad && pad.mapping === "standard" ? "standard" : "flight-stick";
   }
 
+  const CONTROL_ELEMENTS = "button, input, select, textarea, a[href], summary, [contenteditable]";
+  const onControl = (target) => Boolean(target && target.closest && target.closest(CONTROL_ELEMENTS));
+
   function firstGamepad() {
     const pads = navigator.getGamepads ? Array.from(navigator.getGamepads()).filter(Boolean) : [];
     return pads[0] || null;
@@ -198,9 +201,12 @@ const PointAndGoInput = (() => {
       this.timer = setInterval(() => this.poll(), POLL_MS);
     }
 
-    // Key events from the page and from same-origin frames (the 3D view).
+    // Key events from the page and from same-origin frames (the 3D view). With claimKeys,
+    // a key pressed on a focused control (a button, a field) is that control's: Space or
+    // Enter bound to the gripper still presses a focused Continue.
     listenTo(target) {
       target.addEventListener("keydown", (event) => {
+        if (this.claimKeys && onControl(event.target)) return;
         const controls = this.controlsOfKey(event.code);
         if (controls.length === 0) return;
         this.keysDown.add(event.code);
