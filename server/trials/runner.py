@@ -40,7 +40,7 @@ import sqlalchemy as sa
 from sqlmodel import Session, col, select
 
 from controllers import ControlSettings
-from server.live.errors import UnknownSessionError
+from server.live.errors import SessionError, UnknownSessionError
 from server.live.session import LiveSession, Ticks, TrialEnded, TrialSpec
 from server.live.sessions import LiveSessions
 from server.settings import Settings
@@ -188,6 +188,8 @@ class TrialRunner:
         second). Raises what study.progress raises (unknown link, wrong step, a step
         that has no trial) and SessionError when no session can be opened."""
         with self._start_lock(participant_token):
+            if self.live(participant_token) is None:
+                self._require_room()
             run = self._trial_to_run(participant_token, key)
             with self._lock:
                 live = self._live.get(run.trial_id)
@@ -281,6 +283,14 @@ class TrialRunner:
             lock = self._starts.setdefault(participant_token, threading.Lock())
         with lock:
             yield
+
+    def _require_room(self) -> None:
+        """Refuse a new trial on a full server before its Trial row is made: a run that
+        never started is no attempt. (A session taken meanwhile still refuses it: that
+        trial is stored interrupted, with why.)"""
+        most = self._sessions.settings.max_sessions
+        if len(self._sessions) >= most:
+            raise SessionError(f"every one of the {most} live sessions is in use")
 
     def _trial_to_run(self, participant_token: str, key: str) -> TrialRun:
         """The trial to run for step ``key``. A running trial whose session has gone (not

@@ -298,9 +298,22 @@ def test_trials_left_running_by_a_stopped_server_are_interrupted(engine, runner)
     assert _trial(engine, session.trial.trial_id).attempt == 2
 
 
-def test_a_session_that_cannot_start_leaves_no_trial_running(engine, runner, settings):
+def test_a_start_on_a_full_server_is_refused_and_counts_no_attempt(engine, runner, settings):
+    """Walk finding 16: the refused start was stored as an interrupted attempt 1."""
     token = _participant(engine)
     full = [runner._sessions.create("rotation", "png") for _ in range(settings.max_sessions)]
+    with pytest.raises(SessionError, match="in use"):
+        runner.start(token, "b1-trial-1")
+    assert _trials(engine, token) == []
+    for session in full:
+        runner._sessions.close(session.token)
+    assert _trial(engine, runner.start(token, "b1-trial-1").trial.trial_id).attempt == 1
+
+
+def test_a_session_that_cannot_start_leaves_no_trial_running(engine, runner, monkeypatch):
+    token = _participant(engine)
+    monkeypatch.setattr(runner, "_require_room", lambda: None)  # the last place taken meanwhile
+    full = [runner._sessions.create("rotation", "png") for _ in range(runner._sessions.settings.max_sessions)]
     with pytest.raises(SessionError, match="in use"):
         runner.start(token, "b1-trial-1")
     (trial,) = _trials(engine, token)
