@@ -360,9 +360,18 @@
   window.pointandgoInput = input; // for tests and the curious
   window.pointandgoLive = { sendHz: null, viewStep: 0, hud: null };
 
+  // viser's own notices (e.g. "Software WebGL rendering detected") sit over the view; a
+  // study participant is told what matters in the HUD, in words for them.
+  const VIEWER_NOTICES = ".mantine-Notifications-root { display: none !important; }";
+
   view.addEventListener("load", () => {
     const frame = view.contentWindow;
     input.listenTo(frame); // the 3D view's key presses count too
+    if (root.dataset.study !== undefined) {
+      const style = frame.document.createElement("style");
+      style.textContent = VIEWER_NOTICES;
+      frame.document.head.append(style);
+    }
     const { frames } = VIEW_STEPS[viewStep];
     if (frames) capFrames(frame, frames);
   });
