@@ -14,6 +14,7 @@
   const key = main.dataset.key;
   const kind = main.dataset.kind;
   const TRIAL_POLL_MS = 1000;
+  const SOCKET_GRACE_MS = 3000; // a run's socket closes within this of its result being stored
   const RETRY_WORDS = "The server could not be reached. Check the connection and try again.";
   // Every step starts at its top: a reload into the next step (or into a started
   // trial) must not keep the scroll position of the one before.
@@ -205,9 +206,14 @@
     };
     document.getElementById("continue").addEventListener("click", () => window.location.reload());
     window.addEventListener("pointandgo:ended", finish);
+    // The API can know of the end a moment before the socket closes with its reason:
+    // the page gives the socket that moment before it says the end without it.
     const watch = async () => {
       const answer = await call("GET", "/trial");
-      if (answer.status === 404 || (answer.ok && answer.payload.step !== key)) finish(null);
+      if (answer.status === 404 || (answer.ok && answer.payload.step !== key)) {
+        setTimeout(() => finish(null), SOCKET_GRACE_MS);
+        return;
+      }
       if (!done) setTimeout(watch, TRIAL_POLL_MS);
     };
     setTimeout(watch, TRIAL_POLL_MS);
