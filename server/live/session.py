@@ -323,7 +323,8 @@ class LiveSession:
         self._reset_lock = threading.Lock()
         self._resets_asked = 0
         self._resets: queue.SimpleQueue[ResetDone | None] = queue.SimpleQueue()
-        threading.Thread(target=self._read, name=f"reader-{token[:8]}", daemon=True).start()
+        self._reader = threading.Thread(target=self._read, name=f"reader-{token[:8]}", daemon=True)
+        self._reader.start()
 
     @property
     def running(self) -> bool:
@@ -403,6 +404,10 @@ class LiveSession:
             with contextlib.suppress(SessionEndedError):
                 self._send(Close())
         self._stop_process(CLOSE_TIMEOUT_S if self.responding else 0.0)
+        # The process has ended, so the reader sees the end of the pipe and stops; our
+        # end is closed after it (closed under its recv, the connection fails oddly).
+        if threading.current_thread() is not self._reader:
+            self._reader.join(CLOSE_TIMEOUT_S)
         self._connection.close()
 
     def _flush(self) -> None:

@@ -236,3 +236,14 @@ def test_sessions_closed_with_a_reason_keep_it(settings):
     assert len(sessions) == 0, "it no longer counts against max_sessions"
     with pytest.raises(SessionEndedError, match=re.escape("This trial is over.")):
         sessions.get(session.token)
+
+
+@pytest.mark.filterwarnings("error::pytest.PytestUnhandledThreadExceptionWarning")
+def test_closing_ends_the_reader_quietly(settings):
+    """The reader is in recv() when the session closes: it sees the pipe's end and stops,
+    and only then is our end of the pipe closed (closed under it, recv failed with a
+    TypeError in about one close in twenty)."""
+    for _ in range(8):
+        session = LiveSession("closing", "rotation", "png", settings)
+        session.close("This session was closed.")
+        assert not session._reader.is_alive()
