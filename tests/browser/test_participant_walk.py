@@ -257,6 +257,13 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     page.evaluate("window.__pad.axes[3] = 1")  # a sip-and-puff device that presents itself as an axis
     wait(lambda: "gamepad axis 3 +" in page.text_content("[id='inputs-y+']"))
     page.evaluate("window.__pad.axes[3] = 0")
+    # Nothing left to open the gripper: said before anything is stored.
+    page.get_by_role("button", name="Clear the inputs for open the gripper").click()
+    page.get_by_role("spinbutton", name="open button").fill("")
+    walk.press("Continue with this mapping")
+    wait(lambda: "Nothing is set for: open the gripper" in page.text_content("#form-error"))
+    assert page.title().startswith("Step 4 of")
+    page.get_by_role("spinbutton", name="open button").fill("1")
     walk.press("Continue with this mapping")
 
     walk.arrive(5, "System A: how it works", "tutorial")

@@ -146,6 +146,20 @@ const PointAndGoInput = (() => {
 
   const inputsOf = (mapping) => mapping.inputs || DEFAULT_INPUTS;
 
+  // The controls nothing drives in a mapping: a stick direction with neither an axis nor
+  // an input, a button with neither a gamepad button nor an input.
+  function unboundControls(mapping) {
+    const inputs = inputsOf(mapping);
+    const twist = (sign) => Boolean(mapping.twistButtons) || inputs[`twist${sign}`].length > 0;
+    const bound = {
+      "x+": mapping.axes.x || inputs["x+"].length, "x-": mapping.axes.x || inputs["x-"].length,
+      "y+": mapping.axes.y || inputs["y+"].length, "y-": mapping.axes.y || inputs["y-"].length,
+      "twist+": mapping.axes.twist || twist("+"), "twist-": mapping.axes.twist || twist("-"),
+    };
+    for (const button of BUTTONS) bound[button] = mapping.buttons[button] !== null || inputs[button].length > 0;
+    return CONTROLS.filter((name) => !bound[name]);
+  }
+
   // A binding in words, for people: "key M", "gamepad button 3", "gamepad axis 4 +".
   function describeBinding(binding) {
     if (binding.key !== undefined) return `key ${binding.key.replace(/^(Key|Digit)/, "")}`;
@@ -293,5 +307,6 @@ const PointAndGoInput = (() => {
     firstGamepad,
     mappingProblems,
     describeBinding,
+    unboundControls,
   };
 })();

@@ -75,9 +75,16 @@
       }
       return { body };
     },
-    joystick: () => {
+    joystick: (form) => {
       const mapping = window.pointandgoMapping();
       if (mapping === undefined) return { missing: [["form", "The mapping above cannot be used yet: see what it says."]] };
+      const { PRESETS, presetName, firstGamepad, unboundControls } = PointAndGoInput;
+      const unbound = unboundControls(mapping || PRESETS[presetName(firstGamepad())]);
+      if (unbound.length && form.dataset.warned !== unbound.join()) {
+        form.dataset.warned = unbound.join(); // said once: Continue again goes on without them
+        const names = unbound.map((name) => document.getElementById(`name-${name}`).textContent.toLowerCase());
+        return { missing: [["form", `Nothing is set for: ${names.join(", ")}. Add an input for each with its "Add" button, or press Continue again to go on without them.`]] };
+      }
       return { body: { mapping } };
     },
     tlx: ratings,
