@@ -28,7 +28,7 @@ from study.enrolment import create_study
 from study.presets import load_preset_file
 from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.tables import Participant, Ranking, Response, TickBatch, Trial, TrialEvent
-from tests.browser.conftest import FAKE_GAMEPAD, wait
+from tests.browser.conftest import FAKE_GAMEPAD, chromium, wait
 from tests.databases import sqlite_url
 from tests.server.test_participant_api import SHORT_PRESET
 from tests.waiting import until
@@ -447,3 +447,21 @@ def test_the_page_and_the_server_accept_the_same_mappings(browser, study_server)
         by_page = page.evaluate("(m) => PointAndGoInput.mappingProblems(m).length === 0", mapping)
         assert by_page == _server_takes(mapping) == (mapping in USABLE), mapping
     page.close()
+
+
+def test_without_webgl_the_trial_says_so_and_cannot_start(playwright, study, study_server):
+    """The other participant, at their first tutorial, in a browser without WebGL."""
+    _, _, token = study
+    api = f"{study_server}/api/p/{token}"
+    with chromium(playwright, "--disable-webgl", "--disable-3d-apis") as no_webgl:
+        page = no_webgl.new_page()
+        for key, body in (
+            ("welcome", {}),
+            ("consent", {"consent": True}),
+            ("about-you", {}),
+            ("joystick", {}),
+        ):
+            assert page.request.post(f"{api}/steps/{key}", data=body).ok
+        page.goto(f"{study_server}/p/{token}")
+        assert page.get_by_role("button", name="Try it").is_disabled()
+        assert "cannot draw the 3D view" in page.text_content("#start-error")

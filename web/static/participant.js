@@ -161,8 +161,20 @@
 
   // ---- trials ----
 
+  // Without WebGL the 3D view stays blank: said before Start, which stays off.
+  const NO_WEBGL =
+    "This browser cannot draw the 3D view (WebGL is off or missing). Please open this link in another " +
+    "browser, or turn on hardware acceleration in this one's settings, then reload this page.";
+  const canDraw = () => {
+    const canvas = document.createElement("canvas");
+    return Boolean(canvas.getContext("webgl2") || canvas.getContext("webgl"));
+  };
+
   const start = document.getElementById("start-trial");
-  if (start) {
+  if (start && !canDraw()) {
+    start.disabled = true;
+    say("start-error", NO_WEBGL);
+  } else if (start) {
     start.addEventListener("click", async () => {
       start.disabled = true;
       say("start-error", "Starting…");
