@@ -147,7 +147,10 @@ class Walk:
         drive(page)
         ended = page.locator("#trial-ended")
         ended.wait_for(timeout=TRIAL_END_TIMEOUT_S * 1000)
-        assert "Time is up" in ended.text_content(), "the page says how the run ended"
+        # How it ended when the socket's close says it (4000); when the session's end
+        # reaches the socket before the stored outcome does (4410), only that it ended.
+        said = ended.text_content()
+        assert "Time is up: this run has ended." in said or "This run has ended." in said, said
         assert page.evaluate("document.activeElement.id") == "continue"
 
 
