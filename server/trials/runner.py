@@ -139,9 +139,9 @@ class LiveTrial:
     trial_id: int
     participant_token: str
     session: LiveSession | None = None
-    away_since_s: float | None = field(default_factory=time.monotonic)
+    away_since_s: float | None = None
     """Since when no socket drives its session (time.monotonic() [s]; None: one does).
-    A new trial's page has the grace to connect."""
+    A new trial's page has the grace to connect from when its session runs."""
     ready: threading.Event = field(default_factory=threading.Event)
     """Set once its session has started (or failed to): an end waits for it."""
     ending: bool = False
@@ -334,6 +334,7 @@ class TrialRunner:
             raise
         with self._lock:
             live.session = session
+            live.away_since_s = time.monotonic()  # its page has the grace from now to connect
             self._remember(session.token, SessionTrial(run.trial_id, run.label))
         live.ready.set()
         log.info("trial %d (%s) runs in live session %s", run.trial_id, run.step_key, session.token[:8])

@@ -14,6 +14,7 @@ from server.live.sessions import LiveSessions
 from server.settings import Settings
 from server.trials.recorder import Recorder
 from server.trials.runner import TrialRunner
+from server.trials.server_lock import sole_server
 from server.webapp import error_pages
 from server.webapp.routes import input_socket, pages, participant_api, participant_pages, sessions, viewer
 from study.database import DatabaseError, current_revision, head_revision, make_engine
@@ -35,26 +36,27 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         start_fork_server()  # the first participant waits no longer than the others
         await asyncio.to_thread(_require_head, settings.database_url)
-        recorder = Recorder(app.state.engine)
-        trials = TrialRunner(app.state.sessions, app.state.engine, recorder, settings)
-        app.state.recorder, app.state.trials = recorder, trials
-        await asyncio.to_thread(trials.interrupt_left_running)
-        jobs = [
-            asyncio.create_task(_reap(app.state.sessions)),
-            asyncio.create_task(_watch_trials(trials, app.state.drivers)),
-        ]
-        try:
-            yield
-        finally:
-            for job in jobs:
-                job.cancel()
-            for job in jobs:
-                with contextlib.suppress(asyncio.CancelledError):
-                    await job
-            await asyncio.to_thread(trials.close)  # interrupts the running trials, with their logs
-            await asyncio.to_thread(recorder.close)
-            app.state.sessions.close_all()
-            app.state.engine.dispose()
+        with sole_server(app.state.engine):  # before any trial is touched
+            recorder = Recorder(app.state.engine)
+            trials = TrialRunner(app.state.sessions, app.state.engine, recorder, settings)
+            app.state.recorder, app.state.trials = recorder, trials
+            await asyncio.to_thread(trials.interrupt_left_running)
+            jobs = [
+                asyncio.create_task(_reap(app.state.sessions)),
+                asyncio.create_task(_watch_trials(trials, app.state.drivers)),
+            ]
+            try:
+                yield
+            finally:
+                for job in jobs:
+                    job.cancel()
+                for job in jobs:
+                    with contextlib.suppress(asyncio.CancelledError):
+                        await job
+                await asyncio.to_thread(trials.close)  # interrupts the running trials, with their logs
+                await asyncio.to_thread(recorder.close)
+                app.state.sessions.close_all()
+        app.state.engine.dispose()
 
     app = FastAPI(title="pointandgo", lifespan=lifespan)
     app.state.settings = settings

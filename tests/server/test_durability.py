@@ -28,8 +28,9 @@ from tests.databases import sqlite_url
 from tests.waiting import until
 
 DRIVE_S = 2.5
-"""Input sent over the websocket before the kill [s]; the presses come in its first second."""
-PRESSES_BY_S = 1.0
+"""Input sent over the websocket before the kill [s], at least."""
+AFTER_PRESSES_S = 1.5
+"""The presses end at least this long before the kill: more than the second that may be lost."""
 NEXT_HUD_S = 2.0
 """The HUD comes ten times a second; a session that sends none for this long is broken."""
 LOSS_BOUND_S = 1.0
@@ -87,16 +88,23 @@ def _walk_to_the_first_trial(url, token):
     return view["step"]["key"]
 
 
-def _message(seconds):
-    """The stick over the drive: forward, a mode press and release, the gripper
-    closed, then a slow sweep; every press in the first PRESSES_BY_S."""
-    if 0.4 <= seconds < 0.45:
-        return {"type": "input", "axes": [0.0, 0.0, 0.0], "buttons": ["mode"]}
-    if 0.7 <= seconds < 0.75:
-        return {"type": "input", "axes": [0.0, 0.0, 0.0], "buttons": ["close"]}
-    if seconds < 0.4:
-        return {"type": "input", "axes": [0.0, 0.6, 0.0]}
-    return {"type": "input", "axes": [0.3, 0.0, 0.0]}
+FORWARD = {"type": "input", "axes": [0.0, 0.6, 0.0]}
+NEUTRAL = {"type": "input", "axes": [0.0, 0.0, 0.0]}
+SWEEP = {"type": "input", "axes": [0.3, 0.0, 0.0]}
+PRESSES = (
+    [FORWARD] * 24
+    + [{**NEUTRAL, "buttons": ["mode"]}] * 3
+    + [NEUTRAL] * 15
+    + [{**NEUTRAL, "buttons": ["close"]}] * 3
+    + [NEUTRAL] * 5
+)
+"""The drive's first 50 messages (0.8 s at 60 Hz): forward, a mode press and release,
+the gripper closed; then a slow sweep until the kill. By message, not by the clock,
+so that a loaded machine's late wake-ups drop no press."""
+
+
+def _message(number):
+    return PRESSES[number] if number < len(PRESSES) else SWEEP
 
 
 async def _drive_then_kill(ws_url, server_pid):
@@ -114,8 +122,17 @@ async def _drive_then_kill(ws_url, server_pid):
                     latest.update(message)
 
         reader = asyncio.create_task(read())
-        while (elapsed := loop.time() - start) < DRIVE_S:
-            await socket.send(json.dumps(_message(elapsed)))
+        sent, pressed_at = 0, None
+
+        def driving():
+            now = loop.time()
+            return now - start < DRIVE_S or pressed_at is None or now - pressed_at < AFTER_PRESSES_S
+
+        while driving():
+            await socket.send(json.dumps(_message(sent)))
+            sent += 1
+            if sent == len(PRESSES):
+                pressed_at = loop.time()
             await asyncio.sleep(1 / 60)
         seen = latest.get("t")
         deadline = loop.time() + NEXT_HUD_S
