@@ -364,8 +364,11 @@
   // study participant is told what matters in the HUD, in words for them.
   const VIEWER_NOTICES = ".mantine-Notifications-root { display: none !important; }";
 
-  view.addEventListener("load", () => {
+  // Once per page the view loads (each reload of it too): its keys, its notices, its frame cap.
+  function viewLoaded() {
     const frame = view.contentWindow;
+    if (!frame || frame.location.href === "about:blank" || frame.document.pointandgoHooked) return;
+    frame.document.pointandgoHooked = true;
     input.listenTo(frame); // the 3D view's key presses count too
     if (root.dataset.study !== undefined) {
       const style = frame.document.createElement("style");
@@ -374,7 +377,10 @@
     }
     const { frames } = VIEW_STEPS[viewStep];
     if (frames) capFrames(frame, frames);
-  });
+  }
+  view.addEventListener("load", viewLoaded);
+  // The view may have loaded before this script ran: then no load event comes.
+  if (view.contentDocument && view.contentDocument.readyState === "complete") viewLoaded();
 
   if (hud("reset")) hud("reset").addEventListener("click", () => send({ type: "reset" }));
   showKeys(input.mappingFor(PointAndGoInput.firstGamepad()));
