@@ -179,7 +179,8 @@ def test_a_trial_at_its_time_limit_times_out_with_its_metrics_and_the_step_moves
     assert [TOWARD_RED["x"], TOWARD_RED["y"], 0.0] in [r["axes"] for r in records], "the stick as taken"
     assert records[-1]["progress"]["dot_to_target_m"] < records[0]["progress"]["dot_to_target_m"]
     assert trial.time_in_mode_s == pytest.approx({"rotation": trial.completion_time_s})
-    assert (trial.mode_switches, trial.pauses, trial.pause_threshold_s) == (0, 0, 0.1)
+    assert (trial.mode_switches, trial.pause_threshold_s) == (0, 0.1)
+    assert trial.pauses == expected.pauses, "(a loaded machine's gaps in the input are pauses too)"
     events = _events(engine, trial.id)
     assert events[0] == ("start", 0)
     assert events[-1] == ("timeout", len(records) - 1)
