@@ -29,7 +29,7 @@ from server.trials.runner import (
     page_away,
     session_ended,
 )
-from server.webapp.app import create_app
+from server.webapp.app import TRIAL_WATCH_PERIOD_S, create_app
 from server.webapp.routes.input_socket import CLOSE_TRIAL_OVER, NO_RESTART
 from study.database import DatabaseError
 from study.enrolment import create_study
@@ -382,7 +382,8 @@ def test_the_app_interrupts_a_trial_whose_page_left_for_longer_than_the_grace(en
     token = _participant(engine)
     session = client.app.state.trials.start(token, "b1-trial-1")
     with client.websocket_connect(f"/ws/sessions/{session.token}/input") as websocket:
-        for _ in range(5):
+        driving_until = time.monotonic() + 2 * TRIAL_WATCH_PERIOD_S  # the watch sees it drive
+        while time.monotonic() < driving_until:
             websocket.send_text(_input(**TOWARD_RED))
             next_message(websocket, "hud")
     left_at = time.monotonic()
