@@ -384,7 +384,7 @@ def test_the_app_interrupts_a_trial_whose_page_left_for_longer_than_the_grace(en
     with client.websocket_connect(f"/ws/sessions/{session.token}/input") as websocket:
         driving_until = time.monotonic() + 2 * TRIAL_WATCH_PERIOD_S  # the watch sees it drive
         while time.monotonic() < driving_until:
-            websocket.send_text(_input(**TOWARD_RED))
+            websocket.send_text(_input())  # a stick at rest (toward red, it would succeed)
             next_message(websocket, "hud")
     left_at = time.monotonic()
     trial = _ended(engine, session.trial.trial_id)
