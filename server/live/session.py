@@ -41,6 +41,8 @@ import signal
 import sys
 import threading
 import time
+import types
+from collections.abc import Iterator
 from dataclasses import dataclass
 from dataclasses import fields as dataclass_fields
 from multiprocessing.connection import Connection
@@ -94,6 +96,33 @@ _PROCESSES = multiprocessing.get_context("forkserver")
 # own (benchmarks/session_memory.py), so rich is imported here too.
 FORK_SERVER_PRELOAD = ["server.live.loop", "rich.console", "rich.panel", "rich.table", "rich._emoji_codes"]
 _PROCESSES.set_forkserver_preload(FORK_SERVER_PRELOAD)
+
+
+_MAIN_SWAP = threading.Lock()
+_NO_MAIN = types.ModuleType("__main__")
+"""A main module with neither a name to import nor a file to run."""
+
+
+@contextlib.contextmanager
+def _no_main_module() -> Iterator[None]:
+    """While a session's process is started, hide the main module from multiprocessing.
+
+    multiprocessing prepares every child to unpickle what the main module defines: it
+    runs the main module again in the child (as ``__mp_main__``), after the fork. A
+    session needs nothing from it (its function and everything it is given live in
+    importable modules), and the main is the command line (`pointandgo serve`, the
+    script or ``python -m server.cli``), which imports every command's modules: the
+    study's database, SQLAlchemy, alembic, typer (some 320 modules). Each session
+    paid for them in its own memory, and with its own garbage collections touching,
+    and so copying, the pages it shared with the fork server: 80 MB of its own, not
+    25, and 1 s to start, not 0.4 (benchmarks/live_sessions.py, 8 cereal sessions)."""
+    with _MAIN_SWAP:
+        main = sys.modules["__main__"]
+        sys.modules["__main__"] = _NO_MAIN
+        try:
+            yield
+        finally:
+            sys.modules["__main__"] = main
 
 
 def start_fork_server() -> None:
@@ -305,7 +334,8 @@ class LiveSession:
             name=f"session-{token[:8]}",
             daemon=True,
         )
-        self._process.start()
+        with _no_main_module():
+            self._process.start()
         theirs.close()
         try:
             ready = self._await_start()
