@@ -40,8 +40,8 @@ from server.live.session import LiveSession, Ticks, TrialEnded, TrialSpec, start
 from server.live.sessions import LiveSessions
 from server.settings import Settings
 from server.trials.recorder import Recorder
-from study.database import make_engine, upgrade
-from study.tables import Participant, Study, Trial
+from study.storage.database import make_engine, upgrade
+from study.storage.tables import Participant, Study, Trial
 
 POSTGRESQL_SERVER = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 """The machine's PostgreSQL (the tests' server: trust authentication on loopback)."""

@@ -1,5 +1,5 @@
-"""Alembic's environment: runs the migrations on the connection that study.database
-hands over, against the metadata of study.tables (autogenerate compares with it)."""
+"""Alembic's environment: runs the migrations on the connection that study.storage.database
+hands over, against the metadata of study.storage.tables (autogenerate compares with it)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from alembic.util import CommandError
 from sqlmodel import SQLModel
 from sqlmodel.sql.sqltypes import AutoString
 
-from study import tables
+from study.storage import tables
 
 
 def _render_item(type_: str, item: Any, autogen_context: AutogenContext) -> str | Literal[False]:
@@ -43,5 +43,7 @@ if context.is_offline_mode():
     raise CommandError("the study database migrates online only: use pointandgo db upgrade")
 _connection = context.config.attributes.get("connection")
 if _connection is None:
-    raise CommandError("run the migrations through study.database (pointandgo db upgrade or db revision)")
+    raise CommandError(
+        "run the migrations through study.storage.database (pointandgo db upgrade or db revision)"
+    )
 _run(_connection)

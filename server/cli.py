@@ -145,7 +145,7 @@ def serve(
 
     from server.settings import Settings
     from server.webapp.app import create_app
-    from study.database import DatabaseError, upgrade
+    from study.storage.database import DatabaseError, upgrade
 
     logging.getLogger("uvicorn.error").addFilter(_bad_utf8_in_one_line)
 

@@ -30,7 +30,7 @@ class ReplayError(ValueError):
 
 
 class TrialFields(Protocol):
-    """What replay reads of a trial (a ``study.tables.Trial`` row has it)."""
+    """What replay reads of a trial (a ``study.storage.tables.Trial`` row has it)."""
 
     task: str
     system: str

@@ -2,7 +2,6 @@
 participant flow's plan, metrics, tick logs and the tables they are stored in.
 Imports neither FastAPI nor viser, nor the simulator."""
 
-from study.counterbalance import order_for_slot, williams_square
 from study.errors import (
     AnswerError,
     CounterbalanceError,
@@ -12,9 +11,10 @@ from study.errors import (
     StudyError,
     UnknownPresetError,
 )
-from study.flow import Step, plan, system_labels
 from study.metrics import DEFAULT_PAUSE_S, TrialMetrics, trial_metrics
-from study.presets import PRESET_NAMES, Preset, StudySettings, SystemSpec, TaskSpec, load_preset
+from study.protocol.counterbalance import order_for_slot, williams_square
+from study.protocol.flow import Step, plan, system_labels
+from study.protocol.presets import PRESET_NAMES, Preset, StudySettings, SystemSpec, TaskSpec, load_preset
 
 __all__ = [
     "DEFAULT_PAUSE_S",

@@ -134,7 +134,7 @@ def decode_batch(blob: bytes) -> list[dict[str, Any]]:
 
 
 class StoredBatch(Protocol):
-    """What :func:`records_of` reads of a batch (a ``study.tables.TickBatch`` row has it)."""
+    """What :func:`records_of` reads of a batch (a ``study.storage.tables.TickBatch`` row has it)."""
 
     seq: int
     first_tick: int

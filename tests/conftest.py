@@ -10,7 +10,7 @@ import pytest
 import sqlalchemy as sa
 from hypothesis import settings
 
-from study.database import make_engine
+from study.storage.database import make_engine
 from tests import databases
 
 # MuJoCo chooses its OpenGL backend at first import; offscreen rendering on a

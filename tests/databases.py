@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import sqlalchemy as sa
 
-from study.database import upgrade
+from study.storage.database import upgrade
 
 BACKENDS = ("sqlite", "postgresql")
 

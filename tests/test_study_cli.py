@@ -9,9 +9,9 @@ from sqlmodel import Session, func, select
 from typer.testing import CliRunner
 
 from server.cli import app
-from study.database import make_engine
-from study.presets import PRESET_NAMES, load_preset
-from study.tables import Participant, Study
+from study.protocol.presets import PRESET_NAMES, load_preset
+from study.storage.database import make_engine
+from study.storage.tables import Participant, Study
 
 runner = CliRunner()
 

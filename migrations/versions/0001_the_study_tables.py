@@ -1,5 +1,5 @@
 """The study's tables: studies, participants, trials, tick batches, trial events,
-questionnaire responses and rankings (study/tables.py as of issue 9).
+questionnaire responses and rankings (study/storage/tables.py as of issue 9).
 
 Revision ID: 0001
 Revises: (none: the first migration)

@@ -8,7 +8,7 @@ from typing import Annotated, TypeVar
 
 import typer
 
-from study.database import DatabaseError
+from study.storage.database import DatabaseError
 
 T = TypeVar("T")
 
@@ -28,8 +28,8 @@ UrlOption = Annotated[
 def upgrade(url: UrlOption = None) -> None:
     """Migrate the database to the newest schema (a new SQLite file is created) and
     print the revision it reached."""
-    from study.database import head_revision
-    from study.database import upgrade as upgrade_to
+    from study.storage.database import head_revision
+    from study.storage.database import upgrade as upgrade_to
 
     reached = _or_exit(lambda: upgrade_to(_url(url)))
     typer.echo(_described(reached, head_revision()))
@@ -38,7 +38,7 @@ def upgrade(url: UrlOption = None) -> None:
 @app.command()
 def current(url: UrlOption = None) -> None:
     """Print the revision the database is at, and whether it is the newest."""
-    from study.database import current_revision, head_revision
+    from study.storage.database import current_revision, head_revision
 
     typer.echo(_described(_or_exit(lambda: current_revision(_url(url))), head_revision()))
 
@@ -53,8 +53,8 @@ def revision(
 ) -> None:
     """Write the next migration into migrations/versions (of a source checkout): the
     operations that turn the schema of the database (at the newest revision) into the
-    one study/tables.py declares. Review it before use (docs/database.md)."""
-    from study.database import new_revision
+    one study/storage/tables.py declares. Review it before use (docs/database.md)."""
+    from study.storage.database import new_revision
 
     written: Path = _or_exit(lambda: new_revision(_url(url), message, autogenerate=not empty))
     typer.echo(str(written))

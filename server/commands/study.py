@@ -14,9 +14,8 @@ from sqlmodel import Session, col, func, select
 
 from controllers import SYSTEM_NAMES
 from server.settings import Settings
-from study.counterbalance import williams_square
-from study.database import make_engine, upgrade
-from study.enrolment import (
+from study.errors import StudyError
+from study.participants.enrolment import (
     MAX_PARTICIPANTS,
     create_study,
     enrol_many,
@@ -24,9 +23,10 @@ from study.enrolment import (
     release_slot,
     study_by_id,
 )
-from study.errors import StudyError
-from study.presets import PRESET_NAMES, load_preset
-from study.tables import Participant, Study
+from study.protocol.counterbalance import williams_square
+from study.protocol.presets import PRESET_NAMES, load_preset
+from study.storage.database import make_engine, upgrade
+from study.storage.tables import Participant, Study
 
 T = TypeVar("T")
 

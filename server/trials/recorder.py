@@ -21,7 +21,7 @@ import sqlalchemy as sa
 from sqlmodel import Session, select
 
 from server.live.session import Ticks
-from study.tables import TickBatch, Trial, TrialEvent
+from study.storage.tables import TickBatch, Trial, TrialEvent
 
 log = logging.getLogger(__name__)
 

@@ -1,12 +1,12 @@
 """Study trials at run time: one live session per running trial, from its start to its stored end.
 
-The runner starts a participant's current trial step (study.progress.start_trial
+The runner starts a participant's current trial step (study.participants.progress.start_trial
 makes the Trial row: scene, options, system, modes, seed, control settings and
 time limit) in a live session of its own, and hands the session's tick batches
 to the Recorder. When the session says the trial is over (success, or the
 time limit), the runner flushes the Recorder, computes the metrics from the
 stored log (study.metrics.trial_metrics, the study's pause threshold), stores
-the end (study.progress.finish_trial, which moves the participant on) and
+the end (study.participants.progress.finish_trial, which moves the participant on) and
 only then closes the session: a page that goes on when its socket closes
 finds its next step.
 
@@ -45,10 +45,10 @@ from server.live.session import LiveSession, Ticks, TrialEnded, TrialSpec
 from server.live.sessions import LiveSessions
 from server.settings import Settings
 from server.trials.recorder import Recorder
-from study.flow import system_labels
 from study.metrics import MetricsError, TrialMetrics, trial_metrics
-from study.progress import finish_trial, interrupt_running, participant_by_token, start_trial
-from study.tables import TickBatch, Trial
+from study.participants.progress import finish_trial, interrupt_running, participant_by_token, start_trial
+from study.protocol.flow import system_labels
+from study.storage.tables import TickBatch, Trial
 from study.ticklog import TickLogError, records_of
 
 log = logging.getLogger(__name__)
@@ -67,7 +67,8 @@ SERVER_RESTARTED = "the server was restarted while the trial ran (it had stopped
 ABANDONED = "the participant went on before ending the free practice"
 FLUSH_TIMEOUT_S = 5.0
 """Longest wait for the Recorder's commit of a trial's last batches (it commits
-within a second) before the trial's end is stored from what is there."""
+within a second) before the trial's end is stored without metrics: the stored log
+may lack its last batches then, and metrics of its first part would pass for the trial's."""
 CONTROL_FIELDS = tuple(field.name for field in dataclass_fields(ControlSettings))
 """What of a Trial's settings the control system takes (alpha, the speed caps)."""
 ENDED_KEPT = 4096
@@ -185,7 +186,7 @@ class TrialRunner:
     def start(self, participant_token: str, key: str) -> LiveSession:
         """The live session of the participant's current trial step ``key``: the one
         running, else a new trial's. Blocks while a session starts (a fraction of a
-        second). Raises what study.progress raises (unknown link, wrong step, a step
+        second). Raises what study.participants.progress raises (unknown link, wrong step, a step
         that has no trial) and SessionError when no session can be opened."""
         with self._start_lock(participant_token):
             if self.live(participant_token) is None:
@@ -390,12 +391,17 @@ class TrialRunner:
             live.ended.set()
 
     def _store(self, trial_id: int, outcome: str, reason: str | None, live: LiveTrial | None) -> None:
-        if not self._recorder.flush(FLUSH_TIMEOUT_S):
+        flushed = self._recorder.flush(FLUSH_TIMEOUT_S)
+        if not flushed:
             log.error(
-                "trial %d: the recorder did not commit its batches within %g s", trial_id, FLUSH_TIMEOUT_S
+                "trial %d: the recorder did not commit its batches within %g s; its end is stored"
+                " without metrics",
+                trial_id,
+                FLUSH_TIMEOUT_S,
             )
         with Session(self._engine) as db:
             metrics, ticks = _stored_metrics(db, trial_id)
+            metrics = metrics if flushed else None
             stored = finish_trial(db, trial_id, outcome, metrics, reason=reason, ticks=ticks).outcome
         if live is not None and live.session is not None:
             with self._lock:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import sqlalchemy as sa
 
-from study.database import DatabaseError
+from study.storage.database import DatabaseError
 
 ADVISORY_LOCK_KEY = 0x706F696E74616E64
 """PostgreSQL's advisory lock of a pointandgo server on its database (b"pointand", a bigint)."""

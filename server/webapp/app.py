@@ -17,7 +17,7 @@ from server.trials.runner import TrialRunner
 from server.trials.server_lock import sole_server
 from server.webapp import error_pages
 from server.webapp.routes import input_socket, pages, participant_api, participant_pages, sessions, viewer
-from study.database import DatabaseError, current_revision, head_revision, make_engine
+from study.storage.database import DatabaseError, current_revision, head_revision, make_engine
 from web import STATIC_DIR
 
 REAP_PERIOD_S = 5.0

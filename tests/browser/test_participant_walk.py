@@ -23,11 +23,11 @@ from sqlmodel import Session, col, select
 from controllers import SYSTEM_NAMES
 from server.background import running_server
 from server.webapp.routes.participant_api import InputMapping
-from study.database import make_engine, upgrade
-from study.enrolment import create_study
-from study.presets import load_preset_file
-from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
-from study.tables import Participant, Ranking, Response, TickBatch, Trial, TrialEvent
+from study.participants.enrolment import create_study
+from study.protocol.presets import load_preset_file
+from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
+from study.storage.database import make_engine, upgrade
+from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial, TrialEvent
 from tests.browser.conftest import FAKE_GAMEPAD, chromium, wait
 from tests.databases import sqlite_url
 from tests.server.test_participant_api import SHORT_PRESET
@@ -228,7 +228,7 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
         assert age.get_attribute("aria-invalid") == "true"
         assert page.title().startswith("Step 3 of"), "nothing was sent"
     age.fill("40")
-    # The server's own refusal (as study.questionnaires words it) goes beside its field, whole.
+    # The server's own refusal (as study.protocol.questionnaires words it) goes beside its field, whole.
     refusal = "age: 40 is not a valid age; valid: a whole number of years from 18 to 120, or no answer"
     page.route("**/steps/about-you", lambda route: route.fulfill(status=422, json={"detail": refusal}))
     walk.press("Continue")

@@ -21,8 +21,8 @@ from sqlmodel import Session, col, select
 from server.background import running_server
 from server.live.session import STATE_PERIOD_S
 from server.trials.runner import SERVER_RESTARTED
-from study.database import make_engine
-from study.tables import Participant, Response, TickBatch, Trial, TrialEvent
+from study.storage.database import make_engine
+from study.storage.tables import Participant, Response, TickBatch, Trial, TrialEvent
 from study.ticklog import decode_batch
 from tests.databases import sqlite_url
 from tests.waiting import until

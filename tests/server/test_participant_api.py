@@ -21,11 +21,11 @@ from controllers import SYSTEM_NAMES
 from server.settings import Settings
 from server.webapp.app import create_app
 from server.webapp.routes.participant_api import BODIES, LikertAnswers, TlxAnswers
-from study.enrolment import create_study
-from study.presets import load_preset_file
-from study.progress import participant_plan
-from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
-from study.tables import Participant, Ranking, Response, TickBatch, Trial
+from study.participants.enrolment import create_study
+from study.participants.progress import participant_plan
+from study.protocol.presets import load_preset_file
+from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
+from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 
 SHORT_PRESET = """
 version = "test-1"

@@ -17,7 +17,7 @@ from controllers import JoystickSample
 from server.live.session import LOG_BATCH_S, Close, LiveSession, Ticks, TrialEnded, TrialSpec, serve
 from server.trials import recorder as recorder_module
 from server.trials.recorder import Recorder
-from study.tables import Participant, Study, TickBatch, Trial, TrialEvent
+from study.storage.tables import Participant, Study, TickBatch, Trial, TrialEvent
 from study.ticklog import decode_batch, encode_batch
 from tests.ticks import tick_records
 from tests.waiting import until

@@ -14,7 +14,7 @@ from controllers import JoystickSample
 from server.cli import app
 from server.live.session import LiveSession, TrialSpec
 from server.replay import ReplayError, ReplaySpec, drive_lines, replay_error_m, resimulate
-from study.tables import Trial
+from study.storage.tables import Trial
 from study.ticklog import decode_batch
 from tests.waiting import until
 
@@ -177,7 +177,7 @@ def test_a_log_that_does_not_start_at_the_trial_start_is_refused():
 
 
 def test_the_spec_of_a_stored_trial():
-    """Trial.settings carries the control settings and the start noise (study.progress)."""
+    """Trial.settings carries the control settings and the start noise (study.participants.progress)."""
 
     row = Trial(
         participant_id=1,

@@ -2,6 +2,7 @@
 started, driven, ended by the time limit or by success, interrupted when their
 session's process dies or their page stays away, and blind on the page's socket."""
 
+import asyncio
 import contextlib
 import json
 import os
@@ -30,13 +31,14 @@ from server.trials.runner import (
     session_ended,
 )
 from server.webapp.app import TRIAL_WATCH_PERIOD_S, create_app
+from server.webapp.routes import input_socket
 from server.webapp.routes.input_socket import CLOSE_TRIAL_OVER, NO_RESTART
-from study.database import DatabaseError
-from study.enrolment import create_study
 from study.metrics import trial_metrics
-from study.presets import Preset, StudySettings, SystemSpec, TaskSpec
-from study.progress import complete_step, current_step, participant_by_token, start_trial
-from study.tables import Participant, TickBatch, Trial, TrialEvent
+from study.participants.enrolment import create_study
+from study.participants.progress import complete_step, current_step, participant_by_token, start_trial
+from study.protocol.presets import Preset, StudySettings, SystemSpec, TaskSpec
+from study.storage.database import DatabaseError
+from study.storage.tables import Participant, TickBatch, Trial, TrialEvent
 from study.ticklog import records_of
 from tests.server.sockets import close_of, next_message
 from tests.waiting import until
@@ -458,3 +460,44 @@ def test_a_second_server_on_a_database_in_use_is_refused_and_cuts_no_trial(engin
         assert _trial(engine, trial_id).outcome == "running"
     with TestClient(create_app(settings)):
         pass  # the first has stopped: the database is free again
+
+
+def test_a_trial_whose_log_was_not_all_committed_in_time_is_stored_without_metrics(
+    engine, runner, monkeypatch
+):
+    """The Recorder has not written the last batches when the end is stored (the database
+    was locked longer than the flush waits): metrics of the log's first part would pass
+    for the whole trial's (a shorter completion time, no success), so none are stored."""
+    withheld = []
+    put = runner._recorder.put
+    monkeypatch.setattr(
+        runner._recorder, "put", lambda batch: put(batch) if batch.seq < 2 else withheld.append(batch)
+    )
+    monkeypatch.setattr(runner._recorder, "flush", lambda timeout_s=5.0: not withheld)
+    _, _, trial, records = _aim_at_red(engine, runner, time_limit_s=1.5)
+    assert withheld, "the last batches were not written when the end was stored"
+    assert trial.outcome == "timeout"
+    assert trial.ticks == len(records) < trial.ticks + sum(batch.n for batch in withheld)
+    assert trial.completion_time_s is None
+    assert trial.path_length_m is None
+
+
+def test_a_trials_socket_that_finds_its_session_closed_by_input_is_told_the_trial_is_over(
+    engine, client, monkeypatch
+):
+    """The page's input, not the HUD, meets the closed session first (input comes at
+    60 Hz, the HUD's check at 10 Hz): the socket still closes as the trial ended."""
+
+    async def no_hud(*_):
+        await asyncio.Event().wait()
+
+    monkeypatch.setattr(input_socket, "_send_hud", no_hud)
+    token = _participant(engine, time_limit_s=1.0)
+    session = client.app.state.trials.start(token, "b1-trial-1")
+    with client.websocket_connect(f"/ws/sessions/{session.token}/input") as websocket:
+        websocket.send_text(_input(**TOWARD_RED))
+        assert _ended(engine, session.trial.trial_id).outcome == "timeout"
+        until(lambda: session.ended, timeout_s=TRIAL_END_S)
+        websocket.send_text(_input())
+        closed = close_of(websocket)
+    assert (closed.code, closed.reason) == (CLOSE_TRIAL_OVER, TRIAL_CLOSINGS["timeout"])

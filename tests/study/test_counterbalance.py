@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from study.counterbalance import first_row, order_for_slot, williams_square
 from study.errors import CounterbalanceError, StudyError
+from study.protocol.counterbalance import first_row, order_for_slot, williams_square
 
 
 @pytest.mark.parametrize("n", range(2, 7))

@@ -11,8 +11,8 @@ from sqlmodel import Session, select
 from typer.testing import CliRunner
 
 from server.cli import app
-from study import database
-from study.tables import (
+from study.storage import database
+from study.storage.tables import (
     EVENT_KINDS,
     INSTRUMENTS,
     PARTICIPANT_STATUSES,

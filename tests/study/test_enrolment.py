@@ -10,7 +10,8 @@ import pytest
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, func, select
 
-from study.enrolment import (
+from study.errors import UnknownPresetError
+from study.participants.enrolment import (
     EnrolmentError,
     create_study,
     enrol,
@@ -20,10 +21,9 @@ from study.enrolment import (
     release_slot,
     withdraw,
 )
-from study.errors import UnknownPresetError
-from study.presets import Preset, load_preset
-from study.progress import complete_step, start_trial
-from study.tables import Participant, Study, utc_now
+from study.participants.progress import complete_step, start_trial
+from study.protocol.presets import Preset, load_preset
+from study.storage.tables import Participant, Study, utc_now
 
 KNOWN = ("png", "png-vel", "cartesian")
 """The systems implemented (controllers.SYSTEM_NAMES): no scl yet."""

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 import controllers
 from scenes.registry import SCENE_NAMES
 from study.errors import PlanError, StudyError
-from study.flow import PRACTICE_SCENE, Step, plan, system_labels
-from study.presets import PRESET_NAMES, Preset, load_preset
+from study.protocol.flow import PRACTICE_SCENE, Step, plan, system_labels
+from study.protocol.presets import PRESET_NAMES, Preset, load_preset
 
 PRESETS = {name: load_preset(name) for name in PRESET_NAMES}
 OPENING = ["welcome", "consent", "about_you", "joystick"]

@@ -1,5 +1,5 @@
 """The migrations: an empty database to head on SQLite and PostgreSQL, the schema they
-make is the one study/tables.py declares, and back down to an empty database."""
+make is the one study/storage/tables.py declares, and back down to an empty database."""
 
 import ast
 import fnmatch
@@ -15,8 +15,8 @@ from sqlmodel import Session, SQLModel, select
 from typer.testing import CliRunner
 
 from server.cli import app
-from study import database
-from study.tables import Study
+from study.storage import database
+from study.storage.tables import Study
 
 runner = CliRunner()
 

@@ -9,7 +9,7 @@ from scenes.registry import SCENE_NAMES, make_task
 from scenes.tasks.rotation import TARGETS
 from scenes.tasks.translation import POSITIONS
 from study.errors import PresetError, StudyError, UnknownPresetError
-from study.presets import (
+from study.protocol.presets import (
     CONTROL_MODES,
     PLANNED_SYSTEMS,
     PRESET_DIR,

@@ -12,11 +12,10 @@ from sqlmodel import Session, func, select
 
 import controllers
 from scenes.registry import make_task
-from study.enrolment import create_study, withdraw
 from study.errors import AnswerError, StepError
 from study.metrics import TrialMetrics
-from study.presets import PLANNED_SYSTEMS, PRESET_NAMES, Preset, load_preset
-from study.progress import (
+from study.participants.enrolment import create_study, withdraw
+from study.participants.progress import (
     ParticipantClosedError,
     TrialError,
     UnknownParticipantError,
@@ -30,8 +29,9 @@ from study.progress import (
     start_trial,
     view,
 )
-from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
-from study.tables import Ranking, Response, Trial, TrialEvent
+from study.protocol.presets import PLANNED_SYSTEMS, PRESET_NAMES, Preset, load_preset
+from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
+from study.storage.tables import Ranking, Response, Trial, TrialEvent
 
 SYSTEMS = ("png", "cartesian")
 SPELLED_OUT = ("point and go", "point-and-go", "state-conditioned")

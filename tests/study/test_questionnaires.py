@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from study.errors import AnswerError, StudyError
-from study.questionnaires import (
+from study.protocol.questionnaires import (
     DEMOGRAPHICS,
     EXPERIENCE,
     HANDEDNESS,

@@ -2,7 +2,7 @@
 starting a trial and how it stands. The participant's pages drive the flow through
 it, and so can a simulated participant.
 
-Thin over :mod:`study.progress`: each step kind's body is checked here by type
+Thin over :mod:`study.participants.progress`: each step kind's body is checked here by type
 (strict pydantic, no field that is not the step's), and by value there. Answers
 are blind: steps, labels and messages name systems only by their labels (System
 A, B, …), and nothing carries another participant's token or a real system name.
@@ -39,10 +39,10 @@ from server.live.errors import SessionError
 from server.live.session import LiveSession
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.messages import describe
-from study import progress
 from study.errors import AnswerError, StepError
-from study.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
-from study.tables import Participant
+from study.participants import progress
+from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
+from study.storage.tables import Participant
 
 Documented = dict[int | str, dict[str, Any]]
 NOT_VALID_DOC: Documented = {404: {"description": "The link is not valid (no participant has this token)."}}
@@ -163,7 +163,7 @@ class Consent(_Body):
 
 
 class AboutYou(_Body):
-    """Every field optional (study.questionnaires.DEMOGRAPHICS says what each may hold)."""
+    """Every field optional (study.protocol.questionnaires.DEMOGRAPHICS says what each may hold)."""
 
     age: StrictInt | None = None
     gender: StrictStr | None = None
@@ -222,7 +222,7 @@ BODY_EXAMPLES = {
 
 
 def step_answers(kind: str, body: Mapping[str, Any]) -> dict[str, Any]:
-    """``body`` checked as a ``kind`` step's (as JSON, strictly), as study.progress takes it."""
+    """``body`` checked as a ``kind`` step's (as JSON, strictly), as study.participants.progress takes it."""
     model = BODIES.get(kind)
     if model is None:
         return dict(body)

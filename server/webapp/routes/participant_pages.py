@@ -19,11 +19,18 @@ from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.routes.pages import JOYSTICK_PRESETS
 from server.webapp.routes.participant_api import describe_task, trial_urls
-from study import progress
-from study.enrolment import LEFT_STATUSES
-from study.flow import Step
-from study.questionnaires import AGES, DEMOGRAPHICS, LIKERT_ITEMS, LIKERT_POINTS, TLX_MARKS, TLX_SUBSCALES
-from study.tables import Participant
+from study.participants import progress
+from study.participants.enrolment import LEFT_STATUSES
+from study.protocol.flow import Step
+from study.protocol.questionnaires import (
+    AGES,
+    DEMOGRAPHICS,
+    LIKERT_ITEMS,
+    LIKERT_POINTS,
+    TLX_MARKS,
+    TLX_SUBSCALES,
+)
+from study.storage.tables import Participant
 from web import STATIC_DIR, TEMPLATES_DIR
 
 router = APIRouter(tags=["participant pages"])
@@ -128,7 +135,7 @@ TEMPLATES = {"tlx": "ratings", "likert": "ratings"}
 """Step kinds whose page is another kind's template (web/templates/participant/)."""
 
 ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth")
-"""A reminder on the final steps: System A is the first system the participant used (study.flow)."""
+"""A reminder on the final steps: System A is the first system the participant used (study.protocol.flow)."""
 PLACES = ("1st (best)", "2nd", "3rd", "4th", "5th", "6th")
 
 

@@ -8,9 +8,9 @@ from typing import Any
 
 from sqlmodel import Session, col, select
 
-from study.flow import Step, system_labels
-from study.participant_state import plan_of, study_of
-from study.tables import Participant, Trial
+from study.participants.participant_state import plan_of, study_of
+from study.protocol.flow import Step, system_labels
+from study.storage.tables import Participant, Trial
 
 DescribeTask = Callable[[str, Mapping[str, Any]], str]
 """(scene name, scene options) -> the task's instruction for the participant. The

@@ -19,8 +19,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
 from study.errors import AnswerError, StepError
-from study.flow import Step, system_labels
-from study.participant_state import (
+from study.participants.participant_state import (
     advance,
     participant_plan,
     refuse_if_left,
@@ -28,17 +27,18 @@ from study.participant_state import (
     row_id,
     running_trial,
 )
-from study.questionnaires import (
+from study.participants.trials import end_trial
+from study.participants.view import DescribeTask, view
+from study.protocol.flow import Step, system_labels
+from study.protocol.questionnaires import (
     validate_demographics,
     validate_likert,
     validate_preference,
     validate_ranking,
     validate_tlx,
 )
-from study.tables import Participant, Ranking, Response, utc_now
-from study.transaction import committed, lock_participant
-from study.trials import end_trial
-from study.view import DescribeTask, view
+from study.storage.tables import Participant, Ranking, Response, utc_now
+from study.storage.transaction import committed, lock_participant
 
 MAX_DEAD_ZONE = 0.9
 """The joystick page's largest dead zone, a fraction of full deflection
@@ -59,7 +59,7 @@ def complete_step(
     joystick ``{"mapping": object | null, "dead_zone": number | null}`` (both
     optional); tlx and likert the ratings; ranking ``{"order": [labels, best
     first]}``; preference ``{"choice": label}``. A trial step is completed by its
-    trial (:func:`study.trials.finish_trial`), not here. Completing a tutorial
+    trial (:func:`study.participants.trials.finish_trial`), not here. Completing a tutorial
     ends its free practice trial if one still runs (abandoned: ended by the
     participant).
     """

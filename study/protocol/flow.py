@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 from study.errors import PlanError
-from study.presets import MAX_SYSTEMS, Preset, SystemSpec, TaskSpec
+from study.protocol.presets import MAX_SYSTEMS, Preset, SystemSpec, TaskSpec
 
 PRACTICE_SCENE = "practice"
 """The scene of a tutorial's free practice (scenes/tasks/practice.py)."""

@@ -155,7 +155,7 @@ def new_revision(url: str, message: str, *, autogenerate: bool = True) -> Path:
     """Write the next migration file (revision number head + 1) and return its path.
 
     With ``autogenerate``, its operations are what turns the schema of the database at
-    ``url`` (which must be at head) into the one study.tables declares: review them
+    ``url`` (which must be at head) into the one study.storage.tables declares: review them
     before use. Without, its upgrade and downgrade are empty, to be written by hand.
     """
     at = current_revision(url)

@@ -26,11 +26,10 @@ from typing import Any
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, col, func, select
 
-from study.enrolment import derive_seed
 from study.errors import StudyError
-from study.flow import Step
 from study.metrics import TrialMetrics
-from study.participant_state import (
+from study.participants.enrolment import derive_seed
+from study.participants.participant_state import (
     advance,
     participant_plan,
     plan_of,
@@ -40,8 +39,9 @@ from study.participant_state import (
     running_trial,
     study_of,
 )
-from study.tables import TRIAL_OUTCOMES, Participant, Study, TickBatch, Trial, TrialEvent, utc_now
-from study.transaction import committed, lock_participant
+from study.protocol.flow import Step
+from study.storage.tables import TRIAL_OUTCOMES, Participant, Study, TickBatch, Trial, TrialEvent, utc_now
+from study.storage.transaction import committed, lock_participant
 
 ENDED_OUTCOMES = tuple(outcome for outcome in TRIAL_OUTCOMES if outcome != "running")
 ADVANCING_OUTCOMES = ("success", "timeout")

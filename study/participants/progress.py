@@ -1,7 +1,7 @@
 """The participant flow on the database, in one place for its callers (the
 participant API and pages, the trial runner): where a participant is
-(:mod:`study.participant_state`), what their page shows (:mod:`study.view`),
-completing a step (:mod:`study.steps`) and a trial's life (:mod:`study.trials`).
+(:mod:`study.participants.participant_state`), what their page shows (:mod:`study.participants.view`),
+completing a step (:mod:`study.participants.steps`) and a trial's life (:mod:`study.participants.trials`).
 
 The state machine's rules:
 
@@ -19,7 +19,7 @@ The state machine's rules:
 - The view is blind: systems appear only by their labels (System A, B, …).
 """
 
-from study.participant_state import (
+from study.participants.participant_state import (
     ParticipantClosedError,
     UnknownParticipantError,
     current_step,
@@ -27,9 +27,9 @@ from study.participant_state import (
     participant_plan,
     running_trial,
 )
-from study.steps import complete_step
-from study.trials import TrialError, finish_trial, interrupt_running, start_trial
-from study.view import DescribeTask, view
+from study.participants.steps import complete_step
+from study.participants.trials import TrialError, finish_trial, interrupt_running, start_trial
+from study.participants.view import DescribeTask, view
 
 __all__ = [
     "DescribeTask",

@@ -1,6 +1,6 @@
 """Protocol presets: a study's systems, tasks, trials and questionnaires, as data.
 
-The built-in presets are the TOML files in ``study/presets/`` (one per experiment of
+The built-in presets are the TOML files in ``study/protocol/presets/`` (one per experiment of
 the paper); a lab edits them, or writes its own file, and bumps its ``version``.
 A study stores the whole preset as it was loaded (:meth:`Preset.protocol`), so a
 later edit of the file does not change a running study.
@@ -39,7 +39,7 @@ MAX_SYSTEMS = 26
 MAX_ANGULAR_SPEED_RAD_S = 1.22
 """No tool turn faster than the Gen3's wrist joints turn (shared/reference/kinova-gen3.md)."""
 
-PRESET_DIR = resources.files("study") / "presets"
+PRESET_DIR = resources.files("study.protocol") / "presets"
 
 Name = Annotated[str, Field(pattern=r"^[a-z0-9]+(-[a-z0-9]+)*$", max_length=64)]
 Text = Annotated[str, Field(max_length=4000)]

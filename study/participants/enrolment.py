@@ -2,7 +2,7 @@
 into it, and taking them out of it (withdrawn, excluded).
 
 A participant's system order is the Latin-square row of their *slot*
-(:func:`study.counterbalance.order_for_slot`). Slots are handed out from the
+(:func:`study.protocol.counterbalance.order_for_slot`). Slots are handed out from the
 study's counter (``Study.next_slot``: 0, 1, 2, …), except that the slot of a
 withdrawn or excluded participant goes to the next one enrolled: the freed
 slot handed out first (the lowest) is taken first. A slot is free when every
@@ -23,11 +23,11 @@ from typing import Literal
 import sqlalchemy as sa
 from sqlmodel import Session, col, func, select
 
-from study.counterbalance import order_for_slot
 from study.errors import StudyError
-from study.presets import Preset, load_preset
-from study.tables import Participant, Study, Trial, utc_now
-from study.transaction import committed, lock_participant, lock_study
+from study.protocol.counterbalance import order_for_slot
+from study.protocol.presets import Preset, load_preset
+from study.storage.tables import Participant, Study, Trial, utc_now
+from study.storage.transaction import committed, lock_participant, lock_study
 
 SEED_LIMIT = 2**63
 """Seeds are stored as BIGINT (signed 64 bits): 0 ≤ seed < 2**63."""

@@ -96,7 +96,7 @@ class Study(SQLModel, table=True):
     id: int | None = Field(default=None, primary_key=True)
     name: str
     preset: str
-    """The preset's name (study/presets/<preset>.toml)."""
+    """The preset's name (study/protocol/presets/<preset>.toml)."""
     preset_version: str
     protocol: dict[str, Any] = Field(sa_type=sa.JSON)
     """The whole preset as loaded at creation: a later edit of its file changes nothing here."""
@@ -151,7 +151,7 @@ class Participant(SQLModel, table=True):
     joystick_experience: str | None = None
     consented_at: datetime | None = _moment()
     step: int = 0
-    """Index of the current step in the participant's plan (study.flow.plan)."""
+    """Index of the current step in the participant's plan (study.protocol.flow.plan)."""
     status: str = "enrolled"
     created_at: datetime = _created()
     last_seen_at: datetime | None = _moment()
@@ -187,7 +187,7 @@ class Trial(SQLModel, table=True):
     participant_id: int = Field(foreign_key="participant.id", index=True)
     preset_version: str
     step_key: str
-    """The key of the plan step this trial runs (study.flow.Step.key), e.g. "b1-trial-2"."""
+    """The key of the plan step this trial runs (study.protocol.flow.Step.key), e.g. "b1-trial-2"."""
     block: int
     system: str
     """The real system name (never shown to the participant)."""

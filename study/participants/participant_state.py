@@ -4,7 +4,7 @@ shares (a participant who left changes nothing; only the current step can be
 done; doing it moves them on).
 
 ``Participant.step`` is the index of the current step in the participant's plan
-(:func:`study.flow.plan` of the study's stored protocol and their system and task
+(:func:`study.protocol.flow.plan` of the study's stored protocol and their system and task
 orders): the state is only in the database.
 """
 
@@ -14,11 +14,11 @@ from datetime import datetime
 
 from sqlmodel import Session, col, select
 
-from study.enrolment import LEFT_STATUSES
 from study.errors import StepError, StudyError
-from study.flow import Step, plan
-from study.presets import Preset
-from study.tables import Participant, Study, Trial
+from study.participants.enrolment import LEFT_STATUSES
+from study.protocol.flow import Step, plan
+from study.protocol.presets import Preset
+from study.storage.tables import Participant, Study, Trial
 
 
 class UnknownParticipantError(StudyError, LookupError):

@@ -10,7 +10,7 @@ from datetime import datetime
 import sqlalchemy as sa
 from sqlmodel import Session, col
 
-from study.tables import Participant, Study, utc_now
+from study.storage.tables import Participant, Study, utc_now
 
 
 @contextmanager
