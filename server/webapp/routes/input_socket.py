@@ -167,7 +167,7 @@ async def _receive(
                 session.report_client(message.report(), arrival_s)
             else:  # a reset waits for the session's reply: not on the event loop
                 await asyncio.to_thread(session.reset, seed=message.seed)
-        except SessionEndedError as error:  # the session's process ended under us, or its trial's end is stored
+        except SessionEndedError as error:  # its process ended, or its trial ended
             return closing_for(error, websocket.app.state.trials.stored_outcome(session.token))
 
 
