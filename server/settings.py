@@ -31,9 +31,9 @@ class Settings(BaseSettings):
     max_sessions: Annotated[int, Field(ge=1, le=64)] = 8
     """Live sessions at once, each a process forked from the fork server. One measures
     about 150 MB RSS, but most of it is shared with the fork server and the other
-    sessions: each costs about 25 MB of its own (USS) and, with 8 running, about 37 MB
-    with its share of what is shared (PSS), beside the web server (190 MB RSS, 87 MB
-    of its own) and the fork server (205 MB RSS, 20 MB of its own), measured by
+    sessions: each costs about 23 MB of its own (USS) and, with 8 running, about 38 MB
+    with its share of what is shared (PSS), beside the web server (118 MB of its own,
+    with the study's database stack) and the fork server (18 MB of its own), measured by
     benchmarks/session_memory.py (banana, a viewer and an input client each). On
     2 cores, 8 cereal sessions keep real time and the latency goal, 12 lose display
     frames (README)."""
