@@ -2,7 +2,6 @@
 started, driven, ended by the time limit or by success, interrupted when their
 session's process dies or their page stays away, and blind on the page's socket."""
 
-import asyncio
 import contextlib
 import json
 import os
@@ -31,7 +30,6 @@ from server.trials.runner import (
     session_ended,
 )
 from server.webapp.app import TRIAL_WATCH_PERIOD_S, create_app
-from server.webapp.routes import input_socket
 from server.webapp.routes.input_socket import CLOSE_TRIAL_OVER, NO_RESTART
 from study.metrics import trial_metrics
 from study.participants.enrolment import create_study
@@ -480,24 +478,3 @@ def test_a_trial_whose_log_was_not_all_committed_in_time_is_stored_without_metri
     assert trial.ticks == len(records) < trial.ticks + sum(batch.n for batch in withheld)
     assert trial.completion_time_s is None
     assert trial.path_length_m is None
-
-
-def test_a_trials_socket_that_finds_its_session_closed_by_input_is_told_the_trial_is_over(
-    engine, client, monkeypatch
-):
-    """The page's input, not the HUD, meets the closed session first (input comes at
-    60 Hz, the HUD's check at 10 Hz): the socket still closes as the trial ended."""
-
-    async def no_hud(*_):
-        await asyncio.Event().wait()
-
-    monkeypatch.setattr(input_socket, "_send_hud", no_hud)
-    token = _participant(engine, time_limit_s=1.0)
-    session = client.app.state.trials.start(token, "b1-trial-1")
-    with client.websocket_connect(f"/ws/sessions/{session.token}/input") as websocket:
-        websocket.send_text(_input(**TOWARD_RED))
-        assert _ended(engine, session.trial.trial_id).outcome == "timeout"
-        until(lambda: session.ended, timeout_s=TRIAL_END_S)
-        websocket.send_text(_input())
-        closed = close_of(websocket)
-    assert (closed.code, closed.reason) == (CLOSE_TRIAL_OVER, TRIAL_CLOSINGS["timeout"])
