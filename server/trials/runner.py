@@ -383,6 +383,8 @@ class TrialRunner:
         try:
             if outcome not in ("success", "timeout"):
                 self._close(live, TRIAL_CLOSINGS[outcome])
+                if session is not None and session.trial_ended is not None:  # it came while closing
+                    outcome, reason = session.trial_ended.outcome, None
             self._store(ending.trial_id, outcome, reason, live)
         finally:
             self._close(live, TRIAL_CLOSINGS[outcome])

@@ -478,3 +478,26 @@ def test_a_trial_whose_log_was_not_all_committed_in_time_is_stored_without_metri
     assert trial.ticks == len(records) < trial.ticks + sum(batch.n for batch in withheld)
     assert trial.completion_time_s is None
     assert trial.path_length_m is None
+
+
+def test_a_trial_whose_session_reports_its_end_while_an_interruption_closes_it_ends_so(
+    engine, runner, monkeypatch
+):
+    """The page's grace runs out as the trial reaches its time limit: the session's end
+    arrives while the interruption closes the session. The trial ran to its end, and is
+    stored as it ended (not interrupted, to run again)."""
+    token = _participant(engine, time_limit_s=1.0)
+    session = runner.start(token, "b1-trial-1")
+    close = runner._sessions.close
+
+    def close_after_the_end(session_token, reason):
+        until(lambda: session.trial_ended, timeout_s=TRIAL_END_S)
+        close(session_token, reason)
+
+    monkeypatch.setattr(runner._sessions, "close", close_after_the_end)
+    with _stick(session):
+        runner.watch(lambda _token: False, now_s=time.monotonic() + 2 * GRACE_S)
+        trial = _ended(engine, session.trial.trial_id)
+    assert (trial.outcome, trial.outcome_reason) == ("timeout", None)
+    assert trial.completion_time_s is not None
+    assert _step(engine, token) == "b1-trial-2"
