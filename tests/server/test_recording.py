@@ -283,10 +283,11 @@ def test_a_trial_ends_at_its_first_success(settings, monkeypatch):
             message = ours.recv()
             if isinstance(message, Ticks | TrialEnded):
                 messages.append(message)
-        time.sleep(3 * LOG_BATCH_S)
-        while ours.poll(0.1):
-            late = ours.recv()
-            assert not isinstance(late, Ticks | TrialEnded), "nothing is recorded after the end"
+        listen_until = time.monotonic() + 3 * LOG_BATCH_S  # state updates go on: listen for a while
+        while time.monotonic() < listen_until:
+            if ours.poll(0.1):
+                late = ours.recv()
+                assert not isinstance(late, Ticks | TrialEnded), "nothing is recorded after the end"
     finally:
         ours.send(Close())
         session.join(5.0)
