@@ -6,7 +6,8 @@ here, in one thread, so that SQLite has one writer at a time and a request
 never waits on a log. A batch is committed as it comes (a batch is 0.25 s of a
 trial, so a tick is in the database well within a second of running). A batch
 given to the Recorder is never dropped: a transient failure (the database
-locked or unreachable: OperationalError) is retried until it passes; any
+locked or unreachable: OperationalError; a lost connection: InterfaceError) is
+retried until it passes; any
 other failure is logged and the batch kept in ``failed``.
 """
 
@@ -115,7 +116,7 @@ class Recorder:
             try:
                 self._write(batch)
                 return True
-            except sa.exc.OperationalError as error:
+            except (sa.exc.OperationalError, sa.exc.InterfaceError) as error:  # locked, or a lost connection
                 log.warning(
                     "trial %s: tick batch %s not written yet (%s); retrying", batch.trial_id, batch.seq, error
                 )

@@ -125,9 +125,18 @@ def test_each_batch_is_stored_with_its_events(engine, recorder):
     assert recorder.failed == []
 
 
-def test_a_transient_failure_is_retried_until_the_batch_is_in(engine, recorder, monkeypatch):
-    """The database locked or gone for a moment (OperationalError): the batch waits and
-    goes in, and the ones after it too, in order."""
+@pytest.mark.parametrize(
+    "error",
+    [
+        sa.exc.OperationalError("INSERT ...", {}, Exception("database is locked")),
+        sa.exc.InterfaceError("INSERT ...", {}, Exception("the connection is closed")),
+    ],
+    ids=["locked", "connection closed"],
+)
+def test_a_transient_failure_is_retried_until_the_batch_is_in(engine, recorder, monkeypatch, error):
+    """The database locked or gone for a moment (OperationalError), or the connection
+    lost under us (InterfaceError, as psycopg says after a server restart): the batch
+    waits and goes in, and the ones after it too, in order."""
     monkeypatch.setattr(recorder_module, "RETRY_FIRST_S", 0.01)
     trial_id = _trial(engine)
     write, failures = Recorder._write, []
@@ -135,7 +144,7 @@ def test_a_transient_failure_is_retried_until_the_batch_is_in(engine, recorder, 
     def flaky(self, batch):
         if len(failures) < 3:
             failures.append(batch.seq)
-            raise sa.exc.OperationalError("INSERT ...", {}, Exception("database is locked"))
+            raise error
         write(self, batch)
 
     monkeypatch.setattr(Recorder, "_write", flaky)
