@@ -7,8 +7,8 @@ never waits on a log. A batch is committed as it comes (a batch is 0.25 s of a
 trial, so a tick is in the database well within a second of running). A batch
 given to the Recorder is never dropped: a transient failure (the database
 locked or unreachable: OperationalError; a lost connection: InterfaceError) is
-retried until it passes; any
-other failure is logged and the batch kept in ``failed``.
+retried until it passes; any other failure is logged and the batch kept in
+``failed``.
 """
 
 from __future__ import annotations
