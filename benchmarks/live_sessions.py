@@ -18,10 +18,13 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import math
+import tempfile
 import time
 import urllib.request
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -29,6 +32,17 @@ import websockets
 from process_memory import MB, Memory, memory, processes  # beside this script
 
 from server.background import running_server
+
+
+@contextlib.contextmanager
+def benchmark_server() -> Iterator[str]:
+    """`pointandgo serve` on a study database of its own in a temporary folder (never
+    the default under ./data), for as long as the block runs; its base URL."""
+    with tempfile.TemporaryDirectory(prefix="pointandgo-bench-") as folder:
+        database = {"POINTANDGO_DATABASE_URL": f"sqlite:///{folder}/study.db"}
+        with running_server(environment=database) as server:
+            yield server
+
 
 INPUT_HZ = 60.0
 SWITCH_S = 1.0
@@ -133,7 +147,7 @@ def main() -> None:
     header += f" {'in->view p50 ms':>15} {'p95 ms':>7} {'KB/s/client':>11} {'frames/s':>8} {'B/frame':>8}"
     header += f" {'PSS MB':>6} {'USS MB':>6}"
     print(header)
-    with running_server() as server:
+    with benchmark_server() as server:
         warm_up = post(f"{server}/api/sessions", {"scene": args.scene, "system": "png"})["token"]
         delete(f"{server}/api/sessions/{warm_up}")
         for count in args.sessions:

@@ -18,10 +18,8 @@ import argparse
 import asyncio
 
 import numpy as np
-from live_sessions import delete, drive, post, watch  # beside this script
+from live_sessions import benchmark_server, delete, drive, post, watch  # beside this script
 from process_memory import MB, Memory, memory, processes
-
-from server.background import running_server
 
 
 async def drive_and_measure(server: str, tokens: list[str], seconds: float) -> dict[str, list[Memory]]:
@@ -47,7 +45,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"scene {args.scene}, system png, viewer and input clients, measured after {args.seconds} s")
     print(f"{'sessions':>8} {'process':>12} {'RSS MB':>8} {'PSS MB':>8} {'USS MB':>8}")
-    with running_server() as server:
+    with benchmark_server() as server:
         for count in args.sessions:
             body = {"scene": args.scene, "system": "png"}
             tokens = [str(post(f"{server}/api/sessions", body)["token"]) for _ in range(count)]
