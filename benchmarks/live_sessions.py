@@ -34,6 +34,20 @@ from process_memory import MB, Memory, memory, processes  # beside this script
 from server.background import running_server
 
 
+def live_figures(states: list[dict[str, Any]]) -> dict[str, float]:
+    """Sessions' own figures from their states: the lowest real-time factor, slips,
+    tick cost and input-to-view latency (median of medians, worst p95) [ms]."""
+    latencies = [s["input_to_view_ms"] for s in states if s["input_to_view_ms"]]
+    return {
+        "rtf_min": min(float(s["real_time_factor"]) for s in states),
+        "slips": sum(int(s["slips"]) for s in states),
+        "tick_ms_p50": float(np.median([s["tick_cost_ms"]["p50"] for s in states])),
+        "tick_ms_p95": float(max(s["tick_cost_ms"]["p95"] for s in states)),
+        "latency_ms_p50": float(np.median([lat["p50"] for lat in latencies])) if latencies else math.nan,
+        "latency_ms_p95": float(max(lat["p95"] for lat in latencies)) if latencies else math.nan,
+    }
+
+
 @contextlib.contextmanager
 def benchmark_server() -> Iterator[str]:
     """`pointandgo serve` on a study database of its own in a temporary folder (never
@@ -117,15 +131,9 @@ def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]
     states = [get(f"{server}/api/sessions/{t}/state") for t in tokens]
     for token in tokens:
         delete(f"{server}/api/sessions/{token}")
-    latencies = [s["input_to_view_ms"] for s in states if s["input_to_view_ms"]]
     return {
         "start_ms": 1e3 * float(np.median(start_s)),
-        "rtf_min": min(float(s["real_time_factor"]) for s in states),
-        "slips": sum(int(s["slips"]) for s in states),
-        "tick_ms_p50": float(np.median([s["tick_cost_ms"]["p50"] for s in states])),
-        "tick_ms_p95": float(max(s["tick_cost_ms"]["p95"] for s in states)),
-        "latency_ms_p50": float(np.median([lat["p50"] for lat in latencies])) if latencies else math.nan,
-        "latency_ms_p95": float(max(lat["p95"] for lat in latencies)) if latencies else math.nan,
+        **live_figures(states),
         "kb_per_s": float(np.mean([b for b, _ in streamed])) / 1024,
         "frames_per_s": float(np.mean([m for _, m in streamed])),
         "bytes_per_frame": sum(b for b, _ in streamed) / sum(m for _, m in streamed),

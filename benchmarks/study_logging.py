@@ -33,6 +33,7 @@ import numpy as np
 import psutil
 import sqlalchemy as sa
 import websockets
+from live_sessions import live_figures  # beside this script
 from sqlmodel import Session
 
 from controllers import JoystickSample
@@ -158,7 +159,7 @@ def run(
     t1, cpu1, web1, wall1 = _simulated_s(made), _cpu_s(processes), _cpu_s([web]), time.monotonic()
     states = [s.state() for s in made]
     live.close_all()
-    result: dict[str, Any] = _live_figures(states) | {
+    result: dict[str, Any] = live_figures(states) | {
         "session_cpu_ms_per_s": 1e3 * (cpu1 - cpu0) / (t1 - t0),
         "web_cpu": (web1 - web0) / (wall1 - wall0),
     }
@@ -188,18 +189,6 @@ def _cpu_s(processes: list[psutil.Process]) -> float:
 def _simulated_s(sessions: list[LiveSession]) -> float:
     """Simulated time the sessions have run so far, summed [s]."""
     return sum(float(s.state()["t"]) for s in sessions)
-
-
-def _live_figures(states: list[dict[str, Any]]) -> dict[str, Any]:
-    latencies = [s["input_to_view_ms"] for s in states if s["input_to_view_ms"]]
-    return {
-        "rtf_min": min(float(s["real_time_factor"]) for s in states),
-        "slips": sum(int(s["slips"]) for s in states),
-        "tick_ms_p50": float(np.median([s["tick_cost_ms"]["p50"] for s in states])),
-        "tick_ms_p95": float(max(s["tick_cost_ms"]["p95"] for s in states)),
-        "latency_ms_p50": float(np.median([lat["p50"] for lat in latencies])) if latencies else math.nan,
-        "latency_ms_p95": float(max(lat["p95"] for lat in latencies)) if latencies else math.nan,
-    }
 
 
 @contextlib.contextmanager
