@@ -16,7 +16,15 @@ from server.trials.recorder import Recorder
 from server.trials.runner import TrialRunner
 from server.trials.server_lock import sole_server
 from server.webapp import error_pages
-from server.webapp.routes import input_socket, pages, participant_api, participant_pages, sessions, viewer
+from server.webapp.routes import (
+    admin,
+    input_socket,
+    pages,
+    participant_api,
+    participant_pages,
+    sessions,
+    viewer,
+)
 from study.storage.database import DatabaseError, current_revision, head_revision, make_engine
 from web import STATIC_DIR
 
@@ -70,6 +78,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(pages.router)
     app.include_router(participant_api.router)
     app.include_router(participant_pages.router)
+    app.include_router(admin.router)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     return app
 
