@@ -1,5 +1,6 @@
 """The study's tables (SQLModel over SQLAlchemy): studies, participants, trials, their
-tick logs and events, questionnaire responses and rankings.
+tick logs and events, questionnaire responses and rankings; the experimenters, their
+login sessions, the audit log and the notes on participants.
 
 The schema changes only through Alembic (`migrations/`); nothing here creates a
 table. Every row carries the ``preset_version`` it was made under. Times are
@@ -34,6 +35,12 @@ TRIAL_OUTCOMES = ("running", "success", "timeout", "interrupted", "abandoned", "
 EVENT_KINDS = ("start", "mode_switch", "gripper", "success", "timeout", "interrupted")
 INSTRUMENTS = ("tlx", "likert", "demographics")
 RANKING_KINDS = ("ranking", "preference")
+
+EXPERIMENTER_NAME_MAX = 64
+"""The longest experimenter name [characters]; a name is 1 to this many of
+``[A-Za-z0-9._-]`` (the database checks the length, study.accounts the characters)."""
+NOTE_TEXT_MAX = 2000
+"""The longest note on a participant [characters]."""
 
 DEFAULT_DEAD_ZONE = 0.1
 """A participant's stick dead zone before the joystick page sets one: the default of
@@ -109,6 +116,8 @@ class Study(SQLModel, table=True):
     """The counterbalancing counter: the Latin-square row the next new participant gets."""
     created_at: datetime = _created()
     closed_at: datetime | None = _moment()
+    demo: bool = Field(default=False, sa_column_kwargs={"server_default": sa.false()})
+    """Made by ``pointandgo demo-study``: simulated participants with synthesized logs."""
 
 
 class Participant(SQLModel, table=True):
@@ -156,6 +165,12 @@ class Participant(SQLModel, table=True):
     created_at: datetime = _created()
     last_seen_at: datetime | None = _moment()
     finished_at: datetime | None = _moment()
+    redo_steps: list[str] = Field(
+        default_factory=list, sa_type=sa.JSON, sa_column_kwargs={"server_default": sa.text("'[]'")}
+    )
+    """Keys of trial steps to run again, queued by an experimenter's invalidation of a trial."""
+    data_deleted_at: datetime | None = _moment()
+    """When the participant's data were deleted on request (the row stays for the audit)."""
 
 
 class Trial(SQLModel, table=True):
@@ -310,3 +325,85 @@ class Ranking(SQLModel, table=True):
     systems: list[str] = Field(sa_type=sa.JSON)
     """Real system names, best first; a preference is a list of one."""
     submitted_at: datetime = _created()
+
+
+class Experimenter(SQLModel, table=True):
+    """A person who runs and analyses studies: an account of the admin pages."""
+
+    __tablename__ = "experimenter"
+    __table_args__ = (
+        sa.CheckConstraint(f"length(name) BETWEEN 1 AND {EXPERIMENTER_NAME_MAX}", name="name_length"),
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    name: str = Field(unique=True)
+    """The login name: 1 to 64 of [A-Za-z0-9._-]."""
+    password_hash: str
+    """The password's argon2id hash in PHC string form (never the password)."""
+    created_at: datetime = _created()
+    disabled_at: datetime | None = _moment()
+    """When the account was disabled; a disabled account cannot log in."""
+    last_login_at: datetime | None = _moment()
+
+
+class AdminSession(SQLModel, table=True):
+    """A login: the admin cookie's random secret is known here only by its SHA-256."""
+
+    __tablename__ = "admin_session"
+
+    id: int | None = Field(default=None, primary_key=True)
+    experimenter_id: int = Field(foreign_key="experimenter.id", index=True)
+    token_hash: str = Field(unique=True)
+    """SHA-256 (hex) of the cookie's secret: a stolen database opens no session."""
+    csrf_token: str
+    """The secret every state-changing request of this session must carry."""
+    created_at: datetime = _created()
+    expires_at: datetime = Field(sa_type=UTCDateTime)
+    last_seen_at: datetime = _created()
+    revoked_at: datetime | None = _moment()
+    """When the session was logged out (or otherwise ended before its expiry)."""
+    address: str | None = None
+    """The client's address at login, as the server saw it."""
+
+
+class AuditEntry(SQLModel, table=True):
+    """One experimenter action (who, when, what, before and after): append-only.
+
+    Triggers on both databases refuse an UPDATE or DELETE of a row. ``participant_id``
+    and ``trial_id`` have no foreign key: deleting a participant's data must not take
+    its audit with it.
+    """
+
+    __tablename__ = "audit_entry"
+    __table_args__ = (sa.CheckConstraint("length(action) >= 1", name="action"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    at: datetime = _created()
+    experimenter_id: int | None = Field(default=None, foreign_key="experimenter.id")
+    """The acting account; null for the command line and the demo study."""
+    actor: str
+    """Who acted, as text: the experimenter's name, "cli:<user>" or "demo-study"."""
+    action: str
+    """A dotted verb: study.create, participant.withdraw, trial.invalidate, login, ..."""
+    study_id: int | None = Field(default=None, foreign_key="study.id", index=True)
+    participant_id: int | None = None
+    participant_code: str | None = None
+    trial_id: int | None = None
+    before: dict[str, Any] | None = Field(default=None, sa_type=sa.JSON)
+    after: dict[str, Any] | None = Field(default=None, sa_type=sa.JSON)
+    reason: str | None = None
+
+
+class ParticipantNote(SQLModel, table=True):
+    """An experimenter's note on a participant."""
+
+    __tablename__ = "participant_note"
+    __table_args__ = (sa.CheckConstraint(f"length(text) BETWEEN 1 AND {NOTE_TEXT_MAX}", name="text_length"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    participant_id: int = Field(foreign_key="participant.id", index=True)
+    experimenter_id: int | None = Field(default=None, foreign_key="experimenter.id")
+    author: str
+    """Who wrote it, as text (an experimenter's name, or "cli:<user>")."""
+    text: str
+    created_at: datetime = _created()

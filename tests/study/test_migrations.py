@@ -16,11 +16,24 @@ from typer.testing import CliRunner
 
 from server.cli import app
 from study.storage import database
-from study.storage.tables import Study
+from study.storage.tables import Participant, Study
 
 runner = CliRunner()
 
-TABLES = {"study", "participant", "trial", "tick_batch", "trial_event", "response", "ranking"}
+TABLES = {
+    "study",
+    "participant",
+    "trial",
+    "tick_batch",
+    "trial_event",
+    "response",
+    "ranking",
+    "experimenter",
+    "admin_session",
+    "audit_entry",
+    "participant_note",
+}
+NEW_IN_0002 = {"experimenter", "admin_session", "audit_entry", "participant_note"}
 
 
 def _table_names(url):
@@ -85,6 +98,48 @@ def test_downgrade_to_base_drops_every_table_and_upgrade_rebuilds_them(database_
     assert _table_names(database_url) == TABLES
 
 
+def _check_constraints(url, table):
+    engine = database.make_engine(url)
+    try:
+        return {c["name"]: c["sqltext"] for c in sa.inspect(engine).get_check_constraints(table)}
+    finally:
+        engine.dispose()
+
+
+def test_0002_keeps_the_rows_there_and_gives_them_the_new_columns_defaults(empty_database_url):
+    """Rows made under 0001 get redo_steps [] and demo false; a downgrade to 0001 gives back
+    the participant table with every constraint it had."""
+    database.upgrade(empty_database_url, "0001")
+    checks_0001 = _check_constraints(empty_database_url, "participant")
+    engine = database.make_engine(empty_database_url)
+    with engine.begin() as connection:
+        connection.execute(
+            sa.text(
+                "INSERT INTO study (name, preset, preset_version, protocol, settings, seed, next_slot,"
+                " created_at) VALUES ('old', 'p', '1', '{}', '{}', 1, 1, '2026-01-01T00:00:00+00:00')"
+            )
+        )
+        connection.execute(
+            sa.text(
+                "INSERT INTO participant (study_id, preset_version, code, token, slot, system_order,"
+                " task_order, dead_zone, speed_scale, step, status, created_at) VALUES (1, '1', 'P01', 't',"
+                " 0, '[]', '[]', 0.1, 1.0, 0, 'enrolled', '2026-01-01T00:00:00+00:00')"
+            )
+        )
+    engine.dispose()
+
+    database.upgrade(empty_database_url)
+
+    engine = database.make_engine(empty_database_url)
+    with Session(engine) as session:
+        assert session.exec(select(Study.demo)).one() is False
+        assert session.exec(select(Participant.redo_steps, Participant.data_deleted_at)).one() == ([], None)
+    engine.dispose()
+    assert database.downgrade(empty_database_url, "0001") == "0001"
+    assert _check_constraints(empty_database_url, "participant").keys() == checks_0001.keys()
+    assert _table_names(empty_database_url) == TABLES - NEW_IN_0002
+
+
 def test_a_revision_the_migrations_do_not_know_is_a_database_error(database_url):
     with pytest.raises(database.DatabaseError, match="cannot migrate"):
         database.upgrade(database_url, "9999")
@@ -136,16 +191,17 @@ def migrations_copy(tmp_path, monkeypatch):
 
 
 def test_db_revision_at_head_writes_a_migration_with_nothing_to_do(database_url, migrations_copy):
+    number = f"{int(database.head_revision()) + 1:04d}"
     result = runner.invoke(app, ["db", "revision", "-m", "Add a note", "--url", database_url])
 
     assert result.exit_code == 0, result.output
-    written = migrations_copy / "versions" / "0002_add_a_note.py"
+    written = migrations_copy / "versions" / f"{number}_add_a_note.py"
     assert result.stdout.strip() == str(written)
     module = ast.parse(written.read_text())
     functions = {node.name: node for node in module.body if isinstance(node, ast.FunctionDef)}
     for name in ("upgrade", "downgrade"):
         assert [type(statement) for statement in functions[name].body] == [ast.Pass], name
-    assert database.head_revision() == "0002"
+    assert database.head_revision() == number
 
 
 def test_db_revision_refuses_a_database_behind_head(empty_database_url, migrations_copy):
@@ -153,15 +209,16 @@ def test_db_revision_refuses_a_database_behind_head(empty_database_url, migratio
 
     assert result.exit_code == 2
     assert "run pointandgo db upgrade first" in result.stderr
-    assert not list((migrations_copy / "versions").glob("0002*"))
+    number = f"{int(database.head_revision()) + 1:04d}"
+    assert not list((migrations_copy / "versions").glob(f"{number}*"))
 
 
 FAILING_MIGRATION = """
 import sqlalchemy as sa
 from alembic import op
 
-revision = "0002"
-down_revision = "0001"
+revision = "9000"
+down_revision = "{head}"
 branch_labels = None
 depends_on = None
 
@@ -178,12 +235,13 @@ def downgrade():
 
 
 def test_a_migration_that_fails_changes_nothing(database_url, migrations_copy):
-    (migrations_copy / "versions" / "0002_fails.py").write_text(FAILING_MIGRATION)
+    head = database.head_revision()
+    (migrations_copy / "versions" / "9000_fails.py").write_text(FAILING_MIGRATION.replace("{head}", head))
 
     with pytest.raises(database.DatabaseError, match="refused the migration"):
         database.upgrade(database_url)
 
-    assert database.current_revision(database_url) == "0001"
+    assert database.current_revision(database_url) == head
     assert _table_names(database_url) == TABLES
     engine = database.make_engine(database_url)
     try:
