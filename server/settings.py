@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal, Self
 
-from pydantic import Field
+from pydantic import Field, SecretStr, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 PositiveSeconds = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+MIN_SECRET_KEY_LENGTH = 32
+"""The shortest secret key production takes [characters]: secrets.token_urlsafe(32)
+gives 43 of them, 256 bits."""
+PLACEHOLDER_SECRET_KEYS = frozenset({"changethis", "change-me", "changeme", "secret", "secret-key", "dev"})
+"""Keys copied from examples; refused outside development whatever their length."""
+HOW_TO_SET_THE_KEY = (
+    "set POINTANDGO_SECRET_KEY (in the environment or in .env) to a long random value,"
+    ' for example the output of: python -c "import secrets; print(secrets.token_urlsafe(32))"'
+)
 
 
 class Settings(BaseSettings):
@@ -53,6 +63,38 @@ class Settings(BaseSettings):
     interrupted, and runs again; a reload within it returns to the same trial."""
     viewer: bool = True
     """Stream each live session's scene through viser (off for headless tools and tests)."""
+    max_playbacks: Annotated[int, Field(ge=1, le=16)] = 2
+    """Replays at once: each re-simulates on a core until its trial is done, at a lower
+    priority than the live sessions."""
+    environment: Literal["development", "production"] = "development"
+    """production refuses to start without a real secret key (docs/security.md)."""
+    secret_key: SecretStr | None = None
+    """Signs the login form's token. In development, none means a random key for each
+    server process (a login form opened before a restart must be reloaded)."""
+    admin_session_hours: Annotated[float, Field(gt=0.0, le=24.0 * 30)] = 12.0
+    """An experimenter's login lasts this long [h] (a lab day), then asks again."""
+    login_failures_per_account: Annotated[int, Field(ge=1)] = 5
+    """Failed logins taken per account name within the window; then 429 until the
+    oldest leaves the window. Five mistypes are plenty; a guesser gets 480 a day."""
+    login_failures_per_address: Annotated[int, Field(ge=1)] = 20
+    """Failed logins taken per client address within the window, whatever the names
+    (a lab behind one address has a few experimenters)."""
+    login_failure_window_s: Annotated[int, Field(ge=1)] = 15 * 60
+    """The moving window failed logins are counted in [s]."""
+
+    @model_validator(mode="after")
+    def _a_real_key_outside_development(self) -> Self:
+        if self.environment == "development":
+            return self
+        key = None if self.secret_key is None else self.secret_key.get_secret_value()
+        if key is None or not key.strip():
+            raise ValueError(f"production needs a secret key: {HOW_TO_SET_THE_KEY}")
+        if key.strip().lower() in PLACEHOLDER_SECRET_KEYS or len(key) < MIN_SECRET_KEY_LENGTH:
+            raise ValueError(
+                f"the secret key is a placeholder or shorter than {MIN_SECRET_KEY_LENGTH} characters: "
+                + HOW_TO_SET_THE_KEY
+            )
+        return self
 
     @property
     def control_dt_s(self) -> float:

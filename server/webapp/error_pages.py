@@ -4,25 +4,31 @@ input; and request bodies capped (413) before anything reads them whole.
 
 Under a participant's link (/p/…) the page is the participant's: the study's
 calm layout, blind (nothing names a system, the app or the sandbox, and no link
-leads there)."""
+leads there). Under /admin it is the experimenters' layout; a request there without
+a login is sent to the login page (303), or answered 401 under /api/admin."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from typing import Any
+from urllib.parse import quote
 
 from fastapi import FastAPI, Request, status
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, Response
+from fastapi.responses import JSONResponse, RedirectResponse, Response
 from fastapi.templating import Jinja2Templates
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from server.webapp.messages import describe_errors
+from server.webapp.security import LoginRequiredError, admin_templates
+from server.webapp.security.cookies import LOGIN_PATH
 from web import TEMPLATES_DIR
 
 API_PREFIX = "/api/"
 PARTICIPANT_PREFIX = "/p/"
+ADMIN_PREFIX = "/admin"
+LOGIN_FIRST = "Log in first: this needs an experimenter's login (the page /admin/login)."
 templates = Jinja2Templates(directory=TEMPLATES_DIR)
 
 HEADINGS = {
@@ -56,6 +62,8 @@ def error_response(request: Request, status_code: int, detail: str) -> Response:
         return JSONResponse({"detail": detail}, status_code=status_code)
     if request.url.path.startswith(PARTICIPANT_PREFIX):
         return _participant_page(request, status_code, detail)
+    if request.url.path == ADMIN_PREFIX or request.url.path.startswith(ADMIN_PREFIX + "/"):
+        return _admin_page(request, status_code, detail)
     context = {
         "heading": HEADINGS.get(status_code, "Something went wrong"),
         "message": PLAIN_WORDS.get(detail, detail),
@@ -72,6 +80,29 @@ def _participant_page(request: Request, status_code: int, detail: str) -> Respon
         "advice": PARTICIPANT_ADVICE.get(status_code),
     }
     return templates.TemplateResponse(request, "participant/error.html", context, status_code=status_code)
+
+
+ADMIN_HEADINGS = {**HEADINGS, status.HTTP_403_FORBIDDEN: "Refused"}
+
+
+def _admin_page(request: Request, status_code: int, detail: str) -> Response:
+    context = {
+        "heading": ADMIN_HEADINGS.get(status_code, "Something went wrong"),
+        "message": PLAIN_WORDS.get(detail, detail),
+        "advice": ADVICE.get(status_code),
+    }
+    return admin_templates.TemplateResponse(request, "admin/error.html", context, status_code=status_code)
+
+
+async def _login_required(request: Request, error: LoginRequiredError) -> Response:
+    """A page goes to the login page, which comes back here after (a GET: the same page);
+    the API answers 401."""
+    if request.url.path.startswith(API_PREFIX):
+        return JSONResponse({"detail": LOGIN_FIRST}, status_code=status.HTTP_401_UNAUTHORIZED)
+    back = request.url.path + (f"?{request.url.query}" if request.url.query else "")
+    if request.method != "GET":
+        back = "/admin/"
+    return RedirectResponse(f"{LOGIN_PATH}?next={quote(back, safe='/')}", status.HTTP_303_SEE_OTHER)
 
 
 async def _http_error(request: Request, error: HTTPException) -> Response:
@@ -136,6 +167,7 @@ class BodyLimit:
 
 def install(app: FastAPI, max_body_bytes: int) -> None:
     app.exception_handler(HTTPException)(_http_error)
+    app.exception_handler(LoginRequiredError)(_login_required)
     app.exception_handler(RequestValidationError)(_validation_error)
     app.exception_handler(Exception)(_server_error)
     app.add_middleware(BodyLimit, max_bytes=max_body_bytes)

@@ -1,5 +1,114 @@
-"""(being written this session)"""
+"""Logging in and out: ``GET/POST /admin/login`` (public) and ``POST /admin/logout``.
 
-from fastapi import APIRouter
+The login form carries a pre-session CSRF token (security/login_form.py). Failed logins
+are counted per account name and per address (security/rate_limits.py); past either
+limit the answer is 429 with when to try again, before any password is checked.
+"""
+
+from __future__ import annotations
+
+import math
+from datetime import timedelta
+from typing import Annotated
+
+from fastapi import APIRouter, Form, Request, status
+from fastapi.responses import RedirectResponse, Response
+from sqlmodel import Session
+
+from server.webapp.security import admin_router, admin_templates
+from server.webapp.security.cookies import (
+    LOGIN_FORM_COOKIE,
+    clear_admin_cookie,
+    set_admin_cookie,
+    set_login_form_cookie,
+)
+from server.webapp.security.guard import LoginDep, cookie_login
+from server.webapp.security.keys import security_of
+from server.webapp.security.login_form import LOGIN_FORM_MAX_AGE_S, form_token, new_nonce, token_valid
+from server.webapp.security.next_page import local_admin_page
+from study.accounts.experimenters import authenticate
+from study.accounts.login_sessions import log_out, open_login, record_failed_login
+from study.storage.tables import utc_now
 
 router = APIRouter()
+guarded = admin_router()
+
+WRONG = "Wrong name or password."
+EXPIRED = "The login form had expired (or came from another site): please log in again."
+MAX_NAME_CHARACTERS = 200
+MAX_PASSWORD_CHARACTERS = 2048
+
+
+def _form(request: Request, next_page: str, *, error: str | None = None, status_code: int = 200) -> Response:
+    """The login page, with a form token bound to the login form cookie."""
+    key = security_of(request.app).signing_key
+    nonce = request.cookies.get(LOGIN_FORM_COOKIE) or new_nonce()
+    request.state.login_form_token = form_token(key, nonce)
+    context = {"next": next_page, "error": error}
+    response = admin_templates.TemplateResponse(request, "admin/login.html", context, status_code=status_code)
+    set_login_form_cookie(response, request, nonce, LOGIN_FORM_MAX_AGE_S)
+    response.headers["Cache-Control"] = "no-store"
+    return response
+
+
+@router.get("/admin/login", include_in_schema=False)
+def login_page(request: Request, next: str | None = None) -> Response:
+    next_page = local_admin_page(next)
+    if cookie_login(request) is not None:
+        return RedirectResponse(next_page, status.HTTP_303_SEE_OTHER)
+    return _form(request, next_page)
+
+
+@router.post("/admin/login", include_in_schema=False)
+def log_in(
+    request: Request,
+    name: Annotated[str, Form(max_length=MAX_NAME_CHARACTERS)],
+    password: Annotated[str, Form(max_length=MAX_PASSWORD_CHARACTERS)],
+    csrf_token: Annotated[str, Form(max_length=200)] = "",
+    next: Annotated[str, Form(max_length=2000)] = "",
+) -> Response:
+    next_page = local_admin_page(next)
+    security = security_of(request.app)
+    if not token_valid(security.signing_key, request.cookies.get(LOGIN_FORM_COOKIE), csrf_token):
+        return _form(request, next_page, error=EXPIRED, status_code=status.HTTP_403_FORBIDDEN)
+    address = request.client.host if request.client is not None else "unknown"
+    wait_s = security.limiter.retry_after_s(name, address)
+    if wait_s is not None:
+        return _too_many(request, next_page, wait_s)
+    settings = request.app.state.settings
+    with Session(request.app.state.engine) as session:
+        experimenter = authenticate(session, name, password)
+        if experimenter is None:
+            security.limiter.failed(name, address)
+            record_failed_login(session, name, address=address)
+            return _form(request, next_page, error=WRONG, status_code=status.HTTP_401_UNAUTHORIZED)
+        security.limiter.succeeded(name)
+        lifetime_s = settings.admin_session_hours * 3600
+        secret, _ = open_login(session, experimenter, lifetime_s=lifetime_s, address=address)
+    response = RedirectResponse(next_page, status.HTTP_303_SEE_OTHER)
+    set_admin_cookie(response, request, secret, int(lifetime_s))
+    response.delete_cookie(LOGIN_FORM_COOKIE, path="/admin/login")
+    return response
+
+
+def _too_many(request: Request, next_page: str, wait_s: float) -> Response:
+    seconds = max(1, math.ceil(wait_s))
+    at = (utc_now() + timedelta(seconds=seconds)).strftime("%H:%M:%S UTC")
+    minutes = math.ceil(seconds / 60)
+    after = f"{seconds} seconds" if seconds < 120 else f"{minutes} minutes"
+    message = f"Too many failed logins for this name or from this address: try again in {after} (at {at})."
+    response = _form(request, next_page, error=message, status_code=status.HTTP_429_TOO_MANY_REQUESTS)
+    response.headers["Retry-After"] = str(seconds)
+    return response
+
+
+@guarded.post("/admin/logout", include_in_schema=False)
+def logout(request: Request, login: LoginDep) -> Response:
+    with Session(request.app.state.engine) as session:
+        log_out(session, login)
+    response = RedirectResponse("/admin/login", status.HTTP_303_SEE_OTHER)
+    clear_admin_cookie(response, request)
+    return response
+
+
+router.include_router(guarded)

@@ -1,0 +1,55 @@
+"""The admin side's per-app state, made at its first use: the key that signs login
+forms and the failed-login limiter (both in memory: one server holds a database)."""
+
+from __future__ import annotations
+
+import logging
+import secrets
+import threading
+from dataclasses import dataclass
+
+from starlette.applications import Starlette
+
+from server.settings import Settings
+from server.webapp.security.rate_limits import LoginLimiter
+
+log = logging.getLogger(__name__)
+
+RANDOM_KEY_BYTES = 32
+"""A development server without a secret key makes one of 256 bits for its life."""
+
+
+@dataclass(frozen=True)
+class AdminSecurity:
+    signing_key: bytes
+    limiter: LoginLimiter
+
+
+_making = threading.Lock()
+
+
+def security_of(app: Starlette) -> AdminSecurity:
+    """The app's admin security state, made once (thread-safe)."""
+    with _making:
+        made: AdminSecurity | None = getattr(app.state, "admin_security", None)
+        if made is None:
+            made = _make(app.state.settings)
+            app.state.admin_security = made
+    return made
+
+
+def _make(settings: Settings) -> AdminSecurity:
+    if settings.secret_key is not None:
+        key = settings.secret_key.get_secret_value().encode()
+    else:  # development only: Settings refuses this in production
+        key = secrets.token_bytes(RANDOM_KEY_BYTES)
+        log.warning(
+            "no POINTANDGO_SECRET_KEY: login forms are signed with a random key of this server process"
+            " (a login form opened before a restart must be reloaded); production needs one set"
+        )
+    limiter = LoginLimiter(
+        per_account=settings.login_failures_per_account,
+        per_address=settings.login_failures_per_address,
+        window_s=settings.login_failure_window_s,
+    )
+    return AdminSecurity(signing_key=key, limiter=limiter)
