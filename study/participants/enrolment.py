@@ -9,7 +9,9 @@ slot handed out first (the lowest) is taken first. A slot is free when every
 participant who has held it has left the study.
 
 Every function here that writes is one transaction: it commits when it
-succeeds and rolls back, storing nothing, when it fails.
+succeeds and rolls back, storing nothing, when it fails. Given an ``actor`` (an
+experimenter, or a name such as "cli:alice"), it writes its audit entry
+(:func:`study.accounts.audit.record`) in that same transaction.
 """
 
 from __future__ import annotations
@@ -23,11 +25,13 @@ from typing import Literal
 import sqlalchemy as sa
 from sqlmodel import Session, col, func, select
 
+from study.accounts.audit import record
 from study.errors import StudyError
+from study.participants.actions import hold_participant
 from study.protocol.counterbalance import order_for_slot
 from study.protocol.presets import Preset, load_preset
-from study.storage.tables import Participant, Study, Trial, utc_now
-from study.storage.transaction import committed, lock_participant, lock_study
+from study.storage.tables import Experimenter, Participant, Study, Trial, utc_now
+from study.storage.transaction import committed, lock_study
 
 SEED_LIMIT = 2**63
 """Seeds are stored as BIGINT (signed 64 bits): 0 ≤ seed < 2**63."""
@@ -66,6 +70,7 @@ def create_study(
     known_systems: Collection[str],
     name: str | None = None,
     seed: int | None = None,
+    actor: Experimenter | str | None = None,
 ) -> tuple[Study, list[Participant]]:
     """A new study run from ``preset`` (a built-in preset's name, or a loaded one) with
     ``participants`` people enrolled.
@@ -74,6 +79,8 @@ def create_study(
     the preset's others are left out (:meth:`Preset.usable`). The study stores
     the preset as used, so a later edit of its file changes nothing here.
     ``seed`` (default: drawn at random) fixes every shuffle and scene seed.
+    Audited (given an ``actor``) as ``study.create`` and a ``participant.add`` per
+    participant.
     """
     loaded = load_preset(preset) if isinstance(preset, str) else preset
     usable = loaded.usable(known_systems)
@@ -96,6 +103,16 @@ def create_study(
         session.add(study)
         session.flush()
         enrolled = [_enrol(session, study, usable) for _ in range(participants)]
+        if actor is not None:
+            after = {
+                "name": study.name,
+                "preset": study.preset,
+                "preset_version": study.preset_version,
+                "settings": study.settings,
+                "participants": len(enrolled),
+            }
+            record(session, actor=actor, action="study.create", study_id=study.id, after=after)
+            _audit_added(session, actor, enrolled)
     return study, enrolled
 
 
@@ -106,9 +123,12 @@ def enrol(session: Session, study: Study) -> Participant:
     return participant
 
 
-def enrol_many(session: Session, study: Study, participants: int) -> list[Participant]:
+def enrol_many(
+    session: Session, study: Study, participants: int, *, actor: Experimenter | str | None = None
+) -> list[Participant]:
     """``participants`` new participants of ``study``, as :func:`enrol`, in one
-    transaction: all of them or (on an error) none."""
+    transaction: all of them or (on an error) none. Audited (given an ``actor``) as a
+    ``participant.add`` per participant."""
     _check_count(participants, low=1)
     with committed(session):
         lock_study(session, study)
@@ -116,40 +136,75 @@ def enrol_many(session: Session, study: Study, participants: int) -> list[Partic
             raise EnrolmentError(f"study {study.id} ({study.name}) is closed: it takes no new participants")
         preset = Preset.from_protocol(study.protocol)
         enrolled = [_enrol(session, study, preset) for _ in range(participants)]
+        if actor is not None:
+            _audit_added(session, actor, enrolled)
     return enrolled
 
 
-def withdraw(session: Session, participant: Participant) -> Participant:
+def withdraw(
+    session: Session, participant: Participant, *, actor: Experimenter | str | None = None
+) -> Participant:
     """The participant withdrew: their slot goes to the next participant enrolled."""
-    return release_slot(session, participant, "withdrawn")
+    return release_slot(session, participant, "withdrawn", actor=actor)
 
 
-def exclude(session: Session, participant: Participant) -> Participant:
+def exclude(
+    session: Session, participant: Participant, *, actor: Experimenter | str | None = None
+) -> Participant:
     """The experimenter excluded the participant: their slot goes to the next one enrolled."""
-    return release_slot(session, participant, "excluded")
+    return release_slot(session, participant, "excluded", actor=actor)
 
 
 def release_slot(
-    session: Session, participant: Participant, status: Literal["withdrawn", "excluded"]
+    session: Session,
+    participant: Participant,
+    status: Literal["withdrawn", "excluded"],
+    *,
+    actor: Experimenter | str | None = None,
+    reason: str | None = None,
 ) -> Participant:
     """Take ``participant`` out of their study with ``status``; a trial of theirs still
-    running ends as abandoned. What they have done so far stays stored."""
+    running ends as abandoned. What they have done so far stays stored. Audited
+    (given an ``actor``) as ``participant.withdraw`` or ``participant.exclude``, with
+    the status before and after, the trials it ended and ``reason``."""
     if status not in LEFT_STATUSES:
         raise EnrolmentError(f"status: one of {', '.join(LEFT_STATUSES)}, got {status!r}")
     with committed(session):
-        now = lock_participant(session, participant)
+        hold_participant(session, participant)
+        now = utc_now()
         if participant.status in LEFT_STATUSES:
             raise EnrolmentError(
                 f"participant {participant.code} is already {participant.status}; "
                 f"only an enrolled, active or finished participant can be {status}"
             )
+        running = list(
+            session.exec(
+                select(Trial.id).where(
+                    col(Trial.participant_id) == participant.id, col(Trial.outcome) == "running"
+                )
+            )
+        )
         session.execute(
             sa.update(Trial)
             .where(col(Trial.participant_id) == participant.id, col(Trial.outcome) == "running")
             .values(outcome="abandoned", outcome_reason=LEAVING_REASONS[status], ended_at=now)
         )
+        before = {"status": participant.status}
         participant.status = status
         session.add(participant)
+        if actor is not None:
+            action = "participant.withdraw" if status == "withdrawn" else "participant.exclude"
+            after = {"status": status, "abandoned_trials": running}
+            record(
+                session,
+                actor=actor,
+                action=action,
+                study_id=participant.study_id,
+                participant=participant,
+                before=before,
+                after=after,
+                reason=reason,
+            )
     return participant
 
 
@@ -211,9 +266,7 @@ def _enrol(session: Session, study: Study, preset: Preset) -> Participant:
         session.add(study)
     enrolled = session.exec(select(func.count()).where(col(Participant.study_id) == study.id)).one()
     code = f"P{enrolled + 1:02d}"
-    tasks = list(preset.task_names)
-    if preset.task_order == "shuffled":
-        random.Random(derive_seed(study.seed, "task-order", code)).shuffle(tasks)
+    tasks = tasks_for(study, preset, code)
     participant = Participant(
         study_id=study.id,
         preset_version=study.preset_version,
@@ -226,3 +279,25 @@ def _enrol(session: Session, study: Study, preset: Preset) -> Participant:
     session.add(participant)
     session.flush()
     return participant
+
+
+def tasks_for(study: Study, preset: Preset, code: str) -> list[str]:
+    """The task order of participant ``code``: the preset's, or ("shuffled") one drawn
+    from the study's seed and the code."""
+    tasks = list(preset.task_names)
+    if preset.task_order == "shuffled":
+        random.Random(derive_seed(study.seed, "task-order", code)).shuffle(tasks)
+    return tasks
+
+
+def _audit_added(session: Session, actor: Experimenter | str, enrolled: list[Participant]) -> None:
+    for participant in enrolled:
+        after = {"code": participant.code, "slot": participant.slot, "system_order": participant.system_order}
+        record(
+            session,
+            actor=actor,
+            action="participant.add",
+            study_id=participant.study_id,
+            participant=participant,
+            after=after,
+        )

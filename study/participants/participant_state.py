@@ -3,9 +3,16 @@ current step and their running trial, and the rules every write of the flow
 shares (a participant who left changes nothing; only the current step can be
 done; doing it moves them on).
 
-``Participant.step`` is the index of the current step in the participant's plan
+``Participant.step`` is the index of the participant's place in their plan
 (:func:`study.protocol.flow.plan` of the study's stored protocol and their system and task
 orders): the state is only in the database.
+
+Steps queued again (``Participant.redo_steps``, by an experimenter who marked one of
+their trials invalid, :mod:`study.participants.invalidation`) come first: the first
+queued step is the current step, ahead of the plan, except while a trial of the
+plan's step is running (that trial ends first; the page then reloads into the queued
+step). A queued step is done when its new trial ends with success or timeout; then
+the next queued one comes, and after the last the plan goes on where it was.
 """
 
 from __future__ import annotations
@@ -26,7 +33,12 @@ class UnknownParticipantError(StudyError, LookupError):
 
 
 class ParticipantClosedError(StepError):
-    """The participant has withdrawn or been excluded: their link changes nothing any more."""
+    """The participant has withdrawn or been excluded, or their study is closed: their
+    link changes nothing any more."""
+
+
+STUDY_CLOSED = "this study is closed: this link changes nothing any more"
+"""What a participant of a closed study is told (it names neither the study nor a system)."""
 
 
 def participant_by_token(session: Session, token: str) -> Participant:
@@ -56,7 +68,25 @@ def participant_plan(session: Session, participant: Participant) -> list[Step]:
 
 def current_step(session: Session, participant: Participant) -> Step:
     """The step the participant is at (with real system names: the experimenter's view)."""
-    return participant_plan(session, participant)[participant.step]
+    steps = participant_plan(session, participant)
+    return current_of(steps, participant, running_trial(session, participant))
+
+
+def current_of(steps: list[Step], participant: Participant, running: Trial | None) -> Step:
+    """The participant's current step in ``steps`` (their plan), given their ``running``
+    trial: the first queued step, unless a trial of the plan's step is running."""
+    planned = steps[participant.step]
+    if not participant.redo_steps or (running is not None and running.step_key == planned.key):
+        return planned
+    return step_by_key(steps, participant.redo_steps[0])
+
+
+def step_by_key(steps: list[Step], key: str) -> Step:
+    """The step of ``steps`` with ``key``; the error names the keys there are."""
+    for step in steps:
+        if step.key == key:
+            return step
+    raise StepError(f"no step has key {key!r}; the steps: {', '.join(step.key for step in steps)}")
 
 
 def running_trial(session: Session, participant: Participant) -> Trial | None:
@@ -66,32 +96,43 @@ def running_trial(session: Session, participant: Participant) -> Trial | None:
     ).first()
 
 
-def refuse_if_left(participant: Participant) -> None:
-    """Raise :class:`ParticipantClosedError` if the participant has left the study."""
+def refuse_if_left(participant: Participant, study: Study) -> None:
+    """Raise :class:`ParticipantClosedError` if the participant has left the study, or
+    the study is closed."""
     if participant.status in LEFT_STATUSES:
         raise ParticipantClosedError(
             f"participant {participant.code} is {participant.status}: this link changes nothing any more"
         )
+    if study.closed_at is not None:
+        raise ParticipantClosedError(STUDY_CLOSED)
 
 
-def require_current(steps: list[Step], at: int, key: str) -> Step:
-    """Step ``key`` if it is ``steps[at]``, the current one; else a :class:`StepError` naming that one."""
-    step = steps[at]
-    if key != step.key:
+def require_current(current: Step, key: str) -> Step:
+    """``current`` if ``key`` is its key; else a :class:`StepError` naming the current step."""
+    if key != current.key:
         raise StepError(
-            f"step {key!r} is not the current step; the current step is {step.key!r} ({step.kind})"
+            f"step {key!r} is not the current step; the current step is {current.key!r} ({current.kind})"
         )
-    return step
+    return current
 
 
-def advance(participant: Participant, steps: list[Step], now: datetime) -> None:
-    """Move the participant on to the next step (finished when it is the finish; ``now`` UTC)."""
-    participant.step += 1
+def move_on(participant: Participant, steps: list[Step], done: str, now: datetime) -> bool:
+    """The participant has done step ``done``: the first queued step (it leaves the
+    queue), or the plan's step (the plan moves on); ``now`` UTC. They are finished
+    when the plan is at its finish and nothing is queued. Returns whether ``done`` was
+    either (a trial of another step moves nothing)."""
+    if participant.redo_steps and participant.redo_steps[0] == done:
+        participant.redo_steps = participant.redo_steps[1:]
+    elif steps[participant.step].key == done:
+        participant.step += 1
+    else:
+        return False
     if participant.status == "enrolled":
         participant.status = "active"
-    if steps[participant.step].kind == "finish":
+    if not participant.redo_steps and steps[participant.step].kind == "finish":
         participant.status = "finished"
         participant.finished_at = now
+    return True
 
 
 def row_id(row: Participant | Trial) -> int:

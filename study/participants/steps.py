@@ -20,12 +20,15 @@ from sqlmodel import Session
 
 from study.errors import AnswerError, StepError
 from study.participants.participant_state import (
-    advance,
+    current_of,
+    move_on,
     participant_plan,
+    plan_of,
     refuse_if_left,
     require_current,
     row_id,
     running_trial,
+    study_of,
 )
 from study.participants.trials import end_trial
 from study.participants.view import DescribeTask, view
@@ -77,17 +80,18 @@ def complete_step(
 
 
 def _complete(session: Session, participant: Participant, key: str, body: Mapping[str, Any]) -> None:
-    refuse_if_left(participant)
-    steps = participant_plan(session, participant)
-    if key in {step.key for step in steps[: participant.step]}:
+    study = study_of(session, participant)
+    refuse_if_left(participant, study)
+    steps = plan_of(study, participant)
+    if key in {step.key for step in steps[: participant.step]} and key not in participant.redo_steps:
         return
-    step = require_current(steps, participant.step, key)
+    step = require_current(current_of(steps, participant, running_trial(session, participant)), key)
     store = STORES.get(step.kind)
     if store is None:
         raise StepError(f"step {key!r} is a trial: it is done when its trial ends, not by a submit")
     now = utc_now()
     if store(session, participant, step, body):
-        advance(participant, steps, now)
+        move_on(participant, steps, step.key, now)
     session.add(participant)
 
 
@@ -132,24 +136,34 @@ def _about_you(session: Session, participant: Participant, step: Step, body: Map
 
 def _joystick(session: Session, participant: Participant, step: Step, body: Mapping[str, Any]) -> bool:
     _keys_only(body, ("mapping", "dead_zone"))
-    mapping = body.get("mapping")
+    mapping = check_mapping(body.get("mapping"))
+    dead_zone = body.get("dead_zone")
+    if dead_zone is not None:
+        participant.dead_zone = check_dead_zone(dead_zone, "a number from 0 to {top}, or null")
+    participant.mapping = mapping
+    return True
+
+
+def check_mapping(mapping: object) -> dict[str, Any] | None:
+    """``mapping`` if it is an object (the joystick page's mapping: its shape is the
+    web layer's to check) or None; else an :class:`AnswerError`."""
     if mapping is not None and not isinstance(mapping, dict):
         raise AnswerError(
             "mapping", f"got {type(mapping).__name__}", "an object (the joystick page's mapping) or null"
         )
-    dead_zone = body.get("dead_zone")
-    if dead_zone is not None:
-        if (
-            isinstance(dead_zone, bool)
-            or not isinstance(dead_zone, int | float)
-            or not 0 <= dead_zone <= MAX_DEAD_ZONE
-        ):
-            raise AnswerError(
-                "dead_zone", f"got {dead_zone!r}", f"a number from 0 to {MAX_DEAD_ZONE}, or null"
-            )
-        participant.dead_zone = float(dead_zone)
-    participant.mapping = mapping
-    return True
+    return mapping
+
+
+def check_dead_zone(dead_zone: object, valid: str = "a number from 0 to {top}") -> float:
+    """``dead_zone`` (a fraction of full deflection) if it is a number from 0 to
+    :data:`MAX_DEAD_ZONE`; else an :class:`AnswerError` saying ``valid``."""
+    if (
+        isinstance(dead_zone, bool)
+        or not isinstance(dead_zone, int | float)
+        or not 0 <= dead_zone <= MAX_DEAD_ZONE
+    ):
+        raise AnswerError("dead_zone", f"got {dead_zone!r}", valid.format(top=MAX_DEAD_ZONE))
+    return float(dead_zone)
 
 
 def _tutorial(session: Session, participant: Participant, step: Step, body: Mapping[str, Any]) -> bool:

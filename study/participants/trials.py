@@ -12,6 +12,10 @@ run again after an interruption.
   keeps the trial a fair draw of its condition). Seeds are a fixed function of
   the study's seed, the participant, the step and the attempt, so a study
   replays exactly.
+- A finished practice or recorded trial that an experimenter marks invalid
+  (:mod:`study.participants.invalidation`) keeps its log and metrics with the
+  outcome "invalidated"; its step is queued to run again, as the next attempt
+  with a new seed (:mod:`study.participants.participant_state` says when).
 - The first end of a trial wins: its own end and a reaper may race.
 - The live session stores the "start" and "timeout" events with its ticks;
   only an interruption's event is written here (no session is left to say it).
@@ -30,7 +34,8 @@ from study.errors import StudyError
 from study.metrics import TrialMetrics
 from study.participants.enrolment import derive_seed
 from study.participants.participant_state import (
-    advance,
+    current_of,
+    move_on,
     participant_plan,
     plan_of,
     refuse_if_left,
@@ -62,15 +67,15 @@ def start_trial(session: Session, participant: Participant, key: str) -> Trial:
     try:
         with committed(session):
             now = lock_participant(session, participant)
-            refuse_if_left(participant)
             study = study_of(session, participant)
-            step = require_current(plan_of(study, participant), participant.step, key)
+            refuse_if_left(participant, study)
+            running = running_trial(session, participant)
+            step = require_current(current_of(plan_of(study, participant), participant, running), key)
             if step.kind not in ("trial", "tutorial"):
                 raise TrialError(
                     f"step {key!r} is a {step.kind} step and has no trial; trials run in trial and"
                     " tutorial steps"
                 )
-            running = running_trial(session, participant)
             if running is None:
                 return _new_trial(session, study, participant, step, now)
             if running.step_key != key:
@@ -117,9 +122,8 @@ def finish_trial(
         if trial.outcome == "running":
             end_trial(session, trial, outcome, now, reason=reason, ticks=ticks, metrics=metrics)
             if outcome in ADVANCING_OUTCOMES and trial.kind != "free":
-                steps = participant_plan(session, participant)
-                if steps[participant.step].key == trial.step_key:
-                    advance(participant, steps, now)
+                move_on(participant, participant_plan(session, participant), trial.step_key, now)
+                session.add(participant)
     return trial
 
 

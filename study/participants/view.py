@@ -8,7 +8,7 @@ from typing import Any
 
 from sqlmodel import Session, col, select
 
-from study.participants.participant_state import plan_of, study_of
+from study.participants.participant_state import current_of, plan_of, running_trial, study_of
 from study.protocol.flow import Step, system_labels
 from study.storage.tables import Participant, Trial
 
@@ -38,7 +38,8 @@ SYSTEM_TITLES = {
 def view(session: Session, participant: Participant, describe: DescribeTask | None = None) -> dict[str, Any]:
     """What the participant's page shows.
 
-    ``{"code", "status", "number" (1-based), "total", "step": {"key", "kind",
+    ``{"code", "status", "number" (1-based: the current step's place in the plan;
+    a step queued again shows its own place), "total", "step": {"key", "kind",
     "title", "block", "system" (label or None), "task" (scene name or None),
     "trial_kind", "index", "modes", "instruction" (from ``describe``, else
     None), "time_limit_s" (trial steps: [s]; None for free practice and other
@@ -48,7 +49,7 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
     study = study_of(session, participant)
     steps = plan_of(study, participant)
     labels = system_labels(participant.system_order)
-    step = steps[participant.step]
+    step = current_of(steps, participant, running_trial(session, participant))
     latest = session.exec(
         select(Trial)
         .where(col(Trial.participant_id) == participant.id, col(Trial.step_key) == step.key)
@@ -58,7 +59,7 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
     return {
         "code": participant.code,
         "status": participant.status,
-        "number": participant.step + 1,
+        "number": steps.index(step) + 1,
         "total": len(steps),
         "step": {
             "key": step.key,
