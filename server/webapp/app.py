@@ -11,6 +11,7 @@ from fastapi.staticfiles import StaticFiles
 
 from server.live.session import start_fork_server
 from server.live.sessions import LiveSessions
+from server.playback.registry import Playbacks
 from server.settings import Settings
 from server.trials.recorder import Recorder
 from server.trials.runner import TrialRunner
@@ -29,7 +30,7 @@ from study.storage.database import DatabaseError, current_revision, head_revisio
 from web import STATIC_DIR
 
 REAP_PERIOD_S = 5.0
-"""How often idle live sessions are looked for."""
+"""How often idle live sessions (and replays) are looked for."""
 TRIAL_WATCH_PERIOD_S = 1.0
 """How often running trials are checked: a trial whose session died, or whose page
 has been away for longer than the grace, is interrupted within this of it."""
@@ -51,6 +52,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             await asyncio.to_thread(trials.interrupt_left_running)
             jobs = [
                 asyncio.create_task(_reap(app.state.sessions)),
+                asyncio.create_task(_reap(app.state.playbacks)),
                 asyncio.create_task(_watch_trials(trials, app.state.drivers)),
             ]
             try:
@@ -64,6 +66,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 await asyncio.to_thread(trials.close)  # interrupts the running trials, with their logs
                 await asyncio.to_thread(recorder.close)
                 app.state.sessions.close_all()
+                await asyncio.to_thread(app.state.playbacks.close_all)
         app.state.engine.dispose()
 
     app = FastAPI(title="pointandgo", lifespan=lifespan)
@@ -71,6 +74,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.engine = make_engine(settings.database_url)  # connects at its first use
     app.state.sessions = LiveSessions(settings)
     app.state.drivers = input_socket.Drivers()
+    app.state.playbacks = Playbacks(
+        idle_timeout_s=settings.session_idle_timeout_s, viewer=settings.viewer, display_hz=settings.display_hz
+    )
     error_pages.install(app, settings.max_body_bytes)
     app.include_router(sessions.router)
     app.include_router(input_socket.router)
@@ -93,7 +99,8 @@ def _require_head(url: str) -> None:
         )
 
 
-async def _reap(live: LiveSessions) -> None:
+async def _reap(live: LiveSessions | Playbacks) -> None:
+    """Close the idle live sessions, or playbacks, every REAP_PERIOD_S."""
     while True:
         await asyncio.sleep(REAP_PERIOD_S)
         await asyncio.to_thread(live.close_idle)  # closing waits for processes: not on the loop

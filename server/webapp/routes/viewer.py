@@ -1,13 +1,21 @@
 """Each live session's 3D view: viser's client page, and its websocket relayed to the
 session's own viser server on loopback (one public port; each participant sees only
-their own scene)."""
+their own scene).
+
+The relay is shared: the participant's view forwards what their viser client sends
+(their camera), and a view-only relay (an experimenter spectating a trial, or watching
+a replay) forwards only what cannot change anything but the watcher's own camera
+(:data:`VIEW_ONLY_MESSAGES`); everything else a watcher's client sends is dropped."""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+from collections.abc import Callable, Coroutine
 from pathlib import Path
+from typing import Any
 
+import msgspec
 import viser
 import websockets
 from fastapi import APIRouter, HTTPException, WebSocket, WebSocketDisconnect, status
@@ -24,22 +32,41 @@ CLIENT_PAGE = Path(viser.__file__).parent / "client" / "build" / "index.html"
 SUBPROTOCOL_PREFIX = "viser-v"
 CLOSE_NO_VIEWER = 4404
 NO_VIEWER = "This server runs without a 3D view."
+VIEW_ONLY_MESSAGES = frozenset({"ViewerCameraMessage"})
+"""What a watcher's viser client may send on: its camera, which viser keeps per client
+(viser 1.1.1's client also sends clicks, pointer events, GUI updates, file uploads and
+share-link requests: each could act on the server, so none goes through)."""
+VIEW_ONLY_MAX_BYTES = 4096
+"""A camera message is about 200 bytes (msgpack); anything larger is dropped unread."""
+
+ViewerRelay = Callable[[WebSocket, websockets.ClientConnection], Coroutine[Any, Any, None]]
+"""Takes what the browser's viser client sends and passes (some of) it to viser."""
+
+
+def client_page() -> HTMLResponse:
+    return HTMLResponse(CLIENT_PAGE.read_text())
 
 
 @router.get("/viewer/{token}/", response_class=HTMLResponse)
 def viewer_page(session: SessionDep) -> HTMLResponse:
     if session.viewer_port is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, NO_VIEWER)
-    return HTMLResponse(CLIENT_PAGE.read_text())
+    return client_page()
+
+
+async def accept_viewer(websocket: WebSocket) -> str | None:
+    """Accept the browser's socket with viser's subprotocol (the one it offers); the protocol."""
+    offered = websocket.scope.get("subprotocols", [])
+    protocol = next((p for p in offered if p.startswith(SUBPROTOCOL_PREFIX)), None)
+    await websocket.accept(subprotocol=protocol)
+    return protocol
 
 
 @router.websocket("/viewer/{token}/ws")
 async def viewer_socket(websocket: WebSocket, token: str) -> None:
     """Accepted first, always: a view of a session that does not exist or has ended is
     then closed with the input socket's codes and reasons (never refused at the handshake)."""
-    offered = websocket.scope.get("subprotocols", [])
-    protocol = next((p for p in offered if p.startswith(SUBPROTOCOL_PREFIX)), None)
-    await websocket.accept(subprotocol=protocol)
+    protocol = await accept_viewer(websocket)
     try:
         session = websocket.app.state.sessions.get(token)
     except SessionError as error:
@@ -48,21 +75,30 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
     if session.viewer_port is None:
         await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
         return
-    upstream_url = f"ws://127.0.0.1:{session.viewer_port}"
+    if not await relay(websocket, session.viewer_port, protocol, forward_all):
+        await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(session.ended_error()))
+        return
+    if session.ended:  # its view went with it: tell the page why, as the input socket does
+        await close_with(websocket, closing_for(session.ended_error()))
+
+
+async def relay(websocket: WebSocket, viewer_port: int, protocol: str | None, to_viser: ViewerRelay) -> bool:
+    """Relay an accepted browser socket and the viser server on ``viewer_port`` until
+    either side ends; ``to_viser`` passes on what the browser sends. False if the viser
+    server could not be reached (its process has just ended); the caller closes."""
     protocols = [websockets.Subprotocol(protocol)] if protocol else None
     # No compression on the loopback leg: viser would deflate each frame only for
     # the relay to inflate it again on the same machine (the browser leg keeps it).
     try:
         upstream = await websockets.connect(
-            upstream_url, subprotocols=protocols, max_size=None, compression=None
+            f"ws://127.0.0.1:{viewer_port}", subprotocols=protocols, max_size=None, compression=None
         )
-    except (OSError, websockets.InvalidHandshake):  # the session's process has just ended
-        await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(session.ended_error()))
-        return
+    except (OSError, websockets.InvalidHandshake):
+        return False
     async with upstream:
         relays = [
             asyncio.create_task(_to_browser(upstream, websocket)),
-            asyncio.create_task(_to_viser(websocket, upstream)),
+            asyncio.create_task(to_viser(websocket, upstream)),
         ]
         _, pending = await asyncio.wait(relays, return_when=asyncio.FIRST_COMPLETED)
         for task in pending:
@@ -71,8 +107,7 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
                 asyncio.CancelledError, WebSocketDisconnect, websockets.ConnectionClosed
             ):
                 await task
-    if session.ended:  # its view went with it: tell the page why, as the input socket does
-        await close_with(websocket, closing_for(session.ended_error()))
+    return True
 
 
 async def _to_browser(upstream: websockets.ClientConnection, websocket: WebSocket) -> None:
@@ -84,7 +119,8 @@ async def _to_browser(upstream: websockets.ClientConnection, websocket: WebSocke
                 await websocket.send_text(message)
 
 
-async def _to_viser(websocket: WebSocket, upstream: websockets.ClientConnection) -> None:
+async def forward_all(websocket: WebSocket, upstream: websockets.ClientConnection) -> None:
+    """The participant's own view: everything their viser client sends goes to viser."""
     with contextlib.suppress(websockets.ConnectionClosed, WebSocketDisconnect):
         while True:
             message = await websocket.receive()
@@ -94,3 +130,26 @@ async def _to_viser(websocket: WebSocket, upstream: websockets.ClientConnection)
                 await upstream.send(message["bytes"])
             elif message.get("text") is not None:
                 await upstream.send(message["text"])
+
+
+async def forward_view_only(websocket: WebSocket, upstream: websockets.ClientConnection) -> None:
+    """A watcher's view: only :data:`VIEW_ONLY_MESSAGES` go to viser."""
+    with contextlib.suppress(websockets.ConnectionClosed, WebSocketDisconnect):
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            data = message.get("bytes")
+            if data is not None and view_only_message(data):
+                await upstream.send(data)
+
+
+def view_only_message(data: bytes) -> bool:
+    """Whether a viser client's message (msgpack, with its ``type``) is one a watcher may send."""
+    if len(data) > VIEW_ONLY_MAX_BYTES:
+        return False
+    try:
+        decoded = msgspec.msgpack.decode(data)
+    except msgspec.DecodeError:
+        return False
+    return isinstance(decoded, dict) and decoded.get("type") in VIEW_ONLY_MESSAGES
