@@ -88,14 +88,15 @@ issue's bound of one second from a tick to the database, with the Recorder's com
 
 log = logging.getLogger(__name__)
 
-_PROCESSES = multiprocessing.get_context("forkserver")
+PROCESSES = multiprocessing.get_context("forkserver")
+"""Where every session's process (and a replay's, server/playback) is started from."""
 # Sessions fork from a server process that has imported the heavy modules once;
 # forking the web server itself is unsafe (its threads) and spawning is slow.
 # Memory a session shares with it costs once, not per session: viser imports rich
 # (for its banner) only as its server starts, which cost each session 6 MB of its
 # own (benchmarks/session_memory.py), so rich is imported here too.
 FORK_SERVER_PRELOAD = ["server.live.loop", "rich.console", "rich.panel", "rich.table", "rich._emoji_codes"]
-_PROCESSES.set_forkserver_preload(FORK_SERVER_PRELOAD)
+PROCESSES.set_forkserver_preload(FORK_SERVER_PRELOAD)
 
 
 _MAIN_SWAP = threading.Lock()
@@ -104,7 +105,7 @@ _NO_MAIN = types.ModuleType("__main__")
 
 
 @contextlib.contextmanager
-def _no_main_module() -> Iterator[None]:
+def no_main_module() -> Iterator[None]:
     """While a session's process is started, hide the main module from multiprocessing.
 
     multiprocessing prepares every child to unpickle what the main module defines: it
@@ -327,14 +328,14 @@ class LiveSession:
         self._listener = listener
         self.last_seen_s = time.monotonic()
         self._end_reason: str | None = None
-        self._connection, theirs = _PROCESSES.Pipe()
-        self._process = _PROCESSES.Process(
+        self._connection, theirs = PROCESSES.Pipe()
+        self._process = PROCESSES.Process(
             target=_session_process,
             args=(theirs, scene, system, settings, seed, modes, scene_options, settings_, trial),
             name=f"session-{token[:8]}",
             daemon=True,
         )
-        with _no_main_module():
+        with no_main_module():
             self._process.start()
         theirs.close()
         try:
@@ -648,32 +649,45 @@ class _TrialLogSender:
         records, first_s = self.recording.take()
         if not records:
             return
-        spec = self.recording.spec
-        events = events_of(records, self._previous)
-        if self._previous is None:
-            detail = {"seed": spec.seed, "noise": spec.noise, "time_limit_s": spec.time_limit_s}
-            events.insert(0, {"tick": 0, "t": records[0]["t"], "kind": "start", "detail": detail})
-        if last and self.recording.outcome == "timeout":
-            end = records[-1]
-            events.append(
-                {
-                    "tick": end["tick"],
-                    "t": end["t"],
-                    "kind": "timeout",
-                    "detail": {"limit_s": spec.time_limit_s},
-                }
-            )
-        batch = Ticks(
-            trial_id=spec.trial_id,
-            seq=self._seq,
-            first_tick=int(records[0]["tick"]),
-            blob=encode_batch(records),
-            n=len(records),
-            t_first=float(records[0]["t"]),
-            t_last=float(records[-1]["t"]),
-            events=tuple(events),
-            first_tick_s=first_s,
+        timed_out = last and self.recording.outcome == "timeout"
+        batch = trial_batch(
+            self.recording.spec, self._seq, records, self._previous, timed_out=timed_out, first_tick_s=first_s
         )
         self.connection.send(batch)
         self._seq += 1
         self._previous = records[-1]
+
+
+def trial_batch(
+    spec: TrialSpec,
+    seq: int,
+    records: list[dict[str, Any]],
+    previous: dict[str, Any] | None,
+    *,
+    timed_out: bool,
+    first_tick_s: float,
+) -> Ticks:
+    """Batch ``seq`` of the trial's log: ``records`` (following ``previous``, the last
+    record of the batch before; None for batch 0) with their events (events_of; the
+    start in batch 0; the timeout at the last record when ``timed_out``).
+    ``first_tick_s`` is when the first of them was recorded (time.monotonic)."""
+    events = events_of(records, previous)
+    if previous is None:
+        detail = {"seed": spec.seed, "noise": spec.noise, "time_limit_s": spec.time_limit_s}
+        events.insert(0, {"tick": 0, "t": records[0]["t"], "kind": "start", "detail": detail})
+    if timed_out:
+        end = records[-1]
+        events.append(
+            {"tick": end["tick"], "t": end["t"], "kind": "timeout", "detail": {"limit_s": spec.time_limit_s}}
+        )
+    return Ticks(
+        trial_id=spec.trial_id,
+        seq=seq,
+        first_tick=int(records[0]["tick"]),
+        blob=encode_batch(records),
+        n=len(records),
+        t_first=float(records[0]["t"]),
+        t_last=float(records[-1]["t"]),
+        events=tuple(events),
+        first_tick_s=first_tick_s,
+    )

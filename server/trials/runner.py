@@ -402,7 +402,7 @@ class TrialRunner:
                 FLUSH_TIMEOUT_S,
             )
         with Session(self._engine) as db:
-            metrics, ticks = _stored_metrics(db, trial_id)
+            metrics, ticks = stored_metrics(db, trial_id)
             metrics = metrics if flushed else None
             stored = finish_trial(db, trial_id, outcome, metrics, reason=reason, ticks=ticks).outcome
         if live is not None and live.session is not None:
@@ -420,7 +420,7 @@ class TrialRunner:
                 self._sessions.close(live.session.token, reason)
 
 
-def _stored_metrics(db: Session, trial_id: int) -> tuple[TrialMetrics | None, int]:
+def stored_metrics(db: Session, trial_id: int) -> tuple[TrialMetrics | None, int]:
     """The trial's metrics from its stored log (with the study's pause threshold, in
     its settings), and the ticks stored. No metrics from an empty log, nor from one
     that is not whole (a batch could not be written: the Recorder logged it)."""
