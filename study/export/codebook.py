@@ -1,0 +1,473 @@
+"""The codebook: every column of every file of an export bundle, with its meaning,
+unit, type and allowed values. It is the one source of truth: the frames and the
+CSV writers take their columns (names, order, types) from here, and
+``codebook.csv`` is this table written out.
+
+Types, as written in the CSV files:
+
+- ``integer``: digits; ``number``: a decimal number (``.`` as the decimal mark);
+- ``text``: UTF-8, quoted when it holds a comma, a quote or a line break;
+- ``boolean``: ``1`` (true) or ``0`` (false), which pandas, R and SPSS all read as numbers;
+- ``datetime``: ISO 8601 in UTC to the second, ``2026-12-16T10:30:00Z``.
+
+An empty cell is a missing value in every file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from study.protocol.presets import CONTROL_MODES
+from study.protocol.questionnaires import (
+    AGES,
+    EXPERIENCE,
+    GENDER_MAX_CHARS,
+    HANDEDNESS,
+    LIKERT_ITEMS,
+    TLX_SUBSCALES,
+)
+from study.storage.tables import PARTICIPANT_STATUSES, RANKING_KINDS, TRIAL_KINDS, TRIAL_OUTCOMES
+
+TYPES = ("integer", "number", "text", "boolean", "datetime")
+TIME_FORMAT = "%Y-%m-%dT%H:%M:%SZ"
+"""ISO 8601, UTC, whole seconds (the stored microseconds are cut, not rounded)."""
+BOOLEAN_VALUES = "1 (true), 0 (false)"
+DATETIME_VALUES = "ISO 8601 UTC, YYYY-MM-DDTHH:MM:SSZ"
+JOINED = ";"
+"""Lists (a participant's system order) are written as one text cell, joined by this."""
+BUTTONS = ("mode", "open", "close")
+"""The joystick's buttons (controllers.BUTTONS; a test checks they agree)."""
+
+
+@dataclass(frozen=True)
+class Column:
+    """A column of an export file. ``float32``: written with float32's 7 significant
+    digits, the precision it is stored with (docs/trial-log.md)."""
+
+    file: str
+    name: str
+    meaning: str
+    unit: str = ""
+    type: str = "text"
+    allowed: str = ""
+    float32: bool = False
+
+    def __post_init__(self) -> None:
+        if self.type not in TYPES:
+            raise ValueError(f"column {self.file}:{self.name}: type {self.type!r} is not one of {TYPES}")
+
+
+def _one_of(values: tuple[str, ...] | range) -> str:
+    return " | ".join(str(value) for value in values)
+
+
+_DEFAULTS = ("", "text", "")
+"""unit, type and allowed values of a column that does not give them."""
+
+
+def _codebook(file: str, *columns: tuple[str, ...] | Column) -> tuple[Column, ...]:
+    """Columns of ``file`` from (name, meaning, unit, type, allowed) tuples or Columns."""
+    made = []
+    for column in columns:
+        if isinstance(column, Column):
+            made.append(column)
+            continue
+        name, meaning, unit, kind, allowed = (*column, *_DEFAULTS[len(column) - 2 :])
+        if kind == "boolean" and not allowed:
+            allowed = BOOLEAN_VALUES
+        if kind == "datetime" and not allowed:
+            allowed = DATETIME_VALUES
+        made.append(Column(file, name, meaning, unit, kind, allowed))
+    return tuple(made)
+
+
+_PARTICIPANT_KEY = ("participant", "The participant's code within the study, e.g. P01.")
+_SYSTEM_REAL = ("system", "The control system, by its real name (participants saw only its label).")
+_SYSTEM_LABEL = (
+    "system_label",
+    'The neutral label the participant saw for the system ("System A" is the first met).',
+)
+_PRESET_VERSION = ("preset_version", "The version of the protocol preset the row was made under.")
+_STEP_KEY = ("step_key", 'The key of the plan step, e.g. "b1-trial-2" (block 1, recorded trial 2).')
+_BLOCK = (
+    "block",
+    "The block: one task with one system, numbered from 1 in the participant's order.",
+    "",
+    "integer",
+)
+_TASK = (
+    "task",
+    "The task scene.",
+    "",
+    "text",
+    "banana | cereal | cabinet | rotation | translation | practice",
+)
+_SUBMITTED = ("submitted_at", "When the answers were submitted.", "", "datetime")
+_RESPONSES = (
+    "responses",
+    "How many answers of this questionnaire the participant gave for this task and system (more than 1 "
+    "after a block was run again): the row holds the latest.",
+    "",
+    "integer",
+    "1 or more",
+)
+
+PARTICIPANTS = _codebook(
+    "participants.csv",
+    _PARTICIPANT_KEY,
+    ("status", "Where the participant stands in the study.", "", "text", _one_of(PARTICIPANT_STATUSES)),
+    ("slot", "The Latin-square row of the participant's system order (0-based).", "", "integer", "0 or more"),
+    ("system_order", f"Real system names in the order the participant met them, joined by {JOINED!r}."),
+    ("task_order", f"Task scenes in the order the participant did them, joined by {JOINED!r}."),
+    (
+        "age",
+        "Age, as the participant gave it (optional).",
+        "years",
+        "integer",
+        f"{AGES.start} to {AGES.stop - 1}",
+    ),
+    (
+        "gender",
+        "Gender in the participant's own words (optional).",
+        "",
+        "text",
+        f"up to {GENDER_MAX_CHARS} characters",
+    ),
+    ("handedness", "The hand the participant uses most (optional).", "", "text", _one_of(HANDEDNESS)),
+    (
+        "robot_experience",
+        "How much the participant had used robot arms (optional).",
+        "",
+        "text",
+        _one_of(EXPERIENCE),
+    ),
+    (
+        "joystick_experience",
+        "How much the participant had used joysticks or gamepads (optional).",
+        "",
+        "text",
+        _one_of(EXPERIENCE),
+    ),
+    (
+        "dead_zone",
+        "The stick's dead zone for this participant.",
+        "fraction of full deflection",
+        "number",
+        "0 to 0.9",
+    ),
+    ("speed_scale", "Factor on the study's speed caps for this participant.", "", "number", "above 0"),
+    ("mapping", "The joystick page's mapping of gamepad axes and buttons, as JSON (empty: the default)."),
+    ("created_at", "When the participant was enrolled.", "", "datetime"),
+    ("consented_at", "When the participant consented.", "", "datetime"),
+    ("last_seen_at", "When the participant's link last changed or read their state.", "", "datetime"),
+    ("finished_at", "When the participant reached the end of the study.", "", "datetime"),
+    (
+        "data_deleted_at",
+        "When the participant's data were deleted at their request (their trials, answers and "
+        "demographics are then gone from every file).",
+        "",
+        "datetime",
+    ),
+    ("step", "The number of the participant's current step in their plan (1 is the first).", "", "integer"),
+    ("steps", "The number of steps in the participant's plan.", "", "integer"),
+    ("step_key", "The key of the participant's current step."),
+    _PRESET_VERSION,
+)
+
+TRIALS = _codebook(
+    "trials.csv",
+    ("trial_id", "The trial's id in the study database (ticks.csv refers to it).", "", "integer"),
+    _PARTICIPANT_KEY,
+    _BLOCK,
+    _SYSTEM_REAL,
+    _SYSTEM_LABEL,
+    _TASK,
+    (
+        "kind",
+        "practice and recorded trials run in a block; free trials are a tutorial's practice.",
+        "",
+        "text",
+        _one_of(TRIAL_KINDS),
+    ),
+    ("index", "The trial's number within its block and kind, from 1.", "", "integer", "1 or more"),
+    (
+        "attempt",
+        "1, plus the earlier interrupted or invalidated runs of the same step.",
+        "",
+        "integer",
+        "1 or more",
+    ),
+    _STEP_KEY,
+    (
+        "seed",
+        "The scene's seed (start noise and the task's randomness). Up to 2^63 - 1: read it as text in R "
+        "and SPSS, whose numbers keep only 15-16 digits.",
+        "",
+        "integer",
+        "0 to 9223372036854775807",
+    ),
+    ("scene_options", "The task's options for this trial, as JSON (e.g. the rotation task's target)."),
+    (
+        "modes",
+        f"The modes the system allowed in this trial, joined by {JOINED!r} (the first is the starting mode).",
+    ),
+    (
+        "outcome",
+        "How the trial ended (running: not yet). success and timeout complete the step; interrupted, "
+        "abandoned and invalidated trials run again as the next attempt.",
+        "",
+        "text",
+        _one_of(TRIAL_OUTCOMES),
+    ),
+    ("outcome_reason", "Why the trial was interrupted, abandoned or invalidated, in words."),
+    ("started_at", "When the trial started (wall clock).", "", "datetime"),
+    ("ended_at", "When the trial ended (wall clock; empty while running).", "", "datetime"),
+    (
+        "completion_time_s",
+        "Simulated time from the first tick to the first tick of success, else to the last tick.",
+        "s",
+        "number",
+    ),
+    ("mode_switches", "Changes of mode up to the end of the trial.", "", "integer", "0 or more"),
+    (
+        "pauses",
+        "Times the stick was back at neutral for at least pause_threshold_s between two inputs.",
+        "",
+        "integer",
+        "0 or more",
+    ),
+    ("pause_threshold_s", "The shortest neutral stick counted as a pause.", "s", "number"),
+    ("path_length_m", "The length of the pinch point's path up to the end of the trial.", "m", "number"),
+    *(
+        (
+            f"time_in_{mode}_s",
+            f"Simulated time spent in {mode} mode up to the end of the trial.",
+            "s",
+            "number",
+        )
+        for mode in CONTROL_MODES
+    ),
+    ("ticks", "Control ticks recorded, as the trial's end counted them (100 per second).", "", "integer"),
+    (
+        "ticks_logged",
+        "Control ticks in the stored log (ticks.csv has these rows); below ticks if a batch was lost.",
+        "",
+        "integer",
+    ),
+    ("alpha_rad", "Point and Go's rotation reach alpha.", "rad", "number"),
+    (
+        "linear_speed_m_s",
+        "The pinch speed cap (the study's, times the participant's speed scale).",
+        "m/s",
+        "number",
+    ),
+    (
+        "angular_speed_rad_s",
+        "The tool's turn speed cap (the study's, times the speed scale).",
+        "rad/s",
+        "number",
+    ),
+    ("dead_zone", "The stick's dead zone in this trial.", "fraction of full deflection", "number"),
+    ("speed_scale", "The participant's factor on the speed caps in this trial.", "", "number"),
+    ("start_noise", "Whether the trial started from the scene's noisy start pose.", "", "boolean"),
+    ("time_limit_s", "The trial's time limit (empty: none, for free practice).", "s", "number"),
+    _PRESET_VERSION,
+)
+
+_QUESTIONNAIRE_KEYS = (_PARTICIPANT_KEY, _BLOCK, _TASK, _SYSTEM_REAL, _SYSTEM_LABEL)
+_TLX_MARKS = "0 to 100 in steps of 5"
+
+TLX = _codebook(
+    "tlx.csv",
+    *_QUESTIONNAIRE_KEYS,
+    *(
+        (
+            subscale.key,
+            f"NASA-TLX {subscale.title}: {subscale.question} (0 {subscale.low}, 100 {subscale.high}).",
+            "",
+            "integer",
+            _TLX_MARKS,
+        )
+        for subscale in TLX_SUBSCALES
+    ),
+    ("raw_tlx", "Raw TLX: the mean of the six subscales (higher: more workload).", "", "number", "0 to 100"),
+    _RESPONSES,
+    _STEP_KEY,
+    _SUBMITTED,
+    _PRESET_VERSION,
+)
+
+LIKERT = _codebook(
+    "likert.csv",
+    *_QUESTIONNAIRE_KEYS,
+    (
+        "item",
+        "The Likert item: "
+        + "; ".join(f"{item.key}: {item.question} (1 {item.low}, 7 {item.high})" for item in LIKERT_ITEMS),
+        "",
+        "text",
+        _one_of(tuple(item.key for item in LIKERT_ITEMS)),
+    ),
+    ("rating", "The participant's rating of the item (7 the most favourable).", "", "integer", "1 to 7"),
+    _RESPONSES,
+    _STEP_KEY,
+    _SUBMITTED,
+    _PRESET_VERSION,
+)
+
+RANKINGS = _codebook(
+    "rankings.csv",
+    _PARTICIPANT_KEY,
+    (
+        "kind",
+        "ranking: every system ranked, best first; preference: the one preferred (rank 1 only).",
+        "",
+        "text",
+        _one_of(RANKING_KINDS),
+    ),
+    ("rank", "The system's place in the participant's ranking (1 is the best).", "", "integer", "1 or more"),
+    _SYSTEM_REAL,
+    _SYSTEM_LABEL,
+    _STEP_KEY,
+    _SUBMITTED,
+    _PRESET_VERSION,
+)
+
+
+def _f32(name: str, meaning: str, unit: str = "", kind: str = "number", allowed: str = "") -> Column:
+    return Column("ticks.csv", name, meaning, unit, kind, allowed, float32=kind == "number")
+
+
+PROGRESS_KEYS: tuple[tuple[str, str, str, str], ...] = (
+    ("banana_to_bowl_m", "banana: horizontal distance from the banana to the bowl's centre", "m", "number"),
+    ("banana_height_m", "banana: the banana's height above the table top", "m", "number"),
+    ("banana_in_bowl", "banana: whether the banana is inside the bowl", "", "boolean"),
+    ("banana_touched_by_gripper", "banana: whether the gripper touches the banana", "", "boolean"),
+    ("particles_in_bowl", "cereal: cereal particles inside the bowl", "", "integer"),
+    ("particles_in_box", "cereal: cereal particles still in the box", "", "integer"),
+    ("particles_spilled", "cereal: cereal particles neither in the bowl nor in the box", "", "integer"),
+    ("fraction_in_bowl", "cereal: the fraction of the particles inside the bowl", "", "number"),
+    ("box_height_m", "cereal: the box's height above the table top", "m", "number"),
+    ("door_angle_deg", "cabinet: the door's angle from closed (positive: open)", "deg", "number"),
+    ("pinch_height_m", "practice: the pinch point's height above the table top", "m", "number"),
+    ("props_lifted", "practice: props lifted off where they stood", "", "integer"),
+    ("dot_on_board", "rotation: whether the laser dot is on the board", "", "boolean"),
+    ("dot_to_target_m", "rotation: distance from the laser dot to the target circle's centre", "m", "number"),
+    ("dwell_s", "rotation: how long the dot has stayed in the target", "s", "number"),
+    (
+        "pinch_to_opening_m",
+        "translation: distance from the pinch point to the goalpost opening's centre",
+        "m",
+        "number",
+    ),
+    ("pinch_depth_m", "translation: the pinch point's depth along the goalpost channel", "m", "number"),
+    ("touching_goalpost", "translation: whether the robot touches the goalpost", "", "boolean"),
+    ("goalpost_touches", "translation: new contacts of the robot with the goalpost so far", "", "integer"),
+)
+"""Every key a task reports in its progress (scenes/tasks/*.py; a test reads them all
+from the tasks' code). A key no task here reports goes to ``progress_other``."""
+
+_JOINTS = range(1, 8)
+_AXES = (
+    ("x", "tilt right +"),
+    ("y", "tilt forward (away from the participant) +"),
+    ("twist", "twist counter-clockwise seen from above +"),
+)
+
+TICKS = (
+    *_codebook(
+        "ticks.csv",
+        ("trial_id", "The trial (trials.csv's trial_id).", "", "integer"),
+        _PARTICIPANT_KEY,
+        (
+            "tick",
+            "The control tick's index in the trial, from 0 (the start, before any input; 100 per second).",
+            "",
+            "integer",
+        ),
+        ("t_s", "Simulated time since the trial's start (tick x 0.01 s).", "s", "number"),
+        *(
+            (
+                f"axis_{axis}",
+                f"Stick axis {axis} the control system took, after the dead zone: {sense}.",
+                "",
+                "number",
+                "-1 to 1",
+            )
+            for axis, sense in _AXES
+        ),
+        *(
+            (
+                f"button_{button}",
+                f"Whether the {button} button was held in this tick's sample.",
+                "",
+                "boolean",
+            )
+            for button in BUTTONS
+        ),
+        (
+            "present",
+            "Whether input was arriving (0: nobody at the stick; every system holds the tool).",
+            "",
+            "boolean",
+        ),
+        ("mode", "The system's mode after the tick.", "", "text", _one_of(CONTROL_MODES)),
+    ),
+    *(_f32(f"q{j}", f"Joint {j}'s position after the tick.", "rad") for j in _JOINTS),
+    *(_f32(f"qd{j}", f"Joint {j}'s velocity after the tick.", "rad/s") for j in _JOINTS),
+    _f32("gripper", "The measured finger closure.", "", "number", "0 (open) to 1 (closed)"),
+    _f32("gripper_command", "What the system commands the fingers.", "", "number", "0 (open), 1 (closed)"),
+    *(_f32(f"pinch_{a}", f"The pinch point's {a} in the robot's base frame.", "m") for a in "xyz"),
+    *(
+        _f32(
+            f"pinch_q{c}",
+            f"The tool orientation's quaternion component {c} (wxyz, base frame; z is the pointing axis).",
+        )
+        for c in "wxyz"
+    ),
+    Column("ticks.csv", "success", "Whether the task succeeds at this tick.", "", "boolean", BOOLEAN_VALUES),
+    *(
+        _f32(
+            f"progress_{key}",
+            f"Task progress, {meaning} (empty in other tasks).",
+            unit,
+            kind,
+            BOOLEAN_VALUES if kind == "boolean" else "",
+        )
+        for key, meaning, unit, kind in PROGRESS_KEYS
+    ),
+    Column(
+        "ticks.csv",
+        "progress_other",
+        "Task progress under keys this codebook does not know, as a JSON object (empty: none).",
+    ),
+)
+
+CODEBOOK_COLUMNS = _codebook(
+    "codebook.csv",
+    ("file", "The bundle's file the column is in."),
+    ("column", "The column's name (its header in the file)."),
+    ("meaning", "What the column holds."),
+    ("unit", "The unit of its numbers (empty: none)."),
+    ("type", "How its cells are written.", "", "text", _one_of(TYPES)),
+    ("allowed_values", "The values it may hold (empty: any of its type)."),
+)
+
+CODEBOOK: tuple[Column, ...] = (*PARTICIPANTS, *TRIALS, *TLX, *LIKERT, *RANKINGS, *TICKS, *CODEBOOK_COLUMNS)
+"""Every column of every CSV file of a bundle, file by file, in each file's order."""
+
+FILES = tuple(dict.fromkeys(column.file for column in CODEBOOK))
+"""The bundle's CSV files, in the codebook's order."""
+
+
+def columns_of(file: str) -> tuple[Column, ...]:
+    """The columns of ``file`` (e.g. "trials.csv"), in order."""
+    found = tuple(column for column in CODEBOOK if column.file == file)
+    if not found:
+        raise KeyError(f"no export file {file!r}; the files: {', '.join(FILES)}")
+    return found
+
+
+def names_of(file: str) -> list[str]:
+    """The column names of ``file``, in order."""
+    return [column.name for column in columns_of(file)]

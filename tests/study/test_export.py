@@ -1,0 +1,387 @@
+"""The export bundle of a study made through the real flow: every file against the
+codebook, every value against what was stored, times in UTC, the files read back by
+pandas with the codebook's types, and ticks.csv against the decoded log."""
+
+import ast
+import csv
+import io
+import json
+import re
+import zipfile
+from datetime import UTC
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from sqlmodel import Session, col, select
+
+import controllers
+from study.export import BUNDLE_FILES, CODEBOOK, FILES, ExportError, frames, read_csv, write_bundle, write_zip
+from study.export.codebook import BUTTONS, PROGRESS_KEYS, names_of
+from study.export.csv_files import PANDAS_DTYPES, dtype_of
+from study.protocol.presets import CONTROL_MODES
+from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
+from study.ticklog import records_of
+from tests.study.export_data import make_study
+
+ISO_UTC = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z$")
+UNIT_SUFFIXES = {"_m_s": "m/s", "_rad_s": "rad/s", "_deg": "deg", "_rad": "rad", "_m": "m", "_s": "s"}
+"""A name that ends so carries its unit (STYLE.md); the codebook must say the same."""
+TASKS_DIR = Path(__file__).parents[2] / "scenes" / "tasks"
+
+
+@pytest.fixture
+def session(engine):
+    with Session(engine) as session:
+        yield session
+
+
+@pytest.fixture
+def made(session):
+    return make_study(session)
+
+
+@pytest.fixture
+def bundle(session, made, tmp_path):
+    out = tmp_path / "bundle"
+    write_bundle(session, made.study.id, out)
+    return out
+
+
+@pytest.fixture
+def exports(tmp_path):
+    """An empty folder for exports (the test's database is beside it)."""
+    folder = tmp_path / "exports"
+    folder.mkdir()
+    return folder
+
+
+def header_of(path):
+    with open(path, encoding="utf-8", newline="") as stream:
+        return next(csv.reader(stream))
+
+
+def rows_of(path):
+    with open(path, encoding="utf-8", newline="") as stream:
+        return list(csv.DictReader(stream))
+
+
+def by_trial(frame):
+    return {int(row["trial_id"]): row for _, row in frame.iterrows()}
+
+
+# The files and the codebook
+
+
+def test_the_bundle_has_every_file_and_each_csv_exactly_the_codebooks_columns(bundle):
+    assert sorted(p.name for p in bundle.iterdir()) == sorted(BUNDLE_FILES)
+    written = set()
+    for file in FILES:
+        header = header_of(bundle / file)
+        assert header == names_of(file), file
+        assert len(set(header)) == len(header), f"{file} repeats a column"
+        written |= {(file, name) for name in header}
+    listed = {(row["file"], row["column"]) for row in rows_of(bundle / "codebook.csv")}
+    assert listed == written, "every column written is in codebook.csv, and every codebook row is written"
+
+
+def test_codebook_csv_says_meaning_type_and_unit_of_every_column(bundle):
+    rows = rows_of(bundle / "codebook.csv")
+    assert len(rows) == len(CODEBOOK)
+    for row in rows:
+        assert row["meaning"].strip(), row
+        assert row["type"] in PANDAS_DTYPES, row
+        suffix = next((s for s in UNIT_SUFFIXES if row["column"].endswith(s)), None)
+        if suffix is not None:
+            assert row["unit"] == UNIT_SUFFIXES[suffix], row
+
+
+def test_the_codebook_knows_every_button_mode_and_progress_key_there_is():
+    assert BUTTONS == controllers.BUTTONS
+    assert CONTROL_MODES == controllers.MODES
+    reported = set()
+    for path in TASKS_DIR.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.keyword) and node.arg == "progress" and isinstance(node.value, ast.Dict):
+                reported |= {key.value for key in node.value.keys if isinstance(key, ast.Constant)}
+    assert reported, "the tasks' progress dicts were found"
+    assert reported == {key for key, *_ in PROGRESS_KEYS}
+
+
+# Values against what was stored
+
+
+def test_trials_csv_has_one_row_per_stored_trial_with_its_real_system_and_metrics(session, made, bundle):
+    trials = read_csv(bundle / "trials.csv", "trials.csv")
+    stored = session.exec(select(Trial)).all()
+    assert sorted(trials["trial_id"]) == sorted(trial.id for trial in stored)
+    rows = by_trial(trials)
+    codes = {p.id: p.code for p in made.participants}
+    for trial in stored:
+        row = rows[trial.id]
+        assert row["participant"] == codes[trial.participant_id]
+        assert row["system"] == trial.system
+        assert row["system"] in ("png", "cartesian")
+        assert (row["task"], row["kind"], row["step_key"], row["outcome"]) == (
+            trial.task,
+            trial.kind,
+            trial.step_key,
+            trial.outcome,
+        )
+        assert (row["block"], row["index"], row["attempt"], row["seed"]) == (
+            trial.block,
+            trial.index,
+            trial.attempt,
+            trial.seed,
+        )
+        assert row["ticks_logged"] == len(made.logs[trial.id])
+        assert row["modes"] == ";".join(trial.modes)
+        assert json.loads(row["scene_options"]) == trial.scene_options
+        assert row["alpha_rad"] == trial.settings["alpha_rad"]
+        assert bool(row["start_noise"]) == trial.settings["start_noise"]
+        if trial.completion_time_s is None:
+            assert pd.isna(row["completion_time_s"])
+            assert pd.isna(row["mode_switches"])
+            continue
+        assert row["completion_time_s"] == trial.completion_time_s
+        assert (row["mode_switches"], row["pauses"], row["ticks"]) == (
+            trial.mode_switches,
+            trial.pauses,
+            trial.ticks,
+        )
+        assert row["path_length_m"] == trial.path_length_m
+        for mode in CONTROL_MODES:
+            assert row[f"time_in_{mode}_s"] == trial.time_in_mode_s.get(mode, 0.0)
+        assert row["pause_threshold_s"] == trial.pause_threshold_s == trial.settings["pause_threshold_s"]
+
+
+def test_the_interrupted_attempt_and_its_rerun_are_both_rows(bundle):
+    trials = read_csv(bundle / "trials.csv", "trials.csv")
+    rerun = trials[(trials["participant"] == "P02") & (trials["step_key"] == "b1-trial-1")]
+    assert list(rerun["attempt"]) == [1, 2]
+    assert list(rerun["outcome"]) == ["interrupted", "success"]
+    assert rerun["outcome_reason"].iloc[0] == "test"
+    assert rerun["seed"].iloc[0] != rerun["seed"].iloc[1]
+
+
+def test_tlx_csv_has_one_row_per_participant_task_and_system_with_the_raw_tlx(made, bundle):
+    tlx = read_csv(bundle / "tlx.csv", "tlx.csv")
+    assert not tlx.duplicated(["participant", "task", "system"]).any()
+    assert {(r.participant, r.system) for r in tlx.itertuples()} == set(made.tlx)
+    for row in tlx.itertuples():
+        answers = made.tlx[(row.participant, row.system)]
+        subscales = ["mental", "physical", "temporal", "performance", "effort", "frustration"]
+        assert [getattr(row, key) for key in subscales] == [answers[key] for key in subscales]
+        assert row.raw_tlx == pytest.approx(sum(answers.values()) / 6)
+        assert row.responses == 1
+
+
+def test_likert_csv_is_long_one_row_per_item(made, bundle):
+    likert = read_csv(bundle / "likert.csv", "likert.csv")
+    assert len(likert) == 5 * len(made.likert)
+    for row in likert.itertuples():
+        assert row.rating == made.likert[(row.participant, row.system)][row.item]
+
+
+def test_rankings_csv_is_long_with_the_real_system_of_each_label_ranked(session, made, bundle):
+    rankings = read_csv(bundle / "rankings.csv", "rankings.csv")
+    (first,) = [p for p in made.participants if p.code == "P01"]
+    labels = made.rankings["P01"]
+    assert list(rankings["rank"]) == [1, 2]
+    assert list(rankings["system_label"]) == labels
+    label_to_system = {f"System {chr(65 + i)}": system for i, system in enumerate(first.system_order)}
+    assert list(rankings["system"]) == [label_to_system[label] for label in labels]
+    stored = session.exec(select(Ranking)).one()
+    assert list(rankings["system"]) == stored.systems
+
+
+def test_participants_csv_holds_orders_status_and_demographics(session, made, bundle):
+    participants = read_csv(bundle / "participants.csv", "participants.csv")
+    assert list(participants["participant"]) == ["P01", "P02", "P03"]
+    assert list(participants["status"]) == ["finished", "active", "withdrawn"]
+    for row, stored in zip(participants.itertuples(), made.participants, strict=True):
+        session.refresh(stored)
+        assert row.system_order.split(";") == stored.system_order
+        assert row.slot == stored.slot
+        assert (row.step, row.dead_zone) == (stored.step + 1, stored.dead_zone)
+    assert participants["gender"].iloc[0] == "NA, in my words", (
+        "text that looks like a missing value stays text"
+    )
+    assert pd.isna(participants["age"].iloc[2])
+    assert pd.isna(participants["gender"].iloc[2])
+
+
+def test_times_are_iso_8601_utc_to_the_second_and_match_the_stored_ones(session, made, bundle):
+    datetimes = [column for column in CODEBOOK if column.type == "datetime"]
+    assert datetimes
+    for column in datetimes:
+        cells = [row[column.name] for row in rows_of(bundle / column.file)]
+        assert all(ISO_UTC.match(cell) for cell in cells if cell), (column.file, column.name)
+    trials = {int(row["trial_id"]): row for row in rows_of(bundle / "trials.csv")}
+    for trial in session.exec(select(Trial)):
+        assert trials[trial.id]["started_at"] == trial.started_at.astimezone(UTC).strftime(
+            "%Y-%m-%dT%H:%M:%SZ"
+        )
+    (finished,) = [row for row in rows_of(bundle / "participants.csv") if row["participant"] == "P01"]
+    stored = session.exec(select(Participant).where(col(Participant.code) == "P01")).one()
+    assert finished["finished_at"] == stored.finished_at.astimezone(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def test_booleans_are_written_as_1_and_0_and_missing_values_as_empty_cells(bundle):
+    for column in CODEBOOK:
+        if column.type == "boolean":
+            cells = {row[column.name] for row in rows_of(bundle / column.file)}
+            assert cells <= {"0", "1", ""}, (column.file, column.name, cells)
+    for file in FILES:
+        cells = {cell for row in rows_of(bundle / file) for cell in row.values()}
+        assert not cells & {"nan", "NaN", "None", "<NA>", "NaT", "null"}, file
+
+
+# Reading back
+
+
+@pytest.mark.parametrize("name", ["participants", "trials", "tlx", "likert", "rankings"])
+def test_pandas_reads_each_file_back_with_the_codebooks_types_as_the_frames_hold_it(
+    session, made, bundle, name
+):
+    file = f"{name}.csv"
+    expected = frames(session, made.study.id)[name]
+    read = read_csv(bundle / file, file)
+    for column in [c for c in CODEBOOK if c.file == file]:
+        assert str(read[column.name].dtype) == dtype_of(column), column.name
+        assert str(expected[column.name].dtype) == dtype_of(column), column.name
+        if column.type == "datetime":
+            expected[column.name] = expected[column.name].dt.floor("s")
+    pd.testing.assert_frame_equal(read, expected)
+
+
+def test_plain_pandas_reads_the_files_with_one_header_and_no_index_column(bundle):
+    for file in FILES:
+        plain = pd.read_csv(bundle / file, keep_default_na=False, na_values=[""])
+        assert list(plain.columns) == names_of(file)
+    trials = pd.read_csv(bundle / "trials.csv")
+    assert trials["completion_time_s"].dtype == np.float64
+    assert trials["mode_switches"].dtype in (np.float64, np.int64)
+
+
+# Ticks
+
+
+def test_ticks_csv_is_the_decoded_log_of_every_trial(session, made, bundle):
+    ticks = read_csv(bundle / "ticks.csv", "ticks.csv")
+    assert sorted(set(ticks["trial_id"])) == sorted(made.logs)
+    for key, rows in ticks.groupby("trial_id"):
+        trial_id = int(key)
+        batches = session.exec(select(TickBatch).where(col(TickBatch.trial_id) == trial_id)).all()
+        log = records_of(batches)
+        assert len(rows) == len(log) == len(made.logs[trial_id])
+        assert list(rows["tick"]) == [r["tick"] for r in log]
+        assert list(rows["t_s"]) == [r["t"] for r in log], "float64: exact"
+        axes = rows[["axis_x", "axis_y", "axis_twist"]].to_numpy().tolist()
+        assert axes == [r["axes"] for r in log], "the stick is exact (float64)"
+        for button in BUTTONS:
+            assert list(rows[f"button_{button}"]) == [button in r["buttons"] for r in log]
+        assert list(rows["present"]) == [r["present"] for r in log]
+        assert list(rows["success"]) == [r["success"] for r in log]
+        assert list(rows["mode"]) == [r["mode"] for r in log]
+        as_float32 = {
+            "q": [f"q{j}" for j in range(1, 8)],
+            "qd": [f"qd{j}" for j in range(1, 8)],
+            "pinch_pos": ["pinch_x", "pinch_y", "pinch_z"],
+            "pinch_quat": ["pinch_qw", "pinch_qx", "pinch_qy", "pinch_qz"],
+        }
+        for field, names in as_float32.items():
+            np.testing.assert_array_equal(
+                rows[names].to_numpy(np.float32), np.array([r[field] for r in log], dtype=np.float32)
+            )
+        for field in ("gripper", "gripper_command"):
+            np.testing.assert_array_equal(
+                rows[field].to_numpy(np.float32), np.float32([r[field] for r in log])
+            )
+        for key, *_ in PROGRESS_KEYS:
+            written = [None if pd.isna(v) else v for v in rows[f"progress_{key}"]]
+            stored = [r["progress"].get(key) for r in log]
+            assert [v is None for v in written] == [v is None for v in stored], key
+            pairs = [(w, v) for w, v in zip(written, stored, strict=True) if v is not None]
+            assert all(np.float32(w) == np.float32(v) for w, v in pairs), key
+
+
+def test_progress_keys_no_task_reports_are_kept_as_json(made, bundle):
+    ticks = read_csv(bundle / "ticks.csv", "ticks.csv")
+    other = ticks["progress_other"].dropna()
+    assert len(other) == 20, "the 20 records with an unknown key"
+    assert {json.loads(cell)["mystery"] for cell in other} == {"x"}
+    varying = ticks[ticks["progress_dot_on_board"].notna()]
+    assert set(varying["progress_dot_on_board"]) == {True, False}
+    assert varying[~varying["progress_dot_on_board"].astype(bool)]["progress_dot_to_target_m"].isna().all()
+
+
+# The zip, errors
+
+
+def test_the_zip_holds_the_same_files_as_the_folder(session, made, bundle):
+    out = io.BytesIO()
+    write_zip(session, made.study.id, out)
+    with zipfile.ZipFile(io.BytesIO(out.getvalue())) as archive:
+        folder = f"study-{made.study.id}"
+        assert sorted(archive.namelist()) == sorted(f"{folder}/{name}" for name in BUNDLE_FILES)
+        for file in FILES:
+            assert archive.read(f"{folder}/{file}") == (bundle / file).read_bytes(), file
+        described = json.loads(archive.read(f"{folder}/study.json"))
+    assert described["preset_version"] == "export-1"
+    assert described["protocol"] == made.study.protocol
+    assert ISO_UTC.match(described["exported_at"])
+    assert described["files"]["ticks.csv"]["rows"] == sum(len(log) for log in made.logs.values())
+
+
+def test_an_unknown_study_is_a_clear_error_and_writes_nothing(session, made, exports):
+    with pytest.raises(ExportError, match=rf"no study has id 999; the studies: {made.study.id}"):
+        frames(session, 999)
+    with pytest.raises(ExportError, match="no study has id 999"):
+        write_bundle(session, 999, exports / "out")
+    assert list(exports.iterdir()) == []
+
+
+def test_a_folder_that_is_not_empty_is_refused_and_left_as_it_was(session, made, exports):
+    (exports / "notes.txt").write_text("mine")
+    with pytest.raises(ExportError, match="not an empty folder"):
+        write_bundle(session, made.study.id, exports)
+    assert [p.name for p in exports.iterdir()] == ["notes.txt"]
+
+
+def test_a_corrupt_batch_names_its_trial_and_leaves_no_folder(session, made, exports):
+    batch = session.exec(select(TickBatch).order_by(col(TickBatch.id))).first()
+    batch.data = b"PGTL\x01garbage"
+    session.add(batch)
+    session.commit()
+    with pytest.raises(ExportError, match=rf"trial {batch.trial_id}: stored tick batch {batch.seq}"):
+        write_bundle(session, made.study.id, exports / "out")
+    assert list(exports.iterdir()) == []
+
+
+def test_a_repeated_questionnaire_keeps_the_latest_and_counts_them(session, made, tmp_path):
+    first = session.exec(
+        select(Response).where(col(Response.instrument) == "tlx").order_by(col(Response.id))
+    ).first()
+    again = Response(
+        participant_id=first.participant_id,
+        preset_version=first.preset_version,
+        step_key=f"{first.step_key}-again",
+        instrument="tlx",
+        block=first.block,
+        system=first.system,
+        task=first.task,
+        answers={key: 100 for key in first.answers},
+    )
+    session.add(again)
+    session.commit()
+    tlx = frames(session, made.study.id)["tlx"]
+    (code,) = [p.code for p in made.participants if p.id == first.participant_id]
+    cell = tlx[(tlx["participant"] == code) & (tlx["system"] == first.system)]
+    assert len(cell) == 1
+    assert (cell["step_key"].iloc[0], cell["raw_tlx"].iloc[0], cell["responses"].iloc[0]) == (
+        again.step_key,
+        100.0,
+        2,
+    )
