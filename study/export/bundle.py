@@ -32,6 +32,8 @@ from study.export.frames import FRAMES, frames, study_for_export
 from study.export.ticks import LoggedTrial, write_ticks
 from study.storage.tables import Study, utc_now
 
+AUDIT_ACTION = "export.download"
+"""The audit log's action for an export, downloaded or written by the command line."""
 STUDY_JSON = "study.json"
 README = "README.txt"
 BUNDLE_FILES = (*(f"{name}.csv" for name in FRAMES), "ticks.csv", "codebook.csv", STUDY_JSON, README)
@@ -45,6 +47,11 @@ class Bundle:
     study_id: int
     exported_at: datetime
     rows: dict[str, int] = field(default_factory=dict)
+
+    def audit_after(self, via: str) -> dict[str, Any]:
+        """What the export's audit entry records: how it was made (``via``: "cli",
+        "download"), when, and the rows of each file."""
+        return {"via": via, "exported_at": _time(self.exported_at), "rows": dict(self.rows)}
 
 
 Writer = Callable[[str, Callable[[IO[str]], object]], None]
