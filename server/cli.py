@@ -17,6 +17,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from controllers import MODES, SYSTEM_NAMES, ControllerError, make_system
 from scenes import SCENE_NAMES, SceneError, make_scene
+from server.commands import admin as admin_commands
 from server.commands import db as db_commands
 from server.commands import study as study_commands
 from study.metrics import DEFAULT_PAUSE_S
@@ -25,6 +26,7 @@ MAX_DRIVE_S = 3600.0
 """An hour of simulated time is the longest drive (a whole study session)."""
 
 app = typer.Typer(help="Point and Go: teleoperation user studies in the browser.", no_args_is_help=True)
+app.add_typer(admin_commands.app, name="admin")
 app.add_typer(db_commands.app, name="db")
 app.add_typer(study_commands.app, name="study")
 

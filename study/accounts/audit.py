@@ -8,6 +8,7 @@ change and its entry are committed together, or neither is.
 
 from __future__ import annotations
 
+import getpass
 from typing import Any
 
 from sqlmodel import Session, col, select
@@ -16,6 +17,15 @@ from study.storage.tables import AuditEntry, Experimenter, Participant
 
 DEFAULT_PAGE = 100
 """Entries per page of :func:`entries` unless the caller asks for another count."""
+
+
+def cli_actor() -> str:
+    """The actor of a command-line action: "cli:" and the operating system's user name."""
+    try:
+        user = getpass.getuser()
+    except OSError:  # no user name in the environment nor the password database
+        user = "unknown"
+    return f"cli:{user}"
 
 
 def record(
