@@ -1,5 +1,98 @@
-"""(being written this session)"""
+"""The audit log's page and JSON: every experimenter's action, newest first, paged,
+for one study or all. Read-only: no route here (nor anywhere in the app) changes or
+deletes an entry, and the database's triggers refuse to."""
 
-from fastapi import APIRouter
+from __future__ import annotations
 
-router = APIRouter()
+import json
+from typing import Annotated, Any
+
+from fastapi import HTTPException, Query, Request, status
+from fastapi.responses import Response
+from sqlmodel import col, select
+
+from server.webapp.deps import DatabaseDep
+from server.webapp.routes.admin.forms import page
+from server.webapp.security import admin_router
+from study.accounts.audit import entries
+from study.storage.tables import AuditEntry, Study
+
+router = admin_router(tags=["admin: audit"])
+
+PAGE_SIZE = 50
+"""Entries on one page of the audit log."""
+MAX_PAGE = 100_000
+
+PageNumber = Annotated[int, Query(ge=1, le=MAX_PAGE)]
+StudyFilter = Annotated[str, Query(max_length=20)]
+"""A study's id, or blank for every study (the page's select sends "" for every study)."""
+
+
+def _study_id(text: str) -> int | None:
+    if not text.strip():
+        return None
+    if not text.strip().isdigit():
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT, "study: a study's id, or blank for every study"
+        )
+    return int(text)
+
+
+def _public(entry: AuditEntry) -> dict[str, Any]:
+    return {
+        "id": entry.id,
+        "at": entry.at.isoformat(),
+        "actor": entry.actor,
+        "experimenter_id": entry.experimenter_id,
+        "action": entry.action,
+        "study_id": entry.study_id,
+        "participant_id": entry.participant_id,
+        "participant_code": entry.participant_code,
+        "trial_id": entry.trial_id,
+        "before": entry.before,
+        "after": entry.after,
+        "reason": entry.reason,
+    }
+
+
+def _page_of(session: Any, study: int | None, number: int) -> tuple[list[AuditEntry], bool]:
+    """The entries of page ``number`` and whether there is a page after it."""
+    found = entries(session, study_id=study, limit=PAGE_SIZE + 1, offset=(number - 1) * PAGE_SIZE)
+    return found[:PAGE_SIZE], len(found) > PAGE_SIZE
+
+
+@router.get("/admin/audit", include_in_schema=False)
+def audit_page(
+    request: Request,
+    session: DatabaseDep,
+    study: StudyFilter = "",
+    page_number: Annotated[int, Query(alias="page", ge=1, le=MAX_PAGE)] = 1,
+) -> Response:
+    """The audit log, newest first, ``PAGE_SIZE`` entries a page; ``study`` filters."""
+    study_id = _study_id(study)
+    shown, more = _page_of(session, study_id, page_number)
+    studies = session.exec(select(Study.id, Study.name).order_by(col(Study.id))).all()
+    rows = [
+        {
+            **_public(entry),
+            "before_text": None
+            if entry.before is None
+            else json.dumps(entry.before, indent=1, sort_keys=True),
+            "after_text": None if entry.after is None else json.dumps(entry.after, indent=1, sort_keys=True),
+        }
+        for entry in shown
+    ]
+    context = {"entries": rows, "studies": studies, "study": study_id, "page": page_number, "more": more}
+    return page(request, "admin/audit.html", context)
+
+
+@router.get("/api/admin/audit")
+def audit_api(
+    session: DatabaseDep,
+    study: StudyFilter = "",
+    page_number: Annotated[int, Query(alias="page", ge=1, le=MAX_PAGE)] = 1,
+) -> dict[str, Any]:
+    """One page of the audit log (newest first) and whether another follows."""
+    study_id = _study_id(study)
+    shown, more = _page_of(session, study_id, page_number)
+    return {"page": page_number, "more": more, "entries": [_public(entry) for entry in shown]}
