@@ -2,18 +2,19 @@
 session's own viser server on loopback (one public port; each participant sees only
 their own scene).
 
-The relay is shared: the participant's view forwards what their viser client sends
-(their camera), and a view-only relay (an experimenter spectating a trial, or watching
-a replay) forwards only what cannot change anything but the watcher's own camera
-(:data:`VIEW_ONLY_MESSAGES`); everything else a watcher's client sends is dropped."""
+The relay is view-only, for the participant's own view as for an experimenter's (one
+spectating a trial, or watching a replay): of what a browser's viser client sends,
+only its camera goes to viser (:data:`VIEW_ONLY_MESSAGES`), which keeps it per
+client. Everything else the client can send is dropped: none of it is needed to see
+the scene, and some of it acts on the server (a share-link request makes viser open
+a public tunnel to the view; a GUI update, a click or an upload runs callbacks).
+"""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-from collections.abc import Callable, Coroutine
 from pathlib import Path
-from typing import Any
 
 import msgspec
 import viser
@@ -33,14 +34,11 @@ SUBPROTOCOL_PREFIX = "viser-v"
 CLOSE_NO_VIEWER = 4404
 NO_VIEWER = "This server runs without a 3D view."
 VIEW_ONLY_MESSAGES = frozenset({"ViewerCameraMessage"})
-"""What a watcher's viser client may send on: its camera, which viser keeps per client
-(viser 1.1.1's client also sends clicks, pointer events, GUI updates, file uploads and
-share-link requests: each could act on the server, so none goes through)."""
+"""What a browser's viser client may send on: its camera, which viser keeps per client
+(viser 1.1.1's client also sends clicks, pointer and drag events, GUI updates, file
+uploads and share-link requests: each could act on the server, so none goes through)."""
 VIEW_ONLY_MAX_BYTES = 4096
 """A camera message is about 200 bytes (msgpack); anything larger is dropped unread."""
-
-ViewerRelay = Callable[[WebSocket, websockets.ClientConnection], Coroutine[Any, Any, None]]
-"""Takes what the browser's viser client sends and passes (some of) it to viser."""
 
 
 def client_page() -> HTMLResponse:
@@ -75,17 +73,17 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
     if session.viewer_port is None:
         await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
         return
-    if not await relay(websocket, session.viewer_port, protocol, forward_all):
+    if not await relay(websocket, session.viewer_port, protocol):
         await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(session.ended_error()))
         return
     if session.ended:  # its view went with it: tell the page why, as the input socket does
         await close_with(websocket, closing_for(session.ended_error()))
 
 
-async def relay(websocket: WebSocket, viewer_port: int, protocol: str | None, to_viser: ViewerRelay) -> bool:
-    """Relay an accepted browser socket and the viser server on ``viewer_port`` until
-    either side ends; ``to_viser`` passes on what the browser sends. False if the viser
-    server could not be reached (its process has just ended); the caller closes."""
+async def relay(websocket: WebSocket, viewer_port: int, protocol: str | None) -> bool:
+    """Relay an accepted browser socket and the viser server on ``viewer_port``, view-only,
+    until either side ends. False if the viser server could not be reached (its process
+    has just ended); the caller closes the browser's socket."""
     protocols = [websockets.Subprotocol(protocol)] if protocol else None
     # No compression on the loopback leg: viser would deflate each frame only for
     # the relay to inflate it again on the same machine (the browser leg keeps it).
@@ -98,7 +96,7 @@ async def relay(websocket: WebSocket, viewer_port: int, protocol: str | None, to
     async with upstream:
         relays = [
             asyncio.create_task(_to_browser(upstream, websocket)),
-            asyncio.create_task(to_viser(websocket, upstream)),
+            asyncio.create_task(forward_view_only(websocket, upstream)),
         ]
         _, pending = await asyncio.wait(relays, return_when=asyncio.FIRST_COMPLETED)
         for task in pending:
@@ -119,21 +117,8 @@ async def _to_browser(upstream: websockets.ClientConnection, websocket: WebSocke
                 await websocket.send_text(message)
 
 
-async def forward_all(websocket: WebSocket, upstream: websockets.ClientConnection) -> None:
-    """The participant's own view: everything their viser client sends goes to viser."""
-    with contextlib.suppress(websockets.ConnectionClosed, WebSocketDisconnect):
-        while True:
-            message = await websocket.receive()
-            if message["type"] == "websocket.disconnect":
-                return
-            if message.get("bytes") is not None:
-                await upstream.send(message["bytes"])
-            elif message.get("text") is not None:
-                await upstream.send(message["text"])
-
-
 async def forward_view_only(websocket: WebSocket, upstream: websockets.ClientConnection) -> None:
-    """A watcher's view: only :data:`VIEW_ONLY_MESSAGES` go to viser."""
+    """Only :data:`VIEW_ONLY_MESSAGES` go to viser."""
     with contextlib.suppress(websockets.ConnectionClosed, WebSocketDisconnect):
         while True:
             message = await websocket.receive()
@@ -145,7 +130,7 @@ async def forward_view_only(websocket: WebSocket, upstream: websockets.ClientCon
 
 
 def view_only_message(data: bytes) -> bool:
-    """Whether a viser client's message (msgpack, with its ``type``) is one a watcher may send."""
+    """Whether a viser client's message (msgpack, with its ``type``) may go to viser."""
     if len(data) > VIEW_ONLY_MAX_BYTES:
         return False
     try:

@@ -28,7 +28,6 @@ from server.webapp.routes.viewer import (
     NO_VIEWER,
     accept_viewer,
     client_page,
-    forward_view_only,
     relay,
 )
 from server.webapp.security import admin_router, admin_templates
@@ -131,7 +130,7 @@ async def spectate_viewer_socket(websocket: WebSocket, participant_id: int) -> N
     if session.viewer_port is None:
         await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
         return
-    await relay(websocket, session.viewer_port, protocol, forward_view_only)
+    await relay(websocket, session.viewer_port, protocol)
     await close_with(websocket, Closing(CLOSE_NOT_LIVE, TRIAL_ENDED))
 
 

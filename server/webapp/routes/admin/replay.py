@@ -29,7 +29,6 @@ from server.webapp.routes.viewer import (
     NO_VIEWER,
     accept_viewer,
     client_page,
-    forward_view_only,
     relay,
 )
 from server.webapp.security import CurrentExperimenter, admin_router, admin_templates
@@ -207,5 +206,5 @@ async def playback_viewer_socket(websocket: WebSocket, token: str) -> None:
     if playback.viewer_port is None:
         await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
         return
-    await relay(websocket, playback.viewer_port, protocol, forward_view_only)
+    await relay(websocket, playback.viewer_port, protocol)
     await close_with(websocket, Closing(CLOSE_NOT_LIVE, NOT_RUNNING))

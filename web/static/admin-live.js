@@ -1,0 +1,126 @@
+// Spectating a participant's trial (web/templates/admin/spectate.html): the HUD, polled
+// from the server, and the trial's 3D view, view-only. When the trial ends the page says
+// how and unloads the view; when the participant's next trial starts it offers it.
+"use strict";
+
+(function () {
+  const POLL_MS = 100; // the participant's own HUD is sent at 10 Hz
+  const watch = document.getElementById("watch");
+  if (!watch) return;
+  const view = document.getElementById("view");
+  const idle = document.getElementById("view-idle");
+  const status = document.getElementById("hud-status");
+  const next = document.getElementById("watch-next");
+  const field = (name) => document.getElementById("hud-" + name);
+  let watching = null; // the id of the trial whose view is loaded
+  let offered = null; // a running trial offered, not yet watched
+  let lastStatus = "";
+
+  function socketUrl(path) {
+    const url = new URL(path, window.location.href);
+    url.protocol = url.protocol === "https:" ? "wss:" : "ws:";
+    return url.toString();
+  }
+
+  function load(trialId) {
+    watching = trialId;
+    offered = null;
+    next.hidden = true;
+    const socket = socketUrl(watch.dataset.viewerSocket);
+    view.src = watch.dataset.viewerUrl + "?websocket=" + encodeURIComponent(socket);
+    view.hidden = false;
+    idle.hidden = true;
+  }
+
+  function unload(message) {
+    watching = null;
+    view.hidden = true;
+    view.src = "about:blank";
+    idle.textContent = message;
+    idle.hidden = false;
+  }
+
+  function say(text) {
+    if (text !== lastStatus) {
+      status.textContent = text;
+      lastStatus = text;
+    }
+  }
+
+  function seconds(value) {
+    return value === null || value === undefined ? "-" : Number(value).toFixed(1) + " s";
+  }
+
+  function ended(last) {
+    if (!last) return "None yet.";
+    const time = last.completion_time_s !== null ? " in " + seconds(last.completion_time_s) : "";
+    const why = last.outcome_reason ? " (" + last.outcome_reason + ")" : "";
+    return "Trial " + last.id + " (" + last.step_key + "): " + last.outcome + time + why + ".";
+  }
+
+  function showTrial(trial) {
+    const state = trial.state;
+    field("system").textContent = trial.system;
+    field("label").textContent = trial.label || "-";
+    field("step").textContent = trial.step_key + " (block " + trial.block + ", " + trial.kind + " " +
+      trial.index + ", attempt " + trial.attempt + ")";
+    field("task").textContent = trial.task;
+    field("instruction").textContent = state.instruction;
+    const limit = state.time_limit_s ? " of " + seconds(state.time_limit_s) : "";
+    field("time").textContent = seconds(state.t) + limit;
+    field("mode").textContent = state.mode;
+    field("switches").textContent = state.mode_switches;
+    const grip = state.gripper_command >= 0.5 ? "closed" : "open";
+    field("gripper").textContent = grip + " (closure " + Math.round(100 * state.gripper) + " %)";
+    field("success").textContent = state.success ? "yes" : "not yet";
+    field("progress").textContent = JSON.stringify(state.progress);
+    field("page").textContent = trial.page_connected ? "connected, driving" : "not connected";
+    field("input").textContent = state.input_stale ? "nobody at the stick" : "in use";
+    field("speed").textContent = "real-time factor " + Number(state.real_time_factor).toFixed(2);
+  }
+
+  function show(hud) {
+    document.getElementById("last-ended").textContent = ended(hud.last_ended);
+    const trial = hud.trial;
+    if (trial) showTrial(trial);
+    if (trial && trial.state.trial_over) {
+      say("Trial " + trial.id + " is over (" + trial.state.outcome + "); its end is being stored.");
+    } else if (trial && watching === trial.id) {
+      say("Watching trial " + trial.id + " as it runs.");
+    } else if (trial && watching === null && offered === null && lastStatus === "") {
+      load(trial.id); // a trial runs as the page opens: watch it
+      say("Watching trial " + trial.id + " as it runs.");
+    } else if (trial) {
+      if (watching !== null) unload("The trial you watched has ended: " + ended(hud.last_ended));
+      offered = trial.id;
+      next.textContent = "Watch the next trial (" + trial.step_key + ")";
+      next.hidden = false;
+      say("The next trial (" + trial.step_key + ") has started.");
+    } else {
+      if (watching !== null) unload("The trial has ended: " + ended(hud.last_ended));
+      offered = null;
+      next.hidden = true;
+      say(hud.last_ended ? ended(hud.last_ended) + " No trial is running now." : "No trial is running now.");
+    }
+  }
+
+  async function poll() {
+    try {
+      const response = await fetch(watch.dataset.hudUrl, { credentials: "same-origin" });
+      if (response.status === 401) {
+        say("You are logged out: log in again to go on watching.");
+        return; // no more polling
+      }
+      if (response.ok) show(await response.json());
+      else say("The server answered " + response.status + "; trying again.");
+    } catch (error) {
+      say("The server cannot be reached; trying again.");
+    }
+    window.setTimeout(poll, POLL_MS);
+  }
+
+  next.addEventListener("click", () => {
+    if (offered !== null) load(offered);
+  });
+  poll();
+})();
