@@ -1,6 +1,8 @@
 """`pointandgo study ...`: studies made from protocol presets, and their participants
 (the experimenter's view: real system names). Every command works on the database
-of the settings (POINTANDGO_DATABASE_URL), migrated to the newest schema first."""
+of the settings (POINTANDGO_DATABASE_URL), migrated to the newest schema first.
+Every change is audited as "cli:<user>" (the operating system's user name), in the
+same transaction as the change."""
 
 from __future__ import annotations
 
@@ -14,7 +16,9 @@ from sqlmodel import Session, col, func, select
 
 from controllers import SYSTEM_NAMES
 from server.settings import Settings
+from study.accounts.audit import cli_actor
 from study.errors import StudyError
+from study.participants.closing import close_study
 from study.participants.enrolment import (
     MAX_PARTICIPANTS,
     create_study,
@@ -70,7 +74,9 @@ def create(
     count = len(williams_square(len(usable.systems))) if participants is None else participants
     with _database() as (session, links):
         study, enrolled = _or_exit(
-            lambda: create_study(session, usable, count, known_systems=SYSTEM_NAMES, name=name)
+            lambda: create_study(
+                session, usable, count, known_systems=SYSTEM_NAMES, name=name, actor=cli_actor()
+            )
         )
         left_out = [system for system in loaded.system_names if system not in usable.system_names]
         if left_out:
@@ -90,7 +96,7 @@ def enrol(
     participants first); print their codes, links and system orders."""
     with _database() as (session, links):
         found = _or_exit(lambda: study_by_id(session, study))
-        enrolled = _or_exit(lambda: enrol_many(session, found, participants))
+        enrolled = _or_exit(lambda: enrol_many(session, found, participants, actor=cli_actor()))
         _print(found.id, f"study {found.id}: {found.name}", enrolled, base_url or links, as_json)
 
 
@@ -105,6 +111,17 @@ def withdraw(study: StudyOption, code: CodeOption) -> None:
 def exclude(study: StudyOption, code: CodeOption) -> None:
     """Mark a participant excluded (as withdraw, by the experimenter's decision)."""
     _leave(study, code, "excluded")
+
+
+@app.command()
+def close(study: StudyOption) -> None:
+    """Close a study: it enrols nobody any more and its participants' links say it is
+    closed. A trial the database still has running ends as abandoned (stop the server
+    first, or close from the admin pages, which also stops its live session)."""
+    with _database() as (session, _):
+        found = _or_exit(lambda: study_by_id(session, study))
+        _or_exit(lambda: close_study(session, found, actor=cli_actor()))
+        typer.echo(f"study {found.id}: {found.name} is closed")
 
 
 @app.command()
@@ -143,7 +160,7 @@ def _leave(study: int, code: str, status: Literal["withdrawn", "excluded"]) -> N
     with _database() as (session, _):
         found = _or_exit(lambda: study_by_id(session, study))
         participant = _or_exit(lambda: participant_by_code(session, found, code))
-        _or_exit(lambda: release_slot(session, participant, status))
+        _or_exit(lambda: release_slot(session, participant, status, actor=cli_actor()))
         typer.echo(f"{participant.code} of study {found.id} is {status}: slot {participant.slot} is free")
 
 
