@@ -168,9 +168,13 @@ PARTICIPANTS = _codebook(
         "",
         "datetime",
     ),
-    ("step", "The number of the participant's current step in their plan (1 is the first).", "", "integer"),
+    ("step", "The number of the participant's place in their plan (1 is the first step).", "", "integer"),
     ("steps", "The number of steps in the participant's plan.", "", "integer"),
-    ("step_key", "The key of the participant's current step."),
+    ("step_key", "The key of the participant's current step (a step queued again comes first)."),
+    (
+        "redo_steps",
+        f"Trial steps queued to run again after a trial was marked invalid, in order, joined by {JOINED!r}.",
+    ),
     _PRESET_VERSION,
 )
 

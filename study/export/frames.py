@@ -20,7 +20,7 @@ from sqlmodel import Session, col, func, select
 from study.export.codebook import JOINED
 from study.export.csv_files import frame_of
 from study.export.errors import ExportError
-from study.participants.participant_state import plan_of
+from study.participants.participant_state import current_of, plan_of, running_trial
 from study.protocol.flow import system_labels
 from study.protocol.presets import CONTROL_MODES
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES, raw_tlx
@@ -49,7 +49,9 @@ def frames(session: Session, study_id: int) -> dict[str, pd.DataFrame]:
     )
     by_id = {participant.id: participant for participant in participants}
     return {
-        "participants": frame_of("participants.csv", [_participant_row(study, p) for p in participants]),
+        "participants": frame_of(
+            "participants.csv", [_participant_row(session, study, p) for p in participants]
+        ),
         "trials": frame_of("trials.csv", _trial_rows(session, by_id)),
         "tlx": frame_of("tlx.csv", _tlx_rows(_latest(session, by_id, "tlx"))),
         "likert": frame_of("likert.csv", _likert_rows(_latest(session, by_id, "likert"))),
@@ -65,7 +67,7 @@ def _json(value: Any) -> str | None:
     return None if value is None else json.dumps(value, sort_keys=True, ensure_ascii=False)
 
 
-def _participant_row(study: Study, participant: Participant) -> dict[str, Any]:
+def _participant_row(session: Session, study: Study, participant: Participant) -> dict[str, Any]:
     steps = plan_of(study, participant)
     return {
         "participant": participant.code,
@@ -88,7 +90,8 @@ def _participant_row(study: Study, participant: Participant) -> dict[str, Any]:
         "data_deleted_at": participant.data_deleted_at,
         "step": participant.step + 1,
         "steps": len(steps),
-        "step_key": steps[participant.step].key,
+        "step_key": current_of(steps, participant, running_trial(session, participant)).key,
+        "redo_steps": _joined(participant.redo_steps) or None,
         "preset_version": participant.preset_version,
     }
 

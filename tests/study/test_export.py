@@ -20,6 +20,8 @@ import controllers
 from study.export import BUNDLE_FILES, CODEBOOK, FILES, ExportError, frames, read_csv, write_bundle, write_zip
 from study.export.codebook import BUTTONS, PROGRESS_KEYS, names_of
 from study.export.csv_files import PANDAS_DTYPES, dtype_of
+from study.participants.data_deletion import delete_data
+from study.participants.invalidation import invalidate_trial
 from study.protocol.presets import CONTROL_MODES
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 from study.ticklog import records_of
@@ -385,3 +387,38 @@ def test_a_repeated_questionnaire_keeps_the_latest_and_counts_them(session, made
         100.0,
         2,
     )
+
+
+# The experimenter's actions, as the export shows them
+
+
+def test_an_invalidated_trial_stays_with_its_reason_and_its_step_is_queued(session, made):
+    (recorded,) = session.exec(
+        select(Trial).where(
+            col(Trial.kind) == "recorded", col(Trial.participant_id) == made.participants[0].id
+        )
+    ).all()[:1]
+    invalidate_trial(session, recorded.id, "the participant was interrupted", actor="cli:test")
+    exported = frames(session, made.study.id)
+    row = exported["trials"].set_index("trial_id").loc[recorded.id]
+    assert (row["outcome"], row["outcome_reason"]) == ("invalidated", "the participant was interrupted")
+    assert row["completion_time_s"] == recorded.completion_time_s, "its metrics stay"
+    (first,) = exported["participants"][exported["participants"]["participant"] == "P01"].itertuples()
+    assert (first.redo_steps, first.step_key, first.status) == (
+        recorded.step_key,
+        recorded.step_key,
+        "active",
+    )
+
+
+def test_a_participants_deleted_data_are_in_no_file(session, made, exports):
+    second = made.participants[1]
+    delete_data(session, second, actor="cli:test", reason="asked to")
+    write_bundle(session, made.study.id, exports / "out")
+    participants = read_csv(exports / "out" / "participants.csv", "participants.csv")
+    (row,) = participants[participants["participant"] == second.code].itertuples()
+    assert row.status == "withdrawn"
+    assert not pd.isna(row.data_deleted_at)
+    assert pd.isna(row.age)
+    for file in ("trials.csv", "tlx.csv", "likert.csv", "rankings.csv", "ticks.csv"):
+        assert second.code not in set(read_csv(exports / "out" / file, file)["participant"]), file
