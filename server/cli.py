@@ -18,7 +18,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from controllers import MODES, SYSTEM_NAMES, ControllerError, make_system
 from scenes import SCENE_NAMES, SceneError, make_scene
 from server.commands import admin as admin_commands
+from server.commands import analyze as analyze_commands
 from server.commands import db as db_commands
+from server.commands import export as export_commands
 from server.commands import study as study_commands
 from study.metrics import DEFAULT_PAUSE_S
 
@@ -29,6 +31,8 @@ app = typer.Typer(help="Point and Go: teleoperation user studies in the browser.
 app.add_typer(admin_commands.app, name="admin")
 app.add_typer(db_commands.app, name="db")
 app.add_typer(study_commands.app, name="study")
+app.command(name="export")(export_commands.export)
+app.command(name="analyze")(analyze_commands.analyze_command)
 
 
 @app.command()
