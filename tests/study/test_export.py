@@ -422,3 +422,13 @@ def test_a_participants_deleted_data_are_in_no_file(session, made, exports):
     assert pd.isna(row.age)
     for file in ("trials.csv", "tlx.csv", "likert.csv", "rankings.csv", "ticks.csv"):
         assert second.code not in set(read_csv(exports / "out" / file, file)["participant"]), file
+
+
+def test_docs_export_md_lists_every_column_of_the_codebook():
+    text = (Path(__file__).parents[2] / "docs" / "export.md").read_text(encoding="utf-8")
+    listed = text[text.index("## Every column") :]
+    for file in FILES:
+        section = listed[listed.index(f"### {file}") :]
+        following = section.find("\n### ", 1)
+        section = section if following < 0 else section[:following]
+        assert re.findall(r"^\| `([^`]+)` \|", section, flags=re.MULTILINE) == names_of(file), file
