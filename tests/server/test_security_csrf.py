@@ -83,3 +83,11 @@ def test_a_token_is_no_login(database_url, engine, client):
 
     assert response.status_code == 401
     assert _probes(engine) == 0
+
+
+def test_the_admin_client_fixture_is_logged_in_and_posts_with_its_token(admin_client):
+    assert csrf_of(admin_client)
+    assert admin_client.post("/admin/logout", follow_redirects=False).status_code == 403
+    response = admin_post(admin_client, "/admin/logout")
+    assert response.status_code == 303
+    assert response.headers["location"] == "/admin/login"
