@@ -1,0 +1,118 @@
+"""The Results page and its figures, on studies made through the real flow (the
+export's walk, tests/study/export_data.py): the tables and tests shown are the
+analysis of the study's frames, the figures valid PNG and SVG, and a study with too
+little data says what is missing."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ElementTree
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlmodel import Session
+
+from study.analysis import analyze
+from study.analysis.layout import mean_se
+from study.export import frames
+from study.participants.enrolment import create_study
+from study.participants.progress import current_step
+from study.protocol.presets import Preset
+from study.storage.tables import Study
+from tests.study.export_data import SHORT, SYSTEMS, MadeStudy, do_step
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def walked_study(engine, participants: int, finishing: int) -> int:
+    """A study of the short preset (one task, two systems, a ranking) in which the
+    first ``finishing`` participants walk every step; the others only enrol."""
+    with Session(engine) as session:
+        study, people = create_study(
+            session, SHORT, participants, known_systems=SYSTEMS, seed=5, name="Results"
+        )
+        made = MadeStudy(study, people)
+        for number, participant in enumerate(people[:finishing], start=1):
+            step = 0
+            while current_step(session, participant).kind != "finish":
+                step += 1
+                do_step(session, made, participant, number * 7 + step)
+        assert study.id is not None
+        return study.id
+
+
+@pytest.fixture
+def full_study(engine):
+    return walked_study(engine, participants=5, finishing=4)
+
+
+def test_the_results_page_shows_the_tables_and_tests_of_the_studys_frames(admin_client, engine, full_study):
+    response = admin_client.get(f"/admin/studies/{full_study}/results")
+    assert response.status_code == 200, response.text
+    page = response.text
+    with Session(engine) as session:
+        stored = session.get(Study, full_study)
+        analysis = analyze(frames(session, full_study), preset=Preset.from_protocol(stored.protocol))
+    for row in analysis.table2.itertuples():
+        assert mean_se(row.mean, row.se, 1) in page
+    for heading in (
+        "Table I: time and preference",
+        "Table II: per task and overall",
+        "Repeated-measures ANOVA",
+        "Post-hoc paired t-tests",
+        "Wilcoxon signed-rank",
+        "Left out",
+        "Recorded trials",
+    ):
+        assert heading in page
+    # P05 only enrolled: left out of every analysis, and said so.
+    assert "P05" in page
+    assert "enrolled; no data yet" in page
+    assert f"/admin/studies/{full_study}/results/completion_time.svg" in page
+    assert f"/admin/studies/{full_study}/results/likert_radar.png" in page
+
+
+@pytest.mark.parametrize("figure", ["completion_time", "likert_radar"])
+def test_the_figures_are_served_as_png_and_svg(admin_client, full_study, figure):
+    png = admin_client.get(f"/admin/studies/{full_study}/results/{figure}.png")
+    assert png.status_code == 200
+    assert png.headers["content-type"] == "image/png"
+    assert png.content.startswith(PNG_SIGNATURE)
+    svg = admin_client.get(f"/admin/studies/{full_study}/results/{figure}.svg")
+    assert svg.status_code == 200
+    assert svg.headers["content-type"].startswith("image/svg+xml")
+    assert ElementTree.fromstring(svg.content).tag == "{http://www.w3.org/2000/svg}svg"
+
+
+def test_an_unknown_figure_or_study_is_a_404_that_says_what_there_is(admin_client, full_study):
+    response = admin_client.get(f"/admin/studies/{full_study}/results/histogram.png")
+    assert response.status_code == 404
+    assert "likert_radar, completion_time" in response.text
+    assert admin_client.get(f"/admin/studies/{full_study}/results/likert_radar.pdf").status_code == 404
+    assert admin_client.get(f"/admin/studies/{full_study + 99}/results").status_code == 404
+
+
+def test_a_study_with_too_little_data_says_what_is_missing(admin_client, engine):
+    study_id = walked_study(engine, participants=3, finishing=1)
+    response = admin_client.get(f"/admin/studies/{study_id}/results")
+    assert response.status_code == 200, response.text
+    page = response.text
+    assert "No results yet" not in page  # one participant's means are shown
+    assert "no ANOVA, 1 participant with every cell (at least 3 needed)" in page
+    assert "P02" in page
+    assert "P03" in page
+    empty = walked_study(engine, participants=2, finishing=0)
+    response = admin_client.get(f"/admin/studies/{empty}/results")
+    assert response.status_code == 200
+    assert "No results yet" in response.text
+    missing = admin_client.get(f"/admin/studies/{empty}/results/completion_time.svg")
+    assert missing.status_code == 404
+    assert "no data for completion_time yet" in missing.text
+
+
+def test_the_results_need_a_login(admin_client, full_study):
+    client = TestClient(admin_client.app)  # the same app, no login cookie
+    response = client.get(f"/admin/studies/{full_study}/results", follow_redirects=False)
+    assert response.status_code == 303
+    assert response.headers["location"].startswith("/admin/login")
+    figure = client.get(f"/admin/studies/{full_study}/results/completion_time.png", follow_redirects=False)
+    assert figure.status_code == 303
