@@ -196,7 +196,7 @@ Files (codebook.csv describes every column of every file):
 
 One header row, no index column, a comma between cells, UTF-8. Missing values
 are empty cells; booleans are 1 (true) and 0 (false); times are ISO 8601 in UTC
-to the second ({DATETIME_VALUES}). System names are the real ones: do not show
+to the second (YYYY-MM-DDTHH:MM:SSZ). System names are the real ones: do not show
 these files to participants.
 
 pandas:  pd.read_csv("trials.csv", keep_default_na=False, na_values=[""])

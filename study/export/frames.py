@@ -20,6 +20,7 @@ from sqlmodel import Session, col, func, select
 from study.export.codebook import JOINED
 from study.export.csv_files import frame_of
 from study.export.errors import ExportError
+from study.participants.enrolment import EnrolmentError, study_by_id
 from study.participants.participant_state import current_of, plan_of, running_trial
 from study.protocol.flow import system_labels
 from study.protocol.presets import CONTROL_MODES
@@ -32,11 +33,10 @@ FRAMES = ("participants", "trials", "tlx", "likert", "rankings")
 
 def study_for_export(session: Session, study_id: int) -> Study:
     """The study with ``study_id``; the error lists the studies there are."""
-    study = session.get(Study, study_id)
-    if study is None:
-        ids = [str(found) for found in session.exec(select(Study.id).order_by(col(Study.id)))]
-        raise ExportError(f"no study has id {study_id}; the studies: {', '.join(ids) or 'none yet'}")
-    return study
+    try:
+        return study_by_id(session, study_id)
+    except EnrolmentError as error:
+        raise ExportError(str(error)) from None
 
 
 def frames(session: Session, study_id: int) -> dict[str, pd.DataFrame]:
