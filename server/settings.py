@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Self
 
-from pydantic import Field, SecretStr, model_validator
+from pydantic import Field, SecretStr, ValidationError, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 PositiveSeconds = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -99,3 +99,21 @@ class Settings(BaseSettings):
     @property
     def control_dt_s(self) -> float:
         return 1.0 / self.control_hz
+
+
+class SettingsError(ValueError):
+    """Settings that cannot be used, said in one line per problem."""
+
+
+def load_settings() -> Settings:
+    """The settings of the environment and .env, or :class:`SettingsError` saying in
+    words what is wrong (for a command to print instead of a traceback)."""
+    try:
+        return Settings()
+    except ValidationError as error:
+        problems = []
+        for problem in error.errors():
+            field = ".".join(str(part) for part in problem["loc"])
+            message = problem["msg"].removeprefix("Value error, ")
+            problems.append(f"POINTANDGO_{field.upper()}: {message}" if field else message)
+        raise SettingsError("; ".join(problems)) from None

@@ -11,7 +11,7 @@ import pytest
 from fastapi.testclient import TestClient
 from pydantic import ValidationError
 
-from server.settings import MIN_SECRET_KEY_LENGTH, Settings
+from server.settings import MIN_SECRET_KEY_LENGTH, Settings, SettingsError, load_settings
 from server.webapp.app import create_app
 
 GOOD_KEY = secrets.token_urlsafe(32)
@@ -63,3 +63,16 @@ def test_development_without_a_key_makes_a_random_one_per_app_and_logs_it(databa
     assert keys[0] != keys[1]
     assert len(keys[0]) == 32
     assert "no POINTANDGO_SECRET_KEY" in caplog.text
+
+
+def test_load_settings_says_what_is_wrong_in_one_line(monkeypatch):
+    monkeypatch.setenv("POINTANDGO_ENVIRONMENT", "production")
+    monkeypatch.setenv("POINTANDGO_PORT", "0")
+
+    with pytest.raises(SettingsError) as raised:
+        load_settings()
+
+    message = str(raised.value)
+    assert "\n" not in message
+    assert "POINTANDGO_PORT: Input should be greater than or equal to 1" in message
+    assert "production needs a secret key: set POINTANDGO_SECRET_KEY" in message
