@@ -56,10 +56,14 @@ def summary_lines(analysis: Analysis) -> list[str]:
     """What the experimenter reads first: who counted, the reductions, what was left out."""
     lines = []
     for key, cells in analysis.cells.items():
-        lines.append(f"{key}: {len(cells.participants)} participants with every cell")
+        lines.append(f"{key}: {_participants(len(cells.participants))} with every cell")
     lines += [f"{sentence}." for sentence in reduction_sentences(analysis)]
     left = analysis.left_out["participant"].nunique()
     if left:
-        lines.append(f"left out of at least one analysis: {left} participants (left_out.csv says why)")
+        lines.append(f"left out of at least one analysis: {_participants(left)} (left_out.csv says why)")
     lines += [f"note: {note}" for note in analysis.notes]
     return lines
+
+
+def _participants(n: int) -> str:
+    return f"{n} participant{'' if n == 1 else 's'}"
