@@ -66,13 +66,17 @@ def test_development_without_a_key_makes_a_random_one_per_app_and_logs_it(databa
 
 
 def test_load_settings_says_what_is_wrong_in_one_line(monkeypatch):
-    monkeypatch.setenv("POINTANDGO_ENVIRONMENT", "production")
     monkeypatch.setenv("POINTANDGO_PORT", "0")
-
+    monkeypatch.setenv("POINTANDGO_SANDBOX", "perhaps")
     with pytest.raises(SettingsError) as raised:
         load_settings()
+    assert str(raised.value) == (
+        "POINTANDGO_PORT: Input should be greater than or equal to 1; "
+        "POINTANDGO_SANDBOX: Input should be a valid boolean, unable to interpret input"
+    )
 
-    message = str(raised.value)
-    assert "\n" not in message
-    assert "POINTANDGO_PORT: Input should be greater than or equal to 1" in message
-    assert "production needs a secret key: set POINTANDGO_SECRET_KEY" in message
+    monkeypatch.delenv("POINTANDGO_PORT")
+    monkeypatch.delenv("POINTANDGO_SANDBOX")
+    monkeypatch.setenv("POINTANDGO_ENVIRONMENT", "production")
+    with pytest.raises(SettingsError, match=r"^production needs a secret key: set POINTANDGO_SECRET_KEY"):
+        load_settings()
