@@ -17,6 +17,7 @@ import pytest
 from sqlmodel import Session, col, select
 
 import controllers
+import scenes
 from study.export import BUNDLE_FILES, CODEBOOK, FILES, ExportError, frames, read_csv, write_bundle, write_zip
 from study.export.codebook import BUTTONS, PROGRESS_KEYS, names_of
 from study.export.csv_files import PANDAS_DTYPES, dtype_of
@@ -107,6 +108,8 @@ def test_the_codebook_knows_every_button_mode_and_progress_key_there_is():
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.keyword) and node.arg == "progress" and isinstance(node.value, ast.Dict):
                 reported |= {key.value for key in node.value.keys if isinstance(key, ast.Constant)}
+    tasks = {c.allowed for c in CODEBOOK if c.name == "task"}
+    assert {tuple(allowed.split(" | ")) for allowed in tasks} == {scenes.SCENE_NAMES}
     assert reported, "the tasks' progress dicts were found"
     assert reported == {key for key, *_ in PROGRESS_KEYS}
 
