@@ -122,6 +122,23 @@ def test_a_study_that_does_not_exist_is_404(admin_client):
     assert admin_client.get("/api/admin/studies/999/participants").status_code == 404
 
 
+def test_every_form_of_every_page_carries_the_logins_csrf_token(admin_client, engine, study_id):
+    trials_done(engine, study_id)
+    token = csrf_of(admin_client)
+    for url in (
+        "/admin/",
+        "/admin/studies/new",
+        f"/admin/studies/{study_id}",
+        f"/admin/studies/{study_id}/participants/P01",
+        "/admin/audit",
+    ):
+        page = admin_client.get(url).text
+        forms = re.findall(r"<form [^>]*method=\"post\".*?</form>", page, flags=re.S)
+        assert forms, url
+        for form in forms:
+            assert f'name="csrf_token" value="{token}"' in form, (url, form[:200])
+
+
 # ---- a study's page: participants, settings, adding, closing ----
 
 
