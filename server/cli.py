@@ -149,13 +149,17 @@ def serve(
     sessions, the participants' pages, their JSON API and input websockets."""
     import uvicorn
 
-    from server.settings import Settings
+    from server.settings import SettingsError, load_settings
     from server.webapp.app import create_app
     from study.storage.database import DatabaseError, upgrade
 
     logging.getLogger("uvicorn.error").addFilter(_bad_utf8_in_one_line)
 
-    settings = Settings()
+    try:
+        settings = load_settings()
+    except SettingsError as error:  # e.g. production without a secret key: one line, no traceback
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(code=2) from None
     if host is not None:
         settings = settings.model_copy(update={"host": host})
     if port is not None:
