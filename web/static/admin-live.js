@@ -51,6 +51,18 @@
     return value === null || value === undefined ? "-" : Number(value).toFixed(1) + " s";
   }
 
+  function percent(fraction) {
+    return Math.round(100 * Math.min(1, Math.max(0, fraction))) + " %";
+  }
+
+  function progress(values) {
+    const parts = Object.entries(values || {}).map(([key, value]) => {
+      const shown = typeof value === "number" ? Number(value.toFixed(3)) : value === true ? "yes" : value === false ? "no" : value;
+      return key.replaceAll("_", " ") + ": " + shown;
+    });
+    return parts.length ? parts.join("; ") : "-";
+  }
+
   function ended(last) {
     if (!last) return "None yet.";
     const time = last.completion_time_s !== null ? " in " + seconds(last.completion_time_s) : "";
@@ -71,18 +83,24 @@
     field("mode").textContent = state.mode;
     field("switches").textContent = state.mode_switches;
     const grip = state.gripper_command >= 0.5 ? "closed" : "open";
-    field("gripper").textContent = grip + " (closure " + Math.round(100 * state.gripper) + " %)";
+    field("gripper").textContent = grip + " (closure " + percent(state.gripper) + ")";
     field("success").textContent = state.success ? "yes" : "not yet";
-    field("progress").textContent = JSON.stringify(state.progress);
+    field("progress").textContent = progress(state.progress);
     field("page").textContent = trial.page_connected ? "connected, driving" : "not connected";
     field("input").textContent = state.input_stale ? "nobody at the stick" : "in use";
     field("speed").textContent = "real-time factor " + Number(state.real_time_factor).toFixed(2);
+  }
+
+  function clearTrial() {
+    for (const name of ["system", "label", "step", "task", "instruction", "time", "mode", "switches",
+      "gripper", "success", "progress", "page", "input", "speed"]) field(name).textContent = "-";
   }
 
   function show(hud) {
     document.getElementById("last-ended").textContent = ended(hud.last_ended);
     const trial = hud.trial;
     if (trial) showTrial(trial);
+    else clearTrial();
     if (trial && trial.state.trial_over) {
       say("Trial " + trial.id + " is over (" + trial.state.outcome + "); its end is being stored.");
     } else if (trial && watching === trial.id) {

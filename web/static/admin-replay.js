@@ -75,8 +75,8 @@
     fill.style.width = Math.abs(value) * 50 + "%";
   }
 
-  function millimetres(metres) {
-    return (1000 * metres).toFixed(metres < 1e-3 ? 4 : 1) + " mm";
+  function distance(metres) {
+    return metres < 1e-3 ? (1e6 * metres).toFixed(2) + " µm" : (1e3 * metres).toFixed(1) + " mm";
   }
 
   function show(next) {
@@ -95,12 +95,12 @@
     $("logged-present").textContent = logged.present ? "in use" : "nobody at the stick";
     $("logged-mode").textContent = logged.mode;
     $("logged-gripper").textContent = (logged.gripper_command >= 0.5 ? "closed" : "open") +
-      " (closure " + Math.round(100 * logged.gripper) + " %)";
+      " (closure " + Math.round(100 * Math.min(1, Math.max(0, logged.gripper))) + " %)";
     $("logged-success").textContent = logged.success ? "yes" : "not yet";
     const done = Math.round((100 * state.simulated) / state.ticks);
-    const agreement = "The re-simulated pinch point is at most " + millimetres(state.max_error_m) +
+    const agreement = "The re-simulated pinch point is at most " + distance(state.max_error_m) +
       " from the logged one over the " + state.simulated + " ticks re-simulated (" +
-      millimetres(state.error_m) + " here).";
+      distance(state.error_m) + " here).";
     $("agreement").textContent = root.hasAttribute("data-demo")
       ? agreement + " The log was made up (a demo study), so the replay does not follow it."
       : agreement;
