@@ -14,8 +14,6 @@ from sqlmodel import Session
 from server.settings import Settings
 from study.accounts.audit import cli_actor, record
 from study.errors import StudyError
-from study.export import write_bundle
-from study.export.bundle import AUDIT_ACTION
 from study.storage.database import make_engine, upgrade
 
 
@@ -30,6 +28,9 @@ def export(
     likert.csv, rankings.csv, ticks.csv (one row per logged tick), codebook.csv (every
     column of every file), study.json and README.txt. Real system names: the
     experimenter's view."""
+    # pandas comes with the export: imported here, so that other commands do not pay for it.
+    from study.export.bundle import AUDIT_ACTION, write_bundle
+
     settings = Settings()
     try:
         upgrade(settings.database_url)
