@@ -9,7 +9,7 @@ from study.export.codebook import CODEBOOK, FILES, columns_of
 from study.export.csv_files import read_csv
 from study.export.errors import ExportError
 from study.export.frames import FRAMES, frames
-from study.export.ticks import tick_frames
+from study.export.ticks import LoggedTrial, study_trials, tick_frames
 
 __all__ = [
     "BUNDLE_FILES",
@@ -18,9 +18,11 @@ __all__ = [
     "FRAMES",
     "Bundle",
     "ExportError",
+    "LoggedTrial",
     "columns_of",
     "frames",
     "read_csv",
+    "study_trials",
     "tick_frames",
     "write_bundle",
     "write_zip",

@@ -31,7 +31,8 @@ from study.ticklog import TickLogError, decode_batch
 FILE = "ticks.csv"
 PAGE_BATCHES = 40
 """Stored batches read, decoded and written at a time: 40 batches of 0.25 s are 10 s
-of trial, 1000 ticks (about 3 MB decoded)."""
+of trial, 1000 ticks (1.9 MB decoded; writing a page peaks at 4.7 MB, measured in
+docs/export.md)."""
 
 _KNOWN_PROGRESS = tuple(key for key, *_ in PROGRESS_KEYS)
 _AXES = ("axis_x", "axis_y", "axis_twist")

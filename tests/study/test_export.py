@@ -18,7 +18,18 @@ from sqlmodel import Session, col, select
 
 import controllers
 import scenes
-from study.export import BUNDLE_FILES, CODEBOOK, FILES, ExportError, frames, read_csv, write_bundle, write_zip
+from study.export import (
+    BUNDLE_FILES,
+    CODEBOOK,
+    FILES,
+    ExportError,
+    frames,
+    read_csv,
+    study_trials,
+    tick_frames,
+    write_bundle,
+    write_zip,
+)
 from study.export.codebook import BUTTONS, PROGRESS_KEYS, names_of
 from study.export.csv_files import PANDAS_DTYPES, dtype_of
 from study.participants.data_deletion import delete_data
@@ -310,6 +321,13 @@ def test_ticks_csv_is_the_decoded_log_of_every_trial(session, made, bundle):
             assert [v is None for v in written] == [v is None for v in stored], key
             pairs = [(w, v) for w, v in zip(written, stored, strict=True) if v is not None]
             assert all(np.float32(w) == np.float32(v) for w, v in pairs), key
+
+
+def test_tick_frames_of_the_study_trials_are_the_rows_of_ticks_csv(session, made, bundle):
+    pages = list(tick_frames(session, study_trials(session, made.study.id), page_batches=3))
+    assert len(pages) > len(made.logs), "several pages per trial"
+    streamed = pd.concat(pages, ignore_index=True)
+    pd.testing.assert_frame_equal(streamed, read_csv(bundle / "ticks.csv", "ticks.csv"))
 
 
 def test_progress_keys_no_task_reports_are_kept_as_json(made, bundle):
