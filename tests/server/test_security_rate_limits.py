@@ -1,6 +1,7 @@
-"""Failed logins are limited per account name and per client address, in a moving
-window: past a limit the answer is 429 with when to try again (Retry-After), before any
-password is checked, and a login succeeds again once the window has moved on. A name
+"""Logins are limited per account name and per client address, in a moving window:
+past a limit the answer is 429 with when to try again (Retry-After), before any
+password is checked, and a login succeeds again once the window has moved on; a success
+starts its account's count again. A name
 with no account is counted like one with, so the answers do not tell them apart.
 
 The window is 2 s here (a setting) instead of the default 15 min."""
@@ -8,7 +9,9 @@ The window is 2 s here (a setting) instead of the default 15 min."""
 from __future__ import annotations
 
 import re
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from fastapi.testclient import TestClient
@@ -17,6 +20,7 @@ from sqlmodel import Session, func, select
 from server.settings import Settings
 from server.webapp.app import create_app
 from server.webapp.routes.admin import login as login_routes
+from server.webapp.security.rate_limits import LoginLimiter
 from study.storage.tables import AuditEntry
 from tests.server.admin import log_in
 
@@ -121,3 +125,18 @@ def test_a_refused_login_checks_no_password(database_url, experimenter, monkeypa
 def test_the_limits_are_at_least_one(setting):
     with pytest.raises(ValueError, match=setting):
         Settings(**{setting: 0})
+
+
+def test_attempts_sent_at_once_cannot_pass_the_limit_together():
+    """Each attempt is counted before its check: of 40 at once, as many as the limit get through."""
+    limiter = LoginLimiter(per_account=5, per_address=1000, window_s=60)
+    start = threading.Barrier(40)
+
+    def attempt(n: int) -> bool:
+        start.wait()
+        return limiter.attempt("alice", f"10.0.0.{n}") is None
+
+    with ThreadPoolExecutor(max_workers=40) as pool:
+        admitted = sum(pool.map(attempt, range(40)))
+
+    assert admitted == 5

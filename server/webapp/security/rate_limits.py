@@ -1,7 +1,10 @@
-"""Failed logins counted per account name and per client address in a moving window
-(the ``limits`` library, in memory): past either limit, logins are refused (429) until
-the oldest failure leaves the window. A name that has no account counts like one that
-has, so the answer does not tell which exist."""
+"""Logins limited per account name and per client address in a moving window (the
+``limits`` library, in memory). Each attempt is counted before its password is checked,
+so that attempts sent at once cannot pass a limit together (nor run more argon2
+verifications at once than the limits allow); a successful login takes its account's
+count back to zero. Past either limit, logins are refused (429) until the oldest
+attempt leaves the window. A name that has no account counts like one that has, so the
+answer does not tell which exist."""
 
 from __future__ import annotations
 
@@ -21,24 +24,22 @@ class LoginLimiter:
         self._per_account = RateLimitItemPerSecond(per_account, window_s)
         self._per_address = RateLimitItemPerSecond(per_address, window_s)
 
-    def _keys(self, name: str, address: str) -> tuple[tuple[RateLimitItemPerSecond, str, str], ...]:
-        return (self._per_account, "account", name[:KEY_CHARACTERS]), (self._per_address, "address", address)
-
-    def retry_after_s(self, name: str, address: str) -> float | None:
-        """None while a login of ``name`` from ``address`` may be tried; else how long
-        until it may [s]."""
-        waits = [
-            self._limiter.get_window_stats(item, kind, key).reset_time - time.time()
-            for item, kind, key in self._keys(name, address)
-            if not self._limiter.test(item, kind, key)
-        ]
-        return max(0.0, *waits) if waits else None
-
-    def failed(self, name: str, address: str) -> None:
-        for item, kind, key in self._keys(name, address):
-            self._limiter.hit(item, kind, key)
+    def attempt(self, name: str, address: str) -> float | None:
+        """Count a login of ``name`` from ``address``: None when it may be checked, else
+        how long until one may [s] (and then it is not counted)."""
+        for item, key in (
+            (self._per_address, ("address", address)),
+            (self._per_account, self._account(name)),
+        ):
+            if not self._limiter.hit(item, *key):
+                reset_s = self._limiter.get_window_stats(item, *key).reset_time
+                return max(0.0, reset_s - time.time())
+        return None
 
     def succeeded(self, name: str) -> None:
-        """The account's own count starts again (the address keeps its count)."""
-        item, kind, key = self._keys(name, "")[0]
-        self._limiter.clear(item, kind, key)
+        """The account's count starts again (the address keeps its count)."""
+        self._limiter.clear(self._per_account, *self._account(name))
+
+    @staticmethod
+    def _account(name: str) -> tuple[str, str]:
+        return "account", name[:KEY_CHARACTERS]

@@ -1,8 +1,8 @@
 """Logging in and out: ``GET/POST /admin/login`` (public) and ``POST /admin/logout``.
 
-The login form carries a pre-session CSRF token (security/login_form.py). Failed logins
-are counted per account name and per address (security/rate_limits.py); past either
-limit the answer is 429 with when to try again, before any password is checked.
+The login form carries a pre-session CSRF token (security/login_form.py). Logins are
+counted per account name and per address (security/rate_limits.py); past either limit
+the answer is 429 with when to try again, before any password is checked.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from fastapi.responses import RedirectResponse, Response
 from sqlmodel import Session
 
 from server.webapp.security import admin_router, admin_templates
+from server.webapp.security.app_state import security_of
 from server.webapp.security.cookies import (
     LOGIN_FORM_COOKIE,
     clear_admin_cookie,
@@ -23,7 +24,6 @@ from server.webapp.security.cookies import (
     set_login_form_cookie,
 )
 from server.webapp.security.guard import LoginDep, cookie_login
-from server.webapp.security.keys import security_of
 from server.webapp.security.login_form import LOGIN_FORM_MAX_AGE_S, form_token, new_nonce, token_valid
 from server.webapp.security.next_page import local_admin_page
 from study.accounts.experimenters import authenticate
@@ -72,14 +72,13 @@ def log_in(
     if not token_valid(security.signing_key, request.cookies.get(LOGIN_FORM_COOKIE), csrf_token):
         return _form(request, next_page, error=EXPIRED, status_code=status.HTTP_403_FORBIDDEN)
     address = request.client.host if request.client is not None else "unknown"
-    wait_s = security.limiter.retry_after_s(name, address)
+    wait_s = security.limiter.attempt(name, address)
     if wait_s is not None:
         return _too_many(request, next_page, wait_s)
     settings = request.app.state.settings
     with Session(request.app.state.engine) as session:
         experimenter = authenticate(session, name, password)
         if experimenter is None:
-            security.limiter.failed(name, address)
             record_failed_login(session, name, address=address)
             return _form(request, next_page, error=WRONG, status_code=status.HTTP_401_UNAUTHORIZED)
         security.limiter.succeeded(name)
