@@ -20,6 +20,7 @@ from scenes import SCENE_NAMES, SceneError, make_scene
 from server.commands import admin as admin_commands
 from server.commands import analyze as analyze_commands
 from server.commands import db as db_commands
+from server.commands import demo as demo_commands
 from server.commands import export as export_commands
 from server.commands import study as study_commands
 from study.metrics import DEFAULT_PAUSE_S
@@ -33,6 +34,7 @@ app.add_typer(db_commands.app, name="db")
 app.add_typer(study_commands.app, name="study")
 app.command(name="export")(export_commands.export)
 app.command(name="analyze")(analyze_commands.analyze_command)
+app.command(name="demo-study")(demo_commands.demo_study)
 
 
 @app.command()
