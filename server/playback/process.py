@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from controllers import ControllerError
 from scenes import SceneError
-from server.live.session import _PROCESSES, _no_main_module
+from server.live.session import PROCESSES, no_main_module
 from server.playback.clock import PlaybackInputError, PlayClock
 from server.replay import ReplaySpec
 from study.ticklog import TickLogError
@@ -116,14 +116,14 @@ class Playback:
         (a log that is not whole, a scene or system not known)."""
         self.token, self.trial_id = token, trial_id
         self.last_seen_s = time.monotonic()
-        self._connection, theirs = _PROCESSES.Pipe()
-        self._process = _PROCESSES.Process(
+        self._connection, theirs = PROCESSES.Pipe()
+        self._process = PROCESSES.Process(
             target=_playback_process,
             args=(theirs, spec, batches, viewer, display_hz),
             name=f"playback-{trial_id}",
             daemon=True,
         )
-        with _no_main_module():
+        with no_main_module():
             self._process.start()
         theirs.close()
         try:

@@ -10,12 +10,6 @@ from server.playback.process import Playback, PlaybackError
 from server.playback.resimulation import StoredBatch
 from server.replay import ReplaySpec
 
-MAX_PLAYBACKS = 2
-"""Playbacks at once on a server. Each re-simulates on a core of its own until its
-trial is done (a five-minute trial: 10 to 30 s), at a lower priority than the live
-sessions; on the 2-core machine the project is measured on, two keep a replay
-responsive without taking every core from the trials."""
-
 
 class PlaybacksFullError(PlaybackError):
     """Every playback a server runs is in use."""
@@ -24,9 +18,9 @@ class PlaybacksFullError(PlaybackError):
 class Playbacks:
     """Creates, finds and closes the playbacks of a server. Thread-safe."""
 
-    def __init__(
-        self, *, idle_timeout_s: float, viewer: bool, display_hz: float, most: int = MAX_PLAYBACKS
-    ) -> None:
+    def __init__(self, *, idle_timeout_s: float, viewer: bool, display_hz: float, most: int) -> None:
+        """``most``: playbacks at once (Settings.max_playbacks); one untouched for
+        ``idle_timeout_s`` [s] is closed by :meth:`close_idle`."""
         self.idle_timeout_s, self.most = idle_timeout_s, most
         self._viewer, self._display_hz = viewer, display_hz
         self._playbacks: dict[str, Playback] = {}

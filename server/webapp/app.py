@@ -75,7 +75,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.sessions = LiveSessions(settings)
     app.state.drivers = input_socket.Drivers()
     app.state.playbacks = Playbacks(
-        idle_timeout_s=settings.session_idle_timeout_s, viewer=settings.viewer, display_hz=settings.display_hz
+        idle_timeout_s=settings.session_idle_timeout_s,
+        viewer=settings.viewer,
+        display_hz=settings.display_hz,
+        most=settings.max_playbacks,
     )
     error_pages.install(app, settings.max_body_bytes)
     app.include_router(sessions.router)
