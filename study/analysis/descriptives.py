@@ -77,7 +77,8 @@ def table1_rows(
 ) -> pd.DataFrame:
     """Table I: per task and system the time (mean ± SE), how many chose the system
     first in the final ``kind`` (ranking or preference) of how many answered, and the
-    post-hoc p value against the reference system (Holm-corrected paired t-test)."""
+    post-hoc p value against the reference system (:func:`study.analysis.inference.posthoc`'s
+    ``p``: the Holm-corrected paired t-test, or Wilcoxon's where normality fails)."""
     firsts, respondents = _first_choices(rankings, kind, allowed)
     rows = []
     time_rows = time_table2[time_table2["task"] != OVERALL]
@@ -85,8 +86,7 @@ def table1_rows(
         for system in systems:
             row = group[group["system"] == system]
             mean, se, n = row.iloc[0][["mean", "se", "n"]] if not row.empty else (math.nan, math.nan, 0)
-            p = _p_against(posthoc, str(task), reference, system)
-            test = "paired t-test, Holm" if not math.isnan(p) else ""
+            p, test = _p_against(posthoc, str(task), reference, system)
             rows.append((task, system, mean, se, int(n), firsts.get(system, 0), respondents, p, test))
     return pd.DataFrame(rows, columns=TABLE1_COLUMNS)
 
@@ -102,9 +102,10 @@ def _first_choices(rankings: pd.DataFrame, kind: str, allowed: set[str] | None) 
     return firsts["system"].value_counts().to_dict(), answers["participant"].nunique()
 
 
-def _p_against(posthoc: pd.DataFrame, task: str, reference: str, system: str) -> float:
+def _p_against(posthoc: pd.DataFrame, task: str, reference: str, system: str) -> tuple[float, str]:
+    """The reported post-hoc p of ``system`` against the reference, and its test's name."""
     if system == reference or posthoc.empty:
-        return math.nan
+        return math.nan, ""
     rows = posthoc[
         (posthoc["task"] == task)
         & (posthoc["metric"] == "completion_time_s")
@@ -113,4 +114,9 @@ def _p_against(posthoc: pd.DataFrame, task: str, reference: str, system: str) ->
             | ((posthoc["a"] == system) & (posthoc["b"] == reference))
         )
     ]
-    return float(rows.iloc[0]["p_holm"]) if not rows.empty else math.nan
+    if rows.empty:
+        return math.nan, ""
+    return float(rows.iloc[0]["p"]), f"{TEST_NAMES[rows.iloc[0]['test']]}, Holm"
+
+
+TEST_NAMES = {"paired t": "paired t-test", "wilcoxon": "Wilcoxon signed-rank test"}

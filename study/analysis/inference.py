@@ -20,6 +20,7 @@ from typing import Any
 
 import pandas as pd
 import pingouin as pg
+import scipy.stats
 
 from study.analysis.cells import Cells
 from study.analysis.metrics import OVERALL
@@ -31,18 +32,26 @@ MIN_PARTICIPANTS = 3
 """The fewest complete participants a test is run with (pingouin's repeated-measures
 ANOVA divides by zero with two)."""
 
-WILCOXON_METHOD = "asymptotic"
-"""The normal approximation with the tie correction and a continuity correction (R's
-``wilcox.test`` with ties, pingouin's default correction): with tied ratings and
-13 pairs or fewer scipy 1.17 otherwise runs an exhaustive permutation test, 2 s a
-test here, 2 minutes for a three-system study's 60 tests."""
+
+def wilcoxon_method(differences: pd.Series) -> str:
+    """scipy's exact null distribution when the paired differences are distinct and
+    nonzero; else (ties, as Likert ratings always have, or zeros) the normal
+    approximation with the tie correction and a continuity correction, as R's
+    ``wilcox.test`` does with ties. (With ties and 13 pairs or fewer scipy 1.17 would
+    run an exhaustive permutation test instead: 2 s a test here, 2 minutes for the 60
+    Likert tests of a three-system study.)"""
+    nonzero = differences[differences != 0]
+    distinct = nonzero.abs().nunique() == len(nonzero)
+    return "exact" if distinct and len(nonzero) == len(differences) else "asymptotic"
+
 
 ANOVA_COLUMNS = [
     "metric", "source", "ddof1", "ddof2", "F", "p_unc", "mauchly_W", "mauchly_p", "sphericity",
     "eps_gg", "p_gg", "p", "corrected", "ng2", "n",
 ]  # fmt: skip
 POSTHOC_COLUMNS = [
-    "metric", "task", "a", "b", "mean_a", "mean_b", "t", "dof", "p_unc", "p_holm", "hedges", "n",
+    "metric", "task", "a", "b", "mean_a", "mean_b", "t", "dof", "p_unc", "p_holm", "hedges",
+    "shapiro_p", "wilcoxon_W", "wilcoxon_p", "wilcoxon_p_holm", "test", "p", "n",
 ]  # fmt: skip
 WILCOXON_COLUMNS = [
     "task", "item", "a", "b", "median_a", "median_b", "W", "p_unc", "p_holm", "rbc", "n",
@@ -117,33 +126,82 @@ def _untestable(cells: Cells, n: int, *, need_factor: bool) -> str | None:
 def posthoc(cells: Cells) -> pd.DataFrame:
     """Paired t-tests between every pair of systems, per task and overall (each
     participant's mean over the tasks); Holm's correction over the pairs of one metric
-    and task (the paper's "effect of the control systems within each experiment")."""
+    and task (the paper's "effect of the control systems within each experiment").
+
+    The paper used a Wilcoxon signed-rank test instead "if normality was violated":
+    each pair also has the Shapiro-Wilk p of its differences and the Wilcoxon test
+    (Holm-corrected over the same pairs); ``test`` names the one reported in ``p``,
+    the t-test's unless Shapiro-Wilk rejects normality (p < alpha)."""
     if len(cells.participants) < MIN_PARTICIPANTS:
         return pd.DataFrame(columns=POSTHOC_COLUMNS)
     rows = []
     for task, wide in _wide_per_task(cells):
         family = [_paired_t(wide, a, b) for a, b in itertools.combinations(cells.systems, 2)]
-        for row, p_holm in zip(family, _holm([row["p_unc"] for row in family]), strict=True):
-            rows.append({"metric": cells.analysis, "task": task, **row, "p_holm": p_holm, "n": len(wide)})
+        t_holm = _holm([row["p_unc"] for row in family])
+        signed_holm = _holm([row["wilcoxon_p"] for row in family])
+        for row, p_holm, wilcoxon_p_holm in zip(family, t_holm, signed_holm, strict=True):
+            normal = not row["shapiro_p"] < ALPHA
+            rows.append(
+                {
+                    "metric": cells.analysis,
+                    "task": task,
+                    **row,
+                    "p_holm": p_holm,
+                    "wilcoxon_p_holm": wilcoxon_p_holm,
+                    "test": "paired t" if normal else "wilcoxon",
+                    "p": p_holm if normal else wilcoxon_p_holm,
+                    "n": len(wide),
+                }
+            )
     return pd.DataFrame(rows, columns=POSTHOC_COLUMNS)
 
 
 def _paired_t(wide: pd.DataFrame, a: str, b: str) -> dict[str, Any]:
     row = {"a": a, "b": b, "mean_a": wide[a].mean(), "mean_b": wide[b].mean()}
-    if (wide[a] == wide[b]).all():  # no difference at all: t is 0/0
-        return {**row, "t": math.nan, "dof": math.nan, "p_unc": 1.0, "hedges": 0.0}
+    differences = wide[a] - wide[b]
+    if differences.nunique() == 1:  # t is 0/0 or infinite, Shapiro-Wilk undefined
+        same = bool(differences.iloc[0] == 0)
+        return {
+            **row,
+            "t": math.nan,
+            "dof": math.nan,
+            "p_unc": 1.0 if same else 0.0,
+            "hedges": math.nan,
+            "shapiro_p": math.nan,
+            **_signed_rank_of(wide[a], wide[b]),
+        }
     test = pg.ttest(wide[a], wide[b], paired=True).iloc[0]
     hedges = float(pg.compute_effsize(wide[a], wide[b], paired=True, eftype="hedges"))
-    return {**row, "t": float(test["T"]), "dof": float(test["dof"]), "p_unc": float(test["p_val"]),
-            "hedges": hedges}  # fmt: skip
+    # scipy's, not pingouin's normality(): that one refuses 3 participants.
+    shapiro_p = float(scipy.stats.shapiro(differences.to_numpy()).pvalue)
+    return {
+        **row,
+        "t": float(test["T"]),
+        "dof": float(test["dof"]),
+        "p_unc": float(test["p_val"]),
+        "hedges": hedges,
+        "shapiro_p": shapiro_p,
+        **_signed_rank_of(wide[a], wide[b]),
+    }
+
+
+def _signed_rank_of(x: pd.Series, y: pd.Series) -> dict[str, float]:
+    """The Wilcoxon signed-rank test of the pairs (W, p); p = 1 when every pair is equal."""
+    if (x == y).all():
+        return {"wilcoxon_W": math.nan, "wilcoxon_p": 1.0, "rbc": 0.0}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=RuntimeWarning)  # scipy on few nonzero pairs
+        warnings.simplefilter("ignore", category=UserWarning)
+        test = pg.wilcoxon(x, y, method=wilcoxon_method(x - y), correction=True).iloc[0]
+    return {"wilcoxon_W": float(test["W_val"]), "wilcoxon_p": float(test["p_val"]), "rbc": float(test["RBC"])}
 
 
 def wilcoxon(cells: Cells) -> pd.DataFrame:
     """Wilcoxon signed-rank tests of each Likert item between every pair of systems,
     per task and overall, where a participant's overall rating is their mean over the
     tasks; Holm's correction over the pairs of one task and item. Pairs with equal
-    ratings are dropped (scipy's default, Wilcoxon's own); the p value is
-    :data:`WILCOXON_METHOD`'s."""
+    ratings are dropped (scipy's default, Wilcoxon's own); the p value is that of
+    :func:`wilcoxon_method`."""
     if len(cells.participants) < MIN_PARTICIPANTS:
         return pd.DataFrame(columns=WILCOXON_COLUMNS)
     values = cells.values
@@ -162,13 +220,16 @@ def wilcoxon(cells: Cells) -> pd.DataFrame:
 
 
 def _signed_rank(wide: pd.DataFrame, a: str, b: str) -> dict[str, Any]:
-    row = {"a": a, "b": b, "median_a": wide[a].median(), "median_b": wide[b].median()}
-    if (wide[a] == wide[b]).all():  # every pair dropped: no statistic
-        return {**row, "W": math.nan, "p_unc": 1.0, "rbc": 0.0}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", category=RuntimeWarning)  # scipy on few nonzero pairs
-        test = pg.wilcoxon(wide[a], wide[b], method=WILCOXON_METHOD, correction=True).iloc[0]
-    return {**row, "W": float(test["W_val"]), "p_unc": float(test["p_val"]), "rbc": float(test["RBC"])}
+    test = _signed_rank_of(wide[a], wide[b])
+    return {
+        "a": a,
+        "b": b,
+        "median_a": wide[a].median(),
+        "median_b": wide[b].median(),
+        "W": test["wilcoxon_W"],
+        "p_unc": test["wilcoxon_p"],
+        "rbc": test["rbc"],
+    }
 
 
 def _wide_per_task(cells: Cells) -> Iterator[tuple[str, pd.DataFrame]]:

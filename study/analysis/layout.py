@@ -71,7 +71,8 @@ def table2_grid(table2: pd.DataFrame, posthoc: pd.DataFrame, digits: int = 1) ->
     footnote = (
         f"Mean ± standard error over participants (n = {', '.join(map(str, ns)) or 0}). "
         f"{system_title(REFERENCE_SYSTEM)} bold: significantly different from Cart.; underlined: from SCL "
-        f"(paired t-test, Holm-corrected, p < {ALPHA})."
+        f"(post-hoc paired t-test, or Wilcoxon signed-rank where Shapiro-Wilk rejects normality; "
+        f"Holm-corrected, p < {ALPHA})."
     )
     return Grid([(group, system_title(system)) for group, system in columns], rows, footnote)
 
@@ -79,7 +80,7 @@ def table2_grid(table2: pd.DataFrame, posthoc: pd.DataFrame, digits: int = 1) ->
 def _marks(posthoc: pd.DataFrame, task: str, metric: str) -> tuple[str, ...]:
     if posthoc.empty:
         return ()
-    rows = posthoc[(posthoc["task"] == task) & (posthoc["metric"] == metric) & (posthoc["p_holm"] < ALPHA)]
+    rows = posthoc[(posthoc["task"] == task) & (posthoc["metric"] == metric) & (posthoc["p"] < ALPHA)]
     others = set(rows["a"]) | set(rows["b"])
     return tuple(mark for system, mark in SIGNIFICANCE_MARKS.items() if system in others)
 
@@ -94,7 +95,8 @@ def table1_grid(table1: pd.DataFrame, digits: int = 2) -> Grid:
     footnote = (
         "Time: mean ± standard error over participants of each one's mean recorded time. "
         "Pref.: participants who put the system first, of those who answered. "
-        f"p: paired t-test against {system_title(REFERENCE_SYSTEM)}, Holm-corrected over the pairs."
+        f"p: against {system_title(REFERENCE_SYSTEM)}, paired t-test (Wilcoxon signed-rank where "
+        "Shapiro-Wilk rejects normality), Holm-corrected over the pairs."
     )
     return Grid(columns, [("Time (s)", time), ("Pref.", preferred), ("p value", p)], footnote)
 

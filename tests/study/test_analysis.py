@@ -157,6 +157,39 @@ def test_the_posthoc_tests_are_scipys_paired_t_tests_with_holms_correction(desig
         assert ours["p_holm"].to_numpy() == pytest.approx(holm, rel=1e-6)
 
 
+@pytest.mark.parametrize("design", ["three", "two"])
+def test_where_shapiro_wilk_rejects_normality_the_posthoc_reports_scipys_wilcoxon(design, request):
+    """The paper: "A Wilcoxon signed-rank test was used ... if normality was violated"."""
+    frames, analysis = request.getfixturevalue(design)
+    kinds = set()
+    for metric in ("completion_time_s", "mode_switches", "pauses"):
+        data = cell_means(frames["trials"], metric)
+        for task in (*TASKS, OVERALL):
+            chosen = data if task == OVERALL else data[data["task"] == task]
+            wide = chosen.groupby(["participant", "system"])["value"].mean().unstack("system")
+            ours = analysis.posthoc[
+                (analysis.posthoc["metric"] == metric) & (analysis.posthoc["task"] == task)
+            ]
+            signed = []
+            for row in ours.itertuples():
+                differences = wide[row.a] - wide[row.b]
+                assert row.shapiro_p == pytest.approx(scipy.stats.shapiro(differences).pvalue, rel=1e-9)
+                ties = differences.abs().nunique() < len(differences) or (differences == 0).any()
+                test = scipy.stats.wilcoxon(
+                    wide[row.a], wide[row.b], method="asymptotic" if ties else "exact", correction=True
+                )
+                assert row.wilcoxon_p == pytest.approx(test.pvalue, rel=1e-9)
+                signed.append(test.pvalue)
+                normal = row.shapiro_p >= 0.05
+                assert row.test == ("paired t" if normal else "wilcoxon")
+                kinds.add(row.test)
+            holm = multipletests(signed, method="holm")[1]
+            assert ours["wilcoxon_p_holm"].to_numpy() == pytest.approx(holm, rel=1e-6)
+            expected = np.where(ours["test"] == "paired t", ours["p_holm"], ours["wilcoxon_p_holm"])
+            assert ours["p"].to_numpy() == pytest.approx(expected)
+    assert "paired t" in kinds
+
+
 def test_the_likert_tests_are_scipys_wilcoxon_signed_rank_tests(three):
     frames, analysis = three
     likert = frames["likert"]

@@ -127,9 +127,9 @@ def test_the_markdown_table2_has_the_papers_rows_and_column_groups(user_study):
     ]
 
 
-def test_a_png_cell_is_bold_exactly_where_the_posthoc_test_against_cartesian_is_significant(user_study):
+def test_a_png_cell_is_bold_exactly_where_the_reported_posthoc_p_against_cartesian_is_significant(user_study):
     grid = table2_grid(user_study.table2, user_study.posthoc)
-    posthoc = user_study.posthoc.set_index(["metric", "task", "a", "b"])["p_holm"]
+    posthoc = user_study.posthoc.set_index(["metric", "task", "a", "b"])["p"]
     tasks = ["banana", "cereal", "cabinet", "overall"]
     metric_of = {
         "Completion time [s]": "completion_time_s",
@@ -156,7 +156,11 @@ def test_table1_counts_first_choices_and_takes_p_from_the_posthoc_tests(rotation
     assert table1["preferred"].sum() == 11
     posthoc = analysis.posthoc.query("metric == 'completion_time_s' and task == 'rotation'")
     for row in posthoc[posthoc["a"] == "png"].itertuples():
-        assert table1.loc[row.b, "p"] == row.p_holm
+        assert table1.loc[row.b, "p"] == row.p
+        assert (
+            table1.loc[row.b, "test"]
+            == {"paired t": "paired t-test", "wilcoxon": "Wilcoxon signed-rank test"}[row.test] + ", Holm"
+        )
     assert pd.isna(table1.loc["png", "p"])
     time = analysis.table2.query("metric == 'completion_time_s' and task == 'rotation'").set_index("system")
     assert table1["time_mean_s"].to_dict() == time["mean"].to_dict()

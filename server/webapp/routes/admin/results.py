@@ -192,7 +192,11 @@ def _posthoc_view(row: dict[str, Any]) -> dict[str, Any]:
         "t": f"t({_number(row['dof'], 0)}) = {_number(row['t'])}",
         "p_unc": p_text(row["p_unc"]),
         "p_holm": p_text(row["p_holm"]),
-        "significant": row["p_holm"] < ALPHA,
+        "shapiro_p": p_text(row["shapiro_p"]),
+        "wilcoxon_p_holm": p_text(row["wilcoxon_p_holm"]),
+        "test": row["test"],
+        "p": p_text(row["p"]),
+        "significant": row["p"] < ALPHA,
         "hedges": _number(row["hedges"]),
         "n": row["n"],
     }
