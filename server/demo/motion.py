@@ -12,20 +12,18 @@ logs are plausible, not re-simulatable: a replay of them drives another path.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
+from server.demo.path import drive_path
 from server.demo.timeline import Timeline
 from server.teleop import CONTROL_DT_S
 
 STICK_NOISE = 0.02
 """The hand's tremor on the axes (standard deviation, of full deflection)."""
-WANDER_M = 0.012
-"""How far the pinch path strays from the straight way between waypoints [m]."""
 GRIPPER_TAU_S = 0.08
 """The fingers' time constant [s] (they close in about a quarter second)."""
 
@@ -79,24 +77,26 @@ def synthesize(
     *,
     reach: float,
     success: bool,
+    cap_m_s: float,
 ) -> list[dict[str, Any]]:
     """The trial's records, tick 0 (``start``, a real reset's record) first.
 
     ``reach``: how far through the task the trial gets (1: done; a timeout less);
-    ``success``: whether the last tick succeeds."""
+    ``success``: whether the last tick succeeds; ``cap_m_s``: the pinch's speed cap
+    [m/s]. Raises :class:`~server.demo.path.PathTooLongError` when the task's way
+    cannot be driven within the cap in the trial's time."""
     n = timeline.n
     t = np.round(np.arange(n) * CONTROL_DT_S, 6)
     envelope = timeline.envelope()
-    along = _progress(envelope * timeline.in_mode("translation"), reach)
     turned = _progress(envelope * timeline.in_mode("rotation"), reach)
-    pinch0 = np.asarray(start["pinch_pos"])
-    knots = _knots(pinch0, motion.waypoints, timeline, along)
-    pinch = _path(pinch0, motion.waypoints, knots, rng)(along)
-    command, holding = _gripper(timeline, along, knots, motion.waypoints, float(start["gripper_command"]))
+    waypoints = [(waypoint.pos, waypoint.grip) for waypoint in motion.waypoints]
+    path = drive_path(np.asarray(start["pinch_pos"]), waypoints, timeline, reach, cap_m_s, rng)
+    along, pinch = path.along, path.pinch
+    command, holding = _gripper(timeline, path.arrivals, float(start["gripper_command"]))
     succeeded = np.zeros(n, dtype=bool)
     succeeded[-1] = success
     trajectory = Trajectory(t, along, turned, pinch, command, holding, succeeded, start)
-    axes = _axes(timeline, envelope, pinch, rng)
+    axes = _axes(timeline, envelope, path.deflection, pinch, rng)
     q, qd = _joints(np.asarray(start["q"]), along, turned, rng)
     quat = _turn(np.asarray(start["pinch_quat"]), motion.turn_axis, motion.turn_rad * turned)
     gripper = _fingers(command, motion.closure, float(start["gripper"]), holding, t)
@@ -154,89 +154,56 @@ def _progress(rate: np.ndarray, reach: float) -> np.ndarray:
     return np.cumsum(rate) / total * reach
 
 
-def _knots(
-    start: np.ndarray, waypoints: Sequence[Waypoint], timeline: Timeline, along: np.ndarray
-) -> np.ndarray:
-    """How far along the path (0 ... 1) the start and each waypoint are: by the legs'
-    lengths, except that a waypoint that grips (but the last) is moved to the nearest
-    end of a translation segment, where the arm stops and the button is pressed."""
-    points = np.vstack([start, *(waypoint.pos for waypoint in waypoints)])
-    legs = np.linalg.norm(np.diff(points, axis=0), axis=1) + 1e-3
-    knots = np.concatenate([[0.0], np.cumsum(legs) / legs.sum()])
-    ends = np.array(sorted({float(along[segment.stop - 1]) for segment in timeline.segments[:-1]}))
-    ends = ends[(ends > 0.0) & (ends < 1.0)]
-    for index, waypoint in enumerate(waypoints[:-1], start=1):
-        if waypoint.grip is not None and len(ends):
-            knots[index] = ends[np.argmin(np.abs(ends - knots[index]))]
-    knots[-1] = 1.0
-    return np.maximum.accumulate(knots) + np.arange(len(knots)) * 1e-6  # strictly increasing
-
-
-def _path(
-    start: np.ndarray, waypoints: Sequence[Waypoint], knots: np.ndarray, rng: np.random.Generator
-) -> Callable[[np.ndarray], np.ndarray]:
-    """The pinch's position [m] as a function of how far along the path it is (0 ... 1)."""
-    if not waypoints:
-        return lambda along: np.repeat(start[None, :], len(along), axis=0)
-    points = np.vstack([start, *(waypoint.pos for waypoint in waypoints)])
-    spline = CubicSpline(knots, points, bc_type="clamped")
-    phase, frequency = rng.uniform(0, 2 * np.pi, 3), rng.uniform(1.0, 3.0, 3)
-
-    def position(along: np.ndarray) -> np.ndarray:
-        bend = np.sin(np.pi * along)[:, None] * np.sin(2 * np.pi * frequency * along[:, None] + phase)
-        return spline(along) + WANDER_M * bend
-
-    return position
-
-
 def _gripper(
-    timeline: Timeline, along: np.ndarray, knots: np.ndarray, waypoints: Sequence[Waypoint], first: float
+    timeline: Timeline, arrivals: list[tuple[int, str | None]], first: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(n,) the gripper command and (n,) whether the fingers hold the task's object: each
-    gripping waypoint the arm reaches is pressed in the neutral moment after it (the
-    last waypoint's after the last input)."""
+    """(n,) the gripper command and (n,) whether the fingers hold the task's object:
+    each gripping waypoint pressed in the neutral moment after the arm stops there (the
+    last one's after the last input)."""
     command = np.full(timeline.n, first)
     holding = np.full(timeline.n, first > 0.5)
     after_input = min(timeline.segments[-1].stop + 1, timeline.n - 1) if timeline.segments else timeline.n - 1
-    for waypoint, at in zip(waypoints, knots[1:], strict=True):
-        if waypoint.grip is None or at > along[-1] + 1e-5:
+    for tick, grip in arrivals:
+        if grip is None:
             continue
-        reached = int(np.searchsorted(along, at - 1e-5))
-        pressed = next((i.start + 1 for i in timeline.intervals if i.start >= reached), after_input)
-        timeline.press(pressed, waypoint.grip)
-        command[pressed:] = 1.0 if waypoint.grip == "close" else 0.0
-        holding[pressed:] = waypoint.grip == "close"
+        pressed = next((i.start + 1 for i in timeline.intervals if i.start > tick), after_input)
+        timeline.press(pressed, grip)
+        command[pressed:] = 1.0 if grip == "close" else 0.0
+        holding[pressed:] = grip == "close"
     return command, holding
 
 
 def _axes(
-    timeline: Timeline, envelope: np.ndarray, pinch: np.ndarray, rng: np.random.Generator
+    timeline: Timeline,
+    envelope: np.ndarray,
+    deflection: np.ndarray,
+    pinch: np.ndarray,
+    rng: np.random.Generator,
 ) -> np.ndarray:
-    """(n, 3) the stick: in translation, the way the pinch goes ([x right, y forward,
-    twist] from the base frame's -y, x and z); in rotation, a direction per segment;
-    0 at rest."""
+    """(n, 3) the stick: in translation, pushed ``deflection`` the way the pinch goes
+    ([x right, y forward, twist] from the base frame's -y, x and z); in rotation,
+    ``envelope`` in a direction of its own per segment; 0 at rest."""
     velocity = np.gradient(pinch, axis=0)
     stick = np.stack([-velocity[:, 1], velocity[:, 0], velocity[:, 2]], axis=1)
     axes = np.zeros((timeline.n, 3))
     for segment in timeline.segments:
         ticks = slice(segment.start, segment.stop)
+        length = segment.stop - segment.start
         if segment.mode == "translation":
             way = stick[ticks]
             norm = np.linalg.norm(way, axis=1, keepdims=True)
-            fallback = rng.normal(size=3)
-            direction = np.where(
-                norm > 1e-9, way / np.maximum(norm, 1e-12), fallback / np.linalg.norm(fallback)
-            )
+            fallback = _unit(rng.normal(size=3))
+            direction = np.where(norm > 1e-9, way / np.maximum(norm, 1e-12), fallback)
+            push = deflection[ticks, None]
         else:
-            turn = rng.normal(size=3)
-            direction = np.repeat(
-                (turn / np.linalg.norm(turn))[None, :], segment.stop - segment.start, axis=0
-            )
-        noisy = envelope[ticks, None] * direction + rng.normal(
-            0.0, STICK_NOISE, (segment.stop - segment.start, 3)
-        )
-        axes[ticks] = np.clip(noisy, -1.0, 1.0)
+            direction = np.repeat(_unit(rng.normal(size=3))[None, :], length, axis=0)
+            push = envelope[ticks, None]
+        axes[ticks] = np.clip(push * direction + rng.normal(0.0, STICK_NOISE, (length, 3)), -1.0, 1.0)
     return axes
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    return vector / np.linalg.norm(vector)
 
 
 def _joints(

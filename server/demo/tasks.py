@@ -135,7 +135,7 @@ def _cabinet(scene: Scene, options: dict[str, Any]) -> Motion:
             angle = np.minimum(angle, open_deg - 0.5)
         return [{"door_angle_deg": a} for a in angle.tolist()]
 
-    return Motion(waypoints, 0.4, Z, 0.6, progress)
+    return Motion(waypoints, 0.4, Z, 0.6, progress, end_mode="translation")
 
 
 def _practice(scene: Scene, options: dict[str, Any]) -> Motion:
@@ -189,7 +189,7 @@ def _translation(scene: Scene, options: dict[str, Any]) -> Motion:
             for d, x in zip(to_opening.tolist(), depth.tolist(), strict=True)
         ]
 
-    return Motion(waypoints, 0.5, Z, 0.5, progress)
+    return Motion(waypoints, 0.5, Z, 0.5, progress, end_mode="translation")
 
 
 MOTIONS: dict[str, Callable[[Scene, dict[str, Any]], Motion]] = {

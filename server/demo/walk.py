@@ -23,6 +23,7 @@ from scenes import make_scene
 from server.demo import answers
 from server.demo.answers import Person
 from server.demo.motion import synthesize
+from server.demo.path import PathTooLongError
 from server.demo.profiles import FREE_PRACTICE_S, PRACTICE_SLOWER, Condition
 from server.demo.storage import store_trial
 from server.demo.tasks import motion_for
@@ -47,6 +48,11 @@ TIMEOUT_REACH = (0.55, 0.9)
 INTERRUPTED_AT = (0.3, 0.7)
 """Where in its trial an interruption comes (share of the trial's ticks)."""
 FREE_REACH = (0.6, 1.0)
+RETRIES = 8
+SLOWER = 1.2
+"""A trial too short for its way within the speed cap takes this much longer..."""
+NOT_AS_FAR = 0.8
+"""... or, one that is not to succeed (a timeout, a free practice), gets this much less far."""
 
 
 @dataclass
@@ -216,16 +222,30 @@ class Walker:
         reach: float,
         success: bool,
     ) -> list[dict[str, Any]]:
+        """The trial's log; a way too long to drive within the speed cap in
+        ``duration_s`` takes longer (a success), or gets less far (no success)."""
         spec = ReplaySpec.of_trial(trial)
         teleop = self._teleop(spec)
         start = teleop.reset(seed=spec.seed, noise=spec.noise).as_record() | {"tick": 0}
         motion = motion_for(spec.scene, teleop.scene, spec.scene_options)
-        n = round(duration_s / CONTROL_DT_S) + 1
-        settle = round(motion.settle_s / CONTROL_DT_S) if success else 0
-        timeline = lay_out(
-            n, pauses, switches, spec.modes, rng, settle_ticks=settle, end_mode=motion.end_mode
+        limit_s = trial.settings["time_limit_s"]
+        for _ in range(RETRIES):
+            n = round(duration_s / CONTROL_DT_S) + 1
+            settle = round(motion.settle_s / CONTROL_DT_S) if success else 0
+            timeline = lay_out(
+                n, pauses, switches, spec.modes, rng, settle_ticks=settle, end_mode=motion.end_mode
+            )
+            cap_m_s = float(trial.settings["linear_speed_m_s"])
+            try:
+                return synthesize(start, timeline, motion, rng, reach=reach, success=success, cap_m_s=cap_m_s)
+            except PathTooLongError:
+                if success and (limit_s is None or duration_s * SLOWER < limit_s):
+                    duration_s *= SLOWER
+                else:
+                    reach *= NOT_AS_FAR
+        raise PathTooLongError(
+            f"trial {trial.id} ({trial.step_key}): no way to drive it within the speed cap"
         )
-        return synthesize(start, timeline, motion, rng, reach=reach, success=success)
 
     def _teleop(self, spec: ReplaySpec) -> Teleoperation:
         """The scene and system a trial starts in (built once per kind of trial): its
