@@ -446,6 +446,20 @@ def test_the_json_actions_add_invalidate_and_refuse_bad_input(admin_client, engi
     assert settings.status_code == 422  # P01 has started
 
 
+def test_the_json_withdraws_and_excludes_once(admin_client, engine, study_id):
+    base = f"/api/admin/studies/{study_id}/participants"
+    done = admin_post(admin_client, f"{base}/P01/withdraw", json={"reason": "moved away"})
+    assert done.status_code == 200
+    assert done.json()["status"] == "withdrawn"
+    assert admin_post(admin_client, f"{base}/P01/exclude", json={}).status_code == 422  # left already
+    assert (
+        admin_post(admin_client, f"{base}/P02/exclude", json={"why": "x"}).status_code == 422
+    )  # no such field
+    assert participant(engine, study_id, "P02").status == "enrolled"
+    (entry,) = load(engine, AuditEntry, action="participant.withdraw")
+    assert entry.reason == "moved away"
+
+
 def test_a_form_without_the_csrf_token_changes_nothing(admin_client, engine, study_id):
     response = admin_client.post(
         f"/admin/studies/{study_id}/participants", data={"count": "1"}, follow_redirects=False

@@ -1,9 +1,12 @@
-"""Marking a trial invalid, end to end through the participant's API and a real live
-session: the invalidated trial's step is the participant's next step, it runs as a
-new attempt with a new seed, and then the plan goes on where it was.
+"""The experimenter's actions on a participant with real live sessions, through the
+participant's API: marking a trial invalid (its step is the participant's next step,
+run as a new attempt with a new seed, then the plan goes on where it was), and
+withdrawing, deleting data or closing the study while a trial runs (it is stored
+as abandoned with why, and its live session stops).
 
 The shortened plan of tests/server/test_participant_api.py (one recorded trial per
-system, a 1 s time limit so that each trial ends by timeout on its own)."""
+system, a 1 s time limit so that each trial ends by timeout on its own; 120 s for a
+trial that must still run when the experimenter acts)."""
 
 from __future__ import annotations
 
@@ -29,6 +32,27 @@ def token(engine, tmp_path) -> str:
             session, short_preset(tmp_path), 1, known_systems=SYSTEM_NAMES, seed=9
         )
         return participant.token
+
+
+@pytest.fixture
+def running(engine, client, tmp_path) -> str:
+    """The token of a participant whose first trial runs now (a 120 s limit)."""
+    with Session(engine) as session:
+        preset = short_preset(tmp_path, limit=120.0)
+        _, (participant,) = create_study(session, preset, 1, known_systems=SYSTEM_NAMES, seed=10)
+        token = participant.token
+    for key, body in (("welcome", {}), ("consent", {"consent": True}), ("about-you", {}), ("joystick", {})):
+        submit_ok(client, token, key, body)
+    submit_ok(client, token, "b1-tutorial", {})
+    assert client.post(f"/api/p/{token}/trial").status_code == 200
+    assert client.get(f"/api/p/{token}/trial").json()["live"] is True
+    return token
+
+
+def study_and_code(engine, token) -> tuple[int, str]:
+    with Session(engine) as session:
+        participant = session.exec(select(Participant).where(Participant.token == token)).one()
+        return participant.study_id, participant.code
 
 
 @pytest.fixture
@@ -84,3 +108,33 @@ def test_an_invalidated_trial_runs_again_next_as_a_new_attempt(client, engine, t
     assert new.seed != old.seed
     assert new.outcome == "timeout"
     assert view(client, token)["step"]["key"] == "b1-tlx"  # the plan goes on where it was
+
+
+def test_withdrawing_during_a_live_trial_stores_it_abandoned_and_stops_its_session(client, engine, running):
+    study_id, code = study_and_code(engine, running)
+    url = f"/admin/studies/{study_id}/participants/{code}/withdraw"
+    assert admin_post(client, url, data={"confirm": "yes"}).status_code == 303
+    (trial,) = trials_of(engine, running)
+    assert (trial.outcome, trial.outcome_reason) == ("abandoned", "the participant withdrew")
+    assert client.app.state.trials.live(running) is None
+    assert client.get(f"/api/p/{running}/trial").status_code == 404
+    log = client.get(f"/api/admin/audit?study={study_id}").json()["entries"]
+    withdrawn = [entry for entry in log if entry["action"] == "participant.withdraw"]
+    assert withdrawn[0]["after"]["abandoned_trials"] == [trial.id]
+
+
+def test_deleting_data_during_a_live_trial_stops_it_then_deletes_it(client, engine, running):
+    study_id, code = study_and_code(engine, running)
+    url = f"/admin/studies/{study_id}/participants/{code}/delete-data"
+    assert admin_post(client, url, data={"confirm_code": code}).status_code == 303
+    assert trials_of(engine, running) == []
+    assert client.app.state.trials.live(running) is None
+
+
+def test_closing_during_a_live_trial_stores_it_abandoned_and_stops_its_session(client, engine, running):
+    study_id, _ = study_and_code(engine, running)
+    assert admin_post(client, f"/admin/studies/{study_id}/close", data={"confirm": "yes"}).status_code == 303
+    (trial,) = trials_of(engine, running)
+    assert (trial.outcome, trial.outcome_reason) == ("abandoned", "the study was closed")
+    assert client.app.state.trials.live(running) is None
+    assert client.post(f"/api/p/{running}/trial").status_code == 409

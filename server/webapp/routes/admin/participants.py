@@ -2,9 +2,11 @@
 they are, their input settings, their trials (replay, mark invalid), notes, and
 withdrawing, excluding or deleting their data; the same actions as JSON.
 
-A trial still running when its participant is withdrawn, excluded or has their data
-deleted is stopped first through the trial runner (its live session closes and its
-end is stored as abandoned), so that no tick batch arrives for a trial that is gone.
+A trial still running when its participant is withdrawn or excluded is stored as
+abandoned, with why, by the domain's change (and listed in its audit entry); then its
+live session is stopped through the trial runner. Before their data are deleted it is
+stopped first (the runner stores its end), so that no tick batch arrives for a trial
+that is gone.
 """
 
 from __future__ import annotations
@@ -230,12 +232,12 @@ def _leave(
     if confirm != "yes":
         return _refused(request, session, trials, study, participant, form, "Tick the box to confirm.")
     try:
-        _stop_running(trials, participant)
         release_slot(
             session, participant, status_name, actor=experimenter, reason=reason.strip()[:REASON_MAX] or None
         )
     except StudyError as error:
         return _refused(request, session, trials, study, participant, form, str(error))
+    _stop_running(trials, participant)  # its end is stored already: the first end wins
     return redirect(
         request, participant_url(study_id, code), f"{code} is {status_name}; slot {participant.slot} is free."
     )
@@ -360,6 +362,10 @@ class ReasonBody(_Json):
     reason: str = Field(max_length=REASON_MAX * 2)
 
 
+class LeaveBody(_Json):
+    reason: str | None = Field(default=None, max_length=REASON_MAX)
+
+
 @router.get(API_PATH)
 def participant_api(
     request: Request, study_id: int, code: str, session: DatabaseDep, trials: TrialsDep
@@ -413,6 +419,50 @@ def note_api(
     with unprocessable():
         note = add_note(session, participant, body.text, actor=experimenter)
     return {"id": note.id, "author": note.author, "created_at": note.created_at.isoformat()}
+
+
+@router.post(f"{API_PATH}/withdraw")
+def withdraw_api(
+    study_id: int,
+    code: str,
+    body: Annotated[LeaveBody, Body()],
+    session: DatabaseDep,
+    trials: TrialsDep,
+    experimenter: CurrentExperimenter,
+) -> dict[str, Any]:
+    """The participant withdrew (a running trial ends as abandoned); their status and slot."""
+    return _leave_api(session, trials, experimenter, study_id, code, "withdrawn", body.reason)
+
+
+@router.post(f"{API_PATH}/exclude")
+def exclude_api(
+    study_id: int,
+    code: str,
+    body: Annotated[LeaveBody, Body()],
+    session: DatabaseDep,
+    trials: TrialsDep,
+    experimenter: CurrentExperimenter,
+) -> dict[str, Any]:
+    """Exclude the participant (a running trial ends as abandoned); their status and slot."""
+    return _leave_api(session, trials, experimenter, study_id, code, "excluded", body.reason)
+
+
+def _leave_api(
+    session: Session,
+    trials: TrialRunner,
+    experimenter: Any,
+    study_id: int,
+    code: str,
+    status_name: Any,
+    reason: str | None,
+) -> dict[str, Any]:
+    _, participant = find_participant(session, study_id, code)
+    with unprocessable():
+        release_slot(
+            session, participant, status_name, actor=experimenter, reason=(reason or "").strip() or None
+        )
+    _stop_running(trials, participant)
+    return {"code": participant.code, "status": participant.status, "slot": participant.slot}
 
 
 @router.post("/api/admin/trials/{trial_id}/invalidate")

@@ -304,10 +304,13 @@ def close_form(
 
 
 def _close(session: Session, trials: TrialRunner, study: Study, experimenter: Any) -> Study:
-    for row in progress_of(session, study):
-        if row.running is not None:
-            trials.abandon(row.participant.token)  # its live session stops; its end is stored
-    return close_study(session, study, actor=experimenter)
+    """Close the study; a trial running then is stored as abandoned (the study was
+    closed, audited with the close), then its live session is stopped."""
+    running = [row.participant.token for row in progress_of(session, study) if row.running is not None]
+    closed = close_study(session, study, actor=experimenter)
+    for token in running:
+        trials.abandon(token)  # its end is stored already: the first end wins
+    return closed
 
 
 @router.post("/admin/studies/{study_id}/participants", include_in_schema=False)
