@@ -24,7 +24,7 @@ from fastapi.responses import HTMLResponse
 
 from server.live.errors import SessionError
 from server.webapp.deps import SessionDep
-from server.webapp.routes.input_socket import CLOSE_SESSION_ENDED, close_with, closing_for
+from server.webapp.routes.input_socket import CLOSE_SESSION_ENDED, Closing, close_with, closing_for
 
 router = APIRouter(tags=["viewer"])
 
@@ -78,6 +78,16 @@ async def viewer_socket(websocket: WebSocket, token: str) -> None:
         return
     if session.ended:  # its view went with it: tell the page why, as the input socket does
         await close_with(websocket, closing_for(session.ended_error()))
+
+
+async def watch(websocket: WebSocket, protocol: str | None, viewer_port: int | None, ended: Closing) -> None:
+    """An experimenter's view of a viser server (a live trial's, a replay's): relayed until
+    it ends, then the socket is closed with ``ended``; closed at once without a view."""
+    if viewer_port is None:
+        await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
+        return
+    await relay(websocket, viewer_port, protocol)
+    await close_with(websocket, ended)
 
 
 async def relay(websocket: WebSocket, viewer_port: int, protocol: str | None) -> bool:

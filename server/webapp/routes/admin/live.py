@@ -22,14 +22,8 @@ from sqlmodel import Session, col, select
 from server.live.session import LiveSession
 from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
-from server.webapp.routes.input_socket import HUD_FIELDS, Closing, close_with
-from server.webapp.routes.viewer import (
-    CLOSE_NO_VIEWER,
-    NO_VIEWER,
-    accept_viewer,
-    client_page,
-    relay,
-)
+from server.webapp.routes.input_socket import HUD_FIELDS, Closing
+from server.webapp.routes.viewer import accept_viewer, client_page, watch
 from server.webapp.security import admin_router, admin_templates
 from study.storage.tables import Participant, Study, Trial
 
@@ -127,11 +121,7 @@ async def spectate_viewer_socket(websocket: WebSocket, participant_id: int) -> N
     if session is None:
         await websocket.close(code=CLOSE_NOT_LIVE, reason=NOT_LIVE)
         return
-    if session.viewer_port is None:
-        await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
-        return
-    await relay(websocket, session.viewer_port, protocol)
-    await close_with(websocket, Closing(CLOSE_NOT_LIVE, TRIAL_ENDED))
+    await watch(websocket, protocol, session.viewer_port, Closing(CLOSE_NOT_LIVE, TRIAL_ENDED))
 
 
 def _live_session(websocket: WebSocket, participant_id: int) -> LiveSession | None:

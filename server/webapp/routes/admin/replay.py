@@ -23,14 +23,8 @@ from server.playback.resimulation import StoredBatch
 from server.replay import ReplaySpec
 from server.webapp.deps import DatabaseDep
 from server.webapp.routes.admin.live import CLOSE_NOT_LIVE
-from server.webapp.routes.input_socket import Closing, close_with
-from server.webapp.routes.viewer import (
-    CLOSE_NO_VIEWER,
-    NO_VIEWER,
-    accept_viewer,
-    client_page,
-    relay,
-)
+from server.webapp.routes.input_socket import Closing
+from server.webapp.routes.viewer import NO_VIEWER, accept_viewer, client_page, watch
 from server.webapp.security import CurrentExperimenter, admin_router, admin_templates
 from study.storage.tables import Participant, Study, TickBatch, Trial, TrialEvent
 
@@ -203,8 +197,4 @@ async def playback_viewer_socket(websocket: WebSocket, token: str) -> None:
     except PlaybackError:
         await websocket.close(code=CLOSE_NOT_LIVE, reason=NOT_RUNNING)
         return
-    if playback.viewer_port is None:
-        await websocket.close(code=CLOSE_NO_VIEWER, reason=NO_VIEWER)
-        return
-    await relay(websocket, playback.viewer_port, protocol)
-    await close_with(websocket, Closing(CLOSE_NOT_LIVE, NOT_RUNNING))
+    await watch(websocket, protocol, playback.viewer_port, Closing(CLOSE_NOT_LIVE, NOT_RUNNING))
