@@ -4,7 +4,8 @@ password is checked, and a login succeeds again once the window has moved on; a 
 starts its account's count again. A name
 with no account is counted like one with, so the answers do not tell them apart.
 
-The window is 2 s here (a setting) instead of the default 15 min."""
+The limiter's clock is the test's (`clock`): the window passes when the test says so,
+however long the argon2 checks take on a busy machine."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
+import limits.storage.memory
 import pytest
 from fastapi.testclient import TestClient
 from sqlmodel import Session, func, select
@@ -20,11 +22,35 @@ from sqlmodel import Session, func, select
 from server.settings import Settings
 from server.webapp.app import create_app
 from server.webapp.routes.admin import login as login_routes
+from server.webapp.security import rate_limits
 from server.webapp.security.rate_limits import LoginLimiter
 from study.storage.tables import AuditEntry
 from tests.server.admin import log_in
 
-WINDOW_S = 2
+WINDOW_S = 60
+
+
+class Clock:
+    """Stands in for the time module where the limiter reads the time."""
+
+    def __init__(self) -> None:
+        self.now_s = time.time()
+
+    def time(self) -> float:
+        return self.now_s
+
+    def advance(self, seconds: float) -> None:
+        self.now_s += seconds
+
+
+@pytest.fixture(autouse=True)
+def clock(monkeypatch) -> Clock:
+    made = Clock()
+    monkeypatch.setattr(limits.storage.memory, "time", made)
+    monkeypatch.setattr(rate_limits, "time", made)
+    return made
+
+
 WRONG = "certainly not the password"
 
 
@@ -58,7 +84,7 @@ def _audited(engine, action) -> int:
 
 
 def test_past_the_accounts_limit_even_the_right_password_waits_for_the_window(
-    database_url, experimenter, engine
+    database_url, experimenter, engine, clock
 ):
     app = _app(database_url, per_account=3, per_address=100)
     client = _from(app, "10.0.0.1")
@@ -72,7 +98,10 @@ def test_past_the_accounts_limit_even_the_right_password_waits_for_the_window(
     assert _audited(engine, "login") == 0
     assert _audited(engine, "login.failed") == 3  # refusals are not checked, nor audited
 
-    time.sleep(wait_s + 0.2)
+    assert wait_s == WINDOW_S  # the clock stood still: the first failure leaves in a whole window
+    clock.advance(wait_s - 1)
+    assert log_in(client, experimenter.name, experimenter.password).status_code == 429
+    clock.advance(1.5)  # past the window (Retry-After is rounded up to whole seconds)
     assert log_in(client, experimenter.name, experimenter.password).status_code == 303
 
 
