@@ -29,6 +29,7 @@ from study.export.codebook import BOOLEAN_VALUES, CODEBOOK, DATETIME_VALUES, JOI
 from study.export.csv_files import ENCODING, frame_of, write_csv
 from study.export.errors import ExportError
 from study.export.frames import FRAMES, frames, study_for_export
+from study.export.spss import spss_syntax
 from study.export.ticks import LoggedTrial, write_ticks
 from study.storage.tables import Study, utc_now
 
@@ -36,7 +37,15 @@ AUDIT_ACTION = "export.download"
 """The audit log's action for an export, downloaded or written by the command line."""
 STUDY_JSON = "study.json"
 README = "README.txt"
-BUNDLE_FILES = (*(f"{name}.csv" for name in FRAMES), "ticks.csv", "codebook.csv", STUDY_JSON, README)
+SPSS_SYNTAX = "spss.sps"
+BUNDLE_FILES = (
+    *(f"{name}.csv" for name in FRAMES),
+    "ticks.csv",
+    "codebook.csv",
+    STUDY_JSON,
+    SPSS_SYNTAX,
+    README,
+)
 """Every file of a bundle, in the order written."""
 
 
@@ -124,6 +133,7 @@ def _write(session: Session, study_id: int, write_file: Writer) -> Bundle:
     write_file(
         STUDY_JSON, lambda stream: stream.write(json.dumps(description, indent=2, ensure_ascii=False) + "\n")
     )
+    write_file(SPSS_SYNTAX, lambda stream: stream.write(spss_syntax()))
     write_file(README, lambda stream: stream.write(readme(study, bundle)))
     return bundle
 
@@ -193,6 +203,8 @@ Exported {_time(bundle.exported_at)}
 Files (codebook.csv describes every column of every file):
 {counts}
   study.json       the study's protocol and settings as stored, and this export
+  spss.sps         SPSS (or PSPP) syntax that reads every CSV file with its types and
+                   labels and saves it as a .sav file: run it from this folder
 
 One header row, no index column, a comma between cells, UTF-8. Missing values
 are empty cells; booleans are 1 (true) and 0 (false); times are ISO 8601 in UTC
@@ -201,5 +213,6 @@ these files to participants.
 
 pandas:  pd.read_csv("trials.csv", keep_default_na=False, na_values=[""])
 R:       read.csv("trials.csv", na.strings = "", encoding = "UTF-8")
+SPSS:    run spss.sps from this folder (it makes one .sav file per CSV file)
 (Read the seed column as text in R and SPSS: it has up to 19 digits.)
 """
