@@ -19,6 +19,7 @@ from server.settings import Settings
 from study.accounts.audit import cli_actor
 from study.errors import StudyError
 from study.participants.closing import close_study
+from study.participants.data_deletion import delete_data
 from study.participants.enrolment import (
     MAX_PARTICIPANTS,
     create_study,
@@ -27,6 +28,7 @@ from study.participants.enrolment import (
     release_slot,
     study_by_id,
 )
+from study.participants.invalidation import invalidate_trial
 from study.protocol.counterbalance import williams_square
 from study.protocol.presets import PRESET_NAMES, load_preset
 from study.storage.database import make_engine, upgrade
@@ -122,6 +124,35 @@ def close(study: StudyOption) -> None:
         found = _or_exit(lambda: study_by_id(session, study))
         _or_exit(lambda: close_study(session, found, actor=cli_actor()))
         typer.echo(f"study {found.id}: {found.name} is closed")
+
+
+@app.command(name="delete-data")
+def delete_data_command(
+    study: StudyOption,
+    code: CodeOption,
+    reason: Annotated[str | None, typer.Option(help="Why, for the audit log.")] = None,
+) -> None:
+    """Delete a participant's data at their request (trials with their logs, answers,
+    rankings, notes, answers about themselves); they stay as withdrawn. Refused while
+    a trial of theirs runs (stop it from the admin pages, or stop the server)."""
+    with _database() as (session, _):
+        found = _or_exit(lambda: study_by_id(session, study))
+        participant = _or_exit(lambda: participant_by_code(session, found, code))
+        counts = _or_exit(lambda: delete_data(session, participant, actor=cli_actor(), reason=reason))
+        said = ", ".join(f"{n} {name.replace('_', ' ')}" for name, n in counts.items())
+        typer.echo(f"{participant.code} of study {found.id}: data deleted ({said})")
+
+
+@app.command()
+def invalidate(
+    trial: Annotated[int, typer.Option("--trial", help="The trial's id (the admin pages show it).")],
+    reason: Annotated[str, typer.Option(help="Why the trial does not count (required).")],
+) -> None:
+    """Mark a finished practice or recorded trial invalid; its step runs again as the
+    participant's next step, as a new attempt with a new seed."""
+    with _database() as (session, _):
+        marked = _or_exit(lambda: invalidate_trial(session, trial, reason, actor=cli_actor()))
+        typer.echo(f"trial {marked.id} ({marked.step_key}) is invalid; its step runs again next")
 
 
 @app.command()

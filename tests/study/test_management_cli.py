@@ -60,3 +60,28 @@ def test_close_refuses_a_closed_study_in_one_line_and_audits_nothing_more(invoke
     refused = invoke("enrol", "--study", str(study.id))
     assert refused.exit_code == 2
     assert "closed" in refused.output
+
+
+def test_delete_data_and_invalidate_from_the_command_line_are_audited(invoke, engine):
+    from study.participants.progress import finish_trial, start_trial
+    from study.storage.tables import Participant, Trial
+    from tests.study.test_progress import METRICS, walk_to
+
+    assert invoke("create", "--preset", "paper-translation-study", "--participants", "2").exit_code == 0
+    with Session(engine) as session:
+        (study,) = session.exec(select(Study)).all()
+        first, second = session.exec(select(Participant).order_by(col(Participant.id))).all()
+        walk_to(session, first, "b1-practice-1")
+        trial = start_trial(session, first, "b1-practice-1")
+        finish_trial(session, trial.id, "success", METRICS)
+        trial_id, code, study_id, second_id = trial.id, second.code, study.id, second.id
+    bad = invoke("invalidate", "--trial", str(trial_id), "--reason", " ")
+    assert bad.exit_code == 2
+    assert "reason" in bad.output
+    assert invoke("invalidate", "--trial", str(trial_id), "--reason", "wrong system explained").exit_code == 0
+    assert invoke("delete-data", "--study", str(study_id), "--code", code).exit_code == 0
+    with Session(engine) as session:
+        assert session.get(Trial, trial_id).outcome == "invalidated"
+        assert session.get(Participant, second_id).data_deleted_at is not None
+    actions = [action for _, action, _ in audited(engine)]
+    assert actions[-2:] == ["trial.invalidate", "participant.delete_data"]
