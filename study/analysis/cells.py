@@ -168,7 +168,7 @@ def _complete(
         else:
             left.append((participant, analysis, _reason(lacking, statuses.get(str(participant)))))
     values = long[long["participant"].isin(kept)].reset_index(drop=True)
-    left_out = pd.DataFrame(left, columns=LEFT_OUT_COLUMNS)
+    left_out = pd.DataFrame(sorted(left), columns=LEFT_OUT_COLUMNS)
     return Cells(analysis, values, kept_tasks, kept_systems, left_out, notes)
 
 

@@ -57,7 +57,7 @@ def likert_radar(analysis: Analysis) -> Figure | None:
         axes.set_ylim(0, LIKERT_POINTS.stop - 1)
         axes.set_yticks(list(LIKERT_POINTS))
         axes.tick_params(axis="y", labelsize=7)
-        axes.set_title("Across all tasks" if task == OVERALL else task_title(task), fontsize=10)
+        axes.set_title("Across all tasks" if task == OVERALL else task_title(task), fontsize=10, pad=16)
     figure.legend(*axes.get_legend_handles_labels(), loc="outside lower center", ncols=len(cells.systems))
     figure.suptitle("Median Likert ratings (1 least, 7 most favourable)", fontsize=11)
     return figure
