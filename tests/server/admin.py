@@ -4,23 +4,40 @@ that carry the login's CSRF token."""
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Annotated, Any
 
 import httpx2
+import pytest
 from fastapi import APIRouter, Form, Request
 from fastapi.responses import HTMLResponse
 from fastapi.testclient import TestClient
+from pwdlib import PasswordHash
+from pwdlib.hashers.argon2 import Argon2Hasher
 from sqlmodel import Session
 
 from server.webapp.security import CurrentExperimenter, admin_router
 from server.webapp.security.cookies import ADMIN_COOKIE
-from study.accounts import audit
+from study.accounts import audit, passwords
 from study.accounts.experimenters import create_experimenter
 from study.accounts.login_sessions import login_of
 from study.storage.tables import Experimenter
 
 PASSWORD = "a long enough test password"
+
+CHEAP_ARGON2 = Argon2Hasher(time_cost=1, memory_cost=1024, parallelism=1)
+"""argon2id at 1 MiB and one pass: some 10 ms a hash instead of 0.1 s (1 s on a busy
+test machine). The real parameters are tested in tests/study/test_accounts_passwords.py
+and test_accounts.py."""
+
+
+def cheap_password_hashing(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Accounts made and checked with :data:`CHEAP_ARGON2` while it runs (a fixture's body)."""
+    monkeypatch.setattr(passwords, "_hasher", PasswordHash((CHEAP_ARGON2,)))
+    passwords.dummy_hash.cache_clear()
+    yield
+    passwords.dummy_hash.cache_clear()
 
 
 @dataclass(frozen=True)

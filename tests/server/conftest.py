@@ -9,7 +9,13 @@ from fastapi.testclient import TestClient
 
 from server.settings import Settings
 from server.webapp.app import create_app
-from tests.server.admin import Account, log_in, make_account
+from tests.server.admin import Account, cheap_password_hashing, log_in, make_account
+
+
+@pytest.fixture(autouse=True)
+def _cheap_passwords(monkeypatch) -> Iterator[None]:
+    """Server tests hash passwords cheaply (tests/server/admin.py: CHEAP_ARGON2)."""
+    yield from cheap_password_hashing(monkeypatch)
 
 
 @pytest.fixture

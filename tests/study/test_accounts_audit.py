@@ -9,6 +9,14 @@ from sqlmodel import Session, col, select
 from study.accounts.audit import cli_actor, entries, record
 from study.accounts.experimenters import create_experimenter
 from study.storage.tables import AuditEntry, Participant, Study
+from tests.server.admin import cheap_password_hashing
+
+
+@pytest.fixture(autouse=True)
+def _cheap_passwords(monkeypatch):
+    """Cheap argon2: these tests are about sessions, the audit and the CLI, not hashing."""
+    yield from cheap_password_hashing(monkeypatch)
+
 
 APPEND_ONLY = "append-only"
 

@@ -10,6 +10,14 @@ from server.cli import app
 from study.accounts.experimenters import authenticate
 from study.accounts.passwords import MIN_PASSWORD_LENGTH
 from study.storage.tables import AuditEntry, Experimenter
+from tests.server.admin import cheap_password_hashing
+
+
+@pytest.fixture(autouse=True)
+def _cheap_passwords(monkeypatch):
+    """Cheap argon2: these tests are about sessions, the audit and the CLI, not hashing."""
+    yield from cheap_password_hashing(monkeypatch)
+
 
 runner = CliRunner()
 PASSWORD = "a long enough password"

@@ -4,11 +4,20 @@ a session is valid until it expires, is logged out, or its account is disabled."
 import hashlib
 from datetime import timedelta
 
+import pytest
 from sqlmodel import Session, select
 
 from study.accounts.experimenters import create_experimenter
 from study.accounts.login_sessions import LAST_SEEN_STEP_S, log_out, login_of, open_login
 from study.storage.tables import AdminSession, AuditEntry
+from tests.server.admin import cheap_password_hashing
+
+
+@pytest.fixture(autouse=True)
+def _cheap_passwords(monkeypatch):
+    """Cheap argon2: these tests are about sessions, the audit and the CLI, not hashing."""
+    yield from cheap_password_hashing(monkeypatch)
+
 
 LIFETIME_S = 12 * 3600
 
