@@ -15,6 +15,7 @@
   let watching = null; // the id of the trial whose view is loaded
   let offered = null; // a running trial offered, not yet watched
   let lastStatus = "";
+  let left = null; // the trial whose view was closed as it ended, until its end is stored
 
   function socketUrl(path) {
     const url = new URL(path, window.location.href);
@@ -32,12 +33,22 @@
     idle.hidden = true;
   }
 
-  function unload(message) {
+  // The trial watched has ended: close its view; how it ended shows once it is stored.
+  function unload(hud) {
+    left = watching;
     watching = null;
     view.hidden = true;
     view.src = "about:blank";
-    idle.textContent = message;
+    idle.textContent = "Trial " + left + " has ended; its end is being stored.";
     idle.hidden = false;
+    sayHowItEnded(hud);
+  }
+
+  function sayHowItEnded(hud) {
+    if (left !== null && hud.last_ended && hud.last_ended.id === left) {
+      idle.textContent = "The trial you watched has ended. " + ended(hud.last_ended);
+      left = null;
+    }
   }
 
   function say(text) {
@@ -98,6 +109,7 @@
 
   function show(hud) {
     document.getElementById("last-ended").textContent = ended(hud.last_ended);
+    sayHowItEnded(hud);
     const trial = hud.trial;
     if (trial) showTrial(trial);
     else clearTrial();
@@ -109,13 +121,13 @@
       load(trial.id); // a trial runs as the page opens: watch it
       say("Watching trial " + trial.id + " as it runs.");
     } else if (trial) {
-      if (watching !== null) unload("The trial you watched has ended: " + ended(hud.last_ended));
+      if (watching !== null) unload(hud);
       offered = trial.id;
       next.textContent = "Watch the next trial (" + trial.step_key + ")";
       next.hidden = false;
       say("The next trial (" + trial.step_key + ") has started.");
     } else {
-      if (watching !== null) unload("The trial has ended: " + ended(hud.last_ended));
+      if (watching !== null) unload(hud);
       offered = null;
       next.hidden = true;
       say(hud.last_ended ? ended(hud.last_ended) + " No trial is running now." : "No trial is running now.");
