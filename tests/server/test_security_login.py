@@ -218,3 +218,18 @@ def test_a_logged_in_visit_to_the_login_page_goes_on(client, experimenter):
 
     assert response.status_code == 303
     assert response.headers["location"] == "/admin/audit"
+
+
+def test_an_error_under_admin_is_an_admin_page_with_the_nav_only_when_logged_in(client, experimenter):
+    anonymous = client.get("/admin/no/such/page")
+    assert anonymous.status_code == 404
+    assert '<body class="admin">' in anonymous.text
+    assert "Log out" not in anonymous.text
+    assert 'href="/"' not in anonymous.text  # the sandbox's error page links its start page
+
+    log_in(client, experimenter.name, experimenter.password)
+    response = client.post(PROBE_PAGE, data={"note": "x"})  # no CSRF token: refused inside the guard
+
+    assert response.status_code == 403
+    assert '<body class="admin">' in response.text
+    assert "Log out" in response.text
