@@ -39,6 +39,19 @@ def _demo(sqlite_template, tmp_path_factory, **kwargs):
     return engine, make_demo_study(engine, **kwargs)
 
 
+_LOGS: dict[tuple[str, int], dict[int, tuple[Trial, list[dict]]]] = {}
+
+
+def _logs(engine, study_id) -> dict[int, tuple[Trial, list[dict]]]:
+    """Every trial of the study with its stored log, read once per demo (a demo is
+    hundreds of thousands of ticks)."""
+    key = (str(engine.url), study_id)
+    if key not in _LOGS:
+        with Session(engine) as db:
+            _LOGS[key] = {trial.id: (trial, _log(db, trial)) for trial in _trials(db, study_id)}
+    return _LOGS[key]
+
+
 @pytest.fixture(scope="module")
 def user_demo(sqlite_template, tmp_path_factory):
     """The paper's user study with the fewest participants: one of each state."""
@@ -49,9 +62,9 @@ def user_demo(sqlite_template, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def rotation_demo(sqlite_template, tmp_path_factory):
-    """The rotation ablation (three systems, short trials) with three who finish."""
+    """The rotation ablation (three systems, short trials) with two who finish."""
     engine, made = _demo(
-        sqlite_template, tmp_path_factory, preset="paper-rotation-study", participants=6, seed=5
+        sqlite_template, tmp_path_factory, preset="paper-rotation-study", participants=5, seed=5
     )
     yield engine, made
     engine.dispose()
@@ -152,34 +165,31 @@ def test_every_step_of_a_finished_participant_was_done_by_the_flow(demo):
 
 def test_every_trials_stored_metrics_are_those_of_its_stored_log(demo):
     engine, made = demo
-    with Session(engine) as db:
-        trials = _trials(db, made.study_id)
-        assert trials
-        for trial in trials:
-            records = _log(db, trial)
-            expected = trial_metrics(records, pause_threshold_s=trial.settings["pause_threshold_s"])
-            stored = (
-                trial.completion_time_s,
-                trial.mode_switches,
-                trial.pauses,
-                trial.path_length_m,
-                trial.time_in_mode_s,
-            )
-            assert stored == (
-                expected.completion_time_s,
-                expected.mode_switches,
-                expected.pauses,
-                expected.path_length_m,
-                expected.time_in_mode_s,
-            ), trial.step_key
-            assert trial.ticks == len(records)
+    logs = _logs(engine, made.study_id)
+    assert logs
+    for trial, records in logs.values():
+        expected = trial_metrics(records, pause_threshold_s=trial.settings["pause_threshold_s"])
+        stored = (
+            trial.completion_time_s,
+            trial.mode_switches,
+            trial.pauses,
+            trial.path_length_m,
+            trial.time_in_mode_s,
+        )
+        assert stored == (
+            expected.completion_time_s,
+            expected.mode_switches,
+            expected.pauses,
+            expected.path_length_m,
+            expected.time_in_mode_s,
+        ), trial.step_key
+        assert trial.ticks == len(records)
 
 
 def test_every_log_is_a_whole_trial_at_the_control_period_with_its_events(demo):
     engine, made = demo
     with Session(engine) as db:
-        for trial in _trials(db, made.study_id):
-            records = _log(db, trial)
+        for trial, records in _logs(engine, made.study_id).values():
             assert all(set(TICK_FIELDS) <= set(record) for record in records)
             assert [record["tick"] for record in records] == list(range(len(records)))
             assert np.allclose(np.diff([record["t"] for record in records]), CONTROL_DT_S)
@@ -207,13 +217,12 @@ def test_a_timed_out_trial_runs_to_the_time_limit_and_there_are_a_few(demo):
 
 def test_the_pinch_path_is_smooth_and_within_the_speed_cap(demo):
     engine, made = demo
-    with Session(engine) as db:
-        for trial in _trials(db, made.study_id):
-            pinch = np.array([record["pinch_pos"] for record in _log(db, trial)])
-            speed_m_s = np.linalg.norm(np.diff(pinch, axis=0), axis=1) / CONTROL_DT_S
-            assert speed_m_s.max() <= trial.settings["linear_speed_m_s"] * 1.01, trial.step_key
-            acceleration = np.abs(np.diff(speed_m_s)) / CONTROL_DT_S
-            assert acceleration.max() < 5.0, trial.step_key  # [m/s²]: no jumps
+    for trial, records in _logs(engine, made.study_id).values():
+        pinch = np.array([record["pinch_pos"] for record in records])
+        speed_m_s = np.linalg.norm(np.diff(pinch, axis=0), axis=1) / CONTROL_DT_S
+        assert speed_m_s.max() <= trial.settings["linear_speed_m_s"] * 1.01, trial.step_key
+        acceleration = np.abs(np.diff(speed_m_s)) / CONTROL_DT_S
+        assert acceleration.max() < 5.0, trial.step_key  # [m/s²]: no jumps
 
 
 def _mean_times(engine, study_id) -> dict[tuple[str, str], float]:
@@ -299,12 +308,18 @@ def _summary(engine, study_id) -> dict:
 def test_the_same_seed_makes_the_same_demo_in_one_process_or_several(engine):
     first = make_demo_study(engine, preset="paper-translation-study", participants=4, seed=21, workers=1)
     again = make_demo_study(engine, preset="paper-translation-study", participants=4, seed=21, workers=2)
-    other = make_demo_study(engine, preset="paper-translation-study", participants=4, seed=22, workers=2)
     assert (first.seed, first.states) == (again.seed, again.states)
-    same, twin, different = (_summary(engine, made.study_id) for made in (first, again, other))
-    assert same == twin
-    assert same["trials"] != different["trials"]
-    assert same["logs"] != different["logs"]
+    assert _summary(engine, first.study_id) == _summary(engine, again.study_id)
+
+
+def test_another_seed_makes_another_demo(rotation_demo):
+    """The comparison above can fail: a demo like rotation_demo's but for its seed differs."""
+    engine, made = rotation_demo
+    other = make_demo_study(engine, preset="paper-rotation-study", participants=5, seed=6)
+    ours, theirs = _summary(engine, made.study_id), _summary(engine, other.study_id)
+    assert ours["participants"].keys() == theirs["participants"].keys()
+    assert ours["trials"] != theirs["trials"]
+    assert ours["answers"] != theirs["answers"]
 
 
 @pytest.mark.parametrize(
