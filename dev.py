@@ -25,9 +25,10 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PICTURE_OPTIONS = ("--width", "960", "--height", "600")
-SYSTEM_PACKAGES = ("libegl1", "libgl1-mesa-dri", "chromium")
+SYSTEM_PACKAGES = ("libegl1", "libgl1-mesa-dri", "chromium", "r-base-core", "pspp")
 """Debian packages the tests need: EGL and Mesa's software rasteriser for MuJoCo's
-offscreen rendering (tests/test_cli.py), Chromium for the browser tests."""
+offscreen rendering (tests/test_cli.py), Chromium for the browser tests, R and PSPP
+(SPSS's free twin) to read the export bundle as a lab would (tests/study/test_export_readers.py)."""
 
 
 def sh(*command: str | Path) -> None:
@@ -66,7 +67,7 @@ def install_system_packages() -> None:
     if shutil.which("apt-get") is None:
         sys.exit(
             f"the tests need {', '.join(missing)} (Debian's names): EGL, Mesa's software "
-            "OpenGL and Chromium at /usr/bin/chromium; install them, then run this again"
+            "OpenGL, Chromium at /usr/bin/chromium, R and PSPP; install them, then run this again"
         )
     command = ["apt-get", "install", "-y", "--no-install-recommends", *missing]
     if getattr(os, "geteuid", lambda: -1)() != 0:

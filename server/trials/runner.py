@@ -206,13 +206,14 @@ class TrialRunner:
                     return live.session
         return None
 
-    def abandon(self, participant_token: str) -> None:
-        """End the participant's running trial here as abandoned (they went on from a
-        tutorial's free practice); returns once its end is stored."""
+    def abandon(self, participant_token: str, reason: str = ABANDONED) -> None:
+        """End the participant's running trial here as abandoned, for ``reason`` (by
+        default: they went on from a tutorial's free practice; an experimenter's action
+        gives its own); returns once its end is stored."""
         with self._lock:
             running = [t for t in self._live.values() if t.participant_token == participant_token]
         for live in running:
-            self._end(Ending(live.trial_id, "abandoned", ABANDONED))
+            self._end(Ending(live.trial_id, "abandoned", reason))
             live.ended.wait()  # also when its end was being stored already
 
     def label_for(self, session_token: str) -> str | None:

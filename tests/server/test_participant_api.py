@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterator
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pytest
@@ -25,7 +26,7 @@ from study.participants.enrolment import create_study
 from study.participants.progress import participant_plan
 from study.protocol.presets import load_preset_file
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
-from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
+from study.storage.tables import Participant, Ranking, Response, Study, TickBatch, Trial
 
 SHORT_PRESET = """
 version = "test-1"
@@ -388,6 +389,22 @@ def test_a_withdrawn_participant_sees_that_their_part_has_ended_and_changes_noth
         found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
         found.status = "withdrawn"
         session.add(found)
+        session.commit()
+    page = client.get(f"/p/{token}")
+    assert page.status_code == 200
+    assert "<h1>Your part in this study has ended</h1>" in page.text
+    assert "Step 1 of" not in page.text
+    assert submit(client, token, "welcome", {}).status_code == 409
+    assert client.post(f"/api/p/{token}/trial").status_code == 409
+    assert view(client, token)["number"] == 1
+
+
+def test_a_closed_studys_participant_sees_their_part_has_ended_and_changes_nothing(client, token, engine):
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        study = session.get(Study, found.study_id)
+        study.closed_at = datetime.now(UTC)
+        session.add(study)
         session.commit()
     page = client.get(f"/p/{token}")
     assert page.status_code == 200

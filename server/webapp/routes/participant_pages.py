@@ -21,6 +21,7 @@ from server.webapp.routes.pages import JOYSTICK_PRESETS
 from server.webapp.routes.participant_api import describe_task, trial_urls
 from study.participants import progress
 from study.participants.enrolment import LEFT_STATUSES
+from study.participants.participant_state import study_of
 from study.protocol.flow import Step
 from study.protocol.questionnaires import (
     AGES,
@@ -240,7 +241,7 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
         "instruction": shown["instruction"],
         "labels": view["labels"],
         "code": view["code"],
-        "left": found.status in LEFT_STATUSES,
+        "left": found.status in LEFT_STATUSES or study_of(session, found).closed_at is not None,
     }
     if context["left"]:
         context.update(heading=LEFT_HEADING, number=None, kind="finish")
