@@ -233,3 +233,10 @@ def test_an_error_under_admin_is_an_admin_page_with_the_nav_only_when_logged_in(
     assert response.status_code == 403
     assert '<body class="admin">' in response.text
     assert "Log out" in response.text
+
+
+def test_admin_pages_may_be_framed_only_by_this_site(client):
+    for response in (client.get("/admin/login"), client.get("/admin/no/such/page")):
+        assert response.headers["X-Frame-Options"] == "SAMEORIGIN"
+        assert response.headers["Content-Security-Policy"] == "frame-ancestors 'self'"
+        assert response.headers["X-Content-Type-Options"] == "nosniff"
