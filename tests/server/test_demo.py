@@ -4,15 +4,19 @@ same again from the same seed."""
 
 from __future__ import annotations
 
+import re
 from collections import defaultdict
 from statistics import mean
 
 import numpy as np
 import pytest
+from fastapi.testclient import TestClient
 from sqlmodel import Session, col, func, select
 
 from server.demo import DemoError, make_demo_study
 from server.demo.profiles import CONDITIONS
+from server.settings import Settings
+from server.webapp.app import create_app
 from study.metrics import trial_metrics
 from study.participants.progress import participant_plan, view
 from study.protocol.questionnaires import validate_likert, validate_tlx
@@ -29,6 +33,7 @@ from study.storage.tables import (
 )
 from study.ticklog import TICK_FIELDS, records_of
 from tests import databases
+from tests.server.admin import log_in, make_account
 
 CONTROL_DT_S = 0.01
 
@@ -340,3 +345,44 @@ def test_a_bad_preset_count_or_seed_is_refused_in_words_and_creates_nothing(engi
     with Session(engine) as db:
         assert db.exec(select(func.count()).select_from(Study)).one() == 0
         assert db.exec(select(func.count()).select_from(AuditEntry)).one() == 0
+
+
+@pytest.fixture(scope="module")
+def demo_admin(user_demo):
+    """A logged-in experimenter's client on an app on the user study demo's database."""
+    engine, made = user_demo
+    account = make_account(engine, name="demo-viewer")
+    url = engine.url.render_as_string(hide_password=False)
+    with TestClient(create_app(Settings(viewer=False, max_sessions=3, database_url=url))) as client:
+        assert log_in(client, account.name, account.password).status_code == 303
+        yield client, engine, made
+
+
+def test_the_demo_study_renders_every_admin_page(demo_admin):
+    client, engine, made = demo_admin
+    study = f"/admin/studies/{made.study_id}"
+    part_way = next(code for code, state in made.states.items() if state == "part way")
+    with Session(engine) as db:
+        one_of_each = {trial.outcome: trial.id for trial in _trials(db, made.study_id)}
+    pages = [
+        "/admin/",
+        "/admin/audit",
+        study,
+        f"{study}/results",
+        f"{study}/participants/{part_way}/spectate",
+        "/api/admin/studies",
+        f"/api/admin/studies/{made.study_id}/participants",
+        *(f"{study}/participants/{code}" for code in made.states),
+        *(f"/admin/trials/{trial_id}/replay" for trial_id in one_of_each.values()),
+    ]
+    for page in pages:
+        response = client.get(page)
+        assert response.status_code == 200, (page, response.text[:300])
+    figures = set(
+        re.findall(rf'"({study}/results/[\w-]+\.(?:png|svg))"', client.get(f"{study}/results").text)
+    )
+    assert figures  # the demo has the data for the results page's plots
+    for figure in sorted(figures):
+        response = client.get(figure)
+        assert response.status_code == 200, figure
+        assert response.headers["content-type"].startswith("image/")
