@@ -14,7 +14,12 @@ from sqlmodel import Session
 
 from server.settings import Settings
 from study.accounts.audit import cli_actor
-from study.accounts.experimenters import create_experimenter, disable_experimenter, list_experimenters
+from study.accounts.experimenters import (
+    check_name,
+    create_experimenter,
+    disable_experimenter,
+    list_experimenters,
+)
 from study.accounts.passwords import MIN_PASSWORD_LENGTH, check_password
 from study.errors import StudyError
 from study.storage.database import make_engine, upgrade
@@ -37,6 +42,7 @@ def create_user(
     ] = False,
 ) -> None:
     """Make an experimenter account; the password is asked twice (or read from standard input)."""
+    _or_exit(lambda: check_name(name))  # before asking for a secret
     password = _read_password(password_stdin)
     with _database() as session:
         made = _or_exit(lambda: create_experimenter(session, name, password, actor=cli_actor()))

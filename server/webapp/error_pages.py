@@ -23,6 +23,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from server.webapp.messages import describe_errors
 from server.webapp.security import LoginRequiredError, admin_templates
 from server.webapp.security.cookies import LOGIN_PATH
+from server.webapp.security.guard import cookie_login
 from web import TEMPLATES_DIR
 
 API_PREFIX = "/api/"
@@ -86,6 +87,12 @@ ADMIN_HEADINGS = {**HEADINGS, status.HTTP_403_FORBIDDEN: "Refused"}
 
 
 def _admin_page(request: Request, status_code: int, detail: str) -> Response:
+    """The admin layout; with its navigation when the request has a login, even one the
+    guard never saw (a body refused before any route, a page that does not exist)."""
+    if getattr(request.state, "admin_login", None) is None:
+        login = cookie_login(request)
+        if login is not None:
+            request.state.admin_login = login
     context = {
         "heading": ADMIN_HEADINGS.get(status_code, "Something went wrong"),
         "message": PLAIN_WORDS.get(detail, detail),

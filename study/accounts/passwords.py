@@ -27,9 +27,8 @@ _hasher = PasswordHash((Argon2Hasher(),))
 def check_password(password: str) -> None:
     """Refuse a password that is too short or too long, saying what is valid."""
     if len(password) < MIN_PASSWORD_LENGTH:
-        raise AccountError(
-            f"the password has {len(password)} characters; valid: at least {MIN_PASSWORD_LENGTH}"
-        )
+        has = f"{len(password)} character" + ("" if len(password) == 1 else "s")
+        raise AccountError(f"the password has {has}; valid: at least {MIN_PASSWORD_LENGTH} characters")
     if len(password) > MAX_PASSWORD_LENGTH:
         raise AccountError(f"the password is longer than the {MAX_PASSWORD_LENGTH} characters taken")
 

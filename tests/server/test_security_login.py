@@ -90,6 +90,13 @@ def test_a_wrong_password_is_401_sets_no_cookie_and_is_audited(client, experimen
     assert _actions(engine)[-1] == ("login.failed", experimenter.name)
 
 
+def test_a_failed_login_keeps_the_name_typed_and_never_the_password(client, experimenter):
+    response = log_in(client, experimenter.name, "not the password at all")
+
+    assert f'value="{experimenter.name}"' in response.text
+    assert "not the password at all" not in response.text
+
+
 def test_an_unknown_name_gets_the_same_answer_and_what_was_typed_is_not_kept(client, experimenter, engine):
     typed = "my-password-in-the-wrong-field"
     response = log_in(client, typed, experimenter.password)
@@ -228,11 +235,16 @@ def test_an_error_under_admin_is_an_admin_page_with_the_nav_only_when_logged_in(
     assert 'href="/"' not in anonymous.text  # the sandbox's error page links its start page
 
     log_in(client, experimenter.name, experimenter.password)
-    response = client.post(PROBE_PAGE, data={"note": "x"})  # no CSRF token: refused inside the guard
+    responses = {
+        403: client.post(PROBE_PAGE, data={"note": "x"}),  # no CSRF token: refused inside the guard
+        404: client.get("/admin/no/such/page"),
+        413: admin_post(client, PROBE_PAGE, data={"note": "x" * 20_000}),  # refused before any route
+    }
 
-    assert response.status_code == 403
-    assert '<body class="admin">' in response.text
-    assert "Log out" in response.text
+    for code, response in responses.items():
+        assert response.status_code == code
+        assert '<body class="admin">' in response.text
+        assert "Log out" in response.text
 
 
 def test_admin_pages_may_be_framed_only_by_this_site(client):

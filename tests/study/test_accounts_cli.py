@@ -76,8 +76,24 @@ def test_a_short_password_is_refused_in_one_line_and_nothing_is_stored(invoke, e
 
     assert result.exit_code == 2
     assert result.stderr.strip() == (
-        f"error: the password has {len(short)} characters; valid: at least {MIN_PASSWORD_LENGTH}"
+        f"error: the password has {len(short)} characters; valid: at least {MIN_PASSWORD_LENGTH} characters"
     )
+    assert _accounts(engine) == []
+
+
+def test_one_character_is_said_as_one():
+    from study.accounts.errors import AccountError
+    from study.accounts.passwords import check_password
+
+    with pytest.raises(AccountError, match="has 1 character;"):
+        check_password("x")
+
+
+def test_a_bad_name_is_refused_before_the_password_is_asked(invoke, engine):
+    result = invoke("create-user", "bad name!", "--password-stdin", input="x\n")
+
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error: not an experimenter name: 'bad name!'; valid:")
     assert _accounts(engine) == []
 
 

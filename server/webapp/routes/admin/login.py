@@ -39,12 +39,15 @@ MAX_NAME_CHARACTERS = 200
 MAX_PASSWORD_CHARACTERS = 2048
 
 
-def _form(request: Request, next_page: str, *, error: str | None = None, status_code: int = 200) -> Response:
-    """The login page, with a form token bound to the login form cookie."""
+def _form(
+    request: Request, next_page: str, *, error: str | None = None, status_code: int = 200, name: str = ""
+) -> Response:
+    """The login page, with a form token bound to the login form cookie; ``name`` is the
+    name typed before (the password never comes back)."""
     key = security_of(request.app).signing_key
     nonce = request.cookies.get(LOGIN_FORM_COOKIE) or new_nonce()
     request.state.login_form_token = form_token(key, nonce)
-    context = {"next": next_page, "error": error}
+    context = {"next": next_page, "error": error, "name": name}
     response = admin_templates.TemplateResponse(request, "admin/login.html", context, status_code=status_code)
     set_login_form_cookie(response, request, nonce, LOGIN_FORM_MAX_AGE_S)
     response.headers["Cache-Control"] = "no-store"
@@ -70,17 +73,17 @@ def log_in(
     next_page = local_admin_page(next)
     security = security_of(request.app)
     if not token_valid(security.signing_key, request.cookies.get(LOGIN_FORM_COOKIE), csrf_token):
-        return _form(request, next_page, error=EXPIRED, status_code=status.HTTP_403_FORBIDDEN)
+        return _form(request, next_page, error=EXPIRED, status_code=status.HTTP_403_FORBIDDEN, name=name)
     address = request.client.host if request.client is not None else "unknown"
     wait_s = security.limiter.attempt(name, address)
     if wait_s is not None:
-        return _too_many(request, next_page, wait_s)
+        return _too_many(request, next_page, wait_s, name)
     settings = request.app.state.settings
     with Session(request.app.state.engine) as session:
         experimenter = authenticate(session, name, password)
         if experimenter is None:
             record_failed_login(session, name, address=address)
-            return _form(request, next_page, error=WRONG, status_code=status.HTTP_401_UNAUTHORIZED)
+            return _form(request, next_page, error=WRONG, status_code=status.HTTP_401_UNAUTHORIZED, name=name)
         security.limiter.succeeded(name)
         lifetime_s = settings.admin_session_hours * 3600
         secret, _ = open_login(session, experimenter, lifetime_s=lifetime_s, address=address)
@@ -90,13 +93,15 @@ def log_in(
     return response
 
 
-def _too_many(request: Request, next_page: str, wait_s: float) -> Response:
+def _too_many(request: Request, next_page: str, wait_s: float, name: str) -> Response:
     seconds = max(1, math.ceil(wait_s))
     at = (utc_now() + timedelta(seconds=seconds)).strftime("%H:%M:%S UTC")
     minutes = math.ceil(seconds / 60)
     after = f"{seconds} seconds" if seconds < 120 else f"{minutes} minutes"
     message = f"Too many failed logins for this name or from this address: try again in {after} (at {at})."
-    response = _form(request, next_page, error=message, status_code=status.HTTP_429_TOO_MANY_REQUESTS)
+    response = _form(
+        request, next_page, error=message, status_code=status.HTTP_429_TOO_MANY_REQUESTS, name=name
+    )
     response.headers["Retry-After"] = str(seconds)
     return response
 
