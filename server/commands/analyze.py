@@ -5,19 +5,21 @@ first, like every study command), written to a folder."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from sqlmodel import Session
 
 from server.settings import Settings
-from study.analysis import Analysis, analyze, write
-from study.analysis.output import reduction_sentences
+from study.analysis.layout import reduction_sentences
 from study.errors import StudyError
 from study.export import frames
 from study.export.frames import study_for_export
 from study.protocol.presets import Preset
 from study.storage.database import make_engine, upgrade
+
+if TYPE_CHECKING:
+    from study.analysis import Analysis
 
 
 def analyze_command(
@@ -33,6 +35,8 @@ def analyze_command(
     reductions.csv, anova.csv, posthoc.csv, wilcoxon.csv, left_out.csv, trials_used.csv,
     table1.csv and table1.md (ablation presets), summary.md, and the figures as PNG and
     SVG. Real system names: the experimenter's view."""
+    from study.analysis import analyze, write  # pingouin and matplotlib: only when analysing
+
     settings = Settings()
     try:
         upgrade(settings.database_url)
@@ -57,7 +61,7 @@ def summary_lines(analysis: Analysis) -> list[str]:
     lines = []
     for key, cells in analysis.cells.items():
         lines.append(f"{key}: {_participants(len(cells.participants))} with every cell")
-    lines += [f"{sentence}." for sentence in reduction_sentences(analysis)]
+    lines += [f"{sentence}." for sentence in reduction_sentences(analysis.reductions)]
     left = analysis.left_out["participant"].nunique()
     if left:
         lines.append(f"left out of at least one analysis: {_participants(left)} (left_out.csv says why)")

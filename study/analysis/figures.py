@@ -11,16 +11,18 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Callable
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.projections.polar import PolarAxes
 
-from study.analysis.analysis import Analysis
 from study.analysis.descriptives import per_task_and_overall
 from study.analysis.metrics import OVERALL, system_title, task_title
 from study.protocol.questionnaires import LIKERT_ITEMS, LIKERT_POINTS
+
+if TYPE_CHECKING:
+    from study.analysis.analysis import Analysis
 
 FORMATS = ("png", "svg")
 DPI = 150

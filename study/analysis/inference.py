@@ -23,14 +23,7 @@ import pingouin as pg
 import scipy.stats
 
 from study.analysis.cells import Cells
-from study.analysis.metrics import OVERALL
-
-ALPHA = 0.05
-"""The paper's threshold of significance for every test."""
-
-MIN_PARTICIPANTS = 3
-"""The fewest complete participants a test is run with (pingouin's repeated-measures
-ANOVA divides by zero with two)."""
+from study.analysis.metrics import ALPHA, MIN_PARTICIPANTS, OVERALL
 
 
 def wilcoxon_method(differences: pd.Series) -> str:

@@ -9,8 +9,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from study.analysis.inference import ALPHA
-from study.analysis.metrics import METRICS, OVERALL, REFERENCE_SYSTEM, system_title, task_title
+from study.analysis.metrics import ALPHA, METRICS, OVERALL, REFERENCE_SYSTEM, metric, system_title, task_title
 
 SIGNIFICANCE_MARKS = {"cartesian": "bold", "scl": "underline"}
 """How a reference cell says it differs from a system (Holm p < alpha), as in the paper's
@@ -117,3 +116,15 @@ def _marked(cell: Cell) -> str:
     if "bold" in cell.marks:
         text = f"**{text}**"
     return text
+
+
+def reduction_sentences(reductions: pd.DataFrame) -> list[str]:
+    """The abstract's sentences, from the overall rows: "PnG reduced completion times
+    by 31 % against Cart. (76.8 against 111.9)"."""
+    overall = reductions[reductions["task"] == OVERALL]
+    return [
+        f"{system_title(REFERENCE_SYSTEM)} {'reduced' if row.reduction_pct >= 0 else 'increased'} "
+        f"{metric(str(row.metric)).noun} by {abs(row.reduction_pct):.0f} % against "
+        f"{system_title(str(row.system))} ({row.reference_mean:.1f} against {row.system_mean:.1f})"
+        for row in overall.itertuples()
+    ]

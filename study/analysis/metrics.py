@@ -8,6 +8,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+ALPHA = 0.05
+"""The paper's threshold of significance for every test."""
+
+MIN_PARTICIPANTS = 3
+"""The fewest complete participants a test is run with (pingouin's repeated-measures
+ANOVA divides by zero with two)."""
+
 REFERENCE_SYSTEM = "png"
 """The system every reduction and Table I p value is taken against (the paper's)."""
 

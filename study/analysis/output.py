@@ -6,8 +6,8 @@ from pathlib import Path
 
 from study.analysis import figures
 from study.analysis.analysis import Analysis
-from study.analysis.layout import markdown, table1_grid, table2_grid
-from study.analysis.metrics import metric, system_title, task_title
+from study.analysis.layout import markdown, reduction_sentences, table1_grid, table2_grid
+from study.analysis.metrics import task_title
 
 CSV_TABLES = ("table2", "reductions", "anova", "posthoc", "wilcoxon", "left_out", "trials_used")
 """The CSV files every analysis writes (header only when a table is empty)."""
@@ -39,19 +39,6 @@ def table2_markdown(analysis: Analysis) -> str:
     return markdown(table2_grid(analysis.table2, analysis.posthoc), corner="Task")
 
 
-def reduction_sentences(analysis: Analysis) -> list[str]:
-    """The abstract's sentences, from the overall rows: "PnG reduced completion time
-    [s] by 31 % against Cart."."""
-    overall = analysis.reductions[analysis.reductions["task"] == "overall"]
-    return [
-        f"{system_title('png')} {'reduced' if row.reduction_pct >= 0 else 'increased'} "
-        f"{metric(str(row.metric)).noun} by "
-        f"{abs(row.reduction_pct):.0f} % against {system_title(str(row.system))} "
-        f"({row.reference_mean:.1f} against {row.system_mean:.1f})"
-        for row in overall.itertuples()
-    ]
-
-
 def summary_markdown(analysis: Analysis) -> str:
     """Everything a reader needs first: the tables, the reductions, who was left out."""
     preset = analysis.preset
@@ -59,7 +46,7 @@ def summary_markdown(analysis: Analysis) -> str:
     if analysis.table1 is not None:
         parts += ["## Table I\n", markdown(table1_grid(analysis.table1))]
     parts += ["## Table II\n", table2_markdown(analysis)]
-    sentences = reduction_sentences(analysis)
+    sentences = reduction_sentences(analysis.reductions)
     if sentences:
         parts += ["## Reductions (overall)\n", "\n".join(f"- {s}." for s in sentences) + "\n"]
     left = analysis.left_out

@@ -5,6 +5,8 @@ little data says what is missing."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import xml.etree.ElementTree as ElementTree
 
 import pytest
@@ -116,3 +118,21 @@ def test_the_results_need_a_login(admin_client, full_study):
     assert response.headers["location"].startswith("/admin/login")
     figure = client.get(f"/admin/studies/{full_study}/results/completion_time.png", follow_redirects=False)
     assert figure.status_code == 303
+
+
+def test_the_page_knows_every_figure_and_format_the_analysis_draws():
+    from server.webapp.routes.admin.results import FIGURE_TITLES, MEDIA_TYPES
+    from study.analysis.figures import FIGURES, FORMATS
+
+    assert list(FIGURE_TITLES) == list(FIGURES)
+    assert list(MEDIA_TYPES) == list(FORMATS)
+
+
+def test_the_app_and_the_command_line_load_no_statistics_until_asked():
+    """pingouin and matplotlib take seconds to import: not for every `pointandgo` command."""
+    probe = (
+        "import sys, server.cli, server.webapp.app; "
+        "print(sorted(m for m in ('pingouin', 'matplotlib', 'study.analysis.analysis') if m in sys.modules))"
+    )
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert loaded.stdout.strip() == "[]"

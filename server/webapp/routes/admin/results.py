@@ -17,7 +17,7 @@ import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fastapi import HTTPException, Request, status
 from fastapi.responses import HTMLResponse, Response
@@ -26,15 +26,14 @@ from sqlmodel import Session
 from server.webapp.deps import DatabaseDep
 from server.webapp.routes.admin.forms import find_study, page, study_url
 from server.webapp.security import admin_router
-from study.analysis import FRAMES, Analysis, analyze
-from study.analysis.figures import FIGURES, FORMATS, available, render
-from study.analysis.inference import ALPHA, MIN_PARTICIPANTS
-from study.analysis.layout import Grid, p_text, table1_grid, table2_grid
-from study.analysis.metrics import metric, system_title, task_title
-from study.analysis.output import reduction_sentences
-from study.export import frames
+from study.analysis.layout import Grid, p_text, reduction_sentences, table1_grid, table2_grid
+from study.analysis.metrics import ALPHA, MIN_PARTICIPANTS, metric, system_title, task_title
+from study.export import FRAMES, frames
 from study.protocol.presets import Preset
 from study.storage.tables import Study
+
+if TYPE_CHECKING:
+    from study.analysis import Analysis
 
 router = admin_router(tags=["admin: results"])
 
@@ -42,7 +41,11 @@ FIGURE_TITLES = {
     "likert_radar": "Median Likert ratings per task and across all tasks (the paper's Fig. 5)",
     "completion_time": "Completion time per task: a box per system, each participant a dot",
 }
+"""Every figure of ``study.analysis.figures.FIGURES``, with its caption (a test checks
+they agree: the figures module, matplotlib and pingouin, loads with the first
+analysis, not with the app)."""
 MEDIA_TYPES = {"png": "image/png", "svg": "image/svg+xml"}
+"""``study.analysis.figures.FORMATS`` and how each is served."""
 KEPT_STATES = 8
 """Analyses (with their figures) kept in memory: a few studies' latest states."""
 
@@ -70,6 +73,8 @@ def _state(session: Session, study: Study) -> _State:
         if key in _kept:
             _kept.move_to_end(key)
             return _kept[key]
+    from study.analysis import analyze
+
     state = _State(analyze(data, preset=Preset.from_protocol(study.protocol)), {})
     with _lock:
         _kept[key] = state
@@ -79,6 +84,8 @@ def _state(session: Session, study: Study) -> _State:
 
 
 def _figure(state: _State, name: str, fmt: str) -> bytes | None:
+    from study.analysis.figures import render
+
     with _lock:
         if (name, fmt) not in state.figures:
             state.figures[(name, fmt)] = render(state.analysis, name, fmt)
@@ -103,10 +110,11 @@ def results_page(request: Request, study_id: int, db: DatabaseDep) -> Response:
 )
 def results_figure(study_id: int, figure: str, fmt: str, db: DatabaseDep) -> Response:
     """A figure of the study's results as PNG or SVG."""
-    if figure not in FIGURES or fmt not in FORMATS:
+    if figure not in FIGURE_TITLES or fmt not in MEDIA_TYPES:
         raise HTTPException(
             status.HTTP_404_NOT_FOUND,
-            f"no figure {figure}.{fmt}; the figures: {', '.join(FIGURES)}, each as {' or '.join(FORMATS)}",
+            f"no figure {figure}.{fmt}; the figures: {', '.join(FIGURE_TITLES)}, "
+            f"each as {' or '.join(MEDIA_TYPES)}",
         )
     state = _state(db, find_study(db, study_id))
     data = _figure(state, figure, fmt)
@@ -116,6 +124,8 @@ def results_figure(study_id: int, figure: str, fmt: str, db: DatabaseDep) -> Res
 
 
 def _context(study: Study, analysis: Analysis) -> dict[str, Any]:
+    from study.analysis.figures import available
+
     left = analysis.left_out
     return {
         "study": study,
@@ -132,7 +142,7 @@ def _context(study: Study, analysis: Analysis) -> dict[str, Any]:
         "table2": _grid_view(table2_grid(analysis.table2, analysis.posthoc))
         if analysis.has_results
         else None,
-        "reductions": reduction_sentences(analysis),
+        "reductions": reduction_sentences(analysis.reductions),
         "anova": [_anova_view(row) for row in analysis.anova.to_dict("records")],
         "posthoc": [_posthoc_view(row) for row in analysis.posthoc.to_dict("records")],
         "wilcoxon": [_wilcoxon_view(row) for row in analysis.wilcoxon.to_dict("records")],
