@@ -29,6 +29,8 @@ DPI = 150
 """Dots per inch of the PNG files: sharp on a page and in a paper draft."""
 PANEL_IN = 3.2
 """Width and height of one panel [in]."""
+MIN_WIDTH_IN = 6.0
+"""The narrowest figure [in]: a one-task study's single panel still fits its title."""
 COLOURS = ("#1f5fa8", "#c4451c", "#2e7d32", "#6a3d9a", "#8d6e00")
 """One colour per system, in the preset's order (dark enough for 4.5:1 on white)."""
 
@@ -41,7 +43,7 @@ def likert_radar(analysis: Analysis) -> Figure | None:
         return None
     values = cells.values
     panels = [*cells.tasks, *([OVERALL] if len(cells.tasks) > 1 else [])]
-    figure = Figure(figsize=(PANEL_IN * len(panels), PANEL_IN + 0.6), layout="constrained")
+    figure = Figure(figsize=(max(PANEL_IN * len(panels), MIN_WIDTH_IN), PANEL_IN + 0.6), layout="constrained")
     items = [item for item in LIKERT_ITEMS if item.key in set(values["item"])]
     angles = np.linspace(0.0, 2 * math.pi, len(items), endpoint=False)
     for number, task in enumerate(panels, start=1):
@@ -73,7 +75,7 @@ def completion_time(analysis: Analysis) -> Figure | None:
         return None
     values = per_task_and_overall(cells)
     panels = [*cells.tasks, *([OVERALL] if len(cells.tasks) > 1 else [])]
-    figure = Figure(figsize=(PANEL_IN * len(panels), PANEL_IN + 0.4), layout="constrained")
+    figure = Figure(figsize=(max(PANEL_IN * len(panels), MIN_WIDTH_IN), PANEL_IN + 0.4), layout="constrained")
     spread = np.random.default_rng(0)
     for number, task in enumerate(panels, start=1):
         axes = figure.add_subplot(1, len(panels), number)

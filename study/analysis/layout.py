@@ -44,14 +44,17 @@ def p_text(p: float) -> str:
 
 
 def table2_grid(table2: pd.DataFrame, posthoc: pd.DataFrame, digits: int = 1) -> Grid:
-    """Table II: mean ± SE per task (and Overall) and metric x system, the reference
-    system's cells marked where it differs significantly from another system."""
+    """Table II: mean ± SE per task and Overall (not for a single task) and metric x
+    system, the reference system's cells marked where it differs significantly from
+    another system."""
     columns = [
         (metric.title, system)
         for metric in METRICS
         for system in table2.loc[table2["metric"] == metric.key, "system"].unique()
     ]
-    tasks = [task for task in table2["task"].unique() if task != OVERALL] + [OVERALL]
+    tasks = [task for task in table2["task"].unique() if task != OVERALL]
+    if len(tasks) != 1:
+        tasks.append(OVERALL)  # with one task, Overall would repeat its row
     values = table2.set_index(["task", "metric", "system"])
     keys = {metric.title: metric.key for metric in METRICS}
     rows = []

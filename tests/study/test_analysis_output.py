@@ -181,3 +181,10 @@ def test_the_translation_study_counts_the_preferred_system(translation, tmp_path
 
 def test_a_user_study_has_no_table1(user_study):
     assert user_study.table1 is None
+
+
+def test_a_one_task_table2_has_no_overall_row_repeating_it(rotation):
+    _, analysis = rotation
+    grid = table2_grid(analysis.table2, analysis.posthoc)
+    assert [title for title, _ in grid.rows] == ["Rotation"]
+    assert set(analysis.table2["task"]) == {"rotation", "overall"}  # the CSV keeps both, as the contract says
