@@ -23,34 +23,29 @@ def user_study():
     return analyze(make_frames(systems=("png", "cartesian", "scl"), participants=8, seed=4), preset=preset)
 
 
-@pytest.fixture(scope="module")
-def rotation():
-    preset = load_preset("paper-rotation-study")
+def ablation(name: str, seed: int):
+    """The ablation preset ``name``, 11 participants walked through it (the paper's count)."""
+    preset = load_preset(name)
     frames = make_frames(
         systems=preset.system_names,
-        tasks=("rotation",),
-        recorded=5,
+        tasks=preset.task_names,
+        recorded=preset.recorded_trials,
         questionnaires=False,
-        final="ranking",
+        final=preset.final,
         participants=11,
-        seed=5,
+        seed=seed,
     )
     return frames, analyze(frames, preset=preset)
+
+
+@pytest.fixture(scope="module")
+def rotation():
+    return ablation("paper-rotation-study", seed=5)
 
 
 @pytest.fixture(scope="module")
 def translation():
-    preset = load_preset("paper-translation-study")
-    frames = make_frames(
-        systems=preset.system_names,
-        tasks=("translation",),
-        recorded=4,
-        questionnaires=False,
-        final="preference",
-        participants=11,
-        seed=6,
-    )
-    return frames, analyze(frames, preset=preset)
+    return ablation("paper-translation-study", seed=6)
 
 
 def test_write_puts_every_table_and_both_figures_in_the_folder(user_study, tmp_path):
