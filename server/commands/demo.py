@@ -70,7 +70,11 @@ def _print(made: DemoStudy, preset: str, base_url: str) -> None:
     for code, state in made.states.items():
         by_state.setdefault(state, []).append(code)
     typer.echo("; ".join(f"{state}: {', '.join(codes)}" for state, codes in by_state.items()))
-    typer.echo(f"{made.trials} trials, {made.ticks} ticks stored in {made.seconds:.1f} s")
+    processes = f"{made.processes} process" + ("es" if made.processes > 1 else "")
+    typer.echo(
+        f"{made.trials} trials, {made.ticks} ticks stored in {made.seconds:.1f} s"
+        f" ({made.cpu_s:.1f} s of CPU in {processes})"
+    )
     typer.echo(
         f"see it at {base_url}/admin/studies/{made.study_id} (pointandgo serve; an experimenter's login)"
     )

@@ -56,8 +56,8 @@ class DemoError(StudyError, ValueError):
 @dataclass(frozen=True)
 class DemoStudy:
     """The demo study made: its id, name and seed (the same seed makes it again), each
-    participant's state (code -> one of STATES), the trials and ticks stored, and how
-    long it took [s]."""
+    participant's state (code -> one of STATES), the trials and ticks stored, how long
+    it took [s], the CPU time its walks took [s] and in how many processes."""
 
     study_id: int
     name: str
@@ -66,6 +66,8 @@ class DemoStudy:
     trials: int
     ticks: int
     seconds: float
+    cpu_s: float
+    processes: int
 
 
 def check(preset: str, participants: int, seed: int | None, name: str | None) -> Preset:
@@ -138,17 +140,19 @@ def make_demo_study(
             for p in (*finishing, leaving, part_way)
         ]
         study_id, study_name, study_seed = study.id, study.name, study.seed
-    walked = _run(jobs, workers or min(os.cpu_count() or 1, MAX_WORKERS))
+    processes = min(workers or os.cpu_count() or 1, MAX_WORKERS, len(jobs))
+    walked = _run(jobs, processes)
     trials, ticks = sum(w.trials for w in walked), sum(w.ticks for w in walked)
-    return DemoStudy(study_id, study_name, study_seed, states, trials, ticks, time.monotonic() - began)
+    seconds, cpu_s = time.monotonic() - began, sum(w.cpu_s for w in walked)
+    return DemoStudy(study_id, study_name, study_seed, states, trials, ticks, seconds, cpu_s, processes)
 
 
 def _run(jobs: list[Job], workers: int) -> list[Walked]:
     """Every job's result, ``workers`` at a time (in this process for one)."""
-    if workers == 1 or len(jobs) == 1:
+    if workers == 1:
         return [run(job) for job in jobs]
     with no_main_module():
-        pool = PROCESSES.Pool(min(workers, len(jobs)))
+        pool = PROCESSES.Pool(workers)
     with pool:
         return pool.map(run, jobs, chunksize=1)
 

@@ -57,10 +57,11 @@ NOT_AS_FAR = 0.8
 
 @dataclass
 class Walked:
-    """What the walk did: trials stored, ticks stored."""
+    """What the walk did: trials stored, ticks stored, and the CPU time it took [s]."""
 
     trials: int = 0
     ticks: int = 0
+    cpu_s: float = 0.0
 
 
 @dataclass

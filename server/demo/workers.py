@@ -10,6 +10,7 @@ read back and measure), so processes, not threads."""
 from __future__ import annotations
 
 import gc
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -44,7 +45,9 @@ class Job:
 
 
 def run(job: Job) -> Walked:
-    """Do ``job`` (in this process): what it stored."""
+    """Do ``job`` (in this process): what it stored, and the CPU time of this process
+    (its Recorder's thread too) it took."""
+    began_s = time.process_time()
     engine = make_engine(job.url)
     recorder = Recorder(engine)
     try:
@@ -57,6 +60,7 @@ def run(job: Job) -> Walked:
                 db, recorder, study, CONDITIONS[study.preset], timeouts=set(job.timeouts), grace_s=job.grace_s
             )
             walk_as(walker, participant, job.state)
+            walker.walked.cpu_s = time.process_time() - began_s
             return walker.walked
     finally:
         recorder.close()
