@@ -19,6 +19,7 @@ from server.webapp.security import admin_router, admin_templates
 from server.webapp.security.app_state import security_of
 from server.webapp.security.cookies import (
     LOGIN_FORM_COOKIE,
+    LOGIN_PATH,
     clear_admin_cookie,
     set_admin_cookie,
     set_login_form_cookie,
@@ -54,7 +55,7 @@ def _form(
     return response
 
 
-@router.get("/admin/login", include_in_schema=False)
+@router.get(LOGIN_PATH, include_in_schema=False)
 def login_page(request: Request, next: str | None = None) -> Response:
     next_page = local_admin_page(next)
     if cookie_login(request) is not None:
@@ -62,7 +63,7 @@ def login_page(request: Request, next: str | None = None) -> Response:
     return _form(request, next_page)
 
 
-@router.post("/admin/login", include_in_schema=False)
+@router.post(LOGIN_PATH, include_in_schema=False)
 def log_in(
     request: Request,
     name: Annotated[str, Form(max_length=MAX_NAME_CHARACTERS)],
@@ -89,7 +90,7 @@ def log_in(
         secret, _ = open_login(session, experimenter, lifetime_s=lifetime_s, address=address)
     response = RedirectResponse(next_page, status.HTTP_303_SEE_OTHER)
     set_admin_cookie(response, request, secret, int(lifetime_s))
-    response.delete_cookie(LOGIN_FORM_COOKIE, path="/admin/login")
+    response.delete_cookie(LOGIN_FORM_COOKIE, path=LOGIN_PATH)
     return response
 
 
@@ -98,7 +99,7 @@ def _too_many(request: Request, next_page: str, wait_s: float, name: str) -> Res
     at = (utc_now() + timedelta(seconds=seconds)).strftime("%H:%M:%S UTC")
     minutes = math.ceil(seconds / 60)
     after = f"{seconds} seconds" if seconds < 120 else f"{minutes} minutes"
-    message = f"Too many failed logins for this name or from this address: try again in {after} (at {at})."
+    message = f"Too many logins tried with this name or from this address: try again in {after} (at {at})."
     response = _form(
         request, next_page, error=message, status_code=status.HTTP_429_TOO_MANY_REQUESTS, name=name
     )
