@@ -3,14 +3,17 @@ export and results page before running anyone (docs/study.md, "Demo study")."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from server.demo import DEFAULT_PARTICIPANTS, DEFAULT_PRESET, MAX_PARTICIPANTS, MIN_PARTICIPANTS, DemoStudy
+from server.demo import DEFAULT_PARTICIPANTS, DEFAULT_PRESET, MAX_PARTICIPANTS, MIN_PARTICIPANTS
 from server.demo.profiles import CONDITIONS
 from server.settings import Settings
 from study.errors import StudyError
+
+if TYPE_CHECKING:
+    from server.demo.demo_study import DemoStudy
 
 
 def demo_study(
@@ -39,7 +42,7 @@ def demo_study(
 ) -> None:
     """Make a demo study: simulated participants walked through the real flow, with
     plausible answers and synthesized trial logs; print where to look at it."""
-    from server.demo import make_demo_study
+    from server.demo.demo_study import make_demo_study
     from study.storage.database import make_engine, upgrade
 
     settings = Settings()

@@ -19,6 +19,7 @@ import sqlalchemy as sa
 from sqlmodel import Session
 
 from controllers import SYSTEM_NAMES
+from server.demo import DEFAULT_PARTICIPANTS, DEFAULT_PRESET, MAX_PARTICIPANTS, MIN_PARTICIPANTS
 from server.demo.profiles import CONDITIONS
 from server.demo.walk import ACTOR, Walked
 from server.demo.workers import Job, run
@@ -31,15 +32,6 @@ from study.protocol.presets import Preset, load_preset
 from study.storage.tables import Participant, Study
 from study.storage.transaction import committed
 
-DEFAULT_PRESET = "paper-user-study"
-DEFAULT_PARTICIPANTS = 8
-"""Five who finish (enough for the results page's statistics), and one of each other
-state: withdrawn, part way, not started."""
-MIN_PARTICIPANTS = 4
-"""One who finishes and one of each other state."""
-MAX_PARTICIPANTS = 40
-"""A demo of more would take minutes (a finished participant of the user study is
-about half an hour of trials, 2-3 s to make)."""
 TIMEOUT_SHARE = 0.03
 """The share of finished participants' recorded trials that run out of time (at least one)."""
 NAME_MAX_CHARS = 200

@@ -13,7 +13,7 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlmodel import Session, col, func, select
 
-from server.demo import DemoError, make_demo_study
+from server.demo.demo_study import DemoError, make_demo_study
 from server.demo.profiles import CONDITIONS
 from server.settings import Settings
 from server.webapp.app import create_app
