@@ -22,6 +22,8 @@ from server.demo.motion import Motion, Trajectory, Waypoint
 
 Z = np.array([0.0, 0.0, 1.0])
 X = np.array([1.0, 0.0, 0.0])
+APPROACH_M = 0.10
+"""How far above a thing the gripper comes before it goes down to grasp it [m]."""
 
 
 def motion_for(task: str, scene: Scene, options: dict[str, Any]) -> Motion:
@@ -38,6 +40,20 @@ def _body(scene: Scene, name: str) -> np.ndarray:
     return np.array(scene.data.xpos[scene.model.body(name).id])
 
 
+def _pick_and_place(
+    thing: np.ndarray, place: np.ndarray, *, grasp_m: float, lift_m: float, over_m: float, release_m: float
+) -> list[Waypoint]:
+    """Above ``thing``, down to grasp it, lift it, over ``place``, down and let go
+    (heights [m] above each body's origin)."""
+    return [
+        Waypoint(thing + APPROACH_M * Z),
+        Waypoint(thing + grasp_m * Z, "close"),
+        Waypoint(thing + lift_m * Z),
+        Waypoint(place + over_m * Z),
+        Waypoint(place + release_m * Z, "open"),
+    ]
+
+
 def _unchanged(trajectory: Trajectory) -> list[dict[str, Any]]:
     start = dict(trajectory.start["progress"])
     return [start] * len(trajectory.t)
@@ -45,13 +61,7 @@ def _unchanged(trajectory: Trajectory) -> list[dict[str, Any]]:
 
 def _banana(scene: Scene, options: dict[str, Any]) -> Motion:
     banana, bowl = _body(scene, "banana"), _body(scene, "target_bowl")
-    waypoints = [
-        Waypoint(banana + 0.10 * Z),
-        Waypoint(banana + 0.02 * Z, "close"),
-        Waypoint(banana + 0.16 * Z),
-        Waypoint(bowl + 0.18 * Z),
-        Waypoint(bowl + 0.10 * Z, "open"),
-    ]
+    waypoints = _pick_and_place(banana, bowl, grasp_m=0.02, lift_m=0.16, over_m=0.18, release_m=0.10)
 
     def progress(trial: Trajectory) -> list[dict[str, Any]]:
         held = trial.holding
@@ -140,13 +150,7 @@ def _cabinet(scene: Scene, options: dict[str, Any]) -> Motion:
 
 def _practice(scene: Scene, options: dict[str, Any]) -> Motion:
     red, blue = _body(scene, "block_red"), _body(scene, "block_blue")
-    waypoints = [
-        Waypoint(red + 0.10 * Z),
-        Waypoint(red + 0.01 * Z, "close"),
-        Waypoint(red + 0.15 * Z),
-        Waypoint(blue + 0.12 * Z),
-        Waypoint(blue + 0.06 * Z, "open"),
-    ]
+    waypoints = _pick_and_place(red, blue, grasp_m=0.01, lift_m=0.15, over_m=0.12, release_m=0.06)
 
     def progress(trial: Trajectory) -> list[dict[str, Any]]:
         height = (trial.pinch_pos[:, 2] - TABLE_TOP_Z).tolist()
