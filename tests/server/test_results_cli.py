@@ -4,9 +4,11 @@ the study in the database of the settings; an unknown study refused in one line.
 from __future__ import annotations
 
 import pandas as pd
+from sqlmodel import Session
 from typer.testing import CliRunner
 
 from server.cli import app
+from study.export import write_bundle, write_zip
 from study.storage.database import make_engine
 from tests.server.test_results import walked_study
 
@@ -45,3 +47,38 @@ def test_an_unknown_study_is_refused_in_one_line(database_url, tmp_path):
     assert result.exit_code == 2
     assert result.stderr.strip().startswith("error: no study has id 42")
     assert not (tmp_path / "none").exists()
+
+
+def test_an_export_bundle_folder_or_zip_gives_the_same_results_as_the_database(database_url, tmp_path):
+    engine = make_engine(database_url)
+    try:
+        study_id = walked_study(engine, participants=4, finishing=3)
+        with Session(engine) as session:
+            write_bundle(session, study_id, tmp_path / "bundle")
+            with (tmp_path / "bundle.zip").open("wb") as out:
+                write_zip(session, study_id, out)
+    finally:
+        engine.dispose()
+    tables = {}
+    for source, args in (
+        ("database", ["--study", str(study_id)]),
+        ("folder", ["--bundle", str(tmp_path / "bundle")]),
+        ("zip", ["--bundle", str(tmp_path / "bundle.zip")]),
+    ):
+        result = analyze_cli(database_url, *args, "--out", str(tmp_path / source))
+        assert result.exit_code == 0, result.output
+        tables[source] = pd.read_csv(tmp_path / source / "table2.csv")
+    pd.testing.assert_frame_equal(tables["folder"], tables["database"])
+    pd.testing.assert_frame_equal(tables["zip"], tables["database"])
+
+
+def test_study_and_bundle_are_one_or_the_other(database_url, tmp_path):
+    neither = analyze_cli(database_url, "--out", str(tmp_path / "a"))
+    both = analyze_cli(database_url, "--study", "1", "--bundle", str(tmp_path), "--out", str(tmp_path / "b"))
+    for result in (neither, both):
+        assert result.exit_code == 2
+        assert "give --study ID" in result.stderr
+    not_a_bundle = analyze_cli(database_url, "--bundle", str(tmp_path), "--out", str(tmp_path / "c"))
+    assert not_a_bundle.exit_code == 2
+    assert "not a readable export bundle" in not_a_bundle.stderr
+    assert not (tmp_path / "c").exists()
