@@ -17,6 +17,10 @@
   let state = null;
   let dragging = false;
   let stopped = false;
+  // Controls sent so far: a state that left the server before the latest control was
+  // sent is older than that control's answer, and is not shown (polls and controls
+  // overlap; shown late, an old poll made Pause send play).
+  let controls = 0;
 
   function socketUrl(path) {
     const url = new URL(path, window.location.href);
@@ -49,8 +53,12 @@
 
   async function control(body) {
     if (!playback) return;
+    const mine = ++controls;
     try {
-      show(await answer(await fetch(playback.control_url, { method: "POST", headers, body: JSON.stringify(body) })));
+      const after = await answer(
+        await fetch(playback.control_url, { method: "POST", headers, body: JSON.stringify(body) }),
+      );
+      if (mine === controls) show(after);
     } catch (error) {
       status.textContent = "Not done: " + error.message;
     }
@@ -58,8 +66,10 @@
 
   async function poll() {
     if (stopped) return;
+    const before = controls;
     try {
-      show(await answer(await fetch(playback.state_url, { credentials: "same-origin" })));
+      const now = await answer(await fetch(playback.state_url, { credentials: "same-origin" }));
+      if (before === controls) show(now);
     } catch (error) {
       status.textContent = error.message + " Reload the page to start the replay again.";
       for (const control of [play, seek, speed]) control.disabled = true;
