@@ -1,8 +1,9 @@
 """Passwords, hashed with argon2id through pwdlib; never stored, logged or compared as text.
 
 The parameters are argon2-cffi's defaults (pwdlib's): 64 MiB of memory, 3 passes,
-4 lanes, RFC 9106's second recommended choice; a hash takes some 50 to 100 ms here,
-which is what makes guessing offline expensive.
+4 lanes, RFC 9106's second recommended choice. A hash or a check took 0.5 s (median
+of 5) on the 2-core development machine under a load average of 9: the cost that makes
+guessing a stolen hash slow, paid once per login.
 """
 
 from __future__ import annotations
