@@ -27,9 +27,9 @@ from study.storage.tables import Experimenter
 PASSWORD = "a long enough test password"
 
 CHEAP_ARGON2 = Argon2Hasher(time_cost=1, memory_cost=1024, parallelism=1)
-"""argon2id at 1 MiB and one pass: some 10 ms a hash instead of 0.1 s (1 s on a busy
-test machine). The real parameters are tested in tests/study/test_accounts_passwords.py
-and test_accounts.py."""
+"""argon2id at 1 MiB and one pass. A hash and its check took 0.02 s against 1.6 s with
+the real parameters, on the 2-core test machine at a load average of 14. The real
+parameters are tested in tests/study/test_accounts_passwords.py and test_accounts.py."""
 
 
 def cheap_password_hashing(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
