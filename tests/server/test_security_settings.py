@@ -80,3 +80,17 @@ def test_load_settings_says_what_is_wrong_in_one_line(monkeypatch):
     monkeypatch.setenv("POINTANDGO_ENVIRONMENT", "production")
     with pytest.raises(SettingsError, match=r"^production needs a secret key: set POINTANDGO_SECRET_KEY"):
         load_settings()
+
+
+def test_serve_refuses_to_start_in_production_without_a_key_in_one_sentence(tmp_path):
+    from typer.testing import CliRunner
+
+    from server.cli import app as cli
+
+    env = {"POINTANDGO_ENVIRONMENT": "production", "POINTANDGO_DATABASE_URL": f"sqlite:///{tmp_path}/x.db"}
+    result = CliRunner().invoke(cli, ["serve"], env=env)
+
+    assert result.exit_code == 2
+    assert result.stderr.startswith("error: production needs a secret key: set POINTANDGO_SECRET_KEY")
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "x.db").exists()  # refused before the database is touched
