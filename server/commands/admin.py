@@ -19,6 +19,7 @@ from study.accounts.experimenters import (
     create_experimenter,
     disable_experimenter,
     list_experimenters,
+    set_password,
 )
 from study.accounts.passwords import MIN_PASSWORD_LENGTH, check_password
 from study.errors import StudyError
@@ -26,7 +27,9 @@ from study.storage.database import make_engine, upgrade
 
 T = TypeVar("T")
 
-app = typer.Typer(help="Experimenter accounts: create, list and disable them.", no_args_is_help=True)
+app = typer.Typer(
+    help="Experimenter accounts: create, list and disable them, set a new password.", no_args_is_help=True
+)
 
 NameArgument = Annotated[
     str, typer.Argument(help="The login name: 1 to 64 letters, digits, '.', '_' or '-'.")
@@ -47,6 +50,22 @@ def create_user(
     with _database() as session:
         made = _or_exit(lambda: create_experimenter(session, name, password, actor=cli_actor()))
     typer.echo(f"experimenter {made.name} created: log in at /admin/login")
+
+
+@app.command("set-password")
+def set_user_password(
+    name: NameArgument,
+    password_stdin: Annotated[
+        bool,
+        typer.Option("--password-stdin", help="Read the password from the first line of standard input."),
+    ] = False,
+) -> None:
+    """Give an account a new password (asked twice, or read from standard input); its open logins end."""
+    _or_exit(lambda: check_name(name))
+    password = _read_password(password_stdin)
+    with _database() as session:
+        _or_exit(lambda: set_password(session, name, password, actor=cli_actor()))
+    typer.echo(f"experimenter {name}: new password set; its open logins have ended")
 
 
 @app.command("list-users")

@@ -57,17 +57,9 @@ def disable_experimenter(session: Session, name: str, *, actor: str) -> Experime
         if experimenter is None:
             raise AccountError(f"no experimenter is named {name[:80]!r}")
         if experimenter.disabled_at is None:
-            now = utc_now()
-            experimenter.disabled_at = now
+            experimenter.disabled_at = utc_now()
             session.add(experimenter)
-            session.execute(
-                sa.update(AdminSession)
-                .where(
-                    col(AdminSession.experimenter_id) == experimenter.id,
-                    col(AdminSession.revoked_at).is_(None),
-                )
-                .values(revoked_at=now)
-            )
+            _end_logins(session, experimenter)
             audit.record(
                 session,
                 actor=actor,
@@ -77,6 +69,30 @@ def disable_experimenter(session: Session, name: str, *, actor: str) -> Experime
             )
     session.refresh(experimenter)
     return experimenter
+
+
+def set_password(session: Session, name: str, password: str, *, actor: str) -> Experimenter:
+    """Give an account a new password, audited as ``actor``; committed. Its open logins
+    end (whoever knew the old password is logged out)."""
+    password_hash = hash_password(password)
+    with committed(session):
+        experimenter = experimenter_by_name(session, name)
+        if experimenter is None:
+            raise AccountError(f"no experimenter is named {name[:80]!r}")
+        experimenter.password_hash = password_hash
+        session.add(experimenter)
+        _end_logins(session, experimenter)
+        audit.record(session, actor=actor, action="experimenter.password", after={"name": name})
+    session.refresh(experimenter)
+    return experimenter
+
+
+def _end_logins(session: Session, experimenter: Experimenter) -> None:
+    session.execute(
+        sa.update(AdminSession)
+        .where(col(AdminSession.experimenter_id) == experimenter.id, col(AdminSession.revoked_at).is_(None))
+        .values(revoked_at=utc_now())
+    )
 
 
 def list_experimenters(session: Session) -> list[Experimenter]:

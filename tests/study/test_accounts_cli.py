@@ -121,3 +121,24 @@ def test_list_and_disable_users(invoke, engine):
     assert [line.split("\t")[:2] for line in lines] == [["alice", "enabled"], ["bob", "disabled"]]
     assert "last login never" in lines[0]
     assert invoke("disable-user", "carol").exit_code == 2
+
+
+def test_set_password_replaces_the_password_and_ends_the_open_logins(invoke, engine):
+    from study.accounts.login_sessions import login_of, open_login
+
+    assert invoke("create-user", "alice", "--password-stdin", input=f"{PASSWORD}\n").exit_code == 0
+    with Session(engine) as session:
+        secret, _ = open_login(
+            session, authenticate(session, "alice", PASSWORD), lifetime_s=3600, address=None
+        )
+
+    result = invoke("set-password", "alice", input="another long password\nanother long password\n")
+
+    assert result.exit_code == 0, result.output
+    with Session(engine) as session:
+        assert authenticate(session, "alice", PASSWORD) is None
+        assert authenticate(session, "alice", "another long password") is not None
+        assert login_of(session, secret) is None
+        actions = session.exec(select(AuditEntry.action).order_by(AuditEntry.id)).all()
+        assert actions[-1] == "experimenter.password"
+    assert invoke("set-password", "bob", "--password-stdin", input=f"{PASSWORD}\n").exit_code == 2
