@@ -15,8 +15,9 @@ the participant as its unit (the repeated-measures design of the paper):
 
 A statistic over systems and tasks needs every cell of a participant: a
 participant who lacks one is left out of that metric (complete cases), with the
-cells they lack (:class:`Cells` ``left_out``). Excluded participants are left out
-of everything; withdrawn participants count where their cells are complete.
+cells they lack (:class:`Cells` ``left_out``). Excluded participants, and those
+whose data were deleted on request, are left out of everything; withdrawn
+participants count where their cells are complete.
 """
 
 from __future__ import annotations
@@ -54,16 +55,21 @@ class Cells:
 
 
 def eligible(participants: pd.DataFrame) -> tuple[set[str] | None, pd.DataFrame]:
-    """The participants who may be analysed (all but the excluded) and those left out
-    of everything; ``None`` when the frame lists no participants (anyone with data counts)."""
+    """The participants who may be analysed and those left out of everything: the
+    excluded, and those whose data were deleted on request (whatever of theirs is
+    left must not count); ``None`` when the frame lists no participants (anyone with
+    data counts)."""
     if participants.empty or "participant" not in participants:
         return None, pd.DataFrame(columns=LEFT_OUT_COLUMNS)
     status = participants.get("status", pd.Series("", index=participants.index))
-    excluded = participants.loc[status == "excluded", "participant"]
-    left_out = pd.DataFrame(
-        {"participant": excluded, "analysis": "all", "reason": "excluded by the experimenter"}
-    )
-    return set(participants.loc[status != "excluded", "participant"]), left_out.reset_index(drop=True)
+    deleted = participants.get("data_deleted_at", pd.Series(None, index=participants.index)).notna()
+    reasons = pd.Series("", index=participants.index)
+    reasons[status == "excluded"] = "excluded by the experimenter"
+    reasons[deleted] = "data deleted on request"
+    out = reasons != ""
+    left_out = pd.DataFrame({"participant": participants.loc[out, "participant"], "analysis": "all",
+                             "reason": reasons[out]})  # fmt: skip
+    return set(participants.loc[~out, "participant"]), left_out.reset_index(drop=True)
 
 
 def counted_trials(trials: pd.DataFrame) -> pd.DataFrame:

@@ -138,3 +138,18 @@ def test_a_task_nobody_has_reached_is_left_out_with_a_note():
     assert set(analysis.table2["task"]) == {"banana", "cereal", OVERALL}
     assert "completion_time_s: no data yet for task cabinet, left out" in analysis.notes
     assert analysis.left_out.empty
+
+
+def test_a_participant_whose_data_were_deleted_is_left_out_of_everything():
+    frames = make_frames(participants=5)
+    people = frames["participants"]
+    people["data_deleted_at"] = pd.Series([None] * len(people), dtype="datetime64[us, UTC]")
+    people.loc[people["participant"] == "P03", ["status", "data_deleted_at"]] = [
+        "withdrawn",
+        pd.Timestamp("2026-12-16T10:00:00Z"),
+    ]
+    analysis = analyze(frames, preset=PRESET)  # P03's rows are still in the frames: they must not count
+    assert analysis.left_out.to_dict("records") == [
+        {"participant": "P03", "analysis": "all", "reason": "data deleted on request"}
+    ]
+    assert set(analysis.table2["n"]) == {4}
