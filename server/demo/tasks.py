@@ -87,7 +87,7 @@ def _banana(scene: Scene, options: dict[str, Any]) -> Motion:
             )
         ]
 
-    return Motion(waypoints, 0.5, Z, 0.55, progress, settle_s=0.6)
+    return Motion(waypoints, 0.5, Z, 0.55, progress, settle_s=0.6, end_mode="translation")
 
 
 def _cereal(scene: Scene, options: dict[str, Any]) -> Motion:

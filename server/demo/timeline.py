@@ -115,7 +115,7 @@ def lay_out(
     """
     switches = mode_switches if len(modes) > 1 else 0
     if end_mode in modes and len(modes) == 2 and (modes[switches % 2] != end_mode):
-        switches += 1
+        switches += 1 if switches == 0 or rng.random() < 0.5 else -1  # one more or one fewer: the mean stays
     pauses = max(pauses, switches)
     controlled = n - 1 - settle_ticks
     earliest, latest = (round(seconds / CONTROL_DT_S) for seconds in REACTION_S)
