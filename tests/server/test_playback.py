@@ -272,15 +272,13 @@ def test_seek_pause_and_speed_do_what_they_say(playback):
 def test_a_control_the_playback_does_not_take_is_refused_and_changes_nothing(
     playback, action, value, message
 ):
+    until(lambda: playback.state()["finished"], timeout_s=20)  # the tick shown no longer grows
     before = playback.control("seek", 0.5)
     with pytest.raises(PlaybackInputError, match=message):
         playback.control(action, value)
     after = playback.state()
-    assert (after["tick"], after["speed"], after["playing"]) == (
-        before["tick"],
-        before["speed"],
-        before["playing"],
-    )
+    fields = ("tick", "target_s", "speed", "playing")
+    assert [after[f] for f in fields] == [before[f] for f in fields]
 
 
 def test_a_log_that_is_not_whole_is_refused_at_the_start(recorded):

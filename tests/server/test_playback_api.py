@@ -102,16 +102,14 @@ def test_a_stored_trial_plays_back_on_its_logged_path_with_its_controls(admin_cl
 def test_a_control_it_does_not_take_is_refused_in_one_line_and_changes_nothing(admin_client, engine, body):
     trial_id = _recorded_trial_fast(engine)
     playback = _start(admin_client, trial_id).json()
+    until(lambda: admin_client.get(playback["state_url"]).json()["finished"], timeout_s=20)
     before = _control(admin_client, playback, {"action": "seek", "t_s": 0.2}).json()
     refused = _control(admin_client, playback, body)
     assert refused.status_code == 422
     assert "\n" not in refused.json()["detail"]
     after = admin_client.get(playback["state_url"]).json()
-    assert (after["tick"], after["speed"], after["playing"]) == (
-        before["tick"],
-        before["speed"],
-        before["playing"],
-    )
+    fields = ("tick", "target_s", "speed", "playing")
+    assert [after[f] for f in fields] == [before[f] for f in fields]
 
 
 def _recorded_trial_fast(engine) -> int:
