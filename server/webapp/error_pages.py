@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from typing import Any
-from urllib.parse import quote
+from urllib.parse import urlencode, urlsplit
 
 from fastapi import FastAPI, Request, status
 from fastapi.exceptions import RequestValidationError
@@ -22,8 +22,9 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from server.webapp.messages import describe_errors
 from server.webapp.security import LoginRequiredError, admin_templates
-from server.webapp.security.cookies import LOGIN_PATH
+from server.webapp.security.cookies import ADMIN_COOKIE, LOGIN_PATH
 from server.webapp.security.guard import cookie_login
+from server.webapp.security.next_page import ADMIN_HOME, local_admin_page
 from web import TEMPLATES_DIR
 
 API_PREFIX = "/api/"
@@ -102,14 +103,26 @@ def _admin_page(request: Request, status_code: int, detail: str) -> Response:
 
 
 async def _login_required(request: Request, error: LoginRequiredError) -> Response:
-    """A page goes to the login page, which comes back here after (a GET: the same page);
-    the API answers 401."""
+    """A page goes to the login page, which comes back after: to the same page for a GET,
+    to the page the form was on for a POST (which was not done: the login page says so,
+    as it says when a login has ended). The API answers 401."""
     if request.url.path.startswith(API_PREFIX):
         return JSONResponse({"detail": LOGIN_FIRST}, status_code=status.HTTP_401_UNAUTHORIZED)
-    back = request.url.path + (f"?{request.url.query}" if request.url.query else "")
-    if request.method != "GET":
-        back = "/admin/"
-    return RedirectResponse(f"{LOGIN_PATH}?next={quote(back, safe='/')}", status.HTTP_303_SEE_OTHER)
+    if request.method == "GET":
+        back = request.url.path + (f"?{request.url.query}" if request.url.query else "")
+        notice = "ended" if request.cookies.get(ADMIN_COOKIE) else None
+    else:
+        back, notice = _form_page(request), "not-done"
+    query = {"next": local_admin_page(back)} | ({"notice": notice} if notice else {})
+    return RedirectResponse(f"{LOGIN_PATH}?{urlencode(query, safe='/')}", status.HTTP_303_SEE_OTHER)
+
+
+def _form_page(request: Request) -> str:
+    """The page a form was sent from (its Referer, if it is a page of this server)."""
+    referer = urlsplit(request.headers.get("referer", ""))
+    if referer.netloc != request.url.netloc:
+        return ADMIN_HOME
+    return referer.path + (f"?{referer.query}" if referer.query else "")
 
 
 async def _http_error(request: Request, error: HTTPException) -> Response:

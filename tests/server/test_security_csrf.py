@@ -90,4 +90,4 @@ def test_the_admin_client_fixture_is_logged_in_and_posts_with_its_token(admin_cl
     assert admin_client.post("/admin/logout", follow_redirects=False).status_code == 403
     response = admin_post(admin_client, "/admin/logout")
     assert response.status_code == 303
-    assert response.headers["location"] == "/admin/login"
+    assert response.headers["location"] == "/admin/login?notice=logged-out"

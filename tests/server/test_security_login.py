@@ -187,7 +187,8 @@ def test_logout_ends_the_session_and_its_cookie_opens_nothing_after(client, expe
     response = admin_post(client, "/admin/logout")
 
     assert response.status_code == 303
-    assert response.headers["location"] == "/admin/login"
+    assert response.headers["location"] == "/admin/login?notice=logged-out"
+    assert "You are logged out." in client.get(response.headers["location"]).text
     (stored,) = _sessions(engine)
     assert stored.revoked_at is not None
     assert _actions(engine)[-1] == ("logout", experimenter.name)
@@ -252,3 +253,37 @@ def test_admin_pages_may_be_framed_only_by_this_site(client):
         assert response.headers["X-Frame-Options"] == "SAMEORIGIN"
         assert response.headers["Content-Security-Policy"] == "frame-ancestors 'self'"
         assert response.headers["X-Content-Type-Options"] == "nosniff"
+
+
+def test_a_form_sent_after_the_login_ended_says_it_was_not_done_and_leads_back_to_its_page(
+    client, experimenter, engine
+):
+    log_in(client, experimenter.name, experimenter.password)
+    admin_post(client, "/admin/logout")
+    client.cookies.set(ADMIN_COOKIE, "a login that has ended")  # the other tab's cookie
+    form_page = f"http://testserver{PROBE_PAGE}?tab=2"
+
+    response = client.post(
+        PROBE_PAGE, data={"note": "x"}, headers={"Referer": form_page}, follow_redirects=False
+    )
+
+    assert response.status_code == 303
+    assert response.headers["location"] == f"/admin/login?next={PROBE_PAGE}%3Ftab%3D2&notice=not-done"
+    page = client.get(response.headers["location"]).text
+    assert "so that was not done" in page
+    assert ("probe", experimenter.name) not in _actions(engine)
+    elsewhere = {"Referer": "https://evil.example/admin/x"}  # another site's page is no way back
+    response = client.post(PROBE_PAGE, data={}, headers=elsewhere, follow_redirects=False)
+    assert response.headers["location"] == "/admin/login?next=/admin/&notice=not-done"
+
+
+def test_a_page_asked_for_after_the_login_ended_says_so(client):
+    client.cookies.set(ADMIN_COOKIE, "a login that has ended")
+    response = client.get(PROBE_PAGE, follow_redirects=False)
+    assert response.headers["location"] == f"/admin/login?next={PROBE_PAGE}&notice=ended"
+
+    client.cookies.delete(ADMIN_COOKIE)  # a first visit: nothing has ended
+    assert (
+        client.get(PROBE_PAGE, follow_redirects=False).headers["location"]
+        == f"/admin/login?next={PROBE_PAGE}"
+    )

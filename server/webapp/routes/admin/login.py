@@ -34,6 +34,12 @@ from study.storage.tables import utc_now
 router = APIRouter()
 guarded = admin_router()
 
+NOTICES = {
+    "ended": "Your login has ended (it expired, or was logged out): please log in again.",
+    "not-done": "Your login had ended, so that was not done: log in again, then do it again.",
+    "logged-out": "You are logged out.",
+}
+"""What the login page says above its form, by the key in its ``notice`` query."""
 WRONG = "Wrong name or password."
 EXPIRED = "The login form had expired (or came from another site): please log in again."
 MAX_NAME_CHARACTERS = 200
@@ -41,14 +47,20 @@ MAX_PASSWORD_CHARACTERS = 2048
 
 
 def _form(
-    request: Request, next_page: str, *, error: str | None = None, status_code: int = 200, name: str = ""
+    request: Request,
+    next_page: str,
+    *,
+    error: str | None = None,
+    status_code: int = 200,
+    name: str = "",
+    notice: str | None = None,
 ) -> Response:
     """The login page, with a form token bound to the login form cookie; ``name`` is the
     name typed before (the password never comes back)."""
     key = security_of(request.app).signing_key
     nonce = request.cookies.get(LOGIN_FORM_COOKIE) or new_nonce()
     request.state.login_form_token = form_token(key, nonce)
-    context = {"next": next_page, "error": error, "name": name}
+    context = {"next": next_page, "error": error, "name": name, "notice": NOTICES.get(notice or "")}
     response = admin_templates.TemplateResponse(request, "admin/login.html", context, status_code=status_code)
     set_login_form_cookie(response, request, nonce, LOGIN_FORM_MAX_AGE_S)
     response.headers["Cache-Control"] = "no-store"
@@ -56,11 +68,11 @@ def _form(
 
 
 @router.get(LOGIN_PATH, include_in_schema=False)
-def login_page(request: Request, next: str | None = None) -> Response:
+def login_page(request: Request, next: str | None = None, notice: str | None = None) -> Response:
     next_page = local_admin_page(next)
     if cookie_login(request) is not None:
         return RedirectResponse(next_page, status.HTTP_303_SEE_OTHER)
-    return _form(request, next_page)
+    return _form(request, next_page, notice=notice)
 
 
 @router.post(LOGIN_PATH, include_in_schema=False)
@@ -111,7 +123,7 @@ def _too_many(request: Request, next_page: str, wait_s: float, name: str) -> Res
 def logout(request: Request, login: LoginDep) -> Response:
     with Session(request.app.state.engine) as session:
         log_out(session, login)
-    response = RedirectResponse("/admin/login", status.HTTP_303_SEE_OTHER)
+    response = RedirectResponse(f"{LOGIN_PATH}?notice=logged-out", status.HTTP_303_SEE_OTHER)
     clear_admin_cookie(response, request)
     return response
 
