@@ -294,6 +294,7 @@ class Player:
         run.show(0, self._data)
         self.viewer: SceneViewer | None = SceneViewer(run.model, self._data, display_hz) if viewer else None
         self._shown = -1
+        self._advanced_s = time.monotonic()  # the playhead was last moved on then
         self._threads = [
             threading.Thread(target=self._simulate, name="resimulate", daemon=True),
             threading.Thread(target=self._play, name="play", daemon=True),
@@ -305,9 +306,16 @@ class Player:
     def viewer_port(self) -> int | None:
         return None if self.viewer is None else self.viewer.port
 
+    def _catch_up(self, now_s: float) -> None:
+        """Move the playhead on to ``now_s`` [s, monotonic] (call with the lock held)."""
+        self.clock.advance(now_s - self._advanced_s, self.run.done)
+        self._advanced_s = now_s
+
     def apply(self, control: Control) -> str | None:
-        """Apply a control; why it was refused (None: it was applied)."""
+        """Apply a control, at the playhead where it is now (not at the last frame's);
+        why it was refused (None: it was applied)."""
         with self._lock:
+            self._catch_up(time.monotonic())
             try:
                 if control.action == "play":
                     self.clock.play()
@@ -370,14 +378,11 @@ class Player:
     def _play(self) -> None:
         from server.live.viewer import frame_of
 
-        before = time.monotonic()
         while not self._stop.wait(self.display_dt_s):
             now = time.monotonic()
-            done = self.run.done
             with self._lock:
-                self.clock.advance(now - before, done)
-                tick = self.clock.shown_tick(done)
-            before = now
+                self._catch_up(now)
+                tick = self.clock.shown_tick(self.run.done)
             if tick != self._shown and self.viewer is not None:
                 overlays = self.run.show(tick, self._data)
                 self.viewer.offer(frame_of(self._data, overlays), now)

@@ -254,7 +254,8 @@ def test_seek_pause_and_speed_do_what_they_say(playback):
     state = playback.control("pause")
     elapsed_s = time.monotonic() - started_s
     played_s = state["t_s"] - 1.23
-    assert 0.5 * 2.0 * 0.5 < played_s <= 2.0 * elapsed_s + 0.05, "about twice the wall time"
+    tick_s = 0.01  # the state shows the last tick at or before the playhead
+    assert 2.0 * 0.5 - tick_s <= played_s <= 2.0 * elapsed_s, "twice the wall time between the two"
     time.sleep(0.3)
     assert playback.state()["t_s"] == state["t_s"], "paused, it holds"
 

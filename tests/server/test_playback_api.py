@@ -67,10 +67,12 @@ def test_a_stored_trial_plays_back_on_its_logged_path_with_its_controls(admin_cl
     seek = _control(admin_client, playback, {"action": "seek", "t_s": 1.5}).json()
     assert (seek["tick"], seek["logged"]["tick"], seek["playing"]) == (150, 150, False)
     assert _control(admin_client, playback, {"action": "speed", "speed": 0.25}).json()["speed"] == 0.25
+    started_s = time.monotonic()
     assert _control(admin_client, playback, {"action": "play"}).json()["playing"]
     time.sleep(0.4)
     paused = _control(admin_client, playback, {"action": "pause"}).json()
-    assert 1.5 < paused["t_s"] < 1.5 + 0.25 * 1.0, "a quarter of real time"
+    elapsed_s = time.monotonic() - started_s
+    assert 1.5 + 0.25 * 0.4 - 0.01 <= paused["t_s"] <= 1.5 + 0.25 * elapsed_s, "a quarter of real time"
     deleted = admin_client.delete(playback["state_url"], headers={"X-CSRF-Token": csrf_of(admin_client)})
     assert deleted.status_code == 204
     assert admin_client.get(playback["state_url"]).status_code == 404
