@@ -41,8 +41,10 @@ class Playbacks:
             if existing is not None and not existing.ended:
                 existing.touch()
                 return existing
-            if existing is not None:
-                self._drop(token)
+            gone = self._drop(token) if existing is not None else None
+        if gone is not None:  # its process has ended: free what the handle holds
+            gone.close()
+        with self._lock:
             if len(self._playbacks) + self._starting >= self.most:
                 raise PlaybacksFullError(
                     f"All {self.most} replays this server runs at once are in use;"

@@ -309,3 +309,18 @@ def test_playbacks_are_capped_reused_by_their_experimenter_and_closed_when_idle(
     finally:
         playbacks.close_all()
     assert len(playbacks) == 0
+
+
+def test_a_playback_whose_process_has_ended_is_started_again(recorded):
+    spec, batches = recorded
+    playbacks = Playbacks(idle_timeout_s=60.0, viewer=False, display_hz=60.0, most=1)
+    try:
+        first = playbacks.open(1, 7, spec, batches)
+        first._process.kill()
+        until(lambda: first.ended, timeout_s=5)
+        second = playbacks.open(1, 7, spec, batches)
+        assert second.token != first.token
+        assert len(playbacks) == 1, "the ended one no longer counts against the cap"
+        assert second.state()["tick"] == 0
+    finally:
+        playbacks.close_all()
