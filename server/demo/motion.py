@@ -24,6 +24,8 @@ from server.teleop import CONTROL_DT_S
 
 STICK_NOISE = 0.02
 """The hand's tremor on the axes (standard deviation, of full deflection)."""
+INPUT_HZ = 60.0
+"""How often the page sends the stick (the browser's animation frames, README: about 60 a second)."""
 GRIPPER_TAU_S = 0.08
 """The fingers' time constant [s] (they close in about a quarter second)."""
 
@@ -198,8 +200,17 @@ def _axes(
         else:
             direction = np.repeat(_unit(rng.normal(size=3))[None, :], length, axis=0)
             push = envelope[ticks, None]
-        axes[ticks] = np.clip(push * direction + rng.normal(0.0, STICK_NOISE, (length, 3)), -1.0, 1.0)
+        sampled = np.clip(push * direction + rng.normal(0.0, STICK_NOISE, (length, 3)), -1.0, 1.0)
+        axes[ticks] = sampled[_latest_sample(length)]
     return axes
+
+
+def _latest_sample(ticks: int) -> np.ndarray:
+    """(ticks,) for each tick of a segment, the tick whose sample it takes: the page
+    sends the stick INPUT_HZ times a second, and a tick takes the latest sample (the
+    input latch), so at 100 Hz some samples serve two ticks."""
+    sample = np.floor(np.arange(ticks) * CONTROL_DT_S * INPUT_HZ)  # the sample each tick takes
+    return np.ceil(sample / (CONTROL_DT_S * INPUT_HZ) - 1e-9).astype(int)  # the tick it came in
 
 
 def _unit(vector: np.ndarray) -> np.ndarray:
