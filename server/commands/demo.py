@@ -30,7 +30,8 @@ def demo_study(
         typer.Option(help="The study's seed: the same seed makes the same demo [default: at random]."),
     ] = None,
     name: Annotated[
-        str | None, typer.Option(help="The study's name [default: \"Demo: \" and the preset's title].")
+        str | None,
+        typer.Option(help="The study's name [default: \"Demo: \", the preset's title and the time]."),
     ] = None,
     workers: Annotated[
         int | None, typer.Option(help="Processes walking participants at once [default: one per core].")

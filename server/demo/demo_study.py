@@ -29,7 +29,7 @@ from study.participants.enrolment import SEED_LIMIT, create_study, derive_seed
 from study.participants.participant_state import row_id
 from study.participants.progress import participant_plan
 from study.protocol.presets import Preset, load_preset
-from study.storage.tables import Participant, Study
+from study.storage.tables import Participant, Study, utc_now
 from study.storage.transaction import committed
 
 TIMEOUT_SHARE = 0.03
@@ -116,7 +116,7 @@ def make_demo_study(
             loaded,
             participants,
             known_systems=SYSTEM_NAMES,
-            name=name.strip() if name else f"Demo: {loaded.title}",
+            name=name.strip() if name else f"Demo: {loaded.title}, {utc_now():%Y-%m-%d %H:%M} UTC",
             seed=seed,
             actor=ACTOR,
         )
