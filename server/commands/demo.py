@@ -27,18 +27,18 @@ def demo_study(
     ] = DEFAULT_PARTICIPANTS,
     seed: Annotated[
         int | None,
-        typer.Option(help="The study's seed: the same seed makes the same demo [default: at random]."),
+        typer.Option(help="The study's seed: the same seed makes the same demo (default: at random)."),
     ] = None,
     name: Annotated[
         str | None,
-        typer.Option(help="The study's name [default: \"Demo: \", the preset's title and the time]."),
+        typer.Option(help="The study's name (default: \"Demo: \", the preset's title and the time)."),
     ] = None,
     workers: Annotated[
-        int | None, typer.Option(help="Processes walking participants at once [default: one per core].")
+        int | None, typer.Option(help="Processes walking participants at once (default: one per core).")
     ] = None,
     base_url: Annotated[
         str | None,
-        typer.Option(help="Where this server is reached [default: http://HOST:PORT of the settings]."),
+        typer.Option(help="Where this server is reached (default: http://HOST:PORT of the settings)."),
     ] = None,
 ) -> None:
     """Make a demo study: simulated participants walked through the real flow, with
