@@ -182,7 +182,7 @@ class Walker:
         if interrupted:
             records = records[: int(len(records) * rng.uniform(*INTERRUPTED_AT))]
             outcome, reason = "interrupted", page_away(self.grace_s)
-        else:
+        elif step.trial_kind == "recorded":  # how the block went, for its questionnaires
             assert step.block is not None
             state.block_times.setdefault(step.block, []).append(duration_s)
         self._store(state, trial, records, outcome, reason)
