@@ -15,7 +15,7 @@ from study.participants.actions import ActionError, Actor, hold_participant, ref
 from study.participants.enrolment import LEFT_STATUSES
 from study.participants.participant_state import study_of
 from study.participants.steps import check_dead_zone, check_mapping
-from study.protocol.presets import MAX_ANGULAR_SPEED_RAD_S
+from study.protocol.presets import MAX_ANGULAR_SPEED_RAD_S, MAX_LINEAR_SPEED_M_S
 from study.storage.tables import Participant
 from study.storage.transaction import committed
 
@@ -31,10 +31,11 @@ def set_input_settings(
 ) -> Participant:
     """Set the participant's ``dead_zone`` (a fraction of full deflection, 0 to
     ``MAX_DEAD_ZONE``, checked as the joystick step checks it), ``speed_scale`` (> 0;
-    the study's speed caps are multiplied by it, and the angular one may not pass
-    ``MAX_ANGULAR_SPEED_RAD_S``) and ``mapping`` (the joystick page's, or None for its
-    default; its shape is checked by the web layer, as the joystick step's is; its
-    ``deadZone`` is set to ``dead_zone`` so that both agree). Audited as
+    the study's speed caps are multiplied by it, and may not pass the arm's
+    ``MAX_ANGULAR_SPEED_RAD_S`` and ``MAX_LINEAR_SPEED_M_S``) and ``mapping`` (the
+    joystick page's, or None for its default; its shape is checked by the web layer,
+    as the joystick step's is; its ``deadZone`` is set to ``dead_zone`` so that both
+    agree). Audited as
     ``participant.input_settings`` with the values before and after."""
     with committed(session):
         hold_participant(session, participant)
@@ -46,8 +47,9 @@ def set_input_settings(
             checked_mapping = check_mapping(mapping)
         except AnswerError as error:
             raise ActionError(str(error)) from None
-        angular = study_of(session, participant).settings["angular_speed_rad_s"]
-        top_scale = MAX_ANGULAR_SPEED_RAD_S / angular
+        settings = study_of(session, participant).settings
+        angular, linear = settings["angular_speed_rad_s"], settings["linear_speed_m_s"]
+        top_scale = min(MAX_ANGULAR_SPEED_RAD_S / angular, MAX_LINEAR_SPEED_M_S / linear)
         if (
             isinstance(speed_scale, bool)
             or not isinstance(speed_scale, int | float)
@@ -55,9 +57,9 @@ def set_input_settings(
             or not 0 < speed_scale <= top_scale
         ):
             raise ActionError(
-                f"speed_scale: a number above 0 and at most {top_scale:.3g} (the study's angular speed cap,"
-                f" {angular} rad/s, times it may not pass {MAX_ANGULAR_SPEED_RAD_S:.3g} rad/s), "
-                f"got {speed_scale!r}"
+                f"speed_scale: a number above 0 and at most {top_scale:.3g} (the study's speed caps,"
+                f" {angular:g} rad/s and {linear:g} m/s, times it may not pass the arm's"
+                f" {MAX_ANGULAR_SPEED_RAD_S:g} rad/s and {MAX_LINEAR_SPEED_M_S:g} m/s), got {speed_scale!r}"
             )
         if checked_mapping is not None:
             checked_mapping = {**checked_mapping, "deadZone": checked_dead_zone}

@@ -47,6 +47,8 @@ def invalidate_trial(session: Session, trial_id: int, reason: str, *, actor: Act
         assert participant is not None  # the foreign key
         hold_participant(session, participant)
         session.refresh(trial)
+        if trial.outcome == "invalidated":
+            raise ActionError(f"trial {trial.id} is marked invalid already ({trial.outcome_reason})")
         if trial.kind not in INVALIDATED_KINDS or trial.outcome not in ADVANCING_OUTCOMES:
             raise ActionError(
                 f"trial {trial.id} is a {trial.kind} trial that is {trial.outcome}: only a finished "

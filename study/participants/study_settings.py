@@ -60,7 +60,7 @@ def edit_settings(session: Session, study: Study, changes: Mapping[str, Any], *,
     changed values before and after; a change that changes nothing stores nothing."""
     unknown = sorted(str(key) for key in changes if key not in SETTING_KEYS)
     if unknown:
-        raise ActionError(f"{unknown[0]}: not a setting; the settings: {', '.join(SETTING_KEYS)}")
+        raise SettingsError({unknown[0]: f"not a setting; the settings: {', '.join(SETTING_KEYS)}"})
     with committed(session):
         lock_study(session, study)
         refusal = settings_editable(session, study)
@@ -87,19 +87,54 @@ def edit_settings(session: Session, study: Study, changes: Mapping[str, Any], *,
     return study
 
 
+class SettingsError(ActionError):
+    """Settings that cannot be saved. ``problems`` maps each refused key to what it
+    may hold and what it got, in words without the key ("a number above 0 and at
+    most 0.5, got 100"), so that a form can put its own label in front."""
+
+    def __init__(self, problems: Mapping[str, str]) -> None:
+        self.problems = dict(problems)
+        super().__init__("; ".join(f"{key}: {problem}" for key, problem in self.problems.items()))
+
+
+def valid_values(key: str, settings: Mapping[str, Any]) -> str:
+    """What the setting ``key`` may hold, in words, read from StudySettings' bounds
+    (``settings``: the other values, for a bound that depends on them)."""
+    field = StudySettings.model_fields[key]
+    if field.annotation is bool:
+        return "true or false"
+    words = []
+    for bound in field.metadata:
+        for name, phrase in (("gt", "above"), ("ge", "at least"), ("lt", "below"), ("le", "at most")):
+            limit = getattr(bound, name, None)
+            if limit is not None:
+                words.append(f"{phrase} {limit:g}")
+    if key == "pause_threshold_s":
+        words.append(f"below the trial time limit ({_shown(settings.get('trial_time_limit_s'))} s)")
+    return "a number " + " and ".join(words)
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return f"{value:g}"
+    return repr(value)[:40]
+
+
 def _validated(merged: Mapping[str, Any]) -> dict[str, Any]:
     numbers = {key: value for key, value in merged.items() if key != "task_order"}
+    problems: dict[str, str] = {}
     try:
         checked = StudySettings.model_validate(numbers)
     except ValidationError as error:
-        problems = "; ".join(
-            f"{'.'.join(str(part) for part in problem['loc']) or 'settings'}: {problem['msg']}"
-            for problem in error.errors(include_url=False)
-        )
-        raise ActionError(problems) from None
+        for problem in error.errors(include_url=False):
+            # A field's own bound names the field; the model's rule (a pause within a trial) says which.
+            key = str(problem["loc"][0]) if problem["loc"] else str(problem.get("ctx", {}).get("field"))
+            problems.setdefault(key, f"{valid_values(key, numbers)}, got {_shown(numbers.get(key))}")
     task_order = merged.get("task_order")
     if task_order not in TASK_ORDERS:
-        raise ActionError(f"task_order: one of {', '.join(TASK_ORDERS)}, got {task_order!r}")
+        problems["task_order"] = f"one of {', '.join(TASK_ORDERS)}, got {_shown(task_order)}"
+    if problems:
+        raise SettingsError(problems)
     return {**checked.model_dump(mode="json"), "task_order": task_order}
 
 

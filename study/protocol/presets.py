@@ -38,6 +38,11 @@ MAX_SYSTEMS = 26
 
 MAX_ANGULAR_SPEED_RAD_S = 1.22
 """No tool turn faster than the Gen3's wrist joints turn (shared/reference/kinova-gen3.md)."""
+MAX_LINEAR_SPEED_M_S = 0.5
+"""No pinch moves faster than the Gen3 moves its tool (Kinova Gen3 datasheet: maximum
+Cartesian translation speed 50 cm/s)."""
+MAX_TRIAL_TIME_LIMIT_S = 3600.0
+"""An hour: far past the paper's 5-minute limit, short of a trial nobody can sit through."""
 
 PRESET_DIR = resources.files("study.protocol") / "presets"
 
@@ -84,16 +89,27 @@ class StudySettings(_Frozen):
 
     alpha_deg: float = Field(default=45.0, gt=0.0, le=90.0, allow_inf_nan=False)
     """Point and Go's position-controlled rotation reach (paper: 45 degrees)."""
-    linear_speed_m_s: float = Field(default=0.10, gt=0.0, allow_inf_nan=False)
+    linear_speed_m_s: float = Field(default=0.10, gt=0.0, le=MAX_LINEAR_SPEED_M_S, allow_inf_nan=False)
     """Pinch speed cap of every system (controllers.ControlSettings default)."""
     angular_speed_rad_s: float = Field(default=0.6, gt=0.0, le=MAX_ANGULAR_SPEED_RAD_S, allow_inf_nan=False)
     """Tool angular speed cap of every system (controllers.ControlSettings default)."""
-    trial_time_limit_s: float = Field(default=300.0, gt=0.0, allow_inf_nan=False)
+    trial_time_limit_s: float = Field(default=300.0, gt=0.0, le=MAX_TRIAL_TIME_LIMIT_S, allow_inf_nan=False)
     """A trial ends as a timeout after this much simulated time (issue 9: 5 minutes)."""
     pause_threshold_s: float = Field(default=0.1, gt=0.0, allow_inf_nan=False)
-    """Shortest stick-at-neutral time counted as a pause (reference: 100 ms)."""
+    """Shortest stick-at-neutral time counted as a pause (reference: 100 ms); shorter
+    than the trial time limit, or no trial could hold a pause."""
     start_noise: bool = True
     """Trials start from the scene's noisy start pose (paper: noise on the last joints)."""
+
+    @model_validator(mode="after")
+    def _pause_within_a_trial(self) -> StudySettings:
+        if self.pause_threshold_s >= self.trial_time_limit_s:
+            text = (
+                f"pause_threshold_s must be shorter than trial_time_limit_s ({self.trial_time_limit_s:g} s);"
+                f" got {self.pause_threshold_s:g} s"
+            )
+            raise PydanticCustomError("preset", "{text}", {"text": text, "field": "pause_threshold_s"})
+        return self
 
 
 class Preset(_Frozen):

@@ -406,8 +406,9 @@ def test_deleting_data_removes_everything_of_theirs_and_keeps_the_row_withdrawn(
     (entry,) = entries(session, "participant.delete_data")
     assert entry.after["deleted"] == counts
     assert entry.reason == "their e-mail of today"
-    assert "30" not in str(entry.after)
-    assert "left" not in str(entry.after)
+    stored = {**entry.after, "data_deleted_at": None}  # its time may hold the digits 30
+    assert "30" not in str(stored)  # not the age they gave
+    assert "left" not in str(stored)  # nor their handedness
     # The slot bookkeeping: the row still holds its slot and code; the slot is free
     # (they left), the next participant takes it, and the code is not handed out again.
     assert free_slots(session, study) == [first.slot]

@@ -4,7 +4,8 @@ deletes an entry, and the database's triggers refuse to."""
 
 from __future__ import annotations
 
-import json
+import re
+from datetime import UTC, datetime
 from typing import Annotated, Any
 
 from fastapi import HTTPException, Query, Request, status
@@ -55,6 +56,61 @@ def _public(entry: AuditEntry) -> dict[str, Any]:
     }
 
 
+ISO_MOMENT = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}")
+
+
+def changes(before: dict[str, Any] | None, after: dict[str, Any] | None) -> list[dict[str, str | None]]:
+    """An entry's values as the page shows them: one row per key, ``before`` and
+    ``after`` in words (None where the entry has no such value). A key whose value
+    stayed the same is left out; so is one stored only before, as null."""
+    was, now = before or {}, after or {}
+    rows: list[dict[str, str | None]] = []
+    for key in [*now, *(key for key in was if key not in now)]:
+        if key in was and key in now and was[key] == now[key]:
+            continue
+        if key not in now and was[key] is None:
+            continue
+        rows.append(
+            {
+                "key": key,
+                "before": shown_value(was[key]) if key in was else None,
+                "after": shown_value(now[key]) if key in now else None,
+            }
+        )
+    return rows
+
+
+def shown_value(value: Any, *, nested: bool = False) -> str:
+    """A stored JSON value in words: moments as the pages show them (UTC, to the
+    second), lists joined, objects as ``key: value`` pairs."""
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        text = repr(value)
+        return text.removesuffix(".0")
+    if isinstance(value, str):
+        return _moment(value) if ISO_MOMENT.match(value) else value
+    if isinstance(value, list):
+        inner = ", ".join(shown_value(item, nested=True) for item in value)
+        return f"[{inner}]" if nested else inner or "none"
+    if isinstance(value, dict):
+        inner = ", ".join(f"{key}: {shown_value(item, nested=True)}" for key, item in value.items())
+        return f"{{{inner}}}" if nested else inner or "none"
+    return str(value)
+
+
+def _moment(text: str) -> str:
+    try:
+        moment = datetime.fromisoformat(text)
+    except ValueError:
+        return text
+    if moment.tzinfo is not None:
+        moment = moment.astimezone(UTC)
+    return f"{moment:%Y-%m-%d %H:%M:%S} UTC"
+
+
 def _page_of(session: Any, study: int | None, number: int) -> tuple[list[AuditEntry], bool]:
     """The entries of page ``number`` and whether there is a page after it."""
     found = entries(session, study_id=study, limit=PAGE_SIZE + 1, offset=(number - 1) * PAGE_SIZE)
@@ -72,16 +128,7 @@ def audit_page(
     study_id = _study_id(study)
     shown, more = _page_of(session, study_id, page_number)
     studies = session.exec(select(Study.id, Study.name).order_by(col(Study.id))).all()
-    rows = [
-        {
-            **_public(entry),
-            "before_text": None
-            if entry.before is None
-            else json.dumps(entry.before, indent=1, sort_keys=True),
-            "after_text": None if entry.after is None else json.dumps(entry.after, indent=1, sort_keys=True),
-        }
-        for entry in shown
-    ]
+    rows = [{**_public(entry), "changes": changes(entry.before, entry.after)} for entry in shown]
     context = {"entries": rows, "studies": studies, "study": study_id, "page": page_number, "more": more}
     return page(request, "admin/audit.html", context)
 

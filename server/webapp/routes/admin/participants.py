@@ -21,7 +21,7 @@ from sqlmodel import Session, col, select
 
 from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
-from server.webapp.messages import describe
+from server.webapp.messages import describe_errors
 from server.webapp.routes.admin.forms import (
     find_participant,
     not_found,
@@ -79,7 +79,7 @@ def _context(
         "participant": participant,
         "progress": progress,
         "link": link,
-        "qr": qr_svg(link, f"QR code of {participant.code}'s link"),
+        "qr": None if participant.data_deleted_at else qr_svg(link, f"QR code of {participant.code}'s link"),
         "labels": system_labels(participant.system_order),
         "plan_length": len(participant_plan(session, participant)),
         "trials": _trials(session, participant),
@@ -136,7 +136,9 @@ def _mapping(text: str) -> dict[str, Any] | None:
     try:
         checked = InputMapping.model_validate_json(text)
     except ValidationError as error:
-        raise ActionError(f"mapping: {describe(error, whole='mapping')}") from None
+        problems = error.errors(include_url=False)
+        inside = [{**problem, "loc": ("mapping", *problem["loc"])} for problem in problems]
+        raise ActionError(describe_errors(inside, whole="mapping")) from None
     return checked.model_dump(mode="json", by_alias=True, exclude_unset=True)
 
 
@@ -321,16 +323,13 @@ def invalidate_form(
     try:
         invalidate_trial(session, trial_id, reason, actor=experimenter)
     except StudyError as error:
-        return _refused(
-            request,
-            session,
-            trials,
-            study,
-            participant,
-            f"invalidate-{trial_id}",
-            str(error),
-            invalid_reason=reason,
-        )
+        session.refresh(trial)
+        # Said beside the trial's form, or at the top when the trial has no form
+        # (already invalid, say: the browser resent the form; or a free practice).
+        has_form = trial.kind in INVALIDATED_KINDS and trial.outcome in ADVANCING_OUTCOMES
+        where = f"invalidate-{trial_id}" if has_form else "page"
+        message = f"Trial {trial_id} was not marked invalid: {error}." if not has_form else str(error)
+        return _refused(request, session, trials, study, participant, where, message, invalid_reason=reason)
     session.refresh(participant)
     queued = (
         f"its step {trial.step_key} runs again next"

@@ -33,7 +33,7 @@ from study.errors import StudyError
 from study.participants.closing import close_study
 from study.participants.enrolment import MAX_PARTICIPANTS, create_study, enrol_many
 from study.participants.overview import Progress, progress_of
-from study.participants.study_settings import TASK_ORDERS, edit_settings, settings_editable
+from study.participants.study_settings import TASK_ORDERS, SettingsError, edit_settings, settings_editable
 from study.protocol.counterbalance import williams_square
 from study.protocol.flow import system_labels
 from study.protocol.presets import PRESET_NAMES, Preset, StudySettings, load_preset
@@ -159,6 +159,7 @@ def _study_context(
         "values": dict(study.settings),
         "max_participants": MAX_PARTICIPANTS,
         "errors": {},
+        "invalid": [],
         **extra,
     }
 
@@ -263,22 +264,38 @@ async def settings_form(
     study = find_study(session, study_id)
     form = await request.form()
     submitted = {key: str(form.get(key, "")) for key in (*FLOAT_SETTINGS, "task_order")}
+    ticked = {key: key in form for key in BOOL_SETTINGS}
     try:
-        changes: dict[str, Any] = {key: _number(key, submitted[key]) for key in FLOAT_SETTINGS}
-        changes |= {key: key in form for key in BOOL_SETTINGS}
-        changes["task_order"] = submitted["task_order"]
+        changes = {**_numbers(submitted), **ticked, "task_order": submitted["task_order"]}
         edit_settings(session, study, changes, actor=experimenter)
-    except (StudyError, ValueError) as error:
-        values = {**study.settings, **submitted, **{key: key in form for key in BOOL_SETTINGS}}
+    except SettingsError as error:
+        message = " ".join(f"{_label(key)}: {problem}." for key, problem in error.problems.items())
+        values = {**study.settings, **submitted, **ticked}
+        return _study_error(
+            request, session, trials, study, "settings", message, values=values, invalid=list(error.problems)
+        )
+    except StudyError as error:
+        values = {**study.settings, **submitted, **ticked}
         return _study_error(request, session, trials, study, "settings", str(error), values=values)
     return redirect(request, study_url(study_id), "Settings saved.")
 
 
-def _number(key: str, text: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        raise ValueError(f"{SETTING_LABELS[key][0]}: a number, got {text.strip()[:40]!r}") from None
+def _numbers(submitted: dict[str, str]) -> dict[str, float]:
+    """The form's numbers; every one that is not a number is refused together."""
+    numbers: dict[str, float] = {}
+    problems: dict[str, str] = {}
+    for key in FLOAT_SETTINGS:
+        try:
+            numbers[key] = float(submitted[key])
+        except ValueError:
+            problems[key] = f"a number, got {submitted[key].strip()[:40]!r}"
+    if problems:
+        raise SettingsError(problems)
+    return numbers
+
+
+def _label(key: str) -> str:
+    return SETTING_LABELS[key][0] if key in SETTING_LABELS else key
 
 
 @router.post("/admin/studies/{study_id}/close", include_in_schema=False)
