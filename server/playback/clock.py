@@ -9,6 +9,7 @@ the playhead's tick as soon as it is re-simulated. At the trial's end playing st
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -16,9 +17,35 @@ MIN_SPEED = 0.25
 MAX_SPEED = 4.0
 """The speeds a playback takes: a quarter of real time to four times it."""
 
+SHOWN_CHARS = 40
+"""A refused value is quoted up to this many characters."""
+
 
 class PlaybackInputError(ValueError):
     """A control a playback does not take (a seek outside the trial, a speed out of range)."""
+
+
+def shown(value: object) -> str:
+    """``value`` as a refusal quotes it: as JSON (what the page sent), cut short."""
+    try:
+        text = json.dumps(value, ensure_ascii=False)
+    except (TypeError, ValueError):  # not JSON's (or an integer too long to print)
+        text = type(value).__name__
+    return text if len(text) <= SHOWN_CHARS else text[: SHOWN_CHARS - 1] + "…"
+
+
+def _not(got: str | None, field: str) -> str:
+    return f", not {got}" if got is not None else f", given as {field}: this one has none"
+
+
+def seek_refusal(duration_s: float, got: str | None) -> str:
+    """A seek refused: ``got`` is what came (:func:`shown`), None if its field is missing."""
+    return f"a seek goes to 0 … {duration_s:.2f} s of the trial" + _not(got, "t_s")
+
+
+def speed_refusal(got: str | None) -> str:
+    """A speed refused: ``got`` is what came (:func:`shown`), None if its field is missing."""
+    return f"a speed is {MIN_SPEED:g} to {MAX_SPEED:g} times real time" + _not(got, "speed")
 
 
 @dataclass
@@ -58,14 +85,12 @@ class PlayClock:
     def seek(self, t_s: float) -> None:
         """Move the playhead to ``t_s`` [s] (0 … the trial's duration)."""
         if not (math.isfinite(t_s) and 0.0 <= t_s <= self.duration_s + 1e-9):
-            raise PlaybackInputError(f"a seek goes to 0 … {self.duration_s:.2f} s of the trial, not {t_s!r}")
+            raise PlaybackInputError(seek_refusal(self.duration_s, shown(t_s)))
         self.t_s = min(t_s, self.duration_s)
 
     def set_speed(self, speed: float) -> None:
         if not (math.isfinite(speed) and MIN_SPEED <= speed <= MAX_SPEED):
-            raise PlaybackInputError(
-                f"the speed is {MIN_SPEED:g} to {MAX_SPEED:g} times real time, not {speed!r}"
-            )
+            raise PlaybackInputError(speed_refusal(shown(speed)))
         self.speed = speed
 
     def advance(self, wall_dt_s: float, done: int) -> None:

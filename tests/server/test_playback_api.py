@@ -2,6 +2,7 @@
 page, then played back from the database; the controls behind the login and its CSRF
 token; what cannot be replayed is refused in words."""
 
+import json
 import time
 
 import pytest
@@ -112,6 +113,77 @@ def test_a_control_it_does_not_take_is_refused_in_one_line_and_changes_nothing(a
     after = admin_client.get(playback["state_url"]).json()
     fields = ("tick", "target_s", "speed", "playing")
     assert [after[f] for f in fields] == [before[f] for f in fields]
+
+
+# G's finding 8: every refusal of the control in the house style, whatever the field: what
+# the field is, what it takes, and what came (short, however long it was); never
+# pydantic's own words, nor where in the request the field was.
+SEEK_RANGE = "a seek goes to 0 … {duration} s of the trial"
+SPEED_RANGE = "a speed is 0.25 to 4 times real time"
+ACTIONS = "play, pause, seek or speed"
+HUGE = "9" * 10_000
+REFUSALS = [
+    ({"action": "seek", "t_s": -1}, [SEEK_RANGE, "-1"]),
+    ({"action": "seek", "t_s": 1e9}, [SEEK_RANGE]),
+    ({"action": "seek", "t_s": "1.0"}, [SEEK_RANGE, '"1.0"']),
+    ({"action": "seek", "t_s": "x"}, [SEEK_RANGE, '"x"']),
+    ({"action": "seek", "t_s": True}, [SEEK_RANGE, "true"]),
+    ({"action": "seek", "t_s": None}, [SEEK_RANGE, "null"]),
+    ({"action": "seek", "t_s": [1]}, [SEEK_RANGE]),
+    ({"action": "seek"}, [SEEK_RANGE, "t_s"]),
+    ({"action": "seek", "t_s": HUGE}, [SEEK_RANGE]),
+    (b'{"action": "seek", "t_s": 1e400}', [SEEK_RANGE]),
+    (b'{"action": "seek", "t_s": ' + b"9" * 400 + b"}", [SEEK_RANGE]),
+    ({"action": "speed", "speed": 100}, [SPEED_RANGE, "100"]),
+    ({"action": "speed", "speed": 0.1}, [SPEED_RANGE, "0.1"]),
+    ({"action": "speed", "speed": "fast"}, [SPEED_RANGE, '"fast"']),
+    ({"action": "speed"}, [SPEED_RANGE, "speed"]),
+    ({"action": "rewind"}, [ACTIONS, '"rewind"']),
+    ({"action": ["seek"]}, [ACTIONS]),
+    ({"action": HUGE}, [ACTIONS]),
+    ({}, [ACTIONS]),
+    ({"t_s": 1.0}, [ACTIONS]),
+    ({"action": "play", "speed": 2.0}, ["play", "speed"]),
+    ({"action": "seek", "t_s": 1.0, "speed": 2.0}, ["seek", "speed"]),
+    ({"action": "pause", HUGE: 1}, ["pause"]),
+    ([], ["JSON object", "[]"]),
+    ("play", ["JSON object", '"play"']),
+    (None, ["JSON object", "null"]),
+    (b"{", ["JSON"]),
+    (b"", ["JSON"]),
+    (b"[" * 5000, ["JSON"]),
+]
+
+
+def test_every_refused_control_says_what_the_field_takes_in_one_short_sentence(admin_client, engine):
+    trial_id = _recorded_trial_fast(engine)
+    playback = _start(admin_client, trial_id).json()
+    until(lambda: admin_client.get(playback["state_url"]).json()["finished"], timeout_s=20)
+    before = _control(admin_client, playback, {"action": "seek", "t_s": 0.2}).json()
+    duration = f"{before['duration_s']:.2f}"
+    headers = {"X-CSRF-Token": csrf_of(admin_client), "Content-Type": "application/json"}
+    wrong = []
+    for body, says in REFUSALS:
+        raw = body if isinstance(body, bytes) else json.dumps(body).encode()
+        refused = admin_client.post(playback["control_url"], content=raw, headers=headers)
+        detail = refused.json().get("detail") if refused.status_code == 422 else None
+        expected = [part.format(duration=duration) for part in says]
+        if (
+            not isinstance(detail, str)
+            or "\n" in detail
+            or len(detail) > 200
+            or "Input should" in detail
+            or "body." in detail
+            or not all(part in detail for part in expected)
+        ):
+            wrong.append((raw[:60], refused.status_code, refused.text[:300]))
+    assert wrong == []
+    after = admin_client.get(playback["state_url"]).json()
+    fields = ("tick", "target_s", "speed", "playing")
+    assert [after[f] for f in fields] == [before[f] for f in fields], "nothing changed"
+    assert _control(admin_client, playback, {"action": "speed", "speed": 2}).json()["speed"] == 2, (
+        "a good control is still taken"
+    )
 
 
 def _recorded_trial_fast(engine) -> int:

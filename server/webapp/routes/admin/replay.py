@@ -9,14 +9,22 @@ loopback, relayed view-only here. The page's controls call the JSON API below
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+import json
+import math
+from typing import Annotated, Any
 
-from fastapi import HTTPException, Request, Response, WebSocket, status
+from fastapi import Depends, HTTPException, Request, Response, WebSocket, status
 from fastapi.responses import HTMLResponse
-from pydantic import BaseModel, ConfigDict, Field
 from sqlmodel import Session, col, select
 
-from server.playback.clock import MAX_SPEED, MIN_SPEED, PlaybackInputError
+from server.playback.clock import (
+    MAX_SPEED,
+    MIN_SPEED,
+    PlaybackInputError,
+    seek_refusal,
+    shown,
+    speed_refusal,
+)
 from server.playback.process import Playback, PlaybackError
 from server.playback.registry import Playbacks, PlaybacksFullError
 from server.playback.resimulation import StoredBatch
@@ -36,33 +44,60 @@ NO_LOG = "This trial has no stored log to replay."
 NOT_RUNNING = "This replay is not running (closed, or idle for too long): start it again."
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)
+CONTROL_FIELDS: dict[str, tuple[str, ...]] = {"play": (), "pause": (), "seek": ("t_s",), "speed": ("speed",)}
+"""The controls a playback takes, each with its one value's field (a seek's time in the
+trial [s], a speed in times real time) or none."""
+
+ACTIONS = "play, pause, seek or speed"
+NOT_A_CONTROL = 'a control is a JSON object such as {"action": "play"}, not '
+UNREADABLE = 'a control is a JSON object such as {"action": "play"}: this body could not be read as JSON'
 
 
-class PlayControl(_Strict):
-    action: Literal["play"]
+def _number(value: object) -> float | None:
+    """A JSON number as a finite float (None: not a number, or not a finite one)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond any float
+        return None
+    return number if math.isfinite(number) else None
 
 
-class PauseControl(_Strict):
-    action: Literal["pause"]
+def control_of(body: object, duration_s: float) -> tuple[str, float | None]:
+    """A control's action and value from its JSON ``body``; PlaybackInputError, in one
+    short sentence that says what the field takes, for a control the playback does not
+    take (the same words as the playhead's own refusals)."""
+    if not isinstance(body, dict):
+        raise PlaybackInputError(NOT_A_CONTROL + shown(body))
+    action = body.get("action")
+    if not isinstance(action, str) or action not in CONTROL_FIELDS:
+        got = f", not {shown(action)}" if "action" in body else ": this one has none"
+        raise PlaybackInputError(f"a control's action is {ACTIONS}{got}")
+    fields = CONTROL_FIELDS[action]
+    for name in body:
+        if name != "action" and name not in fields:
+            takes = " and ".join(("action", *fields))
+            raise PlaybackInputError(f"a {action} control has no field {shown(name)}: only {takes}")
+    if not fields:
+        return action, None
+    name = fields[0]
+    number = _number(body.get(name))
+    got = shown(body[name]) if name in body else None
+    if action == "seek" and (number is None or not 0.0 <= number <= duration_s + 1e-9):
+        raise PlaybackInputError(seek_refusal(duration_s, got))
+    if action == "speed" and (number is None or not MIN_SPEED <= number <= MAX_SPEED):
+        raise PlaybackInputError(speed_refusal(got))
+    return action, number
 
 
-class SeekControl(_Strict):
-    action: Literal["seek"]
-    t_s: float = Field(ge=0.0, allow_inf_nan=False)
-    """The time in the trial to go to [s]."""
-
-
-class SpeedControl(_Strict):
-    action: Literal["speed"]
-    speed: float = Field(ge=MIN_SPEED, le=MAX_SPEED, allow_inf_nan=False)
-    """Times real time."""
-
-
-PlaybackControl = Annotated[
-    PlayControl | PauseControl | SeekControl | SpeedControl, Field(discriminator="action")
-]
+async def _control_body(request: Request) -> object:
+    """The control's body as JSON, read here (not by FastAPI's validation, whose refusals
+    are pydantic's words)."""
+    try:
+        return json.loads(await request.body())
+    except (ValueError, RecursionError):  # not JSON, not UTF-8, nested too deep
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, UNREADABLE) from None
 
 
 def _playbacks(request: Request | WebSocket) -> Playbacks:
@@ -159,14 +194,16 @@ def playback_state(request: Request, token: str) -> dict[str, Any]:
 
 
 @router.post("/api/admin/playbacks/{token}/control")
-def control_playback(request: Request, token: str, control: PlaybackControl) -> dict[str, Any]:
+def control_playback(
+    request: Request, token: str, body: Annotated[object, Depends(_control_body)]
+) -> dict[str, Any]:
     """Play, pause, seek (``t_s``) or set the speed (``speed``); the state after it. A
-    control the playback does not take is refused (422) and changes nothing."""
+    control the playback does not take is refused (422) in one sentence and changes
+    nothing."""
     playback = _playback(request, token)
-    value = control.t_s if isinstance(control, SeekControl) else None
-    value = control.speed if isinstance(control, SpeedControl) else value
     try:
-        return playback.control(control.action, value)
+        action, value = control_of(body, playback.duration_s)
+        return playback.control(action, value)
     except PlaybackInputError as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
     except PlaybackError as error:
