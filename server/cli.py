@@ -86,12 +86,12 @@ def drive_command(
         typer.FileText | None, typer.Option(help='JSON lines {"t", "axes", "buttons"}; - for stdin.')
     ] = None,
     duration: Annotated[
-        float | None, typer.Option(help="Simulated seconds [default: last input t + 1, or 5].")
+        float | None, typer.Option(help="Simulated seconds (default: last input t + 1, or 5).")
     ] = None,
     modes: Annotated[str, typer.Option(help="Modes allowed, comma-separated (ablations).")] = ",".join(MODES),
     control: Annotated[
         str | None,
-        typer.Option(help='ControlSettings fields as JSON, e.g. {"alpha_rad": 0.785} [default: defaults].'),
+        typer.Option(help='ControlSettings fields as JSON, e.g. {"alpha_rad": 0.785} (default: defaults).'),
     ] = None,
     scene_options: Annotated[
         str | None, typer.Option(help="The task's options, a JSON object (a study trial's scene_options).")
@@ -144,8 +144,8 @@ def metrics(
 
 @app.command()
 def serve(
-    host: Annotated[str | None, typer.Option(help="Interface to listen on [default: settings].")] = None,
-    port: Annotated[int | None, typer.Option(min=1, max=65535, help="Port [default: 8000].")] = None,
+    host: Annotated[str | None, typer.Option(help="Interface to listen on (default: settings).")] = None,
+    port: Annotated[int | None, typer.Option(min=1, max=65535, help="Port (default: 8000).")] = None,
 ) -> None:
     """Migrate the study database to the newest schema, then run the web server: live
     sessions, the participants' pages, their JSON API and input websockets."""

@@ -19,7 +19,7 @@ UrlOption = Annotated[
     typer.Option(
         "--url",
         help="SQLAlchemy URL, e.g. sqlite:///data/pointandgo.db or postgresql://user@host/name"
-        " [default: POINTANDGO_DATABASE_URL, else settings].",
+        " (default: POINTANDGO_DATABASE_URL, else settings).",
     ),
 ]
 
