@@ -1,6 +1,9 @@
 // Spectating a participant's trial (web/templates/admin/spectate.html): the HUD, polled
-// from the server, and the trial's 3D view, view-only. When the trial ends the page says
-// how and unloads the view; when the participant's next trial starts it offers it.
+// from the server, and the trial's 3D view, view-only (its notices hidden, its frames
+// capped: web/static/view-frames.js). When the trial ends the page says how and unloads
+// the view. A trial that starts while no view is loaded is shown at once (the page was
+// opened to watch); one that starts while the view still shows another is offered
+// ("Watch the next trial"), so that the view is never swapped under the experimenter.
 "use strict";
 
 (function () {
@@ -8,6 +11,7 @@
   const watch = document.getElementById("watch");
   if (!watch) return;
   const view = document.getElementById("view");
+  PointAndGoViewFrames.watchOnly(view);
   const idle = document.getElementById("view-idle");
   const status = document.getElementById("hud-status");
   const next = document.getElementById("watch-next");
@@ -116,10 +120,10 @@
     if (trial && trial.state.trial_over) {
       say("Trial " + trial.id + " is over (" + trial.state.outcome + "); its end is being stored.");
     } else if (trial && watching === trial.id) {
-      say("Watching trial " + trial.id + " as it runs.");
-    } else if (trial && watching === null && offered === null && lastStatus === "") {
-      load(trial.id); // a trial runs as the page opens: watch it
-      say("Watching trial " + trial.id + " as it runs.");
+      say("Watching trial " + trial.id + " (" + trial.step_key + ") as it runs.");
+    } else if (trial && watching === null && offered === null) {
+      load(trial.id); // nothing is watched: watch the trial that runs
+      say("Watching trial " + trial.id + " (" + trial.step_key + ") as it runs.");
     } else if (trial) {
       if (watching !== null) unload(hud);
       offered = trial.id;

@@ -1,6 +1,7 @@
 // A recorded trial's replay (web/templates/admin/replay.html): starts the playback, shows
-// its 3D view, sends the controls (play, pause, seek, speed) to its JSON API with the
-// page's CSRF token, and shows the logged input and mode at the playhead.
+// its 3D view (its notices hidden, its frames capped: web/static/view-frames.js), sends
+// the controls (play, pause, seek, speed) to its JSON API with the page's CSRF token,
+// and shows the logged input and mode at the playhead.
 "use strict";
 
 (function () {
@@ -13,6 +14,7 @@
   const seek = $("seek");
   const speed = $("speed");
   const status = $("replay-status");
+  PointAndGoViewFrames.watchOnly($("view"));
   let playback = null; // the server's answer to the start: token, urls
   let state = null;
   let dragging = false;
