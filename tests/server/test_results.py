@@ -136,3 +136,21 @@ def test_the_app_and_the_command_line_load_no_statistics_until_asked():
     )
     loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert loaded.stdout.strip() == "[]"
+
+
+def test_who_counts_names_the_systems_that_have_no_data_yet(admin_client, engine):
+    """One participant through their first block only: one system has data. "Every task and
+    system" is of those with data, and the page says which have none yet."""
+    with Session(engine) as session:
+        study, people = create_study(session, SHORT, 1, known_systems=SYSTEMS, seed=5, name="Part way")
+        made, (first,) = MadeStudy(study, people), people
+        step = 0
+        while current_step(session, first).block != 2:
+            step += 1
+            do_step(session, made, first, step)
+        later = first.system_order[1]
+        study_id = study.id
+    page = admin_client.get(f"/admin/studies/{study_id}/results").text
+    said = "Completion time [s]: 1 participant with every task \N{MULTIPLICATION SIGN} system that has data"
+    said += f" ({later}: none yet)"
+    assert said in page

@@ -183,3 +183,44 @@ def test_a_one_task_table2_has_no_overall_row_repeating_it(rotation):
     grid = table2_grid(analysis.table2, analysis.posthoc)
     assert [title for title, _ in grid.rows] == ["Rotation"]
     assert set(analysis.table2["task"]) == {"rotation", "overall"}  # the CSV keeps both, as the contract says
+
+
+@pytest.mark.parametrize(
+    ("preset_name", "systems", "questionnaires"),
+    [
+        ("paper-translation-study", ("png",), False),  # one narrow panel: one task, one system with data
+        ("paper-user-study", ("png",), True),
+        ("paper-user-study", ("png", "cartesian", "scl"), True),
+    ],
+)
+def test_every_title_of_every_figure_fits_inside_it(preset_name, systems, questionnaires):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    preset = load_preset(preset_name)
+    frames = make_frames(
+        systems=systems,
+        tasks=preset.task_names,
+        recorded=preset.recorded_trials,
+        questionnaires=questionnaires,
+        participants=3,
+        seed=7,
+    )
+    analysis = analyze(frames, preset=preset)
+    drawn = 0
+    for name, make in FIGURES.items():
+        figure = make(analysis)
+        if figure is None:
+            continue
+        canvas = FigureCanvasAgg(figure)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        width = figure.bbox.width
+        assert figure.get_suptitle() in [text.get_text() for text in figure.texts]
+        for title in [*figure.texts, *(axes.title for axes in figure.axes)]:
+            if not title.get_text():
+                continue
+            extent = title.get_window_extent(renderer)
+            assert extent.x0 >= 0, (name, title.get_text(), extent)
+            assert extent.x1 <= width, (name, title.get_text(), extent, width)
+            drawn += 1
+    assert drawn >= 2

@@ -134,10 +134,7 @@ def _context(study: Study, analysis: Analysis) -> dict[str, Any]:
         "has_results": analysis.has_results,
         "min_participants": MIN_PARTICIPANTS,
         "alpha": ALPHA,
-        "counts": [
-            (metric(key).title if key != "likert" else "Likert items", len(cells.participants))
-            for key, cells in analysis.cells.items()
-        ],
+        "counts": _who_counts(analysis),
         "table1": _grid_view(table1_grid(analysis.table1)) if analysis.table1 is not None else None,
         "table2": _grid_view(table2_grid(analysis.table2, analysis.posthoc))
         if analysis.has_results
@@ -152,6 +149,22 @@ def _context(study: Study, analysis: Analysis) -> dict[str, Any]:
         "notes": analysis.notes,
         "figures": [(name, FIGURE_TITLES[name]) for name in available(analysis)],
     }
+
+
+def _who_counts(analysis: Analysis) -> list[tuple[str, int, list[str]]]:
+    """Per analysis: its title, how many participants have every task and system of it
+    that has data, and the tasks and systems that have none yet (left out of it)."""
+    rows = []
+    for key, cells in analysis.cells.items():
+        title, skipped = ("Likert items", ()) if key == "likert" else (metric(key).title, metric(key).not_for)
+        tasks = [task for task in analysis.preset.task_names if task not in cells.tasks]
+        systems = [
+            system
+            for system in analysis.preset.system_names
+            if system not in skipped and system not in cells.systems
+        ]
+        rows.append((title, len(cells.participants), [*tasks, *systems]))
+    return rows
 
 
 def _grid_view(grid: Grid) -> dict[str, Any]:
