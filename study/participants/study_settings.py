@@ -130,6 +130,17 @@ def _validated(merged: Mapping[str, Any]) -> dict[str, Any]:
             # A field's own bound names the field; the model's rule (a pause within a trial) says which.
             key = str(problem["loc"][0]) if problem["loc"] else str(problem.get("ctx", {}).get("field"))
             problems.setdefault(key, f"{valid_values(key, numbers)}, got {_shown(numbers.get(key))}")
+    # The model checks a pause against the time limit only once every field is right:
+    # said now too, so that one save shows every problem.
+    pause, limit = numbers.get("pause_threshold_s"), numbers.get("trial_time_limit_s")
+    if (
+        problems
+        and not {"pause_threshold_s", "trial_time_limit_s"} & set(problems)
+        and isinstance(pause, int | float)
+        and isinstance(limit, int | float)
+        and pause >= limit
+    ):
+        problems["pause_threshold_s"] = f"{valid_values('pause_threshold_s', numbers)}, got {_shown(pause)}"
     task_order = merged.get("task_order")
     if task_order not in TASK_ORDERS:
         problems["task_order"] = f"one of {', '.join(TASK_ORDERS)}, got {_shown(task_order)}"

@@ -130,3 +130,11 @@ def test_a_trial_marked_invalid_twice_says_it_is_already(session, study):
     with pytest.raises(ActionError, match=rf"trial {done.id} is marked invalid already \(the arm stalled\)"):
         invalidate_trial(session, done.id, "the arm stalled", actor=ACTOR)
     assert len(entries(session, "trial.invalidate")) == 1
+
+
+def test_a_pause_past_the_time_limit_is_said_with_the_other_problems(session, study):
+    changes = {"linear_speed_m_s": 100.0, "trial_time_limit_s": 8.0, "pause_threshold_s": 1000.0}
+    with pytest.raises(SettingsError) as refused:
+        edit_settings(session, study, changes, actor=ACTOR)
+    assert set(refused.value.problems) == {"linear_speed_m_s", "pause_threshold_s"}
+    assert "below the trial time limit (8 s), got 1000" in refused.value.problems["pause_threshold_s"]
