@@ -154,3 +154,5 @@ def test_who_counts_names_the_systems_that_have_no_data_yet(admin_client, engine
     said = "Completion time [s]: 1 participant with every task \N{MULTIPLICATION SIGN} system that has data"
     said += f" ({later}: none yet)"
     assert said in page
+    empty = walked_study(engine, participants=1, finishing=0)
+    assert "Completion time [s]: no data yet" in admin_client.get(f"/admin/studies/{empty}/results").text

@@ -151,9 +151,10 @@ def _context(study: Study, analysis: Analysis) -> dict[str, Any]:
     }
 
 
-def _who_counts(analysis: Analysis) -> list[tuple[str, int, list[str]]]:
+def _who_counts(analysis: Analysis) -> list[tuple[str, int | None, list[str]]]:
     """Per analysis: its title, how many participants have every task and system of it
-    that has data, and the tasks and systems that have none yet (left out of it)."""
+    that has data (None: no data at all yet), and the tasks and systems that have none
+    yet (left out of it)."""
     rows = []
     for key, cells in analysis.cells.items():
         title, skipped = ("Likert items", ()) if key == "likert" else (metric(key).title, metric(key).not_for)
@@ -163,7 +164,8 @@ def _who_counts(analysis: Analysis) -> list[tuple[str, int, list[str]]]:
             for system in analysis.preset.system_names
             if system not in skipped and system not in cells.systems
         ]
-        rows.append((title, len(cells.participants), [*tasks, *systems]))
+        anything = bool(cells.tasks and cells.systems)
+        rows.append((title, len(cells.participants) if anything else None, [*tasks, *systems]))
     return rows
 
 
