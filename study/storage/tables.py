@@ -3,7 +3,8 @@ tick logs and events, questionnaire responses and rankings; the experimenters, t
 login sessions, the audit log and the notes on participants.
 
 The schema changes only through Alembic (`migrations/`); nothing here creates a
-table. Every row carries the ``preset_version`` it was made under. Times are
+table. Every row of the study's data (not the accounts, logins, audit log and
+notes) carries the ``preset_version`` it was made under. Times are
 timezone-aware UTC on every database (:class:`UTCDateTime`); JSON columns hold
 plain JSON values and are stored whole: assign a new value to change one (an
 in-place edit of a loaded list or dict is not seen by the session).
