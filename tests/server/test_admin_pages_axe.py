@@ -105,3 +105,24 @@ def test_the_copy_button_puts_the_link_on_the_clipboard(page, site):
     page.click("text=Copy the link")
     page.wait_for_selector("text=Copied.")
     assert page.evaluate("navigator.clipboard.readText()") == link
+
+
+def test_a_refused_setting_is_focused_and_marked_with_no_axe_violation(page):
+    """The settings form of a study nobody has started: a speed cap past the arm's and a
+    pause longer than the trial are both said, both fields marked, the first focused."""
+    page.goto("/admin/studies/new")
+    page.click("form[action='/admin/studies'] button[type=submit]")  # the first preset
+    page.wait_for_selector("#s-linear_speed_m_s")
+    page.fill("#s-linear_speed_m_s", "100")
+    page.fill("#s-trial_time_limit_s", "8")
+    page.fill("#s-pause_threshold_s", "1000")
+    page.click("text=Save the settings")
+    page.wait_for_selector("#settings-error")
+    said = page.text_content("#settings-error")
+    assert "Pinch speed cap [m/s]: a number above 0 and at most 0.5, got 100." in said
+    assert "Pause threshold [s]: a number above 0 and below the trial time limit (8 s), got 1000." in said
+    # autofocus is applied once the page has rendered, a moment after the error is in the DOM
+    page.wait_for_function("document.activeElement.id === 's-linear_speed_m_s'", timeout=10_000)
+    marked = page.eval_on_selector_all("[aria-invalid=true]", "fields => fields.map(field => field.id)")
+    assert marked == ["s-linear_speed_m_s", "s-pause_threshold_s"]
+    no_violations(page)
