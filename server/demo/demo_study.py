@@ -30,7 +30,6 @@ from study.participants.participant_state import row_id
 from study.participants.progress import participant_plan
 from study.protocol.presets import Preset, load_preset
 from study.storage.tables import Participant, Study, utc_now
-from study.storage.transaction import committed
 
 TIMEOUT_SHARE = 0.03
 """The share of finished participants' recorded trials that run out of time (at least one)."""
@@ -119,8 +118,8 @@ def make_demo_study(
             name=name.strip() if name else f"Demo: {loaded.title}, {utc_now():%Y-%m-%d %H:%M} UTC",
             seed=seed,
             actor=ACTOR,
+            demo=True,
         )
-        _mark_demo(db, study)
         assert study.id is not None  # stored
         *finishing, leaving, part_way, waiting = enrolled
         timeouts = frozenset(_timeouts(db, study, finishing))
@@ -147,12 +146,6 @@ def _run(jobs: list[Job], workers: int) -> list[Walked]:
         pool = PROCESSES.Pool(workers)
     with pool:
         return pool.map(run, jobs, chunksize=1)
-
-
-def _mark_demo(db: Session, study: Study) -> None:
-    with committed(db):
-        study.demo = True
-        db.add(study)
 
 
 def _timeouts(db: Session, study: Study, finishing: list[Participant]) -> set[tuple[str, str]]:

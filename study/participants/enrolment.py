@@ -71,6 +71,7 @@ def create_study(
     name: str | None = None,
     seed: int | None = None,
     actor: Experimenter | str | None = None,
+    demo: bool = False,
 ) -> tuple[Study, list[Participant]]:
     """A new study run from ``preset`` (a built-in preset's name, or a loaded one) with
     ``participants`` people enrolled.
@@ -80,7 +81,8 @@ def create_study(
     the preset as used, so a later edit of its file changes nothing here.
     ``seed`` (default: drawn at random) fixes every shuffle and scene seed.
     Audited (given an ``actor``) as ``study.create`` and a ``participant.add`` per
-    participant.
+    participant. ``demo`` marks a study of simulated participants (``pointandgo
+    demo-study``), in the same transaction.
     """
     loaded = load_preset(preset) if isinstance(preset, str) else preset
     usable = loaded.usable(known_systems)
@@ -98,6 +100,7 @@ def create_study(
         settings={**usable.settings.model_dump(mode="json"), "task_order": usable.task_order},
         seed=seed,
         created_at=created,
+        demo=demo,
     )
     with committed(session):
         session.add(study)
@@ -110,7 +113,7 @@ def create_study(
                 "preset_version": study.preset_version,
                 "settings": study.settings,
                 "participants": len(enrolled),
-            }
+            } | ({"demo": True} if demo else {})
             record(session, actor=actor, action="study.create", study_id=study.id, after=after)
             _audit_added(session, actor, enrolled)
     return study, enrolled

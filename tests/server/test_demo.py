@@ -105,6 +105,9 @@ def test_the_study_is_marked_demo_and_its_making_audited_as_demo_study(user_demo
     withdrawn = next(code for code, state in made.states.items() if state == "withdrawn")
     assert ("demo-study", "study.create", None) in actions
     assert ("demo-study", "participant.withdraw", withdrawn) in actions
+    created = next(entry for entry in entries if entry.action == "study.create")
+    assert created.after is not None
+    assert created.after["demo"] is True  # the flag was set in the study's own transaction
 
 
 def test_participants_are_in_the_states_it_says(demo):
