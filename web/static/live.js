@@ -259,7 +259,7 @@
     announce(text);
     const { pixelRatio, frames } = VIEW_STEPS[viewStep];
     if (pixelRatio === VIEW_STEPS[viewStep - 1].pixelRatio) {
-      capFrames(view.contentWindow, frames);
+      PointAndGoViewFrames.capFrames(view.contentWindow, frames);
       quietUntil = now + CAP_SETTLE_MS;
       return;
     }
@@ -267,37 +267,6 @@
     const url = new URL(view.src);
     url.searchParams.set("fixedDpr", String(pixelRatio * (window.devicePixelRatio || 1)));
     view.src = url.toString(); // its load event caps its frames
-  }
-
-  // Cap the view's animation frames (it is same-origin): each frame is one long task
-  // on the thread that also runs this page's script. Frames come at most maxFps a
-  // second, and after each the page gets idle time of at least idleRatio times the
-  // frame's own length (its script and its drawing), however slow frames get.
-  function capFrames(frame, cap) {
-    if (frame.pointandgoFrameCap) {
-      Object.assign(frame.pointandgoFrameCap, cap); // already capped: a new cap
-      return;
-    }
-    frame.pointandgoFrameCap = { ...cap };
-    const requestFrame = frame.requestAnimationFrame.bind(frame);
-    let start = -Infinity;
-    let length = 0;
-    frame.requestAnimationFrame = (callback) => {
-      const { maxFps, idleRatio } = frame.pointandgoFrameCap;
-      const due = Math.max(start + 1000 / maxFps, start + length * (1 + idleRatio));
-      return frame.setTimeout(
-        () =>
-          requestFrame((time) => {
-            const began = performance.now();
-            start = began; // the next frame's due time counts from here
-            callback(time);
-            // A timer runs after the frame's rendering update, so this counts the wait
-            // for the drawing too (in software compositing, a read-back of the canvas).
-            frame.setTimeout(() => (length = performance.now() - began), 0);
-          }),
-        Math.max(0, due - performance.now()),
-      );
-    };
   }
 
   // ---- input ----
@@ -360,27 +329,15 @@
   window.pointandgoInput = input; // for tests and the curious
   window.pointandgoLive = { sendHz: null, viewStep: 0, hud: null };
 
-  // viser's own notices (e.g. "Software WebGL rendering detected") sit over the view; a
-  // study participant is told what matters in the HUD, in words for them.
-  const VIEWER_NOTICES = ".mantine-Notifications-root { display: none !important; }";
-
-  // Once per page the view loads (each reload of it too): its keys, its notices, its frame cap.
-  function viewLoaded() {
-    const frame = view.contentWindow;
-    if (!frame || frame.location.href === "about:blank" || frame.document.pointandgoHooked) return;
-    frame.document.pointandgoHooked = true;
+  // Once per page the view loads (each reload of it too): its keys, its notices (a study
+  // participant is told what matters in the HUD, in words for them, not by viser), its
+  // frame cap (web/static/view-frames.js).
+  PointAndGoViewFrames.eachView(view, (frame) => {
     input.listenTo(frame); // the 3D view's key presses count too
-    if (root.dataset.study !== undefined) {
-      const style = frame.document.createElement("style");
-      style.textContent = VIEWER_NOTICES;
-      frame.document.head.append(style);
-    }
+    if (root.dataset.study !== undefined) PointAndGoViewFrames.hideNotices(frame);
     const { frames } = VIEW_STEPS[viewStep];
-    if (frames) capFrames(frame, frames);
-  }
-  view.addEventListener("load", viewLoaded);
-  // The view may have loaded before this script ran: then no load event comes.
-  if (view.contentDocument && view.contentDocument.readyState === "complete") viewLoaded();
+    if (frames) PointAndGoViewFrames.capFrames(frame, frames);
+  });
 
   if (hud("reset")) hud("reset").addEventListener("click", () => send({ type: "reset" }));
   showKeys(input.mappingFor(PointAndGoInput.firstGamepad()));
