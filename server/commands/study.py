@@ -46,7 +46,7 @@ JsonOption = Annotated[
 ]
 BaseUrlOption = Annotated[
     str | None,
-    typer.Option(help="Where participants reach this server [default: http://HOST:PORT of the settings]."),
+    typer.Option(help="Where participants reach this server (default: http://HOST:PORT of the settings)."),
 ]
 StudyOption = Annotated[int, typer.Option("--study", help="The study's id (see pointandgo study list).")]
 CodeOption = Annotated[str, typer.Option("--code", help='The participant\'s code, e.g. "P02".')]
@@ -60,12 +60,12 @@ def create(
         typer.Option(
             min=0,
             max=MAX_PARTICIPANTS,
-            help="Participants to enrol now [default: one of each Latin-square order of its systems].",
+            help="Participants to enrol now (default: one of each Latin-square order of its systems).",
         ),
     ] = None,
     as_json: JsonOption = False,
     name: Annotated[
-        str | None, typer.Option(help="The study's name [default: the preset's title and the date].")
+        str | None, typer.Option(help="The study's name (default: the preset's title and the date).")
     ] = None,
     base_url: BaseUrlOption = None,
 ) -> None:
