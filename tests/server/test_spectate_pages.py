@@ -170,7 +170,7 @@ def test_the_spectate_page_loads_a_trial_that_starts_while_nothing_is_watched(ad
         _no_axe_violations(page)
         page.click("#watch-next")
         _wait(lambda: _shown(page, "#view") and not _shown(page, "#watch-next"))
-        assert f"Watching trial {first + 1}" in page.text_content("#hud-status")
+        _wait(lambda: f"Watching trial {first + 1}" in page.text_content("#hud-status"))  # next poll
         site.hud = after_second  # it ends: nothing is watched
         _wait(lambda: not _shown(page, "#view"))
         site.hud = third  # and the next starts: shown at once
