@@ -19,10 +19,12 @@ the arm's reach). See docs/trial-log.md for every field, unit and frame.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import struct
 import zlib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -111,6 +113,35 @@ def encode_batch(records: Sequence[Record]) -> bytes:
 
 def decode_batch(blob: bytes) -> list[dict[str, Any]]:
     """The records of a blob made by :func:`encode_batch`."""
+    header, columns = _unpacked(blob)
+    with _corrupt_is_an_error():
+        return _records(header, columns)
+
+
+def decode_columns(blob: bytes) -> dict[str, np.ndarray]:
+    """The records of a blob made by :func:`encode_batch` as one array per field, the
+    batch's ticks along the first axis (``n`` of them), without a record made: what
+    a reader of many ticks wants (the export writes ticks.csv from these).
+
+    - ``tick`` int64, ``t`` float64 [s], ``axes`` float64 (n, 3): as stored, exact;
+    - ``present``, ``success`` bool;
+    - ``mode`` the mode names (a numpy str array);
+    - ``buttons.<name>`` bool, one per button held in some record of the batch (a
+      button without a column is held in none);
+    - ``q``, ``qd`` float32 (n, 7), ``gripper``, ``gripper_command`` float32,
+      ``pinch_pos`` float32 (n, 3), ``pinch_quat`` float32 (n, 4);
+    - the progress: ``progress.<key>`` per key (bool, int64 or float32) when every
+      record has the same keys with numbers or flags; otherwise ``progress``, an
+      object array of each record's progress as :func:`decode_batch` gives it.
+
+    Each array holds the same values as :func:`decode_batch`'s records."""
+    header, columns = _unpacked(blob)
+    with _corrupt_is_an_error():
+        return _named_columns(header, columns)
+
+
+def _unpacked(blob: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """A blob's header and its columns as stored (the one reader of the format)."""
     if not isinstance(blob, bytes | bytearray | memoryview):
         raise TickLogError(f"a tick-log batch is bytes, got {type(blob).__name__}")
     blob = bytes(blob)
@@ -121,12 +152,18 @@ def decode_batch(blob: bytes) -> list[dict[str, Any]]:
         raise TickLogError(
             f"tick-log batch version {version} is not known; this code reads version {VERSION}"
         )
-    try:
+    with _corrupt_is_an_error():
         payload = zlib.decompress(blob[len(MAGIC) + 1 :])
         (header_length,) = struct.unpack_from(">I", payload)
         header = json.loads(payload[4 : 4 + header_length])
-        columns = _read_columns(header, payload[4 + header_length :])
-        return _records(header, columns)
+        return header, _read_columns(header, payload[4 + header_length :])
+
+
+@contextlib.contextmanager
+def _corrupt_is_an_error() -> Iterator[None]:
+    """What a damaged blob raises, as a TickLogError that says so."""
+    try:
+        yield
     except TickLogError:
         raise
     except (zlib.error, struct.error, ValueError, KeyError, TypeError, IndexError) as error:
@@ -250,21 +287,23 @@ def _shuffled(array: np.ndarray) -> bytes:
 
 def _read_columns(header: Mapping[str, Any], body: bytes) -> dict[str, np.ndarray]:
     n = int(header["n"])
-    columns: dict[str, np.ndarray] = {}
-    offset = 0
+    layout = []
+    planes = 0  # series of n bytes: a column's components times its bytes per value
     for name, dtype_str, shape in header["columns"]:
         dtype = np.dtype(dtype_str)
-        components = int(np.prod(shape, dtype=np.int64))
-        size = n * components * dtype.itemsize
-        chunk = body[offset : offset + size]
-        if len(chunk) != size:
+        components = math.prod(shape)
+        if (planes + components * dtype.itemsize) * n > len(body):
             raise TickLogError(f"a corrupt tick-log batch: column {name!r} is cut short")
-        offset += size
-        raw = np.frombuffer(chunk, dtype=np.uint8).reshape(components, dtype.itemsize, n).transpose(0, 2, 1)
-        series = np.ascontiguousarray(raw).view(dtype).reshape(components, n)
-        columns[name] = series.T.reshape(n, *shape)
-    if offset != len(body):
-        raise TickLogError(f"a corrupt tick-log batch: {len(body) - offset} bytes after its last column")
+        layout.append((name, dtype, shape, planes, components * dtype.itemsize))
+        planes += components * dtype.itemsize
+    if planes * n != len(body):
+        raise TickLogError(f"a corrupt tick-log batch: {len(body) - planes * n} bytes after its last column")
+    # All the body's byte series at once, tick by tick: a tick's bytes of a column are
+    # then its components one after the other, each value's bytes in order.
+    by_tick = np.ascontiguousarray(np.frombuffer(body, dtype=np.uint8).reshape(planes, n).T)
+    columns: dict[str, np.ndarray] = {}
+    for name, dtype, shape, first, width in layout:
+        columns[name] = by_tick[:, first : first + width].view(dtype).reshape(n, *shape)
     return columns
 
 
@@ -306,3 +345,31 @@ def _records(header: Mapping[str, Any], columns: Mapping[str, np.ndarray]) -> li
         }
         for i in range(n)
     ]
+
+
+def _named_columns(header: Mapping[str, Any], columns: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    n = int(header["n"])
+    named: dict[str, np.ndarray] = {}
+    for name, (dtype, shape) in _NUMERIC_COLUMNS.items():
+        column = columns[name]
+        if column.shape != (n, *shape) or column.dtype != np.dtype(dtype):
+            raise TickLogError(f"a corrupt tick-log batch: column {name!r} is {column.dtype} {column.shape}")
+        named[name] = column.astype(bool) if name in ("present", "success") else column
+    modes = np.asarray(list(header["modes"]), dtype=str)
+    named["mode"] = modes[columns["mode"]] if n else np.array([], dtype=str)
+    masks = columns["buttons"]
+    for bit, button in enumerate(header["buttons"]):
+        named[f"buttons.{button}"] = (masks >> bit & 1).astype(bool)
+    progress_header = header["progress"]
+    if "json" in progress_header:
+        progress = np.empty(len(progress_header["json"]), dtype=object)
+        for i, value in enumerate(progress_header["json"]):
+            progress[i] = value
+        if len(progress) != n:
+            raise TickLogError(f"a corrupt tick-log batch: {len(progress)} progress entries for {n} ticks")
+        named["progress"] = progress
+    else:
+        for key, kind in progress_header["keys"].items():
+            column = columns[f"progress.{key}"]
+            named[f"progress.{key}"] = column.astype(bool) if kind == "bool" else column
+    return named

@@ -52,10 +52,11 @@ def frame_of_columns(file: str, values: Mapping[str, Sequence[Any] | np.ndarray]
     names = [column.name for column in columns]
     if list(values) != names:
         raise ValueError(f"{file} has the columns {names}, in this order; got {list(values)}")
-    return pd.DataFrame({column.name: _series(values[column.name], column) for column in columns})
+    return pd.DataFrame({column.name: series_of(values[column.name], column) for column in columns})
 
 
-def _series(values: Sequence[Any] | np.ndarray, column: Column) -> pd.Series:
+def series_of(values: Sequence[Any] | np.ndarray, column: Column) -> pd.Series:
+    """``values`` as a series of ``column``'s dtype (float32 where the codebook says so)."""
     if column.float32:
         if isinstance(values, np.ndarray):
             return pd.Series(values.astype(np.float32, copy=False))

@@ -1,8 +1,10 @@
 """The bundle read by R and by PSPP (GNU's SPSS) as they are: every file, every column
 with the codebook's type. Each test is skipped where its program is not installed
-(Debian: r-base-core, pspp)."""
+(Debian: r-base-core, pspp), except under CI (CI=true), which installs both
+(dev.py's system packages): there a missing program fails the test."""
 
 import csv
+import os
 import re
 import shutil
 import subprocess
@@ -45,6 +47,29 @@ def rows_in(bundle, file):
         return list(csv.reader(stream))
 
 
+def require(program, package):
+    """Skip the test, saying why, when ``program`` is not installed; under CI fail
+    instead: there it is installed, and the test must run."""
+    if shutil.which(program) is not None:
+        return
+    message = f"{program} is not installed (Debian: {package})"
+    if os.environ.get("CI") == "true":
+        pytest.fail(
+            f"{message}; CI installs it (dev.py's system packages), so this test must run", pytrace=False
+        )
+    pytest.skip(message)
+
+
+@pytest.fixture
+def r_installed():
+    require("Rscript", "r-base-core")
+
+
+@pytest.fixture
+def pspp_installed():
+    require("pspp", "pspp")
+
+
 @pytest.fixture
 def bundle(engine, tmp_path):
     with Session(engine) as session:
@@ -53,8 +78,7 @@ def bundle(engine, tmp_path):
     return tmp_path / "bundle"
 
 
-@pytest.mark.skipif(shutil.which("Rscript") is None, reason="R is not installed (Debian: r-base-core)")
-def test_r_reads_every_file_with_the_codebooks_types(bundle):
+def test_r_reads_every_file_with_the_codebooks_types(r_installed, bundle):
     script = bundle.parent / "read.R"
     script.write_text(READ_IN_R)
     result = subprocess.run(
@@ -70,8 +94,7 @@ def test_r_reads_every_file_with_the_codebooks_types(bundle):
     assert "gender NA, in my words" in result.stdout, "text that looks like a missing value stays text"
 
 
-@pytest.mark.skipif(shutil.which("pspp") is None, reason="PSPP is not installed (Debian: pspp)")
-def test_spss_syntax_reads_every_file_into_a_sav_file_without_a_warning(bundle):
+def test_spss_syntax_reads_every_file_into_a_sav_file_without_a_warning(pspp_installed, bundle):
     result = subprocess.run(["pspp", "spss.sps"], cwd=bundle, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "warning" not in result.stdout + result.stderr
