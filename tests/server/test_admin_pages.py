@@ -1,5 +1,5 @@
 """The experimenter's pages and their JSON (server/webapp/routes/admin/{studies,
-participants,audit}.py), logged in through A's ``admin_client``: each page answers
+participants,audit}.py), logged in through the ``admin_client`` fixture: each page answers
 with what people need on it, each form does what it says and redirects with a
 message, and a form with bad input says why next to it and changes nothing.
 SQLite and PostgreSQL."""

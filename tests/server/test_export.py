@@ -1,9 +1,11 @@
 """`pointandgo export` and the zip download: the same bundle as study.export writes,
 an audit entry for each export, a clear error for an unknown study (nothing written,
-nothing audited), and the download's temporary file removed after it."""
+nothing audited), and the download streamed (no temporary file; a download stopped
+part way is not audited, and its writer stops)."""
 
 import io
 import tempfile
+import threading
 import zipfile
 from pathlib import Path
 
@@ -15,9 +17,10 @@ from typer.testing import CliRunner
 from server.cli import app as cli
 from server.settings import Settings
 from server.webapp.app import create_app
+from server.webapp.routes.admin import export as export_route
 from study.export import BUNDLE_FILES, FILES, write_bundle
 from study.export.bundle import AUDIT_ACTION
-from study.storage.tables import AuditEntry
+from study.storage.tables import AuditEntry, Experimenter
 from tests.study.export_data import make_study
 
 runner = CliRunner()
@@ -84,9 +87,11 @@ def test_the_command_refuses_a_folder_that_is_not_empty(engine, database_url, st
     assert audit_entries(engine) == []
 
 
-def test_the_download_is_a_zip_of_the_same_files_audited_and_its_temporary_file_removed(
-    engine, study_id, admin_client, experimenter, tmp_path
+def test_the_download_is_a_zip_of_the_same_files_streamed_in_chunks_and_audited(
+    engine, study_id, admin_client, experimenter, tmp_path, monkeypatch
 ):
+    monkeypatch.setattr(export_route, "CHUNK_BYTES", 4096)  # many chunks, a few queued
+    monkeypatch.setattr(export_route, "QUEUED_CHUNKS", 2)
     before = temporary_zips()
     response = admin_client.get(f"/admin/studies/{study_id}/export.zip")
     assert response.status_code == 200, response.text
@@ -106,7 +111,25 @@ def test_the_download_is_a_zip_of_the_same_files_audited_and_its_temporary_file_
         study_id,
     )
     assert entry.after["via"] == "download"
-    assert temporary_zips() == before, "the zip's temporary file is removed after the response"
+    assert temporary_zips() == before, "no temporary file"
+
+
+def test_a_download_stopped_part_way_stops_its_writer_and_is_not_audited(
+    engine, study_id, experimenter, monkeypatch
+):
+    monkeypatch.setattr(export_route, "CHUNK_BYTES", 1024)
+    monkeypatch.setattr(export_route, "QUEUED_CHUNKS", 1)
+    sink = export_route._ChunkQueue()
+    with Session(engine) as session:
+        account = session.get(Experimenter, experimenter.id)
+        session.expunge(account)
+    writer = threading.Thread(target=export_route._write, args=(engine, study_id, account, sink))
+    writer.start()
+    chunks = export_route._chunks(sink, writer)
+    assert next(chunks).startswith(b"PK")  # the zip's first bytes went out
+    chunks.close()  # the browser went away
+    assert not writer.is_alive()
+    assert audit_entries(engine) == []
 
 
 def test_the_download_of_an_unknown_study_is_not_found_and_not_audited(engine, study_id, admin_client):

@@ -115,7 +115,7 @@ def test_a_control_it_does_not_take_is_refused_in_one_line_and_changes_nothing(a
     assert [after[f] for f in fields] == [before[f] for f in fields]
 
 
-# G's finding 8: every refusal of the control in the house style, whatever the field: what
+# Every refusal of the control in the house style, whatever the field: what
 # the field is, what it takes, and what came (short, however long it was); never
 # pydantic's own words, nor where in the request the field was.
 SEEK_RANGE = "a seek goes to 0 … {duration} s of the trial"

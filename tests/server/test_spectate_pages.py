@@ -1,5 +1,5 @@
 """The spectate and replay pages' own scripts in Debian's Chromium, against what the server
-sends them (G's findings 6 and 7).
+sends them (found by an experimenter's walk in Chromium).
 
 The pages are the app's own (rendered by the app, with its static files); the HUD the
 spectate page polls is played from states the app really sent, in the order of a
@@ -103,7 +103,7 @@ def _view_state(page) -> dict:
 
 
 def _watched_view_is_lightened(page) -> None:
-    """G's finding 6: viser's notice hidden, the view's frames capped as WATCHING."""
+    """viser's notice hidden, the view's frames capped as WATCHING."""
     state = _wait(lambda: (s := _view_state(page))["cap"] is not None and s)
     assert state["notice"] == "none", "viser's own notice is hidden"
     assert state["cap"] == WATCHING_CAP
@@ -145,7 +145,7 @@ def _shown(page, selector: str) -> bool:
 
 @only_sqlite
 def test_the_spectate_page_loads_a_trial_that_starts_while_nothing_is_watched(admin_client, engine):
-    """G's finding 7: a page opened to watch shows the trial that starts; "Watch the next
+    """a page opened to watch shows the trial that starts; "Watch the next
     trial" only when loading it would replace the view of another."""
     url, idle, running, ended = _huds(admin_client, engine)
     site = FakeSite({url: admin_client.get(url).text}, {})
@@ -183,7 +183,7 @@ def test_the_spectate_page_loads_a_trial_that_starts_while_nothing_is_watched(ad
 
 @only_sqlite
 def test_the_replay_pages_view_is_lightened_as_the_participants_is(admin_client, engine):
-    """G's finding 6 on the replay page: its playback's view, notice hidden, frames capped."""
+    """On the replay page: its playback's view, notice hidden, frames capped."""
     trial_id = _recorded_trial_fast(engine)
     url = f"/admin/trials/{trial_id}/replay"
     playback = _start(admin_client, trial_id).json()
