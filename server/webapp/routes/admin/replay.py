@@ -83,11 +83,11 @@ def control_of(body: object, duration_s: float) -> tuple[str, float | None]:
         return action, None
     name = fields[0]
     number = _number(body.get(name))
-    got = shown(body[name]) if name in body else None
+    given = shown(body[name]) if name in body else None
     if action == "seek" and (number is None or not 0.0 <= number <= duration_s + 1e-9):
-        raise PlaybackInputError(seek_refusal(duration_s, got))
+        raise PlaybackInputError(seek_refusal(duration_s, given))
     if action == "speed" and (number is None or not MIN_SPEED <= number <= MAX_SPEED):
-        raise PlaybackInputError(speed_refusal(got))
+        raise PlaybackInputError(speed_refusal(given))
     return action, number
 
 
