@@ -384,27 +384,17 @@ def test_an_unknown_link_is_a_participant_page_that_leads_nowhere_else(client, p
     assert "pointandgo" not in page.text
 
 
-def test_a_withdrawn_participant_sees_that_their_part_has_ended_and_changes_nothing(client, token, engine):
+@pytest.mark.parametrize("ending", ["withdrawn", "study closed"])
+def test_a_participant_whose_part_has_ended_sees_so_and_changes_nothing(client, token, engine, ending):
     with Session(engine) as session:
         found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
-        found.status = "withdrawn"
-        session.add(found)
-        session.commit()
-    page = client.get(f"/p/{token}")
-    assert page.status_code == 200
-    assert "<h1>Your part in this study has ended</h1>" in page.text
-    assert "Step 1 of" not in page.text
-    assert submit(client, token, "welcome", {}).status_code == 409
-    assert client.post(f"/api/p/{token}/trial").status_code == 409
-    assert view(client, token)["number"] == 1
-
-
-def test_a_closed_studys_participant_sees_their_part_has_ended_and_changes_nothing(client, token, engine):
-    with Session(engine) as session:
-        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
-        study = session.get(Study, found.study_id)
-        study.closed_at = datetime.now(UTC)
-        session.add(study)
+        if ending == "withdrawn":
+            found.status = "withdrawn"
+            session.add(found)
+        else:
+            study = session.get(Study, found.study_id)
+            study.closed_at = datetime.now(UTC)
+            session.add(study)
         session.commit()
     page = client.get(f"/p/{token}")
     assert page.status_code == 200
