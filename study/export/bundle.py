@@ -98,10 +98,13 @@ def write_zip(session: Session, study_id: int, out: IO[bytes]) -> Bundle:
     ticks.csv is compressed as it is streamed in, never held whole."""
     study = study_for_export(session, study_id)
     folder = f"study-{study.id}"
+    written = utc_now().timetuple()[:6]  # each file's date in the zip (UTC), not zipfile's 1980
     with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as archive:
 
         def to_zip(name: str, write: Callable[[IO[str]], object]) -> None:
-            raw = archive.open(f"{folder}/{name}", "w", force_zip64=True)
+            entry = zipfile.ZipInfo(f"{folder}/{name}", date_time=written)
+            entry.compress_type = zipfile.ZIP_DEFLATED
+            raw = archive.open(entry, "w", force_zip64=True)
             with io.TextIOWrapper(raw, encoding=ENCODING, newline="") as stream:
                 write(stream)
 

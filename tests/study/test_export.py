@@ -8,7 +8,7 @@ import io
 import json
 import re
 import zipfile
-from datetime import UTC
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import numpy as np
@@ -345,10 +345,14 @@ def test_progress_keys_no_task_reports_are_kept_as_json(made, bundle):
 
 def test_the_zip_holds_the_same_files_as_the_folder(session, made, bundle):
     out = io.BytesIO()
+    before = datetime.now(UTC).replace(microsecond=0, tzinfo=None) - timedelta(seconds=2)
     write_zip(session, made.study.id, out)
     with zipfile.ZipFile(io.BytesIO(out.getvalue())) as archive:
         folder = f"study-{made.study.id}"
         assert sorted(archive.namelist()) == sorted(f"{folder}/{name}" for name in BUNDLE_FILES)
+        for entry in archive.infolist():  # dated when exported (UTC), not zipfile's 1980-01-01
+            assert datetime(*entry.date_time) >= before, entry.filename
+            assert entry.compress_type == zipfile.ZIP_DEFLATED, entry.filename
         for file in FILES:
             assert archive.read(f"{folder}/{file}") == (bundle / file).read_bytes(), file
         described = json.loads(archive.read(f"{folder}/study.json"))
