@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.fixture
 def machine(monkeypatch):
     """A Debian machine where chromium is missing: the commands dev.py runs are recorded."""
-    installed = {"libegl1", "libgl1-mesa-dri"}
+    installed = set(dev.SYSTEM_PACKAGES) - {"chromium"}
     commands = []
 
     def run(command, **_):
