@@ -154,8 +154,7 @@ def test_the_orm_cannot_change_or_delete_an_entry_either(engine, one_entry):
         assert session.exec(select(col(AuditEntry.reason))).all() == ["done"]
 
 
+@pytest.mark.parametrize("database_url", ["postgresql"], indirect=True)  # SQLite has no TRUNCATE
 def test_postgresql_refuses_truncate_too(engine, one_entry):
-    if engine.dialect.name != "postgresql":
-        pytest.skip("SQLite has no TRUNCATE (its DELETE is refused above)")
     with engine.connect() as connection, pytest.raises(sa.exc.DatabaseError, match=APPEND_ONLY):
         connection.execute(sa.text("TRUNCATE audit_entry"))
