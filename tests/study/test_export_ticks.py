@@ -74,10 +74,14 @@ def varied_logs():
 
 @pytest.fixture
 def logged(session):
-    study, (participant,) = create_study(session, SHORT, 1, known_systems=SYSTEMS, seed=9)
-    made = MadeStudy(study, [participant])
+    logs = varied_logs()
+    per_participant = 4  # the trial steps of SHORT's plan (two blocks of a practice and a trial)
+    count = -(-len(logs) // per_participant)
+    study, participants = create_study(session, SHORT, count, known_systems=SYSTEMS, seed=9)
+    made = MadeStudy(study, participants)
     trials = []
-    for number, records in enumerate(varied_logs()):
+    for number, records in enumerate(logs):
+        participant = participants[number // per_participant]
         while current_step(session, participant).kind != "trial":
             do_step(session, made, participant, 1)
         trial = start_trial(session, participant, current_step(session, participant).key)
