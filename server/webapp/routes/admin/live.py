@@ -25,6 +25,7 @@ from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.routes.input_socket import HUD_FIELDS, Closing
 from server.webapp.routes.viewer import accept_viewer, client_page, watch
 from server.webapp.security import admin_router, admin_templates
+from study.participants.actions import iso
 from study.storage.tables import Participant, Study, Trial
 
 router = admin_router(tags=["admin: spectate"])
@@ -103,7 +104,7 @@ def _running(trial: Trial, session: LiveSession, trials: TrialRunner, request: R
 
 def _ended(trial: Trial) -> dict[str, Any]:
     ended = {key: getattr(trial, key) for key in ENDED_FIELDS}
-    return ended | {"ended_at": None if trial.ended_at is None else trial.ended_at.isoformat()}
+    return ended | {"ended_at": iso(trial.ended_at)}
 
 
 @router.get("/admin/spectate/{participant_id}/viewer/", response_class=HTMLResponse)

@@ -30,6 +30,7 @@ from server.webapp.routes.admin.forms import (
 )
 from server.webapp.security import CurrentExperimenter, admin_router
 from study.errors import StudyError
+from study.participants.actions import iso
 from study.participants.closing import close_study
 from study.participants.enrolment import MAX_PARTICIPANTS, create_study, enrol_many
 from study.participants.overview import Progress, progress_of
@@ -102,7 +103,7 @@ def _study_public(study: Study, counts: dict[str, int]) -> dict[str, Any]:
         "preset_version": study.preset_version,
         "demo": study.demo,
         "created_at": study.created_at.isoformat(),
-        "closed_at": None if study.closed_at is None else study.closed_at.isoformat(),
+        "closed_at": iso(study.closed_at),
         "settings": study.settings,
         "participants": counts,
     }
@@ -135,7 +136,7 @@ def progress_public(request: Request, trials: TrialRunner, row: Progress) -> dic
         "redoing": row.redoing,
         "trial": None if running is None else {"id": running.id, "attempt": running.attempt},
         "live": trials.live(participant.token) is not None,
-        "last_seen_at": None if participant.last_seen_at is None else participant.last_seen_at.isoformat(),
+        "last_seen_at": iso(participant.last_seen_at),
         "data_deleted": participant.data_deleted_at is not None,
         "link": participant_link(request, participant),
     }
@@ -411,4 +412,4 @@ def close_api(
     study = find_study(session, study_id)
     with unprocessable():
         _close(session, trials, study, experimenter)
-    return {"id": study.id, "closed_at": None if study.closed_at is None else study.closed_at.isoformat()}
+    return {"id": study.id, "closed_at": iso(study.closed_at)}
