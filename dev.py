@@ -101,7 +101,7 @@ def run() -> None:
 
 def test() -> None:
     install_system_packages()
-    install("[dev]")
+    install("[dev,train]")
     sh(BIN / "ruff", "check", ".")
     sh(BIN / "ruff", "format", "--check", ".")
     sh(BIN / "mypy")
