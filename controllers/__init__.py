@@ -12,7 +12,7 @@ from controllers.errors import (
 )
 from controllers.joystick import BUTTONS, NEUTRAL, JoystickSample
 from controllers.kinematics import FRAMES, Kinematics
-from controllers.registry import SYSTEM_NAMES, SYSTEMS, make_system
+from controllers.registry import SYSTEM_NAMES, SYSTEMS, make_system, system_identity, system_modes
 from controllers.settings import ControlSettings
 from controllers.system import MODES, Command, ControlSystem, Overlay, Status
 
@@ -36,4 +36,6 @@ __all__ = [
     "UnknownFrameError",
     "UnknownSystemError",
     "make_system",
+    "system_identity",
+    "system_modes",
 ]

@@ -111,6 +111,17 @@ def _checked_vector(value: np.ndarray, name: str) -> np.ndarray:
     return array
 
 
+def checked_step_input(q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> np.ndarray:
+    """The checks of :meth:`ControlSystem.step` on its input: q (7,) as floats, or InvalidInputError."""
+    q = _checked_vector(q, "q")
+    _checked_vector(qd, "qd")
+    if not isinstance(joystick, JoystickSample):
+        raise InvalidInputError(f"joystick must be a JoystickSample, got {type(joystick).__name__}")
+    if not (math.isfinite(dt) and 0.0 < dt <= MAX_DT_S):
+        raise InvalidInputError(f"dt must be in (0, {MAX_DT_S}] s, got {dt!r}")
+    return q
+
+
 class ControlSystem(ABC):
     """Shared machinery: buttons and modes, the tool reference, speed caps, differential IK.
 
@@ -124,10 +135,8 @@ class ControlSystem(ABC):
     """Whether the tool reference holds the roll about z1 (Point and Go levels it instead)."""
 
     def __init__(self, settings: ControlSettings | None = None, modes: tuple[str, ...] = MODES) -> None:
-        if not modes or len(set(modes)) != len(modes) or set(modes) - set(MODES):
-            raise InvalidInputError(f"modes must be distinct names from {MODES}, got {modes!r}")
         self.settings = settings or ControlSettings()
-        self.modes = tuple(modes)
+        self.modes = self.checked_modes(modes)
         self.kinematics = Kinematics()
         self.ik = DifferentialIK(self.kinematics.lower_rad, self.kinematics.upper_rad, self.settings)
         self.ik.set_posture(HOME_Q_RAD)
@@ -136,6 +145,33 @@ class ControlSystem(ABC):
         # Joint 7 turns about +-z1 (a fixed transform: the flange is flipped
         # against the bracelet), so a roll rate about z1 maps to it by a sign.
         self._joint7_sign = float(np.sign(self.tool.jacobian[3:, 6] @ self.tool.rot[:, 2]))
+
+    @classmethod
+    def checked_modes(cls, modes: tuple[str, ...]) -> tuple[str, ...]:
+        """The modes this system runs in when asked for ``modes``; InvalidInputError
+        for modes it cannot be restricted to."""
+        if not modes or len(set(modes)) != len(modes) or set(modes) - set(MODES):
+            raise InvalidInputError(f"modes must be distinct names from {MODES}, got {modes!r}")
+        return tuple(modes)
+
+    @classmethod
+    def for_scene(
+        cls, settings: ControlSettings | None, modes: tuple[str, ...], scene: str | None
+    ) -> ControlSystem:
+        """The system as it runs in ``scene`` (a scene's name; None: no scene in
+        particular). The hand-written systems are the same in every scene."""
+        return cls(settings, modes)
+
+    @classmethod
+    def identity_in(cls, scene: str | None) -> dict[str, str]:
+        """What the system's commands in ``scene`` depend on besides its settings and
+        modes (a trial records it, a replay checks it): nothing for a hand-written system."""
+        return {}
+
+    @property
+    def identity(self) -> dict[str, str]:
+        """:meth:`identity_in` of the scene this system was made for."""
+        return {}
 
     # --- the contract -------------------------------------------------------
 
@@ -159,12 +195,7 @@ class ControlSystem(ABC):
     def step(self, q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> Command:
         """One control tick: joint positions (7,) [rad] and velocities (7,) [rad/s], a
         joystick sample and the tick length ``dt`` [s] → the command."""
-        q = _checked_vector(q, "q")
-        _checked_vector(qd, "qd")
-        if not isinstance(joystick, JoystickSample):
-            raise InvalidInputError(f"joystick must be a JoystickSample, got {type(joystick).__name__}")
-        if not (math.isfinite(dt) and 0.0 < dt <= MAX_DT_S):
-            raise InvalidInputError(f"dt must be in (0, {MAX_DT_S}] s, got {dt!r}")
+        q = checked_step_input(q, qd, joystick, dt)
         self._sense(q)
         self._press(joystick.buttons - self._held)
         self._held = joystick.buttons
