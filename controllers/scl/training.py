@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax  # type: ignore[import-untyped, unused-ignore]
+import optax
 
 from controllers.errors import InvalidInputError
 from controllers.scl.model import (
