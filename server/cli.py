@@ -65,7 +65,7 @@ def render(
         q_start = built.reset(seed=seed)
         arrows = []
         if frames is not None:
-            system = make_system(frames)
+            system = make_system(frames, scene=scene)
             system.reset(q_start)
             arrows = frame_arrows(system)
         pixels = render_scene(built, camera=camera, width=width, height=height, arrows=arrows)
@@ -114,7 +114,8 @@ def drive_command(
         options = _json_object("--scene-options", scene_options) or {}
         check_scene_options(scene, options)
         teleop = Teleoperation(
-            make_scene(scene, **options), make_system(system, settings, modes=tuple(modes.split(",")))
+            make_scene(scene, **options),
+            make_system(system, settings, modes=tuple(modes.split(",")), scene=scene),
         )
     except (InputError, SceneError, ControllerError, SessionRefusedError) as error:
         typer.echo(f"error: {error}", err=True)

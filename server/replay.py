@@ -17,16 +17,25 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
-from controllers import MODES, ControlSettings, JoystickSample, make_system
+from controllers import MODES, ControllerError, ControlSettings, ControlSystem, JoystickSample, make_system
 from scenes import make_scene
 from server.teleop import CONTROL_DT_S, Teleoperation, Tick
 
 Record = Mapping[str, Any]
 CONTROL_FIELDS = tuple(f.name for f in fields(ControlSettings))
+IDENTITY_SETTING = "system_identity"
+"""The key of ``Trial.settings`` that holds what the system depended on besides its
+settings (``controllers.system_identity``: SCL's weights and their digest)."""
 
 
 class ReplayError(ValueError):
     """A log that cannot be re-simulated (not a trial's ticks from its start, in order)."""
+
+
+class SystemChangedError(ReplayError, ControllerError):
+    """The control system a trial ran with is not the one installed now (SCL's weights
+    differ): a replay would not be the trial's run. A ControllerError too, so every
+    place that reports a system it cannot build reports this."""
 
 
 class TrialFields(Protocol):
@@ -44,8 +53,9 @@ class TrialFields(Protocol):
 class ReplaySpec:
     """Everything a trial's run depends on besides its input: the ``scene`` and its
     ``scene_options``, the ``system`` with its ``modes`` and ``control`` settings
-    (ControlSettings fields), the scene ``seed``, the start ``noise`` and the
-    control period ``control_dt_s`` [s]."""
+    (ControlSettings fields), the scene ``seed``, the start ``noise``, the
+    control period ``control_dt_s`` [s] and the system's recorded ``identity``
+    (``ControlSystem.identity``; empty: none recorded, nothing to check)."""
 
     scene: str
     system: str
@@ -55,11 +65,13 @@ class ReplaySpec:
     scene_options: dict[str, Any] = field(default_factory=dict)
     control: dict[str, float] = field(default_factory=dict)
     control_dt_s: float = CONTROL_DT_S
+    identity: dict[str, str] = field(default_factory=dict)
 
     @classmethod
     def of_trial(cls, trial: TrialFields) -> ReplaySpec:
         """The spec of a stored trial: ``Trial.settings`` holds the control settings
-        (ControlSettings field names; ``alpha_deg`` is taken too) and ``start_noise``."""
+        (ControlSettings field names; ``alpha_deg`` is taken too), ``start_noise`` and
+        the system's identity (:data:`IDENTITY_SETTING`)."""
         settings = dict(trial.settings)
         if "alpha_deg" in settings and "alpha_rad" not in settings:
             settings["alpha_rad"] = math.radians(settings["alpha_deg"])
@@ -71,7 +83,24 @@ class ReplaySpec:
             modes=tuple(trial.modes),
             scene_options=dict(trial.scene_options),
             control={name: settings[name] for name in CONTROL_FIELDS if name in settings},
+            identity=dict(settings.get(IDENTITY_SETTING, {})),
         )
+
+
+def spec_system(spec: ReplaySpec) -> ControlSystem:
+    """The control system the trial ran with, as it was: ReplayError if what it depends
+    on besides its settings (SCL's weights) is not what the trial recorded."""
+    system = make_system(spec.system, ControlSettings(**spec.control), modes=spec.modes, scene=spec.scene)
+    if spec.identity and system.identity != spec.identity:
+        raise SystemChangedError(
+            f"the trial ran {spec.system} with {_described(spec.identity)}; this installation has "
+            f"{_described(system.identity)}, so a replay would not be the trial's run"
+        )
+    return system
+
+
+def _described(identity: Mapping[str, str]) -> str:
+    return ", ".join(f"{key} {value}" for key, value in sorted(identity.items())) or "nothing recorded"
 
 
 def sample_of(record: Record) -> JoystickSample:
@@ -85,8 +114,7 @@ def resimulate(trial: ReplaySpec | TrialFields, records: Sequence[Record]) -> li
     each with that record's joystick sample."""
     spec = trial if isinstance(trial, ReplaySpec) else ReplaySpec.of_trial(trial)
     _check_ticks(records)
-    system = make_system(spec.system, ControlSettings(**spec.control), modes=spec.modes)
-    teleop = Teleoperation(make_scene(spec.scene, **spec.scene_options), system, spec.control_dt_s)
+    teleop = Teleoperation(make_scene(spec.scene, **spec.scene_options), spec_system(spec), spec.control_dt_s)
     ticks = [teleop.reset(seed=spec.seed, noise=spec.noise)]
     ticks += [teleop.tick(sample_of(record)) for record in records[1:]]
     return ticks

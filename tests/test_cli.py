@@ -60,7 +60,8 @@ def test_render_draws_a_systems_frames(tmp_path):
     ("arguments", "message"),
     [
         (["--scene", "kitchen"], "valid scenes: banana, cereal, cabinet, rotation, translation"),
-        (["--scene", "banana", "--frames", "scl"], "valid systems: cartesian, png, png-vel"),
+        (["--scene", "banana", "--frames", "pgn"], "valid systems: cartesian, png, png-vel, scl"),
+        (["--scene", "rotation", "--frames", "scl"], "only in the scenes banana, cereal, cabinet, practice"),
         (["--scene", "banana", "--camera", "top"], "valid cameras: user_view, gripper_view"),
         (["--scene", "banana", "--width", "5000"], "outside 1x1 ... 1280x800"),
     ],

@@ -141,7 +141,9 @@ def test_bad_input_is_refused_before_anything_runs(inputs, message):
     ("arguments", "message"),
     [
         (["--scene", "kitchen", "--system", "png"], "valid scenes"),
-        (["--scene", "banana", "--system", "scl"], "valid systems: cartesian, png, png-vel"),
+        (["--scene", "banana", "--system", "pgn"], "valid systems: cartesian, png, png-vel, scl"),
+        (["--scene", "rotation", "--system", "scl"], "only in the scenes banana, cereal, cabinet, practice"),
+        (["--scene", "banana", "--system", "scl", "--modes", "translation"], "scl has no modes to restrict"),
         (["--scene", "banana", "--system", "png", "--modes", "rotation,spin"], "modes must be"),
         (["--scene", "banana", "--system", "png", "--duration", "-1"], "duration must be"),
     ],
@@ -151,6 +153,22 @@ def test_bad_options_are_refused(arguments, message):
     assert result.exit_code == 2
     assert message in result.output
     assert out == []
+
+
+def test_scl_drives_the_banana_task_in_its_one_mode_within_the_cap():
+    """`drive --system scl --scene banana` runs: the stick moves the arm, the mode
+    button does nothing, and the pinch keeps within the 0.10 m/s cap (3 %, as every
+    system's measured speed, tests/controllers/test_contract.py)."""
+    inputs = lines({"t": 0.0, "axes": [0, 1, 0], "buttons": ["mode"]}, {"t": 0.3, "axes": [-1, 0, 0]})
+    result, out = drive(
+        "--scene", "banana", "--system", "scl", "--inputs", "-", "--duration", "0.6", inputs=inputs
+    )
+    assert result.exit_code == 0, result.output
+    assert {(line["mode"], line["mode_switches"]) for line in out} == {("scl", 0)}
+    pinch = np.array([line["pinch_pos"] for line in out])
+    speeds = np.linalg.norm(np.diff(pinch, axis=0), axis=1) / 0.01
+    assert speeds.max() <= 0.10 * 1.03
+    assert np.linalg.norm(pinch[-1] - pinch[0]) > 0.01, "the stick moved the arm"
 
 
 def test_translation_only_ablation():

@@ -2,6 +2,7 @@
 made from the participants' tokens, real system orders (the experimenter's view),
 and an unknown preset refused in one line."""
 
+import itertools
 import json
 
 import pytest
@@ -57,13 +58,10 @@ def test_by_default_one_participant_per_latin_square_order_and_links_to_this_ser
     )
     assert result.exit_code == 0, result.output
     printed = json.loads(result.stdout)
-    # scl is not implemented yet: two systems, a Latin square of 2 orders
-    assert sorted(tuple(p["order"]) for p in printed["participants"]) == [
-        ("cartesian", "png"),
-        ("png", "cartesian"),
-    ]
+    # three systems: a Williams square of 6 orders, each system in each place twice
+    orders = [tuple(p["order"]) for p in printed["participants"]]
+    assert sorted(orders) == sorted(itertools.permutations(("png", "cartesian", "scl")))
     assert all(p["link"].startswith("http://10.0.0.5:9000/p/") for p in printed["participants"])
-    assert "scl" in result.stderr
 
 
 def test_create_prints_codes_links_and_real_orders(invoke, database_url):

@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 from sqlmodel import Session
 
-from controllers import ControlSettings, make_system
 from scenes import make_scene
 from server.demo import answers
 from server.demo.answers import Person
@@ -28,7 +27,7 @@ from server.demo.profiles import FREE_PRACTICE_S, PRACTICE_SLOWER, Condition
 from server.demo.storage import store_trial
 from server.demo.tasks import motion_for
 from server.demo.timeline import lay_out
-from server.replay import ReplaySpec
+from server.replay import ReplaySpec, spec_system
 from server.teleop import CONTROL_DT_S, Teleoperation
 from server.trials.recorder import Recorder
 from server.trials.runner import ABANDONED, TrialRun, page_away
@@ -255,7 +254,7 @@ class Walker:
             [spec.scene, spec.scene_options, spec.system, spec.modes, spec.control], sort_keys=True
         )
         if key not in self._teleops:
-            system = make_system(spec.system, ControlSettings(**spec.control), modes=spec.modes)
+            system = spec_system(spec)
             scene = make_scene(spec.scene, **spec.scene_options)
             self._teleops[key] = Teleoperation(scene, system, spec.control_dt_s)
         return self._teleops[key]

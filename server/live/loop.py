@@ -107,7 +107,7 @@ class SessionLoop:
         ``scene_options`` go to the task, ``control`` to the control system; a ``trial``
         starts from its own seed and noise and is recorded (``recording``)."""
         self.scene_name, self.system_name = scene, system
-        system_ = make_system(system, control, modes=modes)
+        system_ = make_system(system, control, modes=modes, scene=scene)
         self.teleop = Teleoperation(
             make_scene(scene, **(scene_options or {})), system_, settings.control_dt_s
         )

@@ -19,9 +19,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers import ControlSettings, Overlay, make_system
+from controllers import Overlay
 from scenes import make_scene
-from server.replay import ReplaySpec, sample_of
+from server.replay import ReplaySpec, sample_of, spec_system
 from server.teleop import Teleoperation, Tick
 from study.ticklog import TickLogError, decode_batch
 
@@ -88,8 +88,9 @@ class Resimulation:
     advances; others may read every tick below :attr:`done` (written before it grows)."""
 
     def __init__(self, spec: ReplaySpec, batches: Sequence[StoredBatch]) -> None:
-        """Raises TickLogError for a log that is not whole, and what the registries raise
-        for a scene or system they do not know (SceneError, ControllerError)."""
+        """Raises TickLogError for a log that is not whole, what the registries raise
+        for a scene or system they do not know (SceneError, ControllerError), and
+        SystemChangedError (a ControllerError) when the system is not the trial's."""
         batches = sorted(batches, key=lambda b: b.seq)
         check_whole(batches)
         self._batches = batches
@@ -97,7 +98,7 @@ class Resimulation:
         """Ticks in the log, its start (tick 0) included."""
         self.duration_s = float(batches[-1].t_last)
         """The simulated time of the log's last tick [s]."""
-        system = make_system(spec.system, ControlSettings(**spec.control), modes=spec.modes)
+        system = spec_system(spec)
         self.teleop = Teleoperation(make_scene(spec.scene, **spec.scene_options), system, spec.control_dt_s)
         self._spec = spec
         model = self.model = self.teleop.scene.model

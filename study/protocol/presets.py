@@ -19,19 +19,26 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 from pydantic_core import PydanticCustomError
 
 from study.errors import PresetError, UnknownPresetError
 
 CONTROL_MODES: tuple[str, ...] = ("translation", "rotation")
-"""The control modes of every system (``controllers.MODES``; a test checks they agree)."""
-
-PLANNED_SYSTEMS: dict[str, str] = {
-    "scl": "State-Conditioned Linear Maps (Przystupa et al.), issue 11",
-}
-"""Systems a preset may name that are not implemented yet: :meth:`Preset.usable`
-drops them (and says so in the notes) instead of refusing the preset."""
+"""The modes of the mode-switching systems (``controllers.MODES``; a test checks they agree)."""
+ONE_MODE_SYSTEMS: dict[str, str] = {"scl": "scl"}
+"""Systems without mode switching, and the name of their one mode
+(``controllers.system_modes``; a test checks they agree)."""
+MODE_NAMES: tuple[str, ...] = (*CONTROL_MODES, *ONE_MODE_SYSTEMS.values())
+"""Every mode a system may be in (what a tick log's ``mode`` holds)."""
 
 MAX_SYSTEMS = 26
 """Participants see systems as "System A" … "System Z"."""
@@ -62,14 +69,32 @@ class _Frozen(BaseModel):
 
 class SystemSpec(_Frozen):
     """A control system of the study and the modes a participant may use in it
-    (the first is the mode a trial starts in)."""
+    (the first is the mode a trial starts in). Left out, they are all the system's
+    modes: translation and rotation, or the one mode of a system without mode
+    switching (:data:`ONE_MODE_SYSTEMS`), which is all it may be given."""
 
     name: Name
     modes: list[str] = Field(default_factory=lambda: list(CONTROL_MODES))
 
+    @model_validator(mode="before")
+    @classmethod
+    def _one_mode_by_default(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "modes" not in data and data.get("name") in ONE_MODE_SYSTEMS:
+            return {**data, "modes": [ONE_MODE_SYSTEMS[data["name"]]]}
+        return data
+
     @field_validator("modes")
     @classmethod
-    def _known_distinct_modes(cls, modes: list[str]) -> list[str]:
+    def _known_distinct_modes(cls, modes: list[str], info: ValidationInfo) -> list[str]:
+        name = info.data.get("name")
+        if name in ONE_MODE_SYSTEMS:
+            own = ONE_MODE_SYSTEMS[name]
+            if modes != [own]:
+                raise _invalid(
+                    f"{name} has no mode switching: its one mode is {own!r}; leave modes out or give"
+                    f" [{own!r}]; got {modes}"
+                )
+            return modes
         unknown = [mode for mode in modes if mode not in CONTROL_MODES]
         if not modes or unknown or len(set(modes)) != len(modes):
             raise _invalid(f"must be distinct names from {list(CONTROL_MODES)}, at least one; got {modes}")
@@ -191,27 +216,16 @@ class Preset(_Frozen):
         raise PresetError(f"preset {self.name!r} has no task {scene!r}; its tasks: {self.task_names}")
 
     def usable(self, known_systems: Collection[str]) -> Preset:
-        """This preset with only the systems in ``known_systems`` (pass
-        ``controllers.SYSTEM_NAMES``); a dropped system must be one of
-        :data:`PLANNED_SYSTEMS`, and the notes say it was dropped."""
+        """This preset, if every system it names is in ``known_systems`` (pass
+        ``controllers.SYSTEM_NAMES``); PresetError names the others and the valid ones."""
         known = set(known_systems)
-        unknown = [name for name in self.system_names if name not in known | PLANNED_SYSTEMS.keys()]
+        unknown = [name for name in self.system_names if name not in known]
         if unknown:
             raise PresetError(
                 f"preset {self.name!r}: unknown system {', '.join(map(repr, unknown))}; valid systems: "
-                f"{', '.join(sorted(known))} (not implemented yet: {', '.join(PLANNED_SYSTEMS)})"
+                f"{', '.join(sorted(known))}"
             )
-        dropped = [name for name in self.system_names if name not in known]
-        if not dropped:
-            return self
-        if len(dropped) == len(self.systems):
-            raise PresetError(f"preset {self.name!r}: none of its systems is implemented yet ({dropped})")
-        said = "; ".join(f"{name}: {PLANNED_SYSTEMS[name]}" for name in dropped)
-        note = f"Not implemented yet, so left out of this study: {said}."
-        data = self.protocol()
-        data["systems"] = [system for system in data["systems"] if system["name"] not in dropped]
-        data["notes"] = f"{self.notes} {note}".strip()
-        return _validated(data, f"preset {self.name!r} without {', '.join(dropped)}")
+        return self
 
     def protocol(self) -> dict[str, Any]:
         """The whole preset as JSON-ready data (what a study stores)."""

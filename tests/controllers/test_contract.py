@@ -1,4 +1,7 @@
-"""The control-system contract: validation, buttons and modes, speed caps, joint ranges."""
+"""The control-system contract: validation, buttons and modes, speed caps, joint ranges.
+
+Every system runs as it would in the banana task (SCL takes that task's weights;
+the others are the same in every scene)."""
 
 import math
 
@@ -8,25 +11,38 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from controllers import (
+    MODES,
     SYSTEM_NAMES,
     ControlSettings,
+    ControlSystem,
     InvalidInputError,
     JoystickSample,
     UnknownSystemError,
     make_system,
+    system_modes,
 )
+from scenes import make_scene
 from scenes.robot import HOME_Q_RAD, JOINT_SPEED_LIMIT_RAD_S
-from tests.driving import hold, make_teleop, press, start
+from server.teleop import Teleoperation
+from tests.driving import FREE_SPACE_SCENE, hold, make_teleop, press, start
 
 LINEAR_CAP_M_S, ANGULAR_CAP_RAD_S = 0.10, 0.6
 RANGES_RAD = {1: 2.24, 3: 2.57, 5: 2.09}  # 0-based index of joints 2, 4, 6 -> half range
 STILL = np.zeros(7)
+TASK = "banana"
+SWITCHING = [name for name in SYSTEM_NAMES if system_modes(name) == MODES]
+ONE_MODE = [name for name in SYSTEM_NAMES if len(system_modes(name)) == 1]
+
+
+def make(name: str, modes: tuple[str, ...] = MODES) -> ControlSystem:
+    return make_system(name, modes=modes, scene=TASK)
 
 
 def test_registry_lists_the_systems():
-    assert SYSTEM_NAMES == ("cartesian", "png", "png-vel")
-    with pytest.raises(UnknownSystemError, match="valid systems: cartesian, png, png-vel"):
-        make_system("scl")
+    assert SYSTEM_NAMES == ("cartesian", "png", "png-vel", "scl")
+    assert ONE_MODE == ["scl"]
+    with pytest.raises(UnknownSystemError, match="valid systems: cartesian, png, png-vel, scl"):
+        make_system("scl2")
 
 
 @pytest.mark.parametrize(
@@ -56,20 +72,26 @@ def test_unknown_buttons_are_refused():
     ],
 )
 def test_bad_state_is_refused_and_changes_nothing(name, q, qd, dt):
-    system = make_system(name)
-    system.step(HOME_Q_RAD, STILL, JoystickSample(y=0.5), 0.01)
+    system, twin = make(name), make(name)
+    for each in (system, twin):
+        each.step(HOME_Q_RAD, STILL, JoystickSample(y=0.5), 0.01)
     before = (system.mode, system.mode_switches, system.reference.pos.copy(), system.theta_align_rad)
     with pytest.raises(InvalidInputError):
-        system.step(q, qd, JoystickSample(y=1.0, buttons=frozenset({"mode"})), dt)
+        system.step(q, qd, JoystickSample(y=1.0, buttons=frozenset({"mode", "close"})), dt)
     after = (system.mode, system.mode_switches, system.reference.pos.copy(), system.theta_align_rad)
     assert after[:2] == before[:2]
     np.testing.assert_array_equal(after[2], before[2])
     assert after[3] == before[3]
+    # and it goes on as the twin that never saw the refused tick
+    sample = JoystickSample(x=0.3, y=1.0)
+    ours, theirs = system.step(HOME_Q_RAD, STILL, sample, 0.01), twin.step(HOME_Q_RAD, STILL, sample, 0.01)
+    np.testing.assert_array_equal(ours.qd_rad_s, theirs.qd_rad_s)
+    assert ours.gripper == theirs.gripper
 
 
-@pytest.mark.parametrize("name", SYSTEM_NAMES)
+@pytest.mark.parametrize("name", SWITCHING)
 def test_mode_switches_once_per_press_and_is_counted(name):
-    system = make_system(name)
+    system = make(name)
     held = JoystickSample(buttons=frozenset({"mode"}))
     for _ in range(10):  # held down for 10 ticks: one press
         system.step(HOME_Q_RAD, STILL, held, 0.01)
@@ -91,6 +113,26 @@ def test_restricted_systems_stay_in_their_mode(modes, only):
     assert (system.mode, system.mode_switches) == (only, 0)
 
 
+@pytest.mark.parametrize("name", ONE_MODE)
+def test_a_system_without_modes_ignores_the_mode_button(name):
+    system = make(name)
+    (only,) = system_modes(name)
+    for _ in range(3):
+        status = system.step(
+            HOME_Q_RAD, STILL, JoystickSample(y=0.5, buttons=frozenset({"mode"})), 0.01
+        ).status
+        assert (status.mode, status.mode_switches) == (only, 0)
+        system.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01)
+    assert make(name, modes=(only,)).modes == (only,)
+
+
+@pytest.mark.parametrize("name", ONE_MODE)
+@pytest.mark.parametrize("modes", [("translation",), ("rotation",), ("rotation", "translation")])
+def test_a_system_without_modes_refuses_an_ablation(name, modes):
+    with pytest.raises(InvalidInputError, match="no modes to restrict"):
+        make(name, modes=modes)
+
+
 def test_bad_modes_are_refused():
     with pytest.raises(InvalidInputError, match="modes must be"):
         make_system("png", modes=("translation", "spin"))
@@ -98,8 +140,9 @@ def test_bad_modes_are_refused():
         make_system("cartesian", modes=())
 
 
-def test_gripper_buttons():
-    system = make_system("png")
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
+def test_gripper_buttons(name):
+    system = make(name)
     command = system.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01)
     assert command.gripper == 0.0
     command = system.step(HOME_Q_RAD, STILL, JoystickSample(buttons=frozenset({"close"})), 0.01)
@@ -155,8 +198,9 @@ HAND_OVERS = [
 @example(name="cartesian", phases=HAND_OVERS, seed=7)
 @example(name="png", phases=HAND_OVERS, seed=7)
 @example(name="png-vel", phases=HAND_OVERS, seed=7)
+@example(name="scl", phases=HAND_OVERS, seed=7)
 def test_speed_caps_and_joint_ranges_hold_under_any_input(name, phases, seed):
-    teleop = make_teleop(name)
+    teleop = Teleoperation(make_scene(FREE_SPACE_SCENE), make(name))
     start(teleop, seed)
     positions = [teleop.snapshot(teleop.scene.observe()).pinch_pos]
     system, dt = teleop.system, teleop.control_dt_s

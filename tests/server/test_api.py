@@ -29,13 +29,29 @@ def test_state_has_the_drive_fields_and_the_real_time_factor(client, session):
     ("body", "message"),
     [
         ({"scene": "kitchen", "system": "png"}, "valid scenes"),
-        ({"scene": "banana", "system": "scl"}, "valid systems"),
+        ({"scene": "banana", "system": "pgn"}, "valid systems: cartesian, png, png-vel, scl"),
+        ({"scene": "rotation", "system": "scl"}, "only in the scenes banana, cereal, cabinet, practice"),
+        ({"scene": "banana", "system": "scl", "modes": ["rotation"]}, "scl has no modes to restrict"),
     ],
 )
 def test_bad_names_are_refused_with_the_valid_ones(client, body, message):
     response = client.post("/api/sessions", json=body)
     assert response.status_code == 422
     assert message in response.json()["detail"]
+
+
+def test_scl_runs_where_it_has_weights_in_its_one_mode_and_its_page_has_no_mode_key(client):
+    response = client.post("/api/sessions", json={"scene": "banana", "system": "scl"})
+    assert response.status_code == 201, response.text
+    created = response.json()
+    state = client.get(created["state_url"]).json()
+    assert (state["system"], state["mode"], state["mode_switches"]) == ("scl", "scl", 0)
+    page = client.get(f"/live/{created['token']}").text
+    assert 'data-modes="scl"' in page  # one mode: web/static/live.js shows no mode key nor mode rows
+    png = client.post("/api/sessions", json={"scene": "banana", "system": "png"}).json()
+    assert 'data-modes="translation rotation"' in client.get(f"/live/{png['token']}").text
+    for token in (created["token"], png["token"]):
+        assert client.delete(f"/api/sessions/{token}").status_code == 204
 
 
 def test_bad_bodies_are_refused(client):

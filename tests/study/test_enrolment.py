@@ -10,7 +10,7 @@ import pytest
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, func, select
 
-from study.errors import UnknownPresetError
+from study.errors import PresetError, UnknownPresetError
 from study.participants.enrolment import (
     EnrolmentError,
     create_study,
@@ -25,8 +25,10 @@ from study.participants.progress import complete_step, start_trial
 from study.protocol.presets import Preset, load_preset
 from study.storage.tables import Participant, Study, utc_now
 
-KNOWN = ("png", "png-vel", "cartesian")
-"""The systems implemented (controllers.SYSTEM_NAMES): no scl yet."""
+KNOWN = ("png", "png-vel", "cartesian", "scl")
+"""The systems implemented (controllers.SYSTEM_NAMES; the study package does not import it)."""
+ROTATION_SYSTEMS = ("png", "png-vel", "cartesian")
+"""The rotation study's systems."""
 
 
 def count(session, table):
@@ -37,9 +39,10 @@ def test_a_study_stores_the_preset_as_used_and_its_settings(engine):
     with Session(engine) as session:
         study, participants = create_study(session, "paper-user-study", 2, known_systems=KNOWN, seed=7)
         stored = Preset.from_protocol(study.protocol)
-        expected = load_preset("paper-user-study").usable(KNOWN)
+        expected = load_preset("paper-user-study")
         assert stored == expected
-        assert "scl" not in stored.system_names
+        assert stored.system_names == ("png", "cartesian", "scl")
+        assert stored.system("scl").modes == ["scl"]
         assert study.preset == "paper-user-study"
         assert study.preset_version == expected.version
         assert study.settings["alpha_deg"] == expected.settings.alpha_deg
@@ -66,9 +69,9 @@ def test_slots_are_handed_out_in_turn_and_six_participants_meet_every_order_of_t
         assert [p.slot for p in participants] == list(range(6))
         assert study.next_slot == 6
         orders = [tuple(p.system_order) for p in participants]
-        assert sorted(orders) == sorted(itertools.permutations(KNOWN))
+        assert sorted(orders) == sorted(itertools.permutations(ROTATION_SYSTEMS))
         for position in range(3):
-            assert Counter(order[position] for order in orders) == dict.fromkeys(KNOWN, 2)
+            assert Counter(order[position] for order in orders) == dict.fromkeys(ROTATION_SYSTEMS, 2)
 
 
 def test_two_systems_alternate_their_order(engine):
@@ -141,6 +144,16 @@ def test_task_orders_follow_the_paper_or_a_shuffle_fixed_by_the_studys_seed(engi
         assert all(sorted(p.task_order) == sorted(paper.task_names) for p in first)
         assert len({tuple(p.task_order) for p in first}) > 1
         assert [p.task_order for p in first] == [p.task_order for p in again]
+
+
+def test_a_preset_with_a_system_not_known_stores_nothing(engine):
+    with Session(engine) as session:
+        with pytest.raises(
+            PresetError, match=r"unknown system 'scl'; valid systems: cartesian, png, png-vel"
+        ):
+            create_study(session, "paper-user-study", 2, known_systems=ROTATION_SYSTEMS)
+        assert count(session, Study) == 0
+        assert count(session, Participant) == 0
 
 
 def test_an_unknown_preset_or_bad_numbers_store_nothing(engine):

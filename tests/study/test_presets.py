@@ -11,7 +11,8 @@ from scenes.tasks.translation import POSITIONS
 from study.errors import PresetError, StudyError, UnknownPresetError
 from study.protocol.presets import (
     CONTROL_MODES,
-    PLANNED_SYSTEMS,
+    MODE_NAMES,
+    ONE_MODE_SYSTEMS,
     PRESET_DIR,
     PRESET_NAMES,
     Preset,
@@ -32,8 +33,23 @@ def test_every_preset_names_real_scenes_modes_and_systems(name):
     assert preset.name == name
     assert preset.version
     assert set(preset.task_names) <= set(SCENE_NAMES)
-    assert set(preset.system_names) <= set(controllers.SYSTEM_NAMES) | PLANNED_SYSTEMS.keys()
+    assert set(preset.system_names) <= set(controllers.SYSTEM_NAMES)
+    assert preset.usable(controllers.SYSTEM_NAMES) is preset
+    for system in preset.systems:
+        assert set(system.modes) <= set(controllers.system_modes(system.name))
+
+
+def test_the_modes_agree_with_the_control_systems():
     assert set(CONTROL_MODES) == set(controllers.MODES)
+    one_mode = {
+        name: modes[0]
+        for name in controllers.SYSTEM_NAMES
+        if len(modes := controllers.system_modes(name)) == 1
+    }
+    assert one_mode == ONE_MODE_SYSTEMS
+    assert set(MODE_NAMES) == {
+        mode for name in controllers.SYSTEM_NAMES for mode in controllers.system_modes(name)
+    }
 
 
 @pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
@@ -70,17 +86,30 @@ def test_the_user_study():
     assert preset.recorded_trials == 2
     assert preset.questionnaires_per_block == ["tlx", "likert"]
     assert preset.final is None
-    assert all(system.modes == list(CONTROL_MODES) for system in preset.systems if system.name != "scl")
+    assert preset.system("png").modes == preset.system("cartesian").modes == list(CONTROL_MODES)
+    assert preset.system("scl").modes == ["scl"], "SCL has no mode switching"
 
 
-def test_until_scl_exists_the_user_study_runs_without_it_and_says_so():
-    preset = load_preset(USER)
-    usable = preset.usable(controllers.SYSTEM_NAMES)
-    assert usable.system_names == ("png", "cartesian")
-    assert "scl" in usable.notes
-    assert usable.notes.startswith(preset.notes)
-    assert usable.usable(controllers.SYSTEM_NAMES) == usable
-    assert preset.usable([*controllers.SYSTEM_NAMES, "scl"]) is preset
+def test_a_system_without_modes_gets_its_one_mode_when_none_are_given():
+    data = load_preset(USER).protocol() | {"systems": [{"name": "png"}, {"name": "scl"}]}
+    preset = Preset.from_protocol(data)
+    assert preset.system("scl").modes == ["scl"]
+    assert preset.system("png").modes == list(CONTROL_MODES)
+
+
+@pytest.mark.parametrize("modes", [["translation"], ["translation", "rotation"], ["scl", "rotation"], []])
+def test_a_system_without_modes_refuses_any_other(modes):
+    data = load_preset(USER).protocol() | {"systems": [{"name": "png"}, {"name": "scl", "modes": modes}]}
+    with pytest.raises(
+        PresetError, match=r"systems\[2\]\.modes: scl has no mode switching: its one mode is 'scl'"
+    ):
+        Preset.from_protocol(data)
+
+
+def test_a_mode_switching_system_refuses_scls_mode():
+    data = load_preset(USER).protocol() | {"systems": [{"name": "png", "modes": ["scl"]}]}
+    with pytest.raises(PresetError, match=r"systems\[1\]\.modes"):
+        Preset.from_protocol(data)
 
 
 def test_the_rotation_study():
@@ -121,9 +150,9 @@ def test_an_unknown_preset_lists_the_valid_ones():
         assert name in str(raised.value)
 
 
-def test_a_system_that_is_neither_implemented_nor_planned_is_refused():
+def test_a_system_that_is_not_implemented_is_refused():
     data = load_preset(USER).protocol() | {"systems": [{"name": "png"}, {"name": "pgn"}]}
-    with pytest.raises(PresetError, match=r"'pgn'.*valid systems: cartesian, png, png-vel"):
+    with pytest.raises(PresetError, match=r"'pgn'.*valid systems: cartesian, png, png-vel, scl"):
         Preset.from_protocol(data).usable(controllers.SYSTEM_NAMES)
 
 

@@ -292,11 +292,22 @@
     mode: "switch mode", close: "close the gripper", open: "open the gripper",
   };
 
+  // A system in one mode (SCL; an ablation) has no mode to switch, so no mode key and no
+  // mode rows in the HUD: the mode never changes, the switches stay 0, and SCL's mode
+  // would name the system to a participant who knows it only as "System B".
+  const oneMode = root.dataset.modes !== undefined && root.dataset.modes.split(" ").length === 1;
+  if (oneMode) {
+    for (const id of ["hud-mode", "hud-switches"]) {
+      const value = hud(id);
+      value.hidden = true;
+      value.previousElementSibling.hidden = true; // its <dt>
+    }
+  }
+
   // The keys of the mapping in use, one row per control that has any.
   function showKeys(inUse) {
     const table = document.getElementById("keys");
     const inputs = inUse.inputs || PointAndGoInput.DEFAULT_INPUTS;
-    const oneMode = root.dataset.modes !== undefined && root.dataset.modes.split(" ").length === 1;
     for (const [control, words] of Object.entries(KEY_WORDS)) {
       if (control === "mode" && oneMode) continue; // the mode button does nothing then
       const keys = inputs[control].filter((binding) => binding.key !== undefined);

@@ -11,7 +11,7 @@ from fastapi import APIRouter, Depends, Form, Request, status
 from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.templating import Jinja2Templates
 
-from controllers import SYSTEM_NAMES
+from controllers import SYSTEM_NAMES, system_modes
 from scenes import SCENE_NAMES, TASKS
 from server.live.session import LiveSession
 from server.webapp.deps import SandboxSessionDep, SessionsDep, open_session, sandbox_on
@@ -24,6 +24,8 @@ SYSTEM_SUMMARIES = {
     "cartesian": "Cartesian mode switching: move along the base axes, turn about the gripper's own axes.",
     "png": "Point and Go: go where the gripper points, sweep with the wrist; position-controlled rotation.",
     "png-vel": "Point and Go with velocity-controlled rotation (the paper's ablation).",
+    "scl": "SCL, the learned baseline: the stick's two tilts drive the whole arm through a map trained "
+    "for the task; no modes. Banana, cereal, cabinet and practice only.",
 }
 
 
@@ -62,8 +64,9 @@ def live_page(request: Request, session: SandboxSessionDep) -> HTMLResponse:
     return templates.TemplateResponse(request, "live.html", live_view_context(request, session))
 
 
-def live_view_context(request: Request, session: LiveSession) -> dict[str, str]:
-    """What web/templates/live_view.html needs to show a session's view and HUD."""
+def live_view_context(request: Request, session: LiveSession) -> dict[str, object]:
+    """What web/templates/live_view.html needs to show a session's view and HUD; the
+    system's modes (with one, as SCL has, the page shows no mode key)."""
     token = session.token
     viewer_socket = f"{request.base_url}viewer/{token}/ws".replace("http", "ws", 1)  # https: wss
     return {
@@ -74,4 +77,5 @@ def live_view_context(request: Request, session: LiveSession) -> dict[str, str]:
         "instruction": str(session.state()["instruction"]),
         "input_url": f"/ws/sessions/{token}/input",
         "viewer_url": f"/viewer/{token}/?websocket={viewer_socket}",
+        "modes": system_modes(session.system_name),
     }
