@@ -65,12 +65,15 @@ def user_demo(sqlite_template, tmp_path_factory):
     engine.dispose()
 
 
+ROTATION_DEMO = {"preset": "paper-rotation-study", "participants": 5, "seed": 5}
+
+
 @pytest.fixture(scope="module")
 def rotation_demo(sqlite_template, tmp_path_factory):
-    """The rotation ablation (three systems, short trials) with two who finish."""
-    engine, made = _demo(
-        sqlite_template, tmp_path_factory, preset="paper-rotation-study", participants=5, seed=5
-    )
+    """The rotation ablation (three systems, short trials) with two who finish, walked
+    by two processes side by side."""
+    engine, made = _demo(sqlite_template, tmp_path_factory, **ROTATION_DEMO, workers=2)
+    assert made.processes == 2
     yield engine, made
     engine.dispose()
 
@@ -313,17 +316,19 @@ def _summary(engine, study_id) -> dict:
     return {"participants": people, "trials": trials, "logs": logs, "answers": answers}
 
 
-def test_the_same_seed_makes_the_same_demo_in_one_process_or_several(engine):
-    first = make_demo_study(engine, preset="paper-translation-study", participants=4, seed=21, workers=1)
-    again = make_demo_study(engine, preset="paper-translation-study", participants=4, seed=21, workers=2)
-    assert (first.seed, first.states) == (again.seed, again.states)
-    assert _summary(engine, first.study_id) == _summary(engine, again.study_id)
+def test_the_same_seed_makes_the_same_demo_in_one_process_or_several(rotation_demo):
+    """rotation_demo was walked by two processes; the same again in this one process."""
+    engine, made = rotation_demo
+    again = make_demo_study(engine, **ROTATION_DEMO, workers=1)
+    assert again.processes == 1
+    assert (made.seed, made.states) == (again.seed, again.states)
+    assert _summary(engine, made.study_id) == _summary(engine, again.study_id)
 
 
 def test_another_seed_makes_another_demo(rotation_demo):
     """The comparison above can fail: a demo like rotation_demo's but for its seed differs."""
     engine, made = rotation_demo
-    other = make_demo_study(engine, preset="paper-rotation-study", participants=5, seed=6)
+    other = make_demo_study(engine, **(ROTATION_DEMO | {"seed": 6}))
     ours, theirs = _summary(engine, made.study_id), _summary(engine, other.study_id)
     assert ours["participants"].keys() == theirs["participants"].keys()
     assert ours["trials"] != theirs["trials"]
