@@ -23,6 +23,7 @@ from server.commands import db as db_commands
 from server.commands import demo as demo_commands
 from server.commands import export as export_commands
 from server.commands import study as study_commands
+from server.commands import train_scl as train_scl_commands
 from study.metrics import DEFAULT_PAUSE_S
 
 MAX_DRIVE_S = 3600.0
@@ -35,6 +36,7 @@ app.add_typer(study_commands.app, name="study")
 app.command(name="export")(export_commands.export)
 app.command(name="analyze")(analyze_commands.analyze_command)
 app.command(name="demo-study")(demo_commands.demo_study)
+app.command(name="train-scl")(train_scl_commands.train_scl)
 
 
 @app.command()
