@@ -5,15 +5,10 @@ import sys
 
 import numpy as np
 import pytest
-import typer
 from typer.testing import CliRunner
 
 from controllers.scl.model import SCLModel
-from server.commands.train_scl import train_scl
-
-app = typer.Typer()
-app.command(name="train-scl")(train_scl)
-app.command(name="other")(lambda: None)  # a group, so that the command is called by its name
+from server.cli import app
 
 runner = CliRunner()
 
