@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.errors import InvalidInputError
 from controllers.policies.orientations import POINT_DOWN, UP, about_z, nearest_grip
 from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step
 from scenes import Scene
@@ -39,7 +40,7 @@ class BananaPolicy(PhasedPolicy):
     def _plan(self, scene: Scene) -> list[Step]:
         task = scene.task
         if not isinstance(task, BananaTask):
-            raise TypeError(f"the banana policy runs the banana scene, not {task.name!r}")
+            raise InvalidInputError(f"the banana policy runs the banana scene, not {task.name!r}")
         self._banana = scene.model.body("banana").id
         self._bowl_xy = np.asarray(task.bowl.center_xy)
         self._drop_z = task.bowl.rim_z + DROP_ABOVE_RIM_M

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from controllers.errors import InvalidInputError
 from controllers.policies.orientations import POINT_FORWARD, nearest_grip
 from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step
 from scenes import Scene
@@ -43,7 +44,7 @@ class CabinetPolicy(PhasedPolicy):
     def _plan(self, scene: Scene) -> list[Step]:
         task = scene.task
         if not isinstance(task, CabinetTask):
-            raise TypeError(f"the cabinet policy runs the cabinet scene, not {task.name!r}")
+            raise InvalidInputError(f"the cabinet policy runs the cabinet scene, not {task.name!r}")
         model = scene.model
         self._door = model.body("door").id
         self._hinge = model.joint("door_hinge").id

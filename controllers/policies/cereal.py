@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from controllers.errors import InvalidInputError
 from controllers.policies.orientations import POINT_FORWARD, UP, about_z, nearest_grip
 from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step
 from scenes import Scene
@@ -49,7 +50,7 @@ class CerealPolicy(PhasedPolicy):
     def _plan(self, scene: Scene) -> list[Step]:
         task = scene.task
         if not isinstance(task, CerealTask):
-            raise TypeError(f"the cereal policy runs the cereal scene, not {task.name!r}")
+            raise InvalidInputError(f"the cereal policy runs the cereal scene, not {task.name!r}")
         self._box = scene.model.body("cereal_box").id
         self._bowl_xy = np.asarray(task.bowl.center_xy)
         self._frozen_pose: Pose | None = None

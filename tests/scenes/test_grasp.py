@@ -1,17 +1,17 @@
 """Grasps hold, and each pick task can be done, with physics in the loop.
 
-The arm follows scripted straight-line paths (tests/scripted.py) through its
-position servo at the control rate, as a control system would drive it.
+The arm follows scripted straight-line paths (controllers.policies.ScriptedArm)
+through its position servo at the control rate, as a control system would drive it.
 """
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from controllers.policies import POINT_DOWN, POINT_FORWARD, ScriptedArm
 from scenes import make_scene
 from scenes.contacts import body_mask, touching
 from scenes.robot import FINGER_TRAVEL_M
-from tests.scripted import POINT_DOWN, POINT_FORWARD, ScriptedArm
 
 HOLD_S = 5.0
 HOLD_DRIFT_M = 0.01

@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from controllers.policies import POINT_DOWN, ScriptedArm
 from scenes import SCENE_NAMES, make_scene
 from scenes.task import USER_STUDY_NOISE
-from tests.scripted import POINT_DOWN, ScriptedArm
 
 PAPER_SCENES = ("banana", "cereal", "cabinet", "rotation", "translation")
 
