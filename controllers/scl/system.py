@@ -46,8 +46,9 @@ SCENE_WEIGHTS: dict[str, str] = {
 }
 """The task whose weights SCL runs with in each scene: the user study's three have
 their own; the tutorial's practice scene (a pick and place) takes the banana's."""
-MIN_MAP_GAIN = 1e-9
-"""Below this, the map moves nothing (Q(s) is zero): SCL commands no motion."""
+MIN_LIMIT_SHARE = 1e-9
+"""A map whose unit tilt uses less than this share of every limit moves nothing (Q(s) is
+zero there): SCL commands no motion rather than divide by it."""
 STILL_Q = np.zeros(7)
 INVERSE_SPEED_LIMIT = 1.0 / JOINT_SPEED_LIMIT_RAD_S
 
@@ -135,6 +136,7 @@ class SCLSystem(ControlSystem):
         return Command(self._joint_velocity(q, jacobian, mid_jacobian, dt), self.gripper, self.status())
 
     def _control(self, joystick: JoystickSample, dt: float) -> Motion:
+        # The tool-motion hook of the systems that go through the reference and the IK.
         raise NotImplementedError("SCL commands joint velocities (step), never a tool motion")
 
     def _on_reset(self) -> None:
@@ -171,7 +173,7 @@ class SCLSystem(ControlSystem):
             _largest_singular_value(jacobian[3:] @ q_map) / self.settings.angular_speed_rad_s,
             float((np.sqrt((q_map * q_map).sum(axis=1)) * INVERSE_SPEED_LIMIT).max()),
         )
-        return 0.0 if ratio < MIN_MAP_GAIN else 1.0 / ratio
+        return 0.0 if ratio < MIN_LIMIT_SHARE else 1.0 / ratio
 
     def _ramp_tilt(self, target: tuple[float, float], dt: float) -> None:
         """Move the ramped tilt toward ``target``, its change limited to the rise rate, or
