@@ -130,26 +130,42 @@ def test_full_tilt_in_the_maps_fastest_direction_reaches_the_first_limit(seed, s
     assert limit_ratio(q, qd) == pytest.approx(fraction, rel=1e-9)
 
 
-@given(seed=st.integers(0, 3), joint=st.sampled_from(LIMITED), upward=st.booleans())
-@example(seed=0, joint=3, upward=True)
-def test_pushed_toward_a_joint_limit_the_joint_stops_at_its_margin(seed, joint, upward):
+def push_toward_a_limit(
+    seed: int, joint: int, upward: bool, ticks: int
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """From 0.05 rad inside ``joint``'s stop, the tilt that moves it fastest toward the stop
+    at the start, held: (q, q̇) of every tick, kinematics only."""
     system = scl(seed)
     q = HOME_Q_RAD.copy()
     q[joint] = STOP_HIGH[joint] - 0.05 if upward else STOP_LOW[joint] + 0.05
     system.reset(q)
-    qd = np.zeros(7)
-    row = system.model.matrix(q)[joint]  # the tilt that moves this joint fastest, toward the limit
+    row = system.model.matrix(q)[joint]
     x, y = (1.0 if upward else -1.0) * row / np.linalg.norm(row)
-    closest = math.inf
-    for _ in range(60):
+    qd, states = np.zeros(7), []
+    for _ in range(ticks):
         qd = system.step(q, qd, JoystickSample(float(x), float(y)), DT).qd_rad_s
         assert_in_span(system.model.matrix(q), qd)  # slowed on the map's direction, not bent
+        states.append((q, qd))
         q = q + qd * DT
-        assert np.all(q[LIMITED] <= KINEMATICS.upper_rad[LIMITED])
-        assert np.all(q[LIMITED] >= KINEMATICS.lower_rad[LIMITED])
-        assert STOP_LOW[joint] - 1e-12 <= q[joint] <= STOP_HIGH[joint] + 1e-12
-        closest = min(closest, STOP_HIGH[joint] - q[joint] if upward else q[joint] - STOP_LOW[joint])
-    assert closest < 0.01, "the push reached the margin"
+    return states
+
+
+@given(seed=st.integers(0, 3), joint=st.sampled_from(LIMITED), upward=st.booleans())
+def test_pushed_toward_a_joint_limit_no_joint_passes_its_margin(seed, joint, upward):
+    for q, qd in push_toward_a_limit(seed, joint, upward, ticks=100):
+        after = q + qd * DT
+        assert np.all(after[LIMITED] <= STOP_HIGH[LIMITED] + 1e-12)
+        assert np.all(after[LIMITED] >= STOP_LOW[LIMITED] - 1e-12)
+
+
+def test_held_against_a_joint_limit_the_whole_motion_stops_at_the_margin():
+    """Joint 4 pushed up (a map that keeps pushing it there): it comes to rest at its
+    stop, and so does every other joint (the whole command slows, not that joint alone)."""
+    states = push_toward_a_limit(seed=0, joint=3, upward=True, ticks=100)
+    q, qd = states[-1]
+    assert STOP_HIGH[3] - q[3] < 1e-4
+    peak = max(np.linalg.norm(qd) for _, qd in states)
+    assert np.linalg.norm(qd) < 0.01 * peak
 
 
 def test_a_neutral_stick_or_no_input_commands_nothing_and_a_release_stops_within_the_fall():
