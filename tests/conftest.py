@@ -71,6 +71,19 @@ def database_url(request, tmp_path) -> Iterator[str]:
     databases.drop_postgresql_database(name)
 
 
+@pytest.fixture(scope="module", params=databases.BACKENDS)
+def module_database_url(request, tmp_path_factory) -> Iterator[str]:
+    """Like `database_url`, but one database for the module's tests that share what it
+    holds (made once by a module fixture) and only read it."""
+    if request.param == "sqlite":
+        folder = tmp_path_factory.mktemp("module-database")
+        yield databases.copy_sqlite(request.getfixturevalue("sqlite_template"), folder / "study.db")
+        return
+    name = databases.unique_name()
+    yield databases.create_postgresql_database(name, template=request.getfixturevalue("postgresql_template"))
+    databases.drop_postgresql_database(name)
+
+
 @pytest.fixture(params=databases.BACKENDS)
 def empty_database_url(request, tmp_path) -> Iterator[str]:
     """The URL of an empty database of this test's own (no table: never migrated)."""

@@ -8,18 +8,26 @@ from __future__ import annotations
 import subprocess
 import sys
 import xml.etree.ElementTree as ElementTree
+from collections.abc import Iterator
 
 import pytest
+import sqlalchemy as sa
 from fastapi.testclient import TestClient
+from pwdlib import PasswordHash
 from sqlmodel import Session
 
+from server.settings import Settings
+from server.webapp.app import create_app
+from study.accounts import passwords
 from study.analysis import analyze
 from study.analysis.layout import mean_se
 from study.export import frames
 from study.participants.enrolment import create_study
 from study.participants.progress import current_step
 from study.protocol.presets import Preset
+from study.storage.database import make_engine
 from study.storage.tables import Study
+from tests.server.admin import CHEAP_ARGON2, log_in, make_account
 from tests.study.export_data import SHORT, SYSTEMS, MadeStudy, do_step
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -42,12 +50,26 @@ def walked_study(engine, participants: int, finishing: int) -> int:
         return study.id
 
 
-@pytest.fixture
-def full_study(engine):
-    return walked_study(engine, participants=5, finishing=4)
+@pytest.fixture(scope="module")
+def full_site(module_database_url) -> Iterator[tuple[TestClient, sa.Engine, int]]:
+    """A study of five, four walked to the end, on a database of the module's: a client
+    logged in on an app on it, its engine and the study's id. Its tests only read it."""
+    engine = make_engine(module_database_url)
+    with pytest.MonkeyPatch.context() as patch:  # cheap argon2, as the function fixtures have it
+        patch.setattr(passwords, "_hasher", PasswordHash((CHEAP_ARGON2,)))
+        passwords.dummy_hash.cache_clear()
+        study_id = walked_study(engine, participants=5, finishing=4)
+        account = make_account(engine)
+        app = create_app(Settings(viewer=False, max_sessions=3, database_url=module_database_url))
+        with TestClient(app) as client:
+            assert log_in(client, account.name, account.password).status_code == 303
+            yield client, engine, study_id
+    passwords.dummy_hash.cache_clear()
+    engine.dispose()
 
 
-def test_the_results_page_shows_the_tables_and_tests_of_the_studys_frames(admin_client, engine, full_study):
+def test_the_results_page_shows_the_tables_and_tests_of_the_studys_frames(full_site):
+    admin_client, engine, full_study = full_site
     response = admin_client.get(f"/admin/studies/{full_study}/results")
     assert response.status_code == 200, response.text
     page = response.text
@@ -74,7 +96,8 @@ def test_the_results_page_shows_the_tables_and_tests_of_the_studys_frames(admin_
 
 
 @pytest.mark.parametrize("figure", ["completion_time", "likert_radar"])
-def test_the_figures_are_served_as_png_and_svg(admin_client, full_study, figure):
+def test_the_figures_are_served_as_png_and_svg(full_site, figure):
+    admin_client, _, full_study = full_site
     png = admin_client.get(f"/admin/studies/{full_study}/results/{figure}.png")
     assert png.status_code == 200
     assert png.headers["content-type"] == "image/png"
@@ -85,7 +108,8 @@ def test_the_figures_are_served_as_png_and_svg(admin_client, full_study, figure)
     assert ElementTree.fromstring(svg.content).tag == "{http://www.w3.org/2000/svg}svg"
 
 
-def test_an_unknown_figure_or_study_is_a_404_that_says_what_there_is(admin_client, full_study):
+def test_an_unknown_figure_or_study_is_a_404_that_says_what_there_is(full_site):
+    admin_client, _, full_study = full_site
     response = admin_client.get(f"/admin/studies/{full_study}/results/histogram.png")
     assert response.status_code == 404
     assert "likert_radar, completion_time" in response.text
@@ -111,7 +135,8 @@ def test_a_study_with_too_little_data_says_what_is_missing(admin_client, engine)
     assert "no data for completion_time yet" in missing.text
 
 
-def test_the_results_need_a_login(admin_client, full_study):
+def test_the_results_need_a_login(full_site):
+    admin_client, _, full_study = full_site
     client = TestClient(admin_client.app)  # the same app, no login cookie
     response = client.get(f"/admin/studies/{full_study}/results", follow_redirects=False)
     assert response.status_code == 303
