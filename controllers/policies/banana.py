@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.errors import InvalidInputError
 from controllers.policies.orientations import POINT_DOWN, UP, about_z, nearest_grip
-from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step
+from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step, body_pose
 from scenes import Scene
 from scenes.tasks.banana import BananaTask
 
@@ -39,14 +38,12 @@ class BananaPolicy(PhasedPolicy):
 
     def _plan(self, scene: Scene) -> list[Step]:
         task = scene.task
-        if not isinstance(task, BananaTask):
-            raise InvalidInputError(f"the banana policy runs the banana scene, not {task.name!r}")
+        assert isinstance(task, BananaTask)  # reset checked the scene's name
         self._banana = scene.model.body("banana").id
         self._bowl_xy = np.asarray(task.bowl.center_xy)
         self._drop_z = task.bowl.rim_z + DROP_ABOVE_RIM_M
         self._grip_rot = np.eye(3)
         self._held = np.zeros(3)  # the banana's centre from the pinch while held
-        self._frozen_pose: Pose | None = None  # where the pinch was when the step began
         return [
             Step("approach", self._above_grasp, 0.0, CARRY_TOLERANCE_M, np.deg2rad(3.0)),
             Step("descend", self._grasp, 0.0, on_done=self._freeze),
@@ -58,13 +55,9 @@ class BananaPolicy(PhasedPolicy):
             Step("retreat", self._clear, 0.0, CARRY_TOLERANCE_M, np.deg2rad(3.0)),
         ]
 
-    def _banana_pose(self, observation: Observation) -> Pose:
-        data = observation.scene.data
-        return Pose(data.xpos[self._banana].copy(), data.xmat[self._banana].reshape(3, 3).copy())
-
     def _grasp(self, observation: Observation) -> Pose:
         """The grasp on the banana where it lies now: fingers across its length."""
-        banana = self._banana_pose(observation)
+        banana = body_pose(observation.scene, self._banana)
         yaw = float(np.arctan2(banana.rot[1, 0], banana.rot[0, 0]))
         rot = nearest_grip(about_z(yaw) @ POINT_DOWN, observation.pinch.rot)
         self._grip_rot = rot
@@ -75,7 +68,7 @@ class BananaPolicy(PhasedPolicy):
         return Pose(grasp.pos + ABOVE_M * UP, grasp.rot)
 
     def _hold(self, observation: Observation) -> None:
-        self._held = self._banana_pose(observation).pos - observation.pinch.pos
+        self._held = body_pose(observation.scene, self._banana).pos - observation.pinch.pos
 
     def _lifted(self, observation: Observation) -> Pose:
         grasp = self._frozen(observation)
@@ -83,19 +76,12 @@ class BananaPolicy(PhasedPolicy):
 
     def _over_bowl(self, observation: Observation) -> Pose:
         """The pinch where the banana's centre is over the bowl's centre."""
-        self._held = self._banana_pose(observation).pos - observation.pinch.pos
+        self._held = body_pose(observation.scene, self._banana).pos - observation.pinch.pos
         return Pose(np.array([*(self._bowl_xy - self._held[:2]), LIFT_Z_M]), self._grip_rot)
 
     def _in_bowl(self, observation: Observation) -> Pose:
         above = self._over_bowl(observation)
         return Pose(np.array([*above.pos[:2], self._drop_z - self._held[2]]), self._grip_rot)
-
-    def _freeze(self, observation: Observation) -> None:
-        self._frozen_pose = observation.pinch
-
-    def _frozen(self, observation: Observation) -> Pose:
-        """The pinch pose frozen at the end of the last step (hold it while the fingers move)."""
-        return self._frozen_pose or observation.pinch
 
     def _clear(self, observation: Observation) -> Pose:
         release = self._frozen(observation)

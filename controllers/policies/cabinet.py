@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from controllers.errors import InvalidInputError
 from controllers.policies.orientations import POINT_FORWARD, nearest_grip
-from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step
+from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step, body_pose
 from scenes import Scene
 from scenes.tasks.cabinet import CabinetTask
 
@@ -43,8 +42,7 @@ class CabinetPolicy(PhasedPolicy):
 
     def _plan(self, scene: Scene) -> list[Step]:
         task = scene.task
-        if not isinstance(task, CabinetTask):
-            raise InvalidInputError(f"the cabinet policy runs the cabinet scene, not {task.name!r}")
+        assert isinstance(task, CabinetTask)  # reset checked the scene's name
         model = scene.model
         self._door = model.body("door").id
         self._hinge = model.joint("door_hinge").id
@@ -61,13 +59,9 @@ class CabinetPolicy(PhasedPolicy):
             Step("pull", self._pulled, 1.0, 0.005, np.deg2rad(2.0)),
         ]
 
-    def _door_pose(self, observation: Observation) -> Pose:
-        data = observation.scene.data
-        return Pose(data.xpos[self._door].copy(), data.xmat[self._door].reshape(3, 3).copy())
-
     def _grasp(self, observation: Observation) -> Pose:
         """The pinch on the bar's middle, pointing into the door, fingers along the panel."""
-        door = self._door_pose(observation)
+        door = body_pose(observation.scene, self._door)
         bar = observation.scene.data.geom_xpos[self._handle].copy()
         return Pose(bar, nearest_grip(door.rot @ PITCHED_DOWN @ POINT_FORWARD, observation.pinch.rot))
 
@@ -77,7 +71,7 @@ class CabinetPolicy(PhasedPolicy):
 
     def _hold(self, observation: Observation) -> None:
         """Keep the grasp in the door's frame: the pull moves it with the door."""
-        door = self._door_pose(observation)
+        door = body_pose(observation.scene, self._door)
         pinch = observation.pinch
         self._grip_in_door = door.rot.T @ (pinch.pos - door.pos)
         self._grip = pinch
@@ -92,7 +86,7 @@ class CabinetPolicy(PhasedPolicy):
         data = observation.scene.data
         anchor, axis = data.xanchor[self._hinge], data.xaxis[self._hinge]
         turn = np.asarray(pin.exp3(turn_rad * axis))
-        door = self._door_pose(observation)
+        door = body_pose(observation.scene, self._door)
         grip_pos = door.pos + door.rot @ self._grip_in_door
         door_turn_rad = float(data.qpos[self._hinge_qpos]) - self._grip_angle_rad + turn_rad
         tool_turn = np.asarray(pin.exp3(TURN_WITH_DOOR * door_turn_rad * axis))

@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from controllers.errors import InvalidInputError
 from controllers.policies.orientations import POINT_FORWARD, UP, about_z, nearest_grip
-from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step
+from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step, body_pose
 from scenes import Scene
 from scenes.tasks.cereal import BOX_HALF_SIZE, CerealTask
 
@@ -49,11 +48,9 @@ class CerealPolicy(PhasedPolicy):
 
     def _plan(self, scene: Scene) -> list[Step]:
         task = scene.task
-        if not isinstance(task, CerealTask):
-            raise InvalidInputError(f"the cereal policy runs the cereal scene, not {task.name!r}")
+        assert isinstance(task, CerealTask)  # reset checked the scene's name
         self._box = scene.model.body("cereal_box").id
         self._bowl_xy = np.asarray(task.bowl.center_xy)
-        self._frozen_pose: Pose | None = None
         via = dict(tolerance_m=VIA_TOLERANCE_M, tolerance_rad=np.deg2rad(3.0))
         return [
             Step("approach", self._in_front, 0.0, **via),
@@ -65,12 +62,8 @@ class CerealPolicy(PhasedPolicy):
             Step("pour", self._tipped, 1.0, 0.005, np.deg2rad(3.0), POUR_HOLD_S),
         ]
 
-    def _box_pose(self, observation: Observation) -> Pose:
-        data = observation.scene.data
-        return Pose(data.xpos[self._box].copy(), data.xmat[self._box].reshape(3, 3).copy())
-
     def _at_box(self, observation: Observation, point_in_box: np.ndarray) -> Pose:
-        box = self._box_pose(observation)
+        box = body_pose(observation.scene, self._box)
         yaw = float(np.arctan2(box.rot[1, 0], box.rot[0, 0]))
         rot = nearest_grip(about_z(yaw) @ POINT_FORWARD, observation.pinch.rot)
         return Pose(box.pos + box.rot @ point_in_box, rot)
@@ -80,13 +73,6 @@ class CerealPolicy(PhasedPolicy):
 
     def _grasp(self, observation: Observation) -> Pose:
         return self._at_box(observation, GRASP_IN_BOX)
-
-    def _freeze(self, observation: Observation) -> None:
-        self._frozen_pose = observation.pinch
-
-    def _frozen(self, observation: Observation) -> Pose:
-        """The pinch pose frozen at the end of the last step."""
-        return self._frozen_pose or observation.pinch
 
     def _lifted(self, observation: Observation) -> Pose:
         grasp = self._frozen(observation)
@@ -98,7 +84,7 @@ class CerealPolicy(PhasedPolicy):
 
     def _beside_bowl(self, observation: Observation) -> Pose:
         """The pinch, box upright, from where the pour puts the box's open top over the bowl."""
-        box = self._box_pose(observation)
+        box = body_pose(observation.scene, self._box)
         top = box.pos + box.rot @ (BOX_HALF_SIZE[2] * UP)
         opening = np.array([*(self._bowl_xy + OPENING_FROM_BOWL_M), OPENING_Z_M])
         return Pose(opening - POUR_TURN @ (top - observation.pinch.pos), self._frozen(observation).rot)

@@ -35,8 +35,8 @@ TASK_POLICIES: dict[str, Callable[[], PhasedPolicy]] = {
 }
 """The user study's three tasks and a maker of each one's scripted policy."""
 TIME_LIMIT_S: dict[str, float] = {"banana": 45.0, "cereal": 50.0, "cabinet": 40.0}
-"""Simulated time a demonstration may take: about twice what the policies take from
-the slowest start measured (benchmarks/demonstrations.py), far less than a trial's."""
+"""Simulated time a demonstration may take [s]: about three times the longest successful
+run measured (benchmarks/demonstrations.py, docs/demonstrations.md)."""
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from controllers.errors import InvalidInputError
 from controllers.settings import ControlSettings
 from scenes import Scene
 
@@ -76,7 +77,7 @@ Target = Callable[[Observation], Pose]
 class Step:
     """One phase of a policy: servo toward ``target`` (recomputed every tick) with the
     gripper commanded ``gripper``. Done once the pose is within the tolerances and
-    ``dwell_s`` [s] have passed since the step began, or as soon as ``until`` holds."""
+    ``dwell_s`` [s] have passed since the step began."""
 
     name: str
     target: Target
@@ -84,9 +85,14 @@ class Step:
     tolerance_m: float = 0.003
     tolerance_rad: float = np.deg2rad(2.0)
     dwell_s: float = 0.0
-    until: Callable[[Observation], bool] | None = None
     on_done: Callable[[Observation], None] | None = None
     """Called once the step is done: freeze what later steps need (a grasp offset)."""
+
+
+def body_pose(scene: Scene, body: int) -> Pose:
+    """Where a body (its id) is now: origin (3,) [m] and rotation (3, 3), base frame."""
+    data = scene.data
+    return Pose(data.xpos[body].copy(), data.xmat[body].reshape(3, 3).copy())
 
 
 def pose_error(target: Pose, current: Pose) -> tuple[np.ndarray, np.ndarray]:
@@ -109,22 +115,22 @@ class PhasedPolicy(ABC):
         self._index = 0
         self._step_start_s = 0.0
         self._velocity, self._omega = np.zeros(3), np.zeros(3)
+        self._frozen_pose: Pose | None = None
 
     def reset(self, scene: Scene) -> None:
         """Plan the steps for this trial's scene, as it is after its reset."""
+        task = scene.task
+        if task.name != self.task:
+            raise InvalidInputError(f"the {self.task} policy runs the {self.task} scene, not {task.name!r}")
         self._steps = self._plan(scene)
         self._index = 0
         self._step_start_s = float(scene.data.time)
         self._velocity, self._omega = np.zeros(3), np.zeros(3)
-
-    @property
-    def phase(self) -> str:
-        """The current step's name; "done" after the last."""
-        return self._steps[self._index].name if self._index < len(self._steps) else "done"
+        self._frozen_pose = None
 
     @property
     def phases(self) -> tuple[str, ...]:
-        """The steps' names, in order."""
+        """The steps' names, in order (a command's phase is one of them, or "done")."""
         return tuple(step.name for step in self._steps)
 
     def command(self, observation: Observation) -> TaskCommand:
@@ -139,7 +145,7 @@ class PhasedPolicy(ABC):
             and float(np.linalg.norm(rotation_error)) <= step.tolerance_rad
         )
         dwelt = observation.t_s - self._step_start_s >= step.dwell_s
-        if (reached and dwelt) or (step.until is not None and step.until(observation)):
+        if reached and dwelt:
             if step.on_done is not None:
                 step.on_done(observation)
             self._index += 1
@@ -178,6 +184,15 @@ class PhasedPolicy(ABC):
         )
         self._velocity, self._omega = self._velocity + dv / excess, self._omega + dw / excess
         return TaskCommand(self._velocity.copy(), self._omega.copy(), gripper, phase)
+
+    def _freeze(self, observation: Observation) -> None:
+        """Keep the pinch pose as it is now (a step's ``on_done``), for :meth:`_frozen`."""
+        self._frozen_pose = observation.pinch
+
+    def _frozen(self, observation: Observation) -> Pose:
+        """The pinch pose kept by the last :meth:`_freeze`: held still while the fingers
+        close or open, and the start of moves made from there."""
+        return self._frozen_pose or observation.pinch
 
     def _last_gripper(self) -> float:
         return self._steps[-1].gripper if self._steps else 0.0
