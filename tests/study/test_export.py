@@ -35,6 +35,7 @@ from study.export.csv_files import PANDAS_DTYPES, dtype_of
 from study.participants.data_deletion import delete_data
 from study.participants.invalidation import invalidate_trial
 from study.protocol.presets import CONTROL_MODES
+from study.storage.database import make_engine
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 from study.ticklog import records_of
 from tests.study.export_data import make_study
@@ -45,27 +46,43 @@ UNIT_SUFFIXES = {"_m_s": "m/s", "_rad_s": "rad/s", "_deg": "deg", "_rad": "rad",
 TASKS_DIR = Path(__file__).parents[2] / "scenes" / "tasks"
 
 
-@pytest.fixture
-def session(engine):
+@pytest.fixture(scope="module")
+def session(module_database_url):
+    """A session on the module's database (one per backend), whose study and bundle
+    the tests share: they only read them. A test that changes the study has its own
+    (``own_session``, ``own_made``)."""
+    engine = make_engine(module_database_url)
     with Session(engine) as session:
         yield session
+    engine.dispose()
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def made(session):
     return make_study(session)
 
 
-@pytest.fixture
-def bundle(session, made, tmp_path):
-    out = tmp_path / "bundle"
+@pytest.fixture(scope="module")
+def bundle(session, made, tmp_path_factory):
+    out = tmp_path_factory.mktemp("export") / "bundle"
     write_bundle(session, made.study.id, out)
     return out
 
 
 @pytest.fixture
+def own_session(engine):
+    with Session(engine) as session:
+        yield session
+
+
+@pytest.fixture
+def own_made(own_session):
+    return make_study(own_session)
+
+
+@pytest.fixture
 def exports(tmp_path):
-    """An empty folder for exports (the test's database is beside it)."""
+    """An empty folder of the test's for exports."""
     folder = tmp_path / "exports"
     folder.mkdir()
     return folder
@@ -377,7 +394,8 @@ def test_a_folder_that_is_not_empty_is_refused_and_left_as_it_was(session, made,
     assert [p.name for p in exports.iterdir()] == ["notes.txt"]
 
 
-def test_a_corrupt_batch_names_its_trial_and_leaves_no_folder(session, made, exports):
+def test_a_corrupt_batch_names_its_trial_and_leaves_no_folder(own_session, own_made, exports):
+    session, made = own_session, own_made
     batch = session.exec(select(TickBatch).order_by(col(TickBatch.id))).first()
     batch.data = b"PGTL\x01garbage"
     session.add(batch)
@@ -387,7 +405,8 @@ def test_a_corrupt_batch_names_its_trial_and_leaves_no_folder(session, made, exp
     assert list(exports.iterdir()) == []
 
 
-def test_a_repeated_questionnaire_keeps_the_latest_and_counts_them(session, made, tmp_path):
+def test_a_repeated_questionnaire_keeps_the_latest_and_counts_them(own_session, own_made):
+    session, made = own_session, own_made
     first = session.exec(
         select(Response).where(col(Response.instrument) == "tlx").order_by(col(Response.id))
     ).first()
@@ -417,7 +436,8 @@ def test_a_repeated_questionnaire_keeps_the_latest_and_counts_them(session, made
 # The experimenter's actions, as the export shows them
 
 
-def test_an_invalidated_trial_stays_with_its_reason_and_its_step_is_queued(session, made):
+def test_an_invalidated_trial_stays_with_its_reason_and_its_step_is_queued(own_session, own_made):
+    session, made = own_session, own_made
     (recorded,) = session.exec(
         select(Trial).where(
             col(Trial.kind) == "recorded", col(Trial.participant_id) == made.participants[0].id
@@ -436,7 +456,8 @@ def test_an_invalidated_trial_stays_with_its_reason_and_its_step_is_queued(sessi
     )
 
 
-def test_a_participants_deleted_data_are_in_no_file(session, made, exports):
+def test_a_participants_deleted_data_are_in_no_file(own_session, own_made, exports):
+    session, made = own_session, own_made
     second = made.participants[1]
     delete_data(session, second, actor="cli:test", reason="asked to")
     write_bundle(session, made.study.id, exports / "out")
