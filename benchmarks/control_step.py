@@ -36,7 +36,7 @@ PHASES = (
 
 def control_step_times(system_name: str, seconds: float) -> tuple[np.ndarray, float]:
     """Per-step controller times [s] and the mean physics step time [s] over the same run."""
-    teleop = Teleoperation(make_scene("banana"), make_system(system_name))
+    teleop = Teleoperation(make_scene("banana"), make_system(system_name, scene="banana"))
     teleop.reset(seed=1)
     scene, system = teleop.scene, teleop.system
     ticks = int(seconds / teleop.control_dt_s)

@@ -36,7 +36,7 @@ def z_axis(tick: Tick) -> np.ndarray:
 
 def run(system: str, sample: JoystickSample, seed: int) -> tuple[Tick, list[Tick], list[Tick]]:
     """The start, the ticks while ``sample`` is held, and the ticks after the release."""
-    teleop = Teleoperation(make_scene("banana"), make_system(system))
+    teleop = Teleoperation(make_scene("banana"), make_system(system, scene="banana"))
     first = teleop.reset(seed=seed)
     held = [teleop.tick(sample) for _ in range(round(HOLD_S / teleop.control_dt_s))]
     released = [teleop.tick(JoystickSample()) for _ in range(round(RELEASE_S / teleop.control_dt_s))]
