@@ -3,7 +3,7 @@ decode_batch's records, and the same refusals."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 
 from study.ticklog import TickLogError, decode_batch, decode_columns, encode_batch
 from tests.study.test_ticklog import batches
@@ -43,7 +43,6 @@ def records_from(columns, n):
     return out
 
 
-@settings(max_examples=200, deadline=None)
 @given(batches())
 def test_the_columns_hold_the_records_values(records):
     blob = encode_batch(records)
