@@ -35,7 +35,7 @@ TASK_POLICIES: dict[str, Callable[[], PhasedPolicy]] = {
 }
 """The user study's three tasks and a maker of each one's scripted policy."""
 TIME_LIMIT_S: dict[str, float] = {"banana": 45.0, "cereal": 50.0, "cabinet": 40.0}
-"""Simulated time a demonstration may take [s]: about three times the longest successful
+"""Simulated time a demonstration may take [s]: three to four times the longest successful
 run measured (benchmarks/demonstrations.py, docs/demonstrations.md)."""
 
 

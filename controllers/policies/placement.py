@@ -30,14 +30,15 @@ the banana (20 cm long) stays on the plate (24 cm across)."""
 BANANA_SHIFT_Y_M = 0.015
 """... and up to +-1.5 cm across it: the fruit stay on the plate, the gaps the same."""
 BANANA_YAW_RAD = np.deg2rad(8.0)
-"""The banana turns by up to +-8 degrees about the vertical: its ends stay 2 cm or
-more clear of the apple and the orange."""
+"""The banana turns by up to +-8 degrees about the vertical: its gaps to the apple and
+the orange stay above 13 mm (14 mm unturned; measured over seeds 0-59), so they
+still block a grasp of its middle and none is pushed."""
 CEREAL_SHIFT_X_M = 0.02
 """The cereal box (with its cereal) moves up to +-2 cm in depth: its front stays
 inside the overhead cabinet's open front (x = 0.62 m), its back 15 cm clear of
 the cabinet's back wall."""
 CEREAL_SHIFT_Y_M = 0.04
-"""... and up to +-4 cm sideways: 16 cm or more from either side wall."""
+"""... and up to +-4 cm sideways: 13 cm or more from either side wall."""
 DOOR_AJAR_DEG = 5.0
 """The cabinet door starts ajar by the scene's 10 degrees +-5 (the scene's own range
 of a door slightly ajar)."""
