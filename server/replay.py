@@ -20,12 +20,10 @@ from typing import Any, Protocol
 from controllers import MODES, ControllerError, ControlSettings, ControlSystem, JoystickSample, make_system
 from scenes import make_scene
 from server.teleop import CONTROL_DT_S, Teleoperation, Tick
+from study.participants.trials import IDENTITY_SETTING
 
 Record = Mapping[str, Any]
 CONTROL_FIELDS = tuple(f.name for f in fields(ControlSettings))
-IDENTITY_SETTING = "system_identity"
-"""The key of ``Trial.settings`` that holds what the system depended on besides its
-settings (``controllers.system_identity``: SCL's weights and their digest)."""
 
 
 class ReplayError(ValueError):

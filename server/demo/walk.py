@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from sqlmodel import Session
 
+from controllers import system_identity
 from scenes import make_scene
 from server.demo import answers
 from server.demo.answers import Person
@@ -167,7 +168,7 @@ class Walker:
 
     def _trial(self, state: _Participant, step: Step, *, interrupted: bool = False) -> None:
         rng, condition = state.rng, self._condition(step)
-        trial = start_trial(self.db, state.row, step.key)
+        trial = start_trial(self.db, state.row, step.key, identify=system_identity)
         limit_s = float(trial.settings["time_limit_s"])
         timed_out = (state.row.code, step.key) in self.timeouts and not interrupted
         duration_s = limit_s if timed_out else self._duration(state, step, condition, limit_s)
@@ -189,7 +190,7 @@ class Walker:
     def _free_practice(self, state: _Participant, step: Step) -> None:
         """The tutorial's "Try it": a free practice, ended as abandoned when they go on."""
         rng = state.rng
-        trial = start_trial(self.db, state.row, step.key)
+        trial = start_trial(self.db, state.row, step.key, identify=system_identity)
         duration_s = float(rng.uniform(*FREE_PRACTICE_S))
         switches = int(rng.poisson(FREE_SWITCHES_PER_S * duration_s)) if len(trial.modes) > 1 else 0
         pauses = int(rng.poisson(FREE_PAUSES_PER_S * duration_s))

@@ -39,7 +39,7 @@ from typing import Any
 import sqlalchemy as sa
 from sqlmodel import Session, col, select
 
-from controllers import ControlSettings
+from controllers import ControlSettings, system_identity
 from server.live.errors import SessionError, UnknownSessionError
 from server.live.session import LiveSession, Ticks, TrialEnded, TrialSpec
 from server.live.sessions import LiveSessions
@@ -301,7 +301,8 @@ class TrialRunner:
         for _ in range(2):
             with Session(self._engine) as db:
                 participant = participant_by_token(db, participant_token)
-                run = TrialRun.of(start_trial(db, participant, key), system_labels(participant.system_order))
+                trial = start_trial(db, participant, key, identify=system_identity)
+                run = TrialRun.of(trial, system_labels(participant.system_order))
             with self._lock:
                 live = self._live.get(run.trial_id)
                 lost = run.trial_id in self._opened and live is None

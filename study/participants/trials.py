@@ -24,6 +24,7 @@ run again after an interruption.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from datetime import datetime
 from typing import Any
 
@@ -53,16 +54,27 @@ ADVANCING_OUTCOMES = ("success", "timeout")
 """A practice or recorded trial that ends so completes its step; any other end leaves it to run again."""
 
 
+IDENTITY_SETTING = "system_identity"
+"""The key of ``Trial.settings`` that holds what the trial's control system depended on
+besides its settings (SCL's weights and their digest), for a replay to check."""
+Identify = Callable[[str, str], Mapping[str, str]]
+"""(system, scene) → what that system depends on there (``controllers.system_identity``:
+this package does not import the controllers)."""
+
+
 class TrialError(StudyError):
     """A trial that cannot be started or ended as asked; the message says what can."""
 
 
-def start_trial(session: Session, participant: Participant, key: str) -> Trial:
+def start_trial(
+    session: Session, participant: Participant, key: str, *, identify: Identify | None = None
+) -> Trial:
     """The trial of the current step ``key`` (a trial step, or a tutorial's free
     practice): the one running, else a new one with the next attempt number.
 
     ``Trial.settings`` holds everything a run (and its replay) needs
-    (:func:`trial_settings`).
+    (:func:`trial_settings`), and with ``identify``, what the system depends on
+    besides them (:data:`IDENTITY_SETTING`; nothing is stored when it says nothing).
     """
     try:
         with committed(session):
@@ -77,7 +89,7 @@ def start_trial(session: Session, participant: Participant, key: str) -> Trial:
                     " tutorial steps"
                 )
             if running is None:
-                return _new_trial(session, study, participant, step, now)
+                return _new_trial(session, study, participant, step, now, identify)
             if running.step_key != key:
                 raise TrialError(
                     f"trial {running.id} of step {running.step_key!r} is still running; end it first"
@@ -197,9 +209,20 @@ def end_trial(
     session.flush()
 
 
-def _new_trial(session: Session, study: Study, participant: Participant, step: Step, now: datetime) -> Trial:
+def _new_trial(
+    session: Session,
+    study: Study,
+    participant: Participant,
+    step: Step,
+    now: datetime,
+    identify: Identify | None,
+) -> Trial:
     if step.system is None or step.block is None or step.task is None or step.trial_kind is None:
         raise TrialError(f"step {step.key!r} ({step.kind}) names no system, block, task and kind of trial")
+    settings = trial_settings(study.settings, participant, free=step.trial_kind == "free")
+    identity = dict(identify(step.system, step.task)) if identify is not None else {}
+    if identity:
+        settings[IDENTITY_SETTING] = identity
     earlier = session.exec(
         select(func.count()).where(
             col(Trial.participant_id) == participant.id, col(Trial.step_key) == step.key
@@ -219,7 +242,7 @@ def _new_trial(session: Session, study: Study, participant: Participant, step: S
         seed=derive_seed(study.seed, participant.code, step.key, attempt),
         scene_options=dict(step.scene_options),
         modes=list(step.modes),
-        settings=trial_settings(study.settings, participant, free=step.trial_kind == "free"),
+        settings=settings,
         started_at=now,
     )
     if participant.status == "enrolled":

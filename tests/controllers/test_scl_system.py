@@ -7,6 +7,7 @@ the kinematics alone; a short run with physics checks the measured pinch speed.
 
 import functools
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from scenes import make_scene
 from scenes.robot import HOME_Q_RAD, JOINT_SPEED_LIMIT_RAD_S
 from server.replay import ReplaySpec, SystemChangedError, resimulate
 from server.teleop import Teleoperation
+from study.participants.trials import IDENTITY_SETTING
 from tests.driving import FREE_SPACE_SCENE
 
 DT = 0.01
@@ -261,7 +263,15 @@ def test_each_task_runs_its_own_weights_and_the_practice_scene_the_bananas(monke
 
 def test_a_replay_with_other_weights_is_refused(monkeypatch):
     monkeypatch.setattr(scl_system, "load_task_model", lambda task: random_map(1))
-    spec = ReplaySpec(scene="banana", system="scl", seed=0, identity=system_identity("scl", "banana"))
+    trial = SimpleNamespace(  # what a stored trial gives replay (server.replay.TrialFields)
+        task="banana",
+        system="scl",
+        seed=0,
+        modes=["scl"],
+        scene_options={},
+        settings={"start_noise": True, IDENTITY_SETTING: system_identity("scl", "banana")},
+    )
+    spec = ReplaySpec.of_trial(trial)
     records = [{"tick": 0}, {"tick": 1, "axes": [0.0, 1.0, 0.0], "buttons": []}]
     assert len(resimulate(spec, records)) == 2
     monkeypatch.setattr(scl_system, "load_task_model", lambda task: random_map(2))
