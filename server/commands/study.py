@@ -80,9 +80,6 @@ def create(
                 session, usable, count, known_systems=SYSTEM_NAMES, name=name, actor=cli_actor()
             )
         )
-        left_out = [system for system in loaded.system_names if system not in usable.system_names]
-        if left_out:
-            typer.echo(f"note: not implemented yet, so left out: {', '.join(left_out)}", err=True)
         summary = f"study {study.id}: {study.name} (preset {study.preset} {study.preset_version})"
         _print(study.id, summary, enrolled, base_url or links, as_json)
 

@@ -77,7 +77,6 @@ def _preset_choices() -> list[dict[str, Any]]:
                 "description": preset.description,
                 "version": preset.version,
                 "systems": systems,
-                "left_out": [system for system in preset.system_names if system not in systems],
                 "tasks": preset.task_names,
                 "orders": len(williams_square(len(systems))) if systems else 0,
             }
