@@ -4,6 +4,7 @@ the study's domain not the simulator either (it is testable without one).
 Every module of a package is imported, not just the package: a subpackage that
 its package does not import itself (study.analysis, study.export) is held too."""
 
+import functools
 import subprocess
 import sys
 
@@ -13,22 +14,26 @@ WEB_MODULES = ("fastapi", "viser", "uvicorn", "starlette")
 SIMULATOR_MODULES = ("mujoco", "pinocchio")
 
 
-def _loaded_after_importing_all_of(package: str, watched: tuple[str, ...]) -> str:
+@functools.cache
+def _loaded_after_importing_all_of(package: str) -> frozenset[str]:
+    """Which of WEB_MODULES and SIMULATOR_MODULES a fresh interpreter has loaded once it
+    has imported every module of ``package`` (one interpreter per package: ~5 s each)."""
+    watched = WEB_MODULES + SIMULATOR_MODULES
     probe = (
         "import importlib, pkgutil, sys\n"
         f"root = importlib.import_module({package!r})\n"
         "for module in pkgutil.walk_packages(root.__path__, root.__name__ + '.'):\n"
         "    importlib.import_module(module.name)\n"
-        f"print(sorted(m for m in {watched!r} if m in sys.modules))"
+        f"print(' '.join(m for m in {watched!r} if m in sys.modules))"
     )
     loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
-    return loaded.stdout.strip()
+    return frozenset(loaded.stdout.split())
 
 
 @pytest.mark.parametrize("package", ["scenes", "controllers", "study"])
 def test_domain_package_imports_no_web_code(package):
-    assert _loaded_after_importing_all_of(package, WEB_MODULES) == "[]"
+    assert sorted(_loaded_after_importing_all_of(package) & set(WEB_MODULES)) == []
 
 
 def test_the_study_imports_no_simulator():
-    assert _loaded_after_importing_all_of("study", SIMULATOR_MODULES) == "[]"
+    assert sorted(_loaded_after_importing_all_of("study") & set(SIMULATOR_MODULES)) == []
