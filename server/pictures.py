@@ -18,8 +18,11 @@ def frame_arrows(system: ControlSystem) -> list[Arrow]:
     Point and Go: x2 (red) at the pinch point, z3 (blue), where translation
     goes, and y3 (green), the vertical sweep axis through the wrist centre.
     Cartesian: the tool axes x1, y1, z1 (red, green, blue) that its rotation
-    mode turns about.
+    mode turns about. SCL: none (its learned map moves the whole arm, in no
+    frame a picture could show).
     """
+    if system.name == "scl":
+        return []
     status = system.status()
     pinch = status.pinch_pos
     if system.name == "cartesian":

@@ -47,9 +47,9 @@ def test_scl_runs_where_it_has_weights_in_its_one_mode_and_its_page_has_no_mode_
     state = client.get(created["state_url"]).json()
     assert (state["system"], state["mode"], state["mode_switches"]) == ("scl", "scl", 0)
     page = client.get(f"/live/{created['token']}").text
-    assert 'data-modes="scl"' in page  # one mode: web/static/live.js shows no mode key nor mode rows
+    assert 'data-mode-count="1"' in page  # web/static/live.js: no mode key nor mode rows
     png = client.post("/api/sessions", json={"scene": "banana", "system": "png"}).json()
-    assert 'data-modes="translation rotation"' in client.get(f"/live/{png['token']}").text
+    assert 'data-mode-count="2"' in client.get(f"/live/{png['token']}").text
     for token in (created["token"], png["token"]):
         assert client.delete(f"/api/sessions/{token}").status_code == 204
 

@@ -117,7 +117,7 @@
   function showHud(message) {
     const before = lastHud;
     const limit = message.time_limit_s;
-    hud("hud-mode").textContent = message.mode;
+    hud("hud-mode").textContent = message.mode ?? "-"; // a study trial of SCL says none
     hud("hud-switches").textContent = message.mode_switches;
     hud("hud-time").textContent = timeWords(message.t, message.time_limit_s);
     hud("hud-success").textContent = message.success ? "done" : "not done";
@@ -293,9 +293,9 @@
   };
 
   // A system in one mode (SCL; an ablation) has no mode to switch, so no mode key and no
-  // mode rows in the HUD: the mode never changes, the switches stay 0, and SCL's mode
-  // would name the system to a participant who knows it only as "System B".
-  const oneMode = root.dataset.modes !== undefined && root.dataset.modes.split(" ").length === 1;
+  // mode rows in the HUD: the mode never changes and the switches stay 0 (and SCL's mode,
+  // its name, is not for a participant who knows it only as "System B").
+  const oneMode = root.dataset.modeCount === "1";
   if (oneMode) {
     for (const id of ["hud-mode", "hud-switches"]) {
       const value = hud(id);

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
+from controllers import system_modes
 from server.live.errors import SessionEndedError, SessionError, UnknownSessionError
 from server.live.session import LiveSession
 from server.trials.runner import TrialRunner
@@ -192,9 +193,12 @@ async def _send_hud(websocket: WebSocket, session: LiveSession, trials: TrialRun
 
 def hud_of(session: LiveSession, trials: TrialRunner) -> dict[str, object]:
     """The HUD message of the session's latest state. A study trial's names its system
-    by the participant's label only (None if the runner no longer knows it)."""
+    by the participant's label only (None if the runner no longer knows it), and says
+    no mode for a system without mode switching: SCL's one mode is its name."""
     state = session.state()
     hud = {key: state[key] for key in HUD_FIELDS}
     if session.trial is not None:
         hud["system"] = trials.label_for(session.token)
+        if len(system_modes(session.system_name)) == 1:
+            hud["mode"] = None
     return {"type": "hud", **hud, "t": round(state["t"], 3)}

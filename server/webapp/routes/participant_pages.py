@@ -53,6 +53,9 @@ class ModeGuide:
     """Said first instead where this is the only mode (the mode button does nothing)."""
     caption: str = ""
     """What the frames picture shows of this mode."""
+    heading: str = ""
+    """The mode's heading on the tutorial page (default: "<Mode> mode"); a system with
+    one mode of its own names it so that the heading does not name the system."""
 
 
 POINT_AND_GO_TRANSLATION = ModeGuide(
@@ -93,6 +96,18 @@ GUIDES: dict[str, dict[str, ModeGuide]] = {
             caption=POINT_AND_GO_CAPTION,
         ),
     },
+    "scl": {
+        "scl": ModeGuide(
+            lines=(
+                "Tilt the stick: the whole arm moves, along the ways this task needs; how far you "
+                "tilt sets how fast.",
+                "Which way each tilt moves the gripper depends on where the arm is: it changes as "
+                "the arm moves.",
+                "Twisting the stick does nothing, and neither does the mode button.",
+            ),
+            heading="The stick",
+        ),
+    },
     "cartesian": {
         "translation": ModeGuide(
             lines=(
@@ -114,14 +129,17 @@ GUIDES: dict[str, dict[str, ModeGuide]] = {
 }
 
 
-def _guide(system: str, modes: list[str]) -> tuple[dict[str, tuple[str, ...]], str]:
-    """The words for each of ``modes`` of ``system``, and the picture's caption for them."""
+def _guide(
+    system: str, modes: list[str]
+) -> tuple[dict[str, tuple[str, ...]], dict[str, str], str]:
+    """The words for each of ``modes`` of ``system``, its heading, and the picture's caption for them."""
     guides = {mode: GUIDES[system][mode] for mode in modes if mode in GUIDES.get(system, {})}
     lines = {
         mode: (guide.switching if len(modes) > 1 else guide.alone) + guide.lines
         for mode, guide in guides.items()
     }
-    return lines, " ".join(guide.caption for guide in guides.values() if guide.caption)
+    headings = {mode: guide.heading or f"{mode.capitalize()} mode" for mode, guide in guides.items()}
+    return lines, headings, " ".join(guide.caption for guide in guides.values() if guide.caption)
 
 
 NOT_VALID_HEADING = "This link is not valid"
@@ -182,9 +200,10 @@ def _step_context(
         return {"layout": "participant/base.html", "presets": JOYSTICK_PRESETS}
     if kind == "tutorial":
         assert step.system is not None  # a tutorial is about one system
-        guide, caption = _guide(step.system, shown["modes"])
+        guide, headings, caption = _guide(step.system, shown["modes"])
         return {
             "guide": guide,
+            "headings": headings,
             "picture_caption": caption,
             "picture_url": f"/p/{found.token}/tutorial.png",
             **_live(request, trials, found, view),
