@@ -37,8 +37,9 @@ NAME, PASSWORD = "alice", "a long enough test password"
 TIME_LIMIT_S = 4.0
 """The practice and recorded trials of the walk's study end by timeout this long (simulated
 time) after their start; the tutorial's free practice, which is spectated, has no limit."""
-DEMO = ("--preset", "paper-translation-study", "--participants", "4", "--workers", "1")
-"""The demo study: the smallest (one task, two systems; 26 trials, ~100 000 ticks, ~15 s)."""
+DEMO = ("--preset", "paper-translation-study", "--participants", "4", "--workers", "2")
+"""The demo study: the smallest (one task, two systems; 26 trials, ~100 000 ticks, ~15 s in
+one process), walked by two processes (the module's server starts only after it)."""
 PICTURE_DEMO = ("--preset", "paper-user-study", "--participants", "6")
 """With --pictures: the paper's user study, whose results have the Likert radar plots."""
 BUNDLE = {
