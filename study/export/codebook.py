@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from study.protocol.presets import CONTROL_MODES
+from study.protocol.presets import MODE_NAMES
 from study.protocol.questionnaires import (
     AGES,
     EXPERIENCE,
@@ -249,7 +249,7 @@ TRIALS = _codebook(
             "s",
             "number",
         )
-        for mode in CONTROL_MODES
+        for mode in MODE_NAMES
     ),
     ("ticks", "Control ticks recorded, as the trial's end counted them (100 per second).", "", "integer"),
     (
@@ -415,7 +415,7 @@ TICKS = (
             "",
             "boolean",
         ),
-        ("mode", "The system's mode after the tick.", "", "text", _one_of(CONTROL_MODES)),
+        ("mode", "The system's mode after the tick.", "", "text", _one_of(MODE_NAMES)),
     ),
     *(_f32(f"q{j}", f"Joint {j}'s position after the tick.", "rad") for j in _JOINTS),
     *(_f32(f"qd{j}", f"Joint {j}'s velocity after the tick.", "rad/s") for j in _JOINTS),

@@ -23,7 +23,7 @@ from study.export.errors import ExportError
 from study.participants.enrolment import EnrolmentError, study_by_id
 from study.participants.participant_state import current_of, plan_of, running_trial
 from study.protocol.flow import system_labels
-from study.protocol.presets import CONTROL_MODES
+from study.protocol.presets import MODE_NAMES
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES, raw_tlx
 from study.storage.tables import Participant, Ranking, Response, Study, TickBatch, Trial
 
@@ -151,7 +151,7 @@ def _trial_row(trial: Trial, participant: Participant, ticks_logged: int) -> dic
         "path_length_m": trial.path_length_m,
         **{
             f"time_in_{mode}_s": None if time_in_mode is None else time_in_mode.get(mode, 0.0)
-            for mode in CONTROL_MODES
+            for mode in MODE_NAMES
         },
         "ticks": trial.ticks,
         "ticks_logged": int(ticks_logged),
