@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from controllers import JoystickSample
 from controllers.frames import frame2_axes, level_theta_align
+from controllers.policies import POINT_DOWN, POINT_FORWARD, ScriptedArm
 from tests.driving import (
     angle_deg,
     at_a_speed_limit,
@@ -26,7 +27,6 @@ from tests.driving import (
     stopped_at_a_limit,
     z_axis,
 )
-from tests.scripted import POINT_DOWN, POINT_FORWARD, ScriptedArm
 
 ALPHA_DEG = 45.0
 LINEAR_M_S = 0.10
