@@ -25,7 +25,7 @@ for motions that must not touch anything."""
 
 
 def make_teleop(system: str, scene: str = FREE_SPACE_SCENE, modes: tuple[str, ...] = MODES) -> Teleoperation:
-    return Teleoperation(make_scene(scene), make_system(system, modes=modes))
+    return Teleoperation(make_scene(scene), make_system(system, modes=modes, scene=scene))
 
 
 def start(teleop: Teleoperation, seed: int, offset_fraction: np.ndarray | None = None) -> Tick:

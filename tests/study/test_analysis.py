@@ -18,14 +18,16 @@ from statsmodels.stats.multitest import multipletests
 
 from study.analysis import analyze
 from study.analysis.metrics import OVERALL
-from study.protocol.presets import load_preset
+from study.protocol.presets import Preset, load_preset
 from study.protocol.questionnaires import LIKERT_ITEMS
 from tests.study.test_analysis_frames import make_frames
 
 USER_STUDY = load_preset("paper-user-study")
 """With SCL: three systems, so sphericity is a question for the system factor too."""
-TWO_SYSTEMS = USER_STUDY.usable({"png", "cartesian"})
-"""What a study made today holds: png and cartesian."""
+TWO_SYSTEMS = Preset.from_protocol(
+    USER_STUDY.protocol() | {"systems": [s for s in USER_STUDY.protocol()["systems"] if s["name"] != "scl"]}
+)
+"""The user study without SCL: png and cartesian, whose system factor is spherical."""
 TASKS = USER_STUDY.task_names
 
 

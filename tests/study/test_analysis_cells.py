@@ -8,10 +8,14 @@ import pytest
 
 from study.analysis import analyze, write
 from study.analysis.metrics import OVERALL
-from study.protocol.presets import load_preset
+from study.protocol.presets import Preset, load_preset
 from tests.study.test_analysis_frames import make_frames
 
-PRESET = load_preset("paper-user-study").usable({"png", "cartesian"})
+_USER_STUDY = load_preset("paper-user-study").protocol()
+PRESET = Preset.from_protocol(
+    _USER_STUDY | {"systems": [s for s in _USER_STUDY["systems"] if s["name"] != "scl"]}
+)
+"""The user study without SCL: png and cartesian."""
 
 
 def table2_row(analysis, task, system, metric="completion_time_s"):

@@ -84,13 +84,14 @@ def test_the_plan_of_any_orders_keeps_every_invariant(data):
 
 def test_the_user_study_per_task_and_system():
     preset = PRESETS["paper-user-study"].usable(controllers.SYSTEM_NAMES)
-    steps = check_plan(preset, ["cartesian", "png"], ["cabinet", "banana", "cereal"])
-    assert len(blocks_of(steps)) == 6
+    steps = check_plan(preset, ["cartesian", "png", "scl"], ["cabinet", "banana", "cereal"])
+    assert len(blocks_of(steps)) == 9
     first = [step.key for step in steps if step.block == 1]
     assert first == ["b1-tutorial", "b1-practice-1", "b1-trial-1", "b1-trial-2", "b1-tlx", "b1-likert"]
-    assert next(step.key for step in steps if step.block == 3) == "b3-practice-1"
+    assert next(step.key for step in steps if step.block == 4) == "b4-practice-1"
     tutorials = [(step.block, step.system) for step in steps if step.kind == "tutorial"]
-    assert tutorials == [(1, "cartesian"), (2, "png")]
+    assert tutorials == [(1, "cartesian"), (2, "png"), (3, "scl")]
+    assert {step.modes for step in steps if step.system == "scl"} == {("scl",)}
     assert [step.kind for step in steps if step.block is None] == [*OPENING, "finish"]
 
 

@@ -29,13 +29,13 @@ from study.participants.progress import (
     start_trial,
     view,
 )
-from study.protocol.presets import PLANNED_SYSTEMS, PRESET_NAMES, Preset, load_preset
+from study.protocol.presets import PRESET_NAMES, Preset, load_preset
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.storage.tables import Ranking, Response, Trial, TrialEvent
 
 SYSTEMS = ("png", "cartesian")
 SPELLED_OUT = ("point and go", "point-and-go", "state-conditioned")
-REAL_NAMES = (*controllers.SYSTEM_NAMES, *PLANNED_SYSTEMS, *SPELLED_OUT)
+REAL_NAMES = (*controllers.SYSTEM_NAMES, *SPELLED_OUT)
 """Every real system name, short and spelled out: none may appear in what a participant is shown."""
 
 SHORT = Preset.from_protocol(
