@@ -10,6 +10,7 @@ from sqlmodel import Session, col, select
 
 from study.participants.participant_state import current_of, plan_of, running_trial, study_of
 from study.protocol.flow import Step, system_labels
+from study.protocol.presets import ONE_MODE_SYSTEMS
 from study.storage.tables import Participant, Trial
 
 DescribeTask = Callable[[str, Mapping[str, Any]], str]
@@ -41,9 +42,10 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
     ``{"code", "status", "number" (1-based: the current step's place in the plan;
     a step queued again shows its own place), "total", "step": {"key", "kind",
     "title", "block", "system" (label or None), "task" (scene name or None),
-    "trial_kind", "index", "modes", "instruction" (from ``describe``, else
-    None), "time_limit_s" (trial steps: [s]; None for free practice and other
-    steps)}, "labels" (every system's label, in label order), "trial": {"id",
+    "trial_kind", "index", "modes" (the modes the participant switches between:
+    none for a system without modes, whose one mode's name would name it),
+    "instruction" (from ``describe``, else None), "time_limit_s" (trial steps:
+    [s]; None for free practice and other steps)}, "labels" (every system's label, in label order), "trial": {"id",
     "kind", "outcome", "attempt"} of the current step's latest trial, or None}``.
     """
     study = study_of(session, participant)
@@ -70,7 +72,7 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
             "task": step.task,
             "trial_kind": step.trial_kind,
             "index": step.index,
-            "modes": list(step.modes),
+            "modes": [] if step.system in ONE_MODE_SYSTEMS else list(step.modes),
             "instruction": None
             if describe is None or step.task is None
             else describe(step.task, step.scene_options),

@@ -67,6 +67,14 @@ def test_the_tutorial_has_its_own_words_and_picture_and_names_no_system(client, 
     assert picture.content.startswith(b"\x89PNG")
 
 
+def test_the_participants_json_names_no_system_nor_its_one_mode(client, token):
+    view = client.get(f"/api/p/{token}")
+    assert view.status_code == 200
+    assert view.json()["step"]["kind"] == "tutorial"
+    assert view.json()["step"]["modes"] == []  # nothing to switch between
+    assert not NAMED.search(view.text), NAMED.search(view.text)
+
+
 def test_practising_the_hud_names_no_mode_and_the_trial_records_the_weights(client, token, engine):
     started = client.post(f"/api/p/{token}/trial")  # "Try it": the tutorial's free practice
     assert started.status_code == 200, started.text

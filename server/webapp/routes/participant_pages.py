@@ -129,9 +129,7 @@ GUIDES: dict[str, dict[str, ModeGuide]] = {
 }
 
 
-def _guide(
-    system: str, modes: list[str]
-) -> tuple[dict[str, tuple[str, ...]], dict[str, str], str]:
+def _guide(system: str, modes: list[str]) -> tuple[dict[str, tuple[str, ...]], dict[str, str], str]:
     """The words for each of ``modes`` of ``system``, its heading, and the picture's caption for them."""
     guides = {mode: GUIDES[system][mode] for mode in modes if mode in GUIDES.get(system, {})}
     lines = {
@@ -200,7 +198,7 @@ def _step_context(
         return {"layout": "participant/base.html", "presets": JOYSTICK_PRESETS}
     if kind == "tutorial":
         assert step.system is not None  # a tutorial is about one system
-        guide, headings, caption = _guide(step.system, shown["modes"])
+        guide, headings, caption = _guide(step.system, list(step.modes))
         return {
             "guide": guide,
             "headings": headings,
@@ -256,7 +254,6 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
         "api": f"/api/p/{token}",
         "label": shown["system"],
         "task": shown["task"],
-        "modes": shown["modes"],
         "instruction": shown["instruction"],
         "labels": view["labels"],
         "code": view["code"],
@@ -268,6 +265,7 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
     if shown["kind"] in ("welcome", "consent"):  # they say what is to come, and what is recorded
         context["kinds"] = {step.kind for step in progress.participant_plan(session, found)}
     step = progress.current_step(session, found)
+    context["modes"] = list(step.modes)  # rendered as a count and the guides' words, never as names
     context.update(_step_context(request, trials, found, view, step))
     template = TEMPLATES.get(shown["kind"], shown["kind"])
     return templates.TemplateResponse(request, f"participant/{template}.html", context)
