@@ -20,7 +20,7 @@ class PracticeTask(Task):
     the task never succeeds, and its progress only describes what is happening."""
 
     name = "practice"
-    instruction = "Free practice: try the modes and the gripper. Continue when you are ready."
+    instruction = "Free practice: try the stick, the buttons and the gripper. Continue when you are ready."
     xml_file = "practice.xml"
 
     def bind(self, model: mujoco.MjModel, robot: RobotIndex) -> None:
