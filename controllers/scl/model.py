@@ -8,7 +8,9 @@ app runs them here with numpy alone, at every control tick.
 Weights file: a zip of ``.npy`` entries (what ``numpy.load`` reads as an
 ``.npz``), compressed, float32 ``w0 b0 w1 b1 w2 b2`` and ``meta``, a JSON
 object (task, seed, data, losses, library versions, date). Its entries carry a
-fixed timestamp, so the same weights and meta make the same bytes (the digest).
+fixed timestamp, so the same weights and meta make the same bytes. The digest
+is of the weights alone (their shapes and float32 bytes): it names the map a
+trial ran, so a retraining that gives the same weights on another day keeps it.
 """
 
 from __future__ import annotations
@@ -98,7 +100,8 @@ class SCLModel:
     """float32, as stored; :meth:`matrices` computes in float64."""
     meta: dict[str, Any]
     digest: str
-    """SHA-256 (hex) of the weights file's bytes (those :meth:`save` writes)."""
+    """SHA-256 (hex) of the weights: each layer's shapes and float32 bytes, in order
+    (:func:`weights_digest`); the meta (dates, timings) is not part of it."""
 
     @classmethod
     def from_layers(
@@ -108,9 +111,7 @@ class SCLModel:
         checked = _check_layers(layers)
         meta = {**(meta or {}), "task": task, "format": FORMAT}
         _json_meta(meta)
-        model = cls(task=task, layers=checked, meta=meta, digest="")
-        object.__setattr__(model, "digest", hashlib.sha256(model.to_bytes()).hexdigest())
-        return model
+        return cls(task=task, layers=checked, meta=meta, digest=weights_digest(checked))
 
     @classmethod
     def load(cls, path: Path) -> SCLModel:
@@ -143,7 +144,7 @@ class SCLModel:
             raise SCLWeightsError(f"{path} is not an SCL weights file: it has no meta entry") from None
         except (SCLWeightsError, ValueError) as error:
             raise SCLWeightsError(f"{path} is not a valid SCL weights file: {error}") from None
-        return cls(task=meta["task"], layers=checked, meta=meta, digest=hashlib.sha256(data).hexdigest())
+        return cls(task=meta["task"], layers=checked, meta=meta, digest=weights_digest(checked))
 
     def to_bytes(self) -> bytes:
         """The weights file's bytes: the same for the same weights and meta."""
@@ -186,6 +187,16 @@ class SCLModel:
     @functools.cached_property
     def _layers64(self) -> tuple[Layer, ...]:
         return tuple((w.astype(np.float64), b.astype(np.float64)) for w, b in self.layers)
+
+
+def weights_digest(layers: tuple[Layer, ...]) -> str:
+    """SHA-256 (hex) of float32 layers: each array's shape, then its little-endian bytes."""
+    digest = hashlib.sha256()
+    for weight, bias in layers:
+        for array in (weight, bias):
+            digest.update(repr(array.shape).encode())
+            digest.update(np.ascontiguousarray(array, dtype="<f4").tobytes())
+    return digest.hexdigest()
 
 
 @functools.cache

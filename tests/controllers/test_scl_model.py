@@ -1,6 +1,5 @@
 """The SCL model in numpy: the projection, the reconstruction figure, the weights file."""
 
-import hashlib
 import io
 import json
 import zipfile
@@ -115,7 +114,7 @@ def test_a_random_init_is_fixed_by_its_seed():
     assert all(w.dtype == np.float32 for w, _ in a)
 
 
-def test_save_and_load_give_the_same_model_and_the_file_digest(tmp_path):
+def test_save_and_load_give_the_same_model_and_digest(tmp_path):
     model = SCLModel.from_layers("cereal", init_layers(7), {"seed": 7, "episodes": 3})
     path = tmp_path / "cereal.npz"
     model.save(path)
@@ -126,7 +125,7 @@ def test_save_and_load_give_the_same_model_and_the_file_digest(tmp_path):
     for (w, b), (w2, b2) in zip(model.layers, loaded.layers, strict=True):
         np.testing.assert_array_equal(w, w2)
         np.testing.assert_array_equal(b, b2)
-    assert loaded.digest == hashlib.sha256(path.read_bytes()).hexdigest() == model.digest
+    assert loaded.digest == model.digest
     q = np.linspace(-3.0, 3.0, 7)
     np.testing.assert_array_equal(loaded.matrix(q), model.matrix(q))
     # numpy reads it as an npz of float32 arrays and a JSON meta
@@ -135,13 +134,19 @@ def test_save_and_load_give_the_same_model_and_the_file_digest(tmp_path):
         assert json.loads(str(npz["meta"][()]))["task"] == "cereal"
 
 
-def test_the_digest_follows_the_content_only(tmp_path):
+def test_the_digest_names_the_weights_and_the_file_follows_its_content(tmp_path):
     one = SCLModel.from_layers("banana", init_layers(1), {"seed": 1})
     again = SCLModel.from_layers("banana", init_layers(1), {"seed": 1})
     other_weights = SCLModel.from_layers("banana", init_layers(2), {"seed": 1})
-    other_meta = SCLModel.from_layers("banana", init_layers(1), {"seed": 2})
-    assert one.digest == again.digest
-    assert len({one.digest, other_weights.digest, other_meta.digest}) == 3
+    other_meta = SCLModel.from_layers("banana", init_layers(1), {"seed": 2, "date": "another day"})
+    assert one.digest == again.digest == other_meta.digest  # the same map, whatever the meta says
+    assert other_weights.digest != one.digest
+    # one weight changed by one float32 step changes it
+    (w0, b0), *rest = init_layers(1)
+    nudged = w0.copy()
+    nudged[3, 5] = np.nextafter(nudged[3, 5], np.float32(np.inf))
+    assert SCLModel.from_layers("banana", ((nudged, b0), *rest)).digest != one.digest
+    assert one.to_bytes() != other_meta.to_bytes()  # the file does keep the meta
     one.save(tmp_path / "a.npz")
     again.save(tmp_path / "b.npz")
     assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
