@@ -66,7 +66,7 @@ def test_sandbox_lists_every_scene_and_system(browser, server, picture):
     scenes = page.locator("input[name=scene]").evaluate_all("els => els.map(e => e.value)")
     systems = page.locator("input[name=system]").evaluate_all("els => els.map(e => e.value)")
     assert scenes == ["banana", "cereal", "cabinet", "rotation", "translation", "practice"]
-    assert systems == ["cartesian", "png", "png-vel"]
+    assert systems == ["cartesian", "png", "png-vel", "scl"]
     page.screenshot(path=picture("sandbox.png"))
     page.close()
 

@@ -11,6 +11,7 @@ import math
 import pytest
 from sqlmodel import Session, col, func, select
 
+from controllers import SYSTEM_NAMES
 from study.accounts import audit
 from study.errors import StepError
 from study.participants import closing, input_settings, notes, study_settings
@@ -148,7 +149,7 @@ def test_settings_are_refused_once_a_participant_has_done_the_welcome(session, s
 
 def test_a_new_task_order_reorders_the_tasks_of_the_participants_not_started(session):
     paper = load_preset("paper-user-study")
-    created, enrolled = create_study(session, paper, 8, known_systems=SYSTEMS, seed=11)
+    created, enrolled = create_study(session, paper, 8, known_systems=SYSTEM_NAMES, seed=11)
     assert all(p.task_order == list(paper.task_names) for p in enrolled)
     edit_settings(session, created, {"task_order": "shuffled"}, actor=ACTOR)
     orders = [p.task_order for p in participants_of(session, created)]
