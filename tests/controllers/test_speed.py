@@ -7,7 +7,7 @@ tool's) displacement over each 10 ms control tick, on the simulated robot.
 import numpy as np
 import pytest
 
-from controllers import SYSTEM_NAMES, JoystickSample
+from controllers import MODES, SYSTEM_NAMES, JoystickSample, system_modes
 from scenes.contacts import body_mask, touching
 from tests.driving import hold, make_teleop, pinch_speeds, press, stopped_at_a_limit, tool_speeds
 
@@ -58,7 +58,13 @@ MOTIONS = {
 }
 
 
-@pytest.fixture(scope="module", params=SYSTEM_NAMES)
+TASK_SPACE_SYSTEMS = [name for name in SYSTEM_NAMES if system_modes(name) == MODES]
+"""The systems that command the tool's motion (each axis a direction, twist up and
+down, a mode button): SCL's map has none of these, and its caps, ramp and release
+are tested with physics in test_scl_system.py."""
+
+
+@pytest.fixture(scope="module", params=TASK_SPACE_SYSTEMS)
 def teleop(request):
     return make_teleop(request.param)
 
