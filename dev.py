@@ -105,7 +105,11 @@ def test() -> None:
     sh(BIN / "ruff", "check", ".")
     sh(BIN / "ruff", "format", "--check", ".")
     sh(BIN / "mypy")
-    sh(BIN / "pytest")
+    # Both cores: each test module runs on one worker, so what a module shares (a demo
+    # study, a server, a browser) is made once; the browser tests after, on their own
+    # (two software-rendered 3D views at once, and one misses its time-outs).
+    sh(BIN / "pytest", "-n", "2", "--dist", "loadfile", "--ignore=tests/browser")
+    sh(BIN / "pytest", "tests/browser")
 
 
 def benchmark() -> None:
