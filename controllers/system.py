@@ -133,6 +133,8 @@ class ControlSystem(ABC):
     name: ClassVar[str]
     tracks_roll: ClassVar[bool] = True
     """Whether the tool reference holds the roll about z1 (Point and Go levels it instead)."""
+    uses_twist: ClassVar[bool] = True
+    """Whether the stick's twist commands anything (SCL maps the two tilts only)."""
 
     def __init__(self, settings: ControlSettings | None = None, modes: tuple[str, ...] = MODES) -> None:
         self.settings = settings or ControlSettings()

@@ -70,6 +70,7 @@ class SCLSystem(ControlSystem):
     """q̇ = g(s) Q(s) a for the stick's tilts a = (x, y); ``model`` gives Q(s)."""
 
     name = "scl"
+    uses_twist = False
 
     def __init__(
         self, model: SCLModel, settings: ControlSettings | None = None, modes: tuple[str, ...] = MODES

@@ -263,3 +263,30 @@ def test_every_reset_is_announced_as_a_new_trial(browser, server, sessions):
         wait(lambda: region.text_content().startswith("New trial."))
         page.evaluate("document.querySelector('#hud [aria-live=polite]').textContent = ''")
     page.close()
+
+
+def test_scls_page_shows_only_the_keys_that_do_something(browser, server, sessions):
+    """SCL has no modes and maps the two tilts only: its keys table has the tilts and
+    the gripper, no mode key and no twist, and the HUD no mode rows; Point and Go's
+    has them all. The tilt keys move the arm."""
+    page = browser.new_page()
+    rows = {}
+    for system in ("scl", "png"):
+        _start_from_the_sandbox(page, server, sessions, "banana", system)
+        rows[system] = page.locator("#keys tr").evaluate_all("rows => rows.map(r => r.cells[1].textContent)")
+        hidden = page.locator("#hud-mode").evaluate("e => e.hidden")
+        assert hidden == (system == "scl")
+    assert "tilt forward (y)" in rows["scl"]
+    assert "close the gripper" in rows["scl"]
+    assert not [words for words in rows["scl"] if "twist" in words or "mode" in words]
+    assert {"switch mode", "twist left", "twist right"} <= set(rows["png"])
+    page.close()
+    page = browser.new_page()
+    token = _start_from_the_sandbox(page, server, sessions, "banana", "scl")
+    start = state(server, token)
+    page.locator("#hud h1").click()
+    page.keyboard.down("KeyI")
+    moved = _moved(server, token, start, 0.01)
+    page.keyboard.up("KeyI")
+    assert moved["mode_switches"] == 0
+    page.close()

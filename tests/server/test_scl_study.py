@@ -61,6 +61,7 @@ def test_the_tutorial_has_its_own_words_and_picture_and_names_no_system(client, 
     page = client.get(f"/p/{token}").text
     assert "The stick" in page
     assert "Twisting the stick does nothing" in page
+    assert "System A has no modes." in page
     assert not NAMED.search(page), NAMED.search(page)
     picture = client.get(f"/p/{token}/tutorial.png")
     assert picture.status_code == 200
@@ -80,6 +81,7 @@ def test_practising_the_hud_names_no_mode_and_the_trial_records_the_weights(clie
     assert started.status_code == 200, started.text
     page = client.get(f"/p/{token}").text
     assert 'data-mode-count="1"' in page
+    assert 'data-twist="unused"' in page  # so the page lists no twist keys
     assert not NAMED.search(page), NAMED.search(page)
     with client.websocket_connect(started.json()["input_url"]) as websocket:
         hud = next_message(websocket, "hud")

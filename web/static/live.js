@@ -210,6 +210,7 @@
 
   const perSecond = (hz) => {
     const n = Math.round(hz);
+    if (n === 0) return "less than once a second";
     return n === 1 ? "once a second" : `${n} times a second`;
   };
 
@@ -287,7 +288,7 @@
   }
 
   const KEY_WORDS = {
-    "y+": "forward (y)", "y-": "back (y)", "x-": "left (x)", "x+": "right (x)",
+    "y+": "tilt forward (y)", "y-": "tilt back (y)", "x-": "tilt left (x)", "x+": "tilt right (x)",
     "twist+": "twist left", "twist-": "twist right",
     mode: "switch mode", close: "close the gripper", open: "open the gripper",
   };
@@ -296,6 +297,7 @@
   // mode rows in the HUD: the mode never changes and the switches stay 0 (and SCL's mode,
   // its name, is not for a participant who knows it only as "System B").
   const oneMode = root.dataset.modeCount === "1";
+  const noTwist = root.dataset.twist === "unused";
   if (oneMode) {
     for (const id of ["hud-mode", "hud-switches"]) {
       const value = hud(id);
@@ -310,6 +312,7 @@
     const inputs = inUse.inputs || PointAndGoInput.DEFAULT_INPUTS;
     for (const [control, words] of Object.entries(KEY_WORDS)) {
       if (control === "mode" && oneMode) continue; // the mode button does nothing then
+      if (control.startsWith("twist") && noTwist) continue; // nor the twist, in SCL
       const keys = inputs[control].filter((binding) => binding.key !== undefined);
       if (keys.length === 0) continue;
       const row = table.insertRow();

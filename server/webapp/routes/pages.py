@@ -11,7 +11,7 @@ from fastapi import APIRouter, Depends, Form, Request, status
 from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.templating import Jinja2Templates
 
-from controllers import SYSTEM_NAMES, system_modes
+from controllers import SYSTEM_NAMES, SYSTEMS, system_modes
 from scenes import SCENE_NAMES, TASKS
 from server.live.session import LiveSession
 from server.webapp.deps import SandboxSessionDep, SessionsDep, open_session, sandbox_on
@@ -66,7 +66,8 @@ def live_page(request: Request, session: SandboxSessionDep) -> HTMLResponse:
 
 def live_view_context(request: Request, session: LiveSession) -> dict[str, object]:
     """What web/templates/live_view.html needs to show a session's view and HUD; the
-    system's modes (with one, as SCL has, the page shows no mode key)."""
+    system's modes (with one, as SCL has, the page shows no mode key) and whether it
+    uses the twist (SCL does not: no twist keys)."""
     token = session.token
     viewer_socket = f"{request.base_url}viewer/{token}/ws".replace("http", "ws", 1)  # https: wss
     return {
@@ -78,4 +79,5 @@ def live_view_context(request: Request, session: LiveSession) -> dict[str, objec
         "input_url": f"/ws/sessions/{token}/input",
         "viewer_url": f"/viewer/{token}/?websocket={viewer_socket}",
         "modes": system_modes(session.system_name),
+        "twist": SYSTEMS[session.system_name].uses_twist,
     }

@@ -15,6 +15,7 @@ from fastapi import APIRouter, Request, status
 from fastapi.responses import FileResponse, HTMLResponse, PlainTextResponse, Response
 from fastapi.templating import Jinja2Templates
 
+from controllers import SYSTEMS
 from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.routes.pages import JOYSTICK_PRESETS
@@ -99,8 +100,7 @@ GUIDES: dict[str, dict[str, ModeGuide]] = {
     "scl": {
         "scl": ModeGuide(
             lines=(
-                "Tilt the stick: the whole arm moves, along the ways this task needs; how far you "
-                "tilt sets how fast.",
+                "Tilt the stick: the whole arm moves, and how far you tilt sets how fast.",
                 "Which way each tilt moves the gripper depends on where the arm is: it changes as "
                 "the arm moves.",
                 "Twisting the stick does nothing, and neither does the mode button.",
@@ -184,6 +184,7 @@ def _live(request: Request, trials: TrialRunner, found: Participant, view: dict[
         "viewer_url": viewer_url,
         "hud_heading": _heading(view),
         "mapping": found.mapping,
+        "twist": SYSTEMS[live.system_name].uses_twist,
     }
 
 
@@ -200,6 +201,7 @@ def _step_context(
         assert step.system is not None  # a tutorial is about one system
         guide, headings, caption = _guide(step.system, list(step.modes))
         return {
+            "mode_count": len(shown["modes"]),  # the modes to switch between: none in SCL
             "guide": guide,
             "headings": headings,
             "picture_caption": caption,
