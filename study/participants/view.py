@@ -45,8 +45,9 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
     "trial_kind", "index", "modes" (the modes the participant switches between:
     none for a system without modes, whose one mode's name would name it),
     "instruction" (from ``describe``, else None), "time_limit_s" (trial steps:
-    [s]; None for free practice and other steps)}, "labels" (every system's label, in label order), "trial": {"id",
-    "kind", "outcome", "attempt"} of the current step's latest trial, or None}``.
+    [s]; None for free practice and other steps)}, "labels" (every system's
+    label, in label order), "trial": {"id", "kind", "outcome", "attempt"} of the
+    current step's latest trial, or None}``.
     """
     study = study_of(session, participant)
     steps = plan_of(study, participant)
