@@ -120,7 +120,7 @@ class SCLModel:
             data = path.read_bytes()
         except FileNotFoundError:
             raise SCLWeightsError(
-                f"no SCL weights at {path}; make them with `pointandgo train-scl --task TASK --out {path}`"
+                f"no SCL weights at {path}; make them with `{_train_command(path)}`"
             ) from None
         except OSError as error:
             raise SCLWeightsError(f"cannot read SCL weights {path}: {error}") from None
@@ -225,6 +225,14 @@ def reconstruction(q_map: np.ndarray, u: np.ndarray) -> np.ndarray:
     if np.any(norm == 0.0):
         raise InvalidInputError("reconstruction of a zero velocity is undefined")
     return 1.0 - np.linalg.norm(u - project(q_map, u), axis=-1) / norm
+
+
+def _train_command(path: Path) -> str:
+    """The command that writes the weights file ``path``: a task's own file is
+    train-scl's default output; any other path needs ``--out`` and a task."""
+    if path.stem in TRAINED_TASKS and path == weights_path(path.stem):
+        return f"pointandgo train-scl --task {path.stem}"
+    return f"pointandgo train-scl --task <{' | '.join(TRAINED_TASKS)}> --out {path}"
 
 
 def _check_layers(layers: tuple[Layer, ...]) -> tuple[Layer, ...]:

@@ -15,6 +15,7 @@ import typer
 from sqlmodel import Session, col, func, select
 
 from controllers import SYSTEM_NAMES
+from server.protocols import runnable
 from server.settings import Settings
 from study.accounts.audit import cli_actor
 from study.errors import StudyError
@@ -72,7 +73,7 @@ def create(
     """Create a study from a preset, with its participants; print each participant's
     code, link and system order."""
     loaded = _or_exit(lambda: load_preset(preset))
-    usable = _or_exit(lambda: loaded.usable(SYSTEM_NAMES))
+    usable = _or_exit(lambda: runnable(loaded))
     count = len(williams_square(len(usable.systems))) if participants is None else participants
     with _database() as (session, links):
         study, enrolled = _or_exit(

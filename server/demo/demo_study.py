@@ -24,6 +24,7 @@ from server.demo.profiles import CONDITIONS
 from server.demo.walk import ACTOR, Walked
 from server.demo.workers import Job, run
 from server.live.session import PROCESSES, no_main_module
+from server.protocols import runnable
 from study.errors import StudyError
 from study.participants.enrolment import SEED_LIMIT, create_study, derive_seed
 from study.participants.participant_state import row_id
@@ -78,7 +79,7 @@ def check(preset: str, participants: int, seed: int | None, name: str | None) ->
         raise DemoError(f"seed: a whole number from 0 to 2**63 - 1, got {seed!r}")
     if name is not None and not 1 <= len(name.strip()) <= NAME_MAX_CHARS:
         raise DemoError(f"name: 1 to {NAME_MAX_CHARS} characters, got {len(name.strip())}")
-    loaded = load_preset(preset).usable(SYSTEM_NAMES)
+    loaded = runnable(load_preset(preset))
     missing = [
         f"{s.name} in {t.scene}"
         for t in loaded.tasks

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controllers.errors import ControllerError, InvalidInputError
+from controllers.scl import model
 from controllers.scl.model import (
     TRAINED_TASKS,
     SCLModel,
@@ -197,8 +198,19 @@ def test_a_malformed_weights_file_is_refused_saying_why(tmp_path, case):
 
 
 def test_a_missing_weights_file_says_how_to_make_it(tmp_path):
-    with pytest.raises(SCLWeightsError, match="pointandgo train-scl"):
-        SCLModel.load(tmp_path / "absent.npz")
+    path = tmp_path / "absent.npz"
+    with pytest.raises(SCLWeightsError, match="pointandgo train-scl") as raised:
+        SCLModel.load(path)
+    assert f"--out {path}`" in str(raised.value)  # not a task's own file: where to write it
+
+
+def test_a_tasks_missing_weights_name_the_task_to_train(tmp_path, monkeypatch):
+    monkeypatch.setattr(model, "WEIGHTS_DIR", tmp_path)
+    for task in TRAINED_TASKS:
+        with pytest.raises(SCLWeightsError) as raised:
+            SCLModel.load(weights_path(task))
+        # train-scl writes a task's own file by default: the task is all it needs
+        assert str(raised.value).endswith(f"make them with `pointandgo train-scl --task {task}`")
 
 
 def test_a_zip_of_other_files_is_refused(tmp_path):

@@ -18,6 +18,7 @@ from pydantic import BaseModel, Field
 from sqlmodel import Session, col, func, select
 
 from controllers import SYSTEM_NAMES
+from server.protocols import runnable
 from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.routes.admin.forms import (
@@ -66,9 +67,10 @@ def _preset_choices() -> list[dict[str, Any]]:
     for name in PRESET_NAMES:
         preset = load_preset(name)
         try:
-            usable: Preset | None = preset.usable(SYSTEM_NAMES)
-        except StudyError:
-            usable = None
+            usable: Preset | None = runnable(preset)
+            problem = None
+        except StudyError as error:
+            usable, problem = None, str(error)
         systems = usable.system_names if usable is not None else ()
         choices.append(
             {
@@ -79,6 +81,7 @@ def _preset_choices() -> list[dict[str, Any]]:
                 "systems": systems,
                 "tasks": preset.task_names,
                 "orders": len(williams_square(len(systems))) if systems else 0,
+                "problem": problem,
             }
         )
     return choices
@@ -220,7 +223,7 @@ def _create(
 ) -> tuple[Study, list[Participant]]:
     if preset_name not in PRESET_NAMES:
         raise ValueError(f"preset: choose one of {', '.join(PRESET_NAMES)}")
-    usable = load_preset(preset_name).usable(SYSTEM_NAMES)
+    usable = runnable(load_preset(preset_name))
     count = len(williams_square(len(usable.systems))) if not participants.strip() else _whole(participants)
     trimmed = name.strip()
     if len(trimmed) > 200:
