@@ -197,10 +197,7 @@ class ControlSystem(ABC):
     def step(self, q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> Command:
         """One control tick: joint positions (7,) [rad] and velocities (7,) [rad/s], a
         joystick sample and the tick length ``dt`` [s] → the command."""
-        q = checked_step_input(q, qd, joystick, dt)
-        self._sense(q)
-        self._press(joystick.buttons - self._held)
-        self._held = joystick.buttons
+        q = self._begin_tick(q, qd, joystick, dt)
         motion = self._control(joystick, dt) if joystick.present else STILL
         lever = None if motion.center is None else self.tool.pinch - motion.center
         pinch_velocity = motion.velocity if lever is None else motion.velocity + cross(motion.omega, lever)
@@ -229,6 +226,15 @@ class ControlSystem(ABC):
             make_overlays=self._overlays(),
             vertical_cos=self.settings.vertical_cos,
         )
+
+    def _begin_tick(self, q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> np.ndarray:
+        """What every tick starts with: the inputs checked, the tool sensed at ``q``, the
+        buttons pressed since the last tick acted on; ``q`` as an array."""
+        q = checked_step_input(q, qd, joystick, dt)
+        self._sense(q)
+        self._press(joystick.buttons - self._held)
+        self._held = joystick.buttons
+        return q
 
     # --- what each system defines -------------------------------------------
 

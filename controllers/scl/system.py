@@ -32,7 +32,7 @@ from controllers.errors import ControllerError, InvalidInputError
 from controllers.joystick import JoystickSample
 from controllers.scl.model import SCLModel, load_task_model
 from controllers.settings import ControlSettings
-from controllers.system import MODES, Command, ControlSystem, Motion, checked_step_input
+from controllers.system import MODES, Command, ControlSystem, Motion
 from controllers.vec3 import norm
 from scenes.robot import JOINT_SPEED_LIMIT_RAD_S
 
@@ -124,10 +124,7 @@ class SCLSystem(ControlSystem):
     def step(self, q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> Command:
         """One control tick: joint positions (7,) [rad] and velocities (7,) [rad/s], a
         joystick sample and the tick length ``dt`` [s] → the command."""
-        q = checked_step_input(q, qd, joystick, dt)
-        self._sense(q)
-        self._press(joystick.buttons - self._held)
-        self._held = joystick.buttons
+        q = self._begin_tick(q, qd, joystick, dt)
         target = _on_disc(joystick.x, joystick.y) if joystick.present else (0.0, 0.0)
         self._ramp_tilt(target, dt)
         jacobian = self.tool.jacobian
