@@ -106,7 +106,7 @@ class DifferentialIK:
         miss = weighted @ resolved - wanted
         if float(miss @ miss) <= (TWIST_TOLERANCE**2) * float(wanted @ wanted):
             return resolved, fraction
-        slowed = _scale_into(qd, low, high)
+        slowed = scale_into(qd, low, high)
         return np.minimum(np.maximum(qd * slowed, low), high), fraction * slowed
 
     def _saturate(
@@ -130,7 +130,7 @@ class DifferentialIK:
         return qd
 
 
-def _scale_into(qd: np.ndarray, low: np.ndarray, high: np.ndarray) -> float:
+def scale_into(qd: np.ndarray, low: np.ndarray, high: np.ndarray) -> float:
     """The largest s in [0, 1] with s * qd inside [low, high] wherever the bounds hold 0."""
     with np.errstate(divide="ignore", invalid="ignore"):
         limits = np.where(qd > 0, high / qd, np.where(qd < 0, low / qd, np.inf))

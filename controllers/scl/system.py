@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from controllers.diff_ik import scale_into
 from controllers.errors import ControllerError, InvalidInputError
 from controllers.joystick import JoystickSample
 from controllers.scl.model import SCLModel, load_task_model
@@ -112,7 +113,7 @@ class SCLSystem(ControlSystem):
 
     @classmethod
     def identity_in(cls, scene: str | None) -> dict[str, str]:
-        """The weights SCL runs with in ``scene``: their task and the SHA-256 of their file."""
+        """The weights SCL runs with in ``scene``: their task and digest (SHA-256 of the weights)."""
         if scene not in SCENE_WEIGHTS:
             raise NoWeightsForSceneError(scene)
         return _identity(load_task_model(SCENE_WEIGHTS[scene]))
@@ -156,7 +157,7 @@ class SCLSystem(ControlSystem):
         twist = mid_jacobian @ qd
         qd *= self._cap_scale(norm(twist[:3]), norm(twist[3:]))
         low, high = self.ik.joint_velocity_bounds(q, dt)  # datasheet speeds and ranges
-        return qd * _largest_scale_within(qd, low, high)
+        return qd * scale_into(qd, low, high)
 
     def map_gain(self, q_map: np.ndarray, jacobian: np.ndarray) -> float:
         """g(s): the scale that makes a unit tilt in Q's fastest direction reach the first
@@ -206,12 +207,3 @@ def _on_disc(x: float, y: float) -> tuple[float, float]:
     """The tilt (x, y) within the unit disc: a diagonal at full tilt is as long as an axis."""
     length = math.hypot(x, y)
     return (x, y) if length <= 1.0 else (x / length, y / length)
-
-
-def _largest_scale_within(qd: np.ndarray, low: np.ndarray, high: np.ndarray) -> float:
-    """The largest s in [0, 1] with s * qd (7,) inside [low, high] (7,) wherever those
-    bounds hold 0; a joint whose bounds exclude 0 may only move toward them (out of
-    a limit's margin), else s is 0."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        limits = np.where(qd > 0, high / qd, np.where(qd < 0, low / qd, np.inf))
-    return float(min(1.0, max(0.0, limits.min())))
