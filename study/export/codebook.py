@@ -37,6 +37,14 @@ JOINED = ";"
 """Lists (a participant's system order) are written as one text cell, joined by this."""
 BUTTONS = ("mode", "open", "close")
 """The joystick's buttons (controllers.BUTTONS; a test checks they agree)."""
+IDENTITY_KEYS = ("scl_weights", "scl_weights_sha256")
+"""The keys of what a trial's system depended on besides its settings
+(``Trial.settings["system_identity"]``, from ``controllers.system_identity``: SCL's
+weights; the other systems give none). Each is a column of trials.csv; a test checks
+that every system gives only these."""
+SCL_WEIGHT_TASKS = ("banana", "cereal", "cabinet")
+"""The tasks SCL has trained weights for (controllers.scl.model.TRAINED_TASKS; a test
+checks they agree)."""
 
 
 @dataclass(frozen=True)
@@ -275,6 +283,23 @@ TRIALS = _codebook(
     ("speed_scale", "The participant's factor on the speed caps in this trial.", "", "number"),
     ("start_noise", "Whether the trial started from the scene's noisy start pose.", "", "boolean"),
     ("time_limit_s", "The trial's time limit (empty: none, for free practice).", "s", "number"),
+    (
+        "scl_weights",
+        "SCL only: the task whose trained weights the trial ran with (the tutorial's practice scene runs "
+        "the banana's); empty for the other systems, which have no weights.",
+        "",
+        "text",
+        _one_of(SCL_WEIGHT_TASKS),
+    ),
+    (
+        "scl_weights_sha256",
+        "SCL only: the SHA-256 of those weights (each layer's shape and float32 values, not the file's "
+        "bytes): the same digest is the same map, a different one a retrained map. Empty for the other "
+        "systems.",
+        "",
+        "text",
+        "64 lowercase hexadecimal digits",
+    ),
     _PRESET_VERSION,
 )
 

@@ -17,11 +17,12 @@ from typing import Any
 import pandas as pd
 from sqlmodel import Session, col, func, select
 
-from study.export.codebook import JOINED
+from study.export.codebook import IDENTITY_KEYS, JOINED
 from study.export.csv_files import frame_of
 from study.export.errors import ExportError
 from study.participants.enrolment import EnrolmentError, study_by_id
 from study.participants.participant_state import current_of, plan_of, running_trial
+from study.participants.trials import IDENTITY_SETTING
 from study.protocol.flow import system_labels
 from study.protocol.presets import MODE_NAMES
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES, raw_tlx
@@ -122,6 +123,7 @@ def _trial_rows(session: Session, participants: dict[int | None, Participant]) -
 
 def _trial_row(trial: Trial, participant: Participant, ticks_logged: int) -> dict[str, Any]:
     settings = trial.settings
+    identity = settings.get(IDENTITY_SETTING, {})
     time_in_mode = trial.time_in_mode_s
     pause_threshold = trial.pause_threshold_s
     return {
@@ -162,6 +164,7 @@ def _trial_row(trial: Trial, participant: Participant, ticks_logged: int) -> dic
         "speed_scale": settings.get("speed_scale"),
         "start_noise": settings.get("start_noise"),
         "time_limit_s": settings.get("time_limit_s"),
+        **{key: identity.get(key) for key in IDENTITY_KEYS},
         "preset_version": trial.preset_version,
     }
 

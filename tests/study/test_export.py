@@ -18,6 +18,8 @@ from sqlmodel import Session, col, select
 
 import controllers
 import scenes
+from controllers.scl.model import TRAINED_TASKS, load_task_model
+from controllers.scl.system import SCENE_WEIGHTS
 from study.export import (
     BUNDLE_FILES,
     CODEBOOK,
@@ -30,15 +32,18 @@ from study.export import (
     write_bundle,
     write_zip,
 )
-from study.export.codebook import BUTTONS, PROGRESS_KEYS, names_of
+from study.export.codebook import BUTTONS, IDENTITY_KEYS, PROGRESS_KEYS, SCL_WEIGHT_TASKS, names_of
 from study.export.csv_files import PANDAS_DTYPES, dtype_of
+from study.metrics import trial_metrics
 from study.participants.data_deletion import delete_data
+from study.participants.enrolment import create_study
 from study.participants.invalidation import invalidate_trial
-from study.protocol.presets import CONTROL_MODES
+from study.participants.progress import complete_step, current_step, finish_trial, start_trial
+from study.protocol.presets import CONTROL_MODES, Preset, load_preset
 from study.storage.database import make_engine
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 from study.ticklog import records_of
-from tests.study.export_data import make_study
+from tests.study.export_data import make_study, moving_records, store_log
 
 ISO_UTC = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z$")
 UNIT_SUFFIXES = {"_m_s": "m/s", "_rad_s": "rad/s", "_deg": "deg", "_rad": "rad", "_m": "m", "_s": "s"}
@@ -478,3 +483,62 @@ def test_docs_export_md_lists_every_column_of_the_codebook():
         following = section.find("\n### ", 1)
         section = section if following < 0 else section[:following]
         assert re.findall(r"^\| `([^`]+)` \|", section, flags=re.MULTILINE) == names_of(file), file
+
+
+# Which SCL weights a trial ran with
+
+SCL_AND_PNG = Preset.from_protocol(
+    {
+        **load_preset("paper-user-study").protocol(),
+        "name": "scl-export",
+        "version": "scl-export-1",
+        "systems": [{"name": "scl"}, {"name": "png"}],
+        "tasks": [{"scene": "cereal"}],
+        "practice_trials": 0,
+        "recorded_trials": 1,
+        "questionnaires_per_block": [],
+        "final": None,
+    }
+)
+"""Both systems' tutorials (in the practice scene) and a recorded cereal trial each."""
+
+
+def test_every_system_identity_is_the_codebooks_columns():
+    assert SCL_WEIGHT_TASKS == TRAINED_TASKS
+    for name in controllers.SYSTEM_NAMES:
+        scenes_run = SCENE_WEIGHTS if name == "scl" else scenes.SCENE_NAMES
+        for scene in scenes_run:
+            keys = tuple(controllers.system_identity(name, scene))
+            assert keys == (IDENTITY_KEYS if name == "scl" else ()), (name, scene)
+
+
+def test_trials_csv_says_which_weights_each_scl_trial_ran_with(own_session, exports):
+    study, (participant,) = create_study(own_session, SCL_AND_PNG, 1, known_systems=controllers.SYSTEM_NAMES)
+    while (step := current_step(own_session, participant)).kind != "finish":
+        if step.kind not in ("trial", "tutorial"):
+            body = {"consent": True} if step.kind == "consent" else {}
+            complete_step(own_session, participant, step.key, body)
+            continue
+        trial = start_trial(own_session, participant, step.key, identify=controllers.system_identity)
+        records = moving_records(30)
+        store_log(own_session, trial, records)
+        if step.kind == "tutorial":
+            complete_step(own_session, participant, step.key, {})
+        else:
+            metrics = trial_metrics(records, trial.settings["pause_threshold_s"])
+            finish_trial(own_session, trial.id, "success", metrics, ticks=len(records))
+    write_bundle(own_session, study.id, exports / "out")
+    rows = rows_of(exports / "out" / "trials.csv")
+    ran = {(row["system"], row["task"]) for row in rows}
+    assert ran == {(system, task) for system in ("scl", "png") for task in ("practice", "cereal")}
+    for row in rows:
+        if row["system"] != "scl":
+            assert (row["scl_weights"], row["scl_weights_sha256"]) == ("", "")
+            continue
+        # the practice scene runs the banana's map, each task its own
+        task = "banana" if row["task"] == "practice" else row["task"]
+        assert row["scl_weights"] == task
+        assert row["scl_weights_sha256"] == load_task_model(task).digest
+        assert re.fullmatch(r"[0-9a-f]{64}", row["scl_weights_sha256"])
+    read = read_csv(exports / "out" / "trials.csv", "trials.csv")
+    assert read["scl_weights"].isna().sum() == 2
