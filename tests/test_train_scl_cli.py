@@ -1,6 +1,5 @@
 """`pointandgo train-scl`: a tiny run on real demonstrations, and what it refuses."""
 
-import hashlib
 import sys
 
 import numpy as np
@@ -44,7 +43,7 @@ def test_a_tiny_run_trains_on_real_demonstrations_and_writes_the_weights(tmp_pat
     assert meta["train_loss_rad_s"] > 0
     assert meta["held_out_reconstruction"] <= 1.0
     assert "held-out reconstruction" in result.stdout
-    assert hashlib.sha256(out.read_bytes()).hexdigest()[:12] in result.stdout
+    assert f"sha256 {model.digest[:12]}" in result.stdout  # the digest a trial records
 
 
 BAD = {

@@ -25,6 +25,10 @@ BEND = 0.015
 """A leg's bend: its largest distance from the straight line, a share of its length."""
 LEAST_DEFLECTION = 0.3
 """The stick is pushed at least this far (of the envelope) while the pinch moves."""
+RAMP_TICKS = 10
+"""The pinch gathers speed over this many ticks of a run of input, and loses it over as
+many before the run ends: at most a tenth of the cap per tick (1 m/s² at 0.1 m/s, the
+control systems' own acceleration), where a run starting at its full push would jump."""
 
 
 class PathTooLongError(ValueError):
@@ -136,7 +140,9 @@ def _leg(
 ) -> None:
     """Drive one leg over ``ticks`` (the input envelope ``rate`` on them)."""
     length = float(np.linalg.norm(end - begin))
-    push = _pushed(rate, length / (cap_m_s * SPEED_MARGIN * CONTROL_DT_S))
+    ramp = _ramps(rate > 0)
+    unramped = _pushed(rate, length / (cap_m_s * SPEED_MARGIN * CONTROL_DT_S), ramp)
+    push = unramped * ramp
     cumulative = np.cumsum(push)
     moved = float(cumulative[-1]) if len(push) else 0.0
     done = cumulative / moved if moved > 0 else np.ones(len(push))  # ends at 1.0 exactly
@@ -147,20 +153,33 @@ def _leg(
     path.pinch[ticks] = begin + np.outer(done, end - begin) + np.outer(bend, across)
     path.along[ticks] = shares[0] + (shares[1] - shares[0]) * done
     speed_m_s = length * push / max(moved, 1e-12) / CONTROL_DT_S
-    path.deflection[ticks] = np.where(push > 0, np.maximum(speed_m_s / cap_m_s, LEAST_DEFLECTION * push), 0.0)
+    path.deflection[ticks] = np.where(
+        push > 0, np.maximum(speed_m_s / cap_m_s, LEAST_DEFLECTION * unramped), 0.0
+    )
 
 
-def _pushed(rate: np.ndarray, needed: float) -> np.ndarray:
-    """``rate`` scaled up (each tick at most 1) until its largest share of the sum is
-    at most 1 / ``needed``: the leg's fastest tick within the cap."""
+def _ramps(moving: np.ndarray) -> np.ndarray:
+    """(n,) 0 ... 1: over each run of consecutive ``moving`` ticks, a rise over its first
+    RAMP_TICKS ticks and a fall over its last (a short run peaks lower); 0 elsewhere."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], moving.astype(np.int8), [0]])))
+    out = np.zeros(len(moving))
+    for start, stop in zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True):
+        k = np.arange(stop - start)
+        out[start:stop] = np.minimum(1.0, np.minimum(k + 1, stop - start - k) / RAMP_TICKS)
+    return out
+
+
+def _pushed(rate: np.ndarray, needed: float, ramp: np.ndarray) -> np.ndarray:
+    """``rate`` scaled up (each tick at most 1) until, times ``ramp``, its largest share
+    of the sum is at most 1 / ``needed``: the leg's fastest tick within the cap."""
     moving = rate > 0
     if needed <= 0 or not moving.any():
         return rate
-    if moving.sum() < needed:
-        raise PathTooLongError(f"a leg needs {needed:.0f} ticks at full speed, it has {moving.sum()}")
+    if ramp.sum() < needed:
+        raise PathTooLongError(f"a leg needs {needed:.0f} ticks at full speed, it has {ramp.sum():.0f}")
 
     def fits(gain: float) -> bool:
-        scaled = np.minimum(1.0, gain * rate)
+        scaled = np.minimum(1.0, gain * rate) * ramp
         return bool(scaled.max() * needed <= scaled.sum())
 
     low, high = 1.0, 1.0 / rate[moving].min()

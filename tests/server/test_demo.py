@@ -231,9 +231,9 @@ def test_the_pinch_path_is_smooth_and_within_the_speed_cap(demo):
     for trial, records in _logs(engine, made.study_id).values():
         pinch = np.array([record["pinch_pos"] for record in records])
         speed_m_s = np.linalg.norm(np.diff(pinch, axis=0), axis=1) / CONTROL_DT_S
-        assert speed_m_s.max() <= trial.settings["linear_speed_m_s"] * 1.01, trial.step_key
+        assert speed_m_s.max() <= trial.settings["linear_speed_m_s"] * 1.01, (trial.step_key, trial.system)
         acceleration = np.abs(np.diff(speed_m_s)) / CONTROL_DT_S
-        assert acceleration.max() < 5.0, trial.step_key  # [m/s²]: no jumps
+        assert acceleration.max() < 5.0, (trial.step_key, trial.system, trial.task)  # [m/s²]: no jumps
 
 
 def _mean_times(engine, study_id) -> dict[tuple[str, str], float]:
