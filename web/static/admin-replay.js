@@ -32,7 +32,12 @@
 
   async function answer(response) {
     const body = await response.json().catch(() => ({}));
-    if (!response.ok) throw new Error(body.detail || "the server answered " + response.status);
+    if (!response.ok) {
+      // The server's refusal is a whole sentence for people; say it as it is.
+      const error = new Error(body.detail || "the server answered " + response.status);
+      error.said = Boolean(body.detail);
+      throw error;
+    }
     return body;
   }
 
@@ -40,7 +45,7 @@
     try {
       playback = await answer(await fetch(root.dataset.playbackUrl, { method: "POST", headers }));
     } catch (error) {
-      status.textContent = "The replay could not start: " + error.message;
+      status.textContent = error.said ? error.message : "The replay could not start: " + error.message;
       return;
     }
     if (playback.viewer_url) {
