@@ -111,17 +111,6 @@ def _checked_vector(value: np.ndarray, name: str) -> np.ndarray:
     return array
 
 
-def checked_step_input(q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> np.ndarray:
-    """The checks of :meth:`ControlSystem.step` on its input: q (7,) as floats, or InvalidInputError."""
-    q = _checked_vector(q, "q")
-    _checked_vector(qd, "qd")
-    if not isinstance(joystick, JoystickSample):
-        raise InvalidInputError(f"joystick must be a JoystickSample, got {type(joystick).__name__}")
-    if not (math.isfinite(dt) and 0.0 < dt <= MAX_DT_S):
-        raise InvalidInputError(f"dt must be in (0, {MAX_DT_S}] s, got {dt!r}")
-    return q
-
-
 class ControlSystem(ABC):
     """Shared machinery: buttons and modes, the tool reference, speed caps, differential IK.
 
@@ -229,8 +218,14 @@ class ControlSystem(ABC):
 
     def _begin_tick(self, q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> np.ndarray:
         """What every tick starts with: the inputs checked, the tool sensed at ``q``, the
-        buttons pressed since the last tick acted on; ``q`` as an array."""
-        q = checked_step_input(q, qd, joystick, dt)
+        buttons pressed since the last tick acted on; ``q`` as an array (InvalidInputError
+        for input that is not a tick's)."""
+        q = _checked_vector(q, "q")
+        _checked_vector(qd, "qd")
+        if not isinstance(joystick, JoystickSample):
+            raise InvalidInputError(f"joystick must be a JoystickSample, got {type(joystick).__name__}")
+        if not (math.isfinite(dt) and 0.0 < dt <= MAX_DT_S):
+            raise InvalidInputError(f"dt must be in (0, {MAX_DT_S}] s, got {dt!r}")
         self._sense(q)
         self._press(joystick.buttons - self._held)
         self._held = joystick.buttons

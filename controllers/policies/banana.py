@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.policies.orientations import POINT_DOWN, UP, about_z, nearest_grip
+from controllers.policies.orientations import POINT_DOWN, UP, grip_turned_with
 from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step, body_pose
 from scenes import Scene
 from scenes.tasks.banana import BananaTask
@@ -58,8 +58,7 @@ class BananaPolicy(PhasedPolicy):
     def _grasp(self, observation: Observation) -> Pose:
         """The grasp on the banana where it lies now: fingers across its length."""
         banana = body_pose(observation.scene, self._banana)
-        yaw = float(np.arctan2(banana.rot[1, 0], banana.rot[0, 0]))
-        rot = nearest_grip(about_z(yaw) @ POINT_DOWN, observation.pinch.rot)
+        rot = grip_turned_with(banana.rot, POINT_DOWN, observation.pinch.rot)
         self._grip_rot = rot
         return Pose(banana.pos + banana.rot @ GRASP_IN_BANANA, rot)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from controllers.policies.orientations import POINT_FORWARD, UP, about_z, nearest_grip
+from controllers.policies.orientations import POINT_FORWARD, UP, grip_turned_with
 from controllers.policies.policy import Observation, PhasedPolicy, Pose, Step, body_pose
 from scenes import Scene
 from scenes.tasks.cereal import BOX_HALF_SIZE, CerealTask
@@ -64,8 +64,7 @@ class CerealPolicy(PhasedPolicy):
 
     def _at_box(self, observation: Observation, point_in_box: np.ndarray) -> Pose:
         box = body_pose(observation.scene, self._box)
-        yaw = float(np.arctan2(box.rot[1, 0], box.rot[0, 0]))
-        rot = nearest_grip(about_z(yaw) @ POINT_FORWARD, observation.pinch.rot)
+        rot = grip_turned_with(box.rot, POINT_FORWARD, observation.pinch.rot)
         return Pose(box.pos + box.rot @ point_in_box, rot)
 
     def _in_front(self, observation: Observation) -> Pose:

@@ -24,6 +24,14 @@ def about_z(angle_rad: float) -> np.ndarray:
     return np.asarray(pin.exp3(np.array([0.0, 0.0, angle_rad])))
 
 
+def grip_turned_with(body_rot: np.ndarray, grip: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """``grip`` (3, 3) turned about the base z axis by the yaw of a body's rotation
+    ``body_rot`` (3, 3), as :func:`nearest_grip` to ``current``: the grasp of a prop
+    that stands upright or lies flat, whichever way it is turned on the table."""
+    yaw = float(np.arctan2(body_rot[1, 0], body_rot[0, 0]))
+    return nearest_grip(about_z(yaw) @ grip, current)
+
+
 def nearest_grip(rotation: np.ndarray, current: np.ndarray) -> np.ndarray:
     """``rotation`` (3, 3) or the same grip turned half about z1, whichever is nearer
     ``current`` (3, 3): the parallel gripper's two fingers are alike, so either

@@ -13,11 +13,10 @@ import numpy as np
 import pinocchio as pin
 
 from controllers.kinematics import Kinematics
+from controllers.policies.policy import CONTROL_DT_S
 from controllers.pose_ik import solve_pose
 from scenes import Scene
 
-CONTROL_DT_S = 0.01
-"""100 Hz control, as the live server runs it."""
 SPEED_M_S = 0.08
 """Pinch speed along a path, below the control systems' 0.10 m/s cap."""
 TURN_RAD_S = 0.5
