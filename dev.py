@@ -6,7 +6,8 @@
                                lint, type-check and test
     python3 dev.py benchmark   print the benchmarks' figures
     python3 dev.py pictures    refresh the README's pictures in docs/images/: the scenes, the
-                               control frames, and screenshots of the pages (the browser tests)
+                               control frames, and screenshots of the pages (the browser tests);
+                               and the tutorials' pictures in web/static/tutorial/
 
 Standard library only, so it runs on a machine that has just Python >= 3.11.
 """
@@ -106,10 +107,11 @@ def test() -> None:
     sh(BIN / "ruff", "format", "--check", ".")
     sh(BIN / "mypy")
     # Both cores: each test module runs on one worker, so what a module shares (a demo
-    # study, a server, a browser) is made once; the browser tests after, on their own
-    # (two software-rendered 3D views at once, and one misses its time-outs).
-    sh(BIN / "pytest", "-n", "2", "--dist", "loadfile", "--ignore=tests/browser")
-    sh(BIN / "pytest", "tests/browser")
+    # study, a server, a browser) is made once; the browser tests that draw the 3D view
+    # after, on their own (two software-rendered 3D views at once, and one misses its
+    # time-outs).
+    sh(BIN / "pytest", "-n", "2", "--dist", "loadfile", "-m", "not view3d")
+    sh(BIN / "pytest", "-m", "view3d", "tests/browser")
 
 
 def benchmark() -> None:
@@ -124,10 +126,16 @@ def pictures() -> None:
     for name in scene_names():
         out = f"docs/images/scene-{name}.png"
         sh(BIN / "pointandgo", "render", "--scene", name, "--out", out, *PICTURE_OPTIONS)
+    near = ("--camera", "gripper_view", "--seed", "3", "--cues")
     for system in ("png", "cartesian"):
         out = f"docs/images/frames-{system}.png"
-        view = ("--scene", "banana", "--camera", "gripper_view", "--seed", "3", "--frames", system)
+        view = ("--scene", "banana", *near, "--frames", system)
         sh(BIN / "pointandgo", "render", *view, "--out", out, "--width", "800", "--height", "500")
+    # The tutorials' pictures (web/static/tutorial/), one per system, in the practice scene.
+    for system in ("png", "png-vel", "cartesian", "scl"):
+        out = f"web/static/tutorial/{system}.png"
+        view = ("--scene", "practice", *near, "--frames", system)
+        sh(BIN / "pointandgo", "render", *view, "--out", out, *PICTURE_OPTIONS, "--colors", "256")
     # The pages (sandbox.png, live.png): the browser tests that take them, writing here.
     sh(BIN / "pytest", "tests/browser", "-q", "-m", "pictures", "--pictures", "docs/images")
 

@@ -11,7 +11,9 @@ second, so each change is one latency sample) and a viewer client on the
 relayed viser websocket that counts the bytes and messages it receives. Everything is
 measured by the server (its state endpoint) except the bytes, which the
 viewer clients count after their first second (the initial scene), and each
-session process's memory, read from /proc a second before the run ends.
+session process's memory, read from /proc a second before the run ends, and
+the CPU the web server and each session use while driven (psutil), from the
+first second to a second before the end.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
+import psutil
 import websockets
 from process_memory import MB, Memory, memory, processes  # beside this script
 
@@ -51,10 +54,16 @@ def live_figures(states: list[dict[str, Any]]) -> dict[str, float]:
 @contextlib.contextmanager
 def benchmark_server() -> Iterator[str]:
     """`pointandgo serve` on a study database of its own in a temporary folder (never
-    the default under ./data), for as long as the block runs; its base URL."""
+    the default under ./data), for as long as the block runs; its base URL. Its sandbox
+    takes as many sessions from this one address as the runs open (16 places, half
+    the sandbox's; a server's default is 2 an address)."""
     with tempfile.TemporaryDirectory(prefix="pointandgo-bench-") as folder:
-        database = {"POINTANDGO_DATABASE_URL": f"sqlite:///{folder}/study.db"}
-        with running_server(environment=database) as server:
+        environment = {
+            "POINTANDGO_DATABASE_URL": f"sqlite:///{folder}/study.db",
+            "POINTANDGO_MAX_SESSIONS": "32",
+            "POINTANDGO_SANDBOX_SESSIONS_PER_ADDRESS": "16",
+        }
+        with running_server(environment=environment) as server:
             yield server
 
 
@@ -105,18 +114,32 @@ async def watch(ws_url: str, seconds: float) -> tuple[float, float]:
     return received / (seconds - WARMUP_S), messages / (seconds - WARMUP_S)
 
 
+def cpu_s(pid: int) -> float:
+    """CPU time a process has used so far, user and system [s]."""
+    times = psutil.Process(pid).cpu_times()
+    return float(times.user + times.system)
+
+
 async def load(
     server: str, tokens: list[str], seconds: float
-) -> tuple[list[tuple[float, float]], list[Memory]]:
-    """What each viewer received, and each session's memory near the end of the run."""
+) -> tuple[list[tuple[float, float]], list[Memory], dict[str, float]]:
+    """What each viewer received, each session's memory near the end of the run, and the
+    CPU the web server and the sessions (median) used while driven [% of a core]."""
     ws = server.replace("http", "ws", 1)
     drivers = [drive(f"{ws}/ws/sessions/{t}/input", seconds, phase=i * 0.13) for i, t in enumerate(tokens)]
-    watchers = [watch(f"{ws}/viewer/{t}/ws", seconds) for t in tokens]
+    watchers = [watch(f"{ws}/viewer/{t}", seconds) for t in tokens]
     running = asyncio.gather(*drivers, *watchers)
-    await asyncio.sleep(seconds - 1.0)
+    roles = processes()
+    pids = [*roles["web server"], *roles["session"]]
+    await asyncio.sleep(WARMUP_S)
+    begun_s, used_s = time.monotonic(), [cpu_s(pid) for pid in pids]
+    await asyncio.sleep(seconds - 1.0 - WARMUP_S)
+    elapsed_s = time.monotonic() - begun_s
+    percent = [100 * (cpu_s(pid) - used) / elapsed_s for pid, used in zip(pids, used_s, strict=True)]
+    cpu = {"web_cpu": percent[0], "session_cpu": float(np.median(percent[1:]))}
     sessions = [memory(pid) for pid in processes()["session"]]
     results = await running
-    return [r for r in results if r is not None], sessions
+    return [r for r in results if r is not None], sessions, cpu
 
 
 def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]:
@@ -127,7 +150,7 @@ def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]
             str(post(f"{server}/api/sessions", {"scene": scene, "system": "png", "seed": i})["token"])
         )
         start_s.append(time.monotonic() - begun)
-    streamed, memories = asyncio.run(load(server, tokens, seconds))
+    streamed, memories, cpu = asyncio.run(load(server, tokens, seconds))
     states = [get(f"{server}/api/sessions/{t}/state") for t in tokens]
     for token in tokens:
         delete(f"{server}/api/sessions/{token}")
@@ -139,6 +162,7 @@ def run(server: str, count: int, scene: str, seconds: float) -> dict[str, float]
         "bytes_per_frame": sum(b for b, _ in streamed) / sum(m for _, m in streamed),
         "pss_mb": float(np.median([m.pss for m in memories])) / MB,
         "uss_mb": float(np.median([m.uss for m in memories])) / MB,
+        **cpu,
     }
 
 
@@ -153,7 +177,7 @@ def main() -> None:
         f"{'sessions':>8} {'start ms':>8} {'min RTF':>8} {'slips':>5} {'tick p50 ms':>11} {'tick p95 ms':>11}"
     )
     header += f" {'in->view p50 ms':>15} {'p95 ms':>7} {'KB/s/client':>11} {'frames/s':>8} {'B/frame':>8}"
-    header += f" {'PSS MB':>6} {'USS MB':>6}"
+    header += f" {'PSS MB':>6} {'USS MB':>6} {'web CPU %':>9} {'session CPU %':>13}"
     print(header)
     with benchmark_server() as server:
         warm_up = post(f"{server}/api/sessions", {"scene": args.scene, "system": "png"})["token"]
@@ -165,10 +189,12 @@ def main() -> None:
             streamed = f"{r['kb_per_s']:>11.1f} {r['frames_per_s']:>8.1f} {r['bytes_per_frame']:>8.0f}"
             started = f"{count:>8} {r['start_ms']:>8.0f} {r['rtf_min']:>8.3f} {r['slips']:>5}"
             memory_mb = f"{r['pss_mb']:>6.1f} {r['uss_mb']:>6.1f}"
-            print(f"{started} {ticks} {latency} {streamed} {memory_mb}")
+            cpu = f"{r['web_cpu']:>9.1f} {r['session_cpu']:>13.1f}"
+            print(f"{started} {ticks} {latency} {streamed} {memory_mb} {cpu}")
     print("start ms: median time to create a session (its process), over the run's sessions")
     print("frames/s and B/frame: websocket messages from viser per viewer (one per display frame)")
     print("PSS, USS: a session process's memory, median over the sessions (benchmarks/process_memory.py)")
+    print("CPU %: of a core, while driven: the web server's, and a session's (median over the sessions)")
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from process_memory import MB, Memory, memory, processes
 async def drive_and_measure(server: str, tokens: list[str], seconds: float) -> dict[str, list[Memory]]:
     ws = server.replace("http", "ws", 1)
     drivers = [drive(f"{ws}/ws/sessions/{t}/input", seconds + 1, phase=0.1 * i) for i, t in enumerate(tokens)]
-    watchers = [watch(f"{ws}/viewer/{t}/ws", seconds + 1) for t in tokens]
+    watchers = [watch(f"{ws}/viewer/{t}", seconds + 1) for t in tokens]
     running = asyncio.gather(*drivers, *watchers)
     await asyncio.sleep(seconds)  # measured while every client is still connected
     measured = {role: [memory(pid) for pid in pids] for role, pids in processes().items()}

@@ -37,9 +37,11 @@ from live_sessions import live_figures  # beside this script
 from sqlmodel import Session
 
 from controllers import JoystickSample
-from server.live.session import LiveSession, Ticks, TrialEnded, TrialSpec, start_fork_server
+from server.live.session import LiveSession
 from server.live.sessions import LiveSessions
+from server.live.trial_log import Ticks, TrialEnded, TrialSpec
 from server.settings import Settings
+from server.simprocess.fork_server import start_fork_server
 from server.trials.recorder import Recorder
 from study.storage.database import make_engine, upgrade
 from study.storage.tables import Participant, Study, Trial

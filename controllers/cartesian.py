@@ -2,7 +2,7 @@
 
 Translation mode moves the pinch along the base axes; rotation mode turns
 the tool about its own axes x1, y1, z1, so the same input turns the tool
-differently in different poses (the paper's Fig. 3). The mode button
+differently in different poses (the paper's Fig. 2). The mode button
 toggles between them.
 """
 

@@ -47,6 +47,16 @@ class JoystickSample:
             raise InvalidInputError(f"unknown buttons {sorted(unknown)}; valid buttons: {', '.join(BUTTONS)}")
 
     @property
+    def tilt(self) -> tuple[float, float]:
+        """The two tilts (x, y) within the unit disc: a deflection of length above 1 (a
+        gamepad's stick or a keyboard reports a square, so a full diagonal reads (1, 1))
+        is shortened to 1 along its direction. A stick's deflection is its angle from
+        upright, and the paper's full deflection is one: so no diagonal goes further
+        than a full tilt along an axis (SCL's speed, Point and Go's angle alpha)."""
+        length = math.hypot(self.x, self.y)
+        return (self.x, self.y) if length <= 1.0 else (self.x / length, self.y / length)
+
+    @property
     def neutral(self) -> bool:
         """True when every axis is at rest (inside the dead zone)."""
         return self.x == 0.0 and self.y == 0.0 and self.twist == 0.0

@@ -8,7 +8,9 @@ pointing direction and moves the fingertips but not the wrist centre.
 Rotation mode (``png``, position control): entering stores the tool's
 orientation as home; the tilts set a goal turned from home about x2 and y2
 by tilt x alpha, and the tool follows the goal, so a neutral stick returns
-it home. ``twist`` changes theta_align, which rolls the gripper through the
+it home. The tilt is taken within the unit disc, so no deflection, a full
+diagonal included, turns the goal more than alpha (the paper's "maximal
+angular displacement of +-alpha"). ``twist`` changes theta_align, which rolls the gripper through the
 joint-7 controller. Leaving the mode keeps the orientation reached.
 
 Directions: forward tilt pitches the gripper down, right tilt turns it to
@@ -16,7 +18,9 @@ the right (in the sweep and in rotation mode alike); twist counter-clockwise
 raises theta_align.
 
 In both modes joint 7 keeps x2 horizontal: its rate is proportional to the
-height of x2's tip above the tool origin, driven to zero (y2 points up).
+height of x2's tip above the tool origin, driven to zero (y2 points up), with a
+feed-forward. The paper names a PID controller for joint 7 and for the rotation
+goal; both are proportional here (a departure: docs/control.md).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ import pinocchio as pin
 from controllers.frames import frame2_axes, horizontal_direction, level_theta_align
 from controllers.joystick import JoystickSample
 from controllers.reference import pointing_error
-from controllers.system import ControlSystem, Motion, Overlay
+from controllers.system import STILL, ControlSystem, Motion, Overlay
 
 LEVEL_FEEDFORWARD_MIN = 0.2
 """Below this y2_z (z1 within ~12 degrees of vertical, where every x2 is nearly
@@ -60,7 +64,9 @@ class PointAndGo(ControlSystem):
         self._home_rot = self.tool.rot
         # The goal turns about home's level frame 2: x2 horizontal, y2 up.
         self._home_axes = frame2_axes(self._home_rot, level_theta_align(self._home_rot))
-        self._goal_z = None
+        # the goal of a neutral stick, and of one held through the switch (ignored until
+        # neutral: controllers/stick_after_switch.py)
+        self._goal_z = self._home_rot[:, 2]
 
     def _control(self, joystick: JoystickSample, dt: float) -> Motion:
         self._update_z3(self.tool.rot)
@@ -70,6 +76,12 @@ class PointAndGo(ControlSystem):
         self._theta_rate = self.settings.angular_speed_rad_s * joystick.twist
         self.theta_align_rad += self._theta_rate * dt
         return self._rotate(joystick)
+
+    def _still(self) -> Motion:
+        # theta_align holds too: joint 7 levels x2 with no feed-forward of a twist made
+        # on an earlier tick (which would roll the gripper while nobody drives it)
+        self._theta_rate = 0.0
+        return STILL
 
     def _translate(self, joystick: JoystickSample, dt: float) -> Motion:
         speed = self.settings.linear_speed_m_s
@@ -85,7 +97,8 @@ class PointAndGo(ControlSystem):
         gain times the angle left (capped, and ramped like any motion, so a jump of
         the goal neither kicks the arm nor overshoots), about the fingertips."""
         x2, y2 = self._home_axes
-        turn = self.settings.alpha_rad * (joystick.y * x2 - joystick.x * y2)
+        x, y = joystick.tilt  # within the unit disc: no deflection turns the goal past alpha
+        turn = self.settings.alpha_rad * (y * x2 - x * y2)
         self._goal_z = pin.exp3(turn) @ self._home_rot[:, 2]
         error = pointing_error(self.reference.rot[:, 2], self._goal_z)
         return Motion(np.zeros(3), self.settings.orientation_gain_per_s * error)
@@ -142,4 +155,5 @@ class PointAndGoVelocity(PointAndGo):
     def _rotate(self, joystick: JoystickSample) -> Motion:
         x2, y2 = frame2_axes(self.tool.rot, self.theta_align_rad)
         speed = self.settings.angular_speed_rad_s
-        return Motion(np.zeros(3), (speed * joystick.y) * x2 - (speed * joystick.x) * y2)
+        x, y = joystick.tilt  # the same stick as png's: a full diagonal turns at the cap, as an axis does
+        return Motion(np.zeros(3), (speed * y) * x2 - (speed * x) * y2)

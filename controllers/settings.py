@@ -16,7 +16,8 @@ class ControlSettings:
     """Pinch speed at full stick. The paper limited every system to the same
     end-effector velocities; 0.10 m/s is this project's default."""
     angular_speed_rad_s: float = 0.6
-    """Tool angular speed at full stick, the same for every system."""
+    """Tool angular speed at full stick, the same for every system; as the linear cap,
+    0.6 rad/s is this project's default (the paper gives no number)."""
     linear_accel_m_s2: float = 1.0
     """Largest change of the commanded velocity per second: full speed in 0.1 s
     (the joystick's steps would otherwise kick the servos)."""

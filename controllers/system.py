@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import ClassVar, NamedTuple
 
 import numpy as np
@@ -22,6 +22,7 @@ from controllers.joystick import JoystickSample
 from controllers.kinematics import Kinematics
 from controllers.reference import ToolReference
 from controllers.settings import ControlSettings
+from controllers.stick_after_switch import STICK_AFTER_SWITCH, WAITS_FOR_NEUTRAL, StickGate, stated_behaviour
 from controllers.vec3 import cross, norm
 from scenes.robot import HOME_Q_RAD
 
@@ -54,6 +55,9 @@ class Status(NamedTuple):
     make_overlays: Callable[[], tuple[Overlay, ...]]
     vertical_cos: float
     """z3 is undefined when z1's horizontal length is below this."""
+    waits_for_neutral: bool = False
+    """The stick is ignored until it is back at neutral (a mode switch came while it was
+    held: controllers/stick_after_switch.py)."""
 
     @property
     def overlays(self) -> tuple[Overlay, ...]:
@@ -132,6 +136,7 @@ class ControlSystem(ABC):
         self.ik = DifferentialIK(self.kinematics.lower_rad, self.kinematics.upper_rad, self.settings)
         self.ik.set_posture(HOME_Q_RAD)
         self.reference = ToolReference(self.settings)
+        self.stick = StickGate()
         self.reset(HOME_Q_RAD)
         # Joint 7 turns about +-z1 (a fixed transform: the flange is flipped
         # against the bracelet), so a roll rate about z1 maps to it by a sign.
@@ -156,13 +161,30 @@ class ControlSystem(ABC):
     @classmethod
     def identity_in(cls, scene: str | None) -> dict[str, str]:
         """What the system's commands in ``scene`` depend on besides its settings and
-        modes (a trial records it, a replay checks it): nothing for a hand-written system."""
-        return {}
+        modes (a trial records it, a replay runs it and checks it): for a hand-written
+        system, what a mode does with a stick held through a switch into it."""
+        return {STICK_AFTER_SWITCH: WAITS_FOR_NEUTRAL}
 
     @property
     def identity(self) -> dict[str, str]:
-        """:meth:`identity_in` of the scene this system was made for."""
-        return {}
+        """:meth:`identity_in` of the scene this system was made for, as it runs now
+        (:meth:`run_as` may have chosen an older behaviour)."""
+        return {STICK_AFTER_SWITCH: self.stick.behaviour}
+
+    @classmethod
+    def stated_identity(cls, recorded: Mapping[str, str]) -> dict[str, str]:
+        """An identity a trial recorded, with what an older record left unsaid filled in,
+        so that it compares with :attr:`identity` (a ControllerError for one this
+        version cannot compare): a hand-written system's stick after a switch is
+        ``taken-at-once`` where none is named (recorded before issue 18)."""
+        return {**recorded, STICK_AFTER_SWITCH: stated_behaviour(recorded)}
+
+    def run_as(self, stated: Mapping[str, str]) -> None:
+        """Run with what a :meth:`stated_identity` chooses among the behaviours this
+        version has (the stick after a switch), so that a replay of a trial recorded
+        before a behaviour changed runs it as it ran."""
+        if STICK_AFTER_SWITCH in stated:
+            self.stick = StickGate(stated[STICK_AFTER_SWITCH])
 
     # --- the contract -------------------------------------------------------
 
@@ -178,6 +200,7 @@ class ControlSystem(ABC):
         self.gripper = gripper
         self.theta_align_rad = 0.0
         self._held: frozenset[str] = frozenset()
+        self.stick.waiting = False
         self._ramped_v, self._ramped_w = np.zeros(3), np.zeros(3)  # at the pinch
         self._last_jacobian = self.tool.jacobian
         self._on_reset()
@@ -187,7 +210,7 @@ class ControlSystem(ABC):
         """One control tick: joint positions (7,) [rad] and velocities (7,) [rad/s], a
         joystick sample and the tick length ``dt`` [s] → the command."""
         q = self._begin_tick(q, qd, joystick, dt)
-        motion = self._control(joystick, dt) if joystick.present else STILL
+        motion = self._control(joystick, dt) if self.stick.takes(joystick) else self._still()
         lever = None if motion.center is None else self.tool.pinch - motion.center
         pinch_velocity = motion.velocity if lever is None else motion.velocity + cross(motion.omega, lever)
         self._ramp(pinch_velocity, motion.omega, dt)
@@ -214,6 +237,7 @@ class ControlSystem(ABC):
             wrist_center=self.tool.wrist_center,
             make_overlays=self._overlays(),
             vertical_cos=self.settings.vertical_cos,
+            waits_for_neutral=self.stick.waiting,
         )
 
     def _begin_tick(self, q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> np.ndarray:
@@ -237,6 +261,11 @@ class ControlSystem(ABC):
     def _control(self, joystick: JoystickSample, dt: float) -> Motion:
         """The motion the joystick commands. A system may also set the reference
         directly (position control)."""
+
+    def _still(self) -> Motion:
+        """The motion of a tick that takes no stick (nobody at it, or it waits for neutral
+        after a mode switch): none, the tool holds where it is."""
+        return STILL
 
     def _roll_rate(self, twist: np.ndarray) -> float:
         """Extra roll about z1 [rad/s], by joint 7, on top of ``twist`` (6,) (default: none)."""
@@ -262,6 +291,7 @@ class ControlSystem(ABC):
         if "mode" in pressed and len(self.modes) > 1:
             self.mode = self.modes[(self.modes.index(self.mode) + 1) % len(self.modes)]
             self.mode_switches += 1
+            self.stick.switched()
             self._enter_mode()
         if "open" in pressed:
             self.gripper = 0.0

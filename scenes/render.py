@@ -38,14 +38,27 @@ class Arrow:
     rgba: tuple[float, float, float, float]
 
 
+@dataclass(frozen=True)
+class Rod:
+    """A cylinder drawn into the scene from ``start`` (3,) to ``end`` (3,), base frame
+    [m], of ``radius_m``: a line when thin, a disc when short and wide."""
+
+    start: np.ndarray
+    end: np.ndarray
+    radius_m: float
+    rgba: tuple[float, float, float, float]
+
+
 def render_scene(
     scene: Scene,
     camera: str = DEFAULT_CAMERA,
     width: int = 1280,
     height: int = 800,
     arrows: Sequence[Arrow] = (),
+    rods: Sequence[Rod] = (),
 ) -> np.ndarray:
-    """An RGB picture (height, width, 3) uint8 of the scene's current state, with ``arrows``."""
+    """An RGB picture (height, width, 3) uint8 of the scene's current state, with
+    ``arrows`` and ``rods``."""
     model = scene.model
     cameras = [model.camera(i).name for i in range(model.ncam)]
     if camera not in cameras:
@@ -63,25 +76,37 @@ def render_scene(
     with renderer:
         renderer.update_scene(scene.data, camera=camera)
         for arrow in arrows:
-            _add_arrow(renderer.scene, arrow)
+            start = np.asarray(arrow.origin, dtype=float)
+            end = start + np.asarray(arrow.vector)
+            _add_connector(renderer.scene, mujoco.mjtGeom.mjGEOM_ARROW, start, end, ARROW_WIDTH_M, arrow.rgba)
+        for rod in rods:
+            start, end = np.asarray(rod.start, dtype=float), np.asarray(rod.end, dtype=float)
+            _add_connector(renderer.scene, mujoco.mjtGeom.mjGEOM_CYLINDER, start, end, rod.radius_m, rod.rgba)
         return renderer.render()
 
 
-def _add_arrow(mjv_scene: mujoco.MjvScene, arrow: Arrow) -> None:
+def _add_connector(
+    mjv_scene: mujoco.MjvScene,
+    kind: mujoco.mjtGeom,
+    start: np.ndarray,
+    end: np.ndarray,
+    width_m: float,
+    rgba: tuple[float, float, float, float],
+) -> None:
     if mjv_scene.ngeom >= mjv_scene.maxgeom:
         raise SceneError(f"no room for more than {mjv_scene.maxgeom} geoms in the picture")
     geom = mjv_scene.geoms[mjv_scene.ngeom]
-    mujoco.mjv_initGeom(
-        geom, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array(arrow.rgba)
-    )
-    start = np.asarray(arrow.origin, dtype=float)
-    mujoco.mjv_connector(
-        geom, mujoco.mjtGeom.mjGEOM_ARROW, ARROW_WIDTH_M, start, start + np.asarray(arrow.vector)
-    )
+    mujoco.mjv_initGeom(geom, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.array(rgba))
+    mujoco.mjv_connector(geom, kind, width_m, start, end)
     mjv_scene.ngeom += 1
 
 
-def save_png(pixels: np.ndarray, path: Path) -> None:
-    """Write an RGB picture to a PNG file, creating its folder."""
+def save_png(pixels: np.ndarray, path: Path, colors: int | None = None) -> None:
+    """Write an RGB picture to a PNG file, creating its folder; with ``colors``, in a
+    palette of that many (median cut, no dither: a picture for a web page at less than
+    half the bytes)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(pixels).save(path, format="PNG")
+    image = Image.fromarray(pixels)
+    if colors is not None:
+        image = image.quantize(colors, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    image.save(path, format="PNG")

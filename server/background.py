@@ -14,6 +14,11 @@ from collections.abc import Iterator
 from pathlib import Path
 
 STARTUP_TIMEOUT_S = 30.0
+STOP_TIMEOUT_S = 10.0
+"""A server that has not stopped this long after SIGTERM is killed [s]."""
+READY_PATH = "/joystick"
+"""A page every server answers, in production too (where /docs is off): once it
+answers, the server is up."""
 
 
 def free_port() -> int:
@@ -44,7 +49,7 @@ def running_server(
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
         while True:
             try:
-                urllib.request.urlopen(f"{url}/docs", timeout=1)
+                urllib.request.urlopen(f"{url}{READY_PATH}", timeout=1)
                 break
             except OSError:
                 if process.poll() is not None or time.monotonic() > deadline:
@@ -53,4 +58,8 @@ def running_server(
         yield url
     finally:
         process.terminate()
-        process.wait(timeout=10)
+        try:
+            process.wait(timeout=STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:  # stuck (a benchmark's overload): not left behind
+            process.kill()
+            process.wait()

@@ -57,10 +57,17 @@ def render(
     frames: Annotated[
         str | None, typer.Option(help=f"Draw this control system's frames: {', '.join(SYSTEM_NAMES)}.")
     ] = None,
+    cues: Annotated[
+        bool, typer.Option("--cues", help="Draw the live view's drop line and jaw line, as the view does.")
+    ] = False,
+    colors: Annotated[
+        int | None, typer.Option(min=2, max=256, help="Save in a palette of this many colours (smaller).")
+    ] = None,
 ) -> None:
     """Render a scene at its start (after a seeded reset) to a PNG file, offscreen."""
     from scenes.render import render_scene, save_png
-    from server.pictures import frame_arrows
+    from server.live.cues import CueFinder
+    from server.pictures import cue_rods, frame_arrows
 
     try:
         built = make_scene(scene)
@@ -70,11 +77,12 @@ def render(
             system = make_system(frames, scene=scene)
             system.reset(q_start)
             arrows = frame_arrows(system)
-        pixels = render_scene(built, camera=camera, width=width, height=height, arrows=arrows)
+        rods = cue_rods(CueFinder(built.model).find(built.data)) if cues else []
+        pixels = render_scene(built, camera=camera, width=width, height=height, arrows=arrows, rods=rods)
     except (SceneError, ControllerError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(code=2) from None
-    save_png(pixels, out)
+    save_png(pixels, out, colors)
     typer.echo(f"{out}")
 
 
@@ -104,7 +112,7 @@ def drive_command(
     settings and scene options, its logged inputs drive the same trial again."""
     from server.drive import InputError, drive, parse_inputs, tick_json
     from server.live.errors import SessionRefusedError
-    from server.live.session import check_scene_options, control_settings
+    from server.live.session_options import check_scene_options, control_settings
     from server.teleop import Teleoperation
 
     try:
@@ -154,8 +162,11 @@ def serve(
     sessions, the participants' pages, their JSON API and input websockets."""
     import uvicorn
 
+    from server.header_timeout import with_header_timeout
+    from server.protocols import check_open_studies
     from server.settings import SettingsError, load_settings
     from server.webapp.app import create_app
+    from study.errors import PresetError
     from study.storage.database import DatabaseError, upgrade
 
     logging.getLogger("uvicorn.error").addFilter(_bad_utf8_in_one_line)
@@ -171,16 +182,19 @@ def serve(
         settings = settings.model_copy(update={"port": port})
     try:
         revision = upgrade(settings.database_url)
-    except DatabaseError as error:
+        check_open_studies(settings.database_url)  # every open study can still run here
+    except (DatabaseError, PresetError) as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(code=2) from None
     typer.echo(f"study database at revision {revision}", err=True)
+    typer.echo(settings.sandbox_summary(), err=True)
     uvicorn.run(
         create_app(settings),
         host=settings.host,
         port=settings.port,
         log_level="info",
         ws_max_size=MAX_WEBSOCKET_FRAME_BYTES,
+        http=with_header_timeout(settings.request_header_timeout_s),
     )
 
 

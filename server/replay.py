@@ -20,7 +20,7 @@ from typing import Any, Protocol
 from controllers import MODES, ControllerError, ControlSettings, ControlSystem, JoystickSample, make_system
 from scenes import make_scene
 from server.teleop import CONTROL_DT_S, Teleoperation, Tick
-from study.participants.trials import IDENTITY_SETTING
+from study.participants.trials import IDENTITY_SETTING, guides_shown
 
 Record = Mapping[str, Any]
 CONTROL_FIELDS = tuple(f.name for f in fields(ControlSettings))
@@ -53,7 +53,11 @@ class ReplaySpec:
     ``scene_options``, the ``system`` with its ``modes`` and ``control`` settings
     (ControlSettings fields), the scene ``seed``, the start ``noise``, the
     control period ``control_dt_s`` [s] and the system's recorded ``identity``
-    (``ControlSystem.identity``; empty: none recorded, nothing to check)."""
+    (``ControlSystem.identity``; empty: none recorded, as by a hand-written system's
+    trial before issue 18, which took a stick held through a mode switch at once). A
+    run of this version records ``controllers.system_identity``. ``guides``: whether the
+    participant's view drew the control system's guide arrows (a playback shows what
+    they saw: a study trial of this version drew none, an older one Point and Go's)."""
 
     scene: str
     system: str
@@ -64,12 +68,14 @@ class ReplaySpec:
     control: dict[str, float] = field(default_factory=dict)
     control_dt_s: float = CONTROL_DT_S
     identity: dict[str, str] = field(default_factory=dict)
+    guides: bool = True
 
     @classmethod
     def of_trial(cls, trial: TrialFields) -> ReplaySpec:
         """The spec of a stored trial: ``Trial.settings`` holds the control settings
-        (ControlSettings field names; ``alpha_deg`` is taken too), ``start_noise`` and
-        the system's identity (:data:`IDENTITY_SETTING`)."""
+        (ControlSettings field names; ``alpha_deg`` is taken too), ``start_noise``,
+        the system's identity (:data:`IDENTITY_SETTING`) and whether its view drew the
+        guide arrows (``guides_shown``)."""
         settings = dict(trial.settings)
         if "alpha_deg" in settings and "alpha_rad" not in settings:
             settings["alpha_rad"] = math.radians(settings["alpha_deg"])
@@ -82,16 +88,28 @@ class ReplaySpec:
             scene_options=dict(trial.scene_options),
             control={name: settings[name] for name in CONTROL_FIELDS if name in settings},
             identity=dict(settings.get(IDENTITY_SETTING, {})),
+            guides=guides_shown(settings),
         )
 
 
 def spec_system(spec: ReplaySpec) -> ControlSystem:
-    """The control system the trial ran with, as it was: ReplayError if what it depends
-    on besides its settings (SCL's weights) is not what the trial recorded."""
+    """The control system the trial ran with, as it was: run as its recorded identity
+    says where this version has the behaviour (``ControlSystem.run_as``: a trial
+    recorded before issue 18 takes a stick held through a mode switch at once), and
+    ReplayError if what it depends on (SCL's weights) is not what the trial recorded."""
     system = make_system(spec.system, ControlSettings(**spec.control), modes=spec.modes, scene=spec.scene)
-    if spec.identity and system.identity != spec.identity:
+    try:
+        recorded = system.stated_identity(spec.identity)
+    except ControllerError as error:
         raise SystemChangedError(
-            f"the trial ran {spec.system} with {_described(spec.identity)}; this installation has "
+            f"the trial ran {spec.system} with {_described(spec.identity)}: {error}"
+        ) from None
+    system.run_as(recorded)
+    if not spec.identity:  # nothing recorded but what run_as has taken: nothing to check
+        return system
+    if system.identity != recorded:
+        raise SystemChangedError(
+            f"the trial ran {spec.system} with {_described(recorded)}; this installation has "
             f"{_described(system.identity)}, so a replay would not be the trial's run"
         )
     return system

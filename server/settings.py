@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal, Self
 
 from pydantic import Field, SecretStr, ValidationError, model_validator
@@ -37,7 +38,10 @@ class Settings(BaseSettings):
     of which a release takes up to 0.10 s (docs/control.md); 0.15 s leaves 0.05 s
     for the last message's own way, and is still 9 input periods of a 60 Hz page."""
     session_idle_timeout_s: PositiveSeconds = 60.0
-    """A live session nobody has touched for this long is closed."""
+    """A sandbox session that has had no input (nor reset) for this long is closed;
+    reading its state does not count. A study trial's session ends by the trial's own
+    rules (its time limit, trial_reconnect_grace_s). A replay nobody has asked anything
+    of for this long is closed too."""
     max_sessions: Annotated[int, Field(ge=1, le=64)] = 8
     """Live sessions at once, each a process forked from the fork server. One measures
     about 150 MB RSS, but most of it is shared with the fork server and the other
@@ -52,15 +56,22 @@ class Settings(BaseSettings):
     max_body_bytes: Annotated[int, Field(ge=1024, le=1_048_576)] = 16_384
     """Larger HTTP request bodies are refused (413); every body this server takes is
     a few hundred bytes."""
-    sandbox: bool = True
-    """Whether anyone may start a live session (the sandbox page, POST /api/sessions);
-    off for deployments where only a study's participants may."""
+    request_header_timeout_s: PositiveSeconds = 10.0
+    """A connection whose request line and headers are not all in within this long (of
+    its opening, or of its last response) is closed [s]: a browser sends them in one
+    packet, and uvicorn itself would wait for ever (server/header_timeout.py)."""
     database_url: str = "sqlite:///data/pointandgo.db"
     """The study database (SQLAlchemy URL): a SQLite file under ./data by default,
     or PostgreSQL through psycopg 3 (postgresql+psycopg://user@host/name)."""
     trial_reconnect_grace_s: PositiveSeconds = 15.0
-    """A study trial whose page has been away (no driving socket) this long is
-    interrupted, and runs again; a reload within it returns to the same trial."""
+    """A study trial whose page has been away (no input socket open) this long is
+    interrupted, and runs again; a reload within it returns to the same trial. A page
+    whose socket is open is there, though it sends no input (its 3D view loading)."""
+    trial_view_timeout_s: PositiveSeconds = 300.0
+    """A study trial's clock starts when its page's 3D view has drawn (or at its first
+    input); a trial whose view has not drawn this long after its start is interrupted,
+    nothing measured, and runs again. A full-detail view took a minute to load on a slow
+    computer (software WebGL); five times that is a browser that will not draw it."""
     viewer: bool = True
     """Stream each live session's scene through viser (off for headless tools and tests)."""
     max_playbacks: Annotated[int, Field(ge=1, le=16)] = 2
@@ -68,6 +79,21 @@ class Settings(BaseSettings):
     priority than the live sessions."""
     environment: Literal["development", "production"] = "development"
     """production refuses to start without a real secret key (docs/security.md)."""
+    sandbox: bool = Field(default_factory=lambda fields: fields.get("environment") == "development")
+    """Whether anyone may start a live session (the sandbox page, POST /api/sessions):
+    on in development, off in production unless set (then only a study's participants
+    start sessions). Defined after ``environment``, which its default is read from."""
+    sandbox_share: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.5
+    """The fraction of ``max_sessions`` the sandbox may hold at once, rounded down
+    (8 -> 4): below 1, so that the last places are always a study's and a participant's
+    trial can start however busy the sandbox is."""
+    sandbox_sessions_per_address: Annotated[int, Field(ge=1)] = 2
+    """Sandbox sessions one client address may hold at once (an IPv6 address by its /64,
+    what one subscriber is given): one visitor cannot take every sandbox place."""
+    sandbox_session_lifetime_s: PositiveSeconds = 15 * 60.0
+    """A sandbox session is closed this long after it opened, whatever it does [s]: long
+    enough to try every system on a task, short enough that a page left open (it sends
+    input all the time) frees its place."""
     secret_key: SecretStr | None = None
     """Signs the login form's token. In development, none means a random key for each
     server process (a login form opened before a restart must be reloaded)."""
@@ -81,6 +107,22 @@ class Settings(BaseSettings):
     (a lab behind one address has a few experimenters)."""
     login_failure_window_s: Annotated[int, Field(ge=1)] = 15 * 60
     """The moving window failed logins are counted in [s]."""
+    login_failures_per_server: Annotated[int, Field(ge=1)] = 100
+    """Failed logins taken from all addresses together within the window; past it, an
+    address that has itself failed within the window is refused, one that has not is
+    still checked (docs/security.md). A lab's mistypes are a handful; an attack from many
+    addresses is then down to one check per address per window."""
+    login_checks_at_once: Annotated[int, Field(ge=1, le=8)] = 1
+    """Login passwords checked at once, each an argon2id verification of 64 MiB and about
+    0.5 s of one core (0.2-0.3 s on an idle 2-core machine): one leaves the other core to
+    the live trials, and logins of a lab are seconds apart."""
+    login_checks_waiting: Annotated[int, Field(ge=0, le=32)] = 4
+    """Logins that may wait for their turn to be checked; more at once are answered 503 at
+    once. Each waiting login holds one of the server's 40 worker threads, so a flood of
+    logins leaves the other 35 to every other route."""
+    login_check_wait_s: Annotated[float, Field(gt=0.0, le=60.0)] = 5.0
+    """The longest a login waits for its turn [s], then it is answered 503: four checks
+    ahead of it take 2 s at 0.5 s each, 5 s leaves room for a busy machine."""
 
     @model_validator(mode="after")
     def _a_real_key_outside_development(self) -> Self:
@@ -99,6 +141,24 @@ class Settings(BaseSettings):
     @property
     def control_dt_s(self) -> float:
         return 1.0 / self.control_hz
+
+    @property
+    def sandbox_max_sessions(self) -> int:
+        """The sandbox's places: ``sandbox_share`` of ``max_sessions``, rounded down."""
+        return math.floor(self.sandbox_share * self.max_sessions)
+
+    def sandbox_summary(self) -> str:
+        """One line for `serve` to print: whether the sandbox is on, and why."""
+        if "sandbox" in self.model_fields_set:
+            why = f"POINTANDGO_SANDBOX={str(self.sandbox).lower()}"
+        else:
+            why = f"the default in {self.environment}; POINTANDGO_SANDBOX=true|false sets it"
+        if not self.sandbox:
+            return f"sandbox off ({why}): only a study's participants start live sessions"
+        return (
+            f"sandbox on ({why}): anyone may start a live session, {self.sandbox_max_sessions} of"
+            f" {self.max_sessions} at once, {self.sandbox_sessions_per_address} per address"
+        )
 
 
 class SettingsError(ValueError):

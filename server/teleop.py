@@ -39,6 +39,10 @@ class Tick:
     task: TaskStatus
     joystick: JoystickSample = NEUTRAL
     """The sample this tick's command was made from (neutral for a trial's start)."""
+    waits_for_neutral: bool = False
+    """The mode ignores the stick until it has been back at neutral once (after a mode
+    switch: controllers/stick_after_switch.py). Not in :meth:`as_record`: the log
+    holds the samples and the mode switches it follows from."""
 
     def as_record(self) -> dict[str, object]:
         """The tick as plain data (the fields of a `pointandgo drive` line)."""
@@ -120,4 +124,5 @@ class Teleoperation:
             gripper_command=self.system.gripper,
             task=task,
             joystick=joystick,
+            waits_for_neutral=self.status.waits_for_neutral,
         )

@@ -43,10 +43,13 @@ def sqlite_template(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def postgresql_template() -> Iterator[str]:
-    """The name of a PostgreSQL database migrated to head, cloned for each test."""
+    """The name of a PostgreSQL database migrated to head, cloned for each test. Its
+    name, like every test database's, says which process owns it: what a killed run
+    left is dropped as the next run makes its first (tests/databases.py)."""
     databases.require_postgresql()
     name = databases.migrated_postgresql_template()
     yield name
+    databases.wait_for_drops()
     databases.drop_postgresql_database(name)
 
 
@@ -62,13 +65,14 @@ def _default_database(sqlite_template) -> Iterator[str]:
 @pytest.fixture(params=databases.BACKENDS)
 def database_url(request, tmp_path) -> Iterator[str]:
     """The URL of a database of this test's own, at head (the newest schema): a SQLite
-    file, or a PostgreSQL database dropped after the test."""
+    file, or a PostgreSQL database dropped after the test (on a thread of its own, while
+    the next tests run)."""
     if request.param == "sqlite":
         yield databases.copy_sqlite(request.getfixturevalue("sqlite_template"), tmp_path / "study.db")
         return
     name = databases.unique_name()
     yield databases.create_postgresql_database(name, template=request.getfixturevalue("postgresql_template"))
-    databases.drop_postgresql_database(name)
+    databases.drop_postgresql_database_later(name)
 
 
 @pytest.fixture(scope="module", params=databases.BACKENDS)
@@ -93,7 +97,7 @@ def empty_database_url(request, tmp_path) -> Iterator[str]:
     databases.require_postgresql()
     name = databases.unique_name()
     yield databases.create_postgresql_database(name)
-    databases.drop_postgresql_database(name)
+    databases.drop_postgresql_database_later(name)
 
 
 @pytest.fixture

@@ -3,14 +3,27 @@
 A migrated database is a copy of one template migrated once per test session (a
 file copy for SQLite, ``CREATE DATABASE ... TEMPLATE`` for PostgreSQL), so a test
 that needs the schema pays for a copy, not for the migrations.
+
+Each test process that makes PostgreSQL databases owns them: before its first one
+it takes an advisory lock of its own on the server's ``test`` database, held by
+one connection for as long as the process lives, and the lock's key is in the
+name of every database it makes (``pointandgo_test_<key>_...``). PostgreSQL
+releases the lock when that connection ends, however the process ends, so a run
+that was killed (and left its template and the databases of the tests it was
+running) is known by its free lock. The next process to take its own lock drops
+the databases of every owner whose lock it can take, and none of an owner that
+holds its lock: a concurrent run, an xdist worker beside it.
 """
 
 from __future__ import annotations
 
 import os
+import queue
+import re
 import secrets
 import shutil
 import sqlite3
+import threading
 from pathlib import Path
 
 import pytest
@@ -28,6 +41,13 @@ POSTGRESQL_PROBE_TIMEOUT_S = 3
 """How long to wait for the PostgreSQL server before its tests skip [s]."""
 
 NAME_PREFIX = "pointandgo_test_"
+OWNER_LOCK_CLASS = 0x706E6774
+"""The first key of the advisory locks that test processes hold on ``test`` (b"pngt"); the
+second is the owner's key, in its databases' names. The two-integer form of the
+lock keeps clear of the one-bigint key a pointandgo server takes (server_lock.py)."""
+OWNER_KEYS = 2**31 - 1
+"""Owner keys are drawn from 1 to this (a positive int4, as the lock takes it)."""
+_OWNED_NAME = re.compile(rf"{NAME_PREFIX}([0-9a-f]{{8}})_")
 
 
 def sqlite_url(path: Path) -> str:
@@ -40,8 +60,68 @@ def postgresql_url(name: str) -> str:
 
 
 def unique_name(kind: str = "") -> str:
-    """A database name no other test (nor a concurrent test run) uses."""
-    return f"{NAME_PREFIX}{kind}{secrets.token_hex(6)}"
+    """A name for a new PostgreSQL database of this process's own, which no other test
+    (nor a concurrent test run) uses; the first call takes this process's owner lock,
+    and first drops what killed runs left (drop_abandoned)."""
+    return f"{NAME_PREFIX}{_owner_key():08x}_{kind}{secrets.token_hex(6)}"
+
+
+def owner_of(name: str) -> int | None:
+    """The owner key in a test database's name (None: not a name unique_name made)."""
+    match = _OWNED_NAME.match(name)
+    return int(match.group(1), 16) if match else None
+
+
+def existing_names() -> list[str]:
+    """The names of the server's databases that tests made (unique_name's prefix)."""
+    with _server().connect() as connection:
+        query = sa.text("SELECT datname FROM pg_database WHERE starts_with(datname, :prefix)")
+        return list(connection.execute(query, {"prefix": NAME_PREFIX}).scalars())
+
+
+def drop_abandoned() -> list[str]:
+    """Drop the test databases whose owner process has ended (PostgreSQL has released
+    its lock); the names dropped. A database of a live owner, or without an owner in
+    its name, is left alone."""
+    owned: dict[int, list[str]] = {}
+    for name in existing_names():
+        if (key := owner_of(name)) is not None:
+            owned.setdefault(key, []).append(name)
+    dropped: list[str] = []
+    with _server().connect() as connection:
+        for key, names in owned.items():
+            if not _try_owner_lock(connection, key):
+                continue  # its owner runs
+            for name in names:  # held, the key cannot be drawn by a new owner meanwhile
+                connection.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+                dropped.append(name)
+            connection.execute(sa.text("SELECT pg_advisory_unlock(:class, :key)"), _lock_key(key))
+    return dropped
+
+
+_owner: list[tuple[sa.Connection, int]] = []
+"""This process's lock connection and owner key, once taken (kept: closing the
+connection, or letting it be collected, would release the lock)."""
+
+
+def _owner_key() -> int:
+    if not _owner:
+        require_postgresql()
+        connection = _server().connect()
+        while not _try_owner_lock(connection, key := 1 + secrets.randbelow(OWNER_KEYS)):
+            pass  # a live owner has drawn it
+        _owner.append((connection, key))
+        drop_abandoned()
+    return _owner[0][1]
+
+
+def _try_owner_lock(connection: sa.Connection, key: int) -> bool:
+    taken = connection.execute(sa.text("SELECT pg_try_advisory_lock(:class, :key)"), _lock_key(key))
+    return bool(taken.scalar())
+
+
+def _lock_key(key: int) -> dict[str, int]:
+    return {"class": OWNER_LOCK_CLASS, "key": key}
 
 
 def require_postgresql() -> None:
@@ -90,6 +170,51 @@ def drop_postgresql_database(name: str) -> None:
     """Drop a test's database, ending the connections still open to it."""
     with _server().connect() as connection:
         connection.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+class _LaterDrops:
+    """Test databases dropped by a thread of their own while the next tests run: a drop
+    takes PostgreSQL 0.1-0.2 s, and the 500-odd PostgreSQL tests each waited for theirs.
+    What a killed process left undropped, the next one's owner sweep drops."""
+
+    def __init__(self) -> None:
+        self._names: queue.Queue[str] = queue.Queue()
+        self._thread: threading.Thread | None = None
+        self.failed: list[str] = []
+        """What could not be dropped, and why (left for the next run's sweep)."""
+
+    def add(self, name: str) -> None:
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, name="drop-test-databases", daemon=True)
+            self._thread.start()
+        self._names.put(name)
+
+    def wait(self) -> None:
+        """Until every database handed over is dropped."""
+        self._names.join()
+
+    def _run(self) -> None:
+        while True:
+            name = self._names.get()
+            try:
+                drop_postgresql_database(name)
+            except sa.exc.SQLAlchemyError as error:  # the sweep of the next run drops it
+                self.failed.append(f"{name}: {error}")
+            finally:
+                self._names.task_done()
+
+
+_later = _LaterDrops()
+
+
+def drop_postgresql_database_later(name: str) -> None:
+    """Drop a test's database soon, on another thread (wait_for_drops waits for all)."""
+    _later.add(name)
+
+
+def wait_for_drops() -> None:
+    """Until every database handed to drop_postgresql_database_later is dropped."""
+    _later.wait()
 
 
 def migrated_sqlite_template(path: Path) -> Path:

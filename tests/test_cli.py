@@ -56,6 +56,24 @@ def test_render_draws_a_systems_frames(tmp_path):
     assert np.any(drawn[:, 2] > drawn[:, 0] + 80)
 
 
+def test_render_draws_the_views_cues_in_a_palette(tmp_path):
+    """--cues: the jaw line (light blue, JAW_COLORS) and the drop line, as the live view
+    draws them; --colors: a palette picture."""
+    pictures = {}
+    for cues in (False, True):
+        out = tmp_path / f"{cues}.png"
+        arguments = ["render", "--scene", "practice", "--camera", "gripper_view", "--seed", "3"]
+        arguments += ["--width", "320", "--height", "200", "--colors", "256", "--out", str(out)]
+        assert runner.invoke(app, arguments + (["--cues"] if cues else [])).exit_code == 0
+        image = Image.open(out)
+        assert image.mode == "P"
+        pictures[cues] = np.asarray(image.convert("RGB")).astype(int)
+    changed = np.abs(pictures[True] - pictures[False]).sum(axis=2) > 60
+    drawn = pictures[True][changed]
+    light_blue = (drawn[:, 2] > drawn[:, 0] + 60) & (drawn[:, 1] > drawn[:, 0] + 40)
+    assert light_blue.sum() >= 10, "the jaw line is in the picture"
+
+
 @pytest.mark.parametrize(
     ("arguments", "message"),
     [

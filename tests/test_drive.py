@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 
 from controllers import Kinematics
 from server.cli import app
+from tests.driving import angle_deg
 
 runner = CliRunner()
 FIELDS = {"t", "mode", "mode_switches", "q", "pinch_pos", "pinch_quat", "flange_pos", "wrist_center"}
@@ -210,3 +211,36 @@ def test_the_rotation_trial_keeps_its_laser_pointer():
     assert result.exit_code == 0, result.output
     assert min(line["gripper"] for line in out) > 0.99
     assert all(line["progress"]["dot_on_board"] for line in out)
+
+
+def _z1(line):
+    w, x, y, z = line["pinch_quat"]
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+@pytest.mark.parametrize("system", ["cartesian", "png", "png-vel"])
+def test_a_tilt_held_through_a_mode_switch_moves_nothing_until_the_stick_is_back_at_neutral(system):
+    """Issue 18: a tip made in rotation mode is kept by pressing mode while still
+    holding the tilt (the paper: "exiting rotation mode sets the new orientation"),
+    and the held tilt then drove translation at once: the gripper jumped about 5 cm.
+    The new mode ignores the stick until it has been at neutral: the pinch holds
+    (within the 2.5 mm stop of a release) and the tip is kept (within 1 degree: the
+    turn's stop), until neutral, and a new tilt then moves it."""
+    inputs = lines(
+        {"t": 0.0, "buttons": ["mode"]},  # rotation
+        {"t": 0.1, "axes": [0, 0.6, 0]},  # tip the gripper
+        {"t": 0.8, "axes": [0, 0.6, 0], "buttons": ["mode"]},  # translation, the tilt still held
+        {"t": 1.2, "axes": [0, 0, 0]},  # back at neutral
+        {"t": 1.3, "axes": [0, 1, 0]},  # a new tilt
+    )
+    arguments = ("--scene", "banana", "--system", system, "--seed", "2", "--duration", "1.7")
+    result, out = drive(*arguments, "--inputs", "-", inputs=inputs)
+    assert result.exit_code == 0, result.output
+    assert [out[k]["mode"] for k in (80, 81)] == ["rotation", "translation"]  # out[k]: at t = k x 10 ms
+    switched = out[80]
+    assert angle_deg(_z1(switched), _z1(out[1])) > 10.0, "tipped in rotation mode"
+    for line in out[81:131]:  # the tilt held, then neutral
+        assert np.linalg.norm(np.subtract(line["pinch_pos"], switched["pinch_pos"])) < 0.0025
+        assert angle_deg(_z1(line), _z1(switched)) < 1.0, "the tip is kept"
+    moved = np.linalg.norm(np.subtract(out[-1]["pinch_pos"], out[130]["pinch_pos"]))
+    assert moved > 0.025, "a new tilt after neutral moves it (0.1 m/s for 0.4 s, from rest)"

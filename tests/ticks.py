@@ -1,4 +1,7 @@
-"""Tick records made up for tests of the trial log: a still arm, a neutral stick."""
+"""Tick records made up for tests of the trial log (a still arm, a neutral stick), and a
+trial listener that keeps what a live session sends."""
+
+from study.ticklog import decode_batch
 
 CONTROL_DT_S = 0.01
 
@@ -24,3 +27,22 @@ def tick_records(n, first=0, **changes):
         base | {"tick": first + i, "t": (first + i) * CONTROL_DT_S} | {k: v[i] for k, v in changes.items()}
         for i in range(n)
     ]
+
+
+class Collected:
+    """A TrialListener that keeps what it is told: the session's batches and its end."""
+
+    def __init__(self):
+        self.batches, self.ended = [], None
+
+    def on_ticks(self, batch):
+        self.batches.append(batch)
+
+    def on_trial_end(self, ended):
+        self.ended = ended
+
+    def records(self):
+        return [record for batch in self.batches for record in decode_batch(batch.blob)]
+
+    def events(self, kind):
+        return [event for batch in self.batches for event in batch.events if event["kind"] == kind]

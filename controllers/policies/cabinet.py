@@ -15,7 +15,7 @@ STANDOFF_M = 0.08
 straight in: the open fingers (85 mm) straddle the 16 mm bar."""
 PITCH_DOWN_RAD = np.deg2rad(45.0)
 """The tool points into the door and 45 degrees down, fingers along the panel: the
-wrist then stays up and out, where the arm reaches the bar (10 degrees ajar, 0.59 m
+wrist then stays up and out, where the arm reaches the bar (the door closed, 0.64 m
 ahead at shoulder height) without folding its elbow to the joint-4 limit, as
 pointing level into the door would need."""
 LEAD_RAD = np.deg2rad(5.0)

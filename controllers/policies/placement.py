@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from scenes import Scene
-from scenes.tasks.cabinet import AJAR_DEG
+from scenes.tasks.cabinet import CabinetTask
 from scenes.tasks.cereal import PARTICLE_COUNT
 
 PLACEMENT_STREAM = 1
@@ -39,9 +39,10 @@ inside the overhead cabinet's open front (x = 0.62 m), its back 15 cm clear of
 the cabinet's back wall."""
 CEREAL_SHIFT_Y_M = 0.04
 """... and up to +-4 cm sideways: 13 cm or more from either side wall."""
-DOOR_AJAR_DEG = 5.0
-"""The cabinet door starts ajar by the scene's 10 degrees +-5 (the scene's own range
-of a door slightly ajar)."""
+DOOR_CRACKED_DEG = 5.0
+"""The cabinet door starts at the scene's start (closed) or up to 5 degrees further
+open: a door not quite shut, whose gap at the handle's edge (31 mm, 36 cm x sin 5)
+is still too narrow for the open fingers (85 mm), so the way in is the handle still."""
 
 
 def place_banana(scene: Scene, rng: np.random.Generator) -> None:
@@ -74,7 +75,9 @@ def place_cereal(scene: Scene, rng: np.random.Generator) -> None:
 
 
 def place_cabinet(scene: Scene, rng: np.random.Generator) -> None:
-    angle_deg = AJAR_DEG + rng.uniform(-DOOR_AJAR_DEG, DOOR_AJAR_DEG)
+    task = scene.task
+    assert isinstance(task, CabinetTask)  # PLACEMENTS is keyed by the scene's name
+    angle_deg = task.start_angle_deg + rng.uniform(0.0, DOOR_CRACKED_DEG)
     scene.data.qpos[scene.model.joint("door_hinge").qposadr[0]] = np.deg2rad(angle_deg)
 
 

@@ -45,6 +45,11 @@ HIDDEN = (256, 256)
 """Two hidden layers of 256 tanh units: the reference implementation's network."""
 FORMAT = 1
 """Version of the weights file's layout (``meta["format"]``)."""
+DIGEST_METHOD = "weights-sha256-v1"
+"""The name of how :func:`weights_digest` computes a digest: SHA-256 over each layer's
+weight then bias, each as the ``repr`` of its shape then its little-endian float32
+bytes. A trial records it beside the digest; a new method gets a new name, so that
+a digest is only ever compared with one computed the same way."""
 
 Layer = tuple[np.ndarray, np.ndarray]
 """A dense layer's weights (in, out) and bias (out,)."""

@@ -13,7 +13,7 @@ limit it meets, the pinch's speed cap, the tool's turn cap or a joint's
 datasheet speed, and every other deflection proportionally slower. A
 participant gets the same top speed as with every other system, wherever
 the arm is, and half a tilt is half as fast. The stick's square is taken as a
-disc (a diagonal at full tilt is as fast as full forward).
+disc (`JoystickSample.tilt`: a diagonal at full tilt is as fast as full forward).
 
 Then, as every system: the tilt is ramped (full speed in 0.1 s, a release
 stops three times faster, from the acceleration settings), the one speed cap
@@ -25,13 +25,14 @@ arm slows along the map's direction instead of leaving it.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
 from controllers.diff_ik import scale_into
 from controllers.errors import ControllerError, InvalidInputError
 from controllers.joystick import JoystickSample
-from controllers.scl.model import SCLModel, load_task_model
+from controllers.scl.model import DIGEST_METHOD, SCLModel, load_task_model
 from controllers.settings import ControlSettings
 from controllers.system import MODES, Command, ControlSystem, Motion
 from controllers.vec3 import norm
@@ -47,6 +48,15 @@ SCENE_WEIGHTS: dict[str, str] = {
 }
 """The task whose weights SCL runs with in each scene: the user study's three have
 their own; the tutorial's practice scene (a pick and place) takes the banana's."""
+DIGEST_METHOD_KEY = "scl_digest_method"
+"""The identity's key that names how its digest was computed (:data:`DIGEST_METHOD`)."""
+DIGEST_METHOD_UNSTATED = "weights-sha256-v1"
+"""The method of an identity recorded without :data:`DIGEST_METHOD_KEY` (trials before
+issue 17): the digest of the weights, as v1 computes it, from 2026-12-21 on. (In the
+half hour before, a trial's digest was of the weights file's bytes: no weights digest
+equals one, so such a trial's replay is refused as having run other weights.)"""
+KNOWN_DIGEST_METHODS = (DIGEST_METHOD,)
+"""The methods this version computes; a recorded identity of another is refused."""
 MIN_LIMIT_SHARE = 1e-9
 """A map whose unit tilt uses less than this share of every limit moves nothing (Q(s) is
 zero there): SCL commands no motion rather than divide by it."""
@@ -64,6 +74,17 @@ class NoWeightsForSceneError(ControllerError, ValueError):
         asked = "no scene" if scene is None else f"scene {scene!r}"
         super().__init__(
             f"scl runs with a task's trained weights, so only in the scenes {where}; got {asked}"
+        )
+
+
+class UnknownDigestMethodError(ControllerError, ValueError):
+    """A recorded SCL identity whose digest was computed by a method this version does not know."""
+
+    def __init__(self, method: str) -> None:
+        super().__init__(
+            f"its SCL weights digest was computed by the method {method!r}, which this version does not"
+            f" know (it computes {', '.join(KNOWN_DIGEST_METHODS)}), so it cannot tell whether this"
+            " installation's weights are the ones the trial ran with"
         )
 
 
@@ -122,11 +143,21 @@ class SCLSystem(ControlSystem):
     def identity(self) -> dict[str, str]:
         return _identity(self.model)
 
+    @classmethod
+    def stated_identity(cls, recorded: Mapping[str, str]) -> dict[str, str]:
+        """A recorded identity as this version computes one: without a digest method
+        (recorded before it was stated), :data:`DIGEST_METHOD_UNSTATED`'s; a method this
+        version does not compute is refused (:class:`UnknownDigestMethodError`)."""
+        stated = {DIGEST_METHOD_KEY: DIGEST_METHOD_UNSTATED, **recorded}
+        if stated[DIGEST_METHOD_KEY] not in KNOWN_DIGEST_METHODS:
+            raise UnknownDigestMethodError(stated[DIGEST_METHOD_KEY])
+        return stated
+
     def step(self, q: np.ndarray, qd: np.ndarray, joystick: JoystickSample, dt: float) -> Command:
         """One control tick: joint positions (7,) [rad] and velocities (7,) [rad/s], a
         joystick sample and the tick length ``dt`` [s] → the command."""
         q = self._begin_tick(q, qd, joystick, dt)
-        target = _on_disc(joystick.x, joystick.y) if joystick.present else (0.0, 0.0)
+        target = joystick.tilt if joystick.present else (0.0, 0.0)
         self._ramp_tilt(target, dt)
         jacobian = self.tool.jacobian
         # The Jacobian at mid-tick, as the other systems use it (controllers/system.py).
@@ -193,7 +224,7 @@ class SCLSystem(ControlSystem):
 
 
 def _identity(model: SCLModel) -> dict[str, str]:
-    return {"scl_weights": model.task, "scl_weights_sha256": model.digest}
+    return {"scl_weights": model.task, "scl_weights_sha256": model.digest, DIGEST_METHOD_KEY: DIGEST_METHOD}
 
 
 def _largest_singular_value(matrix: np.ndarray) -> float:
@@ -201,9 +232,3 @@ def _largest_singular_value(matrix: np.ndarray) -> float:
     closed form (an SVD costs more, every tick)."""
     (a, b), (_, c) = (matrix.T @ matrix).tolist()
     return math.sqrt(0.5 * (a + c) + math.hypot(0.5 * (a - c), b))
-
-
-def _on_disc(x: float, y: float) -> tuple[float, float]:
-    """The tilt (x, y) within the unit disc: a diagonal at full tilt is as long as an axis."""
-    length = math.hypot(x, y)
-    return (x, y) if length <= 1.0 else (x / length, y / length)

@@ -1,5 +1,6 @@
 <!-- Cabinet opening: a cupboard on the table whose door, hinged on its right
-     edge (seen from the robot), starts slightly ajar. -->
+     edge (seen from the robot), starts closed (scenes/tasks/cabinet.py); its
+     handle, a bar on two standoffs 35 mm proud of the panel, is the way in. -->
 <mujoco model="cabinet">
   <include file="kitchen.xml"/>
   <worldbody>

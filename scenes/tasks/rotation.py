@@ -26,9 +26,14 @@ LASER_EMITTER_Z = 0.171
 
 @dataclass(frozen=True)
 class Target:
-    """A coloured circle on the board; centre (y, z) in the base frame [m]."""
+    """A coloured circle on the board; centre (y, z) in the base frame [m].
+
+    ``name`` is its colour, the option value a trial records; ``place`` is where it
+    is on the board as the participant sees it (from behind the arm, +y on the
+    left), the name a participant who cannot tell the colours apart is given."""
 
     name: str
+    place: str
     y: float
     z: float
     rgba: tuple[float, float, float, float]
@@ -37,16 +42,17 @@ class Target:
 TARGETS = {
     t.name: t
     for t in (
-        Target("red", 0.13, 0.53, (0.85, 0.1, 0.1, 1)),
-        Target("green", -0.13, 0.53, (0.1, 0.65, 0.2, 1)),
-        Target("blue", 0.13, 0.34, (0.1, 0.3, 0.85, 1)),
-        Target("yellow", -0.13, 0.34, (0.95, 0.8, 0.1, 1)),
-        Target("purple", 0.0, 0.60, (0.55, 0.2, 0.7, 1)),
+        Target("red", "top left", 0.13, 0.53, (0.85, 0.1, 0.1, 1)),
+        Target("green", "top right", -0.13, 0.53, (0.1, 0.65, 0.2, 1)),
+        Target("blue", "bottom left", 0.13, 0.34, (0.1, 0.3, 0.85, 1)),
+        Target("yellow", "bottom right", -0.13, 0.34, (0.95, 0.8, 0.1, 1)),
+        Target("purple", "top middle", 0.0, 0.60, (0.55, 0.2, 0.7, 1)),
     )
 }
-"""Seen from the laser's start position (0.63, 0, 0.43), 0.36 m from the board,
-each target is 15-25 degrees off the start pointing direction: inside the
-45-degree reach of one position-controlled rotation."""
+"""Two columns of two (left and right, top and bottom) and one above them in the
+middle. Seen from the laser's start position (0.63, 0, 0.43), 0.36 m from the
+board, each target is 15-25 degrees off the start pointing direction: inside
+the 45-degree reach of one position-controlled rotation."""
 
 
 class RotationTask(Task):
@@ -133,7 +139,11 @@ class RotationTask(Task):
         )
 
     def trial_instruction(self) -> str:
-        return f"Point the laser at the {self.target.name} circle and hold it there for one second."
+        target = self.target
+        return (
+            f"Point the laser at the {target.place} circle (the {target.name} one)"
+            " and hold it there for one second."
+        )
 
     def options(self) -> dict[str, str]:
         return {"target": self.target.name}

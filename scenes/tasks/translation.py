@@ -31,8 +31,9 @@ POSITIONS = {
     "left": GoalpostPosition((0.66, 0.16, 0.40), 30.0),
     "right": GoalpostPosition((0.66, -0.16, 0.40), -30.0),
 }
-"""The paper's two goalpost positions: each needs the gripper turned ~30 degrees
-from the start heading and moved sideways before it fits through."""
+"""Two goalpost positions, as the paper evaluates "two designated goalpost positions"
+(it gives no places: these are this project's, docs/study.md): each needs the gripper
+turned ~30 degrees from the start heading and moved sideways before it fits through."""
 
 
 class TranslationTask(Task):

@@ -18,6 +18,7 @@ from study.accounts.experimenters import (
     check_name,
     create_experimenter,
     disable_experimenter,
+    enable_experimenter,
     list_experimenters,
     set_password,
 )
@@ -28,7 +29,8 @@ from study.storage.database import make_engine, upgrade
 T = TypeVar("T")
 
 app = typer.Typer(
-    help="Experimenter accounts: create, list and disable them, set a new password.", no_args_is_help=True
+    help="Experimenter accounts: create, list, disable and enable them, set a new password.",
+    no_args_is_help=True,
 )
 
 NameArgument = Annotated[
@@ -85,6 +87,14 @@ def disable_user(name: NameArgument) -> None:
     with _database() as session:
         _or_exit(lambda: disable_experimenter(session, name, actor=cli_actor()))
     typer.echo(f"experimenter {name} disabled")
+
+
+@app.command("enable-user")
+def enable_user(name: NameArgument) -> None:
+    """Enable a disabled account again: it can log in with its password (its old logins stay ended)."""
+    with _database() as session:
+        _or_exit(lambda: enable_experimenter(session, name, actor=cli_actor()))
+    typer.echo(f"experimenter {name} enabled: it can log in at /admin/login")
 
 
 def _read_password(from_stdin: bool) -> str:

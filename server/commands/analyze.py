@@ -19,6 +19,7 @@ from sqlmodel import Session
 
 from server.settings import Settings
 from study.analysis.layout import reduction_sentences
+from study.analysis.options import CORRECTIONS, DEFAULT_CORRECTION, DEFAULT_SE, SE_UNITS, Options
 from study.errors import StudyError
 from study.export import FRAMES, frames, read_csv
 from study.export.bundle import STUDY_JSON
@@ -46,6 +47,23 @@ def analyze_command(
         Path | None,
         typer.Option("--bundle", help="An export bundle (pointandgo export's folder, or the zip) instead."),
     ] = None,
+    correction: Annotated[
+        str,
+        typer.Option(
+            "--correction",
+            help=f"The post-hoc and Likert tests' correction over a family of pairs: "
+            f"{' | '.join(CORRECTIONS)} "
+            "(the paper names none).",
+        ),
+    ] = DEFAULT_CORRECTION,
+    se: Annotated[
+        str,
+        typer.Option(
+            "--se",
+            help=f"Table II's standard error: {' | '.join(SE_UNITS)} (participants: over their means; "
+            "pooled: over every trial or block, the reading that reproduces the paper's standard errors).",
+        ),
+    ] = DEFAULT_SE,
 ) -> None:
     """Write a study's results to a folder: table2.csv and table2.md (the paper's Table II),
     reductions.csv, anova.csv, posthoc.csv, wilcoxon.csv, left_out.csv, trials_used.csv,
@@ -59,11 +77,12 @@ def analyze_command(
         )
         raise typer.Exit(code=2)
     try:
+        options = Options(correction=correction, se=se)
         data, preset = _from_bundle(bundle) if bundle is not None else _from_database(study)
     except StudyError as error:
         typer.echo(f"error: {error}", err=True)
         raise typer.Exit(code=2) from None
-    analysis = analyze(data, preset=preset)
+    analysis = analyze(data, preset=preset, options=options)
     written = write(analysis, out)
     for line in summary_lines(analysis):
         typer.echo(line)

@@ -15,7 +15,7 @@ import typer
 from sqlmodel import Session, col, func, select
 
 from controllers import SYSTEM_NAMES
-from server.protocols import runnable
+from server.protocols import runnable, study_runnable
 from server.settings import Settings
 from study.accounts.audit import cli_actor
 from study.errors import StudyError
@@ -69,6 +69,13 @@ def create(
         str | None, typer.Option(help="The study's name (default: the preset's title and the date).")
     ] = None,
     base_url: BaseUrlOption = None,
+    contact: Annotated[
+        str | None,
+        typer.Option(
+            help="Whom participants write to, as the consent page says it (without it the links open only "
+            "once it is set on the study's admin page)."
+        ),
+    ] = None,
 ) -> None:
     """Create a study from a preset, with its participants; print each participant's
     code, link and system order."""
@@ -78,10 +85,18 @@ def create(
     with _database() as (session, links):
         study, enrolled = _or_exit(
             lambda: create_study(
-                session, usable, count, known_systems=SYSTEM_NAMES, name=name, actor=cli_actor()
+                session,
+                usable,
+                count,
+                known_systems=SYSTEM_NAMES,
+                name=name,
+                actor=cli_actor(),
+                contact=contact,
             )
         )
         summary = f"study {study.id}: {study.name} (preset {study.preset} {study.preset_version})"
+        if study.contact is None:
+            summary += "; its links open once the consent page's contact is set (the study's admin page)"
         _print(study.id, summary, enrolled, base_url or links, as_json)
 
 
@@ -96,6 +111,7 @@ def enrol(
     participants first); print their codes, links and system orders."""
     with _database() as (session, links):
         found = _or_exit(lambda: study_by_id(session, study))
+        _or_exit(lambda: study_runnable(found))  # its files may be gone since it was made
         enrolled = _or_exit(lambda: enrol_many(session, found, participants, actor=cli_actor()))
         _print(found.id, f"study {found.id}: {found.name}", enrolled, base_url or links, as_json)
 

@@ -8,7 +8,9 @@ This module holds only the command's limits, so that the command line can show t
 without importing the simulation.
 """
 
-DEFAULT_PRESET = "paper-user-study"
+from study.protocol.presets import MAIN_PRESET
+
+DEFAULT_PRESET = MAIN_PRESET
 DEFAULT_PARTICIPANTS = 8
 """Five who finish (enough for the results page's statistics), and one of each other
 state: withdrawn, part way, not started."""

@@ -21,10 +21,10 @@ from sqlmodel import Session
 from controllers import SYSTEM_NAMES
 from server.demo import DEFAULT_PARTICIPANTS, DEFAULT_PRESET, MAX_PARTICIPANTS, MIN_PARTICIPANTS
 from server.demo.profiles import CONDITIONS
-from server.demo.walk import ACTOR, Walked
+from server.demo.walk import ACTOR, DEMO_CONTACT, Walked
 from server.demo.workers import Job, run
-from server.live.session import PROCESSES, no_main_module
 from server.protocols import runnable
+from server.simprocess.fork_server import PROCESSES, no_main_module
 from study.errors import StudyError
 from study.participants.enrolment import SEED_LIMIT, create_study, derive_seed
 from study.participants.participant_state import row_id
@@ -120,6 +120,7 @@ def make_demo_study(
             seed=seed,
             actor=ACTOR,
             demo=True,
+            contact=DEMO_CONTACT,
         )
         assert study.id is not None  # stored
         *finishing, leaving, part_way, waiting = enrolled

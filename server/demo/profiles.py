@@ -1,6 +1,7 @@
 """What a simulated participant's results look like, per preset, system and task: the
-paper's figures (shared/paper/point-and-go.tex, Tables I and II, Fig. 5), and
-where the paper gives none, an estimate that says so.
+paper's figures (shared/paper/point-and-go.tex, Tables I and II; its Likert results
+in words, Fig. 5's plots being absent from the .tex), and where the paper gives none,
+an estimate that says so.
 
 A demo study draws its trials and answers around these means, so that its results
 page tells the paper's story (Point and Go faster, fewer pauses and mode switches,
@@ -86,9 +87,12 @@ LIKERT_MEANS: dict[str, dict[str, float]] = {
     "cartesian": {"control": 4.5, "intuitive": 4.4, "undo": 5.0, "precise": 4.5, "prefer": 4.0},
     "scl": {"control": 4.2, "intuitive": 4.3, "undo": 4.0, "precise": 4.0, "prefer": 3.8},
 }
-"""Mean 7-point ratings per system (Fig. 5 gives medians only, read as: PnG about 6;
-Cartesian significantly lower on preference, control, intuitiveness and precision, not
-on undo; SCL lower on all five)."""
+"""Mean 7-point ratings per system: this project's estimates, not read from Fig. 5 (the
+.tex holds its caption, not its radar plots). They follow the paper's Results in words:
+PnG significantly above Cartesian on preference, control, intuitiveness and precision
+("superior ratings in all categories except for undo-ability"), above SCL on all five;
+PnG about 6 and the rest of the scale placed by this project. The rotation study asks
+no Likert items: png-vel's row serves only a demo study of a preset that would."""
 
 PREFERENCE_WEIGHTS: dict[str, float] = {"png": 6.0, "png-vel": 4.0, "cartesian": 1.0, "scl": 1.0}
 """How often each system is ranked first (Table I, rotation: 6/11 position control,

@@ -15,7 +15,7 @@ from typing import Any
 
 from sqlmodel import Session
 
-from server.live.session import TrialSpec, trial_batch
+from server.live.trial_log import TrialSpec, trial_batch
 from server.trials.recorder import Recorder
 from server.trials.runner import FLUSH_TIMEOUT_S, stored_metrics
 from study.errors import StudyError

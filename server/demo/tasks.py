@@ -16,6 +16,7 @@ import numpy as np
 
 from scenes import Scene
 from scenes.kitchen import TABLE_TOP_Z
+from scenes.tasks.cabinet import CLOSED_DEG
 from scenes.tasks.cereal import PARTICLE_COUNT
 from scenes.tasks.rotation import DWELL_S, TARGET_RADIUS_M
 from server.demo.motion import Motion, Trajectory, Waypoint
@@ -133,7 +134,7 @@ def _cabinet(scene: Scene, options: dict[str, Any]) -> Motion:
     ]
 
     def progress(trial: Trajectory) -> list[dict[str, Any]]:
-        start = float(trial.start["progress"].get("door_angle_deg", 10.0))
+        start = float(trial.start["progress"].get("door_angle_deg", CLOSED_DEG))
         grasped = np.cumsum(trial.holding) > 0
         first = int(np.argmax(grasped)) if grasped.any() else len(trial.t)
         share = np.zeros(len(trial.t))

@@ -39,6 +39,8 @@ from study.storage.tables import Participant, Study, Trial
 
 ACTOR = "demo-study"
 """Who the audit log says made a demo study and withdrew its participant."""
+DEMO_CONTACT = "nobody: a demo study's participants are simulated (pointandgo demo-study)"
+"""The consent page's contact of a demo study (its links open: no real person takes part)."""
 FREE_PAUSES_PER_S = 0.4
 """Pauses per second of a tutorial's free practice (the user study's rate)."""
 FREE_SWITCHES_PER_S = 0.08

@@ -13,6 +13,28 @@ def closed_idle(seconds: float) -> str:
     return f"This session was closed after {seconds:.0f} s without input."
 
 
+def closed_at_lifetime(seconds: float) -> str:
+    """Why a sandbox session was closed ``seconds`` after it opened."""
+    lasts = f"{seconds / 60:g} min" if seconds >= 60 else f"{seconds:g} s"
+    return (
+        f"This session was closed: a sandbox session lasts at most {lasts}. Start a new one to drive again."
+    )
+
+
+def sandbox_full(places: int) -> str:
+    return (
+        f"All {places} places for trying the robot out are in use (the others are kept for a"
+        " study's participants). Please try again in a few minutes."
+    )
+
+
+def too_many_from_address(most: int) -> str:
+    return (
+        f"Your address already has {most} sandbox sessions open, the most it may have at once:"
+        " close one (or let it end) to start another."
+    )
+
+
 class SessionError(Exception):
     """A live-session request that cannot be met."""
 
@@ -25,6 +47,10 @@ class UnknownSessionError(SessionError, KeyError):
 class SessionRefusedError(SessionError):
     """A scene, control system or mode list that the registries do not know (the
     message lists the valid ones)."""
+
+
+class SessionLimitError(SessionError):
+    """A sandbox session refused because the client's address holds as many as it may."""
 
 
 class SessionEndedError(SessionError):

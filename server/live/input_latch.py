@@ -6,6 +6,13 @@ last axes and the buttons held, plus any press that came and went between two
 ticks (a press is never lost), and says that nobody is at the stick when no
 input has arrived for the timeout (``present`` False: the control system
 holds the tool where it is, if the browser or its network stalls).
+
+A control system counts a press where a button appears in a tick's sample
+(controllers/system.py), and a trial's log stores the buttons held at each
+tick, so a press is a tick without the button followed by a tick with it. A
+button that was held at the last tick, then released and pressed again before
+this one, is therefore given as released for this tick and pressed at the
+next: handed over as held, the press would be no press at all.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ class InputLatch:
         self._lock = threading.Lock()
         self._latest = JoystickSample()
         self._pressed: set[str] = set()
+        self._given: frozenset[str] = frozenset()  # the buttons held in the last sample taken
         self._received_at: float | None = None
         self._changed_at: float | None = None
 
@@ -51,15 +59,23 @@ class InputLatch:
     def take(self, now_s: float) -> JoystickSample:
         """The sample for the tick at ``now_s``. If input went quiet, the sample is
         absent (no axes, ``present`` False) but the buttons stay as they were: a
-        button still held when input comes back is not pressed again."""
+        button still held when input comes back is not pressed again. A button
+        released and pressed again since the last tick, which had it held, is
+        released in this sample and pressed in the next."""
         with self._lock:
             pressed, self._pressed = self._pressed, set()
+            # pressed again since the last tick, which had them held: released in this tick
+            again = pressed & self._given
+            if again:
+                self._pressed = again  # and pressed in the next
             latest = self._latest
+            buttons = (latest.buttons | pressed) - again
+            self._given = buttons
             if self.stale(now_s):
-                return JoystickSample(buttons=latest.buttons | pressed, present=False)
-            if not pressed - latest.buttons:
+                return JoystickSample(buttons=buttons, present=False)
+            if buttons == latest.buttons:
                 return latest
-            return JoystickSample(latest.x, latest.y, latest.twist, latest.buttons | pressed)
+            return JoystickSample(latest.x, latest.y, latest.twist, buttons)
 
     def stale(self, now_s: float) -> bool:
         """Whether no input arrived within the timeout (or none ever did)."""

@@ -5,18 +5,25 @@ from __future__ import annotations
 import secrets
 import threading
 import time
-from collections import OrderedDict
+from collections import Counter, OrderedDict
+from dataclasses import dataclass
 from typing import Any
 
 from controllers import MODES
+from server.client_address import address_key
 from server.live.errors import (
     SESSION_CLOSED,
     SessionEndedError,
     SessionError,
+    SessionLimitError,
     UnknownSessionError,
+    closed_at_lifetime,
     closed_idle,
+    sandbox_full,
+    too_many_from_address,
 )
-from server.live.session import LiveSession, TrialListener, TrialSpec
+from server.live.session import LiveSession
+from server.live.trial_log import TrialListener, TrialSpec
 from server.settings import Settings
 
 ENDED_KEPT = 4096
@@ -25,14 +32,29 @@ each): a page that comes back to one is told it has ended and why, not that it
 never existed."""
 
 
+@dataclass(frozen=True)
+class SandboxPlace:
+    """A sandbox session's place: whose it is (the client's address key) and when it
+    opened (time.monotonic() [s])."""
+
+    address: str
+    opened_s: float
+
+
 class LiveSessions:
-    """Creates, finds and closes live sessions; closes the ones left idle or ended."""
+    """Creates, finds and closes live sessions; closes the ones left idle or ended.
+
+    Of the ``max_sessions`` places, the sandbox may hold ``sandbox_max_sessions`` (the
+    rest are a study's), each address ``sandbox_sessions_per_address`` of them, each
+    for ``sandbox_session_lifetime_s`` at most."""
 
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
         self._sessions: dict[str, LiveSession] = {}
         self._ended: OrderedDict[str, str] = OrderedDict()  # token -> why it ended, oldest first
         self._starting = 0  # sessions whose process is starting, outside the lock
+        self._sandbox: dict[str, SandboxPlace] = {}  # by token: running sandbox sessions
+        self._sandbox_starting: Counter[str] = Counter()  # address -> sandbox sessions starting
         self._lock = threading.Lock()
 
     def create(
@@ -48,21 +70,14 @@ class LiveSessions:
         listener: TrialListener | None = None,
     ) -> LiveSession:
         """A new running session (scene and system names are checked by their registries;
-        the rest as LiveSession takes them: a study ``trial`` is recorded for ``listener``)."""
+        the rest as LiveSession takes them: a study ``trial`` is recorded for ``listener``).
+        It counts against ``max_sessions`` only: the sandbox's are :meth:`open_sandbox`'s."""
         with self._lock:
-            if len(self._sessions) + self._starting >= self.settings.max_sessions:
-                raise SessionError(
-                    f"All {self.settings.max_sessions} live sessions this server runs are in use."
-                    " Please try again in a few minutes."
-                )
-            self._starting += 1
+            self._take_place()
         try:
-            token = secrets.token_urlsafe(16)
-            session = LiveSession(
-                token,
+            return self._start(
                 scene,
                 system,
-                self.settings,
                 seed=seed,
                 modes=modes,
                 scene_options=scene_options,
@@ -70,17 +85,66 @@ class LiveSessions:
                 trial=trial,
                 listener=listener,
             )
-            with self._lock:
-                self._sessions[token] = session
         finally:
             with self._lock:
                 self._starting -= 1
+
+    def open_sandbox(
+        self,
+        scene: str,
+        system: str,
+        client_host: str,
+        seed: int | None = None,
+        modes: tuple[str, ...] = MODES,
+    ) -> LiveSession:
+        """A new sandbox session for the client at ``client_host``: refused (SessionError)
+        when the sandbox's places are taken, and (SessionLimitError) when that client's
+        address holds its most already."""
+        address = address_key(client_host)
+        with self._lock:
+            places = self.settings.sandbox_max_sessions
+            if len(self._sandbox) + self._sandbox_starting.total() >= places:
+                raise SessionError(sandbox_full(places))
+            most = self.settings.sandbox_sessions_per_address
+            held = sum(place.address == address for place in self._sandbox.values())
+            if held + self._sandbox_starting[address] >= most:
+                raise SessionLimitError(too_many_from_address(most))
+            self._take_place()
+            self._sandbox_starting[address] += 1
+        try:
+            session = self._start(scene, system, seed=seed, modes=modes)
+            with self._lock:
+                if session.token in self._sessions:  # not dropped meanwhile (it could have crashed)
+                    self._sandbox[session.token] = SandboxPlace(address, time.monotonic())
+            return session
+        finally:
+            with self._lock:
+                self._starting -= 1
+                self._sandbox_starting[address] -= 1
+                if not self._sandbox_starting[address]:
+                    del self._sandbox_starting[address]
+
+    def _take_place(self) -> None:
+        """Count a session that starts now against ``max_sessions`` (with the lock held)."""
+        if len(self._sessions) + self._starting >= self.settings.max_sessions:
+            raise SessionError(
+                f"All {self.settings.max_sessions} live sessions this server runs are in use."
+                " Please try again in a few minutes."
+            )
+        self._starting += 1
+
+    def _start(self, scene: str, system: str, **options: Any) -> LiveSession:
+        token = secrets.token_urlsafe(16)
+        session = LiveSession(token, scene, system, self.settings, **options)
+        with self._lock:
+            self._sessions[token] = session
         return session
 
     def get(self, token: str) -> LiveSession:
         """The running session with that token. One that has ended (its process
         stopped or hangs) is dropped; it and every other that has ended are reported
-        with why they ended (SessionEndedError)."""
+        with why they ended (SessionEndedError). Finding a session is not using it: what
+        drives it (input, a reset) calls its ``touch``."""
         session = self._sessions.get(token)
         if session is None:
             with self._lock:
@@ -92,7 +156,6 @@ class LiveSessions:
             error = session.ended_error()
             self._drop(token, str(error))
             raise error
-        session.touch()
         return session
 
     def close(self, token: str, reason: str = SESSION_CLOSED) -> None:
@@ -104,6 +167,7 @@ class LiveSessions:
     def _drop(self, token: str, reason: str) -> bool:
         with self._lock:
             session = self._sessions.pop(token, None)
+            self._sandbox.pop(token, None)
             if session is not None:
                 self._remember(token, reason)
         if session is not None:
@@ -116,22 +180,37 @@ class LiveSessions:
             self._ended.popitem(last=False)
 
     def close_idle(self, now_s: float | None = None) -> list[str]:
-        """Close every session untouched for the idle timeout, or ended; their tokens."""
+        """Close every session that has ended, and every sandbox session idle for the idle
+        timeout or open for its lifetime; their tokens. A study trial's session is its
+        runner's to end (its time limit, its page away for the grace)."""
         now_s = time.monotonic() if now_s is None else now_s
-        timeout = self.settings.session_idle_timeout_s
         closing: dict[str, tuple[LiveSession, str]] = {}
         for token, session in list(self._sessions.items()):
-            if session.ended:
-                closing[token] = session, str(session.ended_error())
-            elif now_s - session.last_seen_s > timeout:
-                closing[token] = session, closed_idle(timeout)
+            why = self._why_close(token, session, now_s)
+            if why is not None:
+                closing[token] = session, why
         with self._lock:
             closing = {t: c for t, c in closing.items() if self._sessions.pop(t, None) is not None}
             for token, (_, reason) in closing.items():
+                self._sandbox.pop(token, None)
                 self._remember(token, reason)
         for session, reason in closing.values():
             session.close(reason)
         return list(closing)
+
+    def _why_close(self, token: str, session: LiveSession, now_s: float) -> str | None:
+        if session.ended:
+            return str(session.ended_error())
+        if session.trial is not None:
+            return None
+        place = self._sandbox.get(token)
+        lifetime = self.settings.sandbox_session_lifetime_s
+        if place is not None and now_s - place.opened_s > lifetime:
+            return closed_at_lifetime(lifetime)
+        timeout = self.settings.session_idle_timeout_s
+        if now_s - session.last_seen_s > timeout:
+            return closed_idle(timeout)
+        return None
 
     def close_all(self) -> None:
         for token in list(self._sessions):

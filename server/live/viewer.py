@@ -7,7 +7,10 @@ only the poses of the bodies that moved, inside one ``atomic()`` block, and
 flushes after it (ARCHITECTURE.md: flushing inside the block stalls the
 sender for a frame). The view runs in its own thread, woken by the control
 loop when it offers a copy of the poses, so a slow viewer costs frames,
-never physics.
+never physics. Each frame also carries the cues a person beside the table
+would have (server/live/cues.py: the pinch's drop to the surface below, the
+jaws' closing line), found in the physics when the frame is made and drawn
+by server/live/cue_nodes.py.
 """
 
 from __future__ import annotations
@@ -22,6 +25,9 @@ import numpy as np
 import viser
 
 from controllers import Overlay
+from server.live.cameras import bound_views, seat
+from server.live.cue_nodes import CueNodes
+from server.live.cues import CueFinder, Cues
 from server.live.scene_meshes import body_meshes
 
 MOVED_M = 1e-5
@@ -29,18 +35,24 @@ MOVED_M = 1e-5
 than MOVED_QUAT, is not sent again."""
 MOVED_QUAT = 1e-5
 OVERLAY_COLORS = {"pointing": (40, 90, 240), "rotation_goal": (245, 140, 20)}
-PARTICIPANT_CAMERA = "user_view"
+ENVIRONMENT_INTENSITY = 0.45
+"""The share of viser's environment light (its default "city" map, at 1.0 by default)
+kept: at 1.0 the room's light fills in the shadows that viser's default overhead
+light casts (the arm's on the table), and they barely show; at this, they read as
+shadows and the scene is still lit (screenshots, docs/scenes.md)."""
 LATENCY_SAMPLES = 200
 
 
 @dataclass
 class Frame:
-    """Body poses (nbody, 3) and (nbody, 4) wxyz, and the overlays, at one tick;
-    ``input_changed_at``: when the input this tick acted on last changed [s, monotonic]."""
+    """Body poses (nbody, 3) and (nbody, 4) wxyz, the overlays and the cues, at one
+    tick; ``input_changed_at``: when the input this tick acted on last changed [s,
+    monotonic]."""
 
     positions: np.ndarray
     wxyzs: np.ndarray
     overlays: tuple[Overlay, ...]
+    cues: Cues
     input_changed_at: float | None = None
 
 
@@ -50,9 +62,10 @@ class SceneViewer:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, display_hz: float) -> None:
         self.server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
         self.server.scene.set_up_direction("+z")
-        self.server.gui.configure_theme(show_share_button=False)
-        self.server.gui.main_panel.minimize()  # the participant needs the view, not viser's panel
-        self._look_from(model, data, PARTICIPANT_CAMERA)
+        self.server.gui.configure_theme(show_share_button=False)  # the panel is hidden: routes/viewer.py
+        self.seat = seat(model, data)
+        """The main view's start, which its bounds keep it near (server/live/cameras.py)."""
+        bound_views(self.server, self.seat)
         self.display_dt_s = 1.0 / display_hz
         self._frame: Frame | None = None
         self._frame_due_s = 0.0
@@ -89,20 +102,9 @@ class SceneViewer:
         self._thread.join(timeout=1.0)
         self.server.stop()
 
-    def _look_from(self, model: mujoco.MjModel, data: mujoco.MjData, camera: str) -> None:
-        """Start the view where a MuJoCo camera is (the participant's seat)."""
-        mujoco.mj_forward(model, data)
-        camera_id = model.camera(camera).id
-        position = data.cam_xpos[camera_id]
-        forward = -data.cam_xmat[camera_id].reshape(3, 3)[:, 2]  # MuJoCo cameras look along -z
-        initial = self.server.initial_camera
-        initial.position = tuple(position)
-        initial.look_at = tuple(position + 0.8 * forward)
-        initial.up = (0.0, 0.0, 1.0)
-        initial.fov = float(np.radians(model.cam_fovy[camera_id]))
-
     def _build(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         scene = self.server.scene
+        scene.configure_environment_map("city", environment_intensity=ENVIRONMENT_INTENSITY)
         static = model.body_weldid == 0  # welded to the world (mocap bodies have their own weld)
         static &= model.body_mocapid < 0
         groups: dict[bytes, list[int]] = defaultdict(list)
@@ -142,6 +144,9 @@ class SceneViewer:
         self._sent_wxyzs = data.xquat.copy()
         self._overlay_handles: dict[str, viser.ArrowsHandle] = {}
         self._latency_measured_for: float | None = None
+        self.cue_finder = CueFinder(model)
+        """Finds the cues of a frame in this view's scene (see :func:`frame_of`)."""
+        self._cues = CueNodes(scene)
 
     def _run(self) -> None:
         while True:
@@ -171,6 +176,7 @@ class SceneViewer:
                     batch.batched_positions = frame.positions[index]
                     batch.batched_wxyzs = frame.wxyzs[index]
             self._show_overlays(frame.overlays)
+            self._cues.show(frame.cues)
         self.server.flush()
         if self._latency_pending_since is not None and moved.any():
             self.latencies_s.append(time.monotonic() - self._latency_pending_since)
@@ -209,7 +215,11 @@ class SceneViewer:
 
 
 def frame_of(
-    data: mujoco.MjData, overlays: tuple[Overlay, ...], input_changed_at: float | None = None
+    data: mujoco.MjData,
+    overlays: tuple[Overlay, ...],
+    cue_finder: CueFinder,
+    input_changed_at: float | None = None,
 ) -> Frame:
-    """A copy of the poses in ``data`` (call it from the thread that steps the physics)."""
-    return Frame(data.xpos.copy(), data.xquat.copy(), overlays, input_changed_at)
+    """A copy of the poses in ``data`` and its cues (call it from the thread that steps
+    the physics, with the geom poses current)."""
+    return Frame(data.xpos.copy(), data.xquat.copy(), overlays, cue_finder.find(data), input_changed_at)

@@ -4,7 +4,8 @@ The run is server/replay.py's: a fresh scene and control system reset with the
 trial's seed and noise (tick 0), then one tick per logged record with that record's
 joystick sample. Each tick keeps the scene's joint positions (``qpos``, float32:
 0.1 µm at the arm's reach) and mocap poses, from which a display frame is rebuilt
-at once (forward kinematics), the control system's overlays, and the re-simulated
+at once (forward kinematics), the control system's overlays (where the trial's view
+drew them: ``ReplaySpec.guides``), and the re-simulated
 pinch position; beside them the log's own input, mode and pinch position, decoded
 batch by batch and kept as arrays (not the records: a five-minute trial is 30 000
 of them). A five-minute cereal trial (136 joint coordinates) keeps about 20 MB.
@@ -153,7 +154,7 @@ class Resimulation:
         self.qpos[k] = data.qpos
         self.mocap_pos[k] = data.mocap_pos
         self.mocap_quat[k] = data.mocap_quat
-        for overlay in self.teleop.status.overlays:
+        for overlay in self.teleop.status.overlays if self._spec.guides else ():
             track = self._overlays.get(overlay.name)
             if track is None:
                 track = self._overlays[overlay.name] = np.full((self.ticks, 6), np.nan, np.float32)
@@ -189,7 +190,8 @@ class Resimulation:
 
     def show(self, tick: int, data: mujoco.MjData) -> tuple[Overlay, ...]:
         """Put ``data`` (of :attr:`model`, not the run's own) in the pose of ``tick``
-        (one of the ticks done): body poses by forward kinematics; its overlays."""
+        (one of the ticks done): body poses by forward kinematics; its overlays (none
+        where the participant's view drew none)."""
         self._require_done(tick)
         data.qpos[:] = self.qpos[tick]
         data.mocap_pos[:] = self.mocap_pos[tick]

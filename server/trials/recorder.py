@@ -21,7 +21,7 @@ from collections import deque
 import sqlalchemy as sa
 from sqlmodel import Session, select
 
-from server.live.session import Ticks
+from server.live.trial_log import Ticks
 from study.storage.tables import TickBatch, Trial, TrialEvent
 
 log = logging.getLogger(__name__)

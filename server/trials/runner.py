@@ -11,9 +11,10 @@ only then closes the session: a page that goes on when its socket closes
 finds its next step.
 
 A trial is interrupted, and its step runs again as attempt + 1, when its
-session's process ends or stops responding, when its page has had no driving
-socket for Settings.trial_reconnect_grace_s (:meth:`TrialRunner.watch`), and
-when the server stops; trials a killed server left running are interrupted
+session's process ends or stops responding, when its page has had no input
+socket open for Settings.trial_reconnect_grace_s (:meth:`TrialRunner.watch`), when
+its clock has not started (its page's 3D view never drew) within
+Settings.trial_view_timeout_s, and when the server stops; trials a killed server left running are interrupted
 when the next one starts (:meth:`TrialRunner.interrupt_left_running`).
 
 Every database write happens in the web server's process. The session's end
@@ -41,12 +42,14 @@ from sqlmodel import Session, col, select
 
 from controllers import ControlSettings, system_identity
 from server.live.errors import SessionError, UnknownSessionError
-from server.live.session import LiveSession, Ticks, TrialEnded, TrialSpec
+from server.live.session import LiveSession
 from server.live.sessions import LiveSessions
+from server.live.trial_log import Ticks, TrialEnded, TrialSpec
 from server.settings import Settings
 from server.trials.recorder import Recorder
 from study.metrics import MetricsError, TrialMetrics, trial_metrics
 from study.participants.progress import finish_trial, interrupt_running, participant_by_token, start_trial
+from study.participants.trials import guides_shown
 from study.protocol.flow import system_labels
 from study.storage.tables import TickBatch, Trial
 from study.ticklog import TickLogError, records_of
@@ -81,6 +84,11 @@ def page_away(grace_s: float) -> str:
     return f"the page had no input connection for more than {grace_s:g} s"
 
 
+def view_not_shown(timeout_s: float) -> str:
+    """Why a trial whose page's 3D view did not draw within ``timeout_s`` [s] was interrupted."""
+    return f"its page's 3D view was not shown within {timeout_s:g} s of its start (its clock never started)"
+
+
 def session_ended(why: str) -> str:
     """Why a trial whose session ended by itself (``why``: the session's words) was interrupted."""
     return f"its live session ended: {why}"
@@ -88,6 +96,11 @@ def session_ended(why: str) -> str:
 
 def start_failed(error: Exception) -> str:
     return f"its live session could not start: {error}"
+
+
+STATES_TO_SETTLE = 3
+"""Looks a start takes at a running trial before it runs: waiting out an end being
+stored, storing one that could not be, then the new attempt."""
 
 
 @dataclass(frozen=True)
@@ -119,7 +132,13 @@ class TrialRun:
             modes=tuple(trial.modes),
             scene_options=dict(trial.scene_options),
             control={name: settings[name] for name in CONTROL_FIELDS if name in settings},
-            spec=TrialSpec(trial.id, trial.seed, settings["start_noise"], settings["time_limit_s"]),
+            spec=TrialSpec(
+                trial.id,
+                trial.seed,
+                settings["start_noise"],
+                settings["time_limit_s"],
+                guides=guides_shown(settings),
+            ),
         )
 
 
@@ -140,8 +159,10 @@ class LiveTrial:
     trial_id: int
     participant_token: str
     session: LiveSession | None = None
+    opened_s: float = 0.0
+    """When its session started (time.monotonic() [s]): its view has the view timeout from then."""
     away_since_s: float | None = None
-    """Since when no socket drives its session (time.monotonic() [s]; None: one does).
+    """Since when no page's socket to its session is open (time.monotonic() [s]; None: one is).
     A new trial's page has the grace to connect from when its session runs."""
     ready: threading.Event = field(default_factory=threading.Event)
     """Set once its session has started (or failed to): an end waits for it."""
@@ -172,6 +193,7 @@ class TrialRunner:
         self._engine = engine
         self._recorder = recorder
         self._grace_s = settings.trial_reconnect_grace_s
+        self._view_timeout_s = settings.trial_view_timeout_s
         self._lock = threading.Lock()
         self._live: dict[int, LiveTrial] = {}  # by trial id
         self._by_session: OrderedDict[str, SessionTrial] = OrderedDict()  # by session token
@@ -240,10 +262,13 @@ class TrialRunner:
 
     # ---- the server's side ------------------------------------------------------
 
-    def watch(self, driven: Callable[[str], bool], now_s: float | None = None) -> None:
+    def watch(self, present: Callable[[str], bool], now_s: float | None = None) -> None:
         """Interrupt (in the runner's thread) every trial whose session has ended or
-        hangs, or whose page has had no driving socket for the grace; ``driven(token)``
-        says whether a socket drives a session now. Never blocks: call it often."""
+        hangs, whose page has been away (no input socket open) for the grace, or whose
+        clock has not started (no view shown, no input) within the view timeout;
+        ``present(token)`` says whether a page's socket to a session is open now. A page
+        that is there but sends nothing (its 3D view loading) is never away: without
+        input a trial ends only by its own rules, its time limit. Never blocks: call it often."""
         now_s = time.monotonic() if now_s is None else now_s
         with self._lock:
             running = [live for live in self._live.values() if live.session is not None and not live.ending]
@@ -252,7 +277,9 @@ class TrialRunner:
             assert session is not None
             if session.ended:
                 self._endings.put(Ending(live.trial_id, "interrupted", session_ended=True))
-            elif driven(session.token):
+            elif not session.state()["started"] and now_s - live.opened_s > self._view_timeout_s:
+                self._endings.put(Ending(live.trial_id, "interrupted", view_not_shown(self._view_timeout_s)))
+            elif present(session.token):
                 live.away_since_s = None
             elif live.away_since_s is None:
                 live.away_since_s = now_s
@@ -297,8 +324,11 @@ class TrialRunner:
     def _trial_to_run(self, participant_token: str, key: str) -> TrialRun:
         """The trial to run for step ``key``. A running trial whose session has gone (not
         yet seen by :meth:`watch`), or that no session of this server runs, is
-        interrupted first, so that the step runs again as a new attempt."""
-        for _ in range(2):
+        interrupted first, so that the step runs again as a new attempt. Each look
+        settles one state, so three are enough: an end being stored is waited for, a
+        trial whose end could not be stored is stored interrupted here, then the next
+        attempt runs."""
+        for _ in range(STATES_TO_SETTLE):
             with Session(self._engine) as db:
                 participant = participant_by_token(db, participant_token)
                 trial = start_trial(db, participant, key, identify=system_identity)
@@ -306,10 +336,10 @@ class TrialRunner:
             with self._lock:
                 live = self._live.get(run.trial_id)
                 lost = run.trial_id in self._opened and live is None
-            if live is not None and live.session is not None and live.session.ended:
-                self._end(Ending(run.trial_id, "interrupted", session_ended=True))
-            elif live is not None and live.ending:
+            if live is not None and live.ending:  # its session is closed first: look here first
                 live.ended.wait()
+            elif live is not None and live.session is not None and live.session.ended:
+                self._end(Ending(run.trial_id, "interrupted", session_ended=True))
             elif lost:
                 self._store(run.trial_id, "interrupted", NOT_STORED, live=None)
             else:
@@ -337,7 +367,7 @@ class TrialRunner:
             raise
         with self._lock:
             live.session = session
-            live.away_since_s = time.monotonic()  # its page has the grace from now to connect
+            live.opened_s = live.away_since_s = time.monotonic()  # its page has the grace from now to connect
             self._remember(session.token, SessionTrial(run.trial_id, run.label))
         live.ready.set()
         log.info("trial %d (%s) runs in live session %s", run.trial_id, run.step_key, session.token[:8])

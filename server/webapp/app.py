@@ -9,10 +9,10 @@ from collections.abc import AsyncIterator
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
-from server.live.session import start_fork_server
 from server.live.sessions import LiveSessions
 from server.playback.registry import Playbacks
 from server.settings import Settings
+from server.simprocess.fork_server import start_fork_server
 from server.trials.recorder import Recorder
 from server.trials.runner import TrialRunner
 from server.trials.server_lock import sole_server
@@ -26,6 +26,7 @@ from server.webapp.routes import (
     sessions,
     viewer,
 )
+from server.webapp.security.headers import SecurityHeaders
 from study.storage.database import DatabaseError, current_revision, head_revision, make_engine
 from web import STATIC_DIR
 
@@ -69,7 +70,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 await asyncio.to_thread(app.state.playbacks.close_all)
         app.state.engine.dispose()
 
-    app = FastAPI(title="pointandgo", lifespan=lifespan)
+    # FastAPI's API description (/docs, /redoc, /openapi.json) is for developers: it
+    # lists every route, and its pages load scripts from a CDN. Not in production.
+    described = settings.environment == "development"
+    app = FastAPI(
+        title="pointandgo",
+        lifespan=lifespan,
+        openapi_url="/openapi.json" if described else None,
+        docs_url="/docs" if described else None,
+        redoc_url="/redoc" if described else None,
+    )
     app.state.settings = settings
     app.state.engine = make_engine(settings.database_url)  # connects at its first use
     app.state.sessions = LiveSessions(settings)
@@ -81,6 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         most=settings.max_playbacks,
     )
     error_pages.install(app, settings.max_body_bytes)
+    app.add_middleware(SecurityHeaders)  # outermost of the app's own: on every answer but a 500
     app.include_router(sessions.router)
     app.include_router(input_socket.router)
     app.include_router(viewer.router)
@@ -112,4 +123,4 @@ async def _reap(live: LiveSessions | Playbacks) -> None:
 async def _watch_trials(trials: TrialRunner, drivers: input_socket.Drivers) -> None:
     while True:
         await asyncio.sleep(TRIAL_WATCH_PERIOD_S)
-        trials.watch(drivers.driving)  # on the loop, which keeps the drivers; it never blocks
+        trials.watch(drivers.present)  # on the loop, which keeps the drivers; it never blocks

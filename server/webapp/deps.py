@@ -9,11 +9,13 @@ from typing import Annotated
 from fastapi import Depends, HTTPException, Request, status
 from sqlmodel import Session
 
-from controllers import MODES
+from controllers import MODES, SYSTEM_NAMES
+from scenes import SCENE_NAMES
 from server.live.errors import (
     SESSION_UNKNOWN,
     SessionEndedError,
     SessionError,
+    SessionLimitError,
     SessionRefusedError,
     UnknownSessionError,
 )
@@ -72,16 +74,34 @@ SandboxSessionDep = Annotated[LiveSession, Depends(get_sandbox_session)]
 
 
 def open_session(
-    sessions: LiveSessions, scene: str, system: str, seed: int | None, modes: tuple[str, ...] = MODES
+    request: Request, scene: str, system: str, seed: int | None, modes: tuple[str, ...] = MODES
 ) -> LiveSession:
-    """A new live session, or the HTTP error a request for it deserves: 422 for a
-    name that does not exist (the message lists the valid ones), 503 when full."""
+    """A new sandbox session for the request's client, or the HTTP error a request for
+    it deserves: 422 for a name that does not exist (the message lists the valid ones),
+    429 when the client's address holds its most, 503 when the sandbox is full."""
+    unknown = _unknown_name(scene, system)
+    if unknown is not None:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, unknown)
+    sessions: LiveSessions = request.app.state.sessions
+    client_host = request.client.host if request.client is not None else ""
     try:
-        return sessions.create(scene, system, seed=seed, modes=modes)
+        return sessions.open_sandbox(scene, system, client_host, seed=seed, modes=modes)
     except SessionRefusedError as error:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, str(error)) from None
+    except SessionLimitError as error:
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(error)) from None
     except SessionError as error:
         raise HTTPException(status.HTTP_503_SERVICE_UNAVAILABLE, str(error)) from None
+
+
+def _unknown_name(scene: str, system: str) -> str | None:
+    """Why a scene or system name is not one there is, in words that do not repeat it
+    (the registries' own errors quote the name, for the command line)."""
+    if scene not in SCENE_NAMES:
+        return f"scene: not a scene there is; valid scenes: {', '.join(SCENE_NAMES)}"
+    if system not in SYSTEM_NAMES:
+        return f"system: not a control system there is; valid systems: {', '.join(SYSTEM_NAMES)}"
+    return None
 
 
 SANDBOX_OFF = "The sandbox is off on this server: sessions here are started by a study."

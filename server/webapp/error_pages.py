@@ -4,7 +4,9 @@ input; and request bodies capped (413) before anything reads them whole.
 
 Under a participant's link (/p/…) the page is the participant's: the study's
 calm layout, blind (nothing names a system, the app or the sandbox, and no link
-leads there). Under /admin it is the experimenters' layout; a request there without
+leads there). A 3D view's pane (/viewer/…, which a study trial's page shows: its
+session gone, say) and, with the sandbox off, every other page are neutral: no
+header, name or link of the sandbox. Under /admin it is the experimenters' layout; a request there without
 a login is sent to the login page (303), or answered 401 under /api/admin."""
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from web import TEMPLATES_DIR
 API_PREFIX = "/api/"
 PARTICIPANT_PREFIX = "/p/"
 ADMIN_PREFIX = "/admin"
+VIEW_PREFIX = "/viewer/"
+"""A 3D view's pane (server/webapp/routes/viewer.py): a study trial's page shows it too."""
 LOGIN_FIRST = "Log in first: this needs an experimenter's login (the page /admin/login)."
 templates = Jinja2Templates(directory=TEMPLATES_DIR)
 
@@ -41,6 +45,7 @@ HEADINGS = {
     status.HTTP_410_GONE: "This session has ended",
     status.HTTP_413_CONTENT_TOO_LARGE: "Too much data",
     status.HTTP_422_UNPROCESSABLE_CONTENT: "That choice could not be used",
+    status.HTTP_429_TOO_MANY_REQUESTS: "Too many at once",
     status.HTTP_500_INTERNAL_SERVER_ERROR: "Something went wrong",
     status.HTTP_503_SERVICE_UNAVAILABLE: "The server is busy",
 }
@@ -66,11 +71,12 @@ def error_response(request: Request, status_code: int, detail: str) -> Response:
         return _participant_page(request, status_code, detail)
     if request.url.path == ADMIN_PREFIX or request.url.path.startswith(ADMIN_PREFIX + "/"):
         return _admin_page(request, status_code, detail)
+    neutral = not request.app.state.settings.sandbox or request.url.path.startswith(VIEW_PREFIX)
     context = {
         "heading": HEADINGS.get(status_code, "Something went wrong"),
         "message": PLAIN_WORDS.get(detail, detail),
-        "advice": ADVICE.get(status_code),
-        "start_page": request.app.state.settings.sandbox,  # off, `/` is not there either
+        "advice": None if neutral else ADVICE.get(status_code),
+        "neutral": neutral,
     }
     return templates.TemplateResponse(request, "error.html", context, status_code=status_code)
 
@@ -137,8 +143,9 @@ async def _validation_error(request: Request, error: RequestValidationError) -> 
     if request.url.path.startswith(API_PREFIX):
         detail = describe_errors(errors, whole="request")
     else:  # a form's fields by their names, without where in the request they came
+        where = "address" if all(e["loc"][:1] == ("path",) for e in errors) else "form"
         errors = [{**e, "loc": e["loc"][1:]} for e in errors]
-        detail = f"Please check the form: {describe_errors(errors, whole='form')}."
+        detail = f"Please check the {where}: {describe_errors(errors, whole=where)}."
     return error_response(request, status.HTTP_422_UNPROCESSABLE_CONTENT, detail)
 
 

@@ -45,20 +45,33 @@ class ResetMessage(BaseModel):
 
 class ClientMessage(BaseModel):
     """The page about itself, about once a second: the rate it sent input at over its
-    last second [Hz], and whether it has lowered its 3D view's cost."""
+    last second [Hz], whether it has lowered its 3D view's cost, and how it lays out
+    its two views (server/live/client_report.py LAYOUTS; optional)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     type: Literal["client"]
     send_hz: Annotated[float, Strict(), Field(ge=0.0, le=MAX_SEND_HZ, allow_inf_nan=False)]
     view_reduced: Annotated[bool, Strict()]
+    layout: Literal["inset", "enlarged", "swapped"] | None = None
 
     def report(self) -> ClientReport:
-        return ClientReport(self.send_hz, self.view_reduced)
+        return ClientReport(self.send_hz, self.view_reduced, self.layout)
 
 
-PageMessage = Annotated[InputMessage | ResetMessage | ClientMessage, Field(discriminator="type")]
-PAGE_MESSAGE: TypeAdapter[InputMessage | ResetMessage | ClientMessage] = TypeAdapter(PageMessage)
+class ShownMessage(BaseModel):
+    """The page's 3D view has drawn its first frames: the participant can see the scene,
+    and a study trial's clock starts (server/live/loop.py). The page sends it once each
+    time its view loads, and no input before."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    type: Literal["view_shown"]
+
+
+AnyPageMessage = InputMessage | ResetMessage | ClientMessage | ShownMessage
+PageMessage = Annotated[AnyPageMessage, Field(discriminator="type")]
+PAGE_MESSAGE: TypeAdapter[AnyPageMessage] = TypeAdapter(PageMessage)
 
 
 def describe(error: ValidationError, whole: str = "message") -> str:

@@ -1,4 +1,5 @@
-"""Experimenter accounts: made and disabled from the command line, checked at login.
+"""Experimenter accounts: made, disabled and enabled again from the command line,
+checked at login.
 
 A name is 1 to 64 of ``[A-Za-z0-9._-]``, compared exactly (case counts). Checking a
 login costs one argon2 verification whatever the answer (an unknown name is checked
@@ -52,20 +53,34 @@ def create_experimenter(session: Session, name: str, password: str, *, actor: st
 def disable_experimenter(session: Session, name: str, *, actor: str) -> Experimenter:
     """Disable an account, audited as ``actor``; committed. It cannot log in, and its
     open sessions end. Disabling a disabled account changes nothing."""
+    return _set_disabled(session, name, disabled=True, actor=actor)
+
+
+def enable_experimenter(session: Session, name: str, *, actor: str) -> Experimenter:
+    """Enable a disabled account again, audited as ``actor``; committed. It can log in
+    with its password (the logins it had stay ended: disabling ended them). Enabling an
+    enabled account changes nothing."""
+    return _set_disabled(session, name, disabled=False, actor=actor)
+
+
+def _set_disabled(session: Session, name: str, *, disabled: bool, actor: str) -> Experimenter:
+    """Disable or enable the account ``name`` with its audit entry (experimenter.disable
+    or .enable) in one transaction; nothing when it already is so."""
     with committed(session):
         experimenter = experimenter_by_name(session, name)
         if experimenter is None:
             raise AccountError(f"no experimenter is named {name[:80]!r}")
-        if experimenter.disabled_at is None:
-            experimenter.disabled_at = utc_now()
+        if (experimenter.disabled_at is not None) != disabled:
+            experimenter.disabled_at = utc_now() if disabled else None
             session.add(experimenter)
-            _end_logins(session, experimenter)
+            if disabled:
+                _end_logins(session, experimenter)
             audit.record(
                 session,
                 actor=actor,
-                action="experimenter.disable",
-                before={"name": name, "disabled": False},
-                after={"name": name, "disabled": True},
+                action="experimenter.disable" if disabled else "experimenter.enable",
+                before={"name": name, "disabled": not disabled},
+                after={"name": name, "disabled": disabled},
             )
     session.refresh(experimenter)
     return experimenter

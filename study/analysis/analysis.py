@@ -8,8 +8,10 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from study.analysis import descriptives, inference
-from study.analysis.cells import LEFT_OUT_COLUMNS, Cells, counted_trials, eligible, likert_cells, metric_cells
+from study.analysis.cells import Cells, likert_cells, metric_cells
+from study.analysis.counting import COUNTED_KIND, LEFT_OUT_COLUMNS, counted_trials, eligible
 from study.analysis.metrics import METRICS
+from study.analysis.options import Options
 from study.protocol.presets import Preset
 from study.protocol.questionnaires import LIKERT_ITEMS
 
@@ -22,8 +24,10 @@ class Analysis:
     """A study's results; every table a DataFrame with the columns of docs/analysis.md."""
 
     preset: Preset
+    options: Options
+    """The correction and the standard error's unit the tables were made with."""
     table2: pd.DataFrame
-    """task, system, metric, mean, se, n (task ``overall``: over the tasks)."""
+    """task, system, metric, mean, se, n, se_n (task ``overall``: over the tasks)."""
     reductions: pd.DataFrame
     anova: pd.DataFrame
     posthoc: pd.DataFrame
@@ -44,10 +48,14 @@ class Analysis:
         return not self.table2.empty
 
 
-def analyze(frames: Mapping[str, pd.DataFrame], *, preset: Preset) -> Analysis:
+def analyze(
+    frames: Mapping[str, pd.DataFrame], *, preset: Preset, options: Options | None = None
+) -> Analysis:
     """The paper's tables and tests from ``frames`` (``study.export.frames``: the
     keys of :data:`FRAMES`; a missing key counts as empty) for a study of ``preset``
-    (the study's stored protocol: its systems and tasks)."""
+    (the study's stored protocol: its systems and tasks), with ``options`` (the
+    correction and the standard error's unit; default: Holm, over participants)."""
+    options = options or Options()
     frames = {name: frames.get(name, pd.DataFrame()) for name in FRAMES}
     allowed, excluded = eligible(frames["participants"])
     statuses = _statuses(frames["participants"])
@@ -67,7 +75,7 @@ def analyze(frames: Mapping[str, pd.DataFrame], *, preset: Preset) -> Analysis:
     notes = [note for cell in cells.values() for note in cell.notes]
 
     table2 = _concat(
-        [descriptives.table2_rows(cell) for key, cell in cells.items() if key != "likert"],
+        [descriptives.table2_rows(cell, options.se) for key, cell in cells.items() if key != "likert"],
         descriptives.TABLE2_COLUMNS,
     )
     anovas = []
@@ -78,10 +86,15 @@ def analyze(frames: Mapping[str, pd.DataFrame], *, preset: Preset) -> Analysis:
         anovas.append(table)
         notes.extend(said)
     posthoc = _concat(
-        [inference.posthoc(cell) for key, cell in cells.items() if key != "likert"], inference.POSTHOC_COLUMNS
+        [inference.posthoc(cell, options.correction) for key, cell in cells.items() if key != "likert"],
+        inference.POSTHOC_COLUMNS,
     )
     likert = cells.get("likert")
-    wilcoxon = inference.wilcoxon(likert) if likert else pd.DataFrame(columns=inference.WILCOXON_COLUMNS)
+    wilcoxon = (
+        inference.wilcoxon(likert, options.correction)
+        if likert
+        else pd.DataFrame(columns=inference.WILCOXON_COLUMNS)
+    )
     table1 = None
     if preset.final is not None:
         time_rows = table2[table2["metric"] == "completion_time_s"]
@@ -96,6 +109,7 @@ def analyze(frames: Mapping[str, pd.DataFrame], *, preset: Preset) -> Analysis:
     left_out = _concat([excluded, *(cell.left_out for cell in cells.values())], LEFT_OUT_COLUMNS)
     return Analysis(
         preset=preset,
+        options=options,
         table2=table2,
         reductions=descriptives.reductions(table2),
         anova=_concat(anovas, inference.ANOVA_COLUMNS),
@@ -115,7 +129,7 @@ def trials_used(trials: pd.DataFrame, allowed: set[str] | None) -> pd.DataFrame:
     abandoned, invalidated, running, or an earlier attempt of a step)."""
     if trials.empty or "kind" not in trials:
         return pd.DataFrame(columns=TRIALS_USED_COLUMNS)
-    recorded = trials[trials["kind"] == "recorded"]
+    recorded = trials[trials["kind"] == COUNTED_KIND]
     if allowed is not None:
         recorded = recorded[recorded["participant"].isin(allowed)]
     counted = counted_trials(recorded)

@@ -3,36 +3,35 @@
 A participant's repeated trials are aggregated first, so that every statistic has
 the participant as its unit (the repeated-measures design of the paper):
 
-- Trials: the recorded trials (kind ``recorded``) that ended in ``success`` or
-  ``timeout``; of several attempts at one step, the latest such. A timeout counts
+- Trials: the trials Table II counts (:mod:`study.analysis.counting`, the one
+  definition trials.csv's ``counts`` column is written from too): recorded, ended in
+  ``success`` or ``timeout``, the latest such attempt of a step. A timeout counts
   with its logged values: its completion time is the time limit (a lower bound of
   the time the participant needed), its mode switches and pauses those made until
-  then. Interrupted, abandoned, invalidated and running trials are not counted
-  (an interrupted or invalidated step is run again). A cell is the mean of the
-  participant's counted trials in that task x system (two in the user study).
+  then. A cell is the mean of the participant's counted trials in that task x
+  system (two in the user study).
 - NASA-TLX: the block's raw TLX (one per task x system).
 - Likert: the block's rating of each item.
 
 A statistic over systems and tasks needs every cell of a participant: a
 participant who lacks one is left out of that metric (complete cases), with the
 cells they lack (:class:`Cells` ``left_out``). Excluded participants, and those
-whose data were deleted on request, are left out of everything; withdrawn
-participants count where their cells are complete.
+whose data were deleted on request, are left out of everything
+(:func:`study.analysis.counting.eligible`); withdrawn participants count where their
+cells are complete.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import pandas as pd
 
+from study.analysis.counting import LEFT_OUT_COLUMNS, counted_trials
 from study.analysis.metrics import Metric
 
-COUNTED_OUTCOMES = ("success", "timeout")
-"""The outcomes of a recorded trial that count: the trial ran to its end."""
-
-LEFT_OUT_COLUMNS = ["participant", "analysis", "reason"]
+OBSERVATION_COLUMNS = ["participant", "task", "system", "value"]
 
 
 @dataclass(frozen=True)
@@ -48,38 +47,14 @@ class Cells:
     left_out: pd.DataFrame
     """participant, analysis, reason: who is not in ``values``, and why."""
     notes: list[str] = field(default_factory=list)
+    observations: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=OBSERVATION_COLUMNS))
+    """participant, task, system, value: every counted trial (a trial metric) or block
+    (the workload) that ``values`` averages, of the same participants, tasks and
+    systems (for a standard error over pooled observations)."""
 
     @property
     def participants(self) -> list[str]:
         return sorted(self.values["participant"].unique())
-
-
-def eligible(participants: pd.DataFrame) -> tuple[set[str] | None, pd.DataFrame]:
-    """The participants who may be analysed and those left out of everything: the
-    excluded, and those whose data were deleted on request (whatever of theirs is
-    left must not count); ``None`` when the frame lists no participants (anyone with
-    data counts)."""
-    if participants.empty or "participant" not in participants:
-        return None, pd.DataFrame(columns=LEFT_OUT_COLUMNS)
-    status = participants.get("status", pd.Series("", index=participants.index))
-    deleted = participants.get("data_deleted_at", pd.Series(None, index=participants.index)).notna()
-    reasons = pd.Series("", index=participants.index)
-    reasons[status == "excluded"] = "excluded by the experimenter"
-    reasons[deleted] = "data deleted on request"
-    out = reasons != ""
-    left_out = pd.DataFrame({"participant": participants.loc[out, "participant"], "analysis": "all",
-                             "reason": reasons[out]})  # fmt: skip
-    return set(participants.loc[~out, "participant"]), left_out.reset_index(drop=True)
-
-
-def counted_trials(trials: pd.DataFrame) -> pd.DataFrame:
-    """The recorded trials that ran to their end, the latest attempt of each step."""
-    if trials.empty or "kind" not in trials:
-        return trials.iloc[0:0]
-    counted = trials[(trials["kind"] == "recorded") & trials["outcome"].isin(COUNTED_OUTCOMES)]
-    if "step_key" in counted and "attempt" in counted:
-        counted = counted.sort_values("attempt").drop_duplicates(["participant", "step_key"], keep="last")
-    return counted
 
 
 def metric_cells(
@@ -97,7 +72,21 @@ def metric_cells(
         frame = counted_trials(frame)
     long = _long(frame, metric.key, allowed)
     systems = [system for system in systems if system not in metric.not_for]
-    return _complete(metric.key, long, tasks, systems, (), allowed, statuses)
+    cells = _complete(metric.key, long, tasks, systems, (), allowed, statuses)
+    return replace(cells, observations=_observations(frame, metric.key, cells))
+
+
+def _observations(frame: pd.DataFrame, column: str, cells: Cells) -> pd.DataFrame:
+    """Every value of ``column`` in ``frame`` that a cell of ``cells`` averages."""
+    if cells.values.empty:
+        return pd.DataFrame(columns=OBSERVATION_COLUMNS)
+    rows = frame[["participant", "task", "system", column]].dropna(subset=[column])
+    kept = (
+        rows["participant"].isin(cells.participants)
+        & rows["task"].isin(cells.tasks)
+        & rows["system"].isin(cells.systems)
+    )
+    return rows[kept].rename(columns={column: "value"}).astype({"value": float}).reset_index(drop=True)
 
 
 def likert_cells(

@@ -10,8 +10,9 @@ import pandas as pd
 
 from study.analysis.cells import Cells
 from study.analysis.metrics import OVERALL, REFERENCE_SYSTEM
+from study.analysis.options import CORRECTION_TITLES, DEFAULT_SE
 
-TABLE2_COLUMNS = ["task", "system", "metric", "mean", "se", "n"]
+TABLE2_COLUMNS = ["task", "system", "metric", "mean", "se", "n", "se_n"]
 REDUCTION_COLUMNS = ["task", "metric", "system", "reference_mean", "system_mean", "reduction_pct"]
 
 
@@ -24,16 +25,34 @@ def per_task_and_overall(cells: Cells) -> pd.DataFrame:
     return pd.concat([values, overall], ignore_index=True)
 
 
-def table2_rows(cells: Cells) -> pd.DataFrame:
-    """Mean, standard error (sample SD / √n) and n over participants, per task and system."""
+def table2_rows(cells: Cells, se: str = DEFAULT_SE) -> pd.DataFrame:
+    """Mean and n over participants, per task and system, and the standard error
+    (sample SD / √se_n): over the participants' means (``se`` ``participants``,
+    se_n = n), or over every counted trial or block of theirs pooled (``pooled``,
+    se_n their number; overall: all of the system's, every task's)."""
     values = per_task_and_overall(cells)
+    observations = cells.observations
     rows = []
     for task in (*cells.tasks, OVERALL):
         for system in cells.systems:
             sample = values.loc[(values["task"] == task) & (values["system"] == system), "value"]
             if sample.empty:
                 continue
-            rows.append((task, system, cells.analysis, sample.mean(), standard_error(sample), len(sample)))
+            spread = sample
+            if se == "pooled":
+                pooled = observations[observations["system"] == system]
+                spread = pooled["value"] if task == OVERALL else pooled.loc[pooled["task"] == task, "value"]
+            rows.append(
+                (
+                    task,
+                    system,
+                    cells.analysis,
+                    sample.mean(),
+                    standard_error(spread),
+                    len(sample),
+                    len(spread),
+                )
+            )
     return pd.DataFrame(rows, columns=TABLE2_COLUMNS)
 
 
@@ -78,7 +97,7 @@ def table1_rows(
     """Table I: per task and system the time (mean ± SE), how many chose the system
     first in the final ``kind`` (ranking or preference) of how many answered, and the
     post-hoc p value against the reference system (:func:`study.analysis.inference.posthoc`'s
-    ``p``: the Holm-corrected paired t-test, or Wilcoxon's where normality fails)."""
+    ``p``: the corrected paired t-test, or Wilcoxon's where normality fails)."""
     firsts, respondents = _first_choices(rankings, kind, allowed)
     rows = []
     time_rows = time_table2[time_table2["task"] != OVERALL]
@@ -116,7 +135,8 @@ def _p_against(posthoc: pd.DataFrame, task: str, reference: str, system: str) ->
     ]
     if rows.empty:
         return math.nan, ""
-    return float(rows.iloc[0]["p"]), f"{TEST_NAMES[rows.iloc[0]['test']]}, Holm"
+    row = rows.iloc[0]
+    return float(row["p"]), f"{TEST_NAMES[row['test']]}, {CORRECTION_TITLES[row['correction']]}"
 
 
 TEST_NAMES = {"paired t": "paired t-test", "wilcoxon": "Wilcoxon signed-rank test"}

@@ -1,13 +1,16 @@
 """The paper's tests, through pingouin: the two-way repeated-measures ANOVA (system x
-task) with Mauchly's test and the Greenhouse-Geisser correction, post-hoc paired
-t-tests between systems (Holm-corrected), Wilcoxon signed-rank tests of the Likert
-items (Holm-corrected).
+task) with Mauchly's test, post-hoc paired t-tests between systems, Wilcoxon
+signed-rank tests of the Likert items and of data that fail normality; the p values
+of a family of pairs corrected for multiple comparisons as the analysis's options say
+(:mod:`study.analysis.options`: Holm by default, Bonferroni, or none as the paper may
+have done: it names no correction).
+
+This project's, where the paper names no method: the Greenhouse-Geisser correction
+where Mauchly's test rejects sphericity (the paper says only that sphericity "was
+assessed"), and Shapiro-Wilk on the pairs' differences as the test of normality (the
+paper: Wilcoxon "if normality was violated").
 
 Every test takes one value per participant and cell (:mod:`study.analysis.cells`).
-
-Holm, not Bonferroni: both hold the chance of any false positive in a family of
-comparisons at alpha whatever the dependence between the tests, and Holm's step-down
-rejects everything Bonferroni's rejects and sometimes more.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import scipy.stats
 
 from study.analysis.cells import Cells
 from study.analysis.metrics import ALPHA, MIN_PARTICIPANTS, OVERALL
+from study.analysis.options import CORRECTIONS, DEFAULT_CORRECTION
 
 
 def wilcoxon_method(differences: pd.Series) -> str:
@@ -43,11 +47,11 @@ ANOVA_COLUMNS = [
     "eps_gg", "p_gg", "p", "corrected", "ng2", "n",
 ]  # fmt: skip
 POSTHOC_COLUMNS = [
-    "metric", "task", "a", "b", "mean_a", "mean_b", "t", "dof", "p_unc", "p_holm", "hedges",
-    "shapiro_p", "wilcoxon_W", "wilcoxon_p", "wilcoxon_p_holm", "test", "p", "n",
+    "metric", "task", "a", "b", "mean_a", "mean_b", "t", "dof", "p_unc", "p_adjusted", "hedges",
+    "shapiro_p", "wilcoxon_W", "wilcoxon_p", "wilcoxon_p_adjusted", "test", "p", "correction", "n",
 ]  # fmt: skip
 WILCOXON_COLUMNS = [
-    "task", "item", "a", "b", "median_a", "median_b", "W", "p_unc", "p_holm", "rbc", "n",
+    "task", "item", "a", "b", "median_a", "median_b", "W", "p_unc", "p_adjusted", "correction", "rbc", "n",
 ]  # fmt: skip
 
 
@@ -116,33 +120,35 @@ def _untestable(cells: Cells, n: int, *, need_factor: bool) -> str | None:
     return None
 
 
-def posthoc(cells: Cells) -> pd.DataFrame:
+def posthoc(cells: Cells, correction: str = DEFAULT_CORRECTION) -> pd.DataFrame:
     """Paired t-tests between every pair of systems, per task and overall (each
-    participant's mean over the tasks); Holm's correction over the pairs of one metric
-    and task (the paper's "effect of the control systems within each experiment").
+    participant's mean over the tasks); ``correction`` (Holm's by default) over the
+    pairs of one metric and task (the paper's "effect of the control systems within
+    each experiment").
 
     The paper used a Wilcoxon signed-rank test instead "if normality was violated":
     each pair also has the Shapiro-Wilk p of its differences and the Wilcoxon test
-    (Holm-corrected over the same pairs); ``test`` names the one reported in ``p``,
+    (corrected over the same pairs); ``test`` names the one reported in ``p``,
     the t-test's unless Shapiro-Wilk rejects normality (p < alpha)."""
     if len(cells.participants) < MIN_PARTICIPANTS:
         return pd.DataFrame(columns=POSTHOC_COLUMNS)
     rows = []
     for task, wide in _wide_per_task(cells):
         family = [_paired_t(wide, a, b) for a, b in itertools.combinations(cells.systems, 2)]
-        t_holm = _holm([row["p_unc"] for row in family])
-        signed_holm = _holm([row["wilcoxon_p"] for row in family])
-        for row, p_holm, wilcoxon_p_holm in zip(family, t_holm, signed_holm, strict=True):
+        t_adjusted = _corrected([row["p_unc"] for row in family], correction)
+        signed_adjusted = _corrected([row["wilcoxon_p"] for row in family], correction)
+        for row, p_adjusted, wilcoxon_p_adjusted in zip(family, t_adjusted, signed_adjusted, strict=True):
             normal = not row["shapiro_p"] < ALPHA
             rows.append(
                 {
                     "metric": cells.analysis,
                     "task": task,
                     **row,
-                    "p_holm": p_holm,
-                    "wilcoxon_p_holm": wilcoxon_p_holm,
+                    "p_adjusted": p_adjusted,
+                    "wilcoxon_p_adjusted": wilcoxon_p_adjusted,
                     "test": "paired t" if normal else "wilcoxon",
-                    "p": p_holm if normal else wilcoxon_p_holm,
+                    "p": p_adjusted if normal else wilcoxon_p_adjusted,
+                    "correction": correction,
                     "n": len(wide),
                 }
             )
@@ -189,10 +195,10 @@ def _signed_rank_of(x: pd.Series, y: pd.Series) -> dict[str, float]:
     return {"wilcoxon_W": float(test["W_val"]), "wilcoxon_p": float(test["p_val"]), "rbc": float(test["RBC"])}
 
 
-def wilcoxon(cells: Cells) -> pd.DataFrame:
+def wilcoxon(cells: Cells, correction: str = DEFAULT_CORRECTION) -> pd.DataFrame:
     """Wilcoxon signed-rank tests of each Likert item between every pair of systems,
     per task and overall, where a participant's overall rating is their mean over the
-    tasks; Holm's correction over the pairs of one task and item. Pairs with equal
+    tasks; ``correction`` over the pairs of one task and item. Pairs with equal
     ratings are dropped (scipy's default, Wilcoxon's own); the p value is that of
     :func:`wilcoxon_method`."""
     if len(cells.participants) < MIN_PARTICIPANTS:
@@ -207,8 +213,10 @@ def wilcoxon(cells: Cells) -> pd.DataFrame:
             chosen = both[(both["task"] == task) & (both["item"] == item)]
             wide = chosen.pivot(index="participant", columns="system", values="value")
             family = [_signed_rank(wide, a, b) for a, b in itertools.combinations(cells.systems, 2)]
-            for row, p_holm in zip(family, _holm([row["p_unc"] for row in family]), strict=True):
-                rows.append({"task": task, "item": item, **row, "p_holm": p_holm, "n": len(wide)})
+            adjusted = _corrected([row["p_unc"] for row in family], correction)
+            shared = {"task": task, "item": item, "correction": correction, "n": len(wide)}
+            for row, p_adjusted in zip(family, adjusted, strict=True):
+                rows.append({**shared, **row, "p_adjusted": p_adjusted})
     return pd.DataFrame(rows, columns=WILCOXON_COLUMNS)
 
 
@@ -234,9 +242,9 @@ def _wide_per_task(cells: Cells) -> Iterator[tuple[str, pd.DataFrame]]:
     yield OVERALL, values.groupby(["participant", "system"])["value"].mean().unstack("system")
 
 
-def _holm(p_values: list[float]) -> list[float]:
-    """Holm's step-down correction (pingouin's multicomp)."""
+def _corrected(p_values: list[float], correction: str) -> list[float]:
+    """The p values of one family corrected by ``correction`` (pingouin's multicomp)."""
     if not p_values:
         return []
-    _, corrected = pg.multicomp(p_values, method="holm")
+    _, corrected = pg.multicomp(p_values, method=CORRECTIONS[correction])
     return [float(p) for p in corrected]

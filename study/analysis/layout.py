@@ -10,10 +10,30 @@ from dataclasses import dataclass
 import pandas as pd
 
 from study.analysis.metrics import ALPHA, METRICS, OVERALL, REFERENCE_SYSTEM, metric, system_title, task_title
+from study.analysis.options import CORRECTION_TITLES, Options
 
 SIGNIFICANCE_MARKS = {"cartesian": "bold", "scl": "underline"}
-"""How a reference cell says it differs from a system (Holm p < alpha), as in the paper's
-Table II: bold against Cartesian, underlined against SCL."""
+"""How a reference cell says it differs from a system (the pair's post-hoc p < alpha), as
+in the paper's Table II: bold against Cartesian, underlined against SCL."""
+MARK_WORDS = {"bold": "bold", "underline": "underlined"}
+SE_FOOTNOTES = {
+    "participants": (
+        "mean ± standard error over participants (each participant's mean is one value; n = {ns})"
+    ),
+    "pooled": (
+        "mean over participants (n = {ns}) ± standard error over {pooled} pooled as one observation "
+        "(the reading that reproduces the paper's standard errors); the tests use the participants' means"
+    ),
+}
+"""Per unit of the standard error, how Tables I and II say what their mean ± SE is
+(``pooled``: what was pooled, every trial or also every block)."""
+
+
+def se_sentence(se: str, ns: list[int], pooled: str = "every counted trial") -> str:
+    """What a mean ± SE of the tables is, for the unit ``se`` and the participants'
+    counts ``ns`` (one per cell; the distinct ones are listed)."""
+    counts = ", ".join(map(str, sorted(set(ns)))) or "0"
+    return SE_FOOTNOTES[se].format(ns=counts, pooled=pooled)
 
 
 @dataclass(frozen=True)
@@ -43,10 +63,20 @@ def p_text(p: float) -> str:
     return "p < 0.001" if p < 0.001 else f"{p:.3f}"
 
 
-def table2_grid(table2: pd.DataFrame, posthoc: pd.DataFrame, digits: int = 1) -> Grid:
+def table2_grid(
+    table2: pd.DataFrame,
+    posthoc: pd.DataFrame,
+    *,
+    options: Options | None = None,
+    trials_used: pd.DataFrame | None = None,
+    digits: int = 1,
+) -> Grid:
     """Table II: mean ± SE per task and Overall (not for a single task) and metric x
     system, the reference system's cells marked where it differs significantly from
-    another system."""
+    Cartesian (bold) or SCL (underlined); the footnote says the standard error's unit
+    and the correction of ``options``, and (from ``trials_used``) how many trials ended
+    at the time limit."""
+    options = options or Options()
     columns = [
         (metric.title, system)
         for metric in METRICS
@@ -69,36 +99,91 @@ def table2_grid(table2: pd.DataFrame, posthoc: pd.DataFrame, digits: int = 1) ->
             marks = _marks(posthoc, task, keys[title]) if system == REFERENCE_SYSTEM else ()
             cells.append(Cell(mean_se(float(row["mean"]), float(row["se"]), digits), marks))
         rows.append((task_title(task), cells))
-    ns = sorted({int(n) for n in table2["n"]}) if not table2.empty else []
+    se_words = se_sentence(
+        options.se, [int(n) for n in table2["n"]], pooled="every counted trial (the workload: every block)"
+    )
     footnote = (
-        f"Mean ± standard error over participants (n = {', '.join(map(str, ns)) or 0}). "
-        f"{system_title(REFERENCE_SYSTEM)} bold: significantly different from Cart.; underlined: from SCL "
-        f"(post-hoc paired t-test, or Wilcoxon signed-rank where Shapiro-Wilk rejects normality; "
-        f"Holm-corrected, p < {ALPHA})."
+        f"{se_words[0].upper()}{se_words[1:]}. "
+        f"{_marks_sentence(set(table2['system']), options.correction)}"
+        f"{timeout_sentence(trials_used)}"
     )
     return Grid([(group, system_title(system)) for group, system in columns], rows, footnote)
+
+
+def _marks_sentence(systems: set[str], correction: str) -> str:
+    """What the marks of the reference's cells mean, naming only those that can occur:
+    a mark against a system that is not in the table is never drawn ("" when none can)."""
+    marked = [(system, mark) for system, mark in SIGNIFICANCE_MARKS.items() if system in systems]
+    if REFERENCE_SYSTEM not in systems or not marked:
+        return ""
+    meanings = "; ".join(
+        f"{MARK_WORDS[mark]}: {'significantly different ' if i == 0 else ''}from {system_title(system)}"
+        for i, (system, mark) in enumerate(marked)
+    )
+    return (
+        f"{system_title(REFERENCE_SYSTEM)} {meanings} "
+        f"(post-hoc paired t-test, or Wilcoxon signed-rank where Shapiro-Wilk rejects normality; "
+        f"{_correction_words(correction)}, p < {ALPHA}; the paper names no correction). "
+    )
+
+
+def _correction_words(correction: str) -> str:
+    if correction == "none":
+        return "uncorrected"
+    return f"{CORRECTION_TITLES[correction]} over the pairs of a task and metric"
+
+
+def timeout_sentence(trials_used: pd.DataFrame | None) -> str:
+    """How many counted trials ended at the time limit, per task x system: "Trials that
+    ended at the time limit (counted at it): Banana Pick and Place x Cart. 2."."""
+    if trials_used is None or trials_used.empty:
+        return "No trial ended at the time limit."
+    ended = trials_used[trials_used["timeout"] > 0]
+    if ended.empty:
+        return "No trial ended at the time limit."
+    counts = "; ".join(
+        f"{task_title(str(row.task))} x {system_title(str(row.system))} {int(row.timeout)}"
+        for row in ended.itertuples()
+    )
+    return (
+        "Trials that ended at the time limit (outcome timeout, counted with the limit as their time): "
+        f"{counts}."
+    )
 
 
 def _marks(posthoc: pd.DataFrame, task: str, metric: str) -> tuple[str, ...]:
     if posthoc.empty:
         return ()
     rows = posthoc[(posthoc["task"] == task) & (posthoc["metric"] == metric) & (posthoc["p"] < ALPHA)]
-    others = set(rows["a"]) | set(rows["b"])
-    return tuple(mark for system, mark in SIGNIFICANCE_MARKS.items() if system in others)
+    # Only the reference's own pairs: a significant Cartesian-SCL difference says nothing of PnG.
+    pairs = zip(rows["a"], rows["b"], strict=True)
+    against = {b if a == REFERENCE_SYSTEM else a for a, b in pairs if REFERENCE_SYSTEM in (a, b)}
+    return tuple(mark for system, mark in SIGNIFICANCE_MARKS.items() if system in against)
 
 
-def table1_grid(table1: pd.DataFrame, digits: int = 2) -> Grid:
+def table1_grid(
+    table1: pd.DataFrame,
+    *,
+    options: Options | None = None,
+    trials_used: pd.DataFrame | None = None,
+    digits: int = 2,
+) -> Grid:
     """Table I: per system the time (mean ± SE), the preference count, the p value
-    against the reference system."""
+    against the reference system. The footnote says the standard error's unit of
+    ``options`` (the time is Table II's) and, from ``trials_used``, how many trials
+    ended at the time limit."""
+    options = options or Options()
     columns = [(task_title(str(row.task)), system_title(str(row.system))) for row in table1.itertuples()]
     time = [Cell(mean_se(row.time_mean_s, row.time_se_s, digits)) for row in table1.itertuples()]
     preferred = [Cell(f"{row.preferred}/{row.respondents}") for row in table1.itertuples()]
     p = [Cell(p_text(row.p)) for row in table1.itertuples()]
+    ns = [int(n) for n in table1["n"] if n > 0]  # 0: a system without data, shown as "-"
     footnote = (
-        "Time: mean ± standard error over participants of each one's mean recorded time. "
+        f"Time: each participant's mean recorded time; {se_sentence(options.se, ns)}. "
+        f"{timeout_sentence(trials_used)} "
         "Pref.: participants who put the system first, of those who answered. "
         f"p: against {system_title(REFERENCE_SYSTEM)}, paired t-test (Wilcoxon signed-rank where "
-        "Shapiro-Wilk rejects normality), Holm-corrected over the pairs."
+        f"Shapiro-Wilk rejects normality), {CORRECTION_TITLES[options.correction]} over the pairs."
     )
     return Grid(columns, [("Time (s)", time), ("Pref.", preferred), ("p value", p)], footnote)
 

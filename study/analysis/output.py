@@ -23,7 +23,7 @@ def write(analysis: Analysis, out_dir: Path) -> list[Path]:
     written.append(_text(out_dir / "table2.md", table2_markdown(analysis)))
     if analysis.table1 is not None:
         written.append(_csv(analysis.table1, out_dir / "table1.csv"))
-        written.append(_text(out_dir / "table1.md", markdown(table1_grid(analysis.table1))))
+        written.append(_text(out_dir / "table1.md", table1_markdown(analysis)))
     written.append(_text(out_dir / "summary.md", summary_markdown(analysis)))
     for name in figures.available(analysis):
         for fmt in figures.FORMATS:
@@ -35,8 +35,20 @@ def write(analysis: Analysis, out_dir: Path) -> list[Path]:
     return written
 
 
+def table1_markdown(analysis: Analysis) -> str:
+    """Table I with its footnote; only for a study whose preset asks a final ranking or
+    choice (the ablations)."""
+    if analysis.table1 is None:
+        raise ValueError(f"preset {analysis.preset.name} asks no final ranking or choice: it has no Table I")
+    grid = table1_grid(analysis.table1, options=analysis.options, trials_used=analysis.trials_used)
+    return markdown(grid)
+
+
 def table2_markdown(analysis: Analysis) -> str:
-    return markdown(table2_grid(analysis.table2, analysis.posthoc), corner="Task")
+    grid = table2_grid(
+        analysis.table2, analysis.posthoc, options=analysis.options, trials_used=analysis.trials_used
+    )
+    return markdown(grid, corner="Task")
 
 
 def summary_markdown(analysis: Analysis) -> str:
@@ -44,7 +56,7 @@ def summary_markdown(analysis: Analysis) -> str:
     preset = analysis.preset
     parts = [f"# {preset.title} (preset {preset.name} {preset.version}): results\n"]
     if analysis.table1 is not None:
-        parts += ["## Table I\n", markdown(table1_grid(analysis.table1))]
+        parts += ["## Table I\n", table1_markdown(analysis)]
     parts += ["## Table II\n", table2_markdown(analysis)]
     sentences = reduction_sentences(analysis.reductions)
     if sentences:

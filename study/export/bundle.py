@@ -211,8 +211,10 @@ Files (codebook.csv describes every column of every file):
 
 One header row, no index column, a comma between cells, UTF-8. Missing values
 are empty cells; booleans are 1 (true) and 0 (false); times are ISO 8601 in UTC
-to the second (YYYY-MM-DDTHH:MM:SSZ). System names are the real ones: do not show
-these files to participants.
+to the second (YYYY-MM-DDTHH:MM:SSZ). A text cell that begins with =, +, -, @, a
+tab, a carriage return or ' has one ' put before it, so that no spreadsheet runs
+it as a formula: drop that one ' to read the text back (codebook.csv, type).
+System names are the real ones: do not show these files to participants.
 
 pandas:  pd.read_csv("trials.csv", keep_default_na=False, na_values=[""])
 R:       read.csv("trials.csv", na.strings = "", encoding = "UTF-8")

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from study.export.formulas import neutralised
+
 _POW10 = np.array([10.0**i for i in range(23)])
 """1, 10, ... 1e22: the powers of ten float64 holds exactly."""
 _POW10_INT = np.array([10**i for i in range(19)], dtype=np.int64)
@@ -135,9 +137,11 @@ def csv_text(columns: Sequence[np.ndarray], prefix: str = "") -> str:
 
 
 def quoted_text(text: str) -> str:
-    """``text`` as one cell, quoted where it needs it as pandas' csv writer quotes."""
+    """``text`` as one cell, neutralised as write_csv neutralises a text cell
+    (:mod:`study.export.formulas`) and quoted where it needs it as pandas' csv writer
+    quotes."""
     out = io.StringIO()
-    csv.writer(out, lineterminator="\n").writerow([text, ""])
+    csv.writer(out, lineterminator="\n").writerow([neutralised(text), ""])
     return out.getvalue()[:-2]
 
 

@@ -6,7 +6,9 @@ CSV writers take their columns (names, order, types) from here, and
 Types, as written in the CSV files:
 
 - ``integer``: digits; ``number``: a decimal number (``.`` as the decimal mark);
-- ``text``: UTF-8, quoted when it holds a comma, a quote or a line break;
+- ``text``: UTF-8, quoted when it holds a comma, a quote or a line break; a cell that
+  begins with ``=``, ``+``, ``-``, ``@``, a tab, a carriage return or ``'`` is written
+  with a ``'`` before it (:data:`TEXT_NEUTRALISED`);
 - ``boolean``: ``1`` (true) or ``0`` (false), which pandas, R and SPSS all read as numbers;
 - ``datetime``: ISO 8601 in UTC to the second, ``2026-12-16T10:30:00Z``.
 
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from study.metrics import METRICS_VERSION
 from study.protocol.presets import MODE_NAMES
 from study.protocol.questionnaires import (
     AGES,
@@ -31,17 +34,28 @@ from study.storage.tables import PARTICIPANT_STATUSES, RANKING_KINDS, TRIAL_KIND
 TYPES = ("integer", "number", "text", "boolean", "datetime")
 TIME_FORMAT = "%Y-%m-%dT%H:%M:%SZ"
 """ISO 8601, UTC, whole seconds (the stored microseconds are cut, not rounded)."""
+TEXT_NEUTRALISED = (
+    "Text: a cell that begins with =, +, -, @, a tab, a carriage return or ' is written with one ' "
+    "before it, so that no spreadsheet runs it as a formula (OWASP's CSV injection advice); drop that "
+    "one leading ' to read the text back. A number typed as text (a gender of -1) is text, written '-1. "
+    "Integer, number, boolean and datetime cells are never changed (-0.5 stays a number)."
+)
+"""How text cells are kept from running as formulas (:mod:`study.export.formulas`)."""
 BOOLEAN_VALUES = "1 (true), 0 (false)"
 DATETIME_VALUES = "ISO 8601 UTC, YYYY-MM-DDTHH:MM:SSZ"
 JOINED = ";"
 """Lists (a participant's system order) are written as one text cell, joined by this."""
 BUTTONS = ("mode", "open", "close")
 """The joystick's buttons (controllers.BUTTONS; a test checks they agree)."""
-IDENTITY_KEYS = ("scl_weights", "scl_weights_sha256")
+IDENTITY_KEYS = ("scl_weights", "scl_weights_sha256", "scl_digest_method", "stick_after_switch")
 """The keys of what a trial's system depended on besides its settings
 (``Trial.settings["system_identity"]``, from ``controllers.system_identity``: SCL's
-weights; the other systems give none). Each is a column of trials.csv; a test checks
-that every system gives only these."""
+weights; the other systems, how a mode takes a stick held through a switch). Each is
+a column of trials.csv; a test checks that every system gives only these."""
+CLOCK_STARTERS = ("view", "input")
+"""What can start a study trial's clock: the view_shown event's ``by`` (server/live/loop.py)."""
+STICK_BEHAVIOURS = ("waits-for-neutral", "taken-at-once")
+"""controllers.stick_after_switch.BEHAVIOURS (a test checks they agree)."""
 SCL_WEIGHT_TASKS = ("banana", "cereal", "cabinet")
 """The tasks SCL has trained weights for (controllers.scl.model.TRAINED_TASKS; a test
 checks they agree)."""
@@ -176,7 +190,14 @@ PARTICIPANTS = _codebook(
         "",
         "datetime",
     ),
-    ("step", "The number of the participant's place in their plan (1 is the first step).", "", "integer"),
+    (
+        "step",
+        "The number of the participant's current step in their plan (1 is the first step): the "
+        '"Step 7 of 53" their page shows. A step queued again after an invalid trial shows its own '
+        "number (step_key is that step).",
+        "",
+        "integer",
+    ),
     ("steps", "The number of steps in the participant's plan.", "", "integer"),
     ("step_key", "The key of the participant's current step (a step queued again comes first)."),
     (
@@ -232,8 +253,48 @@ TRIALS = _codebook(
         _one_of(TRIAL_OUTCOMES),
     ),
     ("outcome_reason", "Why the trial was interrupted, abandoned or invalidated, in words."),
+    (
+        "counts",
+        "Whether the analysis's Table II counts the trial: a recorded trial (never practice or free) "
+        "that ended in success or timeout (a timeout at the time limit, with its logged values), the "
+        "latest such attempt of its step, of a participant who is not excluded. Interrupted, abandoned, "
+        "invalidated and running trials do not count. A participant who lacks a task x system of a "
+        "metric is then left out of that metric (left_out.csv of the analysis says who).",
+        "",
+        "boolean",
+    ),
     ("started_at", "When the trial started (wall clock).", "", "datetime"),
     ("ended_at", "When the trial ended (wall clock; empty while running).", "", "datetime"),
+    (
+        "view_wait_s",
+        "Wall-clock time from the trial's live session starting its control loop (once its process, scene, "
+        "control system and 3D view server are built, after Start was pressed: started_at is the press) "
+        "until the page reported its 3D view drawn, or the first input came (a client without a view): "
+        "the participant's own wait for the view, not the server's start-up. The trial's clock, and "
+        "completion_time_s, start then. Empty if the view was never shown (the trial was interrupted first) "
+        "and for trials recorded before this was logged.",
+        "s",
+        "number",
+    ),
+    (
+        "clock_started_by",
+        "What started the trial's clock: view, the page's report that its 3D view had drawn (every "
+        "participant's page), or input, the first input of a client without a view (an API client, a bot). "
+        "Empty when view_wait_s is.",
+        "",
+        "text",
+        _one_of(CLOCK_STARTERS),
+    ),
+    (
+        "slowed_s",
+        "Wall-clock time the trial's session gave up, fallen more than 0.25 s behind real time (an "
+        "overloaded machine; docs/trial-log.md, slowed events): its simulated time, and so "
+        "completion_time_s, ran that much slower than real time. 0: it kept to real time (and for trials "
+        "recorded before this was logged). A trial above a few tenths of a second ran in slow motion: "
+        "flag it.",
+        "s",
+        "number",
+    ),
     (
         "completion_time_s",
         "Simulated time from the first tick to the first tick of success, else to the last tick.",
@@ -243,13 +304,34 @@ TRIALS = _codebook(
     ("mode_switches", "Changes of mode up to the end of the trial.", "", "integer", "0 or more"),
     (
         "pauses",
-        "Times the stick was back at neutral for at least pause_threshold_s between two inputs.",
+        "Times the stick was back at neutral for at least pause_threshold_s between two inputs. Ticks with "
+        "no input present (a stall of the page or its connection) are neither input nor neutral: a stall "
+        "neither ends a pause nor makes one, and its time does not count toward one (from metrics_version "
+        "2; version 1 counted a stall as neutral).",
         "",
         "integer",
         "0 or more",
     ),
     ("pause_threshold_s", "The shortest neutral stick counted as a pause.", "s", "number"),
+    (
+        "metrics_version",
+        "The version of the metrics' definitions the trial's metrics were counted with (study.metrics): 2 "
+        "leaves stalls out of pauses, 1 (trials stored before it) counted them as neutral; the other metrics "
+        "are the same in both. Do not pool pauses of two versions: count a version 1 trial's again from its "
+        "log in ticks.csv (pointandgo metrics). Empty for a trial without metrics.",
+        "",
+        "integer",
+        f"1 to {METRICS_VERSION}",
+    ),
     ("path_length_m", "The length of the pinch point's path up to the end of the trial.", "m", "number"),
+    (
+        "first_target_entry_s",
+        "Rotation task only: simulated time from the first tick to the first tick with the laser dot inside "
+        "the target circle (empty for the other tasks, and if it never got there). completion_time_s also "
+        "counts the 1 s the dot must then stay inside.",
+        "s",
+        "number",
+    ),
     *(
         (
             f"time_in_{mode}_s",
@@ -265,6 +347,13 @@ TRIALS = _codebook(
         "Control ticks in the stored log (ticks.csv has these rows); below ticks if a batch was lost.",
         "",
         "integer",
+    ),
+    (
+        "views",
+        "How the page laid out its two 3D views (from the seat, from above: docs/architecture.md), each "
+        f"layout with the simulated time [s] it began, joined by {JOINED!r}: inset (the seat's view large, "
+        "the view from above small in its corner), enlarged (the view from above over half of it), "
+        "swapped (the view from above large). Empty: the page reported none.",
     ),
     ("alpha_rad", "Point and Go's rotation reach alpha.", "rad", "number"),
     (
@@ -284,6 +373,15 @@ TRIALS = _codebook(
     ("start_noise", "Whether the trial started from the scene's noisy start pose.", "", "boolean"),
     ("time_limit_s", "The trial's time limit (empty: none, for free practice).", "s", "number"),
     (
+        "guide_arrows",
+        "Whether the participant's 3D view drew the control system's guide arrows (Point and Go's: the "
+        "way it points, its rotation goal; the other systems have none). 0 since they were taken out of "
+        "study trials, so that every system's view shows only the arm, as in the paper; 1 for a trial "
+        "recorded before, whose Point and Go participants saw them.",
+        "",
+        "boolean",
+    ),
+    (
         "scl_weights",
         "SCL only: the task whose trained weights the trial ran with (the tutorial's practice scene runs "
         "the banana's); empty for the other systems, which have no weights.",
@@ -299,6 +397,25 @@ TRIALS = _codebook(
         "",
         "text",
         "64 lowercase hexadecimal digits",
+    ),
+    (
+        "scl_digest_method",
+        "SCL only: how that digest was computed (weights-sha256-v1: each layer's weight then bias, the "
+        "shape then the little-endian float32 bytes). Empty for an SCL trial recorded before the method "
+        "was stated, whose digest is weights-sha256-v1 too, and for the other systems.",
+        "",
+        "text",
+        "weights-sha256-v1",
+    ),
+    (
+        "stick_after_switch",
+        "Cartesian, png and png-vel: what a mode did with a tilt held through the switch into it. "
+        "waits-for-neutral (since issue 18): ignored until the stick had been back at neutral once. "
+        "Empty for a trial recorded before, which ran taken-at-once (the new mode took the held tilt at "
+        "once: a tip held out of rotation mode drove translation), and for SCL, which has one mode.",
+        "",
+        "text",
+        _one_of(STICK_BEHAVIOURS),
     ),
     _PRESET_VERSION,
 )
@@ -418,7 +535,9 @@ TICKS = (
         *(
             (
                 f"axis_{axis}",
-                f"Stick axis {axis} the control system took, after the dead zone: {sense}.",
+                f"Stick axis {axis} of the sample the tick handed the control system, after the dead zone: "
+                f"{sense}. The raw input: a mode that waits for a neutral stick after a switch "
+                "(stick_after_switch) ignores it and holds still. 0 where present is 0.",
                 "",
                 "number",
                 "-1 to 1",
@@ -436,7 +555,9 @@ TICKS = (
         ),
         (
             "present",
-            "Whether input was arriving (0: nobody at the stick; every system holds the tool).",
+            "Whether input was arriving (0: none within the input timeout, 0.15 s: nobody at the stick, or "
+            "the page or its connection stalled; the axes are then 0 and every system holds the tool). "
+            "pauses counts such a tick neither as input nor as neutral.",
             "",
             "boolean",
         ),
@@ -478,7 +599,7 @@ CODEBOOK_COLUMNS = _codebook(
     ("column", "The column's name (its header in the file)."),
     ("meaning", "What the column holds."),
     ("unit", "The unit of its numbers (empty: none)."),
-    ("type", "How its cells are written.", "", "text", _one_of(TYPES)),
+    ("type", f"How its cells are written. {TEXT_NEUTRALISED}", "", "text", _one_of(TYPES)),
     ("allowed_values", "The values it may hold (empty: any of its type)."),
 )
 

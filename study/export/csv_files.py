@@ -4,7 +4,9 @@ A frame's columns are exactly the codebook's for its file, in its order, with th
 pandas dtype of each column's type (:data:`PANDAS_DTYPES`). A CSV file is UTF-8
 (no byte-order mark), one header row, no index column, ``\\n`` line ends, a comma
 between cells and double quotes where a cell needs them; missing values are empty
-cells, booleans 1 and 0, times ISO 8601 UTC to the second.
+cells, booleans 1 and 0, times ISO 8601 UTC to the second. A text cell that a
+spreadsheet would run as a formula is written with a leading quote, which
+:func:`read_csv` drops again (:mod:`study.export.formulas`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from study.export.codebook import TIME_FORMAT, Column, columns_of, names_of
+from study.export.formulas import FORMULA_STARTS, QUOTE
 
 PANDAS_DTYPES = {
     "integer": "Int64",
@@ -73,6 +76,9 @@ def write_csv(frame: pd.DataFrame, file: str, stream: IO[str], *, header: bool =
             f"a frame of {file} must have the codebook's columns {names}, got {list(frame.columns)}"
         )
     written = frame.astype({name: "Int8" for name in names if frame[name].dtype == "boolean"})
+    for column in columns_of(file):
+        if column.type == "text":
+            written[column.name] = _neutralised(written[column.name])
     written.to_csv(stream, index=False, header=header, date_format=TIME_FORMAT, lineterminator="\n")
 
 
@@ -99,4 +105,17 @@ def read_csv(path: Path | str | IO[str], file: str) -> pd.DataFrame:
             )
         elif column.float32:
             frame[column.name] = frame[column.name].astype("float32")
+        elif column.type == "text":
+            frame[column.name] = _restored(frame[column.name])
     return frame
+
+
+def _neutralised(texts: pd.Series) -> pd.Series:
+    """:func:`study.export.formulas.neutralised` of every cell (missing ones stay missing)."""
+    starts = texts.str.startswith((*FORMULA_STARTS, QUOTE)).fillna(False).astype(bool)
+    return texts.where(~starts, QUOTE + texts)
+
+
+def _restored(texts: pd.Series) -> pd.Series:
+    """:func:`study.export.formulas.restored` of every cell."""
+    return texts.str.removeprefix(QUOTE)

@@ -17,16 +17,17 @@ from typing import Any
 import pandas as pd
 from sqlmodel import Session, col, func, select
 
+from study.analysis.counting import counts, eligible
 from study.export.codebook import IDENTITY_KEYS, JOINED
 from study.export.csv_files import frame_of
 from study.export.errors import ExportError
 from study.participants.enrolment import EnrolmentError, study_by_id
-from study.participants.participant_state import current_of, plan_of, running_trial
-from study.participants.trials import IDENTITY_SETTING
+from study.participants.overview import Progress, progress_of
+from study.participants.trials import IDENTITY_SETTING, guides_shown
 from study.protocol.flow import system_labels
 from study.protocol.presets import MODE_NAMES
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES, raw_tlx
-from study.storage.tables import Participant, Ranking, Response, Study, TickBatch, Trial
+from study.storage.tables import Participant, Ranking, Response, Study, TickBatch, Trial, TrialEvent
 
 FRAMES = ("participants", "trials", "tlx", "likert", "rankings")
 """The frames' names; each is written as ``<name>.csv``."""
@@ -49,11 +50,15 @@ def frames(session: Session, study_id: int) -> dict[str, pd.DataFrame]:
         )
     )
     by_id = {participant.id: participant for participant in participants}
+    progress = {row.participant.id: row for row in progress_of(session, study)}
+    participant_frame = frame_of(
+        "participants.csv", [_participant_row(progress[p.id], p) for p in participants]
+    )
+    trials = frame_of("trials.csv", _trial_rows(session, by_id))
+    trials["counts"] = counts(trials, eligible(participant_frame)[0]).astype("boolean")
     return {
-        "participants": frame_of(
-            "participants.csv", [_participant_row(session, study, p) for p in participants]
-        ),
-        "trials": frame_of("trials.csv", _trial_rows(session, by_id)),
+        "participants": participant_frame,
+        "trials": trials,
         "tlx": frame_of("tlx.csv", _tlx_rows(_latest(session, by_id, "tlx"))),
         "likert": frame_of("likert.csv", _likert_rows(_latest(session, by_id, "likert"))),
         "rankings": frame_of("rankings.csv", _ranking_rows(session, by_id)),
@@ -68,8 +73,7 @@ def _json(value: Any) -> str | None:
     return None if value is None else json.dumps(value, sort_keys=True, ensure_ascii=False)
 
 
-def _participant_row(session: Session, study: Study, participant: Participant) -> dict[str, Any]:
-    steps = plan_of(study, participant)
+def _participant_row(progress: Progress, participant: Participant) -> dict[str, Any]:
     return {
         "participant": participant.code,
         "status": participant.status,
@@ -89,9 +93,9 @@ def _participant_row(session: Session, study: Study, participant: Participant) -
         "last_seen_at": participant.last_seen_at,
         "finished_at": participant.finished_at,
         "data_deleted_at": participant.data_deleted_at,
-        "step": participant.step + 1,
-        "steps": len(steps),
-        "step_key": current_of(steps, participant, running_trial(session, participant)).key,
+        "step": progress.number,
+        "steps": progress.total,
+        "step_key": progress.step.key,
         "redo_steps": _joined(participant.redo_steps) or None,
         "preset_version": participant.preset_version,
     }
@@ -114,14 +118,50 @@ def _trial_rows(session: Session, participants: dict[int | None, Participant]) -
             .group_by(col(TickBatch.trial_id))
         ).all()
     )
+    views: dict[int | None, list[str]] = {}
+    for trial_id, t, detail in session.exec(
+        select(TrialEvent.trial_id, TrialEvent.t, TrialEvent.detail)
+        .where(col(TrialEvent.trial_id).in_([trial.id for trial in trials]), col(TrialEvent.kind) == "view")
+        .order_by(col(TrialEvent.trial_id), col(TrialEvent.tick), col(TrialEvent.id))
+    ).all():
+        views.setdefault(trial_id, []).append(f"{detail.get('layout')}@{t:.2f}")
+    shown_events = select(TrialEvent).where(
+        col(TrialEvent.trial_id).in_([trial.id for trial in trials]), col(TrialEvent.kind) == "view_shown"
+    )
+    shown: dict[int | None, dict[str, Any]] = {
+        event.trial_id: event.detail for event in session.exec(shown_events)
+    }
+    slowed: dict[int | None, float] = {}
+    for trial_id, detail in session.exec(
+        select(TrialEvent.trial_id, TrialEvent.detail).where(
+            col(TrialEvent.trial_id).in_([trial.id for trial in trials]), col(TrialEvent.kind) == "slowed"
+        )
+    ).all():
+        slowed[trial_id] = slowed.get(trial_id, 0.0) + float(detail.get("given_up_s", 0.0))
     order = {participant_id: number for number, participant_id in enumerate(participants)}
     trials.sort(key=lambda trial: (order[trial.participant_id], trial.id))
     return [
-        _trial_row(trial, participants[trial.participant_id], logged.get(trial.id, 0)) for trial in trials
+        _trial_row(
+            trial,
+            participants[trial.participant_id],
+            logged.get(trial.id, 0),
+            views.get(trial.id, []),
+            shown.get(trial.id, {}),
+            round(slowed.get(trial.id, 0.0), 3),
+        )
+        for trial in trials
     ]
 
 
-def _trial_row(trial: Trial, participant: Participant, ticks_logged: int) -> dict[str, Any]:
+def _trial_row(
+    trial: Trial,
+    participant: Participant,
+    ticks_logged: int,
+    views: list[str],
+    shown: dict[str, Any],
+    slowed_s: float,
+) -> dict[str, Any]:
+    """``shown``: the detail of the trial's view_shown event ({} if it has none)."""
     settings = trial.settings
     identity = settings.get(IDENTITY_SETTING, {})
     time_in_mode = trial.time_in_mode_s
@@ -142,21 +182,28 @@ def _trial_row(trial: Trial, participant: Participant, ticks_logged: int) -> dic
         "modes": _joined(trial.modes),
         "outcome": trial.outcome,
         "outcome_reason": trial.outcome_reason,
+        "counts": None,  # set from the whole frame: study.analysis.counting
         "started_at": trial.started_at,
         "ended_at": trial.ended_at,
+        "view_wait_s": shown.get("wait_s"),
+        "clock_started_by": shown.get("by"),
+        "slowed_s": slowed_s,
         "completion_time_s": trial.completion_time_s,
         "mode_switches": trial.mode_switches,
         "pauses": trial.pauses,
         "pause_threshold_s": settings.get("pause_threshold_s")
         if pause_threshold is None
         else pause_threshold,
+        "metrics_version": trial.metrics_version,
         "path_length_m": trial.path_length_m,
+        "first_target_entry_s": trial.first_target_entry_s,
         **{
             f"time_in_{mode}_s": None if time_in_mode is None else time_in_mode.get(mode, 0.0)
             for mode in MODE_NAMES
         },
         "ticks": trial.ticks,
         "ticks_logged": int(ticks_logged),
+        "views": _joined(views) or None,
         "alpha_rad": settings.get("alpha_rad"),
         "linear_speed_m_s": settings.get("linear_speed_m_s"),
         "angular_speed_rad_s": settings.get("angular_speed_rad_s"),
@@ -164,6 +211,7 @@ def _trial_row(trial: Trial, participant: Participant, ticks_logged: int) -> dic
         "speed_scale": settings.get("speed_scale"),
         "start_noise": settings.get("start_noise"),
         "time_limit_s": settings.get("time_limit_s"),
+        "guide_arrows": guides_shown(settings),
         **{key: identity.get(key) for key in IDENTITY_KEYS},
         "preset_version": trial.preset_version,
     }

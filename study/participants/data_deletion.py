@@ -17,6 +17,7 @@ import sqlalchemy as sa
 from sqlmodel import Session, col, func, select
 
 from study.accounts.audit import record
+from study.free_text import check_free_text
 from study.participants.actions import ActionError, Actor, hold_participant, iso, refuse_if_deleted
 from study.participants.enrolment import LEFT_STATUSES
 from study.participants.participant_state import running_trial
@@ -45,6 +46,7 @@ def delete_data(
     it first: the admin page does, through the trial runner, so that no tick batch
     arrives for a trial that is gone), and for data deleted already. Audited as
     ``participant.delete_data`` with the counts and the status before and after."""
+    check_free_text("reason", reason)
     with committed(session):
         hold_participant(session, participant)
         refuse_if_deleted(participant)

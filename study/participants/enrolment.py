@@ -27,7 +27,9 @@ from sqlmodel import Session, col, func, select
 
 from study.accounts.audit import record
 from study.errors import StudyError
+from study.free_text import check_free_text
 from study.participants.actions import hold_participant
+from study.participants.consent_contact import checked_contact
 from study.protocol.counterbalance import order_for_slot
 from study.protocol.presets import Preset, load_preset
 from study.storage.tables import Experimenter, Participant, Study, Trial, utc_now
@@ -72,6 +74,7 @@ def create_study(
     seed: int | None = None,
     actor: Experimenter | str | None = None,
     demo: bool = False,
+    contact: str | None = None,
 ) -> tuple[Study, list[Participant]]:
     """A new study run from ``preset`` (a built-in preset's name, or a loaded one) with
     ``participants`` people enrolled.
@@ -82,8 +85,12 @@ def create_study(
     ``seed`` (default: drawn at random) fixes every shuffle and scene seed.
     Audited (given an ``actor``) as ``study.create`` and a ``participant.add`` per
     participant. ``demo`` marks a study of simulated participants (``pointandgo
-    demo-study``), in the same transaction.
+    demo-study``), in the same transaction. ``contact``: the consent page's
+    (:func:`study.participants.consent_contact.checked_contact`); without one the
+    study's links do not open until an experimenter sets it.
     """
+    check_free_text("name", name)
+    contact = None if contact is None else checked_contact(contact)
     loaded = load_preset(preset) if isinstance(preset, str) else preset
     usable = loaded.usable(known_systems)
     _check_count(participants, low=0)
@@ -101,19 +108,24 @@ def create_study(
         seed=seed,
         created_at=created,
         demo=demo,
+        contact=contact,
     )
     with committed(session):
         session.add(study)
         session.flush()
         enrolled = [_enrol(session, study, usable) for _ in range(participants)]
         if actor is not None:
-            after = {
-                "name": study.name,
-                "preset": study.preset,
-                "preset_version": study.preset_version,
-                "settings": study.settings,
-                "participants": len(enrolled),
-            } | ({"demo": True} if demo else {})
+            after = (
+                {
+                    "name": study.name,
+                    "preset": study.preset,
+                    "preset_version": study.preset_version,
+                    "settings": study.settings,
+                    "participants": len(enrolled),
+                }
+                | ({"demo": True} if demo else {})
+                | ({"contact": contact} if contact is not None else {})
+            )
             record(session, actor=actor, action="study.create", study_id=study.id, after=after)
             _audit_added(session, actor, enrolled)
     return study, enrolled
@@ -172,6 +184,7 @@ def release_slot(
     the status before and after, the trials it ended and ``reason``."""
     if status not in LEFT_STATUSES:
         raise EnrolmentError(f"status: one of {', '.join(LEFT_STATUSES)}, got {status!r}")
+    check_free_text("reason", reason)
     with committed(session):
         hold_participant(session, participant)
         now = utc_now()

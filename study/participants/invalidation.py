@@ -18,6 +18,7 @@ from __future__ import annotations
 from sqlmodel import Session
 
 from study.accounts.audit import record
+from study.free_text import check_free_text
 from study.participants.actions import ActionError, Actor, hold_participant
 from study.participants.enrolment import LEFT_STATUSES
 from study.participants.participant_state import study_of
@@ -39,6 +40,7 @@ def invalidate_trial(session: Session, trial_id: int, reason: str, *, actor: Act
     trimmed = reason.strip() if isinstance(reason, str) else ""
     if not 1 <= len(trimmed) <= REASON_MAX:
         raise ActionError(f"reason: 1 to {REASON_MAX} characters saying why the trial is invalid")
+    check_free_text("reason", trimmed)
     with committed(session):
         trial = session.get(Trial, trial_id)
         if trial is None:

@@ -7,6 +7,7 @@ from __future__ import annotations
 from sqlmodel import Session, col, select
 
 from study.accounts.audit import record
+from study.free_text import check_free_text
 from study.participants.actions import ActionError, Actor, hold_participant, refuse_if_deleted
 from study.participants.participant_state import row_id
 from study.storage.tables import NOTE_TEXT_MAX, Experimenter, Participant, ParticipantNote
@@ -20,6 +21,7 @@ def add_note(session: Session, participant: Participant, text: str, *, actor: Ac
     trimmed = text.strip() if isinstance(text, str) else ""
     if not 1 <= len(trimmed) <= NOTE_TEXT_MAX:
         raise ActionError(f"note: 1 to {NOTE_TEXT_MAX} characters of text, got {len(trimmed)}")
+    check_free_text("note", trimmed)
     with committed(session):
         hold_participant(session, participant)
         refuse_if_deleted(participant)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from sqlmodel import Session, col, select
 
-from study.participants.participant_state import current_of, plan_of
+from study.participants.participant_state import current_of, plan_of, step_number
 from study.protocol.flow import Step
 from study.storage.tables import Participant, Study, Trial
 
@@ -16,7 +16,8 @@ from study.storage.tables import Participant, Study, Trial
 @dataclass(frozen=True)
 class Progress:
     """One participant's place: ``step`` (their current step, real names), ``number``
-    (its place in the plan, from 1) of ``total``, and their ``running`` trial."""
+    (its place in the plan, from 1: :func:`~study.participants.participant_state.step_number`)
+    of ``total``, and their ``running`` trial."""
 
     participant: Participant
     step: Step
@@ -59,4 +60,4 @@ def _progress(study: Study, participant: Participant, running: dict[int, Trial])
     steps = plan_of(study, participant)
     trial = running.get(participant.id) if participant.id is not None else None
     step = current_of(steps, participant, trial)
-    return Progress(participant, step, steps.index(step) + 1, len(steps), trial)
+    return Progress(participant, step, step_number(steps, step), len(steps), trial)

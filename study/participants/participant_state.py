@@ -41,6 +41,18 @@ STUDY_CLOSED = "this study is closed: this link changes nothing any more"
 """What a participant of a closed study is told (it names neither the study nor a system)."""
 
 
+class StudyNotOpenError(StepError):
+    """The study has no contact for its consent page yet, and the participant has not
+    consented: nobody consents without knowing whom to write to."""
+
+
+NOT_OPEN = (
+    "this study is not open yet: the experimenter has still to give the contact that its consent "
+    "page names; try the link again later"
+)
+"""What a participant is told at a link of a study not open yet (it names neither the study nor a system)."""
+
+
 def participant_by_token(session: Session, token: str) -> Participant:
     """The participant whose link carries ``token``."""
     participant = session.exec(select(Participant).where(col(Participant.token) == token)).first()
@@ -81,6 +93,13 @@ def current_of(steps: list[Step], participant: Participant, running: Trial | Non
     return step_by_key(steps, participant.redo_steps[0])
 
 
+def step_number(steps: list[Step], step: Step) -> int:
+    """The place of ``step`` in ``steps`` (the participant's plan), from 1: the "Step 7
+    of 53" of the participant's page, the experimenter's pages and the export's
+    ``step``. A step queued again (after an invalid trial) shows its own place."""
+    return steps.index(step) + 1
+
+
 def step_by_key(steps: list[Step], key: str) -> Step:
     """The step of ``steps`` with ``key``; the error names the keys there are."""
     for step in steps:
@@ -107,11 +126,24 @@ def refuse_if_left(participant: Participant, study: Study) -> None:
         raise ParticipantClosedError(STUDY_CLOSED)
 
 
+def awaiting_contact(participant: Participant, study: Study) -> bool:
+    """Whether the participant's link is not open yet: their study has no contact
+    (``Study.contact``) and they have not consented. A participant who consented
+    before studies had a contact (a study older than migration 0005) goes on."""
+    return study.contact is None and participant.consented_at is None
+
+
+def refuse_if_not_open(participant: Participant, study: Study) -> None:
+    """Raise :class:`StudyNotOpenError` while :func:`awaiting_contact`."""
+    if awaiting_contact(participant, study):
+        raise StudyNotOpenError(NOT_OPEN)
+
+
 def require_current(current: Step, key: str) -> Step:
     """``current`` if ``key`` is its key; else a :class:`StepError` naming the current step."""
     if key != current.key:
         raise StepError(
-            f"step {key!r} is not the current step; the current step is {current.key!r} ({current.kind})"
+            f"the step asked for is not the current one; the current step is {current.key!r} ({current.kind})"
         )
     return current
 

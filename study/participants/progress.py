@@ -17,25 +17,33 @@ The state machine's rules:
   UPDATE of ``last_seen_at``): two writes at once, from two tabs or two server
   workers, take turns, and the second sees the first's result.
 - The view is blind: systems appear only by their labels (System A, B, …).
+- A study opens its links once it has a contact for its consent page: until then
+  no participant who has not consented can do a step
+  (:func:`~study.participants.participant_state.awaiting_contact`).
 """
 
 from study.participants.participant_state import (
     ParticipantClosedError,
+    StudyNotOpenError,
     UnknownParticipantError,
+    awaiting_contact,
     current_step,
     participant_by_token,
     participant_plan,
     running_trial,
 )
-from study.participants.steps import complete_step
+from study.participants.steps import check_step, complete_step
 from study.participants.trials import TrialError, finish_trial, interrupt_running, start_trial
 from study.participants.view import DescribeTask, view
 
 __all__ = [
     "DescribeTask",
     "ParticipantClosedError",
+    "StudyNotOpenError",
     "TrialError",
     "UnknownParticipantError",
+    "awaiting_contact",
+    "check_step",
     "complete_step",
     "current_step",
     "finish_trial",

@@ -25,6 +25,7 @@ from study.participants.participant_state import (
     participant_plan,
     plan_of,
     refuse_if_left,
+    refuse_if_not_open,
     require_current,
     row_id,
     running_trial,
@@ -79,9 +80,22 @@ def complete_step(
     return view(session, participant, describe)
 
 
+def check_step(session: Session, participant: Participant, key: str, body: Mapping[str, Any]) -> None:
+    """Raise what :func:`complete_step` would raise for these answers, and store nothing
+    (its work is rolled back): a caller that must act before a step completes (stop a
+    tutorial's free practice) acts only on a submit that will be taken."""
+    if not isinstance(body, Mapping):
+        raise AnswerError("body", f"got {type(body).__name__}", "a JSON object of the step's answers")
+    try:
+        _complete(session, participant, key, body)
+    finally:
+        session.rollback()
+
+
 def _complete(session: Session, participant: Participant, key: str, body: Mapping[str, Any]) -> None:
     study = study_of(session, participant)
     refuse_if_left(participant, study)
+    refuse_if_not_open(participant, study)
     steps = plan_of(study, participant)
     if key in {step.key for step in steps[: participant.step]} and key not in participant.redo_steps:
         return
@@ -121,7 +135,7 @@ def _finish(session: Session, participant: Participant, step: Step, body: Mappin
 def _consent(session: Session, participant: Participant, step: Step, body: Mapping[str, Any]) -> bool:
     _keys_only(body, ("consent",))
     if body.get("consent") is not True:
-        raise AnswerError("consent", f"got {body.get('consent')!r}", "true (to take part you must consent)")
+        raise AnswerError("consent", "not given", "true (to take part you must consent)")
     participant.consented_at = utc_now()
     return True
 
@@ -162,7 +176,7 @@ def check_dead_zone(dead_zone: object, valid: str = "a number from 0 to {top}") 
         or not isinstance(dead_zone, int | float)
         or not 0 <= dead_zone <= MAX_DEAD_ZONE
     ):
-        raise AnswerError("dead_zone", f"got {dead_zone!r}", valid.format(top=MAX_DEAD_ZONE))
+        raise AnswerError("dead_zone", "not a number in range", valid.format(top=MAX_DEAD_ZONE))
     return float(dead_zone)
 
 

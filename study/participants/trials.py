@@ -32,7 +32,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, col, func, select
 
 from study.errors import StudyError
-from study.metrics import TrialMetrics
+from study.metrics import METRICS_VERSION, TrialMetrics
 from study.participants.enrolment import derive_seed
 from study.participants.participant_state import (
     current_of,
@@ -40,6 +40,7 @@ from study.participants.participant_state import (
     participant_plan,
     plan_of,
     refuse_if_left,
+    refuse_if_not_open,
     require_current,
     row_id,
     running_trial,
@@ -57,6 +58,12 @@ ADVANCING_OUTCOMES = ("success", "timeout")
 IDENTITY_SETTING = "system_identity"
 """The key of ``Trial.settings`` that holds what the trial's control system depended on
 besides its settings (SCL's weights and their digest), for a replay to check."""
+GUIDES_SETTING = "guide_arrows"
+"""The key of ``Trial.settings`` that says whether the participant's 3D view drew the
+control system's guide arrows (Point and Go's overlays: the way it points, the rotation
+goal; the other systems have none). False since they were taken out of study trials, so
+that every system's view is the same, as in the paper, where participants saw only the
+real gripper; a trial stored without the key (before) drew them: :func:`guides_shown`."""
 Identify = Callable[[str, str], Mapping[str, str]]
 """(system, scene) → what that system depends on there (``controllers.system_identity``:
 this package does not import the controllers)."""
@@ -81,6 +88,7 @@ def start_trial(
             now = lock_participant(session, participant)
             study = study_of(session, participant)
             refuse_if_left(participant, study)
+            refuse_if_not_open(participant, study)
             running = running_trial(session, participant)
             step = require_current(current_of(plan_of(study, participant), participant, running), key)
             if step.kind not in ("trial", "tutorial"):
@@ -156,8 +164,8 @@ def trial_settings(study_settings: dict[str, Any], participant: Participant, *, 
     fields ``alpha_rad`` [rad], ``linear_speed_m_s`` [m/s] and
     ``angular_speed_rad_s`` [rad/s] (the study's caps times the participant's
     speed scale), ``dead_zone`` (fraction of full deflection), ``speed_scale``,
-    ``start_noise``, ``time_limit_s`` [s] (None for a tutorial's free practice)
-    and ``pause_threshold_s`` [s]."""
+    ``start_noise``, ``time_limit_s`` [s] (None for a tutorial's free practice),
+    ``pause_threshold_s`` [s] and :data:`GUIDES_SETTING` (False: no guide arrows)."""
     return {
         "alpha_rad": math.radians(study_settings["alpha_deg"]),
         "linear_speed_m_s": study_settings["linear_speed_m_s"] * participant.speed_scale,
@@ -167,7 +175,15 @@ def trial_settings(study_settings: dict[str, Any], participant: Participant, *, 
         "start_noise": study_settings["start_noise"],
         "time_limit_s": None if free else study_settings["trial_time_limit_s"],
         "pause_threshold_s": study_settings["pause_threshold_s"],
+        GUIDES_SETTING: False,
     }
+
+
+def guides_shown(settings: Mapping[str, Any]) -> bool:
+    """Whether a trial with these ``Trial.settings`` drew the control system's guide arrows
+    in its participant's view (:data:`GUIDES_SETTING`; True for a trial stored before the
+    key was, which drew them)."""
+    return bool(settings.get(GUIDES_SETTING, True))
 
 
 def end_trial(
@@ -192,7 +208,9 @@ def end_trial(
         trial.pauses = metrics.pauses
         trial.path_length_m = metrics.path_length_m
         trial.time_in_mode_s = dict(metrics.time_in_mode_s)
+        trial.first_target_entry_s = metrics.first_target_entry_s
         trial.pause_threshold_s = trial.settings.get("pause_threshold_s")
+        trial.metrics_version = METRICS_VERSION
     if outcome == "interrupted":
         tick, t = _last_tick(session, trial)
         session.add(

@@ -8,7 +8,7 @@ from typing import Any
 
 from sqlmodel import Session, col, select
 
-from study.participants.participant_state import current_of, plan_of, running_trial, study_of
+from study.participants.participant_state import current_of, plan_of, running_trial, step_number, study_of
 from study.protocol.flow import Step, system_labels
 from study.protocol.presets import ONE_MODE_SYSTEMS
 from study.storage.tables import Participant, Trial
@@ -47,7 +47,9 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
     "instruction" (from ``describe``, else None), "time_limit_s" (trial steps:
     [s]; None for free practice and other steps)}, "labels" (every system's
     label, in label order), "trial": {"id", "kind", "outcome", "attempt"} of the
-    current step's latest trial, or None}``.
+    current step's latest trial, or None, "redo": whether the current step runs
+    again because an experimenter marked its trial invalid (the page says so before
+    the trial)}``.
     """
     study = study_of(session, participant)
     steps = plan_of(study, participant)
@@ -62,7 +64,7 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
     return {
         "code": participant.code,
         "status": participant.status,
-        "number": steps.index(step) + 1,
+        "number": step_number(steps, step),
         "total": len(steps),
         "step": {
             "key": step.key,
@@ -83,6 +85,7 @@ def view(session: Session, participant: Participant, describe: DescribeTask | No
         "trial": None
         if latest is None
         else {"id": latest.id, "kind": latest.kind, "outcome": latest.outcome, "attempt": latest.attempt},
+        "redo": step.key in participant.redo_steps,
     }
 
 

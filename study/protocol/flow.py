@@ -4,9 +4,10 @@ participant's system and task orders.
 welcome → consent → about-you (optional demographics) → joystick check → the
 blocks → the ranking or preference (if the preset ends with one) → finish.
 A block is one task with one system, in the participant's orders (tasks outer,
-systems inner): the system's tutorial the first time the system comes, the
-practice trials, the recorded trials, then the preset's questionnaires for that
-task and system.
+systems inner): the system's tutorial (the preset's ``tutorial``: the first time
+the system comes, or in every task's block of it, or never), the practice
+trials, the recorded trials, then the preset's questionnaires for that task and
+system.
 
 Step keys ("b3-trial-2") are stable: the same preset and orders give the same
 plan, so a participant's progress is the index of a step in it.
@@ -103,12 +104,13 @@ def plan(preset: Preset, system_order: Sequence[str], task_order: Sequence[str])
         Step("about-you", "about_you"),
         Step("joystick", "joystick"),
     ]
-    met: set[str] = set()
+    met: set[tuple[str, ...]] = set()
     blocks = [(task, system) for task in task_order for system in system_order]
     for number, (task, system) in enumerate(blocks, start=1):
-        first_time = preset.tutorial and system not in met
-        steps += _block(preset, number, preset.task(task), preset.system(system), first_time)
-        met.add(system)
+        met_as = (system,) if preset.tutorial == "first-time" else (task, system)
+        tutorial = preset.tutorial != "none" and met_as not in met
+        steps += _block(preset, number, preset.task(task), preset.system(system), tutorial)
+        met.add(met_as)
     if preset.final is not None:
         steps.append(Step(preset.final, preset.final))
     steps.append(Step("finish", "finish"))

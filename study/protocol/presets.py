@@ -49,7 +49,16 @@ MAX_LINEAR_SPEED_M_S = 0.5
 """No pinch moves faster than the Gen3 moves its tool (Kinova Gen3 datasheet: maximum
 Cartesian translation speed 50 cm/s)."""
 MAX_TRIAL_TIME_LIMIT_S = 3600.0
-"""An hour: far past the paper's 5-minute limit, short of a trial nobody can sit through."""
+"""An hour: far past any preset's limit (the paper states none), short of a trial nobody
+can sit through."""
+DEFAULT_TRIAL_TIME_LIMIT_S = 300.0
+"""Five minutes: this project's choice, not the paper's (it states no limit); each preset
+sets its own (study/protocol/presets/*.toml say why, docs/study.md)."""
+
+TutorialWhen = Literal["first-time", "every-task", "none"]
+"""When a system's tutorial comes: "first-time", before the first block of each system
+(one tutorial per system in the study); "every-task", before each task's first block of
+each system (with tasks outer and systems inner, every block has one); "none", never."""
 
 PRESET_DIR = resources.files("study.protocol") / "presets"
 
@@ -118,8 +127,11 @@ class StudySettings(_Frozen):
     """Pinch speed cap of every system (controllers.ControlSettings default)."""
     angular_speed_rad_s: float = Field(default=0.6, gt=0.0, le=MAX_ANGULAR_SPEED_RAD_S, allow_inf_nan=False)
     """Tool angular speed cap of every system (controllers.ControlSettings default)."""
-    trial_time_limit_s: float = Field(default=300.0, gt=0.0, le=MAX_TRIAL_TIME_LIMIT_S, allow_inf_nan=False)
-    """A trial ends as a timeout after this much simulated time (issue 9: 5 minutes)."""
+    trial_time_limit_s: float = Field(
+        default=DEFAULT_TRIAL_TIME_LIMIT_S, gt=0.0, le=MAX_TRIAL_TIME_LIMIT_S, allow_inf_nan=False
+    )
+    """A trial ends as a timeout after this much simulated time: this project's choice, per
+    preset (the paper states no limit)."""
     pause_threshold_s: float = Field(default=0.1, gt=0.0, allow_inf_nan=False)
     """Shortest stick-at-neutral time counted as a pause (reference: 100 ms); shorter
     than the trial time limit, or no trial could hold a pause."""
@@ -150,13 +162,22 @@ class Preset(_Frozen):
     task_order: Literal["paper", "shuffled"] = "paper"
     """"paper": every participant meets the tasks in the order listed;
     "shuffled": each participant in an order drawn from the study's seed."""
-    tutorial: bool = True
-    """A tutorial (with free practice) the first time each system comes."""
+    tutorial: TutorialWhen = "first-time"
+    """When each system's tutorial (with free practice) comes (:data:`TutorialWhen`). A
+    study made before these three existed stored ``true`` (read as "first-time", what it
+    meant) or ``false`` ("none"), and so may a lab's own file."""
     practice_trials: int = Field(default=1, ge=0, le=20)
     recorded_trials: int = Field(ge=1, le=50)
     questionnaires_per_block: list[Literal["tlx", "likert"]] = Field(default_factory=list)
     final: Literal["ranking", "preference"] | None = None
     settings: StudySettings = StudySettings()
+
+    @field_validator("tutorial", mode="before")
+    @classmethod
+    def _tutorial_as_stored_before(cls, value: Any) -> Any:
+        if isinstance(value, bool):
+            return "first-time" if value else "none"
+        return value
 
     @field_validator("systems")
     @classmethod
@@ -278,6 +299,10 @@ PRESET_NAMES: tuple[str, ...] = tuple(
     sorted(entry.name.removesuffix(".toml") for entry in PRESET_DIR.iterdir() if entry.name.endswith(".toml"))
 )
 """The built-in presets, by name."""
+MAIN_PRESET = "paper-user-study"
+"""The paper's main experiment (its Table II and its abstract's figures): what a new
+study starts from unless the experimenter chooses another preset (the others are its
+ablations, the rotation and translation studies of Table I)."""
 
 
 def load_preset(name: str) -> Preset:

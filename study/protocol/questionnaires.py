@@ -118,16 +118,14 @@ def _whole_number(value: object) -> int | None:
 def _rating(item: str, title: str, value: object, marks: range, valid: str) -> int:
     number = _whole_number(value)
     if number is None or number not in marks:
-        raise AnswerError(item, f"{title}: {value!r} is not a valid answer", valid)
+        raise AnswerError(item, f"{title}: not a valid answer", valid)
     return number
 
 
 def _ratings(answers: object, titles: Mapping[str, str], marks: range, valid: str) -> dict[str, int]:
     """Every key of ``titles`` rated, no other key."""
     if not isinstance(answers, Mapping):
-        raise AnswerError(
-            "answers", f"{answers!r} is not a set of answers", f"one answer for each of {list(titles)}"
-        )
+        raise AnswerError("answers", "not a set of answers", f"one answer for each of {', '.join(titles)}")
     unknown = [str(key) for key in answers if key not in titles]
     if unknown:
         raise AnswerError(", ".join(unknown), "not a question of this questionnaire", ", ".join(titles))
@@ -162,20 +160,18 @@ def validate_ranking(labels: object, offered: Sequence[str]) -> list[str]:
     """``labels`` as a ranking of the ``offered`` labels, best first: each exactly once."""
     valid = f"each of {', '.join(offered)} exactly once, best first"
     if isinstance(labels, str) or not isinstance(labels, Sequence):
-        raise AnswerError("order", f"{labels!r} is not a list of systems", valid)
+        raise AnswerError("order", "not a list of systems", valid)
     if any(not isinstance(label, str) for label in labels):
-        raise AnswerError("order", f"{list(labels)!r} holds something that is not a system's name", valid)
+        raise AnswerError("order", "holds something that is not a system's name", valid)
     if sorted(labels) != sorted(offered):
-        raise AnswerError("order", f"{list(labels)!r} is not an order of the systems you used", valid)
+        raise AnswerError("order", "not an order of the systems you used", valid)
     return list(labels)
 
 
 def validate_preference(choice: object, offered: Sequence[str]) -> str:
     """``choice`` as the one preferred of the ``offered`` labels."""
     if not isinstance(choice, str) or choice not in offered:
-        raise AnswerError(
-            "choice", f"{choice!r} is not one of the systems you used", f"one of {', '.join(offered)}"
-        )
+        raise AnswerError("choice", "not one of the systems you used", f"one of {', '.join(offered)}")
     return choice
 
 
@@ -212,14 +208,14 @@ def _age(value: object) -> int:
     years = _whole_number(value)
     if years is None or years not in AGES:
         valid = f"a whole number of years from {AGES.start} to {AGES.stop - 1}, or no answer"
-        raise AnswerError("age", f"{value!r} is not a valid age", valid)
+        raise AnswerError("age", "not a valid age", valid)
     return years
 
 
 def _gender(value: object) -> str:
     valid = f"up to {GENDER_MAX_CHARS} characters on one line, {PREFER_NOT_TO_SAY!r}, or no answer"
     if not isinstance(value, str):
-        raise AnswerError("gender", f"{value!r} is not text", valid)
+        raise AnswerError("gender", "not text", valid)
     text = value.strip()
     if len(text) > GENDER_MAX_CHARS:
         raise AnswerError("gender", f"{len(text)} characters is too long", valid)
@@ -230,9 +226,7 @@ def _gender(value: object) -> str:
 
 def _choice(key: str, choices: tuple[str, ...], value: object) -> str:
     if value not in choices:
-        raise AnswerError(
-            key, f"{value!r} is not one of the choices", f"one of {', '.join(choices)}, or no answer"
-        )
+        raise AnswerError(key, "not one of the choices", f"one of {', '.join(choices)}, or no answer")
     return str(value)
 
 
@@ -240,7 +234,7 @@ def validate_demographics(answers: Mapping[str, Any]) -> dict[str, int | str | N
     """Every demographic field, None where unanswered; an unknown field is refused."""
     questions = {question.key: question for question in DEMOGRAPHICS}
     if not isinstance(answers, Mapping):
-        raise AnswerError("answers", f"{answers!r} is not a set of answers", f"any of {', '.join(questions)}")
+        raise AnswerError("answers", "not a set of answers", f"any of {', '.join(questions)}")
     unknown = [str(key) for key in answers if key not in questions]
     if unknown:
         raise AnswerError(", ".join(unknown), "not a question about you", f"any of {', '.join(questions)}")

@@ -33,7 +33,17 @@ SQLModel.metadata.naming_convention = NAMING_CONVENTION
 PARTICIPANT_STATUSES = ("enrolled", "active", "finished", "withdrawn", "excluded")
 TRIAL_KINDS = ("practice", "recorded", "free")
 TRIAL_OUTCOMES = ("running", "success", "timeout", "interrupted", "abandoned", "invalidated")
-EVENT_KINDS = ("start", "mode_switch", "gripper", "success", "timeout", "interrupted")
+EVENT_KINDS = (
+    "start",
+    "view_shown",
+    "mode_switch",
+    "gripper",
+    "success",
+    "timeout",
+    "interrupted",
+    "view",
+    "slowed",
+)
 INSTRUMENTS = ("tlx", "likert", "demographics")
 RANKING_KINDS = ("ranking", "preference")
 
@@ -42,6 +52,9 @@ EXPERIMENTER_NAME_MAX = 64
 ``[A-Za-z0-9._-]`` (the database checks the length, study.accounts the characters)."""
 NOTE_TEXT_MAX = 2000
 """The longest note on a participant [characters]."""
+CONTACT_MAX = 300
+"""The longest contact on a study's consent page [characters]: a name, an e-mail
+address, a telephone number and an ethics approval's reference fit in one line."""
 
 DEFAULT_DEAD_ZONE = 0.1
 """A participant's stick dead zone before the joystick page sets one: the default of
@@ -119,6 +132,10 @@ class Study(SQLModel, table=True):
     closed_at: datetime | None = _moment()
     demo: bool = Field(default=False, sa_column_kwargs={"server_default": sa.false()})
     """Made by ``pointandgo demo-study``: simulated participants with synthesized logs."""
+    contact: str | None = Field(default=None, sa_type=sa.String(CONTACT_MAX))
+    """Whom participants write to, as the consent page says it (an experimenter sets it
+    in the admin pages, study.participants.consent_contact); until it is set, the
+    study's links do not open."""
 
 
 class Participant(SQLModel, table=True):
@@ -234,8 +251,13 @@ class Trial(SQLModel, table=True):
     """[m], of the pinch point."""
     time_in_mode_s: dict[str, float] | None = Field(default=None, sa_type=sa.JSON)
     """Mode name -> [s]."""
+    first_target_entry_s: float | None = None
+    """[s] the rotation task only: from the start to the laser dot's first entry into the target."""
     pause_threshold_s: float | None = None
     """[s], the threshold the pauses were counted with."""
+    metrics_version: int | None = None
+    """study.metrics.METRICS_VERSION the metrics were counted with (1: before stalls were
+    left out of the pauses; None: no metrics)."""
     ticks: int | None = None
     """Control ticks recorded (100 Hz)."""
 
@@ -269,7 +291,8 @@ class TickBatch(SQLModel, table=True):
 
 
 class TrialEvent(SQLModel, table=True):
-    """A moment of a trial: its start, a mode switch, the gripper, success, timeout, interruption."""
+    """A moment of a trial: its start, its view first shown, a mode switch, the gripper, success,
+    timeout, interruption, a layout of its views, wall time its session gave up (slowed)."""
 
     __tablename__ = "trial_event"
     __table_args__ = (sa.CheckConstraint(_one_of("kind", EVENT_KINDS), name="kind"),)

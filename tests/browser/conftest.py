@@ -7,7 +7,6 @@ tests marked ``pictures`` with ``--pictures docs/images`` to refresh the README'
 
 import contextlib
 import json
-import shutil
 import urllib.error
 import urllib.request
 from pathlib import Path
@@ -15,26 +14,10 @@ from pathlib import Path
 import pytest
 
 from server.background import running_server
+from tests.browser.chromium import CHROMIUM, CHROMIUM_ARGS
 from tests.waiting import until
 
 playwright_api = pytest.importorskip("playwright.sync_api")
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-# WebGL and the page's compositing both on SwiftShader (software GPU) in the GPU
-# process, as a browser with a GPU composites. With --disable-gpu the compositing is
-# software too: each frame of the 3D view is then read back (glReadPixels) on the
-# page's main thread, which waits for SwiftShader to finish drawing; traced here, that
-# wait was 9.6 s of 10.5 s of main-thread work, and the page sent input ~6 times a
-# second. SOFTWARE_COMPOSITING is that worst case, for the test that shows it.
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-SOFTWARE_COMPOSITING = ["--disable-gpu"]
 
 # navigator.getGamepads overridden in every frame (the viewer's too); the top page's
 # window.__pad is the one pad's state, which a test changes with page.evaluate.
@@ -63,6 +46,9 @@ def pytest_addoption(parser):
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "pictures: takes a screenshot for the README (dev.py pictures)")
+    config.addinivalue_line(
+        "markers", "view3d: draws viser's 3D view (in software here): run on its own, one test at a time"
+    )
 
 
 @pytest.fixture
@@ -79,9 +65,36 @@ def picture(request, tmp_path):
     return path
 
 
+WAIT_TIMEOUT_S = 60.0
+"""How long a page's effect may take: software WebGL starves the page's script, and on a
+loaded two-core machine a page with its 3D view took over 30 s to answer a query."""
+PAGE_TIMEOUT_MS = 1000 * WAIT_TIMEOUT_S
+"""Playwright's own wait for an element or an action (its default: 30 s)."""
+
+
 def wait(condition):
     """Pages here are slow (software WebGL starves their scripts): wait long, poll gently."""
-    return until(condition, timeout_s=20.0, poll_s=0.1)
+    return until(condition, timeout_s=WAIT_TIMEOUT_S, poll_s=0.1)
+
+
+class PatientBrowser:
+    """A launched browser whose pages and contexts wait PAGE_TIMEOUT_MS, not 30 s."""
+
+    def __init__(self, browser):
+        self._browser = browser
+
+    def new_page(self, **options):
+        page = self._browser.new_page(**options)
+        page.set_default_timeout(PAGE_TIMEOUT_MS)
+        return page
+
+    def new_context(self, **options):
+        context = self._browser.new_context(**options)
+        context.set_default_timeout(PAGE_TIMEOUT_MS)
+        return context
+
+    def __getattr__(self, name):
+        return getattr(self._browser, name)
 
 
 def state(server, token):
@@ -129,7 +142,7 @@ def chromium(playwright, *extra_args):
     args = [*CHROMIUM_ARGS, *extra_args]
     launched = playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=args)
     try:
-        yield launched
+        yield PatientBrowser(launched)
     finally:
         launched.close()
 
@@ -140,7 +153,12 @@ def browser(playwright):
         yield launched
 
 
+BROWSER_SANDBOX = {"POINTANDGO_SANDBOX_SESSIONS_PER_ADDRESS": "4"}
+"""Every page of these tests comes from one address (loopback): it may hold all four of
+the sandbox's places (its share of the default 8)."""
+
+
 @pytest.fixture(scope="module")
 def server():
-    with running_server() as url:
+    with running_server(environment=BROWSER_SANDBOX) as url:
         yield url

@@ -33,6 +33,8 @@ from tests.browser.conftest import FAKE_GAMEPAD, chromium
 from tests.databases import sqlite_url
 from tests.waiting import until
 
+pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
+
 NAME, PASSWORD = "alice", "a long enough test password"
 TIME_LIMIT_S = 4.0
 """The practice and recorded trials of the walk's study end by timeout this long (simulated
@@ -174,11 +176,18 @@ def test_an_experimenter_runs_a_study_in_a_browser(playwright, browser, admin_se
     admin.arrive("New study")
     _new_study_by_keyboard(page)
     admin.arrive("Study 2: Walk")
-    assert admin.flash().startswith("Study 2 created from paper-translation-study 1.0, 1 ")
+    version = load_preset("paper-translation-study").version
+    assert admin.flash().startswith(f"Study 2 created from paper-translation-study {version}, 1 ")
     page.get_by_label("Trial time limit [s]").fill(f"{TIME_LIMIT_S}")
     page.get_by_role("button", name="Save the settings").click()
     admin.arrive("Study 2: Walk")
     assert admin.flash() == "Settings saved."
+    assert "do not open yet" in page.text_content("#no-contact")
+    page.get_by_label("Contact").fill("Walk Lab, walk@lab.example (ethics approval WALK-1)")
+    page.get_by_role("button", name="Save the contact").click()
+    admin.arrive("Study 2: Walk")
+    assert admin.flash().startswith("Contact saved")
+    assert page.locator("#no-contact").count() == 0
     page.get_by_label("How many").fill("1")
     page.get_by_role("button", name="Add", exact=True).click()
     admin.arrive("Study 2: Walk", "study")
@@ -208,11 +217,11 @@ def test_an_experimenter_runs_a_study_in_a_browser(playwright, browser, admin_se
 
 
 def _new_study_by_keyboard(page) -> None:
-    """The translation study's preset (the second) with arrow keys, a name, one participant."""
+    """The translation study's preset (the last) with arrow keys, a name, one participant."""
     page.get_by_role("heading", name="New study").click()
-    page.keyboard.press("Tab")  # the first preset's radio, checked
-    assert page.evaluate("document.activeElement.value") == "paper-rotation-study"
-    page.keyboard.press("ArrowDown")
+    page.keyboard.press("Tab")  # the checked preset's radio: the paper's user study
+    assert page.evaluate("document.activeElement.value") == "paper-user-study"
+    page.keyboard.press("ArrowUp")
     assert page.evaluate("document.activeElement.value") == "paper-translation-study"
     page.keyboard.press("Tab")
     assert page.evaluate("document.activeElement.id") == "name"

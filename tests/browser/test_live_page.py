@@ -2,24 +2,27 @@
 
 A fake gamepad (navigator.getGamepads overridden by an init script, which
 applies inside the viewer's frame too) pushes forward, presses a button; the
-keyboard fallback moves the arm. Effects and counts are asserted, not rates:
-the 3D view is drawn in software (SwiftShader) on a shared two-core machine, so
-rates are printed and recorded, never asserted.
+keyboard fallback moves the arm. Effects and counts are asserted, not rates nor
+the test's own sleeps: the 3D view is drawn in software (SwiftShader) on a shared
+two-core machine, so a press is counted "once" at a state made from a later
+input, a page "stays away" once its own timers have passed the reconnect delay,
+and the page's send rate is a benchmark's figure (benchmarks/live_page.py).
 """
-
-import time
 
 import numpy as np
 import pytest
+import zstandard
 
+from tests.browser.chromium import SOFTWARE_COMPOSITING
 from tests.browser.conftest import (
     FAKE_GAMEPAD,
-    SOFTWARE_COMPOSITING,
     chromium,
     create_session,
     state,
     wait,
 )
+
+pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
 
 
 def _start_from_the_sandbox(page, server, sessions, scene, system):
@@ -46,6 +49,46 @@ def _open_live(page, server, sessions, scene):
 def _connect(page, server, token):
     page.goto(f"{server}/live/{token}")
     wait(lambda: page.text_content("#hud-connection") == "connected")
+
+
+COUNT_SOCKETS = """
+window.__sockets = 0;
+const NativeWebSocket = window.WebSocket;
+window.WebSocket = class extends NativeWebSocket {
+  constructor(...args) {
+    super(...args);
+    window.__sockets += 1;
+  }
+};
+"""
+"""Counts the websockets a page opens (the live page's own: each frame has its own count)."""
+RECONNECT_DELAY_MS = 1000
+"""live.js tries again this long after a connection drops (setTimeout(connect, 1000))."""
+
+
+def _after_the_reconnect_delay(page):
+    """Return once a timer of the page set now, longer than its reconnect delay, has
+    fired: a reconnect the page had scheduled when its socket closed came first (timers
+    fire in the order of their deadlines), however starved the page is."""
+    page.evaluate("(ms) => new Promise((done) => setTimeout(done, ms))", 2 * RECONNECT_DELAY_MS)
+
+
+def _hold_until_taken(page, server, token, hold, release):
+    """Hold the close button (``hold`` and ``release`` run in the page) until a state is
+    made from a sample that has it: by then the server has taken every sample the page
+    sent before, each press with it; that state."""
+    page.evaluate(hold)
+    taken = wait(lambda: (s := state(server, token)) and "close" in s["buttons"] and s)
+    page.evaluate(release)
+    return taken
+
+
+PAD_CLOSE = ("window.__pad.pressed[2] = true", "window.__pad.pressed[2] = false")
+"""The fake flight stick's close button (button 2), held and released."""
+KEY_CLOSE = tuple(
+    f'window.dispatchEvent(new KeyboardEvent("{kind}", {{code: "KeyC"}}))' for kind in ("keydown", "keyup")
+)
+"""The close key (C), held and released."""
 
 
 def _moved(server, token, start, metres):
@@ -92,8 +135,7 @@ def test_gamepad_and_keyboard_drive_the_arm(browser, server, sessions, picture):
     page.evaluate("window.__pad.pressed[0] = true")
     wait(lambda: state(server, token)["mode_switches"] >= 1)
     page.evaluate("window.__pad.pressed[0] = false")
-    time.sleep(0.5)
-    assert state(server, token)["mode_switches"] == 1
+    assert _hold_until_taken(page, server, token, *PAD_CLOSE)["mode_switches"] == 1
     wait(lambda: page.text_content("#hud-mode") == "rotation")
 
     # Back to translation, then the keyboard: hold K (back; the stick's push may
@@ -111,65 +153,65 @@ def test_gamepad_and_keyboard_drive_the_arm(browser, server, sessions, picture):
     context.close()
 
 
-def _tap(page, code):
-    """A key that goes down and up within one task of the page: no sample falls
-    between the two, as when a starved page samples rarely."""
+def _tap(page, code, up_first=False):
+    """A key that goes down and up (``up_first``: up and down again) within one task of
+    the page: no sample falls between the two, as when a starved page samples rarely."""
     page.evaluate(
-        """(code) => {
-          window.dispatchEvent(new KeyboardEvent("keydown", {code}));
-          window.dispatchEvent(new KeyboardEvent("keyup", {code}));
+        """([code, kinds]) => {
+          for (const kind of kinds) window.dispatchEvent(new KeyboardEvent(kind, {code}));
         }""",
-        code,
+        [code, ["keyup", "keydown"] if up_first else ["keydown", "keyup"]],
     )
 
 
-def test_a_press_released_before_the_next_sample_counts_once(browser, server, sessions):
+def test_a_press_between_two_samples_counts_once(browser, server, sessions):
     page = browser.new_page()
     token = _open_live(page, server, sessions, "translation")
     for presses in (1, 2, 3):
         _tap(page, "KeyM")
         wait(lambda: state(server, token)["mode_switches"] >= presses)  # noqa: B023
-        time.sleep(0.3)  # a latched press is sent once, not again with the next samples
-        assert state(server, token)["mode_switches"] == presses
+        # A latched press is sent once, not again with the next samples.
+        assert _hold_until_taken(page, server, token, *KEY_CLOSE)["mode_switches"] == presses
+
+    # Held at a sample, then released and pressed again before the next (the press that
+    # waited for the count of the one before went uncounted): the page sends it
+    # released, then held, and the server gives the control system a tick without it,
+    # then one with it.
+    page.evaluate('window.dispatchEvent(new KeyboardEvent("keydown", {code: "KeyM"}))')
+    wait(lambda: "mode" in state(server, token)["buttons"])  # a state made from it held
+    _tap(page, "KeyM", up_first=True)
+    page.evaluate('window.dispatchEvent(new KeyboardEvent("keyup", {code: "KeyM"}))')
+    assert _hold_until_taken(page, server, token, *KEY_CLOSE)["mode_switches"] == 5
     page.close()
 
 
 @pytest.mark.parametrize("compositing", ["gpu", "software"])
-def test_with_the_real_view_every_press_arrives(playwright, server, sessions, record_property, compositing):
-    """The issue's presses (400 ms and 60 ms) and a 2 s push, on a page whose 3D view
-    is drawn by SwiftShader, composited on the (software) GPU as a browser with a GPU
-    does, or in software (the worst case: see conftest.CHROMIUM_ARGS). The presses
-    all count; the send rate and the distance are printed (-s) and recorded, not
-    asserted (the machine's load sets them)."""
+def test_with_the_real_view_every_press_arrives(playwright, server, sessions, compositing):
+    """The issue's presses (400 ms and 60 ms) and a push, on a page whose 3D view is
+    drawn by SwiftShader, composited on the (software) GPU as a browser with a GPU
+    does, or in software (the worst case: see tests/browser/chromium.py). Each press
+    counts, once; the push moves the arm. How fast the page sends, and how far a 2 s
+    push goes, the machine's load sets: benchmarks/live_page.py prints them."""
     extra_args = SOFTWARE_COMPOSITING if compositing == "software" else []
     with chromium(playwright, *extra_args) as browser:
         page = browser.new_page(viewport={"width": 1280, "height": 760})
-        token = _open_live(page, server, sessions, "banana")  # free space ahead: 200 mm in 2 s
+        token = _open_live(page, server, sessions, "banana")  # free space ahead
         wait(lambda: state(server, token)["client"] is not None)  # the page reports its rate
         page.locator("#hud h1").click()
-        for hold_ms in (400, 60, 400, 60):
+        for presses, hold_ms in enumerate((400, 60, 400, 60), start=1):
             page.keyboard.press("KeyM", delay=hold_ms)
-            time.sleep(0.3)
-        wait(lambda: state(server, token)["mode_switches"] >= 4)
-        time.sleep(1.0)
-        assert state(server, token)["mode_switches"] == 4, "each press once"
+            # Counted before the next (two presses between two of a starved page's
+            # samples are one latched press, a set of buttons, by design); the next may
+            # come before the page has sampled this one's release, and counts too.
+            wait(lambda: state(server, token)["mode_switches"] >= presses)  # noqa: B023
 
         before = state(server, token)  # an even number of switches: translation again
         page.keyboard.down("KeyI")
-        time.sleep(2.0)
+        # Made from samples sent after the last press: had any press been sent again,
+        # the count would be past 4 by now.
+        pushed = _moved(server, token, before, 0.01)
         page.keyboard.up("KeyI")
-        time.sleep(1.0)
-        after = state(server, token)
-    moved_mm = 1000 * float(np.linalg.norm(np.subtract(after["pinch_pos"], before["pinch_pos"])))
-    client = after["client"]
-    record_property("send_hz", client["send_hz"])
-    record_property("push_2s_mm", moved_mm)
-    print(
-        f"{compositing} compositing: page send rate {client['send_hz']} Hz, view reduced "
-        f"{client['view_reduced']}, slow {client['slow_s']} s; a 2 s push moved {moved_mm:.0f} mm "
-        "(the cap: 200 mm)"
-    )
-    assert moved_mm > 0.0
+    assert pushed["mode_switches"] == 4, "each press once"
 
 
 BUSY = "setInterval(() => { const end = performance.now() + 80; while (performance.now() < end); }, 100)"
@@ -184,7 +226,10 @@ def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server, 
     wait(lambda: page.is_visible("#hud-notice"))  # first its frames are capped ...
     assert "too slow" in page.text_content("#hud-notice")
     assert page.evaluate("document.getElementById('view').contentWindow.pointandgoFrameCap.maxFps") == 20
-    wait(lambda: "fixedDpr=" in page.get_attribute("#view", "src"))  # ... then viser's pixel ratio
+    wait(
+        lambda: "fixedDpr=" in page.evaluate("document.getElementById('view').contentWindow.location.search")
+    )  # ... then viser's pixel ratio
+    assert page.evaluate("history.length") == 2, "the view's reload adds no entry to the history (issue 18)"
     client = wait(lambda: (c := state(server, token)["client"]) and c["view_reduced"] and c)
     assert client["send_hz"] < 30
     assert client["slow_s"] > 1.0
@@ -195,9 +240,13 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sess
     token = create_session(server, "rotation")
     sessions.append(token)
     page = browser.new_page()
+    cues = _cue_nodes_received(page)
     served = page.request.get(f"{server}/live/{token}").text()
     assert state(server, token)["instruction"] in served, "in the page as served, before any script"
     _connect(page, server, token)
+    # The view's cues, the jaws marked and the drop to the table, reach the page's viser
+    # client (Playwright hands over the socket's frames while the page is asked something).
+    wait(lambda: page.evaluate("true") and cues == set(CUE_NODES))
     # Which circle to aim at: the trial's own instruction (it changes at each reset).
     wait(lambda: page.text_content("#instruction") == state(server, token)["instruction"])
     assert "circle" in page.text_content("#instruction")
@@ -213,9 +262,10 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sess
     wait(lambda: region.text_content() == "Mode: rotation.")
     first = state(server, token)["instruction"]
     for _ in range(12):  # each reset draws the target anew: one soon names another circle
+        trial = state(server, token)["trial"]
         page.click("#reset")
-        time.sleep(0.5)
-        if (instruction := state(server, token)["instruction"]) != first:
+        reset = wait(lambda: (s := state(server, token))["trial"] > trial and s)  # noqa: B023
+        if (instruction := reset["instruction"]) != first:
             break
     assert instruction != first
     wait(lambda: region.text_content() == f"New trial. {instruction}")
@@ -226,14 +276,36 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sess
     page.close()
 
 
+CUE_NODES = (b"/cues/jaw_line", b"/cues/drop_line", b"/cues/drop_mark")
+"""The view's cue nodes (server/live/cue_nodes.py), named in viser's messages."""
+
+
+def _cue_nodes_received(page) -> set[bytes]:
+    """The cue nodes named so far in what the page's view socket received (filled in as
+    frames arrive). A viser frame is its msgpack's size, its compressed size (8 bytes
+    each, little-endian), the msgpack compressed with zstd, then binary buffers."""
+    named: set[bytes] = set()
+
+    def frame(payload: str | bytes) -> None:
+        if isinstance(payload, bytes):
+            size = int.from_bytes(payload[8:16], "little")
+            messages = zstandard.ZstdDecompressor().decompress(payload[16 : 16 + size])
+            named.update(name for name in CUE_NODES if name in messages)
+
+    page.on("websocket", lambda socket: "/viewer/" in socket.url and socket.on("framereceived", frame))
+    return named
+
+
 def test_the_live_page_says_when_its_session_has_ended(browser, server, sessions):
     page = browser.new_page()
+    page.add_init_script(COUNT_SOCKETS)
     token = _open_live(page, server, sessions, "translation")
     page.request.delete(f"{server}/api/sessions/{token}")  # the experimenter ends it
     wait(lambda: page.text_content("#hud-connection") == "ended")
     assert page.text_content("#hud-notice") == "This session was closed."  # the server's words
-    time.sleep(1.5)
-    assert page.text_content("#hud-connection") == "ended", "and does not try to reconnect"
+    _after_the_reconnect_delay(page)
+    assert page.evaluate("window.__sockets") == 1, "and does not try to reconnect"
+    assert page.text_content("#hud-connection") == "ended"
     page.close()
 
 
@@ -241,11 +313,13 @@ def test_a_page_replaced_by_another_says_so_and_stays_away(browser, server, sess
     token = create_session(server, "translation")
     sessions.append(token)
     first, second = browser.new_page(), browser.new_page()
+    first.add_init_script(COUNT_SOCKETS)
     _connect(first, server, token)
     second.goto(f"{server}/live/{token}")  # it sends input: it drives now
     wait(lambda: first.text_content("#hud-connection") == "ended")
     assert first.text_content("#hud-notice") == "This session is now driven from another page."
-    time.sleep(1.5)  # had the first page reconnected, it would have taken over again
+    _after_the_reconnect_delay(first)  # had the first page reconnected, it would have taken over again
+    assert first.evaluate("window.__sockets") == 1, "it stays away"
     assert second.text_content("#hud-connection") == "connected"
     assert first.text_content("#hud-connection") == "ended"
     first.close()

@@ -6,7 +6,7 @@ Every page of the walk is checked with axe-core (no violations), by its title an
 heading ("Step 4 of 14: ..."), for blinding (no real system name in the page or
 the messages it receives), and photographed; one questionnaire is answered by
 keyboard alone. Then every answer, trial and tick batch is looked for in the
-database. Each trial ends by its time limit (5 s here), with the stick pushed.
+database. Each trial ends by its time limit (TIME_LIMIT_S here), with the stick pushed.
 """
 
 from __future__ import annotations
@@ -30,11 +30,18 @@ from study.storage.database import make_engine, upgrade
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial, TrialEvent
 from tests.browser.conftest import FAKE_GAMEPAD, chromium, wait
 from tests.databases import sqlite_url
+from tests.lab import LAB_CONTACT
 from tests.server.test_participant_api import SHORT_PRESET
 from tests.waiting import until
 
-TIME_LIMIT_S = 5.0
-"""Each trial ends by timeout this long (simulated time) after its start."""
+pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
+
+TIME_LIMIT_S = 15.0
+"""Each trial ends by timeout this long (simulated time) after its start: long enough for
+a page starved by its software-drawn view (a few sends a second, on a loaded machine) to
+get its presses through before the end."""
+LIMIT_WORDS = f"0:{TIME_LIMIT_S:02.0f}"
+"""The limit as the HUD says it."""
 STEPS = 14
 REAL_NAMES = re.compile(
     r"(?<![.\w])(png|png-vel|cartesian|scl)(?![\w-])|Point and Go|Cartesian", re.IGNORECASE
@@ -65,7 +72,12 @@ def study(tmp_path_factory):
     engine = make_engine(url)
     with Session(engine) as session:
         _, participants = create_study(
-            session, load_preset_file(preset_file), 2, known_systems=SYSTEM_NAMES, seed=11
+            session,
+            load_preset_file(preset_file),
+            2,
+            contact=LAB_CONTACT,
+            known_systems=SYSTEM_NAMES,
+            seed=11,
         )
         tokens = [participant.token for participant in participants]
     engine.dispose()
@@ -144,6 +156,9 @@ class Walk:
         page = self.page
         self.press("Start")
         live_wait(lambda: page.locator("#hud-connection").text_content() == "connected")
+        # The page sends nothing until its view has drawn (the trial's clock starts then):
+        # a key pressed before is not the trial's.
+        live_wait(lambda: page.evaluate("(window.pointandgoLive.hud || {}).started === true"))
         drive(page)
         ended = page.locator("#trial-ended")
         ended.wait_for(timeout=TRIAL_END_TIMEOUT_S * 1000)
@@ -152,6 +167,35 @@ class Walk:
         said = ended.text_content()
         assert "Time is up: this run has ended." in said or "This run has ended." in said, said
         assert page.evaluate("document.activeElement.id") == "continue"
+        # The HUD beside it says the run has ended too: the time it ended at (when the
+        # state that says how came before the socket's close), not the last clock seen.
+        assert page.locator("#hud-robot").text_content() == "stopped: this run has ended"
+        ended_at = f"time is up: {LIMIT_WORDS} of {LIMIT_WORDS}"
+        assert page.locator("#hud-time").text_content() in (ended_at, "the run has ended")
+
+
+def _back_stays_on_the_current_step(page, server: str, token: str) -> None:
+    """Back to the welcome, which is done: the consent still, with a notice saying so;
+    Forward again: the notice goes (issue 18, item 10)."""
+    page.go_back()
+    notice = page.locator("#back-notice")
+    wait(lambda: notice.count() == 1)
+    assert page.url == f"{server}/p/{token}", "still in the study"
+    assert page.title().startswith("Step 2 of"), "the current step, not the one done"
+    assert notice.text_content().startswith("Step 1 is done")
+    page.go_forward()
+    wait(lambda: notice.count() == 0)
+    assert page.title().startswith("Step 2 of")
+
+
+def _back_during_a_run_asks_first(page) -> None:
+    """Back from a run's page asks first; Cancel stays in the run, whose entry is back."""
+    with page.expect_event("dialog") as asked:
+        page.go_back()
+    assert asked.value.message.startswith("Leave this run?")
+    asked.value.dismiss()
+    wait(lambda: page.evaluate("history.state && history.state.run === true"))
+    assert page.locator("#hud-connection").text_content() == "connected", "still in the run"
 
 
 def _answer_scale(page, title: str, mark: int) -> None:
@@ -179,17 +223,27 @@ def _tlx_by_keyboard(page) -> None:
 def _push_forward_and_switch_mode(page) -> None:
     page.evaluate("window.__pad.axes[1] = -1")  # the stick pushed forward
     live_wait(lambda: page.evaluate("window.pointandgoLive.hud && window.pointandgoLive.hud.t > 0.5"))
-    assert page.locator("#hud-time").text_content().endswith(" of 0:05"), (
+    assert page.locator("#hud-time").text_content().endswith(f" of {LIMIT_WORDS}"), (
         "the time is shown against the limit"
     )
     page.evaluate("window.__pad.pressed[0] = true")  # the mode button
     live_wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
     page.evaluate("window.__pad.pressed[0] = false; window.__pad.axes[1] = 0")
+    # At 200 % zoom the HUD is under the view: its time, mode and gripper stay over it.
+    page.set_viewport_size(ZOOMED)
+    glance, view = page.locator("#hud-glance").bounding_box(), page.locator("#view").bounding_box()
+    assert glance is not None
+    assert view is not None
+    assert glance["y"] >= view["y"], "over the view"
+    assert glance["y"] + glance["height"] <= min(ZOOMED["height"], view["y"] + view["height"]), "in sight"
+    assert "rotation" in page.locator("#hud-glance").text_content()
+    page.set_viewport_size(VIEWPORT)
 
 
 def _keys_and_the_mapped_switch(page) -> None:
     """The gamepad unplugged (said), then drive with the keyboard: I forward, and Space,
     mapped to mode on the joystick step."""
+    live_wait(lambda: page.text_content("#hud-input") == "fake flight stick")  # seen before it goes
     page.evaluate("Navigator.prototype.getGamepads = () => []")
     live_wait(lambda: "no longer seen" in page.text_content("#hud-notice"))
     page.get_by_role("heading", level=1).click()
@@ -212,6 +266,7 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     walk.press("Start")
 
     walk.arrive(2, "Consent", "consent")
+    _back_stays_on_the_current_step(page, study_server, token)
     walk.press("I agree: continue")  # not ticked: said beside the box, nothing sent
     error = page.locator("#error-consent")
     wait(lambda: "tick the box" in error.text_content())
@@ -270,12 +325,18 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     walk.press("Continue with this mapping")
 
     walk.arrive(5, "System A: how it works", "tutorial")
+    # the participant's own keys and buttons, as the joystick step learned them
+    words = " ".join(page.locator(".tutorial .prose").text_content().split())
+    assert "M or Space or gamepad button 0 switches between them" in words
+    # open: its keys cleared on the joystick step, button 1 typed in
+    assert "C or gamepad button 2 or gamepad button 5 closes the gripper, gamepad button 1 opens it" in words
     picture_url = page.get_by_role("img").get_attribute("src")
     assert picture_url == f"/p/{token}/tutorial.png"
     assert page.request.get(f"{study_server}{picture_url}").headers["content-type"] == "image/png"
     walk.press("Try it")
     live_wait(lambda: page.locator("#hud-connection").text_content() == "connected")
     walk.arrive(5, "System A: how it works", "tutorial-try")
+    _back_during_a_run_asks_first(page)
     walk.press("Continue")
 
     walk.arrive(6, "System A: trial 1 of 1", "trial")
@@ -291,11 +352,18 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     _tlx_by_keyboard(page)
 
     walk.arrive(8, "System A: what you think of it", "likert")
-    for item in LIKERT_ITEMS:
+    for item in LIKERT_ITEMS[:2]:
+        _answer_scale(page, item.title, LIKERT[item.key])
+    page.reload()  # the marks given are a draft in the tab (the database check: stored at the submit only)
+    wait(lambda: page.locator("input[type=radio]:checked").count() == 2)
+    for item in LIKERT_ITEMS[:2]:
+        assert page.locator(f"input[name={item.key}][value='{LIKERT[item.key]}']").is_checked()
+    for item in LIKERT_ITEMS[2:]:
         _answer_scale(page, item.title, LIKERT[item.key])
     walk.press("Continue")
 
     walk.arrive(9, "System B: how it works", "tutorial-b")
+    assert page.evaluate("sessionStorage.length") == 0, "each draft went once its step was done"
     walk.press("Continue")
 
     walk.arrive(10, "System B: trial 1 of 1", "trial-b")

@@ -1,5 +1,6 @@
 """With the sandbox off (POINTANDGO_SANDBOX=false) its pages say so, in HTML: `/` is
-not there (404) and starting a session from the form is refused (403)."""
+not there (404: a neutral page, without the sandbox's header, name or links) and
+starting a session from the form is refused (403)."""
 
 import urllib.error
 import urllib.parse
@@ -8,6 +9,7 @@ import urllib.request
 import pytest
 
 from server.background import running_server
+from tests.server.test_error_pages import SANDBOX_CHROME
 
 
 @pytest.fixture(scope="module")
@@ -30,6 +32,7 @@ def test_the_start_page_says_the_sandbox_is_off(server_without_sandbox):
     assert kind.startswith("text/html")
     assert "sandbox is off" in page
     assert "<form" not in page, "not the sandbox's form"
+    assert not SANDBOX_CHROME.search(page), "a neutral page: no sandbox header, name or link"
 
 
 def test_the_sandbox_form_starts_no_session(server_without_sandbox):

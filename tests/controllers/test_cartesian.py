@@ -92,7 +92,7 @@ def test_rotation_turns_about_the_tools_own_axes(cartesian, seed, offset, axis):
 
 
 def test_same_input_turns_the_tool_differently_in_different_poses(cartesian):
-    """The paper's Fig. 3: rotate the gripper 90 degrees about z1 and y turns it elsewhere."""
+    """The paper's Fig. 2: rotate the gripper 90 degrees about z1 and y turns it elsewhere."""
     start(cartesian, seed=3, offset_fraction=np.zeros(7))
     first_home = press(cartesian, "mode")
     first = _rotation_vector(

@@ -103,6 +103,27 @@ def test_mode_switches_once_per_press_and_is_counted(name):
     assert (system.mode, system.mode_switches) == ("translation", 0)
 
 
+@pytest.mark.parametrize("name", SWITCHING)
+def test_after_a_switch_the_stick_counts_once_it_has_been_at_neutral(name):
+    """Issue 18: a press made while the stick is held counts; the new mode then
+    ignores the stick (no motion: the tool holds, not a neutral stick's command)
+    until a sample at neutral. Nobody at the stick is not neutral; a second press
+    while it waits switches back, and that mode waits too."""
+    system = make(name)
+    tilted = JoystickSample(x=0.4, y=0.8, twist=-0.3)
+    press_tilted = JoystickSample(x=0.4, y=0.8, twist=-0.3, buttons=frozenset({"mode"}))
+    for sample in (tilted, press_tilted, tilted, JoystickSample(present=False), tilted):
+        status = system.step(HOME_Q_RAD, STILL, sample, 0.01).status
+    assert (status.mode, status.mode_switches, status.waits_for_neutral) == ("rotation", 1, True)
+    assert system.reference.pos.tolist() == system.tool.pinch.tolist(), "the tool held where it was"
+    status = system.step(HOME_Q_RAD, STILL, press_tilted, 0.01).status
+    assert (status.mode, status.mode_switches, status.waits_for_neutral) == ("translation", 2, True)
+    status = system.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01).status
+    assert not status.waits_for_neutral
+    system.step(HOME_Q_RAD, STILL, tilted, 0.01)
+    assert system.reference.pos.tolist() != system.tool.pinch.tolist(), "the stick drives again"
+
+
 @pytest.mark.parametrize(("modes", "only"), [(("translation",), "translation"), (("rotation",), "rotation")])
 def test_restricted_systems_stay_in_their_mode(modes, only):
     system = make_system("png", modes=modes)
@@ -121,7 +142,7 @@ def test_a_system_without_modes_ignores_the_mode_button(name):
         status = system.step(
             HOME_Q_RAD, STILL, JoystickSample(y=0.5, buttons=frozenset({"mode"})), 0.01
         ).status
-        assert (status.mode, status.mode_switches) == (only, 0)
+        assert (status.mode, status.mode_switches, status.waits_for_neutral) == (only, 0, False)
         system.step(HOME_Q_RAD, STILL, JoystickSample(), 0.01)
     assert make(name, modes=(only,)).modes == (only,)
 
@@ -207,6 +228,10 @@ def test_speed_caps_and_joint_ranges_hold_under_any_input(name, phases, seed):
     for phase in phases:
         for tick in range(60):
             sample = phase if tick == 0 else JoystickSample(x=phase.x, y=phase.y, twist=phase.twist)
+            if tick == 1 and "mode" in phase.buttons:
+                # the new mode takes the stick once it has been at neutral: a tick of it,
+                # so that the phase's stick drives the new mode
+                sample = JoystickSample()
             q, qd = teleop.scene.arm_q, teleop.scene.arm_qd
             command = system.step(q, qd, sample, dt)
             # commanded: the tool twist within the caps (to the damped solution's

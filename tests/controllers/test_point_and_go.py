@@ -168,6 +168,45 @@ def test_position_rotation_follows_the_stick_and_returns_home(png, seed, offset,
     assert all(abs(_x2_tilt_deg(t)) < 1.0 for t in held[100:] + released[100:])
 
 
+def _goal_axis(teleop):
+    """The rotation goal's pointing axis (3,) the system drew after its last tick."""
+    (goal,) = [overlay.vector for overlay in teleop.status.overlays if overlay.name == "rotation_goal"]
+    return goal / np.linalg.norm(goal)
+
+
+@given(x=st.floats(-1.0, 1.0), y=st.floats(-1.0, 1.0))
+@example(x=1.0, y=1.0)
+@example(x=-1.0, y=1.0)
+@example(x=1.0, y=0.0)
+@example(x=0.0, y=-1.0)
+def test_no_deflection_turns_the_goal_further_than_alpha(png, x, y):
+    """The paper: "a maximal angular displacement of +-alpha". The goal turns from home
+    by alpha times the deflection's length, and a deflection longer than a full tilt
+    (the stick's square: a full diagonal is (1, 1), 1.41 long) by alpha: never more."""
+    start(png, seed=0)
+    press(png, "mode")
+    png.tick(JoystickSample())
+    home = _goal_axis(png)  # a neutral stick's goal is home
+    png.tick(JoystickSample(x=x, y=y))
+    turned = angle_deg(_goal_axis(png), home)
+    assert turned <= ALPHA_DEG + 1e-6
+    assert turned == pytest.approx(ALPHA_DEG * min(1.0, float(np.hypot(x, y))), abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "stick", [{"x": 1.0, "y": 1.0}, {"x": -1.0, "y": -1.0}, {"x": 1.0}, {"y": 1.0}], ids=str
+)
+def test_a_full_deflection_turns_the_tool_by_alpha_on_the_diagonal_too(png, stick):
+    """Held at full deflection, the tool comes to rest alpha from home, a full
+    diagonal as a full tilt along one axis (before the tilt was taken within the
+    unit disc, a diagonal turned it 63.6 degrees)."""
+    home = start(png, seed=0)
+    press(png, "mode")
+    held = hold(png, JoystickSample(**stick), 4.0)
+    assert not stopped_at_a_limit(held)
+    assert angle_deg(z_axis(held[-1]), z_axis(home)) == pytest.approx(ALPHA_DEG, abs=0.5)
+
+
 @pytest.mark.parametrize("system", ["png", "png-vel"])
 @pytest.mark.parametrize("stick", [{"x": 0.7, "y": 0.7}, {"x": -0.7, "y": 0.7}], ids=["right", "left"])
 def test_x2_stays_level_while_the_tool_turns_about_both_axes(system, stick):
@@ -315,3 +354,40 @@ def test_with_no_input_arriving_the_tool_holds_where_it_is(system, mode):
     assert np.linalg.norm(absent[-1].pinch_pos - moving.pinch_pos) < 0.0025
     assert angle_deg(z_axis(absent[-1]), z_axis(moving)) < 1.0
     assert np.linalg.norm(absent[-1].pinch_pos - absent[10].pinch_pos) < 0.0002, "still after 0.1 s"
+
+
+def test_nobody_at_the_stick_after_a_twist_leaves_x2_level(png):
+    """A twist in rotation mode, then the input stalls: theta_align holds, and joint 7
+    keeps x2 level. (Before, the levelling fed forward the last twist's rate of
+    theta_align, which no longer changed: x2 tilted 2.1 degrees and the gripper
+    rolled while nobody drove it. Measured now: 0.24 degrees, the settling of the
+    twist's end.)"""
+    start(png, seed=3)
+    press(png, "mode")
+    hold(png, JoystickSample(twist=0.5), 0.5)
+    theta = png.system.theta_align_rad
+    absent = hold(png, JoystickSample(present=False), 1.0)
+    assert png.system.theta_align_rad == theta
+    assert max(abs(_x2_tilt_deg(tick)) for tick in absent) < X2_TILT_DEG
+
+
+def test_a_stick_held_into_rotation_mode_holds_the_tool_until_neutral(png):
+    """Issue 18: a stick held through the switch belongs to the mode before. The
+    position-controlled rotation ignores it until neutral: the goal stays home, so
+    the tool holds (measured: 0.4 mm, 0.002 degrees) and the twist rolls nothing;
+    after neutral a tilt tips it as far as it goes (0.6 x 45 = 27 degrees)."""
+    start(png, seed=3)
+    stick = JoystickSample(y=0.6, twist=0.5)
+    hold(png, stick, 0.3)  # travelling forward and up
+    switched = png.tick(JoystickSample(y=0.6, twist=0.5, buttons=frozenset({"mode"})))
+    theta = png.system.theta_align_rad
+    held = hold(png, stick, 0.5)
+    assert switched.mode == "rotation"
+    assert png.system.status().waits_for_neutral
+    assert max(np.linalg.norm(tick.pinch_pos - switched.pinch_pos) for tick in held) < 0.0025
+    assert max(angle_deg(z_axis(tick), z_axis(switched)) for tick in held) < 1.0, "not tipped"
+    assert png.system.theta_align_rad == theta, "not rolled"
+    hold(png, JoystickSample(), 0.05)
+    assert not png.system.status().waits_for_neutral
+    tipped = hold(png, JoystickSample(y=0.6), 0.8)[-1]
+    assert angle_deg(z_axis(tipped), z_axis(switched)) > 20.0

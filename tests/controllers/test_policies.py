@@ -11,11 +11,10 @@ from controllers.errors import ControllerError, InvalidInputError
 from controllers.kinematics import Kinematics
 from controllers.policies import TASK_POLICIES, UnknownTaskError, demonstrate, randomise_placement
 from controllers.policies import demonstrator as demonstrator_module
-from controllers.policies.placement import BANANA_SHIFT_X_M, BANANA_SHIFT_Y_M, DOOR_AJAR_DEG
+from controllers.policies.placement import BANANA_SHIFT_X_M, BANANA_SHIFT_Y_M, DOOR_CRACKED_DEG
 from controllers.settings import ControlSettings
 from scenes import make_scene
 from scenes.robot import HOME_Q_RAD, JOINT_SPEED_LIMIT_RAD_S
-from scenes.tasks.cabinet import AJAR_DEG
 
 SEED = 3
 TASKS = ("banana", "cereal", "cabinet")
@@ -152,12 +151,16 @@ def test_the_placement_moves_the_props_within_its_ranges_and_follows_the_seed():
     assert np.linalg.norm(moved[0] - moved[1]) > 1e-3, "another seed, another placement"
 
 
-def test_the_door_starts_ajar_within_the_placement_range():
+def test_the_door_starts_closed_or_barely_open_within_the_placement_range():
+    """From the scene's closed door (the paper's) to a few degrees open, where the gap
+    at the door's free edge is still narrower than the open fingers (85 mm)."""
     scene = make_scene("cabinet")
     angles = []
     for seed in range(5):
         scene.reset(seed)
         randomise_placement(scene, seed)
         angles.append(scene.observe().progress["door_angle_deg"])
-    assert all(AJAR_DEG - DOOR_AJAR_DEG - 0.5 <= angle <= AJAR_DEG + DOOR_AJAR_DEG + 0.5 for angle in angles)
+    assert all(-0.1 <= angle <= DOOR_CRACKED_DEG + 0.5 for angle in angles)
+    door_width_m = 0.36
+    assert door_width_m * np.sin(np.radians(max(angles))) < 0.085
     assert len(set(np.round(angles, 3))) == len(angles)

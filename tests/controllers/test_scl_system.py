@@ -6,6 +6,7 @@ the kinematics alone; a short run with physics checks the measured pinch speed.
 """
 
 import functools
+import hashlib
 import math
 from types import SimpleNamespace
 
@@ -256,9 +257,12 @@ def test_each_task_runs_its_own_weights_and_the_practice_scene_the_bananas(monke
         assert make_system("scl", scene=scene).identity == {
             "scl_weights": "banana",
             "scl_weights_sha256": random_map(0).digest,
+            "scl_digest_method": "weights-sha256-v1",
         }
     assert asked == ["banana", "cereal", "cabinet", "banana"]
-    assert system_identity("png", "banana") == make_system("png").identity == {}
+    # the hand-written systems have no weights: theirs is how a mode takes the stick after a switch
+    stick = {"stick_after_switch": "waits-for-neutral"}
+    assert system_identity("png", "banana") == make_system("png").identity == stick
 
 
 def test_a_replay_with_other_weights_is_refused(monkeypatch):
@@ -277,3 +281,54 @@ def test_a_replay_with_other_weights_is_refused(monkeypatch):
     monkeypatch.setattr(scl_system, "load_task_model", lambda task: random_map(2))
     with pytest.raises(SystemChangedError, match=f"scl_weights_sha256 {random_map(1).digest}"):
         resimulate(spec, records)
+
+
+def _trial_with_identity(identity):
+    return SimpleNamespace(  # what a stored trial gives replay (server.replay.TrialFields)
+        task="banana",
+        system="scl",
+        seed=0,
+        modes=["scl"],
+        scene_options={},
+        settings={"start_noise": True, IDENTITY_SETTING: identity},
+    )
+
+
+def test_the_recorded_digest_is_the_weights_sha256_its_method_names(monkeypatch):
+    """weights-sha256-v1, from its definition: SHA-256 over each layer's weight then
+    bias, each the repr of its shape then its little-endian float32 bytes."""
+    monkeypatch.setattr(scl_system, "load_task_model", lambda task: random_map(3))
+    identity = system_identity("scl", "banana")
+    assert identity["scl_digest_method"] == "weights-sha256-v1"
+    digest = hashlib.sha256()
+    for weight, bias in random_map(3).layers:
+        for array in (weight, bias):
+            digest.update(repr(array.shape).encode())
+            digest.update(array.astype("<f4").tobytes())
+    assert identity["scl_weights_sha256"] == digest.hexdigest()
+
+
+RECORDS = [{"tick": 0}, {"tick": 1, "axes": [0.0, 1.0, 0.0], "buttons": []}]
+
+
+def test_an_identity_recorded_before_the_method_was_stated_is_compared_as_v1(monkeypatch):
+    """Trials recorded before the identity named its method hold weights-sha256-v1
+    digests: their replay runs where the weights are the same, and is refused where
+    they are not."""
+    monkeypatch.setattr(scl_system, "load_task_model", lambda task: random_map(1))
+    unstated = {"scl_weights": "banana", "scl_weights_sha256": random_map(1).digest}
+    assert len(resimulate(ReplaySpec.of_trial(_trial_with_identity(unstated)), RECORDS)) == 2
+    monkeypatch.setattr(scl_system, "load_task_model", lambda task: random_map(2))
+    with pytest.raises(SystemChangedError, match=f"scl_weights_sha256 {random_map(1).digest}"):
+        resimulate(ReplaySpec.of_trial(_trial_with_identity(unstated)), RECORDS)
+
+
+def test_an_identity_of_a_digest_method_this_version_does_not_know_is_refused_in_words(monkeypatch):
+    monkeypatch.setattr(scl_system, "load_task_model", lambda task: random_map(1))
+    future = {**system_identity("scl", "banana"), "scl_digest_method": "weights-sha512-v2"}
+    with pytest.raises(
+        SystemChangedError,
+        match=r"computed by the method 'weights-sha512-v2', which this version does not know"
+        r" \(it computes weights-sha256-v1\)",
+    ):
+        resimulate(ReplaySpec.of_trial(_trial_with_identity(future)), RECORDS)

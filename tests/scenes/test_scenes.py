@@ -8,7 +8,7 @@ from scenes import SCENE_NAMES, TaskOptionError, UnknownSceneError, make_scene, 
 from scenes.contacts import body_mask, touching
 from scenes.kitchen import TABLE_TOP_Z
 from scenes.robot import HOME_Q_RAD
-from scenes.tasks.rotation import TARGETS
+from scenes.tasks.rotation import BOARD_FACE_X, TARGETS
 from scenes.tasks.translation import POSITIONS
 
 SEEDS = (0, 1, 7)
@@ -48,6 +48,8 @@ def test_unknown_scene_lists_the_valid_names():
         ("translation", {"position": "middle"}, "valid: left, right"),
         ("cereal", {"success_fraction": 0.0}, "success_fraction must be in"),
         ("cabinet", {"open_angle_deg": 200}, "open_angle_deg must be in"),
+        ("cabinet", {"start_angle_deg": -5.0}, r"start_angle_deg must be in \[0, 120\)"),
+        ("cabinet", {"start_angle_deg": 95.0}, r"open_angle_deg must be in \(start_angle_deg, 120\]"),
     ],
 )
 def test_bad_task_options_are_refused(name, options, message):
@@ -138,6 +140,47 @@ def test_arm_in_motion_is_stable(scene):
         scene.step(5)
         assert np.all(np.isfinite(scene.data.qvel))
     assert np.max(np.abs(scene.arm_qd)) < 2.0
+
+
+def test_every_rotation_target_has_a_name_by_its_place_and_the_instruction_gives_it():
+    """A participant who cannot tell the colours apart is told where the circle is: each
+    target has its own place name, with no colour in it, true of the board as the
+    participant's camera sees it; the instruction gives it, and the colour besides."""
+    places = [target.place for target in TARGETS.values()]
+    assert len(set(places)) == len(places)
+    scene = make_scene("rotation")
+    camera = scene.model.camera("user_view").id
+    eye = scene.data.cam_xpos[camera]
+    right, up, back = scene.data.cam_xmat[camera].reshape(3, 3).T  # MuJoCo cameras look along -z
+    seen = {}  # where each circle's centre is in the participant's image: (across, up) / depth
+    for target in TARGETS.values():
+        ray = np.array([BOARD_FACE_X, target.y, target.z]) - eye
+        seen[target.name] = (float(ray @ right / -(ray @ back)), float(ray @ up / -(ray @ back)))
+    column = 0.04  # circles this close across the image stand in one column (the columns: 0.1 apart)
+    mean_height = np.mean([height for _, height in seen.values()])
+    for target in TARGETS.values():
+        words = set(target.place.split())
+        assert not words & set(TARGETS), "no colour in the place"
+        across, height = seen[target.name]
+        all_across = [x for x, _ in seen.values()]
+        in_column = [z for x, z in seen.values() if abs(x - across) < column]
+        assert words & {"left", "middle", "right"}
+        assert words & {"top", "bottom"}
+        if "left" in words:
+            assert across < min(all_across) + column
+        if "right" in words:
+            assert across > max(all_across) - column
+        if "middle" in words:
+            assert min(all_across) + column < across < max(all_across) - column
+        if "top" in words:
+            assert height == max(in_column)
+            assert height > mean_height
+        if "bottom" in words:
+            assert height == min(in_column)
+            assert height < mean_height
+        instruction = make_task("rotation", target=target.name).trial_instruction()
+        assert target.place in instruction
+        assert target.name in instruction.replace("(", " ").replace(")", " ").split()
 
 
 @pytest.mark.parametrize(

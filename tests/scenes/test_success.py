@@ -133,7 +133,7 @@ def test_cereal_on_the_table_is_spilled_not_poured():
 
 
 @pytest.mark.parametrize(
-    ("angle_deg", "expected"), [(10.0, False), (89.5, False), (90.5, True), (118.0, True)]
+    ("angle_deg", "expected"), [(0.0, False), (10.0, False), (89.5, False), (90.5, True), (118.0, True)]
 )
 def test_cabinet_is_done_at_90_degrees(angle_deg, expected):
     scene = make_scene("cabinet")
@@ -144,9 +144,14 @@ def test_cabinet_is_done_at_90_degrees(angle_deg, expected):
     assert status.success is expected
 
 
-def test_cabinet_door_starts_ajar_and_stays_where_it_is_left():
+def test_cabinet_door_starts_closed_and_stays_where_it_is_left():
+    """The paper's task: open the door "90 degrees or greater with respect to the closed
+    position", from closed (its participants had to open it far enough for the
+    gripper to fit in the gap)."""
     scene = make_scene("cabinet")
-    assert 5.0 <= scene.observe().progress["door_angle_deg"] <= 15.0
+    for seed in (0, 1):
+        scene.reset(seed)
+        assert scene.observe().progress["door_angle_deg"] == pytest.approx(0.0, abs=0.1)
     scene.data.qpos[scene.model.joint("door_hinge").qposadr[0]] = np.deg2rad(60.0)
     _forward(scene)
     scene.step(1000)

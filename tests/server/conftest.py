@@ -20,7 +20,9 @@ def _cheap_passwords(monkeypatch) -> Iterator[None]:
 
 @pytest.fixture
 def settings() -> Settings:
-    return Settings(viewer=False, max_sessions=3)
+    """Four places, two of them the sandbox's (its default share, a half), both open to
+    the test client's one address."""
+    return Settings(viewer=False, max_sessions=4)
 
 
 @pytest.fixture

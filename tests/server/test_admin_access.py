@@ -26,6 +26,7 @@ from server.webapp.security.cookies import ADMIN_COOKIE
 from server.webapp.security.guard import require_login
 from study.participants.enrolment import create_study
 from study.storage.tables import Participant
+from tests.lab import LAB_CONTACT
 from tests.server.admin import log_in
 
 PUBLIC = (
@@ -118,7 +119,9 @@ def test_the_admin_side_has_routes_to_guard(app):
 
 def _participants(engine, count):
     with Session(engine) as session:
-        _, made = create_study(session, "paper-user-study", count, known_systems=SYSTEM_NAMES, seed=3)
+        _, made = create_study(
+            session, "paper-user-study", count, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=3
+        )
         return [(participant.id, participant.token) for participant in made]
 
 
@@ -218,6 +221,20 @@ def test_a_guarded_websocket_opens_for_a_login_from_this_site_only(socket_app, e
     with (
         pytest.raises(WebSocketDisconnect) as closed,
         client.websocket_connect("/admin/probe/ws", headers={"Origin": "http://evil.example"}),
+    ):
+        pass
+    assert closed.value.code == 1008
+
+
+@pytest.mark.parametrize("origin", ["https://testserver", "ftp://testserver", "testserver", "null"])
+def test_a_guarded_websocket_refuses_this_host_under_another_scheme(socket_app, experimenter, origin):
+    """An origin is scheme, host and port: a page of http://host is not one of https://host
+    (where, say, an attacker can inject into a plain-http page of the same name)."""
+    client = TestClient(socket_app)  # ws://testserver: the page's origin is http://testserver
+    assert log_in(client, experimenter.name, experimenter.password).status_code == 303
+    with (
+        pytest.raises(WebSocketDisconnect) as closed,
+        client.websocket_connect("/admin/probe/ws", headers={"Origin": origin}),
     ):
         pass
     assert closed.value.code == 1008

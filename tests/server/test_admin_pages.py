@@ -11,10 +11,12 @@ import re
 import pytest
 from sqlmodel import Session, select
 
+from study.errors import StudyError
 from study.participants.enrolment import create_study
 from study.participants.progress import start_trial
 from study.protocol.presets import PRESET_NAMES, load_preset
 from study.storage.tables import AuditEntry, Participant, ParticipantNote, Study, Trial
+from tests.lab import LAB_CONTACT
 from tests.server.admin import admin_post, csrf_of
 from tests.study.test_progress import SHORT, SYSTEMS, walk_to
 
@@ -22,7 +24,7 @@ from tests.study.test_progress import SHORT, SYSTEMS, walk_to
 @pytest.fixture
 def study_id(engine) -> int:
     with Session(engine) as session:
-        study, _ = create_study(session, SHORT, 2, known_systems=SYSTEMS, seed=3)
+        study, _ = create_study(session, SHORT, 2, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=3)
         assert study.id is not None
         return study.id
 
@@ -72,6 +74,31 @@ def test_the_new_study_page_shows_every_preset_with_its_description(admin_client
         assert f'value="{name}"' in page.text
         assert preset.title in page.text
         assert preset.description.split(".")[0] in page.text
+
+
+def _chosen_presets(page: str) -> list[str]:
+    radios = re.findall(r'<input type="radio" name="preset" value="([^"]+)"([^>]*)>', page)
+    return [name for name, attributes in radios if "checked" in attributes]
+
+
+def test_the_new_study_form_starts_with_the_papers_user_study_not_the_first_by_name(admin_client):
+    """Issue 18, item 15: the first preset by name is an ablation (the rotation study)."""
+    assert PRESET_NAMES[0] != "paper-user-study"
+    assert _chosen_presets(admin_client.get("/admin/studies/new").text) == ["paper-user-study"]
+
+
+def test_the_new_study_form_chooses_no_preset_when_the_user_study_cannot_run_here(admin_client, monkeypatch):
+    from server.webapp.routes.admin import studies
+
+    def runnable(preset):
+        if preset.name == "paper-user-study":
+            raise StudyError("scl: no trained weights for cabinet")
+        return preset
+
+    monkeypatch.setattr(studies, "runnable", runnable)
+    page = admin_client.get("/admin/studies/new").text
+    assert _chosen_presets(page) == []
+    assert "no trained weights" in page
 
 
 def test_creating_a_study_redirects_to_it_with_a_message_and_is_audited(admin_client, engine, experimenter):
@@ -369,7 +396,9 @@ def test_deleting_data_needs_the_code_typed(admin_client, engine, study_id):
 
 def test_the_audit_log_shows_actions_newest_first_and_filters_by_study(admin_client, engine, study_id):
     with Session(engine) as session:
-        create_study(session, SHORT, 1, known_systems=SYSTEMS, seed=4, actor="cli:someone")
+        create_study(
+            session, SHORT, 1, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=4, actor="cli:someone"
+        )
     followed(
         admin_client,
         admin_post(admin_client, f"/admin/studies/{study_id}/participants/P01/notes", data={"text": "A"}),
@@ -387,7 +416,9 @@ def test_the_audit_log_shows_actions_newest_first_and_filters_by_study(admin_cli
 
 def test_the_audit_log_is_paged(admin_client, engine):
     with Session(engine) as session:
-        create_study(session, SHORT, 60, known_systems=SYSTEMS, seed=4, actor="cli:someone")  # 61 entries
+        create_study(
+            session, SHORT, 60, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=4, actor="cli:someone"
+        )  # 61 entries
     first = admin_client.get("/admin/audit")
     assert "Older" in first.text
     second = admin_client.get("/admin/audit?page=2")

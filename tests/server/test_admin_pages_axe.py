@@ -17,8 +17,10 @@ from study.participants.notes import add_note
 from study.storage.database import make_engine, upgrade
 from study.storage.tables import Participant, Trial
 from tests.databases import sqlite_url
+from tests.lab import LAB_CONTACT
 from tests.server.admin import PASSWORD, make_account
 from tests.study.test_progress import SHORT, SYSTEMS, walk_to
+from tests.waiting import until
 
 playwright_api = pytest.importorskip("playwright.sync_api")
 axe = pytest.importorskip("axe_playwright_python.sync_playwright")
@@ -36,7 +38,9 @@ def site(tmp_path_factory) -> Iterator[tuple[str, int]]:
     engine = make_engine(url)
     make_account(engine)
     with Session(engine) as session:
-        study, _ = create_study(session, SHORT, 2, known_systems=SYSTEMS, seed=5, actor="cli:test")
+        study, _ = create_study(
+            session, SHORT, 2, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=5, actor="cli:test"
+        )
         first = session.exec(select(Participant).where(Participant.code == "P01")).one()
         walk_to(session, first, "b1-tlx")
         (recorded,) = session.exec(select(Trial).where(Trial.step_key == "b1-trial-1")).all()
@@ -122,7 +126,9 @@ def test_a_refused_setting_is_focused_and_marked_with_no_axe_violation(page):
     assert "Pinch speed cap [m/s]: a number above 0 and at most 0.5, got 100." in said
     assert "Pause threshold [s]: a number above 0 and below the trial time limit (8 s), got 1000." in said
     # autofocus is applied once the page has rendered, a moment after the error is in the DOM
-    page.wait_for_function("document.activeElement.id === 's-linear_speed_m_s'", timeout=10_000)
+    # (polled from here: Playwright's own polling compiles its predicate in the page,
+    # which the admin pages' CSP refuses, as it refuses any eval)
+    until(lambda: page.evaluate("document.activeElement.id") == "s-linear_speed_m_s", timeout_s=10)
     marked = page.eval_on_selector_all("[aria-invalid=true]", "fields => fields.map(field => field.id)")
     assert marked == ["s-linear_speed_m_s", "s-pause_threshold_s"]
     no_violations(page)

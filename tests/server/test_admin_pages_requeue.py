@@ -21,6 +21,7 @@ from server.settings import Settings
 from server.webapp.app import create_app
 from study.participants.enrolment import create_study
 from study.storage.tables import Participant, Trial
+from tests.lab import LAB_CONTACT
 from tests.server.admin import admin_post, log_in
 from tests.server.test_participant_api import TLX, short_preset, submit_ok, view, wait_for_trial_end
 
@@ -29,7 +30,7 @@ from tests.server.test_participant_api import TLX, short_preset, submit_ok, view
 def token(engine, tmp_path) -> str:
     with Session(engine) as session:
         _, (participant,) = create_study(
-            session, short_preset(tmp_path), 1, known_systems=SYSTEM_NAMES, seed=9
+            session, short_preset(tmp_path), 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=9
         )
         return participant.token
 
@@ -39,7 +40,9 @@ def running(engine, client, tmp_path) -> str:
     """The token of a participant whose first trial runs now (a 120 s limit)."""
     with Session(engine) as session:
         preset = short_preset(tmp_path, limit=120.0)
-        _, (participant,) = create_study(session, preset, 1, known_systems=SYSTEM_NAMES, seed=10)
+        _, (participant,) = create_study(
+            session, preset, 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=10
+        )
         token = participant.token
     for key, body in (("welcome", {}), ("consent", {"consent": True}), ("about-you", {}), ("joystick", {})):
         submit_ok(client, token, key, body)
@@ -76,7 +79,7 @@ def trials_of(engine, token) -> list[Trial]:
 def run_trial(client, token) -> dict:
     started = client.post(f"/api/p/{token}/trial")
     assert started.status_code == 200, started.text
-    wait_for_trial_end(client, token)
+    wait_for_trial_end(client, token, started.json())
     return started.json()
 
 

@@ -15,6 +15,7 @@ from sqlmodel import Session, select
 from server.webapp.routes.admin.audit import changes, shown_value
 from study.participants.enrolment import create_study
 from study.storage.tables import Participant, Study, Trial
+from tests.lab import LAB_CONTACT
 from tests.server.admin import admin_post
 from tests.server.test_admin_pages import followed, load, participant, trials_done
 from tests.study.test_progress import SHORT, SYSTEMS, walk_to
@@ -23,7 +24,7 @@ from tests.study.test_progress import SHORT, SYSTEMS, walk_to
 @pytest.fixture
 def study_id(engine) -> int:
     with Session(engine) as session:
-        study, _ = create_study(session, SHORT, 2, known_systems=SYSTEMS, seed=3)
+        study, _ = create_study(session, SHORT, 2, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=3)
         assert study.id is not None
         return study.id
 

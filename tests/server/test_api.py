@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from starlette.websockets import WebSocketDisconnect
 
+from server.live.errors import sandbox_full
 from tests.server.sockets import next_message, stay_connected
 
 STATE_FIELDS = {"t", "mode", "mode_switches", "q", "pinch_pos", "pinch_quat", "flange_pos", "wrist_center"}
@@ -62,9 +63,9 @@ def test_bad_bodies_are_refused(client):
     )
 
 
-def test_at_most_max_sessions_even_when_asked_at_once(client):
+def test_at_most_the_sandboxs_places_even_when_asked_at_once(client):
     """Sessions still starting count: six asked at once from six threads, with room for
-    three (conftest), and exactly three start."""
+    two in the sandbox (conftest), and exactly two start."""
     codes, details = [], []
     start = threading.Barrier(6)
 
@@ -79,10 +80,10 @@ def test_at_most_max_sessions_even_when_asked_at_once(client):
         asker.start()
     for asker in askers:
         asker.join(timeout=60)
-    assert sorted(codes) == [201] * 3 + [503] * 3
-    assert len(client.app.state.sessions) == 3
+    assert sorted(codes) == [201] * 2 + [503] * 4
+    assert len(client.app.state.sessions) == 2
     refused = [d["detail"] for d, code in zip(details, codes, strict=True) if code == 503]
-    assert all("All 3 live sessions" in detail and "try again" in detail for detail in refused)
+    assert all(detail == sandbox_full(2) for detail in refused)
 
 
 def test_reset_and_close(client, session):

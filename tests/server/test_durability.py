@@ -19,12 +19,13 @@ import websockets
 from sqlmodel import Session, col, select
 
 from server.background import running_server
-from server.live.session import STATE_PERIOD_S
+from server.simprocess.child import STATE_PERIOD_S
 from server.trials.runner import SERVER_RESTARTED
 from study.storage.database import make_engine
 from study.storage.tables import Participant, Response, TickBatch, Trial, TrialEvent
 from study.ticklog import decode_batch
 from tests.databases import sqlite_url
+from tests.lab import LAB_CONTACT
 from tests.waiting import until
 
 DRIVE_S = 2.5
@@ -62,7 +63,16 @@ def _api(url, path, body=None):
 def _create_study(environment):
     """One participant of the paper's user study (`pointandgo study create`); their token."""
     made = subprocess.run(
-        [*STUDY_CREATE, "--preset", "paper-user-study", "--participants", "1", "--json"],
+        [
+            *STUDY_CREATE,
+            "--preset",
+            "paper-user-study",
+            "--participants",
+            "1",
+            "--contact",
+            LAB_CONTACT,
+            "--json",
+        ],
         env={**os.environ, **environment},
         capture_output=True,
         text=True,

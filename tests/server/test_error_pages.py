@@ -5,7 +5,9 @@ import re
 import pytest
 from fastapi.testclient import TestClient
 
+from server.settings import Settings
 from server.webapp.app import create_app
+from server.webapp.deps import SANDBOX_OFF
 
 
 def _is_page(response):
@@ -29,13 +31,13 @@ def test_the_page_of_an_ended_session_says_how_it_ended(client, session):
     assert "This session was closed." in response.text
 
 
-def test_drive_on_a_full_server_is_a_page_saying_so(client):
-    for _ in range(3):  # conftest: room for three
+def test_drive_on_a_full_sandbox_is_a_page_saying_so(client):
+    for _ in range(2):  # conftest: room for two in the sandbox
         assert client.post("/api/sessions", json={"scene": "rotation", "system": "png"}).status_code == 201
     response = client.post("/sandbox", data={"scene": "rotation", "system": "png", "seed": "0"})
     assert response.status_code == 503
     assert _is_page(response)
-    assert "All 3 live sessions this server runs are in use" in response.text
+    assert "All 2 places for trying the robot out are in use" in response.text
 
 
 @pytest.mark.parametrize("path", ["/no/such/page", "/live/"])
@@ -107,3 +109,31 @@ def test_a_fault_under_a_participants_link_is_the_participants_page(settings):
     assert response.status_code == 500
     _blind_participant_page(response)
     assert "Something went wrong on the server." in response.text
+
+
+SANDBOX_CHROME = re.compile(r"pointandgo|Point and Go|<header|<a ")
+"""The sandbox's header, its name (whose tagline names a system) or a link."""
+
+
+def test_with_the_sandbox_off_the_start_page_and_every_other_page_are_neutral():
+    """Issue 18: a participant who opens the server's root (or a wrong address) meets
+    no sandbox: no header, no app name, no link."""
+    with TestClient(create_app(Settings(viewer=False, sandbox=False))) as client:
+        for path, words in (("/", SANDBOX_OFF), ("/no/such/page", "There is no page at this address.")):
+            response = client.get(path)
+            assert response.status_code == 404
+            assert _is_page(response)
+            assert words in response.text
+            assert not SANDBOX_CHROME.search(response.text), (path, SANDBOX_CHROME.search(response.text))
+
+
+def test_a_3d_views_pane_is_neutral_when_its_session_has_gone(client, session):
+    """The pane a study trial's page shows: its session gone, the page in it says so
+    without the sandbox's header, name or links (issue 18), even with the sandbox on."""
+    client.delete(f"/api/sessions/{session['token']}")
+    for token, code, words in ((session["token"], 410, "This session was closed."), ("nope", 404, "no such")):
+        response = client.get(f"/viewer/{token}/")
+        assert response.status_code == code
+        assert _is_page(response)
+        assert words in response.text
+        assert not SANDBOX_CHROME.search(response.text), SANDBOX_CHROME.search(response.text)

@@ -24,6 +24,8 @@ from study.storage.tables import AuditEntry, Experimenter
 from tests.study.export_data import make_study
 
 runner = CliRunner()
+WRITER_STOPS_S = 5.0
+"""A stopped writer ends at its next chunk, within 0.5 s: this leaves room for a busy machine [s]."""
 
 
 @pytest.fixture
@@ -125,11 +127,52 @@ def test_a_download_stopped_part_way_stops_its_writer_and_is_not_audited(
         session.expunge(account)
     writer = threading.Thread(target=export_route._write, args=(engine, study_id, account, sink))
     writer.start()
-    chunks = export_route._chunks(sink, writer)
+    chunks = export_route._chunks(sink)
     assert next(chunks).startswith(b"PK")  # the zip's first bytes went out
     chunks.close()  # the browser went away
+    writer.join(timeout=WRITER_STOPS_S)
     assert not writer.is_alive()
     assert audit_entries(engine) == []
+
+
+def test_a_stopped_download_may_be_ended_in_the_writers_own_thread(
+    engine, study_id, experimenter, monkeypatch, caplog
+):
+    """The response's iterator of a download the browser left is ended wherever Python
+    finalizes it: by the garbage collector, that can be in any thread, the writer's own
+    too. Here it is ended from the writer's thread, at the writer's second chunk: the
+    writer stops, nothing is audited, and nothing goes wrong (no "cannot join current
+    thread", in what the ending raises or in the log)."""
+    monkeypatch.setattr(export_route, "CHUNK_BYTES", 1024)
+    monkeypatch.setattr(export_route, "QUEUED_CHUNKS", 1)
+    sink = export_route._ChunkQueue()
+    ended_in_writer: list[BaseException | None] = []
+    hand_on = export_route._ChunkQueue._hand_on
+
+    def hand_on_then_end(queue, item):
+        if queue is sink and not ended_in_writer and sink.chunks.full():
+            try:
+                chunks.close()  # as the garbage collector would, in this thread
+                ended_in_writer.append(None)
+            except BaseException as error:
+                ended_in_writer.append(error)
+        return hand_on(queue, item)
+
+    monkeypatch.setattr(export_route._ChunkQueue, "_hand_on", hand_on_then_end)
+    with Session(engine) as session:
+        account = session.get(Experimenter, experimenter.id)
+        session.expunge(account)
+    writer = threading.Thread(target=export_route._write, args=(engine, study_id, account, sink))
+    chunks = export_route._chunks(sink)
+    writer.start()
+    with caplog.at_level("WARNING"):
+        assert next(chunks).startswith(b"PK")
+        writer.join(timeout=WRITER_STOPS_S)
+
+    assert ended_in_writer == [None]
+    assert not writer.is_alive()
+    assert audit_entries(engine) == []
+    assert not [r for r in caplog.records if r.levelname in ("WARNING", "ERROR")]
 
 
 def test_the_download_of_an_unknown_study_is_not_found_and_not_audited(engine, study_id, admin_client):

@@ -50,3 +50,36 @@ def test_a_stall_with_a_button_held_is_not_a_second_press():
     assert stalled.buttons == {"mode"}, "the button is not: no release, so no new press"
     latch.put(JoystickSample(y=1.0, buttons=frozenset({"mode"})), now_s=0.6)
     assert latch.take(0.61).buttons == {"mode"}
+
+
+def _presses(samples, button="mode"):
+    """How many presses a control system counts in these ticks' samples: the ticks
+    where the button appears (controllers/system.py, and a trial log's replay)."""
+    held = [button in sample.buttons for sample in samples]
+    return sum(now and not before for before, now in zip([False, *held], held, strict=False))
+
+
+def test_a_button_released_and_pressed_again_between_two_ticks_is_a_press():
+    """Held at a tick, released and pressed again before the next (a starved page
+    sends rarely): given as released for that tick and pressed at the next, where a
+    system counts it; handed over as held, it was no press at all."""
+    latch = InputLatch(TIMEOUT_S)
+    latch.put(JoystickSample(y=0.5, buttons=frozenset({"mode"})), now_s=0.0)
+    taken = [latch.take(0.01)]
+    latch.put(JoystickSample(y=0.5), now_s=0.012)
+    latch.put(JoystickSample(y=0.5, buttons=frozenset({"mode"})), now_s=0.014)
+    taken += [latch.take(now) for now in (0.02, 0.03, 0.04)]
+    assert [sample.buttons for sample in taken] == [{"mode"}, set(), {"mode"}, {"mode"}]
+    assert _presses(taken) == 2
+    assert all(sample.y == 0.5 for sample in taken), "the stick as it is, on every tick"
+
+
+def test_a_press_again_merged_on_the_way_is_a_press_too():
+    """The web server merges the release and the new press into one hand-over
+    (server/live/pending_input.py): the latch still gives the release first."""
+    latch = InputLatch(TIMEOUT_S)
+    latch.put(JoystickSample(buttons=frozenset({"mode"})), now_s=0.0, pressed=frozenset({"mode"}))
+    taken = [latch.take(0.01), latch.take(0.02)]
+    latch.put(JoystickSample(buttons=frozenset({"mode"})), now_s=0.025, pressed=frozenset({"mode"}))
+    taken += [latch.take(0.03), latch.take(0.04), latch.take(0.05)]
+    assert _presses(taken) == 2

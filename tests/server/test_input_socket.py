@@ -11,7 +11,7 @@ from tests.waiting import until
 
 HUD_FIELDS = {"type", "t", "system", "mode", "mode_switches", "success", "input_stale", "real_time_factor"}
 HUD_FIELDS |= {"gripper", "gripper_command", "progress", "trial", "instruction"}
-HUD_FIELDS |= {"trial_over", "outcome", "time_limit_s"}
+HUD_FIELDS |= {"started", "trial_over", "outcome", "time_limit_s", "waits_for_neutral"}
 
 
 def _input(axes=(0, 0, 0), buttons=()):
@@ -77,6 +77,23 @@ def test_the_hud_has_the_contract_fields(client, session):
     assert hud["trial"] == 1, "the session's first trial"
     assert hud["system"] == "png", "the sandbox names its systems"
     assert (hud["trial_over"], hud["outcome"], hud["time_limit_s"]) == (False, None, None), "no study trial"
+    assert hud["started"] is True, "the sandbox has no trial clock to wait for"
+
+
+def test_the_hud_says_while_the_new_mode_waits_for_the_stick_to_be_let_go(client, session):
+    """After a mode switch the new mode ignores a stick still tilted until it has been
+    back at neutral once (docs/control.md): the HUD says it waits, and stops saying so
+    once the stick is let go."""
+    with client.websocket_connect(session["input_url"]) as websocket:
+        assert next_message(websocket, "hud")["waits_for_neutral"] is False, "no switch yet"
+        websocket.send_text(_input((0, 0.6, 0), buttons=["mode"]))
+        websocket.send_text(_input((0, 0.6, 0)))  # the tilt held through the switch
+        hud = next_message(websocket, "hud")
+        while hud["mode_switches"] == 0:
+            hud = next_message(websocket, "hud")
+        assert hud["waits_for_neutral"] is True
+        websocket.send_text(_input())  # let go
+        until(lambda: next_message(websocket, "hud")["waits_for_neutral"] is False)
 
 
 def test_the_state_has_the_instruction_and_the_gripper_command(client, session):

@@ -1,5 +1,10 @@
 """A live session runs in its own process: input goes there, state comes back, and a
-session whose process ends is noticed and reported, never mistaken for a running one."""
+session whose process ends is noticed and reported, never mistaken for a running one.
+
+The machine these run on is shared and often loaded: the tests wait for effects (a
+state seen, a count reached, simulated time gone by) with a generous deadline, and
+bound what the loop's definition bounds, rather than timing the test's own sleeps.
+"""
 
 import itertools
 import multiprocessing
@@ -15,11 +20,21 @@ import pytest
 from controllers import JoystickSample
 from server.live import session as live_session
 from server.live.errors import SessionEndedError, SessionRefusedError
-from server.live.loop import SessionLoop
-from server.live.session import STATE_PERIOD_S, LiveSession, Ready, serve
+from server.live.loop import MAX_LAG_S, RATE_WINDOW_S, SessionLoop
+from server.live.session import LiveSession
+from server.live.session_process import serve
 from server.live.sessions import LiveSessions
+from server.simprocess.messages import Ready
 from tests.driving import angle_deg
 from tests.waiting import until
+
+EFFECT_TIMEOUT_S = 30.0
+"""How long an effect may take to be seen on a loaded two-core machine (a second,
+unloaded)."""
+
+
+def _until(condition):
+    return until(condition, timeout_s=EFFECT_TIMEOUT_S)
 
 
 @pytest.fixture
@@ -37,35 +52,73 @@ def _push(session, sample, seconds):
         time.sleep(1 / 60)
 
 
-def test_it_runs_in_a_process_of_its_own_in_real_time(session):
-    assert session.running
-    assert session.pid != os.getpid()
-    first = session.state()["t"]
-    time.sleep(0.5)
-    state = session.state()
-    assert state["t"] - first == pytest.approx(0.5, abs=0.1), "the state keeps coming, in real time"
-    assert state["real_time_factor"] == pytest.approx(1.0, abs=0.05)
+def _push_until(session, sample, condition):
+    """Send a sample at 60 Hz until ``condition(state)`` holds; that state."""
+
+    def pushed():
+        session.put_input(sample, time.monotonic())
+        time.sleep(1 / 60)
+        return condition(state := session.state()) and state
+
+    return _until(pushed)
+
+
+def test_it_runs_in_a_process_of_its_own_in_real_time(settings):
+    """Simulated time keeps to the wall clock, as the loop defines it: a tick runs only
+    once it is due (never ahead), and the loop falls behind by at most MAX_LAG_S before
+    it gives the time up and counts a slip. How often the load makes it slip is not
+    asserted (benchmarks/live_sessions.py prints the real-time factor and the slips)."""
+    dt = settings.control_dt_s
+    created_s = time.monotonic()
+    session = LiveSession("test-token", "banana", "png", settings, seed=1)
+    seen = []  # (wall time since creation, state)
+
+    def watched_past(t_s):
+        seen.append((time.monotonic() - created_s, state := session.state()))
+        return state["t"] >= t_s and state
+
+    try:
+        assert session.running
+        assert session.pid != os.getpid()
+        first = session.state()["t"]
+        # Past a full rate window and the most the loop may lag: its rate counts ticks
+        # that ran without a gap longer than MAX_LAG_S (else a slip).
+        state = _until(lambda: watched_past(first + RATE_WINDOW_S + MAX_LAG_S + 0.5))
+    finally:
+        session.close("the test is over")
+    assert all(s["t"] <= since_s + dt for since_s, s in seen), "never ahead of the wall clock"
+    if state["slips"] == 0:
+        # Its rate over its last second: with no slip, no two ticks were more than
+        # MAX_LAG_S + dt apart, so the window spans at least RATE_WINDOW_S - MAX_LAG_S - dt,
+        # and at either end the loop was behind by 0 to MAX_LAG_S.
+        band = MAX_LAG_S / (RATE_WINDOW_S - MAX_LAG_S - dt)
+        assert state["real_time_factor"] == pytest.approx(1.0, abs=band), "neither ahead nor behind"
 
 
 def test_input_sent_to_the_process_drives_the_arm(session):
     start = np.array(session.state()["pinch_pos"])
-    _push(session, JoystickSample(y=1.0), 0.4)
-    time.sleep(2 * STATE_PERIOD_S)
-    assert np.linalg.norm(np.array(session.state()["pinch_pos"]) - start) > 0.01
+    _push_until(
+        session, JoystickSample(y=1.0), lambda s: np.linalg.norm(np.array(s["pinch_pos"]) - start) > 0.01
+    )
     session.put_input(JoystickSample(buttons=frozenset({"mode"})), time.monotonic())
     session.put_input(JoystickSample(), time.monotonic())
     until(lambda: session.state()["mode_switches"] == 1)
     assert session.state()["mode"] == "rotation"
 
 
-def test_reset_answers_with_the_new_trial(session):
-    time.sleep(0.3)
-    assert session.state()["t"] > 0.2
-    assert session.state()["trial"] == 1
+def test_reset_answers_with_the_new_trial(session, settings):
+    first = _until(lambda: (s := session.state())["t"] > 1.0 and s)
+    assert first["trial"] == 1
+    asked_s = time.monotonic()
     state = session.reset(seed=4)
-    assert state["t"] < 0.1
     assert state["trial"] == 2, "numbered: a page can tell a new trial from the same one"
-    assert session.state()["t"] < 0.2
+    # Its clock starts again: it cannot have run longer than the wall clock since the
+    # reset was asked (and the loop's lag, caught up), nor as long as the first trial.
+    bound_s = time.monotonic() - asked_s + MAX_LAG_S + settings.control_dt_s
+    assert state["t"] <= min(bound_s, first["t"])
+    latest = session.state()
+    assert latest["trial"] == 2, "and the handle's state is the new trial's"
+    assert latest["t"] <= time.monotonic() - asked_s + MAX_LAG_S + settings.control_dt_s
 
 
 def test_names_the_registries_do_not_know_are_refused_with_the_valid_ones(settings):
@@ -161,10 +214,13 @@ def test_a_burst_of_input_is_merged_not_taken_for_a_hung_session(session):
     _push(session, JoystickSample(y=1.0), 0.3)
     assert session.responding
     assert not session.ended
-    until(lambda: session.state()["mode_switches"] == 1)
-    assert session.state()["mode"] == "rotation", "the press in the burst counted, once"
-    time.sleep(2 * STATE_PERIOD_S)
-    assert session.state()["mode_switches"] == 1
+    # The last input, told apart by its axes (sent until a tick is made from it, as a
+    # sample that reaches the session later than the input timeout makes none): by then
+    # every input before it has been taken, each press with it.
+    last = JoystickSample(x=0.25)
+    state = _push_until(session, last, lambda s: s["axes"] == [last.x, last.y, last.twist])
+    assert state["mode"] == "rotation", "the press in the burst counted"
+    assert state["mode_switches"] == 1, "once"
 
 
 @pytest.mark.parametrize("system", ["cartesian", "png", "png-vel"])
@@ -173,23 +229,63 @@ def test_the_arm_is_still_within_0_3_s_of_the_last_input_message(settings, syste
     still, below 2 mm/s, within 0.30 s of the last message, and stays so."""
     session = LiveSession("still", "banana", system, settings, seed=1)
     try:
-        _push(session, JoystickSample(y=1.0), 1.0)  # full speed forward, 0.1 m/s
-        last_s = time.monotonic()
-        session.put_input(JoystickSample(y=1.0), last_s)
-        states = _watch(session, seconds=1.3)
+        # Full speed forward (0.1 m/s) for a second, then nothing; watched all along,
+        # until there are states for STILL_FOR_S of simulated time past the deadline.
+        states, last_s = _drive_then_watch(session, JoystickSample(y=1.0), 1.0, _still_long_enough)
     finally:
         session.close("the test is over")
-    # The session's simulated time runs with the wall clock: t = wall + offset. A state
-    # is sent after its tick, so t - (wall time seen) <= offset; the largest is within
-    # a few ms of it, and below it: the check below starts no later than it should.
-    offset = max(t - seen_s for seen_s, t, _ in states)
-    deadline_t = last_s + offset + 0.30
+    deadline_t = last_s + _offset(states) + STILL_AFTER_S
     samples = [(t, pinch) for _, t, pinch in states]
     speeds = [(t0, np.linalg.norm(p1 - p0) / (t1 - t0)) for (t0, p0), (t1, p1) in itertools.pairwise(samples)]
-    assert max(v for t0, v in speeds if t0 < last_s + offset) > 0.05, "it was moving"
+    assert max(v for t0, v in speeds if t0 < last_s + _offset(states)) > 0.05, "it was moving"
     after = [v for t0, v in speeds if t0 >= deadline_t]
-    assert len(after) >= 15, "states every 50 ms for a second after the deadline"
+    assert len(after) >= STILL_STATES, "watched closely for a second after the deadline"
     assert max(after) < 0.002, f"{system}: still 0.30 s after the last message, and stays so"
+
+
+STILL_AFTER_S = 0.30
+"""Issue 8, item 9: the pinch is still this long after the last input message."""
+STILL_FOR_S = 1.0
+"""And stays so, watched this long past it [s, simulated] ..."""
+STILL_STATES = 15
+"""... in at least this many states (sent every 50 ms: 20 a second, unloaded)."""
+
+
+def _offset(states):
+    """The session's simulated time runs with the wall clock: t = wall + offset. A state
+    is sent after its tick, so t - (wall time seen) <= offset; the largest is the
+    freshest seen, and below it: a deadline it sets starts no later than it should.
+    (Where the loop lags, its ticks' t is lower still: the pinch must stop sooner.)"""
+    return max(t - seen_s for seen_s, t, _ in states)
+
+
+def _still_long_enough(states, last_s):
+    deadline_t = last_s + _offset(states) + STILL_AFTER_S
+    after = [t for _, t, _ in states if t >= deadline_t]
+    return len(after) > STILL_STATES and after[-1] >= deadline_t + STILL_FOR_S
+
+
+def _drive_then_watch(session, sample, push_s, enough):
+    """Send ``sample`` at 60 Hz for ``push_s`` and then nothing, while recording each
+    new state (wall time seen [s], t [s], pinch (3,) [m]) until ``enough(states,
+    last_s)``; the states and when the last input was sent (``last_s``, monotonic)."""
+    states = []
+    end_s = time.monotonic() + push_s
+    next_s = last_s = time.monotonic()
+
+    def watched():
+        nonlocal next_s, last_s
+        now = time.monotonic()
+        if now < end_s and now >= next_s:
+            session.put_input(sample, now)
+            last_s, next_s = now, next_s + 1 / 60
+        state = session.state()
+        if not states or state["t"] != states[-1][1]:
+            states.append((time.monotonic(), state["t"], np.array(state["pinch_pos"])))
+        return now >= end_s and enough(states, last_s)
+
+    until(watched, timeout_s=push_s + EFFECT_TIMEOUT_S, poll_s=0.001)
+    return states, last_s
 
 
 def _pointing_axis(state):
@@ -203,30 +299,21 @@ def test_a_lost_connection_holds_a_position_controlled_rotation(settings):
     the mode began; input that stops arriving must not: the tool stays turned."""
     session = LiveSession("hold", "rotation", "png", settings, seed=1)
     try:
-        _push(session, JoystickSample(), 0.2)
-        _push(session, JoystickSample(buttons=frozenset({"mode"})), 0.05)
-        home = _pointing_axis(session.state())
-        _push(session, JoystickSample(y=0.6), 1.5)  # 0.6 x 45 = 27 degrees from home
-        time.sleep(0.05)
-        cut = _pointing_axis(session.state())
-        time.sleep(1.0)  # nothing arrives
-        held = _pointing_axis(session.state())
+        _push_until(session, JoystickSample(buttons=frozenset({"mode"})), lambda s: s["mode"] == "rotation")
+        home = _pointing_axis(_push_until(session, JoystickSample(), lambda s: not s["buttons"]))
+        # 0.6 x 45 = 27 degrees from home at most: pushed until past 20.
+        _push_until(session, JoystickSample(y=0.6), lambda s: angle_deg(_pointing_axis(s), home) > 20.0)
+        # Nothing arrives: once the session says so, it commands no motion ...
+        cut = _until(lambda: (s := session.state())["input_stale"] and s)
+        # ... and a second of simulated time later, the tool has not turned back.
+        held = _until(lambda: (s := session.state())["t"] >= cut["t"] + 1.0 and s)
     finally:
         session.close("the test is over")
-    assert session.state()["mode"] == "rotation"
-    assert angle_deg(cut, home) > 20.0, "it had turned"
-    assert angle_deg(held, cut) < 2.0, "and stays turned: 2 degrees allow for the stop (0.04 s at 0.6 rad/s)"
-
-
-def _watch(session, seconds):
-    """Each new state while it comes: (wall time it was seen [s], t [s], pinch (3,) [m])."""
-    seen, end = [], time.monotonic() + seconds
-    while time.monotonic() < end:
-        state = session.state()
-        if not seen or state["t"] != seen[-1][1]:
-            seen.append((time.monotonic(), state["t"], np.array(state["pinch_pos"])))
-        time.sleep(0.001)
-    return seen
+    assert held["mode"] == "rotation"
+    assert angle_deg(_pointing_axis(cut), home) > 20.0, "it had turned"
+    # 2 degrees allow for the stop: the tick before the state, then 0.6 rad/s braked at
+    # 18 rad/s^2 (0.6 degrees); turned back home, it would be 20 degrees off.
+    assert angle_deg(_pointing_axis(held), _pointing_axis(cut)) < 2.0, "and stays turned"
 
 
 def test_sessions_closed_with_a_reason_keep_it(settings):

@@ -9,10 +9,12 @@ per system a tutorial, the trial, NASA-TLX and Likert, then a ranking and the en
 from __future__ import annotations
 
 import json
+import re
 import time
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
@@ -23,10 +25,12 @@ from server.settings import Settings
 from server.webapp.app import create_app
 from server.webapp.routes.participant_api import BODIES, LikertAnswers, TlxAnswers
 from study.participants.enrolment import create_study
-from study.participants.progress import participant_plan
+from study.participants.invalidation import invalidate_trial
+from study.participants.progress import finish_trial, participant_plan, start_trial
 from study.protocol.presets import load_preset_file
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.storage.tables import Participant, Ranking, Response, Study, TickBatch, Trial
+from tests.lab import LAB_CONTACT
 
 SHORT_PRESET = """
 version = "test-1"
@@ -75,7 +79,9 @@ def short_preset(tmp_path: Path, limit: float = TIME_LIMIT_S):
 @pytest.fixture
 def study(database_url, engine, tmp_path) -> tuple[str, list[Participant]]:
     with Session(engine) as session:
-        _, participants = create_study(session, short_preset(tmp_path), 2, known_systems=SYSTEM_NAMES, seed=7)
+        _, participants = create_study(
+            session, short_preset(tmp_path), 2, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=7
+        )
         for participant in participants:
             session.refresh(participant)
             session.expunge(participant)
@@ -111,11 +117,16 @@ def submit_ok(client, token, key, body):
     return response.json()
 
 
-def wait_for_trial_end(client, token) -> None:
+def wait_for_trial_end(client, token, started: dict) -> None:
+    """Run the trial ``started`` (the API's answer to its start) to its time limit as its
+    page would, without input: the page's socket open, and its 3D view shown, which starts
+    the trial's clock."""
     deadline = time.monotonic() + TRIAL_END_TIMEOUT_S
-    while client.get(f"/api/p/{token}/trial").status_code != 404:
-        assert time.monotonic() < deadline, "the trial did not end by its time limit"
-        time.sleep(0.2)
+    with client.websocket_connect(started["input_url"]) as page:
+        page.send_text(json.dumps({"type": "view_shown"}))
+        while client.get(f"/api/p/{token}/trial").status_code != 404:
+            assert time.monotonic() < deadline, "the trial did not end by its time limit"
+            time.sleep(0.2)
 
 
 def test_every_step_kind_has_a_body_and_the_ratings_are_the_instruments_items():
@@ -248,7 +259,7 @@ def test_a_participant_walks_the_plan_through_the_api(client, study, engine):
         assert again["trial"] == first["trial"]
         assert first["step"] == trial_key
         assert first["input_url"].startswith("/ws/sessions/")
-        wait_for_trial_end(client, token)
+        wait_for_trial_end(client, token, first)
         after = view(client, token)
         seen.append(after)
         assert after["step"]["key"] == f"b{block}-tlx"
@@ -319,7 +330,9 @@ def _at_step(engine, token: str, key: str) -> None:
 def preference_study(database_url, engine, tmp_path) -> tuple[str, str]:
     preset = short_preset(tmp_path).model_copy(update={"final": "preference"})
     with Session(engine) as session:
-        _, (participant,) = create_study(session, preset, 1, known_systems=SYSTEM_NAMES, seed=3)
+        _, (participant,) = create_study(
+            session, preset, 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=3
+        )
         token = participant.token
     return database_url, token
 
@@ -366,6 +379,60 @@ def test_each_step_has_its_page_named_by_its_step(client, token, engine, key, he
     assert not any(f'"{name}"' in page.text or f">{name}<" in page.text for name in SYSTEM_NAMES)
 
 
+def _set_mapping(engine, token: str, mapping: dict | None) -> None:
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        found.mapping = mapping
+        session.add(found)
+        session.commit()
+
+
+def test_the_pages_before_a_trial_name_the_participants_own_keys(client, token, engine):
+    """Issue 18 item 6: the keys and buttons the joystick step learned (a switch on
+    button 7 and M for mode, V or button 1 to open, Space or button 2 to close), not
+    "the mode button"; and the tutorial says that a tilt held through a switch does
+    nothing (item 5)."""
+    for key in ("b1-tutorial", "b1-trial-1"):
+        _at_step(engine, token, key)
+        _set_mapping(engine, token, _mapping())
+        text = " ".join(client.get(f"/p/{token}").text.split())
+        assert "<kbd>M</kbd> or gamepad button 7 switches" in text
+        assert "<kbd>Space</kbd> or gamepad button 2 closes the gripper" in text
+        assert "<kbd>V</kbd> or gamepad button 1 opens it" in text
+        assert "mode button" not in text
+        assert "button</" not in text
+        _set_mapping(engine, token, None)  # the preset kept: its buttons and the default keys
+        text = " ".join(client.get(f"/p/{token}").text.split())
+        assert "<kbd>M</kbd> or gamepad button 0 switches" in text
+        assert "<kbd>C</kbd> or gamepad button 2 closes the gripper" in text
+        if key == "b1-tutorial":
+            assert "After a switch the stick does nothing in the new mode until you let go of it once" in text
+
+
+def test_each_tutorial_says_how_to_keep_a_tip_only_where_the_tip_goes_home(client, token, engine):
+    """Under the paper's position control "exiting rotation mode sets the new orientation"
+    and a stick let go turns the tool back home: a tip is kept only by pressing mode while
+    still tilting (then the new mode waits for the stick to be let go). Point and Go's
+    tutorial says so with the participant's own mode keys; the systems whose tip stays
+    when the stick is let go (png-vel, Cartesian) or that have no modes (SCL) do not."""
+    _set_mapping(engine, token, _mapping())
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        tutorials = [step for step in participant_plan(session, found) if step.kind == "tutorial"]
+    said = {}
+    for step in tutorials:
+        _at_step(engine, token, step.key)
+        _set_mapping(engine, token, _mapping())
+        text = " ".join(client.get(f"/p/{token}").text.split())
+        said[step.system] = (
+            "To keep a tip, press <kbd>M</kbd> or gamepad button 7 while still holding the tilt; then let go."
+            in text
+        )
+    assert said.pop("png") is True
+    assert said, "the study has other systems' tutorials"
+    assert not any(said.values()), said
+
+
 def test_the_tutorial_picture_has_a_neutral_address_and_is_there_only_at_a_tutorial(client, token, engine):
     assert client.get(f"/p/{token}/tutorial.png").status_code == 404
     _at_step(engine, token, "b1-tutorial")
@@ -409,7 +476,7 @@ def test_a_participant_whose_part_has_ended_sees_so_and_changes_nothing(client, 
 def rotation_study(database_url, engine) -> tuple[str, str]:
     with Session(engine) as session:
         _, (participant,) = create_study(
-            session, "paper-rotation-study", 1, known_systems=SYSTEM_NAMES, seed=5
+            session, "paper-rotation-study", 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=5
         )
         token = participant.token
     return database_url, token
@@ -426,7 +493,7 @@ def test_a_one_mode_tutorial_says_nothing_of_switching_modes(rotation_study, eng
             _at_step(engine, token, step.key)
             text = client.get(f"/p/{token}").text
             assert "has one mode" in text
-            assert "Leave rotation mode" not in text
+            assert "To keep a tip" not in text
             assert "switches between them" not in text
             assert "Blue:" not in text, "the caption says only what the rotation mode uses"
             if step.system == "png":
@@ -442,12 +509,65 @@ def test_the_welcome_and_the_consent_say_what_this_study_has(rotation_study, eng
     welcome = client.get(f"/p/{rotation_token}").text
     assert "System A, System B and System C" in welcome
     assert "After using each system" not in welcome
+    # tests/study/test_duration.py works the rotation study's 40 and 55 minutes out by hand.
+    said = " ".join(welcome.split())
+    assert "The study takes about 40 minutes, breaks not counted (up to 55 minutes if every run" in said
     consent = _consent_page(client, rotation_token)
     assert "questions after each system" not in consent
     assert "Your ranking of the systems." in consent
+
+
+def test_a_participant_sent_back_to_redo_a_trial_is_told_why_before_it(client, token, engine):
+    """Issue 18, item 11: a trial marked invalid queues its step; the participant's
+    page says a trial of System A has to be run again, before its Start (and not the
+    experimenter's reason, which may name anything)."""
+    _at_step(engine, token, "b1-trial-1")
+    assert "has to be run again" not in client.get(f"/p/{token}").text, "not for a first run"
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        trial = start_trial(session, found, "b1-trial-1")
+        finish_trial(session, trial.id, "timeout")
+        invalidate_trial(session, trial.id, "the cartesian arm glitched", actor="cli:tester")
+    shown = view(client, token)
+    assert (shown["step"]["key"], shown["redo"]) == ("b1-trial-1", True)
+    page = client.get(f"/p/{token}").text
+    notice = page.index("A trial of System A has to be run again")
+    assert notice < page.index('id="start-trial"'), "said before the Start button"
+    assert "glitched" not in page, "not the experimenter's reason"
+    assert "cartesian" not in page
 
 
 def _consent_page(client, token: str) -> str:
     if "Step 1 of" in client.get(f"/p/{token}").text:
         submit_ok(client, token, "welcome", {})
     return client.get(f"/p/{token}").text
+
+
+STUDY_DOC = Path(__file__).parents[2] / "docs" / "study.md"
+
+
+def documented_bodies() -> list[tuple[str, Any]]:
+    """(step kind, body) for every example of docs/study.md's "Bodies by step kind" table."""
+    text = STUDY_DOC.read_text(encoding="utf-8")
+    table = text[text.index("Bodies by step kind") :].split("\n\n")[1]
+    rows = re.findall(r"^\| ((?:`\w+`(?:, )?)+) \| `(.+?)` \|", table, flags=re.MULTILINE)
+    return [(kind, json.loads(example)) for kinds, example in rows for kind in re.findall(r"`(\w+)`", kinds)]
+
+
+def test_the_documented_bodies_are_those_the_api_takes(study, preference_study, engine):
+    """Issue 17: docs/study.md gave the joystick step a top-level dead_zone, which the API
+    refuses (the dead zone is the mapping's deadZone). Every example there is posted
+    to a step of its kind and must be taken."""
+    documented = documented_bodies()
+    assert {kind for kind, _ in documented} == set(BODIES), "every step kind's body is documented"
+    _, (first, _) = study
+    tokens = {kind: first.token for kind in BODIES} | {"preference": preference_study[1]}
+    settings = Settings(viewer=False, max_sessions=1, database_url=study[0])
+    with TestClient(create_app(settings)) as client:
+        for kind, body in documented:
+            with Session(engine) as session:
+                found = session.exec(select(Participant).where(col(Participant.token) == tokens[kind])).one()
+                key = next(step.key for step in participant_plan(session, found) if step.kind == kind)
+            _at_step(engine, tokens[kind], key)
+            response = submit(client, tokens[kind], key, body)
+            assert response.status_code == 200, f"{kind} {body}: {response.text}"

@@ -55,3 +55,13 @@ def test_a_held_button_is_pressed_once_across_hand_overs():
     assert pending.take().pressed == MODE
     pending.put(JoystickSample(buttons=MODE), 1.1)
     assert pending.take().pressed == frozenset(), "still held: no new press"
+
+
+def test_a_release_and_a_new_press_between_hand_overs_is_a_press():
+    pending = PendingInput()
+    pending.put(JoystickSample(buttons=MODE), 1.0)
+    pending.take()
+    pending.put(JoystickSample(), 1.01)  # released
+    pending.put(JoystickSample(buttons=MODE), 1.02)  # and pressed again
+    hand_over = pending.take()
+    assert (hand_over.sample.buttons, hand_over.pressed) == (MODE, MODE)

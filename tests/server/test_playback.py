@@ -5,13 +5,16 @@ speed do what they say; controls it does not take change nothing."""
 import math
 import threading
 import time
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 import pytest
 
-from controllers import JoystickSample
-from server.live.session import LiveSession, TrialSpec
+from controllers import JoystickSample, system_identity
+from server.live.cues import CueFinder
+from server.live.session import LiveSession
+from server.live.trial_log import TrialSpec
 from server.live.viewer import frame_of
 from server.playback.clock import MAX_SPEED, MIN_SPEED, PlaybackInputError, PlayClock
 from server.playback.process import Playback, PlaybackError
@@ -82,7 +85,9 @@ def recorded():
         stop.set()
         driver.join()
         session.close("the test is over")
-    return ReplaySpec("banana", "png", seed=4, noise=True, control=CONTROL), listener.batches
+    identity = system_identity("png", "banana")  # what the trial's row records
+    spec = ReplaySpec("banana", "png", seed=4, noise=True, control=CONTROL, identity=identity)
+    return spec, listener.batches
 
 
 def _logged_pinch(batches):
@@ -109,8 +114,9 @@ def test_every_frame_of_the_playback_puts_the_pinch_where_the_log_has_it(recorde
     data = mujoco.MjData(run.model)
     site = run.teleop.scene.robot.pinch_site
     shown = []
+    finder = CueFinder(run.model)
     for tick in range(run.ticks):
-        frame = frame_of(data, run.show(tick, data))
+        frame = frame_of(data, run.show(tick, data), finder)
         shown.append(_pinch_of_frame(run.model, frame, site))
     errors_m = np.linalg.norm(np.array(shown) - logged, axis=1)
     assert errors_m.max() <= REPLAY_TOLERANCE_M
@@ -324,3 +330,18 @@ def test_a_playback_whose_process_has_ended_is_started_again(recorded):
         assert second.state()["tick"] == 0
     finally:
         playbacks.close_all()
+
+
+def test_a_playback_draws_the_guide_arrows_only_where_the_trials_view_did(recorded):
+    """A playback shows what the participant saw: a study trial of this version drew no
+    guide arrows (server/live/loop.py), so its playback draws none; a trial recorded
+    before drew Point and Go's, and its playback does (this trial enters rotation mode)."""
+    spec, batches = recorded
+    drawn = {}
+    for guides in (False, True):
+        run = Resimulation(replace(spec, guides=guides), batches)
+        while run.advance():
+            pass
+        data = mujoco.MjData(run.model)
+        drawn[guides] = {overlay.name for tick in range(run.ticks) for overlay in run.show(tick, data)}
+    assert drawn == {False: set(), True: {"pointing", "rotation_goal"}}

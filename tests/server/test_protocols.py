@@ -5,6 +5,7 @@ with nothing created, instead of failing a participant at the SCL block."""
 
 from __future__ import annotations
 
+import json
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,7 +21,7 @@ from server.protocols import plan_scenes, runnable
 from study.errors import PresetError
 from study.protocol.flow import PRACTICE_SCENE, plan
 from study.protocol.presets import PRESET_NAMES, Preset, load_preset
-from study.storage.tables import Study
+from study.storage.tables import Participant, Study
 from tests.server.admin import admin_post
 
 COMMITTED = model.WEIGHTS_DIR
@@ -65,14 +66,14 @@ def test_every_built_in_preset_runs_with_the_committed_weights(name):
     assert runnable(preset) is preset
 
 
-@pytest.mark.parametrize("tutorial", [True, False])
+@pytest.mark.parametrize("tutorial", ["first-time", "every-task", "none"])
 @pytest.mark.parametrize("name", PRESET_NAMES)
 def test_the_scenes_checked_are_those_of_every_trial_of_a_plan(name, tutorial):
     preset = with_changes(name, tutorial=tutorial)
     steps = plan(preset, preset.system_names, preset.task_names)
     run = {step.task for step in steps if step.task is not None}
     assert set(plan_scenes(preset)) == run
-    assert (PRACTICE_SCENE in run) is tutorial
+    assert (PRACTICE_SCENE in run) is (tutorial != "none")
 
 
 def test_missing_weights_name_every_file_and_where_the_plan_needs_it(no_weights):
@@ -105,7 +106,7 @@ def test_a_preset_without_scl_needs_no_weights(no_weights):
 
 
 def test_scl_in_a_scene_without_trained_weights_is_refused():
-    preset = with_changes("paper-user-study", tasks=[{"scene": "rotation"}], tutorial=False)
+    preset = with_changes("paper-user-study", tasks=[{"scene": "rotation"}], tutorial="none")
     with pytest.raises(PresetError, match="scl in rotation: scl runs with a task's trained weights"):
         runnable(preset)
 
@@ -147,3 +148,90 @@ def test_a_demo_study_refuses_it_before_storing_anything(no_cereal_weights, engi
     with pytest.raises(PresetError, match="scl in cereal"):
         make_demo_study(engine, preset="paper-user-study", workers=1)
     assert studies(engine) == []
+
+
+# ---- after a study is made (issue 17: weights deleted since fail at the trial) ----
+
+
+def participant_count(engine) -> int:
+    with Session(engine) as session:
+        return len(session.exec(select(Participant)).all())
+
+
+@pytest.fixture
+def user_study(database_url, engine, monkeypatch, tmp_path) -> Iterator[int]:
+    """A user study made with the committed weights; then the cereal weights are gone."""
+    made = CliRunner().invoke(
+        app,
+        ["study", "create", "--preset", "paper-user-study", "--participants", "2", "--json"],
+        env={"POINTANDGO_DATABASE_URL": database_url},
+    )
+    assert made.exit_code == 0, made.output
+    hidden = weights_only_of(monkeypatch, tmp_path / "weights", KEPT)
+    next(hidden)
+    yield json.loads(made.stdout)["study"]
+    next(hidden, None)
+
+
+KEPT = ("banana", "cabinet")
+"""The weights left after the study is made: cereal's are gone."""
+
+
+def serve(database_url: str, monkeypatch) -> tuple[object, list[object]]:
+    """`pointandgo serve` on ``database_url``, with uvicorn replaced by a note that it would run."""
+    import uvicorn
+
+    started: list[object] = []
+    monkeypatch.setattr(uvicorn, "run", lambda app, **options: started.append(app))
+    result = CliRunner().invoke(app, ["serve"], env={"POINTANDGO_DATABASE_URL": database_url})
+    return result, started
+
+
+def test_serve_refuses_an_open_study_whose_weights_are_gone_in_one_message(
+    user_study, database_url, monkeypatch
+):
+    result, started = serve(database_url, monkeypatch)
+    assert result.exit_code == 2, result.output
+    assert started == [], "the server did not start"
+    (line,) = result.stderr.splitlines()[-1:]
+    assert line.startswith(f"error: study {user_study} (Point and Go user study")
+    assert "scl in cereal" in line
+    assert str(model.weights_path("cereal")) in line
+    assert "`pointandgo train-scl --task cereal`" in line
+    assert f"`pointandgo study close --study {user_study}`" in line
+    for kept in KEPT:
+        assert f"scl in {kept}" not in line
+
+
+def test_serve_starts_once_the_study_is_closed(user_study, database_url, monkeypatch):
+    closed = CliRunner().invoke(
+        app, ["study", "close", "--study", str(user_study)], env={"POINTANDGO_DATABASE_URL": database_url}
+    )
+    assert closed.exit_code == 0, closed.output
+    result, started = serve(database_url, monkeypatch)
+    assert result.exit_code == 0, result.output
+    assert len(started) == 1
+
+
+def test_study_enrol_refuses_a_study_whose_weights_are_gone_and_enrols_nobody(
+    user_study, database_url, engine
+):
+    before = participant_count(engine)
+    result = CliRunner().invoke(
+        app, ["study", "enrol", "--study", str(user_study)], env={"POINTANDGO_DATABASE_URL": database_url}
+    )
+    assert result.exit_code == 2, result.output
+    assert result.stderr.startswith(f"error: study {user_study} (Point and Go user study")
+    assert "scl in cereal" in result.stderr
+    assert "--task cereal" in result.stderr
+    assert participant_count(engine) == before
+
+
+def test_the_admins_add_participants_refuses_it_and_enrols_nobody(user_study, admin_client, engine):
+    before = participant_count(engine)
+    response = admin_post(admin_client, f"/api/admin/studies/{user_study}/participants", json={"count": 1})
+    assert response.status_code == 422
+    assert "scl in cereal" in response.json()["detail"]
+    form = admin_post(admin_client, f"/admin/studies/{user_study}/participants", data={"count": "1"})
+    assert "scl in cereal" in form.text
+    assert participant_count(engine) == before

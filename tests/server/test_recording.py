@@ -14,7 +14,11 @@ import sqlalchemy as sa
 from sqlmodel import Session, select
 
 from controllers import JoystickSample
-from server.live.session import LOG_BATCH_S, Close, LiveSession, Ticks, TrialEnded, TrialSpec, serve
+from server.live.messages import Shown
+from server.live.session import LiveSession
+from server.live.session_process import serve
+from server.live.trial_log import LOG_BATCH_S, Ticks, TrialEnded, TrialSpec
+from server.simprocess.messages import Close
 from server.trials import recorder as recorder_module
 from server.trials.recorder import Recorder
 from study.storage.tables import Participant, Study, TickBatch, Trial, TrialEvent
@@ -251,6 +255,7 @@ def test_after_the_trial_ends_the_arm_holds_and_input_is_ignored(settings):
     trial = TrialSpec(1, seed=2, noise=False, time_limit_s=0.3)
     session = LiveSession("over", "banana", "png", settings, trial=trial)
     try:
+        session.view_shown(time.monotonic())  # the trial's clock starts
         until(lambda: session.state()["trial_over"])
         time.sleep(0.1)
         held = session.state()["pinch_pos"]
@@ -285,6 +290,7 @@ def test_a_trial_ends_at_its_first_success(settings, monkeypatch):
         target=serve, args=(theirs, "cabinet", "png", settings), kwargs={"trial": spec}
     )
     session.start()
+    ours.send(Shown(time.monotonic()))  # its page's view has drawn: the trial's clock starts
     messages = []
     try:
         while not messages or not isinstance(messages[-1], TrialEnded):
@@ -341,6 +347,7 @@ def test_a_killed_session_loses_at_most_the_batch_it_was_making(settings):
     trial = TrialSpec(1, seed=1, time_limit_s=None)
     session = LiveSession("killed", "banana", "png", settings, trial=trial, listener=listener)
     try:
+        session.view_shown(time.monotonic())
         until(lambda: session.state()["t"] > 1.0)
         t_killed = session.state()["t"]
         os.kill(session.pid, signal.SIGKILL)

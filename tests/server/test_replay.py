@@ -10,33 +10,22 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from controllers import JoystickSample
+from controllers import JoystickSample, make_system, system_identity
+from controllers.stick_after_switch import STICK_AFTER_SWITCH
+from scenes import make_scene
 from server.cli import app
-from server.live.session import LiveSession, TrialSpec
-from server.replay import ReplayError, ReplaySpec, drive_lines, replay_error_m, resimulate
-from study.storage.tables import Trial
-from study.ticklog import decode_batch
+from server.live.session import LiveSession
+from server.live.trial_log import TrialSpec
+from server.replay import ReplayError, ReplaySpec, SystemChangedError, drive_lines, replay_error_m, resimulate
+from server.teleop import Teleoperation
+from study.participants.trials import GUIDES_SETTING, trial_settings
+from study.storage.tables import Participant, Trial
+from tests.ticks import Collected
 from tests.waiting import until
 
 REPLAY_TOLERANCE_M = 1e-3
 """The issue's bound: every logged pinch position within 1 mm."""
 TIME_LIMIT_S = 4.0
-
-
-class Collected:
-    """A TrialListener that keeps what it is told."""
-
-    def __init__(self):
-        self.batches, self.ended = [], None
-
-    def on_ticks(self, batch):
-        self.batches.append(batch)
-
-    def on_trial_end(self, ended):
-        self.ended = ended
-
-    def records(self):
-        return [record for batch in self.batches for record in decode_batch(batch.blob)]
 
 
 def _participant(session, stop):
@@ -93,7 +82,8 @@ def recorded(request):
         stop.set()
         driver.join()
         session.close("the test is over")
-    spec = ReplaySpec("banana", request.param, seed=5, noise=True, control=control)
+    identity = system_identity(request.param, "banana")  # what the trial's row records
+    spec = ReplaySpec("banana", request.param, seed=5, noise=True, control=control, identity=identity)
     return spec, listener
 
 
@@ -129,7 +119,9 @@ def test_replay_reproduces_every_logged_pinch_position(recorded):
 def test_a_wrong_seed_does_not_replay(recorded):
     """The check has teeth: another start pose gives another path."""
     spec, listener = recorded
-    other = ReplaySpec(spec.scene, spec.system, seed=spec.seed + 1, noise=True, control=spec.control)
+    other = ReplaySpec(
+        spec.scene, spec.system, seed=spec.seed + 1, noise=True, control=spec.control, identity=spec.identity
+    )
     assert replay_error_m(other, listener.records()) > 10 * REPLAY_TOLERANCE_M
 
 
@@ -208,3 +200,63 @@ def test_the_spec_of_a_stored_trial():
         scene_options={"position": "left"},
         control={"alpha_rad": math.radians(45.0), "linear_speed_m_s": 0.05},
     )
+
+
+def _held_through_a_switch(identity):
+    """A run of png whose tilt is held through a mode switch, as the system with that
+    identity runs it; its records as a trial's log holds them."""
+    system = make_system("png", scene="banana")
+    system.run_as(system.stated_identity(identity))
+    teleop = Teleoperation(make_scene("banana"), system)
+    ticks = [teleop.reset(seed=3)]
+    samples = [JoystickSample(buttons=frozenset({"mode"}))] + [JoystickSample(y=0.6)] * 40
+    samples += [JoystickSample(y=0.6, buttons=frozenset({"mode"}))] + [JoystickSample(y=0.6)] * 40
+    ticks += [teleop.tick(sample) for sample in samples]
+    return [{**tick.as_record(), "tick": index} for index, tick in enumerate(ticks)]
+
+
+def test_a_trial_recorded_before_the_stick_waited_for_neutral_replays_as_it_ran():
+    """Before issue 18 a tilt held through a mode switch drove the new mode at once, and
+    a trial recorded no identity: its replay takes the held stick at once too. A trial
+    of this version records that its stick waits for neutral, and replays so."""
+    old = _held_through_a_switch({})
+    assert math.dist(old[-1]["pinch_pos"], old[42]["pinch_pos"]) > 0.015, "the old jump"
+    recorded_before = ReplaySpec("banana", "png", seed=3)
+    assert replay_error_m(recorded_before, old) < 1e-6
+    identity = system_identity("png", "banana")
+    now = _held_through_a_switch(identity)
+    assert replay_error_m(ReplaySpec("banana", "png", seed=3, identity=identity), now) < 1e-6
+    assert replay_error_m(recorded_before, now) > 0.015, "the two behaviours differ"
+
+
+def test_a_stick_behaviour_this_version_does_not_have_is_refused():
+    spec = ReplaySpec("banana", "png", seed=3, identity={STICK_AFTER_SWITCH: "waits-for-a-second"})
+    with pytest.raises(SystemChangedError, match=r"waits-for-a-second.*taken-at-once"):
+        resimulate(spec, [{"tick": 0}])
+
+
+def test_a_stored_trial_says_whether_its_view_drew_the_guide_arrows():
+    """A trial of this version records that its participant's view drew no guide arrows,
+    and its replay draws none; one stored before the setting was drew Point and Go's."""
+    study = {
+        "alpha_deg": 45.0,
+        "linear_speed_m_s": 0.1,
+        "angular_speed_rad_s": 0.5,
+        "start_noise": True,
+        "trial_time_limit_s": 300.0,
+        "pause_threshold_s": 0.1,
+    }
+    participant = Participant(study_id=1, code="P01", token="t", speed_scale=1.0, dead_zone=0.1)
+    now = trial_settings(study, participant, free=False)
+    old = {key: value for key, value in now.items() if key != GUIDES_SETTING}
+
+    def row(settings):
+        return Trial(
+            **{"participant_id": 1, "preset_version": "1", "step_key": "b1-trial-1", "block": 1},
+            **{"system": "png", "task": "banana", "kind": "recorded", "index": 1, "seed": 7},
+            **{"scene_options": {}, "modes": ["translation", "rotation"], "settings": settings},
+        )
+
+    assert now[GUIDES_SETTING] is False
+    assert not ReplaySpec.of_trial(row(now)).guides
+    assert ReplaySpec.of_trial(row(old)).guides

@@ -5,6 +5,7 @@ little data says what is missing."""
 
 from __future__ import annotations
 
+import html
 import subprocess
 import sys
 import xml.etree.ElementTree as ElementTree
@@ -21,12 +22,14 @@ from server.webapp.app import create_app
 from study.accounts import passwords
 from study.analysis import analyze
 from study.analysis.layout import mean_se
+from study.analysis.options import Options
 from study.export import frames
 from study.participants.enrolment import create_study
 from study.participants.progress import current_step
 from study.protocol.presets import Preset
 from study.storage.database import make_engine
 from study.storage.tables import Study
+from tests.lab import LAB_CONTACT
 from tests.server.admin import CHEAP_ARGON2, log_in, make_account
 from tests.study.export_data import SHORT, SYSTEMS, MadeStudy, do_step
 
@@ -38,7 +41,7 @@ def walked_study(engine, participants: int, finishing: int) -> int:
     first ``finishing`` participants walk every step; the others only enrol."""
     with Session(engine) as session:
         study, people = create_study(
-            session, SHORT, participants, known_systems=SYSTEMS, seed=5, name="Results"
+            session, SHORT, participants, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=5, name="Results"
         )
         made = MadeStudy(study, people)
         for number, participant in enumerate(people[:finishing], start=1):
@@ -93,6 +96,43 @@ def test_the_results_page_shows_the_tables_and_tests_of_the_studys_frames(full_s
     assert "enrolled; no data yet" in page
     assert f"/admin/studies/{full_study}/results/completion_time.svg" in page
     assert f"/admin/studies/{full_study}/results/likert_radar.png" in page
+
+
+def test_the_page_takes_the_correction_and_the_standard_errors_unit_as_query_parameters(full_site):
+    admin_client, engine, full_study = full_site
+    response = admin_client.get(f"/admin/studies/{full_study}/results?correction=bonferroni&se=pooled")
+    assert response.status_code == 200, response.text
+    with Session(engine) as session:
+        stored = session.get(Study, full_study)
+        analysis = analyze(
+            frames(session, full_study),
+            preset=Preset.from_protocol(stored.protocol),
+            options=Options(correction="bonferroni", se="pooled"),
+        )
+    for row in analysis.table2.itertuples():
+        assert mean_se(row.mean, row.se, 1) in response.text
+    assert "Bonferroni-corrected over the pairs of a task and metric" in response.text
+    assert "the paper names no correction" in response.text
+    assert "pooled as one observation" in response.text
+    assert '<option value="bonferroni" selected>' in response.text
+    default = admin_client.get(f"/admin/studies/{full_study}/results").text
+    assert "Holm-corrected over the pairs of a task and metric" in default
+    assert "standard error over participants" in default
+    assert "No trial ended at the time limit." in default
+
+
+@pytest.mark.parametrize(
+    ("query", "said"),
+    [
+        ("correction=sidak", "correction 'sidak' is not one of holm, bonferroni, none"),
+        ("se=trials", "se 'trials' is not one of participants, pooled"),
+    ],
+)
+def test_an_unknown_correction_or_unit_is_a_400_naming_the_valid_ones(full_site, query, said):
+    admin_client, _, full_study = full_site
+    response = admin_client.get(f"/admin/studies/{full_study}/results?{query}")
+    assert response.status_code == 400
+    assert said in html.unescape(response.text)
 
 
 @pytest.mark.parametrize("figure", ["completion_time", "likert_radar"])
@@ -167,7 +207,9 @@ def test_who_counts_names_the_systems_that_have_no_data_yet(admin_client, engine
     """One participant through their first block only: one system has data. "Every task and
     system" is of those with data, and the page says which have none yet."""
     with Session(engine) as session:
-        study, people = create_study(session, SHORT, 1, known_systems=SYSTEMS, seed=5, name="Part way")
+        study, people = create_study(
+            session, SHORT, 1, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=5, name="Part way"
+        )
         made, (first,) = MadeStudy(study, people), people
         step = 0
         while current_step(session, first).block != 2:

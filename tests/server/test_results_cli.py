@@ -33,7 +33,7 @@ def test_analyze_writes_the_tables_and_figures_of_the_study(database_url, tmp_pa
             "left_out.csv", "table1.csv", "table1.md", "summary.md", "completion_time.png",
             "completion_time.svg", "likert_radar.png", "likert_radar.svg"} <= names  # fmt: skip
     table2 = pd.read_csv(out / "table2.csv")
-    assert table2.columns.tolist() == ["task", "system", "metric", "mean", "se", "n"]
+    assert table2.columns.tolist() == ["task", "system", "metric", "mean", "se", "n", "se_n"]
     assert set(table2["n"]) == {3}
     left_out = pd.read_csv(out / "left_out.csv")
     assert set(left_out["participant"]) == {"P04"}
@@ -82,3 +82,35 @@ def test_study_and_bundle_are_one_or_the_other(database_url, tmp_path):
     assert not_a_bundle.exit_code == 2
     assert "not a readable export bundle" in not_a_bundle.stderr
     assert not (tmp_path / "c").exists()
+
+
+def test_the_correction_and_the_standard_errors_unit_are_options_of_the_command(database_url, tmp_path):
+    engine = make_engine(database_url)
+    try:
+        study_id = walked_study(engine, participants=4, finishing=3)
+    finally:
+        engine.dispose()
+    out = tmp_path / "results"
+    result = analyze_cli(
+        database_url, "--study", str(study_id), "--out", str(out), "--correction", "none", "--se", "pooled"
+    )
+    assert result.exit_code == 0, result.output
+    assert set(pd.read_csv(out / "posthoc.csv")["correction"]) == {"none"}
+    table2 = pd.read_csv(out / "table2.csv")
+    # The short preset has one task and one recorded trial a block: as many trials as participants.
+    assert (table2["se_n"] == table2["n"]).all()
+    footnote = (out / "table2.md").read_text(encoding="utf-8")
+    assert "uncorrected" in footnote
+    assert "the paper names no correction" in footnote
+    assert "pooled as one observation" in footnote
+
+
+def test_an_unknown_correction_or_unit_is_refused_naming_the_valid_ones(database_url, tmp_path):
+    for option, value, valid in (
+        ("--correction", "sidak", "holm, bonferroni, none"),
+        ("--se", "trials", "participants, pooled"),
+    ):
+        result = analyze_cli(database_url, "--study", "1", "--out", str(tmp_path / "x"), option, value)
+        assert result.exit_code == 2
+        assert result.stderr.strip() == f"error: {option[2:]} {value!r} is not one of {valid}"
+        assert not (tmp_path / "x").exists()

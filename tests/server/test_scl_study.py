@@ -14,11 +14,13 @@ from sqlmodel import Session, select
 from controllers import SYSTEM_NAMES, system_identity
 from server.settings import Settings
 from server.webapp.app import create_app
+from server.webapp.routes.participant_pages import CUES_CAPTION
 from study.participants.enrolment import create_study
 from study.participants.progress import complete_step
 from study.participants.trials import IDENTITY_SETTING
 from study.protocol.presets import load_preset_file
 from study.storage.tables import Participant, Trial
+from tests.lab import LAB_CONTACT
 from tests.server.sockets import next_message
 
 ONE_SYSTEM_PRESET = """
@@ -44,7 +46,9 @@ def token(engine, tmp_path) -> str:
     path = tmp_path / "scl-alone.toml"
     path.write_text(ONE_SYSTEM_PRESET)
     with Session(engine) as session:
-        _, (participant,) = create_study(session, load_preset_file(path), 1, known_systems=SYSTEM_NAMES)
+        _, (participant,) = create_study(
+            session, load_preset_file(path), 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES
+        )
         for key, body in OPENING.items():
             complete_step(session, participant, key, body)
         return participant.token
@@ -62,6 +66,7 @@ def test_the_tutorial_has_its_own_words_and_picture_and_names_no_system(client, 
     assert "The stick" in page
     assert "Twisting the stick does nothing" in page
     assert "System A has no modes." in page
+    assert CUES_CAPTION in page, "the view's cues are the same for every system"
     assert not NAMED.search(page), NAMED.search(page)
     picture = client.get(f"/p/{token}/tutorial.png")
     assert picture.status_code == 200

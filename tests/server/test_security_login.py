@@ -251,7 +251,8 @@ def test_an_error_under_admin_is_an_admin_page_with_the_nav_only_when_logged_in(
 def test_admin_pages_may_be_framed_only_by_this_site(client):
     for response in (client.get("/admin/login"), client.get("/admin/no/such/page")):
         assert response.headers["X-Frame-Options"] == "SAMEORIGIN"
-        assert response.headers["Content-Security-Policy"] == "frame-ancestors 'self'"
+        policy = [part.strip() for part in response.headers["Content-Security-Policy"].split(";")]
+        assert "frame-ancestors 'self'" in policy
         assert response.headers["X-Content-Type-Options"] == "nosniff"
 
 

@@ -54,12 +54,13 @@ def clock(monkeypatch) -> Clock:
 WRONG = "certainly not the password"
 
 
-def _app(database_url, *, per_account, per_address):
+def _app(database_url, *, per_account, per_address, per_server=1000):
     settings = Settings(
         viewer=False,
         database_url=database_url,
         login_failures_per_account=per_account,
         login_failures_per_address=per_address,
+        login_failures_per_server=per_server,
         login_failure_window_s=WINDOW_S,
     )
     return create_app(settings)
@@ -105,14 +106,23 @@ def test_past_the_accounts_limit_even_the_right_password_waits_for_the_window(
     assert log_in(client, experimenter.name, experimenter.password).status_code == 303
 
 
-def test_past_the_addresss_limit_no_name_is_tried_from_it(database_url, experimenter):
+def test_past_the_addresss_limit_no_name_is_tried_from_it_for_the_whole_window(
+    database_url, experimenter, clock
+):
     app = _app(database_url, per_account=100, per_address=3)
     crowded = _from(app, "10.0.0.1")
     for name in ("carol", "dave", "erin"):
         assert log_in(crowded, name, WRONG).status_code == 401
 
-    _refused(log_in(crowded, experimenter.name, experimenter.password))
+    wait_s = _refused(log_in(crowded, experimenter.name, experimenter.password))
+    assert "from this address" in log_in(crowded, experimenter.name, experimenter.password).text
     assert log_in(_from(app, "10.0.0.2"), experimenter.name, experimenter.password).status_code == 303
+
+    assert wait_s == WINDOW_S
+    clock.advance(WINDOW_S / 2)  # well past a second: the address's window is the setting's
+    _refused(log_in(crowded, experimenter.name, experimenter.password))
+    clock.advance(WINDOW_S / 2 + 0.5)
+    assert log_in(crowded, experimenter.name, experimenter.password).status_code == 303
 
 
 def test_a_name_without_an_account_is_limited_like_one_with(database_url, experimenter):
@@ -150,7 +160,9 @@ def test_a_refused_login_checks_no_password(database_url, experimenter, monkeypa
     assert checked == []
 
 
-@pytest.mark.parametrize("setting", ["login_failures_per_account", "login_failures_per_address"])
+@pytest.mark.parametrize(
+    "setting", ["login_failures_per_account", "login_failures_per_address", "login_failures_per_server"]
+)
 def test_the_limits_are_at_least_one(setting):
     with pytest.raises(ValueError, match=setting):
         Settings(**{setting: 0})
@@ -158,7 +170,7 @@ def test_the_limits_are_at_least_one(setting):
 
 def test_attempts_sent_at_once_cannot_pass_the_limit_together():
     """Each attempt is counted before its check: of 40 at once, as many as the limit get through."""
-    limiter = LoginLimiter(per_account=5, per_address=1000, window_s=60)
+    limiter = LoginLimiter(per_account=5, per_address=1000, per_server=1000, window_s=60)
     start = threading.Barrier(40)
 
     def attempt(n: int) -> bool:
@@ -169,3 +181,45 @@ def test_attempts_sent_at_once_cannot_pass_the_limit_together():
         admitted = sum(pool.map(attempt, range(40)))
 
     assert admitted == 5
+
+
+def test_past_the_servers_limit_addresses_that_failed_wait_and_clean_ones_are_checked(
+    database_url, experimenter, engine, clock
+):
+    """Failures from many addresses fill the server's limit: then an address that has
+    failed is refused (though its own limit has room), while the right password from an
+    address without a failure gets in, and a wrong one from such an address is checked."""
+    app = _app(database_url, per_account=100, per_address=100, per_server=3)
+    attackers = [_from(app, f"192.0.2.{n}") for n in range(1, 4)]
+    for n, attacker in enumerate(attackers):
+        assert log_in(attacker, f"guess-{n}", WRONG).status_code == 401
+
+    refused = log_in(attackers[0], "guess-again", WRONG)
+    wait_s = _refused(refused)
+    assert "failed logins on this server" in refused.text
+    _refused(log_in(attackers[1], experimenter.name, experimenter.password))  # it failed: it waits too
+    assert log_in(_from(app, "198.51.100.7"), experimenter.name, experimenter.password).status_code == 303
+    assert log_in(_from(app, "198.51.100.8"), "someone-new", WRONG).status_code == 401
+    _refused(log_in(_from(app, "198.51.100.8"), "someone-new", WRONG))  # now it has failed
+    assert _audited(engine, "login.failed") == 4
+
+    clock.advance(wait_s + 0.5)
+    assert log_in(attackers[0], "guess-again", WRONG).status_code == 401
+
+
+def test_an_ipv6_address_is_counted_by_its_64(database_url, experimenter):
+    app = _app(database_url, per_account=100, per_address=2)
+    for host in ("2001:db8:7:1::1", "2001:db8:7:1:ffff:ffff:ffff:fffe"):
+        assert log_in(_from(app, host), "carol", WRONG).status_code == 401
+
+    _refused(log_in(_from(app, "2001:db8:7:1::abcd"), experimenter.name, experimenter.password))
+    next_network = _from(app, "2001:db8:7:2::1")
+    assert log_in(next_network, experimenter.name, experimenter.password).status_code == 303
+
+
+def test_an_ipv4_address_mapped_into_ipv6_is_counted_as_the_ipv4_address(database_url, experimenter):
+    app = _app(database_url, per_account=100, per_address=2)
+    assert log_in(_from(app, "203.0.113.5"), "carol", WRONG).status_code == 401
+    assert log_in(_from(app, "::ffff:203.0.113.5"), "carol", WRONG).status_code == 401
+
+    _refused(log_in(_from(app, "203.0.113.5"), experimenter.name, experimenter.password))

@@ -17,7 +17,10 @@ UNKNOWN = "There is no such session: the link may be wrong, or the session ended
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     log = tmp_path_factory.mktemp("serve") / "server.log"
-    with running_server(log=log) as url:
+    # The tests' sessions all come from loopback and outlive their tests: let that one
+    # address hold every sandbox place (4 of the default 8).
+    environment = {"POINTANDGO_SANDBOX_SESSIONS_PER_ADDRESS": "4"}
+    with running_server(log=log, environment=environment) as url:
         yield url, log
 
 
@@ -58,7 +61,7 @@ async def _close_of(url, subprotocols=None, send=None):
 
 @pytest.mark.parametrize(
     ("path", "subprotocols"),
-    [("/ws/sessions/{}/input", None), ("/viewer/{}/ws", [websockets.Subprotocol("viser-v1.1.1")])],
+    [("/ws/sessions/{}/input", None), ("/viewer/{}", [websockets.Subprotocol("viser-v1.1.1")])],
     ids=["input", "viewer"],
 )
 def test_sockets_to_unknown_or_ended_sessions_are_accepted_then_closed(server, path, subprotocols):
@@ -100,7 +103,7 @@ def test_a_binary_frame_closes_with_1003_and_invalid_utf8_with_1007_without_trac
 def test_a_view_open_when_its_session_is_deleted_is_told_why(server):
     url, _ = server
     token = _create(url)["token"]
-    viewer_url = url.replace("http", "ws", 1) + f"/viewer/{token}/ws"
+    viewer_url = url.replace("http", "ws", 1) + f"/viewer/{token}"
 
     async def delete_once_it_shows(socket):
         await asyncio.wait_for(socket.recv(), timeout=10)  # the scene has come

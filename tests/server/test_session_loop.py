@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from controllers import JoystickSample
+from server.live.cues import CueFinder
 from server.live.loop import SessionLoop
+from server.live.trial_log import TrialSpec
 from tests.waiting import until
 
 
@@ -62,3 +64,43 @@ def test_close_stops_the_loop(session):
     ticks = session.ticks
     time.sleep(0.1)
     assert session.ticks == ticks
+
+
+class FrameCatcher:
+    """Stands in for a session's SceneViewer: wants every frame and keeps what it is offered."""
+
+    def __init__(self, model):
+        self.cue_finder = CueFinder(model)
+        self.frames = []
+
+    def wants_frame(self, now_s):
+        return True
+
+    def offer(self, frame, now_s):
+        self.frames.append(frame)
+
+    def close(self):
+        pass
+
+
+@pytest.mark.parametrize("trial", [None, TrialSpec(trial_id=1, seed=1)], ids=["sandbox", "study trial"])
+def test_only_the_sandbox_view_draws_the_systems_guide_arrows(settings, trial):
+    """Point and Go is the system with guide arrows (its pointing direction; the goal in
+    rotation mode). The paper's participants saw only the real gripper, and every
+    system's view is to be the same (docs/architecture.md, "The 3D view"): a study
+    trial's frames carry none. The sandbox, which names its systems, keeps them."""
+    live = SessionLoop("banana", "png", settings, trial=trial)
+    live.viewer = catcher = FrameCatcher(live.teleop.scene.model)
+    live.start()
+    try:
+        live.begin(time.monotonic(), "input")
+        now = time.monotonic()
+        live.latch.put(JoystickSample(y=0.5, buttons=frozenset({"mode"})), now)  # into rotation mode
+        until(lambda: live.latest.mode == "rotation" and len(catcher.frames) > 5)
+    finally:
+        live.close()
+    drawn = {overlay.name for frame in catcher.frames for overlay in frame.overlays}
+    if trial is None:
+        assert drawn == {"pointing", "rotation_goal"}
+    else:
+        assert drawn == set()

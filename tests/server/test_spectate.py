@@ -3,6 +3,7 @@ but its camera's, and a spectator neither drives nor counts as the participant's
 behind the login, with a HUD that follows the running trial."""
 
 import asyncio
+import itertools
 import json
 import math
 import threading
@@ -32,7 +33,9 @@ from study.participants.enrolment import create_study
 from study.participants.progress import complete_step
 from study.protocol.presets import Preset, StudySettings, SystemSpec, TaskSpec
 from study.storage.tables import Trial
+from tests.lab import LAB_CONTACT
 from tests.server.admin import log_in
+from tests.server.test_camera_relay import REPORT
 from tests.waiting import until
 
 VISER_PROTOCOL = f"viser-v{__import__('viser').__version__}"
@@ -42,20 +45,7 @@ TIME_LIMIT_S = 2.0
 
 def _camera_message() -> bytes:
     """What viser's client sends as its camera moves (msgpack, with its type)."""
-    return msgspec.msgpack.encode(
-        {
-            "type": "ViewerCameraMessage",
-            "wxyz": [1.0, 0.0, 0.0, 0.0],
-            "position": [1.0, 2.0, 3.0],
-            "fov": 1.0,
-            "near": 0.01,
-            "far": 100.0,
-            "image_height": 480,
-            "image_width": 640,
-            "look_at": [0.0, 0.0, 0.0],
-            "up_direction": [0.0, 0.0, 1.0],
-        }
-    )
+    return msgspec.msgpack.encode(REPORT)
 
 
 ACTING_MESSAGES = {
@@ -186,7 +176,7 @@ def participant_at_trial(engine, time_limit_s: float = TIME_LIMIT_S):
     """A participant at their first trial step: (study id, participant id, code, token)."""
     with Session(engine) as db:
         study, (participant,) = create_study(
-            db, study_preset(time_limit_s), 1, known_systems=SYSTEM_NAMES, seed=3
+            db, study_preset(time_limit_s), 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=3
         )
         for key, body in FIRST_STEPS:
             complete_step(db, participant, key, body)
@@ -199,11 +189,13 @@ def drive_trial(client, session_token: str, stop: threading.Event | None = None)
     started = time.monotonic()
     with client.websocket_connect(f"/ws/sessions/{session_token}/input") as socket:
         try:
-            while stop is None or not stop.is_set():
+            # The presses by message, not by the clock: the loop runs at the HUD's pace
+            # (ten a second, slower on a loaded machine), which a window of wall time can miss.
+            for sent in itertools.count():
+                if stop is not None and stop.is_set():
+                    break
                 t = time.monotonic() - started
-                buttons = (
-                    ["mode"] if 0.5 < t < 0.56 or 1.2 < t < 1.26 else ["close"] if 0.9 < t < 0.96 else []
-                )
+                buttons = ["mode"] if sent in (5, 12) else ["close"] if sent == 9 else []
                 axes = [0.6 * math.sin(3 * t), 0.7 * math.cos(2 * t), 0.3 * math.sin(5 * t)]
                 socket.send_text(json.dumps({"type": "input", "axes": axes, "buttons": buttons}))
                 socket.receive_json()  # the HUD, ten times a second
@@ -300,7 +292,7 @@ def test_spectating_refuses_anonymous_users_and_participants(database_url, engin
         with (
             pytest.raises(WebSocketDisconnect) as refused,
             client.websocket_connect(
-                f"/admin/spectate/{participant_id}/viewer/ws", subprotocols=[VISER_PROTOCOL]
+                f"/admin/spectate/{participant_id}/viewer", subprotocols=[VISER_PROTOCOL]
             ),
         ):
             pass
@@ -318,7 +310,7 @@ def test_a_spectators_view_of_a_live_trial_is_the_trials_own_and_drives_nothing(
         assert log_in(client, experimenter.name, experimenter.password).status_code == 303
         session = client.app.state.trials.start(token, "b1-trial-1")
         with client.websocket_connect(
-            f"/admin/spectate/{participant_id}/viewer/ws", subprotocols=[VISER_PROTOCOL]
+            f"/admin/spectate/{participant_id}/viewer", subprotocols=[VISER_PROTOCOL]
         ) as socket:
             assert len(socket.receive_bytes()) > 0, "viser's scene, from the trial's own server"
             for message in ACTING_MESSAGES.values():

@@ -124,7 +124,8 @@ def _huds(admin_client, engine) -> tuple[str, dict, dict, dict]:
     study_id, participant_id, code, token = participant_at_trial(engine)
     hud_url = f"/api/admin/spectate/{participant_id}"
     idle = admin_client.get(hud_url).json()
-    admin_client.app.state.trials.start(token, "b1-trial-1")
+    session = admin_client.app.state.trials.start(token, "b1-trial-1")
+    session.view_shown(time.monotonic())  # as its page does once the view has drawn: the clock starts
     running = _wait(lambda: (h := admin_client.get(hud_url).json())["trial"] and h)
     ended = _wait(lambda: (h := admin_client.get(hud_url).json())["last_ended"] and not h["trial"] and h)
     return f"/admin/studies/{study_id}/participants/{code}/spectate", idle, running, ended

@@ -28,6 +28,7 @@ from server.trials.runner import (
     TrialRunner,
     page_away,
     session_ended,
+    view_not_shown,
 )
 from server.webapp.app import TRIAL_WATCH_PERIOD_S, create_app
 from server.webapp.routes.input_socket import CLOSE_TRIAL_OVER, NO_RESTART
@@ -38,7 +39,9 @@ from study.protocol.presets import Preset, StudySettings, SystemSpec, TaskSpec
 from study.storage.database import DatabaseError
 from study.storage.tables import Participant, TickBatch, Trial, TrialEvent
 from study.ticklog import records_of
+from tests.lab import LAB_CONTACT
 from tests.server.sockets import close_of, next_message
+from tests.server.test_error_pages import SANDBOX_CHROME
 from tests.waiting import until
 
 CONTROL_DT_S = 0.01
@@ -76,7 +79,9 @@ def _preset(*, time_limit_s=300.0, tutorial=False, modes=("rotation",)):
 def _participant(engine, **preset):
     """The link token of a participant who is at the study's first trial step."""
     with Session(engine) as db:
-        _, (participant,) = create_study(db, _preset(**preset), 1, known_systems=SYSTEM_NAMES, seed=11)
+        _, (participant,) = create_study(
+            db, _preset(**preset), 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=11
+        )
         for key, body in FIRST_STEPS:
             complete_step(db, participant, key, body)
         return participant.token
@@ -176,6 +181,7 @@ def test_a_trial_at_its_time_limit_times_out_with_its_metrics_and_the_step_moves
     assert trial.completion_time_s == pytest.approx(expected.completion_time_s)
     assert trial.completion_time_s == pytest.approx(records[-1]["t"] - records[0]["t"])
     assert trial.path_length_m == pytest.approx(expected.path_length_m)
+    assert trial.first_target_entry_s == expected.first_target_entry_s, "the rotation task's first entry"
     assert [TOWARD_RED["x"], TOWARD_RED["y"], 0.0] in [r["axes"] for r in records], "the stick as taken"
     assert records[-1]["progress"]["dot_to_target_m"] < records[0]["progress"]["dot_to_target_m"]
     assert trial.time_in_mode_s == pytest.approx({"rotation": trial.completion_time_s})
@@ -272,6 +278,33 @@ def test_a_page_that_comes_back_within_the_grace_keeps_its_trial(engine, runner)
     assert _trial(engine, session.trial.trial_id).outcome == "running"
 
 
+def test_a_trial_whose_view_never_draws_is_interrupted_after_the_view_timeout(engine, runner, settings):
+    """Its page is there all along, but its view never draws and it sends no input: the
+    trial's clock never starts, and the trial does not wait for ever."""
+    token = _participant(engine)
+    session = runner.start(token, "b1-trial-1")
+    timeout_s = settings.trial_view_timeout_s
+    runner.watch(lambda _: True, now_s=time.monotonic() + timeout_s - 1.0)
+    time.sleep(0.3)
+    assert _trial(engine, session.trial.trial_id).outcome == "running", "within the timeout it waits"
+    assert session.state()["t"] == 0.0
+    runner.watch(lambda _: True, now_s=time.monotonic() + timeout_s + 1.0)
+    trial = _ended(engine, session.trial.trial_id)
+    assert (trial.outcome, trial.outcome_reason) == ("interrupted", view_not_shown(timeout_s))
+    assert _step(engine, token) == "b1-trial-1", "the step runs again"
+
+
+def test_a_trial_whose_view_was_shown_is_not_cut_off_by_the_view_timeout(engine, runner, settings):
+    token = _participant(engine)
+    session = runner.start(token, "b1-trial-1")
+    session.view_shown(time.monotonic())
+    until(lambda: session.state()["started"])
+    runner.watch(lambda _: True, now_s=time.monotonic() + settings.trial_view_timeout_s + 1.0)
+    time.sleep(0.3)
+    assert _trial(engine, session.trial.trial_id).outcome == "running"
+    assert session.state()["t"] > 0.0
+
+
 def test_a_tutorials_free_practice_has_no_limit_and_ends_abandoned(engine, runner):
     token = _participant(engine, tutorial=True)
     session = runner.start(token, "b1-tutorial")
@@ -347,6 +380,9 @@ def test_a_trials_socket_names_the_system_by_its_label_and_closes_once_the_end_i
         websocket.send_text(json.dumps({"type": "reset"}))
         refused = next_message(websocket, "error")
         assert refused["detail"] == NO_RESTART
+        waiting = next_message(websocket, "hud")
+        assert (waiting["started"], waiting["t"]) == (False, 0.0), "it waits for the page's view"
+        websocket.send_text(json.dumps({"type": "view_shown"}))
         websocket.send_text(_input(**TOWARD_RED))
         try:
             while True:
@@ -360,6 +396,9 @@ def test_a_trials_socket_names_the_system_by_its_label_and_closes_once_the_end_i
     assert {hud["system"] for hud in huds} == {"System A"}
     assert {hud["time_limit_s"] for hud in huds} == {1.0}
     assert huds[-1]["t"] > 0.5, "the HUD came all along"
+    last = huds[-1]  # the session's last state, sent before the close: how the trial ended
+    assert (last["trial_over"], last["outcome"]) == (True, "timeout")
+    assert last["t"] >= last["time_limit_s"]
     assert not any(name in text for text in texts for name in SYSTEM_NAMES), "no real name reaches the page"
     with client.websocket_connect(f"/ws/sessions/{session.token}/input") as late:
         again = close_of(late)
@@ -390,6 +429,35 @@ def test_the_app_interrupts_a_trial_whose_page_left_for_longer_than_the_grace(en
     trial = _ended(engine, session.trial.trial_id)
     assert time.monotonic() - left_at > GRACE_S, "not before the grace is over"
     assert (trial.outcome, trial.outcome_reason) == ("interrupted", page_away(GRACE_S))
+
+
+@pytest.mark.parametrize("database_url", ["sqlite"], indirect=True)  # the runner's rule, not the database's
+def test_a_page_that_is_there_but_sends_no_input_keeps_its_trial_past_the_grace_and_the_idle_timeout(
+    engine, settings
+):
+    """Issue 18: a reopened page whose 3D view took a minute to load lost its trial. A
+    page with its socket open is there while its view loads, sending nothing: the trial
+    is not closed as idle, nor interrupted as away, and ends by its own rules. Its page
+    gone, the grace counts from then."""
+    grace_s, idle_s = 1.0, 0.5
+    quiet = settings.model_copy(update={"session_idle_timeout_s": idle_s, "trial_reconnect_grace_s": grace_s})
+    token = _participant(engine)
+    with TestClient(create_app(quiet)) as client:
+        session = client.app.state.trials.start(token, "b1-trial-1")
+        with client.websocket_connect(f"/ws/sessions/{session.token}/input") as websocket:
+            silent_until = time.monotonic() + grace_s + 2 * TRIAL_WATCH_PERIOD_S
+            while time.monotonic() < silent_until:  # connected, listening to the HUD, sending nothing
+                next_message(websocket, "hud")
+            assert client.app.state.sessions.close_idle() == [], "a trial is never closed as idle"
+            assert _trial(engine, session.trial.trial_id).outcome == "running"
+        left_at = time.monotonic()
+        trial = _ended(engine, session.trial.trial_id)
+        assert time.monotonic() - left_at > grace_s, "away only once its socket closed"
+        assert (trial.outcome, trial.outcome_reason) == ("interrupted", page_away(grace_s))
+        pane = client.get(f"/viewer/{session.token}/")  # what the trial page's 3D pane shows now
+    assert pane.status_code == 410
+    assert TRIAL_CLOSINGS["interrupted"] in pane.text
+    assert not SANDBOX_CHROME.search(pane.text), "no sandbox header, name or link in a trial's pane"
 
 
 def test_a_server_that_stops_interrupts_its_running_trials(engine, settings):

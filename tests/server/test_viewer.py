@@ -1,18 +1,33 @@
 """The viser view: nodes made once, only moving bodies sent, relayed through the one public port."""
 
+import contextlib
 import time
 
+import msgspec
 import mujoco
 import numpy as np
 import pytest
+import zstandard
 from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
 
 from controllers import JoystickSample, make_system
 from scenes import make_scene
+from server.live.cameras import ABOVE, seat
+from server.live.cue_nodes import JAW_COLORS
 from server.live.scene_meshes import body_meshes
 from server.live.viewer import SceneViewer, frame_of
 from server.settings import Settings
 from server.webapp.app import create_app
+from server.webapp.routes.viewer import (
+    CLOSE_TOO_MANY_VIEWS,
+    MAX_VIEWS_PER_SESSION,
+    PANEL_HIDDEN,
+    TOO_MANY_VIEWS,
+    open_views,
+)
+from tests.server.test_camera_relay import REPORT
+from tests.waiting import until
 
 
 def test_every_visible_body_has_a_mesh_and_alike_bodies_share_a_key():
@@ -39,13 +54,13 @@ def viewer():
 def test_only_moving_bodies_are_sent(viewer):
     scene, view = viewer
     sent = view._sent_positions.copy()
-    view.offer(frame_of(scene.data, ()), time.monotonic())
+    view.offer(frame_of(scene.data, (), view.cue_finder), time.monotonic())
     time.sleep(0.1)
     assert view.frames_sent == 1
     np.testing.assert_array_equal(view._sent_positions, sent)  # nothing moved
     scene.data.qpos[scene.robot.arm_qpos[0]] += 0.1  # turn joint 1
     mujoco.mj_kinematics(scene.model, scene.data)
-    view.offer(frame_of(scene.data, ()), time.monotonic())
+    view.offer(frame_of(scene.data, (), view.cue_finder), time.monotonic())
     time.sleep(0.1)
     changed = np.flatnonzero(np.abs(view._sent_positions - sent).max(axis=1) > 1e-6)
     assert set(changed) <= set(scene.robot.bodies)
@@ -58,11 +73,25 @@ def test_the_page_and_the_relay_serve_the_sessions_view():
         page = client.get(f"/viewer/{session['token']}/")
         assert page.status_code == 200
         assert "<html" in page.text.lower()
-        with client.websocket_connect(
-            f"/viewer/{session['token']}/ws", subprotocols=["viser-v1.1.1"]
-        ) as socket:
+        with client.websocket_connect(f"/viewer/{session['token']}", subprotocols=["viser-v1.1.1"]) as socket:
             first = socket.receive_bytes()  # viser's scene messages, from the session's own server
             assert len(first) > 0
+
+
+def test_the_second_view_is_at_the_servers_camera_and_viser_s_panel_is_hidden():
+    with TestClient(create_app(Settings(max_sessions=2)), follow_redirects=False) as client:
+        token = client.post("/api/sessions", json={"scene": "rotation", "system": "png"}).json()["token"]
+        for asked in (f"/viewer/{token}/inset/", f"/viewer/{token}/inset/?initialCameraPosition=9,9,9"):
+            moved = client.get(asked)
+            assert moved.status_code == 307, "another camera than the server's is not served"
+            assert moved.headers["location"] == f"/viewer/{token}/inset/?{ABOVE.client_query()}"
+        inset = client.get(moved.headers["location"])
+        assert inset.status_code == 200
+        for page in (inset, client.get(f"/viewer/{token}/")):
+            assert PANEL_HIDDEN in page.text, "only the canvas is seen"
+        with client.websocket_connect(f"/viewer/{token}/inset", subprotocols=["viser-v1.1.1"]) as socket:
+            assert len(socket.receive_bytes()) > 0, "the second view sees the same scene"
+    # its relay passes no camera: tests/server/test_camera_relay.py
 
 
 def test_overlays_follow_the_control_system(viewer):
@@ -70,15 +99,15 @@ def test_overlays_follow_the_control_system(viewer):
     system = make_system("png")
     system.reset(scene.arm_q)
     translation = system.step(scene.arm_q, scene.arm_qd, JoystickSample(), 0.01).status.overlays
-    view.offer(frame_of(scene.data, translation), time.monotonic())
+    view.offer(frame_of(scene.data, translation, view.cue_finder), time.monotonic())
     time.sleep(0.1)
     assert _shown(view) == {"pointing"}
     press = JoystickSample(y=0.5, buttons=frozenset({"mode"}))
     rotation = system.step(scene.arm_q, scene.arm_qd, press, 0.01).status.overlays
-    view.offer(frame_of(scene.data, rotation), time.monotonic())
+    view.offer(frame_of(scene.data, rotation, view.cue_finder), time.monotonic())
     time.sleep(0.1)
     assert _shown(view) == {"pointing", "rotation_goal"}, "the goal shows in rotation mode"
-    view.offer(frame_of(scene.data, translation), time.monotonic())
+    view.offer(frame_of(scene.data, translation, view.cue_finder), time.monotonic())
     time.sleep(0.1)
     assert _shown(view) == {"pointing"}, "and goes when it ends"
 
@@ -89,7 +118,7 @@ def _shown(view):
 
 def test_frames_come_at_the_display_rate_on_control_ticks(viewer):
     scene, view = viewer
-    frame = frame_of(scene.data, ())
+    frame = frame_of(scene.data, (), view.cue_finder)
 
     def frames_offered(ticks):
         offered = []
@@ -108,3 +137,123 @@ def test_frames_come_at_the_display_rate_on_control_ticks(viewer):
     # after 2 s without ticks the missed frames are not made up in a burst
     after_pause = frames_offered(1005.0 + control_dt * np.arange(100))
     assert len(after_pause) == pytest.approx(60, abs=1)
+
+
+def test_the_cues_are_drawn_where_the_scene_has_them(viewer):
+    """The drop line hangs from the pinch to the table top below it; the jaw line crosses
+    the pinch, pale while the jaws are empty."""
+    scene, view = viewer
+    view.offer(frame_of(scene.data, (), view.cue_finder), time.monotonic())
+    time.sleep(0.1)
+    pinch = scene.data.site_xpos[scene.robot.pinch_site]
+    top = scene.model.geom("table_top")
+    drop_line, jaw_line = view._cues.drop_line, view._cues.jaw_line
+    assert drop_line.visible
+    assert view._cues.drop_mark.visible
+    np.testing.assert_allclose(
+        _world_points(drop_line), [pinch, [*pinch[:2], top.pos[2] + top.size[2]]], atol=1e-6
+    )
+    assert jaw_line.visible
+    np.testing.assert_allclose(_world_points(jaw_line).mean(axis=0), pinch, atol=2e-4)
+    assert tuple(jaw_line.colors[0, 0]) == JAW_COLORS[False]
+
+
+def _world_points(line) -> np.ndarray:
+    """A line node's two points (2, 3) in the base frame, from its pose and points."""
+    rotation = np.empty(9)
+    mujoco.mju_quat2Mat(rotation, np.asarray(line.wxyz, dtype=float))
+    return line.points[0] @ rotation.reshape(3, 3).T + np.asarray(line.position)
+
+
+def test_the_views_pages_answer_only_at_the_servers_camera():
+    """viser's client reads a parameter's first value (Starlette its last) and lets its URL's
+    camera win over the server's: a view page is served only to the query the app itself
+    makes, any other camera, a name given twice or another option is sent there (307)."""
+    with TestClient(create_app(Settings(max_sessions=2)), follow_redirects=False) as client:
+        token = client.post("/api/sessions", json={"scene": "rotation", "system": "png"}).json()["token"]
+        main, inset = f"/viewer/{token}/", f"/viewer/{token}/inset/"
+        above = ABOVE.client_query()
+        own = f"websocket=ws://testserver/viewer/{token}"
+        redirects = {
+            f"{inset}?initialCameraPosition=0,0,-5&{above}": f"{inset}?{above}",
+            f"{inset}?{above}&initialCameraFov=0.05": f"{inset}?{above}",
+            f"{inset}?{above}&initialCameraNear=0.6&initialCameraFar=3": f"{inset}?{above}",
+            f"{inset}?{above}&{above}": f"{inset}?{above}",
+            f"{inset}?{above}&fixedDpr=0.5": f"{inset}?{above}",
+            f"{main}?initialCameraFov=0.05": main,
+            f"{main}?initialCameraNear=0.6&initialCameraFar=3": main,
+            f"{main}?initialCameraUp=0,0,-1": main,
+            f"{main}?fixedDpr=0.5&fixedDpr=4": main,
+            f"{main}?fixedDpr=nan": main,
+            f"{main}?fixedDpr=1e-9": main,  # a view of next to no pixels
+            f"{main}?fixedDpr=0_8": main,  # Python's float reads 8, the client's parseFloat 0
+            f"{main}?fixedDpr=%D9%A8": main,  # an Arabic-Indic 8: NaN to parseFloat
+            f"{main}?fixedDpr=%202%20": main,
+            f"{main}?showStats": main,
+        }
+        for asked, to in redirects.items():
+            moved = client.get(asked)
+            assert (moved.status_code, moved.headers.get("location")) == (307, to), asked
+        assert client.get(f"{inset}?{above}&{own}/inset").status_code == 200, "as viser's client reloads it"
+        for asked in (main, f"{main}?fixedDpr=0.5", f"{main}?{own}&fixedDpr=0.5"):
+            assert client.get(asked).status_code == 200, "the live page's own (web/static/live.js)"
+
+
+def test_a_session_has_a_few_view_sockets_at_most():
+    """Each view socket costs the session's viser server (100 of them halved its
+    simulation's speed): one past MAX_VIEWS_PER_SESSION is closed, in words; once one
+    closes, another may open."""
+    with TestClient(create_app(Settings(max_sessions=2))) as client:
+        token = client.post("/api/sessions", json={"scene": "rotation", "system": "png"}).json()["token"]
+        with contextlib.ExitStack() as sockets:
+            views = [
+                sockets.enter_context(
+                    client.websocket_connect(f"/viewer/{token}", subprotocols=["viser-v1.1.1"])
+                )
+                for _ in range(MAX_VIEWS_PER_SESSION)
+            ]
+            for view in views:
+                view.receive_bytes()  # each relays the session's scene
+            extra = client.websocket_connect(f"/viewer/{token}/inset", subprotocols=["viser-v1.1.1"])
+            with extra as one_more, pytest.raises(WebSocketDisconnect) as closed:
+                one_more.receive_bytes()
+            assert (closed.value.code, closed.value.reason) == (CLOSE_TOO_MANY_VIEWS, TOO_MANY_VIEWS)
+            views[0].close()
+            until(lambda: open_views(token) < MAX_VIEWS_PER_SESSION)
+            with client.websocket_connect(f"/viewer/{token}", subprotocols=["viser-v1.1.1"]) as again:
+                assert again.receive_bytes(), "a place came free"
+
+
+def _message_types(frame: bytes) -> set[str]:
+    """The types of viser's messages in one of its frames (viser/infra/_infra.py: the sizes
+    of the msgpack, decompressed and compressed, then the zstd-compressed msgpack)."""
+    size, compressed = int.from_bytes(frame[:8], "little"), int.from_bytes(frame[8:16], "little")
+    packed = zstandard.ZstdDecompressor().decompress(frame[16 : 16 + compressed], max_output_size=size)
+    return {message["type"] for message in msgspec.msgpack.decode(packed)["messages"]}
+
+
+def _answers(socket, kinds, frames=400):
+    """The kinds among ``kinds`` in what viser sends over the next ``frames`` frames."""
+    seen = set()
+    for _ in range(frames):
+        seen |= _message_types(socket.receive_bytes()) & set(kinds)
+        if seen == set(kinds):
+            break
+    return seen
+
+
+def test_a_camera_reported_with_another_lens_or_upside_down_is_corrected():
+    """The session's viser server bounds the main view's field of view and up direction as
+    well as its pose (server/live/cameras.py): a client told another (by its URL, by hand)
+    is set back."""
+    scene = make_scene("rotation")
+    at_seat = seat(scene.model, scene.data)
+    report = REPORT | {"position": at_seat.position, "look_at": at_seat.look_at, "fov": at_seat.fov_rad}
+    corrections = {"SetCameraFovMessage", "SetCameraUpDirectionMessage"}
+    with TestClient(create_app(Settings(max_sessions=2))) as client:
+        token = client.post("/api/sessions", json={"scene": "rotation", "system": "png"}).json()["token"]
+        with client.websocket_connect(f"/viewer/{token}", subprotocols=["viser-v1.1.1"]) as socket:
+            socket.receive_bytes()  # the scene so far, the initial camera included
+            socket.send_bytes(msgspec.msgpack.encode(report))  # at the seat: nothing to correct
+            socket.send_bytes(msgspec.msgpack.encode(report | {"fov": 3.1, "up_direction": [0.0, 0.0, -1.0]}))
+            assert _answers(socket, corrections) == corrections

@@ -14,6 +14,7 @@ from study.protocol.presets import Preset, load_preset
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.storage.tables import Participant, Study, TickBatch, Trial
 from study.ticklog import encode_batch
+from tests.lab import LAB_CONTACT
 from tests.ticks import tick_records
 
 SYSTEMS = ("png", "cartesian")
@@ -158,7 +159,9 @@ def do_step(session, made, participant, number):
 def make_study(session: Session) -> MadeStudy:
     """P01 does everything; P02 has an interrupted trial run again and stops before a
     Likert step; P03 consents and withdraws."""
-    study, participants = create_study(session, SHORT, 3, known_systems=SYSTEMS, seed=77, name="Export, ü")
+    study, participants = create_study(
+        session, SHORT, 3, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=77, name="Export, ü"
+    )
     made = MadeStudy(study, participants)
     first, second, third = participants
     for number in range(1, 20):

@@ -1,4 +1,4 @@
-"""`pointandgo admin create-user | list-users | disable-user` on both databases: the
+"""`pointandgo admin create-user | list-users | disable-user | enable-user` on both databases: the
 password asked twice or read from standard input, refused in one line when too short
 or when the two differ, and every change audited as the command line's user."""
 
@@ -121,6 +121,34 @@ def test_list_and_disable_users(invoke, engine):
     assert [line.split("\t")[:2] for line in lines] == [["alice", "enabled"], ["bob", "disabled"]]
     assert "last login never" in lines[0]
     assert invoke("disable-user", "carol").exit_code == 2
+
+
+def test_enable_user_lets_a_disabled_account_log_in_again_and_is_audited(invoke, engine):
+    assert invoke("create-user", "bob", "--password-stdin", input=f"{PASSWORD}\n").exit_code == 0
+    assert invoke("disable-user", "bob").exit_code == 0
+    with Session(engine) as session:
+        assert authenticate(session, "bob", PASSWORD) is None
+
+    enabled = invoke("enable-user", "bob")
+    again = invoke("enable-user", "bob")  # enabled already: nothing changes, nothing audited
+
+    assert enabled.exit_code == 0, enabled.output
+    assert "experimenter bob enabled" in enabled.stdout
+    assert again.exit_code == 0, again.output
+    assert invoke("list-users").stdout.split("\t")[:2] == ["bob", "enabled"]
+    with Session(engine) as session:
+        assert authenticate(session, "bob", PASSWORD) is not None
+        entries = session.exec(select(AuditEntry).order_by(AuditEntry.id)).all()
+    assert [e.action for e in entries] == [
+        "experimenter.create",
+        "experimenter.disable",
+        "experimenter.enable",
+    ]
+    assert entries[-1].actor.startswith("cli:")
+    assert (entries[-1].before["disabled"], entries[-1].after["disabled"]) == (True, False)
+    unknown = invoke("enable-user", "carol")
+    assert unknown.exit_code == 2
+    assert unknown.stderr.strip() == "error: no experimenter is named 'carol'"
 
 
 def test_set_password_replaces_the_password_and_ends_the_open_logins(invoke, engine):

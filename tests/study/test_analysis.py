@@ -7,6 +7,7 @@ is known (a system effect put in is found, the reductions come out near those pu
 
 from __future__ import annotations
 
+import gc
 import math
 
 import numpy as np
@@ -16,11 +17,26 @@ import scipy.stats
 from statsmodels.stats.anova import AnovaRM
 from statsmodels.stats.multitest import multipletests
 
-from study.analysis import analyze
-from study.analysis.metrics import OVERALL
+from study.analysis import analyze, inference
+from study.analysis.analysis import FRAMES
+from study.analysis.cells import metric_cells
+from study.analysis.metrics import METRICS, OVERALL
+from study.analysis.options import AnalysisOptionError, Options
 from study.protocol.presets import Preset, load_preset
 from study.protocol.questionnaires import LIKERT_ITEMS
 from tests.study.test_analysis_frames import make_frames
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _holm_without_a_full_collection():
+    """statsmodels' Holm runs the garbage collector on every call (gc.collect() in
+    multipletests), a quarter of a second each in a test process with this much on its
+    heap: the module's 50-odd calls took 13 s of the reference computation. Within this
+    module a collection asked for is skipped; the p values are the same."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(gc, "collect", lambda generation=2: 0)
+        yield
+
 
 USER_STUDY = load_preset("paper-user-study")
 """With SCL: three systems, so sphericity is a question for the system factor too."""
@@ -156,7 +172,8 @@ def test_the_posthoc_tests_are_scipys_paired_t_tests_with_holms_correction(desig
         assert ours["t"].to_numpy() == pytest.approx([test.statistic for test in expected], rel=1e-9)
         assert ours["p_unc"].to_numpy() == pytest.approx([test.pvalue for test in expected], rel=1e-6)
         holm = multipletests([test.pvalue for test in expected], method="holm")[1]
-        assert ours["p_holm"].to_numpy() == pytest.approx(holm, rel=1e-6)
+        assert ours["p_adjusted"].to_numpy() == pytest.approx(holm, rel=1e-6)
+        assert set(ours["correction"]) == {"holm"}, "Holm is the default"
 
 
 @pytest.mark.parametrize("design", ["three", "two"])
@@ -186,8 +203,8 @@ def test_where_shapiro_wilk_rejects_normality_the_posthoc_reports_scipys_wilcoxo
                 assert row.test == ("paired t" if normal else "wilcoxon")
                 kinds.add(row.test)
             holm = multipletests(signed, method="holm")[1]
-            assert ours["wilcoxon_p_holm"].to_numpy() == pytest.approx(holm, rel=1e-6)
-            expected = np.where(ours["test"] == "paired t", ours["p_holm"], ours["wilcoxon_p_holm"])
+            assert ours["wilcoxon_p_adjusted"].to_numpy() == pytest.approx(holm, rel=1e-6)
+            expected = np.where(ours["test"] == "paired t", ours["p_adjusted"], ours["wilcoxon_p_adjusted"])
             assert ours["p"].to_numpy() == pytest.approx(expected)
     assert "paired t" in kinds
 
@@ -244,7 +261,7 @@ def _check_row(table2, task, system, metric, values):
     rows = table2[(table2["task"] == task) & (table2["system"] == system) & (table2["metric"] == metric)]
     assert len(rows) == 1, (task, system, metric)
     row = rows.iloc[0]
-    assert row["n"] == len(values)
+    assert row["n"] == row["se_n"] == len(values)
     assert row["mean"] == pytest.approx(np.mean(values), rel=1e-12)
     assert row["se"] == pytest.approx(np.std(values, ddof=1) / np.sqrt(len(values)), rel=1e-12)
 
@@ -252,7 +269,7 @@ def _check_row(table2, task, system, metric, values):
 def test_table2_has_the_columns_and_rows_of_the_paper_layout(three):
     _, analysis = three
     table2 = analysis.table2
-    assert list(table2.columns) == ["task", "system", "metric", "mean", "se", "n"]
+    assert list(table2.columns) == ["task", "system", "metric", "mean", "se", "n", "se_n"]
     assert set(table2["task"]) == {*TASKS, OVERALL}
     # Mode switches and pauses are not reported for SCL (the paper: it has no modes).
     for metric in ("mode_switches", "pauses"):
@@ -275,14 +292,16 @@ def test_no_system_effect_put_in_is_rarely_found():
     """Under the null (every system as fast), the system effect is significant about
     5 % of the time: in 20 generated studies at most 4 times (P(X > 4) < 2 % for Bin(20, 0.05))."""
     same = {"png": 1.0, "cartesian": 1.0}
+    time = next(metric for metric in METRICS if metric.key == "completion_time_s")
     found = 0
-    for seed in range(20):
+    for seed in range(20):  # the analysis's own cells and ANOVA, without the rest of it
         frames = make_frames(systems=("png", "cartesian"), participants=8, seed=100 + seed, time_factor=same)
-        analysis = analyze(
-            {"trials": frames["trials"]},
-            preset=TWO_SYSTEMS.model_copy(update={"questionnaires_per_block": []}),
+        frames = {name: frames.get(name, pd.DataFrame()) for name in FRAMES}
+        cells = metric_cells(
+            time, frames, tasks=TASKS, systems=("png", "cartesian"), allowed=None, statuses={}
         )
-        found += bool(anova_row(analysis, "completion_time_s", "system")["p"] < 0.05)
+        table, _ = inference.anova(cells)
+        found += bool(table.set_index("source").loc["system", "p"] < 0.05)
     assert found <= 4
 
 
@@ -293,3 +312,76 @@ def test_a_reduction_is_the_share_of_the_other_systems_mean(two):
         reference = means[(row.task, row.metric, "png")]
         other = means[(row.task, row.metric, row.system)]
         assert row.reduction_pct == pytest.approx(100 * (1 - reference / other))
+
+
+# The analysis's options: the correction and the standard error's unit
+
+STATSMODELS_METHODS = {"holm": "holm", "bonferroni": "bonferroni"}
+
+
+@pytest.mark.parametrize("correction", ["holm", "bonferroni", "none"])
+def test_the_correction_of_every_family_is_the_one_asked_for(correction, three):
+    """statsmodels' multipletests on each family's uncorrected p values (none: as they are)."""
+    frames, _ = three
+    analysis = analyze(frames, preset=USER_STUDY, options=Options(correction=correction))
+
+    def adjusted(p_values):
+        if correction == "none":
+            return np.asarray(p_values)
+        return multipletests(p_values, method=STATSMODELS_METHODS[correction])[1]
+
+    for _, family in analysis.posthoc.groupby(["metric", "task"]):
+        assert family["p_adjusted"].to_numpy() == pytest.approx(adjusted(family["p_unc"]), rel=1e-9)
+        assert family["wilcoxon_p_adjusted"].to_numpy() == pytest.approx(
+            adjusted(family["wilcoxon_p"]), rel=1e-9
+        )
+        reported = np.where(family["test"] == "paired t", family["p_adjusted"], family["wilcoxon_p_adjusted"])
+        assert family["p"].to_numpy() == pytest.approx(reported)
+    for _, family in analysis.wilcoxon.groupby(["task", "item"]):
+        assert family["p_adjusted"].to_numpy() == pytest.approx(adjusted(family["p_unc"]), rel=1e-9)
+    assert set(analysis.posthoc["correction"]) == set(analysis.wilcoxon["correction"]) == {correction}
+
+
+def test_bonferroni_is_never_below_holm_and_holm_never_below_none(three):
+    frames, _ = three
+    p = {
+        correction: analyze(frames, preset=USER_STUDY, options=Options(correction=correction)).posthoc[
+            "p_adjusted"
+        ]
+        for correction in ("none", "holm", "bonferroni")
+    }
+    assert (p["none"] <= p["holm"] + 1e-12).all()
+    assert (p["holm"] <= p["bonferroni"] + 1e-12).all()
+    assert (p["none"] < p["bonferroni"]).any(), "three pairs: the correction changes something"
+
+
+def test_the_pooled_standard_error_is_over_every_trial_or_block(three):
+    """The paper's unit: every counted trial (the workload: every block) one observation,
+    SE = SD / sqrt(their number), per task and system and, overall, over all the system's
+    trials; the means stay the participants'."""
+    frames, by_participant = three
+    analysis = analyze(frames, preset=USER_STUDY, options=Options(se="pooled"))
+    trials = frames["trials"]
+    counted = trials[(trials["kind"] == "recorded") & (trials["outcome"] == "success")]
+    tlx = frames["tlx"]
+    subscales = tlx[["mental", "physical", "temporal", "performance", "effort", "frustration"]]
+    blocks = tlx.assign(raw_tlx=subscales.to_numpy().mean(axis=1))
+    pooled = analysis.table2.set_index(["task", "system", "metric"])
+    for metric, source in (("completion_time_s", counted), ("pauses", counted), ("raw_tlx", blocks)):
+        for system in ("png", "cartesian"):
+            for task in (*TASKS, OVERALL):
+                chosen = source[source["system"] == system]
+                if task != OVERALL:
+                    chosen = chosen[chosen["task"] == task]
+                values = chosen[metric].to_numpy(dtype=float)
+                row = pooled.loc[(task, system, metric)]
+                assert row["se"] == pytest.approx(np.std(values, ddof=1) / np.sqrt(len(values)), rel=1e-12)
+                assert row["se_n"] == len(values)
+    same = ["task", "system", "metric", "mean", "n"]
+    pd.testing.assert_frame_equal(analysis.table2[same], by_participant.table2[same])
+
+
+@pytest.mark.parametrize(("field", "value"), [("correction", "sidak"), ("se", "trials")])
+def test_an_unknown_option_is_refused_naming_the_valid_ones(field, value):
+    with pytest.raises(AnalysisOptionError, match="is not one of"):
+        Options(**{field: value})

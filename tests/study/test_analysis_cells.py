@@ -131,6 +131,7 @@ def test_too_little_data_gives_empty_tables_and_says_what_is_missing(tmp_path):
         "mean",
         "se",
         "n",
+        "se_n",
     ]
 
 

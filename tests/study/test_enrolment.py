@@ -24,6 +24,7 @@ from study.participants.enrolment import (
 from study.participants.progress import complete_step, start_trial
 from study.protocol.presets import Preset, load_preset
 from study.storage.tables import Participant, Study, utc_now
+from tests.lab import LAB_CONTACT
 
 KNOWN = ("png", "png-vel", "cartesian", "scl")
 """The systems implemented (controllers.SYSTEM_NAMES; the study package does not import it)."""
@@ -109,7 +110,9 @@ def test_freed_slots_are_taken_lowest_first_and_a_slot_freed_twice_is_free_again
 
 def test_leaving_ends_a_running_trial_as_abandoned(engine):
     with Session(engine) as session:
-        _, (participant,) = create_study(session, "paper-rotation-study", 1, known_systems=KNOWN)
+        _, (participant,) = create_study(
+            session, "paper-rotation-study", 1, known_systems=KNOWN, contact=LAB_CONTACT
+        )
         opening = {"welcome": {}, "consent": {"consent": True}, "about-you": {}, "joystick": {}}
         for key, body in opening.items():
             complete_step(session, participant, key, body)

@@ -20,6 +20,7 @@ import controllers
 import scenes
 from controllers.scl.model import TRAINED_TASKS, load_task_model
 from controllers.scl.system import SCENE_WEIGHTS
+from controllers.stick_after_switch import BEHAVIOURS, STICK_AFTER_SWITCH
 from study.export import (
     BUNDLE_FILES,
     CODEBOOK,
@@ -32,18 +33,26 @@ from study.export import (
     write_bundle,
     write_zip,
 )
-from study.export.codebook import BUTTONS, IDENTITY_KEYS, PROGRESS_KEYS, SCL_WEIGHT_TASKS, names_of
+from study.export.codebook import (
+    BUTTONS,
+    IDENTITY_KEYS,
+    PROGRESS_KEYS,
+    SCL_WEIGHT_TASKS,
+    STICK_BEHAVIOURS,
+    names_of,
+)
 from study.export.csv_files import PANDAS_DTYPES, dtype_of
-from study.metrics import trial_metrics
+from study.metrics import METRICS_VERSION, trial_metrics
 from study.participants.data_deletion import delete_data
-from study.participants.enrolment import create_study
+from study.participants.enrolment import create_study, enrol_many
 from study.participants.invalidation import invalidate_trial
 from study.participants.progress import complete_step, current_step, finish_trial, start_trial
 from study.protocol.presets import CONTROL_MODES, Preset, load_preset
 from study.storage.database import make_engine
-from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
+from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial, TrialEvent
 from study.ticklog import records_of
-from tests.study.export_data import make_study, moving_records, store_log
+from tests.lab import LAB_CONTACT
+from tests.study.export_data import do_step, make_study, moving_records, store_log
 
 ISO_UTC = re.compile(r"^\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z$")
 UNIT_SUFFIXES = {"_m_s": "m/s", "_rad_s": "rad/s", "_deg": "deg", "_rad": "rad", "_m": "m", "_s": "s"}
@@ -178,6 +187,7 @@ def test_trials_csv_has_one_row_per_stored_trial_with_its_real_system_and_metric
         assert json.loads(row["scene_options"]) == trial.scene_options
         assert row["alpha_rad"] == trial.settings["alpha_rad"]
         assert bool(row["start_noise"]) == trial.settings["start_noise"]
+        assert not row["guide_arrows"], "a study trial's view draws no guide arrows"
         if trial.completion_time_s is None:
             assert pd.isna(row["completion_time_s"])
             assert pd.isna(row["mode_switches"])
@@ -503,17 +513,25 @@ SCL_AND_PNG = Preset.from_protocol(
 """Both systems' tutorials (in the practice scene) and a recorded cereal trial each."""
 
 
+SCL_IDENTITY_KEYS = ("scl_weights", "scl_weights_sha256", "scl_digest_method")
+
+
 def test_every_system_identity_is_the_codebooks_columns():
     assert SCL_WEIGHT_TASKS == TRAINED_TASKS
     for name in controllers.SYSTEM_NAMES:
         scenes_run = SCENE_WEIGHTS if name == "scl" else scenes.SCENE_NAMES
         for scene in scenes_run:
             keys = tuple(controllers.system_identity(name, scene))
-            assert keys == (IDENTITY_KEYS if name == "scl" else ()), (name, scene)
+            expected = SCL_IDENTITY_KEYS if name == "scl" else (STICK_AFTER_SWITCH,)
+            assert keys == expected, (name, scene)
+    assert set(IDENTITY_KEYS) == {*SCL_IDENTITY_KEYS, STICK_AFTER_SWITCH}
+    assert STICK_BEHAVIOURS == BEHAVIOURS
 
 
 def test_trials_csv_says_which_weights_each_scl_trial_ran_with(own_session, exports):
-    study, (participant,) = create_study(own_session, SCL_AND_PNG, 1, known_systems=controllers.SYSTEM_NAMES)
+    study, (participant,) = create_study(
+        own_session, SCL_AND_PNG, 1, contact=LAB_CONTACT, known_systems=controllers.SYSTEM_NAMES
+    )
     while (step := current_step(own_session, participant)).kind != "finish":
         if step.kind not in ("trial", "tutorial"):
             body = {"consent": True} if step.kind == "consent" else {}
@@ -534,11 +552,159 @@ def test_trials_csv_says_which_weights_each_scl_trial_ran_with(own_session, expo
     for row in rows:
         if row["system"] != "scl":
             assert (row["scl_weights"], row["scl_weights_sha256"]) == ("", "")
+            assert row["stick_after_switch"] == "waits-for-neutral"
             continue
+        assert row["stick_after_switch"] == ""
         # the practice scene runs the banana's map, each task its own
         task = "banana" if row["task"] == "practice" else row["task"]
         assert row["scl_weights"] == task
         assert row["scl_weights_sha256"] == load_task_model(task).digest
         assert re.fullmatch(r"[0-9a-f]{64}", row["scl_weights_sha256"])
+        assert row["scl_digest_method"] == "weights-sha256-v1"
     read = read_csv(exports / "out" / "trials.csv", "trials.csv")
     assert read["scl_weights"].isna().sum() == 2
+
+
+# Text a spreadsheet would run as a formula (OWASP's CSV injection)
+
+FORMULA_GENDERS = ('=HYPERLINK("http://x","y")', "+1", "@SUM(A1)", "-1", "'=quoted already")
+"""Answers of the about-you form that Excel or LibreOffice would run (or, "-1", turn
+into a number; the last tests that a quote already there reads back exactly)."""
+STORED_ONLY_GENDERS = ("\t=1+1",)
+"""Refused by the form (control characters), stored by another way: the export must
+not rely on the form. (A carriage return is neutralised too, tests/study/
+test_export_formulas.py; pandas' writer leaves a cell holding one unquoted, which a
+CSV reader takes as a line end, so it is not read back here.)"""
+FORMULA_REASON = '=cmd|" /C calc"!A0 (the stick stuck)'
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+"""OWASP's list of the characters a formula may begin with."""
+
+
+def test_text_a_spreadsheet_would_run_is_written_with_a_leading_quote_and_numbers_stay_numbers(
+    own_session, own_made, exports
+):
+    session, made = own_session, own_made
+    added = enrol_many(session, made.study, len(FORMULA_GENDERS) + len(STORED_ONLY_GENDERS))
+    for participant, gender in zip(added, FORMULA_GENDERS, strict=False):
+        while current_step(session, participant).kind != "about_you":
+            do_step(session, made, participant, 90)
+        complete_step(session, participant, "about-you", {"gender": gender})
+    for participant, gender in zip(added[len(FORMULA_GENDERS) :], STORED_ONLY_GENDERS, strict=True):
+        participant.gender = gender
+        session.add(participant)
+    session.commit()
+    recorded = session.exec(
+        select(Trial).where(
+            col(Trial.kind) == "recorded", col(Trial.participant_id) == made.participants[0].id
+        )
+    ).first()
+    invalidate_trial(session, recorded.id, FORMULA_REASON, actor="cli:test")
+    write_bundle(session, made.study.id, exports / "out")
+    out = exports / "out"
+
+    genders = {row["participant"]: row["gender"] for row in rows_of(out / "participants.csv")}
+    for participant, gender in zip(added, FORMULA_GENDERS + STORED_ONLY_GENDERS, strict=True):
+        assert genders[participant.code] == "'" + gender, "one quote before it, the rest as given"
+    reasons = {int(row["trial_id"]): row["outcome_reason"] for row in rows_of(out / "trials.csv")}
+    assert reasons[recorded.id] == "'" + FORMULA_REASON
+
+    for file in FILES:
+        types = {column.name: column.type for column in CODEBOOK if column.file == file}
+        for row in rows_of(out / file):
+            for name, cell in row.items():
+                if types[name] == "text":
+                    assert not cell.startswith(FORMULA_STARTS), (file, name, cell)
+                elif cell.startswith("-"):
+                    float(cell)  # a negative number, written as one
+    axes = pd.read_csv(out / "ticks.csv", usecols=["axis_y"])["axis_y"]
+    assert axes.dtype == np.float64
+    assert (axes < 0).any(), "negative numbers stay numbers"
+
+    read_back = read_csv(out / "participants.csv", "participants.csv").set_index("participant")["gender"]
+    for participant, gender in zip(added, FORMULA_GENDERS + STORED_ONLY_GENDERS, strict=True):
+        assert read_back[participant.code] == gender, "read_csv drops the quote again"
+    assert (
+        read_csv(out / "trials.csv", "trials.csv").set_index("trial_id")["outcome_reason"][recorded.id]
+        == FORMULA_REASON
+    )
+
+
+def rotation_progress(n: int, inside_from: int) -> list[dict]:
+    """The rotation task's progress for ``n`` ticks: the dot 60 mm from the target's
+    centre, then 10 mm from tick ``inside_from`` on (inside: the circle is 30 mm)."""
+    return [
+        {"dot_on_board": True, "dot_to_target_m": 0.06 if i < inside_from else 0.01, "dwell_s": 0.0}
+        for i in range(n)
+    ]
+
+
+def test_trials_csv_has_the_rotation_tasks_first_entry_from_the_stored_log(own_session, exports):
+    study, (participant,) = create_study(
+        own_session, "paper-rotation-study", 1, contact=LAB_CONTACT, known_systems=controllers.SYSTEM_NAMES
+    )
+    entered = {"b1-practice-1": None, "b1-trial-1": 90}
+    while (step := current_step(own_session, participant)).key in ("welcome", "consent", "about-you"):
+        complete_step(own_session, participant, step.key, {"consent": True} if step.kind == "consent" else {})
+    for key in ("joystick", "b1-tutorial"):
+        complete_step(own_session, participant, key, {})
+    for key, inside_from in entered.items():
+        trial = start_trial(own_session, participant, key)
+        progress = rotation_progress(150, 150 if inside_from is None else inside_from)
+        store_log(own_session, trial, moving_records(150, progress=progress, success=False))
+        stored = records_of(own_session.exec(select(TickBatch).where(col(TickBatch.trial_id) == trial.id)))
+        metrics = trial_metrics(stored, trial.settings["pause_threshold_s"])
+        finish_trial(own_session, trial.id, "timeout", metrics, ticks=len(stored))
+    write_bundle(own_session, study.id, exports / "out")
+    rows = {row["step_key"]: row for row in rows_of(exports / "out" / "trials.csv")}
+    assert rows["b1-trial-1"]["first_target_entry_s"] == "0.9", "tick 90 at 100 Hz"
+    assert rows["b1-practice-1"]["first_target_entry_s"] == "", "the dot never came inside"
+
+
+def test_trials_csv_says_what_started_each_clock_and_which_metrics_counted_it(own_session, exports):
+    """The view_shown event's wait and ``by`` (the page's view, or a client's first input);
+    none for a trial that logged none. A trial with metrics says the version of the
+    definitions they were counted with (stalls left out of the pauses); one without, none."""
+    study, (participant,) = create_study(
+        own_session, "paper-rotation-study", 1, contact=LAB_CONTACT, known_systems=controllers.SYSTEM_NAMES
+    )
+    while (step := current_step(own_session, participant)).key in ("welcome", "consent", "about-you"):
+        complete_step(own_session, participant, step.key, {"consent": True} if step.kind == "consent" else {})
+    for key in ("joystick", "b1-tutorial"):
+        complete_step(own_session, participant, key, {})
+    ended = {}
+    for key, by, outcome in (
+        ("b1-practice-1", "view", "interrupted"),
+        ("b1-practice-1", "input", "timeout"),
+        ("b1-trial-1", None, "timeout"),
+    ):
+        trial = start_trial(own_session, participant, key)
+        store_log(own_session, trial, moving_records(40, success=False))
+        if by is not None:
+            detail = {"wait_s": 2.5 if by == "view" else 0.25, "by": by}
+            own_session.add(
+                TrialEvent(
+                    trial_id=trial.id,
+                    preset_version=trial.preset_version,
+                    tick=0,
+                    t=0.0,
+                    kind="view_shown",
+                    detail=detail,
+                )
+            )
+            own_session.commit()
+        stored = records_of(own_session.exec(select(TickBatch).where(col(TickBatch.trial_id) == trial.id)))
+        metrics = trial_metrics(stored, trial.settings["pause_threshold_s"]) if outcome == "timeout" else None
+        finish_trial(own_session, trial.id, outcome, metrics, ticks=len(stored), reason="test")
+        ended[(key, outcome)] = trial.id
+    write_bundle(own_session, study.id, exports / "out")
+    rows = {int(row["trial_id"]): row for row in rows_of(exports / "out" / "trials.csv")}
+    shown = [
+        (rows[i]["view_wait_s"], rows[i]["clock_started_by"], rows[i]["metrics_version"])
+        for i in ended.values()
+    ]
+    assert METRICS_VERSION >= 2, "the version that leaves stalls out of the pauses"
+    assert shown == [
+        ("2.5", "view", ""),
+        ("0.25", "input", str(METRICS_VERSION)),
+        ("", "", str(METRICS_VERSION)),
+    ]

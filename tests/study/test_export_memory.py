@@ -12,6 +12,7 @@ from study.participants.enrolment import create_study
 from study.participants.progress import current_step, finish_trial, start_trial
 from study.storage.tables import TickBatch
 from study.ticklog import records_of
+from tests.lab import LAB_CONTACT
 from tests.study.export_data import BATCH_TICKS, SHORT, SYSTEMS, MadeStudy, do_step, moving_records, store_log
 
 
@@ -37,7 +38,9 @@ def session(engine):
 
 def long_trials(session, batches_each):
     """One participant's trials with logs of ``batches_each`` stored batches each."""
-    study, (participant,) = create_study(session, SHORT, 1, known_systems=SYSTEMS, seed=5)
+    study, (participant,) = create_study(
+        session, SHORT, 1, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=5
+    )
     made = MadeStudy(study, [participant])
     trials = []
     for batches in batches_each:

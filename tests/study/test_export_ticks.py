@@ -14,10 +14,12 @@ from sqlmodel import Session
 
 from study.export.cells import bool_cells, csv_text, float_cells, int_cells, text_cells
 from study.export.csv_files import frame_of, write_csv
+from study.export.formulas import neutralised
 from study.export.ticks import FILE, LoggedTrial, batch_pages, frame_of_records, tick_frames, write_ticks
 from study.participants.enrolment import create_study
 from study.participants.progress import current_step, finish_trial, start_trial
 from study.ticklog import decode_batch
+from tests.lab import LAB_CONTACT
 from tests.study.export_data import SHORT, SYSTEMS, MadeStudy, do_step, moving_records, store_log
 
 
@@ -77,7 +79,9 @@ def logged(session):
     logs = varied_logs()
     per_participant = 4  # the trial steps of SHORT's plan (two blocks of a practice and a trial)
     count = -(-len(logs) // per_participant)
-    study, participants = create_study(session, SHORT, count, known_systems=SYSTEMS, seed=9)
+    study, participants = create_study(
+        session, SHORT, count, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=9
+    )
     made = MadeStudy(study, participants)
     trials = []
     for number, records in enumerate(logs):
@@ -190,9 +194,14 @@ text = st.text(st.characters(exclude_characters="\0", exclude_categories=["Cs"])
 
 
 @given(st.lists(st.none() | text, max_size=30))
-@example([",", '"', "a\nb", "\r", "ü", "", " x ", None])
-def test_text_cells_are_pandas_cells(values):
-    assert written(text_cells(np.array(values, dtype=object))) == pandas_cells(pd.Series(values, dtype="str"))
+@example([",", '"', "a\nb", "\r", "ü", "", " x ", None, "=1+1", "-1", "'x"])
+def test_text_cells_are_pandas_cells_of_the_neutralised_text(values):
+    """What write_csv writes of a text column: pandas' cells of each text with a quote
+    before it where a spreadsheet would run it (study.export.formulas)."""
+    neutral = [None if v is None else neutralised(v) for v in values]
+    assert written(text_cells(np.array(values, dtype=object))) == pandas_cells(
+        pd.Series(neutral, dtype="str")
+    )
 
 
 def test_a_text_cell_with_a_zero_byte_is_refused():

@@ -52,7 +52,12 @@ def check_plan(preset: Preset, system_order: list[str], task_order: list[str]) -
         assert {step.system for step in block} == {system}
         assert {tuple(step.modes) for step in block} == {tuple(preset.system(system).modes)}
         kinds = [step.kind if step.kind == "tutorial" else step.trial_kind or step.kind for step in block]
-        tutorial = ["tutorial"] if preset.tutorial and number == first_block[system] else []
+        has_tutorial = {
+            "first-time": number == first_block[system],  # the system's first block in the study
+            "every-task": True,  # each task's first block of the system: its one block in the task
+            "none": False,
+        }[preset.tutorial]
+        tutorial = ["tutorial"] if has_tutorial else []
         expected = (
             tutorial
             + ["practice"] * preset.practice_trials
@@ -137,10 +142,41 @@ def test_keys_are_stable_and_say_where_they_are():
 
 
 def test_no_tutorial_when_the_preset_has_none():
-    data = PRESETS["paper-user-study"].protocol() | {"tutorial": False, "practice_trials": 0}
+    data = PRESETS["paper-user-study"].protocol() | {"tutorial": "none", "practice_trials": 0}
     preset = Preset.from_protocol(data)
     steps = check_plan(preset, list(preset.system_names), list(preset.task_names))
     assert not [step for step in steps if step.kind == "tutorial" or step.trial_kind == "practice"]
+
+
+def with_tutorial(when) -> Preset:
+    return Preset.from_protocol(PRESETS["paper-user-study"].protocol() | {"tutorial": when})
+
+
+def test_a_tutorial_before_each_tasks_block_of_each_system_when_the_preset_asks():
+    """The paper: "Prior to each experiment, tutorials were provided for each control
+    system"; "every-task" gives them before every task's block of each system."""
+    preset = with_tutorial("every-task")
+    steps = check_plan(preset, ["scl", "png", "cartesian"], ["cereal", "banana", "cabinet"])
+    tutorials = [(step.block, step.system) for step in steps if step.kind == "tutorial"]
+    assert tutorials == [(n + 1, system) for n, system in enumerate(["scl", "png", "cartesian"] * 3)]
+    for block in blocks_of(steps).values():
+        assert [step.kind for step in block][:2] == ["tutorial", "trial"], "the tutorial opens the block"
+
+
+@pytest.mark.parametrize(("stored", "read"), [(True, "first-time"), (False, "none")])
+def test_a_study_stored_before_the_three_tutorial_settings_still_loads_as_it_meant(stored, read):
+    """Studies made before issue 17 stored ``tutorial`` as true (the first time each system
+    comes) or false; their stored protocols must still load, with the same plan."""
+    old = with_tutorial(stored)
+    assert old.tutorial == read
+    orders = (["png", "scl", "cartesian"], ["banana", "cereal", "cabinet"])
+    assert plan(old, *orders) == plan(with_tutorial(read), *orders)
+
+
+@pytest.mark.parametrize("when", ["every-time", "each-task", 1, None])
+def test_a_tutorial_setting_that_is_not_one_of_the_three_is_refused_naming_them(when):
+    with pytest.raises(StudyError, match=r"tutorial.*'first-time', 'every-task' or 'none'"):
+        with_tutorial(when)
 
 
 def test_a_steps_scene_options_are_its_own():

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from sqlmodel import Session, col, func, select
+from sqlmodel import col, func, select
 
 from controllers import SYSTEM_NAMES
 from study.accounts import audit
@@ -47,26 +47,14 @@ from study.storage.tables import (
     ParticipantNote,
     Ranking,
     Response,
-    Study,
     TickBatch,
     Trial,
     TrialEvent,
 )
+from tests.lab import LAB_CONTACT
 from tests.study.test_progress import METRICS, SHORT, SYSTEMS, do_step, walk_to
 
 ACTOR = "cli:tester"
-
-
-@pytest.fixture
-def session(engine):
-    with Session(engine) as session:
-        yield session
-
-
-@pytest.fixture
-def study(session) -> Study:
-    created, _ = create_study(session, SHORT, 2, known_systems=SYSTEMS, seed=2024)
-    return created
 
 
 def participants_of(session, study) -> list[Participant]:
@@ -149,7 +137,9 @@ def test_settings_are_refused_once_a_participant_has_done_the_welcome(session, s
 
 def test_a_new_task_order_reorders_the_tasks_of_the_participants_not_started(session):
     paper = load_preset("paper-user-study")
-    created, enrolled = create_study(session, paper, 8, known_systems=SYSTEM_NAMES, seed=11)
+    created, enrolled = create_study(
+        session, paper, 8, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=11
+    )
     assert all(p.task_order == list(paper.task_names) for p in enrolled)
     edit_settings(session, created, {"task_order": "shuffled"}, actor=ACTOR)
     orders = [p.task_order for p in participants_of(session, created)]
@@ -215,7 +205,9 @@ def test_closing_whose_audit_fails_leaves_the_study_open(session, study, monkeyp
 
 
 def test_creating_and_adding_participants_are_audited_one_entry_each(session):
-    created, enrolled = create_study(session, SHORT, 2, known_systems=SYSTEMS, seed=1, actor=ACTOR)
+    created, enrolled = create_study(
+        session, SHORT, 2, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=1, actor=ACTOR
+    )
     added = enrol_many(session, created, 3, actor=ACTOR)
     (made,) = entries(session, "study.create")
     assert made.study_id == created.id
@@ -515,6 +507,41 @@ def test_a_trial_of_the_plan_running_when_a_step_is_queued_ends_first(session, s
     assert current_step(session, first).key == "b1-tlx"
 
 
+def test_while_a_queued_steps_trial_runs_it_stays_the_current_step(session, study):
+    """The plan is at the TLX, the queued trial step runs: the page (and a reload's start)
+    must see that trial's step, not the plan's questionnaire after it."""
+    first, _ = participants_of(session, study)
+    walk_to(session, first, "b1-tlx")
+    (done,) = session.exec(select(Trial).where(Trial.step_key == "b1-trial-1")).all()
+    invalidate_trial(session, done.id, "the arm stalled", actor=ACTOR)
+    redo = start_trial(session, first, "b1-trial-1")
+    assert current_step(session, first).key == "b1-trial-1"
+    assert view(session, first)["step"]["key"] == "b1-trial-1"
+    assert start_trial(session, first, "b1-trial-1").id == redo.id, "a reload joins the running trial"
+    with pytest.raises(StepError, match="current step is 'b1-trial-1'"):
+        complete_step(session, first, "b1-tlx", {})
+    finish_trial(session, redo.id, "success", METRICS)
+    assert current_step(session, first).key == "b1-tlx"
+
+
+def test_two_invalidated_trials_run_again_in_the_order_they_were_marked(session, study):
+    """Marked the recorded trial first, then the practice trial before it in the plan:
+    they run again in the order they were marked, then the plan goes on."""
+    first, _ = participants_of(session, study)
+    walk_to(session, first, "b1-tlx")
+    by_key = {trial.step_key: trial for trial in session.exec(select(Trial).where(Trial.kind != "free"))}
+    invalidate_trial(session, by_key["b1-trial-1"].id, "the participant looked away", actor=ACTOR)
+    invalidate_trial(session, by_key["b1-practice-1"].id, "a fault of the arm", actor=ACTOR)
+    ran = []
+    for _ in range(2):
+        ran.append(current_step(session, first).key)
+        do_step(session, first)
+    assert ran == ["b1-trial-1", "b1-practice-1"]
+    assert current_step(session, first).key == "b1-tlx"
+    attempts = session.exec(select(Trial.step_key, Trial.attempt).where(Trial.outcome == "success")).all()
+    assert sorted(attempts) == [("b1-practice-1", 2), ("b1-trial-1", 2)]
+
+
 def test_a_finished_participant_is_active_again_with_the_queued_step_then_finished(session, study):
     first, _ = participants_of(session, study)
     walk_to(session, first, "finish")
@@ -561,7 +588,9 @@ def test_an_invalidation_whose_audit_fails_changes_nothing(session, study, monke
 
 
 def test_the_audit_log_is_newest_first_and_filtered_by_study(session, study):
-    other, _ = create_study(session, SHORT, 1, known_systems=SYSTEMS, seed=5, actor=ACTOR)
+    other, _ = create_study(
+        session, SHORT, 1, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=5, actor=ACTOR
+    )
     close_study(session, study, actor=ACTOR)
     newest = audit.entries(session)
     assert [entry.id for entry in newest] == sorted((entry.id for entry in newest), reverse=True)

@@ -7,34 +7,21 @@ and what it got, and changes nothing. SQLite and PostgreSQL."""
 from __future__ import annotations
 
 import pytest
-from sqlmodel import Session, select
+from sqlmodel import select
 
 from study.errors import PresetError
 from study.participants.actions import ActionError
-from study.participants.enrolment import create_study
 from study.participants.input_settings import set_input_settings
 from study.participants.invalidation import invalidate_trial
 from study.participants.study_settings import SettingsError, edit_settings
 from study.protocol.presets import PRESET_DIR, PRESET_NAMES, StudySettings, load_preset, load_preset_file
-from study.storage.tables import Study, Trial
+from study.storage.tables import Trial
 from tests.study.test_management import ACTOR, entries, participants_of
-from tests.study.test_progress import SHORT, SYSTEMS, walk_to
+from tests.study.test_progress import walk_to
 
 DATASHEET_TOP_SPEED_M_S = 0.5
 """Kinova Gen3 datasheet: maximum Cartesian translation speed, 50 cm/s."""
 AN_HOUR_S = 3600.0
-
-
-@pytest.fixture
-def session(engine):
-    with Session(engine) as session:
-        yield session
-
-
-@pytest.fixture
-def study(session) -> Study:
-    created, _ = create_study(session, SHORT, 2, known_systems=SYSTEMS, seed=2024)
-    return created
 
 
 @pytest.mark.parametrize(

@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 from server.cli import app
 from study.storage.tables import AuditEntry, Study
+from tests.lab import LAB_CONTACT
 
 runner = CliRunner()
 
@@ -67,7 +68,10 @@ def test_delete_data_and_invalidate_from_the_command_line_are_audited(invoke, en
     from study.storage.tables import Participant, Trial
     from tests.study.test_progress import METRICS, walk_to
 
-    assert invoke("create", "--preset", "paper-translation-study", "--participants", "2").exit_code == 0
+    made = invoke(
+        "create", "--preset", "paper-translation-study", "--participants", "2", "--contact", LAB_CONTACT
+    )
+    assert made.exit_code == 0
     with Session(engine) as session:
         (study,) = session.exec(select(Study)).all()
         first, second = session.exec(select(Participant).order_by(col(Participant.id))).all()

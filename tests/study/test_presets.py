@@ -1,5 +1,6 @@
 """The built-in presets against the paper's protocols, and the loader's refusals."""
 
+import math
 from pathlib import Path
 
 import pytest
@@ -21,6 +22,8 @@ from study.protocol.presets import (
 )
 
 USER, ROTATION, TRANSLATION = "paper-user-study", "paper-rotation-study", "paper-translation-study"
+TRANSLATION_VERSION = f'version = "{load_preset(TRANSLATION).version}"'
+"""The translation preset's version line, whatever its version (bumped at each change)."""
 
 
 def test_the_three_experiments_of_the_paper_are_built_in():
@@ -60,21 +63,43 @@ def test_every_trials_scene_options_are_options_of_its_scene(name):
 
 
 @pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
-def test_every_preset_uses_the_papers_alpha_the_speed_caps_and_the_study_defaults(name):
+def test_every_preset_uses_the_papers_alpha_and_this_projects_speed_caps_and_pause_threshold(name):
     settings = load_preset(name).settings
     defaults = controllers.ControlSettings()
     assert settings.alpha_deg == 45.0
     assert settings.linear_speed_m_s == defaults.linear_speed_m_s
     assert settings.angular_speed_rad_s == defaults.angular_speed_rad_s
-    assert settings.trial_time_limit_s == 5 * 60
     assert settings.pause_threshold_s == 0.1
     assert settings.start_noise is True
 
 
+SLOWEST_MEAN_S = {USER: 183.5, ROTATION: 10.06, TRANSLATION: 33.56}
+"""The slowest mean completion time the paper reports for a condition of each experiment
+[s]: Table II, SCL in Cabinet Opening; Table I, Cartesian rotation and Cartesian translation."""
+
+
+@pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
+def test_a_trial_as_slow_as_the_papers_slowest_mean_does_not_time_out(name):
+    """The time limit is this project's choice (the paper states none), per preset."""
+    assert load_preset(name).settings.trial_time_limit_s > SLOWEST_MEAN_S[name]
+
+
+@pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
+def test_a_limit_is_three_times_its_experiments_slowest_mean_in_whole_minutes(name):
+    """Issue 17: at 5 minutes, one timeout among trials of about 5 s (rotation) or 12 s
+    (translation) swamps a participant's mean, while the user study's slowest system
+    (SCL in the cabinet, 183.5 s on average) would be cut off; the presets say why
+    this rule."""
+    limit_s = load_preset(name).settings.trial_time_limit_s
+    assert limit_s == 60 * math.ceil(3 * SLOWEST_MEAN_S[name] / 60)
+
+
 @pytest.mark.parametrize("name", [USER, ROTATION, TRANSLATION])
 def test_the_paper_gave_a_tutorial_and_one_practice_trial_per_system(name):
+    """ "Prior to each experiment, tutorials were provided for each control system": each
+    preset is one experiment, so each system's tutorial comes once, before its first block."""
     preset = load_preset(name)
-    assert preset.tutorial
+    assert preset.tutorial == "first-time"
     assert preset.practice_trials == 1
 
 
@@ -186,14 +211,15 @@ def test_a_lab_can_edit_a_copy_of_a_preset(tmp_path):
         ("alpha_deg = 45.0", "alpha_deg = 120.0", r"settings\.alpha_deg"),
         ("alpha_deg = 45.0", 'alpha_deg = "45"', r"settings\.alpha_deg"),
         ("start_noise = true", 'start_noise = "yes"', r"settings\.start_noise"),
-        ("trial_time_limit_s = 300.0", "trial_time_limit_s = 0", r"settings\.trial_time_limit_s"),
+        ("trial_time_limit_s = 120.0", "trial_time_limit_s = 0", r"settings\.trial_time_limit_s"),
+        ('tutorial = "first-time"', 'tutorial = "always"', r"tutorial"),
         ("recorded_trials = 4", "recorded_trials = 3", r"trial_options"),
         ('final = "preference"', 'final = "vote"', r"final"),
         ('modes = ["translation"]', 'modes = ["sweep"]', r"systems\[1\]\.modes"),
         ('modes = ["translation"]', "modes = []", r"systems\[1\]\.modes"),
         ('task_order = "paper"', 'task_order = "random"', r"task_order"),
-        ('version = "1.0"', "", r"version"),
-        ('version = "1.0"', 'version = "1.0"\ncolour = "blue"', r"colour"),
+        (TRANSLATION_VERSION, "", r"version"),
+        (TRANSLATION_VERSION, f'{TRANSLATION_VERSION}\ncolour = "blue"', r"colour"),
         ('name = "cartesian"', 'name = "png"', r"systems"),
     ],
 )
@@ -205,7 +231,7 @@ def test_a_bad_field_is_refused_naming_the_file_and_the_field(tmp_path, old, new
 
 
 def test_a_name_that_differs_from_the_file_is_refused(tmp_path):
-    path = edited(tmp_path, 'version = "1.0"', 'name = "other"\nversion = "1.0"')
+    path = edited(tmp_path, TRANSLATION_VERSION, f'name = "other"\n{TRANSLATION_VERSION}')
     with pytest.raises(PresetError, match="name"):
         load_preset_file(path)
 

@@ -32,6 +32,7 @@ from study.participants.progress import (
 from study.protocol.presets import PRESET_NAMES, Preset, load_preset
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.storage.tables import Ranking, Response, Trial, TrialEvent
+from tests.lab import LAB_CONTACT
 
 SYSTEMS = ("png", "cartesian")
 SPELLED_OUT = ("point and go", "point-and-go", "state-conditioned")
@@ -77,7 +78,7 @@ def session(engine):
 
 @pytest.fixture
 def participant(session):
-    _, (participant,) = create_study(session, SHORT, 1, known_systems=SYSTEMS, seed=2024)
+    _, (participant,) = create_study(session, SHORT, 1, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=2024)
     return participant
 
 
@@ -401,8 +402,8 @@ def test_an_unknown_token_is_refused(session, participant):
 
 
 def test_a_trial_carries_the_settings_it_runs_with_and_a_seed_fixed_by_the_study(engine, session):
-    _, (one, two) = create_study(session, SHORT, 2, known_systems=SYSTEMS, seed=5)
-    _, (same,) = create_study(session, SHORT, 1, known_systems=SYSTEMS, seed=5)
+    _, (one, two) = create_study(session, SHORT, 2, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=5)
+    _, (same,) = create_study(session, SHORT, 1, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=5)
     one.speed_scale = 0.5
     session.add(one)
     session.commit()
@@ -420,6 +421,7 @@ def test_a_trial_carries_the_settings_it_runs_with_and_a_seed_fixed_by_the_study
         "start_noise": settings.start_noise,
         "time_limit_s": settings.trial_time_limit_s,
         "pause_threshold_s": settings.pause_threshold_s,
+        "guide_arrows": False,  # every system's view the same: no guide arrows in a study trial
     }
     assert trials[0].seed != trials[1].seed  # P01 and P02
     assert trials[0].seed == trials[2].seed  # P01 of a study with the same seed
@@ -447,7 +449,9 @@ def refusals(session, participant):
 @pytest.mark.parametrize("preset", ["short-walk", *PRESET_NAMES])
 def test_every_view_and_every_refusal_of_a_walk_is_blind(session, preset):
     protocol = SHORT if preset == "short-walk" else load_preset(preset)
-    _, (participant,) = create_study(session, protocol, 1, known_systems=controllers.SYSTEM_NAMES, seed=7)
+    _, (participant,) = create_study(
+        session, protocol, 1, contact=LAB_CONTACT, known_systems=controllers.SYSTEM_NAMES, seed=7
+    )
     shown = []
     while True:
         shown.append(json.dumps(view(session, participant, describe)))

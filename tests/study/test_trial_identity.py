@@ -6,6 +6,7 @@ from sqlmodel import Session
 from study.participants.enrolment import create_study
 from study.participants.progress import complete_step, start_trial
 from study.participants.trials import IDENTITY_SETTING
+from tests.lab import LAB_CONTACT
 
 SYSTEMS = ("png", "png-vel", "cartesian", "scl")
 OPENING = {"welcome": {}, "consent": {"consent": True}, "about-you": {}, "joystick": {}}
@@ -18,7 +19,9 @@ def identify(system: str, scene: str) -> dict[str, str]:
 
 def first_tutorial(engine, first_system: str, **start):
     with Session(engine) as session:
-        _, participants = create_study(session, "paper-user-study", 6, known_systems=SYSTEMS, seed=1)
+        _, participants = create_study(
+            session, "paper-user-study", 6, contact=LAB_CONTACT, known_systems=SYSTEMS, seed=1
+        )
         participant = next(p for p in participants if p.system_order[0] == first_system)
         for key, body in OPENING.items():
             complete_step(session, participant, key, body)

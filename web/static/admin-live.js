@@ -4,10 +4,16 @@
 // the view. A trial that starts while no view is loaded is shown at once (the page was
 // opened to watch); one that starts while the view still shows another is offered
 // ("Watch the next trial"), so that the view is never swapped under the experimenter.
+// Nothing new for more than STALE_MS (no answer, or the same state again: the session
+// does not answer) is said, and the participant's page and stick are then not known.
 "use strict";
 
 (function () {
   const POLL_MS = 100; // the participant's own HUD is sent at 10 Hz
+  // As the participant's HUD (web/static/live.js): said at the second check in a row
+  // that finds nothing new for this long; a check that itself comes this late says nothing.
+  const STALE_MS = 1000;
+  const STALE_CHECK_MS = 250;
   const watch = document.getElementById("watch");
   if (!watch) return;
   const view = document.getElementById("view");
@@ -20,19 +26,18 @@
   let offered = null; // a running trial offered, not yet watched
   let lastStatus = "";
   let left = null; // the trial whose view was closed as it ended, until its end is stored
-
-  function socketUrl(path) {
-    const url = new URL(path, window.location.href);
-    url.protocol = url.protocol === "https:" ? "wss:" : "ws:";
-    return url.toString();
-  }
+  let seen = null; // the running trial last shown, and its time: {id, t}
+  let freshAt = performance.now(); // when something new came last [ms]
+  let freshAtClock = new Date(); // the same, on the wall clock: the status names it
+  let quietChecks = 0;
+  let lastCheck = performance.now();
+  let problem = ""; // why the last poll brought nothing, in words
 
   function load(trialId) {
     watching = trialId;
     offered = null;
     next.hidden = true;
-    const socket = socketUrl(watch.dataset.viewerSocket);
-    view.src = watch.dataset.viewerUrl + "?websocket=" + encodeURIComponent(socket);
+    view.src = watch.dataset.viewerUrl; // it connects to its own socket (the server's choice)
     view.hidden = false;
     idle.hidden = true;
   }
@@ -103,7 +108,8 @@
     field("progress").textContent = progress(state.progress);
     field("page").textContent = trial.page_connected ? "connected, driving" : "not connected";
     field("input").textContent = state.input_stale ? "nobody at the stick" : "in use";
-    field("speed").textContent = "real-time factor " + Number(state.real_time_factor).toFixed(2);
+    const rtf = state.real_time_factor;
+    field("speed").textContent = typeof rtf === "number" ? `real-time factor ${rtf.toFixed(2)}` : "-";
   }
 
   function clearTrial() {
@@ -112,6 +118,13 @@
   }
 
   function show(hud) {
+    const running = hud.trial ? { id: hud.trial.id, t: hud.trial.state.t } : null;
+    if (!running || !seen || running.id !== seen.id || running.t !== seen.t) {
+      freshAt = performance.now();
+      freshAtClock = new Date();
+      quietChecks = 0;
+    }
+    seen = running;
     document.getElementById("last-ended").textContent = ended(hud.last_ended);
     sayHowItEnded(hud);
     const trial = hud.trial;
@@ -136,19 +149,51 @@
       next.hidden = true;
       say(hud.last_ended ? ended(hud.last_ended) + " No trial is running now." : "No trial is running now.");
     }
+    if (quietChecks >= 2) showStale(); // the same state again: still nothing new
+  }
+
+  function checkFresh() {
+    const now = performance.now();
+    const late = now - lastCheck > STALE_MS;
+    lastCheck = now;
+    if (now - freshAt <= STALE_MS) {
+      quietChecks = 0;
+      return;
+    }
+    quietChecks = late ? 0 : quietChecks + 1;
+    if (quietChecks >= 2) showStale();
+  }
+
+  function showStale() {
+    const seconds = Math.floor((performance.now() - freshAt) / 1000);
+    if (seen) {
+      for (const name of ["page", "input"]) field(name).textContent = "not known: nothing new for " + seconds + " s";
+    }
+    // The status, a live region, keeps one sentence while nothing comes: said once.
+    const since = freshAtClock.toLocaleTimeString();
+    say("Nothing new has come since " + since + ": what is shown may be out of date." + (problem ? " " + problem : ""));
+  }
+
+  function sayProblem(words) {
+    problem = words;
+    if (quietChecks >= 2) showStale();
+    else say(words);
   }
 
   async function poll() {
     try {
       const response = await fetch(watch.dataset.hudUrl, { credentials: "same-origin" });
       if (response.status === 401) {
+        window.clearInterval(checking);
         say("You are logged out: log in again to go on watching.");
         return; // no more polling
       }
-      if (response.ok) show(await response.json());
-      else say("The server answered " + response.status + "; trying again.");
+      if (response.ok) {
+        problem = "";
+        show(await response.json());
+      } else sayProblem("The server answered " + response.status + "; trying again.");
     } catch (error) {
-      say("The server cannot be reached; trying again.");
+      sayProblem("The server cannot be reached; trying again.");
     }
     window.setTimeout(poll, POLL_MS);
   }
@@ -156,5 +201,6 @@
   next.addEventListener("click", () => {
     if (offered !== null) load(offered);
   });
+  const checking = window.setInterval(checkFresh, STALE_CHECK_MS);
   poll();
 })();

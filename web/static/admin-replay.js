@@ -24,12 +24,6 @@
   // overlap; shown late, an old poll made Pause send play).
   let controls = 0;
 
-  function socketUrl(path) {
-    const url = new URL(path, window.location.href);
-    url.protocol = url.protocol === "https:" ? "wss:" : "ws:";
-    return url.toString();
-  }
-
   async function answer(response) {
     const body = await response.json().catch(() => ({}));
     if (!response.ok) {
@@ -48,10 +42,8 @@
       status.textContent = error.said ? error.message : "The replay could not start: " + error.message;
       return;
     }
-    if (playback.viewer_url) {
-      const socket = socketUrl(playback.viewer_socket_path);
-      $("view").src = playback.viewer_url + "?websocket=" + encodeURIComponent(socket);
-    }
+    // The view connects to its own socket (the server's choice, never the page's).
+    if (playback.viewer_url) $("view").src = playback.viewer_url;
     seek.max = playback.state.duration_s;
     for (const control of [play, seek, speed]) control.disabled = false;
     show(playback.state);

@@ -26,8 +26,10 @@
 // Presses are latched, as the server's input latch does: a button pressed since the
 // last sample was handed over is in the next sample even if it is already released,
 // so a key that went down and up between two samples (a starved page samples
-// rarely) still counts, once. The Gamepad API has no events, so a gamepad button is
-// seen only if it is down at a poll.
+// rarely) still counts, once. The server counts a press where a button appears in a
+// sample, so a button held at the last sample, released and pressed again since, is
+// sent twice: first released, then held (else the press would be no press). The
+// Gamepad API has no events, so a gamepad button is seen only if it is down at a poll.
 "use strict";
 
 const PointAndGoInput = (() => {
@@ -204,6 +206,7 @@ const PointAndGoInput = (() => {
       this.claimKeys = Boolean(options.claimKeys);
       this.keysDown = new Set();
       this.latched = new Set(); // button names pressed since the last sample handed over
+      this.sent = new Set(); // the buttons of the last sample handed over
       this.padButtonsDown = new Set();
       this.gamepadName = null;
       this.listenTo(window);
@@ -217,19 +220,34 @@ const PointAndGoInput = (() => {
 
     // Key events from the page and from same-origin frames (the 3D view). With claimKeys,
     // a key pressed on a focused control (a button, a field) is that control's: Space or
-    // Enter bound to the gripper still presses a focused Continue.
+    // Enter bound to the gripper still presses a focused Continue; any other key bound to
+    // a control is only that control's: heard first (in the capture phase) and stopped, so
+    // the 3D view's own camera keys (W A S D Q E, the arrows) never act on a key the
+    // participant's mapping binds.
     listenTo(target) {
-      target.addEventListener("keydown", (event) => {
+      const onKeyDown = (event) => {
         if (this.claimKeys && onControl(event.target)) return;
         const controls = this.controlsOfKey(event.code);
         if (controls.length === 0) return;
         this.keysDown.add(event.code);
-        if (this.claimKeys) event.preventDefault();
+        if (this.claimKeys) {
+          event.preventDefault();
+          event.stopPropagation();
+        }
         if (event.repeat) return;
-        for (const name of controls) if (BUTTONS.includes(name)) this.latched.add(name);
-      });
+        for (const name of controls) if (BUTTONS.includes(name) && !this.heldElsewhere(name, event.code)) this.latched.add(name);
+      };
+      target.addEventListener("keydown", onKeyDown, { capture: true });
       target.addEventListener("keyup", (event) => this.keysDown.delete(event.code));
       target.addEventListener("blur", () => this.keysDown.clear());
+    }
+
+    // Whether a button is held down by something other than the key ``code`` (another
+    // key, or the gamepad at the last poll): that key's press is then no new press.
+    heldElsewhere(name, code) {
+      const inputs = inputsOf(this.mappingFor(firstGamepad()));
+      const byKey = inputs[name].some((b) => b.key !== undefined && b.key !== code && this.keysDown.has(b.key));
+      return byKey || this.padButtonsDown.has(name);
     }
 
     controlsOfKey(code) {
@@ -290,9 +308,14 @@ const PointAndGoInput = (() => {
       const pad = firstGamepad();
       this.gamepadName = pad ? pad.id : null;
       const sample = this.sample(pad);
+      const source = pad ? "gamepad" : "keyboard";
       const buttons = [...new Set([...sample.buttons, ...this.latched])];
+      // Held at the last sample and pressed again since: released first.
+      const again = buttons.filter((name) => this.latched.has(name) && this.sent.has(name));
+      if (again.length) this.onSample({ axes: sample.axes, buttons: buttons.filter((b) => !again.includes(b)) }, source);
       this.latched.clear();
-      this.onSample({ axes: sample.axes, buttons }, pad ? "gamepad" : "keyboard");
+      this.sent = new Set(buttons);
+      this.onSample({ axes: sample.axes, buttons }, source);
     }
   }
 

@@ -7,6 +7,16 @@
 // the page says so and lowers what the view costs, a step at a time. It reports its
 // rate to the server about once a second ({"type": "client"}), so that a trial can be
 // flagged later.
+//
+// A study trial's clock starts when the participant can see the scene: once the 3D view
+// has drawn its first frames the page says so ({"type": "view_shown"}, again after a
+// reconnection: the server starts the clock once), and sends no input before.
+//
+// The HUD says only what the page knows. No new state for more than STALE_MS (none
+// arrives, or the same one again: the session does not answer) and it stops saying
+// "connected" and "following the input"; at the run's end it says the run has ended,
+// with the time it ended at, not the last clock it saw. After a mode switch, while the
+// new mode waits for the stick to be let go (waits_for_neutral), it says so.
 "use strict";
 
 (() => {
@@ -14,7 +24,11 @@
   const inputUrl = new URL(root.dataset.inputUrl, window.location.href);
   inputUrl.protocol = inputUrl.protocol === "https:" ? "wss:" : "ws:";
   const hud = (id) => document.getElementById(id);
+  const { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, timeWords, endedTime, gripperWords, progressWords } =
+    PointAndGoHudWords;
   const view = document.getElementById("view");
+  const study = root.dataset.study !== undefined;
+  let viewShown = !study; // a study page sends input once its view has drawn
 
   // The server's close codes that mean there is nothing to reconnect to: a study
   // trial's result stored, unknown session, driven from another page now, session
@@ -52,58 +66,102 @@
     { pixelRatio: 1, frames: { maxFps: 20, idleRatio: 1 } },
     { pixelRatio: 0.25, frames: { maxFps: 10, idleRatio: 2 } },
   ];
-  // Measured closure (0 open .. 1 closed): fingers closed on nothing reach about 1.0;
-  // stopped short of GRIPPER_SHUT, they are closed on something.
-  const GRIPPER_SHUT = 0.9;
-  const GRIPPER_MOVING = 0.01; // closure change between two HUD messages (0.1 s) that is motion
   const LAST_MINUTE_S = 60; // a trial with a time limit announces its last minute
+  // The HUD state comes ten times a second (server/webapp/routes/input_socket.py); none
+  // new for this long is said. A check that itself runs this late says nothing: the page
+  // was stalled, and states may wait unread.
+  const STALE_MS = 1000;
+  const STALE_CHECK_MS = 250;
+  const staleWords = (s) => `Nothing new has come from the robot for ${s} s: what you see may be out of date. Waiting for it…`;
 
   let socket = null;
   let ended = false;
   let viewStep = 0;
   let lastHud = null;
+  let freshAt = null; // when the last new state came [ms, performance.now()]
+  let staleNotice = null; // the notice the HUD shows while no new state comes
+  let over = false; // the run has ended: its time stays where it ended
 
   function announce(text) {
     hud("hud-announce").textContent = text;
   }
 
-  function setNotice(text) {
-    const notice = hud("hud-notice");
-    notice.textContent = text;
-    notice.hidden = !text;
+  // The notices below the HUD, a line for each kind that has one, in this order; each is
+  // set and cleared by what raised it, so that one never hides another (a gamepad gone
+  // while the view is slow: both are said). Once the session has gone, only its end is.
+  const NOTICE_KINDS = ["ended", "connection", "stale", "gamepad", "speed"];
+  const notices = new Map();
+  function setNotice(kind, text) {
+    if (kind === "ended") notices.clear();
+    else if (ended) return;
+    if (text) notices.set(kind, text);
+    else notices.delete(kind);
+    const element = hud("hud-notice");
+    const lines = NOTICE_KINDS.filter((k) => notices.has(k)).map((k) =>
+      Object.assign(document.createElement("span"), { className: "notice-line", textContent: notices.get(k) }),
+    );
+    element.replaceChildren(...lines);
+    element.hidden = lines.length === 0;
   }
 
   function connect() {
     socket = new WebSocket(inputUrl);
     hud("hud-connection").textContent = "connecting";
     socket.onopen = () => {
+      freshAt = performance.now();
       hud("hud-connection").textContent = "connected";
-      if (hud("hud-notice").textContent === CONNECTION_LOST) setNotice("");
+      setNotice("connection", null);
+      if (study && viewShown) send({ type: "view_shown" }); // said before this socket opened
     };
     socket.onclose = (event) => {
       if (event.code in SESSION_GONE) {
         ended = true;
         const reason = event.reason || SESSION_GONE[event.code];
         hud("hud-connection").textContent = "ended";
+        clearStale();
+        if (event.code === 4409) hud("hud-robot").textContent = "driven from another page";
+        else showOver(lastHud && lastHud.trial_over ? lastHud.outcome : null, "stopped");
         if (hud("reset")) hud("reset").disabled = true;
         // A page that says it itself (a study trial's) cancels the event: said once.
         const ending = new CustomEvent("pointandgo:ended", { cancelable: true, detail: { code: event.code, reason } });
         if (window.dispatchEvent(ending)) {
-          setNotice(reason);
+          setNotice("ended", reason);
           announce(reason);
-        }
+        } else setNotice("ended", null);
         return; // nothing to reconnect to
       }
+      clearStale();
       hud("hud-connection").textContent = "reconnecting";
       hud("hud-robot").textContent = "stopped: reconnecting";
-      setNotice(CONNECTION_LOST);
+      setNotice("connection", CONNECTION_LOST);
       setTimeout(connect, 1000);
     };
     socket.onmessage = (event) => {
       const message = JSON.parse(event.data);
-      if (message.type === "hud") showHud(message);
-      else if (message.type === "error") console.error("the server refused a message:", message.detail);
+      if (message.type === "hud") {
+        if (!lastHud || message.t !== lastHud.t || message.trial !== lastHud.trial) {
+          freshAt = performance.now();
+          if (staleNotice) {
+            clearStale();
+            hud("hud-connection").textContent = "connected";
+            announce("The robot answers again.");
+          }
+        }
+        loadView();
+        showHud(message);
+      } else if (message.type === "error") console.error("the server refused a message:", message.detail);
     };
+  }
+
+  // The 3D view loads only once the socket is open and the session runs (its first
+  // state has come): a full-detail view took a minute to load on a slow computer, and
+  // while it loads it starves this page's script. The server counts the page as there
+  // from its socket's opening, so a slow view never makes a trial's page "away"; a
+  // session that has ended loads no view at all (the page says why).
+  function loadView() {
+    for (const frame of document.querySelectorAll(".views iframe[data-src]")) {
+      if (!frame.getAttribute("src")) frame.src = frame.dataset.src;
+    }
   }
 
   function send(message) {
@@ -119,15 +177,19 @@
     const limit = message.time_limit_s;
     hud("hud-mode").textContent = message.mode ?? "-"; // a study trial of SCL says none
     hud("hud-switches").textContent = message.mode_switches;
-    hud("hud-time").textContent = timeWords(message.t, message.time_limit_s);
+    if (!over) hud("hud-time").textContent = timeWords(message.t, message.time_limit_s);
     hud("hud-success").textContent = message.success ? "done" : "not done";
     hud("hud-gripper").textContent = gripperWords(message, before);
     hud("hud-progress").textContent = progressWords(message.progress || {});
-    hud("hud-robot").textContent = message.trial_over
-      ? "holding still: the run has ended"
-      : message.input_stale
+    if (message.trial_over) showOver(message.outcome, "holding still", message);
+    else if (message.started === false && !staleNotice) hud("hud-robot").textContent = WAITING_FOR_VIEW;
+    else if (!staleNotice && !over) {
+      hud("hud-robot").textContent = message.input_stale
         ? "stopped: no input is reaching it"
-        : "following the input";
+        : message.waits_for_neutral
+          ? WAITING_FOR_NEUTRAL
+          : "following the input";
+    }
     const rtf = message.real_time_factor;
     hud("hud-speed").textContent =
       typeof rtf === "number"
@@ -147,55 +209,62 @@
     }
     lastHud = message;
     window.pointandgoLive.hud = message;
+    glance();
   }
 
-  const clock = (seconds) => `${Math.floor(seconds / 60)}:${String(Math.floor(seconds % 60)).padStart(2, "0")}`;
-
-  // A study trial's time against its limit ("0:41 of 5:00"); else the time so far.
-  function timeWords(t, limit) {
-    return typeof limit === "number" ? `${clock(Math.min(t, limit))} of ${clock(limit)}` : `${t.toFixed(1)} s`;
+  // The run is over (its state says so, or its socket closed for good: the state that
+  // said so may not have come): the robot words, and the time it ended at once, from
+  // ``last``, the state that first said it (else the last one seen).
+  function showOver(outcome, robot, last = lastHud) {
+    hud("hud-robot").textContent = `${robot}: this run has ended`;
+    if (!over && last) hud("hud-time").textContent = endedTime(last, outcome ?? (last.success ? "success" : null));
+    over = true;
+    glance();
   }
 
-  function gripperWords(message, before) {
-    const closure = message.gripper;
-    if (typeof closure !== "number") return "-";
-    const closing = message.gripper_command;
-    const moving = before && typeof before.gripper === "number" && Math.abs(closure - before.gripper) > GRIPPER_MOVING;
-    if (closing >= 0.5) {
-      if (moving) return "closing";
-      return closure < GRIPPER_SHUT ? "closed, holding something" : "closed";
+  // No new state for more than STALE_MS while the socket is open: said in the HUD, its
+  // notice, and once aloud, until a new state comes (or the socket closes).
+  let lastCheck = performance.now();
+  let quietChecks = 0; // checks in a row that found nothing new for STALE_MS
+  function checkFresh() {
+    const now = performance.now();
+    const late = now - lastCheck > STALE_MS;
+    lastCheck = now;
+    const open = socket && socket.readyState === WebSocket.OPEN;
+    if (!open || over || ended || freshAt === null || now - freshAt <= STALE_MS) {
+      quietChecks = 0;
+      return;
     }
-    if (moving) return "opening";
-    return closure > 0.1 ? "open, not fully" : "open";
+    // Said at the second check in a row that comes on time: states that came while the
+    // page was busy are read between the two.
+    quietChecks = late ? 0 : quietChecks + 1;
+    if (quietChecks < 2) return;
+    const seconds = Math.floor((now - freshAt) / 1000);
+    if (!staleNotice) announce(staleWords(seconds));
+    staleNotice = staleWords(seconds);
+    setNotice("stale", staleNotice);
+    hud("hud-connection").textContent = `open, but nothing new for ${seconds} s`;
+    hud("hud-robot").textContent = `not known: nothing new for ${seconds} s`;
+    glance();
   }
 
-  const cm = (metres) => `${Math.round(metres * 100)} cm`;
-  const times = (n) => (n === 1 ? "once" : `${n} times`);
+  function clearStale() {
+    setNotice("stale", null);
+    staleNotice = null;
+  }
 
-  // Each task's progress figures (scenes/tasks/*.py) in words; unknown ones as they are.
-  function progressWords(p) {
-    const words = [];
-    if ("door_angle_deg" in p) words.push(`door open ${Math.round(p.door_angle_deg)}°`);
-    if ("particles_in_bowl" in p) {
-      const total = p.particles_in_bowl + (p.particles_in_box ?? 0) + (p.particles_spilled ?? 0);
-      words.push(`cereal in the bowl: ${p.particles_in_bowl} of ${total}`);
-      if (p.particles_spilled) words.push(`${p.particles_spilled} spilled`);
-    }
-    if ("dot_on_board" in p) {
-      if (!p.dot_on_board) words.push("laser dot: off the board");
-      else {
-        words.push(`laser dot: ${cm(p.dot_to_target_m)} from the target`);
-        if (p.dwell_s > 0) words.push(`held on it ${p.dwell_s.toFixed(1)} s`);
-      }
-    }
-    if ("banana_to_bowl_m" in p) {
-      words.push(p.banana_in_bowl ? "banana in the bowl" : `banana ${cm(p.banana_to_bowl_m)} from the bowl`);
-    }
-    if ("pinch_to_opening_m" in p) {
-      words.push(`opening ${cm(p.pinch_to_opening_m)} away`);
-      if (p.goalpost_touches) words.push(`goalpost touched ${times(p.goalpost_touches)}`);
-    }
-    return words.join("; ") || "-";
+  // The time, the mode and the gripper at a glance, over the view where the HUD is
+  // below it (a narrow screen, 200 % zoom: web/static/app.css); hidden from screen
+  // readers, which have the HUD's own rows.
+  function glance() {
+    const parts = [];
+    if (staleNotice) parts.push("Nothing new from the robot");
+    parts.push(hud("hud-time").textContent);
+    if (!oneMode) parts.push(hud("hud-mode").textContent);
+    parts.push(`gripper ${hud("hud-gripper").textContent}`);
+    hud("hud-glance").replaceChildren(
+      ...parts.map((text, i) => Object.assign(document.createElement("span"), { textContent: `${i ? " · " : ""}${text}` })),
+    );
   }
 
   // ---- the input rate, and a cheaper view when it is too low ----
@@ -224,9 +293,10 @@
     const sendHz = Math.min((sends * 1000) / elapsed, pause > PAUSE_MS ? 1000 / pause : Infinity);
     sends = 0;
     longestPause = 0;
-    if (!socket || socket.readyState !== WebSocket.OPEN || ended || document.hidden) {
-      slowMs = 0; // a hidden page is throttled by the browser, not slow
+    if (!socket || socket.readyState !== WebSocket.OPEN || ended || document.hidden || !viewShown) {
+      slowMs = 0; // a hidden page is throttled by the browser, not slow; one whose view is not drawn sends nothing
       lastSend = null;
+      if (!viewShown) loadingSince = now;
       return;
     }
     window.pointandgoLive.sendHz = sendHz;
@@ -239,14 +309,17 @@
       lowerView(sendHz, now);
     } else if (slowMs > SLOW_FOR_MS) {
       setNotice(
+        "speed",
         `This browser is still too slow: it sends the stick ${perSecond(sendHz)} ` +
           `(${SLOW_SEND_HZ} are needed), so the arm may stop and start. ` +
           "A computer with graphics acceleration, or fewer other programs, helps.",
       );
     } else if (viewStep > 0 && measured && sendHz >= SLOW_SEND_HZ) {
-      setNotice(`The 3D view is drawn with less detail, so that the stick keeps up (${perSecond(sendHz)}).`);
+      setNotice("speed", `The 3D view is drawn with less detail, so that the stick keeps up (${perSecond(sendHz)}).`);
     }
-    send({ type: "client", send_hz: Math.round(sendHz * 10) / 10, view_reduced: viewStep > 0 });
+    const views = window.PointAndGoViewLayout; // the two views' layout (web/static/view-layout.js)
+    const layout = views ? { layout: views.layout() } : {};
+    send({ type: "client", send_hz: Math.round(sendHz * 10) / 10, view_reduced: viewStep > 0, ...layout });
   }
 
   function lowerView(sendHz, now) {
@@ -256,7 +329,7 @@
     const text =
       `This browser draws the 3D view too slowly: it sent the stick only ${perSecond(sendHz)} ` +
       `(${SLOW_SEND_HZ} are needed). The view is now drawn with less detail.`;
-    setNotice(text);
+    setNotice("speed", text);
     announce(text);
     const { pixelRatio, frames } = VIEW_STEPS[viewStep];
     if (pixelRatio === VIEW_STEPS[viewStep - 1].pixelRatio) {
@@ -265,9 +338,12 @@
       return;
     }
     loadingSince = now;
-    const url = new URL(view.src);
+    const url = new URL(view.dataset.src, window.location.href);
     url.searchParams.set("fixedDpr", String(pixelRatio * (window.devicePixelRatio || 1)));
-    view.src = url.toString(); // its load event caps its frames
+    view.dataset.src = url.toString();
+    // In place of the view, not after it: a new src would add an entry to the browser's
+    // history, and Back would reload the full-detail view instead of leaving the page.
+    view.contentWindow.location.replace(view.dataset.src); // its load event caps its frames
   }
 
   // ---- input ----
@@ -279,10 +355,10 @@
   // A gamepad that goes away mid-run is said: for many participants it is the only way to drive.
   function sourceChanged(before, now) {
     if (before === "gamepad" && now === "keyboard") {
-      setNotice(GAMEPAD_GONE);
+      setNotice("gamepad", GAMEPAD_GONE);
       announce(GAMEPAD_GONE);
-    } else if (before === "keyboard" && now === "gamepad" && hud("hud-notice").textContent === GAMEPAD_GONE) {
-      setNotice("");
+    } else if (before === "keyboard" && now === "gamepad" && notices.has("gamepad")) {
+      setNotice("gamepad", null);
       announce("Your joystick or gamepad is back.");
     }
   }
@@ -333,7 +409,7 @@
     hud("hud-input").textContent = source === "gamepad" ? input.gamepadName : "keyboard";
     if (source !== lastSource) sourceChanged(lastSource, source);
     lastSource = source;
-    if (!ended && send({ type: "input", axes: sample.axes, buttons: sample.buttons })) {
+    if (!ended && viewShown && send({ type: "input", axes: sample.axes, buttons: sample.buttons })) {
       const now = performance.now();
       if (lastSend !== null) longestPause = Math.max(longestPause, now - lastSend);
       lastSend = now;
@@ -348,13 +424,20 @@
   // frame cap (web/static/view-frames.js).
   PointAndGoViewFrames.eachView(view, (frame) => {
     input.listenTo(frame); // the 3D view's key presses count too
-    if (root.dataset.study !== undefined) PointAndGoViewFrames.hideNotices(frame);
+    if (study) PointAndGoViewFrames.hideNotices(frame);
     const { frames } = VIEW_STEPS[viewStep];
     if (frames) PointAndGoViewFrames.capFrames(frame, frames);
+    if (study && !viewShown) {
+      PointAndGoViewFrames.whenDrawn(frame, () => {
+        viewShown = true;
+        send({ type: "view_shown" }); // else said when the socket opens
+      });
+    }
   });
 
   if (hud("reset")) hud("reset").addEventListener("click", () => send({ type: "reset" }));
   showKeys(input.mappingFor(PointAndGoInput.firstGamepad()));
   setInterval(report, REPORT_MS);
+  setInterval(checkFresh, STALE_CHECK_MS);
   connect();
 })();

@@ -6,6 +6,11 @@
 // Errors are said in words beside the control they are about (each group's
 // #error-<field>, which the group points to with aria-describedby), the rest beside
 // the button; nothing is sent while a required answer is missing.
+//
+// The answers given so far are a draft kept in this tab until the submit (a reload
+// keeps them); each step has an entry in the browser's history, and Back to a step
+// that is done stays on the current one, saying so; during a trial, Back asks first
+// (docs/study.md, "Back, reloads and drafts").
 "use strict";
 
 (() => {
@@ -13,6 +18,7 @@
   const api = main.dataset.api;
   const key = main.dataset.key;
   const kind = main.dataset.kind;
+  const number = Number(main.dataset.number);
   const TRIAL_POLL_MS = 1000;
   const SOCKET_GRACE_MS = 3000; // a run's socket closes within this of its result being stored
   const RETRY_WORDS = "The server could not be reached. Check the connection and try again.";
@@ -39,6 +45,102 @@
     }
     const payload = await response.json().catch(() => ({}));
     return { ok: response.ok, status: response.status, detail: payload.detail, payload };
+  }
+
+  // ---- the browser's history: an entry per step ----
+
+  // Each step's entry is made as the participant goes on to it (goOn: pushed, then
+  // the page reloads into it). The server holds the one current step, and a step that
+  // is done is not done again (its answers are stored once; a trial run again would be
+  // another attempt): Back to an earlier step's entry shows the current step, and says
+  // the earlier one is done. Its answers are not shown again, so that they cannot
+  // colour the next ones.
+  const entry = (step, at) => ({ pointandgo: api, key: step, number: at });
+  const BACK_NOTICE = (at) =>
+    `Step ${at} is done, and what you did there is saved: a step that is done is not done again. ` +
+    "The study goes on from here.";
+
+  function sayBack(state) {
+    let notice = document.getElementById("back-notice");
+    const earlier = state && state.pointandgo === api && state.key !== key && state.number < number;
+    if (!earlier) {
+      if (notice) notice.remove();
+      return;
+    }
+    if (!notice) {
+      notice = document.createElement("p");
+      notice.id = "back-notice";
+      notice.className = "notice";
+      notice.setAttribute("role", "status");
+      main.prepend(notice);
+    }
+    notice.textContent = BACK_NOTICE(state.number);
+  }
+
+  const arrived = history.state;
+  if (!arrived || arrived.pointandgo !== api || (arrived.key !== key && !(arrived.number < number))) {
+    history.replaceState(entry(key, number), ""); // the first page in this tab, or a step the server moved to
+  } else {
+    sayBack(arrived);
+  }
+  window.addEventListener("popstate", (event) => sayBack(event.state));
+
+  // On to the participant's next step (``view``, the API's answer; else asked for):
+  // its own history entry, then the page of it.
+  async function goOn(view) {
+    const next = view || (await call("GET", "")).payload;
+    if (next && next.step && next.step.key !== key) history.pushState(entry(next.step.key, next.number), "");
+    window.location.reload();
+  }
+
+  // ---- a draft of the answers ----
+
+  // The marks and answers given so far, kept in this tab (sessionStorage) under the
+  // participant's link and the step, so that a reload keeps them. Nothing reaches the
+  // server before the submit, and the draft goes once the step is done. Closing the
+  // tab forgets it: on a shared computer, nothing is left for the next person.
+  const draftName = `pointandgo-draft:${api}:${key}`;
+
+  function saveDraft(form) {
+    const marks = {};
+    for (const field of form.elements) {
+      if (field.type === "radio" && field.checked) marks[`radio:${field.name}`] = field.value;
+      else if (field.type !== "radio" && field.id && "value" in field && field.type !== "submit") {
+        marks[`id:${field.id}`] = field.value;
+      }
+    }
+    try {
+      sessionStorage.setItem(draftName, JSON.stringify(marks));
+    } catch {
+      // storage off or full: the page works without a draft
+    }
+  }
+
+  function restoreDraft(form) {
+    let marks = null;
+    try {
+      marks = JSON.parse(sessionStorage.getItem(draftName));
+    } catch {
+      return;
+    }
+    for (const [where, value] of Object.entries(marks || {})) {
+      const [how, name] = [where.slice(0, where.indexOf(":")), where.slice(where.indexOf(":") + 1)];
+      const field =
+        how === "radio"
+          ? [...form.querySelectorAll("input[type=radio]")].find((radio) => radio.name === name && radio.value === value)
+          : form.querySelector(`[id="${CSS.escape(name)}"]`);
+      if (!field) continue;
+      if (how === "radio") field.checked = true;
+      else field.value = value;
+    }
+  }
+
+  function forgetDraft() {
+    try {
+      sessionStorage.removeItem(draftName);
+    } catch {
+      // nothing kept
+    }
   }
 
   // ---- the body of each step kind ----
@@ -137,7 +239,13 @@
     return problems;
   }
 
+  const DRAFTED = new Set(["about_you", "tlx", "likert", "ranking", "preference"]);
   const form = document.getElementById("step-form");
+  if (form && DRAFTED.has(kind)) {
+    restoreDraft(form);
+    form.addEventListener("change", () => saveDraft(form));
+    form.addEventListener("input", () => saveDraft(form));
+  }
   if (form) {
     form.addEventListener("submit", async (event) => {
       event.preventDefault();
@@ -151,7 +259,8 @@
       button.disabled = true;
       const answer = await call("POST", `/steps/${encodeURIComponent(key)}`, body);
       if (answer.ok || answer.status === 409) {
-        window.location.reload(); // 409: another tab went on meanwhile; show where things are
+        forgetDraft(); // stored, or done already
+        goOn(answer.ok ? answer.payload : null); // 409: another tab went on meanwhile; show where things are
         return;
       }
       button.disabled = false;
@@ -194,6 +303,9 @@
     timeout: "Time is up: this run has ended.",
   };
   const CUT_OFF = "This run was cut off before its end. It will start again from the beginning.";
+  const LEAVE_RUN =
+    "Leave this run? The arm stops while this page is away, and a run left for long is cut off: it " +
+    "then starts again from the beginning. OK goes back; Cancel stays in the run.";
   const TRIAL_OVER = 4000; // the input socket's close code once the trial's result is stored
 
   // How a run ended, in words: the socket's reason once its result is stored (it says
@@ -212,6 +324,22 @@
 
   // A running trial is watched until it ends (its socket closes, or the API no longer
   // has it running); the page then says so, and Continue goes on to the next step.
+  // Back during a run (a trial, or a tutorial's free practice) asks first: the run's
+  // page gets an entry of its own (kept through a reload), and Back from it to the
+  // step's entry is a question. Leaving goes back; staying puts the run's entry back.
+  // (Browsers skip an entry a page made before anyone pressed a key or clicked in it:
+  // the question then comes only after that.)
+  let runOver = false;
+  if (document.querySelector(".live")) {
+    const runEntry = () => ({ ...entry(key, number), run: true });
+    if (!(history.state && history.state.run)) history.pushState(runEntry(), "");
+    window.addEventListener("popstate", (event) => {
+      if (runOver || !event.state || event.state.run || event.state.key !== key) return;
+      if (window.confirm(LEAVE_RUN)) history.back();
+      else history.pushState(runEntry(), "");
+    });
+  }
+
   const ended = document.getElementById("trial-ended");
   if (ended) {
     let done = false;
@@ -219,11 +347,12 @@
       if (event) event.preventDefault(); // said here, once (not also in the HUD's notice)
       if (done) return;
       done = true;
+      runOver = true;
       say("trial-ended-text", await endWords(event));
       ended.hidden = false;
       document.getElementById("continue").focus();
     };
-    document.getElementById("continue").addEventListener("click", () => window.location.reload());
+    document.getElementById("continue").addEventListener("click", () => goOn(null));
     window.addEventListener("pointandgo:ended", finish);
     // The API can know of the end a moment before the socket closes with its reason:
     // the page gives the socket that moment before it says the end without it.

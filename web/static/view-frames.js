@@ -53,6 +53,78 @@ window.PointAndGoViewFrames = (() => {
     };
   }
 
+  // Call shown() once the view shows the scene and keeps up: its largest canvas (viser's
+  // WebGL one: viser mounts an empty 2D canvas before it) has drawn FAST_FRAMES frames in
+  // a row, each within FAST_MS of the one before (while the scene's meshes come and its
+  // shaders compile, a view drawn in software stalls for seconds), and then holds a
+  // picture of more than one colour (the scene, not only its background). Reading the
+  // picture back costs a few hundred milliseconds in software, so it is looked at only
+  // then, LOOK_MS apart at most. A view that never keeps up is shown SHOWN_AFTER_MS after
+  // its canvas came, as it is. It looks at the view's animation frames: a hidden page runs
+  // none (nobody sees it). The participant's page reports it, and a study trial's clock
+  // starts then (server/live/loop.py).
+  const FAST_MS = 250;
+  const FAST_FRAMES = 5;
+  const LOOK_MS = 500;
+  const SHOWN_AFTER_MS = 10000;
+  const PROBE = { width: 32, height: 24 }; // the picture, scaled down to this
+  const ONE_COLOUR = 8; // grey levels (0-255) between its darkest and lightest pixel
+
+  function whenDrawn(frame, shown) {
+    const probe = Object.assign(document.createElement("canvas"), PROBE);
+    const context = probe.getContext("2d", { willReadFrequently: true });
+    let canvasSince = null;
+    let lastFrame = null;
+    let fast = 0;
+    let lastLook = -Infinity;
+    const look = (now) => {
+      if (frame.closed) return;
+      const canvas = largestCanvas(frame);
+      if (!canvas) {
+        canvasSince = lastFrame = null;
+        fast = 0;
+      } else {
+        canvasSince ??= now;
+        fast = lastFrame !== null && now - lastFrame < FAST_MS ? fast + 1 : 0;
+        lastFrame = now;
+        if (now - canvasSince >= SHOWN_AFTER_MS) {
+          shown();
+          return;
+        }
+        if (fast >= FAST_FRAMES && now - lastLook >= LOOK_MS) {
+          const picture = greyPicture(canvas, context);
+          lastLook = lastFrame = performance.now(); // the read-back's own time is no frame's
+          if (Math.max(...picture) - Math.min(...picture) > ONE_COLOUR) {
+            shown();
+            return;
+          }
+        }
+      }
+      frame.requestAnimationFrame(look);
+    };
+    frame.requestAnimationFrame(look);
+  }
+
+  function largestCanvas(frame) {
+    let largest = null;
+    for (const canvas of frame.document.querySelectorAll("canvas")) {
+      if (canvas.width * canvas.height > (largest ? largest.width * largest.height : 0)) largest = canvas;
+    }
+    return largest;
+  }
+
+  // The canvas as PROBE's grey levels.
+  function greyPicture(canvas, context) {
+    context.clearRect(0, 0, PROBE.width, PROBE.height);
+    context.drawImage(canvas, 0, 0, PROBE.width, PROBE.height);
+    const rgba = context.getImageData(0, 0, PROBE.width, PROBE.height).data;
+    const grey = new Float32Array(PROBE.width * PROBE.height);
+    for (let i = 0; i < grey.length; i += 1) {
+      grey[i] = 0.299 * rgba[4 * i] + 0.587 * rgba[4 * i + 1] + 0.114 * rgba[4 * i + 2];
+    }
+    return grey;
+  }
+
   // Call hook(frame) once for each page the iframe loads (each reload too; about:blank
   // is no page), the one already loaded before this ran included.
   function eachView(iframe, hook) {
@@ -75,5 +147,5 @@ window.PointAndGoViewFrames = (() => {
     });
   }
 
-  return { WATCHING, hideNotices, capFrames, eachView, watchOnly };
+  return { WATCHING, hideNotices, capFrames, whenDrawn, eachView, watchOnly };
 })();

@@ -1,7 +1,7 @@
 """The websocket a browser sends joystick input on, and receives the HUD state on.
 
-One page drives a session at a time: the first input, reset or client message
-on a socket makes it the session's driver, and the socket that drove before is
+One page drives a session at a time: the first input, reset, client or view_shown
+message on a socket makes it the session's driver, and the socket that drove before is
 closed (CLOSE_REPLACED). A socket that only listens to the HUD drives nothing.
 Every socket is accepted first, so that a page always learns, from the close
 code and its reason, why it cannot go on: the page reconnects on none of
@@ -18,6 +18,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import time
+from collections import Counter
 from dataclasses import dataclass
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
@@ -27,7 +28,15 @@ from controllers import system_modes
 from server.live.errors import SessionEndedError, SessionError, UnknownSessionError
 from server.live.session import LiveSession
 from server.trials.runner import TrialRunner
-from server.webapp.messages import PAGE_MESSAGE, ClientMessage, InputMessage, ResetMessage, describe
+from server.webapp.messages import (
+    PAGE_MESSAGE,
+    AnyPageMessage,
+    ClientMessage,
+    InputMessage,
+    ResetMessage,
+    ShownMessage,
+    describe,
+)
 
 router = APIRouter()
 
@@ -36,8 +45,10 @@ HUD_PERIOD_S = 0.1
 HUD_FIELDS = (
     *("t", "system", "mode", "mode_switches", "success", "input_stale", "real_time_factor"),
     *("gripper", "gripper_command", "progress", "trial", "instruction"),
-    *("trial_over", "outcome", "time_limit_s"),
+    *("started", "trial_over", "outcome", "time_limit_s", "waits_for_neutral"),
 )
+"""What the HUD message carries of the session's state; ``waits_for_neutral``: after a
+mode switch the new mode ignores the stick until it is let go (the page says so)."""
 CLOSE_UNSUPPORTED = 1003
 CLOSE_UNKNOWN_SESSION = 4404
 CLOSE_REPLACED = 4409
@@ -72,10 +83,21 @@ def closing_for(error: SessionError, trial_outcome: str | None = None) -> Closin
 
 
 class Drivers:
-    """The socket that drives each session (by token), on the event loop's thread."""
+    """The socket that drives each session (by token), and how many sockets each session
+    has open, on the event loop's thread."""
 
     def __init__(self) -> None:
         self._drivers: dict[str, asyncio.Event] = {}
+        self._open: Counter[str] = Counter()
+
+    def opened(self, token: str) -> None:
+        """A page's socket to the session is open (it may not have sent anything yet)."""
+        self._open[token] += 1
+
+    def closed(self, token: str) -> None:
+        self._open[token] -= 1
+        if self._open[token] <= 0:
+            del self._open[token]
 
     def take_over(self, token: str, replaced: asyncio.Event) -> None:
         """The socket whose ``replaced`` event this is drives the session now; the one
@@ -94,6 +116,13 @@ class Drivers:
         """Whether a socket drives the session now."""
         return token in self._drivers
 
+    def present(self, token: str) -> bool:
+        """Whether a page is there for the session: a socket of it is open, whether or not
+        it has sent anything. A study trial's page connects before its 3D view loads,
+        which can take a minute, and sends nothing while the view starves its script;
+        it is there all the while (:meth:`server.trials.runner.TrialRunner.watch`)."""
+        return token in self._open
+
 
 @router.websocket("/ws/sessions/{token}/input")
 async def input_socket(websocket: WebSocket, token: str) -> None:
@@ -105,6 +134,7 @@ async def input_socket(websocket: WebSocket, token: str) -> None:
         await close_with(websocket, closing_for(error, trials.stored_outcome(token)))
         return
     drivers: Drivers = websocket.app.state.drivers
+    drivers.opened(token)
     replaced = asyncio.Event()
     jobs = [
         asyncio.create_task(_receive(websocket, session, drivers, replaced)),
@@ -118,6 +148,7 @@ async def input_socket(websocket: WebSocket, token: str) -> None:
         closing = None
     finally:
         drivers.leave(token, replaced)
+        drivers.closed(token)
         for job in jobs:
             job.cancel()
         for job in jobs:
@@ -128,7 +159,9 @@ async def input_socket(websocket: WebSocket, token: str) -> None:
 
 
 async def close_with(websocket: WebSocket, closing: Closing) -> None:
-    with contextlib.suppress(RuntimeError):  # the page has gone meanwhile
+    # The page has gone meanwhile: Starlette says so with RuntimeError, uvicorn with
+    # ClientDisconnected (an OSError), which newer Starlette turns into WebSocketDisconnect.
+    with contextlib.suppress(RuntimeError, OSError, WebSocketDisconnect):
         await websocket.close(code=closing.code, reason=closing.reason)
 
 
@@ -150,7 +183,6 @@ async def _receive(
         text = received.get("text")
         if text is None:  # a binary frame
             return Closing(CLOSE_UNSUPPORTED, TEXT_ONLY)
-        session.touch()
         message = _parse(text, max_bytes)
         if isinstance(message, str):
             await websocket.send_json({"type": "error", "detail": message})
@@ -161,18 +193,22 @@ async def _receive(
             await websocket.send_json({"type": "error", "detail": NO_RESTART})
             continue
         drivers.take_over(session.token, replaced)
+        if not isinstance(message, ClientMessage):  # input, the view and resets: the idle clock starts again
+            session.touch()
         try:
             if isinstance(message, InputMessage):
                 session.put_input(message.sample(), arrival_s)
             elif isinstance(message, ClientMessage):
                 session.report_client(message.report(), arrival_s)
+            elif isinstance(message, ShownMessage):  # a study trial's clock starts (once)
+                session.view_shown(arrival_s)
             else:  # a reset waits for the session's reply: not on the event loop
                 await asyncio.to_thread(session.reset, seed=message.seed)
         except SessionEndedError as error:  # its process ended, or its trial ended
             return closing_for(error, websocket.app.state.trials.stored_outcome(session.token))
 
 
-def _parse(text: str, max_bytes: int) -> InputMessage | ResetMessage | ClientMessage | str:
+def _parse(text: str, max_bytes: int) -> AnyPageMessage | str:
     """The message, or the error to send back if it is not valid (nothing changes then)."""
     size = len(text.encode())
     if size > max_bytes:
@@ -186,6 +222,9 @@ def _parse(text: str, max_bytes: int) -> InputMessage | ResetMessage | ClientMes
 async def _send_hud(websocket: WebSocket, session: LiveSession, trials: TrialRunner) -> Closing:
     while True:
         if session.ended:  # closed, or its process stopped or hangs: say so, even to a silent page
+            # Its last state first: a trial's says how it ended and when (its end may be
+            # stored between two sends), which the page's HUD shows.
+            await websocket.send_json(hud_of(session, trials))
             return closing_for(session.ended_error(), trials.stored_outcome(session.token))
         await websocket.send_json(hud_of(session, trials))
         await asyncio.sleep(HUD_PERIOD_S)

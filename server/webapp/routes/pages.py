@@ -14,7 +14,7 @@ from fastapi.templating import Jinja2Templates
 from controllers import SYSTEM_NAMES, SYSTEMS, system_modes
 from scenes import SCENE_NAMES, TASKS
 from server.live.session import LiveSession
-from server.webapp.deps import SandboxSessionDep, SessionsDep, open_session, sandbox_on
+from server.webapp.deps import SandboxSessionDep, open_session, sandbox_on
 from web import TEMPLATES_DIR
 
 router = APIRouter(tags=["pages"])
@@ -50,26 +50,25 @@ def joystick_check(request: Request) -> HTMLResponse:
 
 @router.post("/sandbox", dependencies=[Depends(sandbox_on)])
 def start_sandbox(
-    sessions: SessionsDep,
+    request: Request,
     scene: Annotated[str, Form()],
     system: Annotated[str, Form()],
     seed: Annotated[int, Form(ge=0, le=2**31 - 1)] = 0,
 ) -> RedirectResponse:
-    session = open_session(sessions, scene, system, seed)
+    session = open_session(request, scene, system, seed)
     return RedirectResponse(f"/live/{session.token}", status_code=status.HTTP_303_SEE_OTHER)
 
 
 @router.get("/live/{token}", response_class=HTMLResponse)
 def live_page(request: Request, session: SandboxSessionDep) -> HTMLResponse:
-    return templates.TemplateResponse(request, "live.html", live_view_context(request, session))
+    return templates.TemplateResponse(request, "live.html", live_view_context(session))
 
 
-def live_view_context(request: Request, session: LiveSession) -> dict[str, object]:
+def live_view_context(session: LiveSession) -> dict[str, object]:
     """What web/templates/live_view.html needs to show a session's view and HUD; the
     system's modes (with one, as SCL has, the page shows no mode key) and whether it
     uses the twist (SCL does not: no twist keys)."""
     token = session.token
-    viewer_socket = f"{request.base_url}viewer/{token}/ws".replace("http", "ws", 1)  # https: wss
     return {
         "token": token,
         "scene": session.scene_name,
@@ -77,7 +76,7 @@ def live_view_context(request: Request, session: LiveSession) -> dict[str, objec
         # The current trial's, with its target (the HUD keeps it up to date after a reset).
         "instruction": str(session.state()["instruction"]),
         "input_url": f"/ws/sessions/{token}/input",
-        "viewer_url": f"/viewer/{token}/?websocket={viewer_socket}",
+        "viewer_url": f"/viewer/{token}/",  # its socket: viser's default (routes/viewer.py)
         "modes": system_modes(session.system_name),
         "twist": SYSTEMS[session.system_name].uses_twist,
     }

@@ -18,7 +18,7 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Body, HTTPException, Request, status
+from fastapi import APIRouter, Body, HTTPException, status
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -264,7 +264,8 @@ class TrialPublic(BaseModel):
 
 class ParticipantView(BaseModel):
     """Where the participant is: their code, the current step (``number`` of ``total``),
-    the labels of the systems, and the current step's latest trial."""
+    the labels of the systems, the current step's latest trial, and whether the step
+    runs again (``redo``: an experimenter marked its trial invalid)."""
 
     code: str
     status: str
@@ -273,6 +274,7 @@ class ParticipantView(BaseModel):
     step: StepPublic
     labels: list[str]
     trial: TrialPublic | None
+    redo: bool
 
 
 class TrialStarted(BaseModel):
@@ -346,21 +348,23 @@ def submit(
         done_or_current = {step.key: step.kind for step in steps[: found.step + 1]}
         answers = step_answers(done_or_current[key], body) if key in done_or_current else dict(body)
         if done_or_current.get(key) == "tutorial" and key == steps[found.step].key:
-            trials.abandon(token)  # its free practice ends with the step
+            # Its free practice ends with the step, once the step's checks take this Continue
+            # (a refused one leaves whatever runs, running).
+            progress.check_step(session, found, key, answers)
+            trials.abandon(token)
         return ParticipantView.model_validate(
             progress.complete_step(session, found, key, answers, describe_task)
         )
 
 
-def trial_urls(request: Request, live: LiveSession) -> tuple[str, str]:
-    """The live session's input socket path and its 3D view's URL (its own websocket
-    on this server, wss behind https)."""
-    viewer_socket = f"{request.base_url}viewer/{live.token}/ws".replace("http", "ws", 1)
-    return f"/ws/sessions/{live.token}/input", f"/viewer/{live.token}/?websocket={viewer_socket}"
+def trial_urls(live: LiveSession) -> tuple[str, str]:
+    """The live session's input socket path and its 3D view's URL (the view connects to
+    its own socket, viser's default: server/webapp/routes/viewer.py)."""
+    return f"/ws/sessions/{live.token}/input", f"/viewer/{live.token}/"
 
 
 @router.post("/{token}/trial", responses={**OUT_OF_TURN_DOC, **BUSY_DOC})
-def start(token: str, request: Request, session: DatabaseDep, trials: TrialsDep) -> TrialStarted:
+def start(token: str, session: DatabaseDep, trials: TrialsDep) -> TrialStarted:
     """Start the current step's trial (a tutorial's free practice), or join the one
     already running: its live session's input socket and 3D view."""
     found = participant(session, token)
@@ -368,7 +372,7 @@ def start(token: str, request: Request, session: DatabaseDep, trials: TrialsDep)
         key = progress.current_step(session, found).key
         live = trials.start(token, key)
     assert live.trial is not None  # the runner opens study trials only
-    input_url, viewer_url = trial_urls(request, live)
+    input_url, viewer_url = trial_urls(live)
     return TrialStarted(trial=live.trial.trial_id, step=key, input_url=input_url, viewer_url=viewer_url)
 
 

@@ -17,13 +17,16 @@ from fastapi.templating import Jinja2Templates
 
 from controllers import SYSTEMS
 from server.trials.runner import TrialRunner
+from server.webapp.control_keys import control_keys
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.routes.pages import JOYSTICK_PRESETS
 from server.webapp.routes.participant_api import describe_task, trial_urls
 from study.participants import progress
 from study.participants.enrolment import LEFT_STATUSES
 from study.participants.participant_state import study_of
+from study.protocol.duration import preset_duration, rounded_minutes
 from study.protocol.flow import Step
+from study.protocol.presets import Preset
 from study.protocol.questionnaires import (
     AGES,
     DEMOGRAPHICS,
@@ -32,7 +35,7 @@ from study.protocol.questionnaires import (
     TLX_MARKS,
     TLX_SUBSCALES,
 )
-from study.storage.tables import Participant
+from study.storage.tables import Participant, Study
 from web import STATIC_DIR, TEMPLATES_DIR
 
 router = APIRouter(tags=["participant pages"])
@@ -42,16 +45,20 @@ TUTORIAL_PICTURES = STATIC_DIR / "tutorial"
 """One frames picture per system, <system>.png (scenes' render of the control frames)."""
 
 
+MODE_KEYS = "{mode}"
+"""Where a guide's line names the participant's own mode keys (the tutorial writes them in)."""
+
+
 @dataclass(frozen=True)
 class ModeGuide:
     """What a system's mode does, in words for participants (docs/control.md), never its name."""
 
     lines: tuple[str, ...]
-    """What the stick does in this mode."""
+    """What the stick does in this mode (:data:`MODE_KEYS` in a line: the participant's mode keys)."""
     switching: tuple[str, ...] = ()
-    """Said first where the mode button switches to and from this mode."""
+    """Said first where the mode key switches to and from this mode."""
     alone: tuple[str, ...] = ()
-    """Said first instead where this is the only mode (the mode button does nothing)."""
+    """Said first instead where this is the only mode (the mode key does nothing)."""
     caption: str = ""
     """What the frames picture shows of this mode."""
     heading: str = ""
@@ -69,6 +76,12 @@ POINT_AND_GO_TRANSLATION = ModeGuide(
     "line through the wrist that a sideways tilt sweeps the gripper around.",
 )
 POINT_AND_GO_CAPTION = "Red: the gripper's level sideways axis, which a forward tilt tips it about."
+CUES_CAPTION = (
+    "In the view, a thin dark line drops from the gripper to whatever is below it and ends in a dark "
+    "spot: the gripper is right above that spot. A light blue line joins the fingers, the way they "
+    "close; it turns yellow and thicker when something is between them."
+)
+"""The view's cues (server/live/cue_nodes.py), the same for every system."""
 GUIDES: dict[str, dict[str, ModeGuide]] = {
     "png": {
         "translation": POINT_AND_GO_TRANSLATION,
@@ -80,7 +93,8 @@ GUIDES: dict[str, dict[str, ModeGuide]] = {
             ),
             switching=(
                 "Entering rotation mode remembers how the gripper is held: that is home.",
-                "Leave rotation mode to keep the new way it is held; enter again to tip further.",
+                f"To keep a tip, press {MODE_KEYS} while still holding the tilt; then let go. Leaving "
+                "rotation mode that way keeps the new way the gripper is held; enter again to tip further.",
             ),
             alone=("Home is how the gripper is held at the start.",),
             caption=POINT_AND_GO_CAPTION,
@@ -103,7 +117,7 @@ GUIDES: dict[str, dict[str, ModeGuide]] = {
                 "Tilt the stick: the whole arm moves, and how far you tilt sets how fast.",
                 "Which way each tilt moves the gripper depends on where the arm is: it changes as "
                 "the arm moves.",
-                "Twisting the stick does nothing, and neither does the mode button.",
+                "Twisting the stick does nothing.",
             ),
             heading="The stick",
         ),
@@ -147,6 +161,11 @@ NOT_VALID_MESSAGE = (
 )
 
 LEFT_HEADING = "Your part in this study has ended"
+NOT_OPEN_HEADING = "This study is not open yet"
+NOT_OPEN_MESSAGE = (
+    "The experimenter has still to give the contact details that the consent page names. "
+    "Nothing has been recorded. Try your link again later."
+)
 
 TEMPLATES = {"tlx": "ratings", "likert": "ratings"}
 """Step kinds whose page is another kind's template (web/templates/participant/)."""
@@ -165,14 +184,30 @@ def _minutes(seconds: float) -> str:
     return f"{minutes:g} minute{'' if minutes == 1 else 's'}" if minutes >= 1 else f"{seconds:g} seconds"
 
 
-def _live(request: Request, trials: TrialRunner, found: Participant, view: dict[str, Any]) -> dict[str, Any]:
+def _length(minutes: int) -> str:
+    """``minutes`` in words: "40 minutes", "2 hours 35 minutes"."""
+    hours, rest = divmod(minutes, 60)
+    words = [f"{hours} hour{'' if hours == 1 else 's'}"] if hours else []
+    return " ".join([*words, f"{rest} minutes"] if rest or not hours else words)
+
+
+def _duration(study: Study) -> dict[str, str]:
+    """How long the study takes, in words (study/protocol/duration.py)."""
+    estimate = preset_duration(Preset.from_protocol(study.protocol))
+    return {
+        "typical": _length(rounded_minutes(estimate.typical_s)),
+        "longest": _length(rounded_minutes(estimate.longest_s)),
+    }
+
+
+def _live(trials: TrialRunner, found: Participant, view: dict[str, Any]) -> dict[str, Any]:
     """What web/templates/live_view.html needs to show the running trial of this step
     (``live`` false when none runs here)."""
     running = view["trial"]
     live = trials.live(found.token) if running and running["outcome"] == "running" else None
     if live is None:
         return {"live": False}
-    input_url, viewer_url = trial_urls(request, live)
+    input_url, viewer_url = trial_urls(live)
     step = view["step"]
     return {
         "live": True,
@@ -189,7 +224,7 @@ def _live(request: Request, trials: TrialRunner, found: Participant, view: dict[
 
 
 def _step_context(
-    request: Request, trials: TrialRunner, found: Participant, view: dict[str, Any], step: Step
+    trials: TrialRunner, found: Participant, view: dict[str, Any], step: Step
 ) -> dict[str, Any]:
     shown = view["step"]
     kind = shown["kind"]
@@ -202,19 +237,25 @@ def _step_context(
         guide, headings, caption = _guide(step.system, list(step.modes))
         return {
             "mode_count": len(shown["modes"]),  # the modes to switch between: none in SCL
+            "controls": control_keys(found.mapping),
+            "mode_keys": MODE_KEYS,
             "guide": guide,
             "headings": headings,
             "picture_caption": caption,
+            "cues_caption": CUES_CAPTION,
             "picture_url": f"/p/{found.token}/tutorial.png",
-            **_live(request, trials, found, view),
+            **_live(trials, found, view),
         }
     if kind == "trial":
         latest = view["trial"]
         return {
+            "mode_count": len(shown["modes"]),
+            "controls": control_keys(found.mapping),
             "practice": shown["trial_kind"] == "practice",
             "time_limit": _minutes(shown["time_limit_s"]),
             "interrupted": latest is not None and latest["outcome"] == "interrupted",
-            **_live(request, trials, found, view),
+            "redo": view["redo"],
+            **_live(trials, found, view),
         }
     if kind == "tlx":
         intro = "for each question, choose the mark that fits how the task felt, from one end to the other."
@@ -264,11 +305,18 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
     if context["left"]:
         context.update(heading=LEFT_HEADING, number=None, kind="finish")
         return templates.TemplateResponse(request, "participant/finish.html", context)
+    study = study_of(session, found)
+    if progress.awaiting_contact(found, study):  # no consent without whom to write to
+        shown_error = {"heading": NOT_OPEN_HEADING, "message": NOT_OPEN_MESSAGE, "advice": None}
+        return templates.TemplateResponse(request, "participant/error.html", shown_error)
     if shown["kind"] in ("welcome", "consent"):  # they say what is to come, and what is recorded
         context["kinds"] = {step.kind for step in progress.participant_plan(session, found)}
+        context["contact"] = study.contact
+    if shown["kind"] == "welcome":
+        context["duration"] = _duration(study)
     step = progress.current_step(session, found)
     context["modes"] = list(step.modes)  # rendered as a count and the guides' words, never as names
-    context.update(_step_context(request, trials, found, view, step))
+    context.update(_step_context(trials, found, view, step))
     template = TEMPLATES.get(shown["kind"], shown["kind"])
     return templates.TemplateResponse(request, f"participant/{template}.html", context)
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from fastapi import APIRouter, Depends, HTTPException, status
+from fastapi import APIRouter, Depends, HTTPException, Request, status
 from pydantic import BaseModel, ConfigDict, StrictBool, StrictStr
 
 from server.live.errors import SessionError
@@ -44,10 +44,11 @@ class ResetRequest(BaseModel):
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, dependencies=[Depends(sandbox_on)])
-def create_session(body: SessionCreate, sessions: SessionsDep) -> SessionPublic:
+def create_session(body: SessionCreate, request: Request) -> SessionPublic:
     """A new live session (refused, 403, when the settings switch the sandbox off:
-    then only a study starts sessions)."""
-    session = open_session(sessions, body.scene, body.system, body.seed, body.modes)
+    then only a study starts sessions; 429 when the client's address holds its most,
+    503 when the sandbox's places are taken)."""
+    session = open_session(request, body.scene, body.system, body.seed, body.modes)
     return SessionPublic(
         token=session.token,
         scene=session.scene_name,
@@ -59,12 +60,14 @@ def create_session(body: SessionCreate, sessions: SessionsDep) -> SessionPublic:
 
 @router.get("/{token}/state")
 def session_state(session: SandboxSessionDep) -> dict[str, object]:
-    """The latest control tick, as a `pointandgo drive` line, with the loop's real-time factor."""
+    """The latest control tick, as a `pointandgo drive` line, with the loop's real-time
+    factor. Reading it does not keep the session from closing as idle."""
     return session.state()
 
 
 @router.post("/{token}/reset")
 def reset_session(body: ResetRequest, session: SandboxSessionDep) -> dict[str, object]:
+    session.touch()  # a reset drives the session
     try:
         return session.reset(seed=body.seed, noise=body.noise)
     except SessionError as error:  # its process ended meanwhile

@@ -1,5 +1,6 @@
 """The admin side's per-app state, made at its first use: the key that signs login
-forms and the failed-login limiter (both in memory: one server holds a database)."""
+forms, the failed-login limiter and the line of password checks (all in memory: one
+server holds a database)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 from starlette.applications import Starlette
 
 from server.settings import Settings
+from server.webapp.security.password_checks import PasswordCheckLine
 from server.webapp.security.rate_limits import LoginLimiter
 
 log = logging.getLogger(__name__)
@@ -23,6 +25,7 @@ RANDOM_KEY_BYTES = 32
 class AdminSecurity:
     signing_key: bytes
     limiter: LoginLimiter
+    checks: PasswordCheckLine
 
 
 _making = threading.Lock()
@@ -50,6 +53,12 @@ def _make(settings: Settings) -> AdminSecurity:
     limiter = LoginLimiter(
         per_account=settings.login_failures_per_account,
         per_address=settings.login_failures_per_address,
+        per_server=settings.login_failures_per_server,
         window_s=settings.login_failure_window_s,
     )
-    return AdminSecurity(signing_key=key, limiter=limiter)
+    checks = PasswordCheckLine(
+        at_once=settings.login_checks_at_once,
+        waiting=settings.login_checks_waiting,
+        wait_s=settings.login_check_wait_s,
+    )
+    return AdminSecurity(signing_key=key, limiter=limiter, checks=checks)

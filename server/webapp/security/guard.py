@@ -5,7 +5,8 @@ state-changing request this login's CSRF token.
 router's dependencies on its websocket routes; they take an ``HTTPConnection``, which
 is both). Without a login, a page answers 303 to the login page, ``/api/admin`` 401
 JSON (error_pages.py answers :class:`LoginRequiredError`) and a websocket handshake is
-refused (closed with 1008 before it is accepted).
+refused (closed with 1008 before it is accepted). Its routes read JSON bodies as text:
+a lone surrogate in one is refused with 422 before the route runs (json_text.py).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from sqlmodel import Session
 from starlette.requests import HTTPConnection, Request
 
 from server.webapp.security.cookies import ADMIN_COOKIE
+from server.webapp.security.json_text import TextJsonRoute
 from study.accounts.login_sessions import Login, login_of
 from study.storage.tables import Experimenter
 
@@ -45,14 +47,23 @@ def cookie_login(connection: HTTPConnection) -> Login | None:
         return login_of(session, secret)
 
 
+PAGE_SCHEME_OF_SOCKET = {"ws": "http", "wss": "https", "http": "http", "https": "https"}
+"""The scheme of the pages whose origin a connection's own is (a socket over wss is
+this site's when opened by a page over https; behind a proxy, uvicorn takes the
+scheme from X-Forwarded-Proto)."""
+
+
 def same_origin(connection: HTTPConnection) -> bool:
     """A websocket's handshake came from a page of this site: a browser always sends
-    Origin there, and cookies go with it (no CORS guards websockets)."""
+    Origin there, and cookies go with it (no CORS guards websockets). An origin is the
+    scheme as well as the host and port: a page of http://host is not one of https://host."""
     origin = connection.headers.get("origin")
     if origin is None:
         return True  # not a browser: it holds the cookie itself
+    scheme, separator, authority = origin.partition("://")
+    own_scheme = PAGE_SCHEME_OF_SOCKET.get(connection.url.scheme)
     host = connection.headers.get("host", "")
-    return origin.partition("://")[2].rstrip("/") == host
+    return bool(separator) and scheme == own_scheme and authority.rstrip("/") == host
 
 
 def require_login(connection: HTTPConnection) -> Login:
@@ -92,6 +103,7 @@ GUARDS = (Depends(require_login), Depends(require_csrf))
 
 
 def admin_router(**kwargs: Any) -> APIRouter:
-    """An APIRouter whose every route needs a login and, if it changes state, its CSRF token."""
+    """An APIRouter whose every route needs a login and, if it changes state, its CSRF
+    token, and reads a JSON body as text (:class:`TextJsonRoute`)."""
     dependencies = [*GUARDS, *kwargs.pop("dependencies", ())]
-    return APIRouter(dependencies=dependencies, **kwargs)
+    return APIRouter(dependencies=dependencies, route_class=TextJsonRoute, **kwargs)

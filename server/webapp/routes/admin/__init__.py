@@ -1,5 +1,7 @@
-"""The experimenters' side: login, studies, participants, the audit log, spectating a
-live trial, replaying a recorded one, the export and the results.
+"""The experimenters' side: login, studies, a study's page and its changes (settings,
+the consent page's contact, enrolling, closing), participants and theirs (input settings, leaving, notes,
+invalidating a trial), progress, the audit log, spectating a live trial, replaying a
+recorded one, the export and the results.
 
 Every route here but the login page is behind ``server.webapp.security.admin_router``:
 a logged-in experimenter, and a CSRF token on every state-changing request
@@ -8,8 +10,47 @@ a logged-in experimenter, and a CSRF token on every state-changing request
 
 from fastapi import APIRouter
 
-from server.webapp.routes.admin import audit, export, live, login, participants, replay, results, studies
+from server.webapp.routes.admin import (
+    audit,
+    closing,
+    contact,
+    enrolling,
+    export,
+    input_settings,
+    invalidation,
+    leaving,
+    live,
+    login,
+    notes,
+    participant_page,
+    progress,
+    replay,
+    results,
+    studies,
+    study_page,
+    study_settings,
+)
 
 router = APIRouter()
-for module in (login, studies, participants, audit, live, replay, export, results):
+# The studies list comes before a study's page: /admin/studies/new is no study id.
+for module in (
+    login,
+    studies,
+    study_page,
+    study_settings,
+    contact,
+    enrolling,
+    closing,
+    progress,
+    participant_page,
+    input_settings,
+    leaving,
+    notes,
+    invalidation,
+    audit,
+    live,
+    replay,
+    export,
+    results,
+):
     router.include_router(module.router)

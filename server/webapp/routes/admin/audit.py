@@ -14,6 +14,7 @@ from sqlmodel import col, select
 
 from server.webapp.deps import DatabaseDep
 from server.webapp.routes.admin.forms import page
+from server.webapp.routes.admin.ids import MAX_ID
 from server.webapp.security import admin_router
 from study.accounts.audit import entries
 from study.storage.tables import AuditEntry, Study
@@ -32,11 +33,13 @@ StudyFilter = Annotated[str, Query(max_length=20)]
 def _study_id(text: str) -> int | None:
     if not text.strip():
         return None
-    if not text.strip().isdigit():
+    digits = text.strip()
+    if not (digits.isascii() and digits.isdigit()) or not 1 <= int(digits) <= MAX_ID:
         raise HTTPException(
-            status.HTTP_422_UNPROCESSABLE_CONTENT, "study: a study's id, or blank for every study"
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+            f"study: a study's id (1 to {MAX_ID}), or blank for every study",
         )
-    return int(text)
+    return int(digits)
 
 
 def _public(entry: AuditEntry) -> dict[str, Any]:

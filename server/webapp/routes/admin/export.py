@@ -21,6 +21,7 @@ from fastapi.responses import StreamingResponse
 from sqlmodel import Session
 
 from server.webapp.deps import DatabaseDep
+from server.webapp.routes.admin.ids import RowId
 from server.webapp.security import CurrentExperimenter, admin_router
 from study.accounts.audit import record
 from study.export import ExportError, write_zip
@@ -100,7 +101,12 @@ def _write(engine: sa.Engine, study_id: int, experimenter: Experimenter, sink: _
         return
 
 
-def _chunks(sink: _ChunkQueue, writer: threading.Thread) -> Iterator[bytes]:
+def _chunks(sink: _ChunkQueue) -> Iterator[bytes]:
+    """The zip's chunks as the writer hands them on. Ended early (the browser went away),
+    it tells the writer to stop, which it does at its next chunk (within 0.5 s), by
+    itself: this is not waited for here, since whatever thread ends the iterator (the
+    event loop's, or the garbage collector in any thread, the writer's own included)
+    must not be held, and a thread cannot wait for itself."""
     try:
         while True:
             item = sink.chunks.get()
@@ -111,7 +117,6 @@ def _chunks(sink: _ChunkQueue, writer: threading.Thread) -> Iterator[bytes]:
             yield item
     finally:
         sink.stopped.set()  # the end, or the browser went away
-        writer.join()
 
 
 @router.get(
@@ -123,7 +128,7 @@ def _chunks(sink: _ChunkQueue, writer: threading.Thread) -> Iterator[bytes]:
     },
 )
 def export_zip(
-    request: Request, study_id: int, experimenter: CurrentExperimenter, db: DatabaseDep
+    request: Request, study_id: RowId, experimenter: CurrentExperimenter, db: DatabaseDep
 ) -> StreamingResponse:
     """The study's export bundle as a zip: its CSV files, codebook, study.json and README.txt."""
     try:
@@ -140,7 +145,7 @@ def export_zip(
     )
     writer.start()
     return StreamingResponse(
-        _chunks(sink, writer),
+        _chunks(sink),
         media_type="application/zip",
         headers={
             "Cache-Control": "no-store",

@@ -1,7 +1,7 @@
 """What the experimenters' pages share: rendering a page with the flash message of the
 POST that led to it (POST-redirect-GET), the redirect that carries it, looking up a
 study or a participant from the address (404 in words), a participant's link and
-its QR code.
+its QR code, a whole number typed on a form.
 
 The flash is a short-lived cookie (path /admin, HttpOnly, SameSite=Lax), read and
 cleared by the next page: the message never travels in the address.
@@ -23,7 +23,7 @@ from sqlmodel import Session
 from server.webapp.security import admin_templates
 from server.webapp.security.cookies import is_https
 from study.errors import StudyError
-from study.participants.enrolment import participant_by_code, study_by_id
+from study.participants.enrolment import MAX_PARTICIPANTS, participant_by_code, study_by_id
 from study.storage.tables import Participant, Study
 
 FLASH_COOKIE = "pointandgo_flash"
@@ -108,3 +108,11 @@ def study_url(study_id: int | None) -> str:
 
 def participant_url(study_id: int, code: str) -> str:
     return f"/admin/studies/{study_id}/participants/{quote(code)}"
+
+
+def whole_number(text: str, what: str = "participants") -> int:
+    """``text`` as a whole number of participants; the error says what is taken."""
+    try:
+        return int(text.strip())
+    except ValueError:
+        raise ValueError(f"{what}: a whole number from 0 to {MAX_PARTICIPANTS}") from None

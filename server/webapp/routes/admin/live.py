@@ -22,6 +22,7 @@ from sqlmodel import Session, col, select
 from server.live.session import LiveSession
 from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
+from server.webapp.routes.admin.ids import RowId
 from server.webapp.routes.input_socket import HUD_FIELDS, Closing
 from server.webapp.routes.viewer import accept_viewer, client_page, watch
 from server.webapp.security import admin_router, admin_templates
@@ -48,7 +49,7 @@ def _participant(db: Session, participant_id: int) -> Participant:
 
 
 @router.get("/admin/studies/{study_id}/participants/{code}/spectate", response_class=HTMLResponse)
-def spectate_page(request: Request, study_id: int, code: str, db: DatabaseDep) -> HTMLResponse:
+def spectate_page(request: Request, study_id: RowId, code: str, db: DatabaseDep) -> HTMLResponse:
     study = db.get(Study, study_id)
     query = select(Participant).where(col(Participant.study_id) == study_id, col(Participant.code) == code)
     participant = db.exec(query).first()
@@ -59,7 +60,6 @@ def spectate_page(request: Request, study_id: int, code: str, db: DatabaseDep) -
         "participant": participant,
         "hud_url": f"/api/admin/spectate/{participant.id}",
         "viewer_url": f"/admin/spectate/{participant.id}/viewer/",
-        "viewer_socket_path": f"/admin/spectate/{participant.id}/viewer/ws",
         "participant_url": f"/admin/studies/{study_id}/participants/{code}",
     }
     return admin_templates.TemplateResponse(request, "admin/spectate.html", context)
@@ -67,7 +67,7 @@ def spectate_page(request: Request, study_id: int, code: str, db: DatabaseDep) -
 
 @router.get("/api/admin/spectate/{participant_id}")
 def spectate_state(
-    participant_id: int, db: DatabaseDep, trials: TrialsDep, request: Request
+    participant_id: RowId, db: DatabaseDep, trials: TrialsDep, request: Request
 ) -> dict[str, Any]:
     """The HUD: the participant's running trial (None: none runs) with its session's
     state, and the last trial that ended."""
@@ -108,13 +108,19 @@ def _ended(trial: Trial) -> dict[str, Any]:
 
 
 @router.get("/admin/spectate/{participant_id}/viewer/", response_class=HTMLResponse)
-def spectate_viewer_page(participant_id: int, db: DatabaseDep) -> HTMLResponse:
-    _participant(db, participant_id)
-    return client_page()
+def spectate_viewer_page(
+    request: Request, participant_id: RowId, db: DatabaseDep, trials: TrialsDep
+) -> HTMLResponse:
+    """The running trial's view (its socket is this path without the slash); 404 when no
+    trial of the participant runs: there is nothing to watch."""
+    session = trials.live(_participant(db, participant_id).token)
+    if session is None or session.trial is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, NOT_LIVE)
+    return client_page(request)
 
 
-@router.websocket("/admin/spectate/{participant_id}/viewer/ws")
-async def spectate_viewer_socket(websocket: WebSocket, participant_id: int) -> None:
+@router.websocket("/admin/spectate/{participant_id}/viewer")
+async def spectate_viewer_socket(websocket: WebSocket, participant_id: RowId) -> None:
     """The running trial's view, view-only; closed with CLOSE_NOT_LIVE when no trial runs
     (or once it has ended: the page then reads how from the HUD)."""
     protocol = await accept_viewer(websocket)

@@ -1,8 +1,10 @@
 """Logging in and out: ``GET/POST /admin/login`` (public) and ``POST /admin/logout``.
 
 The login form carries a pre-session CSRF token (security/login_form.py). Logins are
-counted per account name and per address (security/rate_limits.py); past either limit
-the answer is 429 with when to try again, before any password is checked.
+counted per account name, per address and over the server (security/rate_limits.py);
+past a limit the answer is 429 with when to try again, before any password is checked.
+Passwords are checked in turn (security/password_checks.py): a login that finds the
+line full, or waits too long, is answered 503 with when to try again, unchecked.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from server.webapp.security.cookies import (
 from server.webapp.security.guard import LoginDep, cookie_login
 from server.webapp.security.login_form import LOGIN_FORM_MAX_AGE_S, form_token, new_nonce, token_valid
 from server.webapp.security.next_page import local_admin_page
+from server.webapp.security.password_checks import BusyError
+from server.webapp.security.rate_limits import Refusal
 from study.accounts.experimenters import authenticate
 from study.accounts.login_sessions import log_out, open_login, record_failed_login
 from study.storage.tables import utc_now
@@ -88,13 +92,19 @@ def log_in(
     if not token_valid(security.signing_key, request.cookies.get(LOGIN_FORM_COOKIE), csrf_token):
         return _form(request, next_page, error=EXPIRED, status_code=status.HTTP_403_FORBIDDEN, name=name)
     address = request.client.host if request.client is not None else "unknown"
-    wait_s = security.limiter.attempt(name, address)
-    if wait_s is not None:
-        return _too_many(request, next_page, wait_s, name)
     settings = request.app.state.settings
+    refusal = security.limiter.attempt(name, address)
+    if refusal is not None:
+        return _too_many(request, next_page, refusal, name)
     with Session(request.app.state.engine) as session:
-        experimenter = authenticate(session, name, password)
+        try:
+            with security.checks.place() as turn:
+                turn.wait()
+                experimenter = authenticate(session, name, password)
+        except BusyError:
+            return _busy(request, next_page, security.checks.wait_s, name)
         if experimenter is None:
+            security.limiter.failed(address)
             record_failed_login(session, name, address=address)
             return _form(request, next_page, error=WRONG, status_code=status.HTTP_401_UNAUTHORIZED, name=name)
         security.limiter.succeeded(name)
@@ -106,14 +116,30 @@ def log_in(
     return response
 
 
-def _too_many(request: Request, next_page: str, wait_s: float, name: str) -> Response:
-    seconds = max(1, math.ceil(wait_s))
+def _in_words(seconds: int) -> str:
     at = (utc_now() + timedelta(seconds=seconds)).strftime("%H:%M:%S UTC")
-    minutes = math.ceil(seconds / 60)
-    after = f"{seconds} seconds" if seconds < 120 else f"{minutes} minutes"
-    message = f"Too many logins tried with this name or from this address: try again in {after} (at {at})."
+    after = f"{seconds} seconds" if seconds < 120 else f"{math.ceil(seconds / 60)} minutes"
+    return f"{after} (at {at})"
+
+
+def _too_many(request: Request, next_page: str, refusal: Refusal, name: str) -> Response:
+    seconds = max(1, math.ceil(refusal.wait_s))
+    message = f"Login refused {refusal.because}: try again in {_in_words(seconds)}."
     response = _form(
         request, next_page, error=message, status_code=status.HTTP_429_TOO_MANY_REQUESTS, name=name
+    )
+    response.headers["Retry-After"] = str(seconds)
+    return response
+
+
+def _busy(request: Request, next_page: str, wait_s: float, name: str) -> Response:
+    seconds = max(1, math.ceil(wait_s))
+    message = (
+        "The server is busy checking other logins, so this one was not checked:"
+        f" try again in {_in_words(seconds)}."
+    )
+    response = _form(
+        request, next_page, error=message, status_code=status.HTTP_503_SERVICE_UNAVAILABLE, name=name
     )
     response.headers["Retry-After"] = str(seconds)
     return response

@@ -9,7 +9,6 @@ loopback, relayed view-only here. The page's controls call the JSON API below
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Annotated, Any
 
@@ -30,6 +29,7 @@ from server.playback.registry import Playbacks, PlaybacksFullError
 from server.playback.resimulation import StoredBatch
 from server.replay import ReplaySpec
 from server.webapp.deps import DatabaseDep
+from server.webapp.routes.admin.ids import RowId
 from server.webapp.routes.admin.live import CLOSE_NOT_LIVE
 from server.webapp.routes.input_socket import Closing
 from server.webapp.routes.viewer import NO_VIEWER, accept_viewer, client_page, watch
@@ -93,9 +93,9 @@ def control_of(body: object, duration_s: float) -> tuple[str, float | None]:
 
 async def _control_body(request: Request) -> object:
     """The control's body as JSON, read here (not by FastAPI's validation, whose refusals
-    are pydantic's words)."""
+    are pydantic's words), as text like every admin body (a lone surrogate refused)."""
     try:
-        return json.loads(await request.body())
+        return await request.json()
     except (ValueError, RecursionError):  # not JSON, not UTF-8, nested too deep
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, UNREADABLE) from None
 
@@ -121,7 +121,7 @@ def _study_of(db: Session, trial: Trial) -> tuple[Participant, Study]:
 
 
 @router.get("/admin/trials/{trial_id}/replay", response_class=HTMLResponse)
-def replay_page(request: Request, trial_id: int, db: DatabaseDep) -> HTMLResponse:
+def replay_page(request: Request, trial_id: RowId, db: DatabaseDep) -> HTMLResponse:
     trial = _trial(db, trial_id)
     participant, study = _study_of(db, trial)
     batches = db.exec(select(col(TickBatch.id)).where(col(TickBatch.trial_id) == trial_id).limit(1)).first()
@@ -146,7 +146,7 @@ def replay_page(request: Request, trial_id: int, db: DatabaseDep) -> HTMLRespons
 
 @router.post("/api/admin/trials/{trial_id}/playback", status_code=status.HTTP_201_CREATED)
 def start_playback(
-    request: Request, trial_id: int, db: DatabaseDep, experimenter: CurrentExperimenter
+    request: Request, trial_id: RowId, db: DatabaseDep, experimenter: CurrentExperimenter
 ) -> dict[str, Any]:
     """Start the experimenter's playback of the trial (or return the one they have open)."""
     trial = _trial(db, trial_id)
@@ -176,7 +176,7 @@ def _described(playback: Playback) -> dict[str, Any]:
         "state_url": base,
         "control_url": f"{base}/control",
         "viewer_url": None if playback.viewer_port is None else f"/admin/playbacks/{playback.token}/viewer/",
-        "viewer_socket_path": f"/admin/playbacks/{playback.token}/viewer/ws",
+        "viewer_socket_path": f"/admin/playbacks/{playback.token}/viewer",
         "state": playback.state(),
     }
 
@@ -223,10 +223,10 @@ def close_playback(request: Request, token: str) -> Response:
 def playback_viewer_page(request: Request, token: str) -> HTMLResponse:
     if _playback(request, token).viewer_port is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, NO_VIEWER)
-    return client_page()
+    return client_page(request)
 
 
-@router.websocket("/admin/playbacks/{token}/viewer/ws")
+@router.websocket("/admin/playbacks/{token}/viewer")
 async def playback_viewer_socket(websocket: WebSocket, token: str) -> None:
     protocol = await accept_viewer(websocket)
     try:

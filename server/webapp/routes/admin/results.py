@@ -7,6 +7,10 @@ The page reads the study's frames (``study.export.frames``) on every request and
 analyses them once per state of the data: the analysis and the rendered figures are
 kept, per study, under a digest of the frames, so the page and its figures cost one
 analysis between two changes. A study with too little data says what is missing.
+
+``?correction=holm|bonferroni|none`` and ``?se=participants|pooled`` choose the
+correction and Table II's standard error (:mod:`study.analysis.options`); another
+value is refused (400) with the valid ones.
 """
 
 from __future__ import annotations
@@ -19,15 +23,25 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from fastapi import HTTPException, Request, status
+from fastapi import HTTPException, Query, Request, status
 from fastapi.responses import HTMLResponse, Response
 from sqlmodel import Session
 
 from server.webapp.deps import DatabaseDep
 from server.webapp.routes.admin.forms import find_study, page, study_url
+from server.webapp.routes.admin.ids import RowId
 from server.webapp.security import admin_router
 from study.analysis.layout import Grid, p_text, reduction_sentences, table1_grid, table2_grid
 from study.analysis.metrics import ALPHA, MIN_PARTICIPANTS, metric, system_title, task_title
+from study.analysis.options import (
+    CORRECTION_TITLES,
+    CORRECTIONS,
+    DEFAULT_CORRECTION,
+    DEFAULT_SE,
+    SE_UNITS,
+    AnalysisOptionError,
+    Options,
+)
 from study.export import FRAMES, frames
 from study.protocol.presets import Preset
 from study.storage.tables import Study
@@ -56,26 +70,28 @@ class _State:
     figures: dict[tuple[str, str], bytes | None]
 
 
-_kept: OrderedDict[tuple[int, str], _State] = OrderedDict()
+_kept: OrderedDict[tuple[int, str, Options], _State] = OrderedDict()
 _lock = threading.Lock()
 """Guards ``_kept``, and rendering: matplotlib's font cache is not thread-safe."""
 
 
-def _state(session: Session, study: Study) -> _State:
-    """The study's analysis for its data as they are now (computed, or kept from before)."""
+def _state(session: Session, study: Study, options: Options | None = None) -> _State:
+    """The study's analysis with ``options`` for its data as they are now (computed, or
+    kept from before)."""
+    options = options or Options()
     assert study.id is not None
     data = frames(session, study.id)
     digest = hashlib.sha256(json.dumps(study.protocol, sort_keys=True).encode())
     for name in FRAMES:
         digest.update(data[name].to_csv(index=False).encode())
-    key = (study.id, digest.hexdigest())
+    key = (study.id, digest.hexdigest(), options)
     with _lock:
         if key in _kept:
             _kept.move_to_end(key)
             return _kept[key]
     from study.analysis import analyze
 
-    state = _State(analyze(data, preset=Preset.from_protocol(study.protocol)), {})
+    state = _State(analyze(data, preset=Preset.from_protocol(study.protocol), options=options), {})
     with _lock:
         _kept[key] = state
         while len(_kept) > KEPT_STATES:
@@ -93,10 +109,20 @@ def _figure(state: _State, name: str, fmt: str) -> bytes | None:
 
 
 @router.get("/admin/studies/{study_id}/results", response_class=HTMLResponse)
-def results_page(request: Request, study_id: int, db: DatabaseDep) -> Response:
+def results_page(
+    request: Request,
+    study_id: RowId,
+    db: DatabaseDep,
+    correction: str = Query(DEFAULT_CORRECTION, description=f"One of {', '.join(CORRECTIONS)}."),
+    se: str = Query(DEFAULT_SE, description=f"Table II's standard error: one of {', '.join(SE_UNITS)}."),
+) -> Response:
     """The study's tables, tests and figures, or what is missing for them."""
+    try:
+        options = Options(correction=correction, se=se)
+    except AnalysisOptionError as error:
+        raise HTTPException(status.HTTP_400_BAD_REQUEST, str(error)) from None
     study = find_study(db, study_id)
-    analysis = _state(db, study).analysis
+    analysis = _state(db, study, options).analysis
     return page(request, "admin/results.html", _context(study, analysis))
 
 
@@ -108,7 +134,7 @@ def results_page(request: Request, study_id: int, db: DatabaseDep) -> Response:
         404: {"description": "No such study or figure, or no data for the figure yet."},
     },
 )
-def results_figure(study_id: int, figure: str, fmt: str, db: DatabaseDep) -> Response:
+def results_figure(study_id: RowId, figure: str, fmt: str, db: DatabaseDep) -> Response:
     """A figure of the study's results as PNG or SVG."""
     if figure not in FIGURE_TITLES or fmt not in MEDIA_TYPES:
         raise HTTPException(
@@ -135,8 +161,20 @@ def _context(study: Study, analysis: Analysis) -> dict[str, Any]:
         "min_participants": MIN_PARTICIPANTS,
         "alpha": ALPHA,
         "counts": _who_counts(analysis),
-        "table1": _grid_view(table1_grid(analysis.table1)) if analysis.table1 is not None else None,
-        "table2": _grid_view(table2_grid(analysis.table2, analysis.posthoc))
+        "options": analysis.options,
+        "corrections": list(CORRECTIONS),
+        "se_units": list(SE_UNITS),
+        "correction_title": CORRECTION_TITLES[analysis.options.correction],
+        "table1": _grid_view(
+            table1_grid(analysis.table1, options=analysis.options, trials_used=analysis.trials_used)
+        )
+        if analysis.table1 is not None
+        else None,
+        "table2": _grid_view(
+            table2_grid(
+                analysis.table2, analysis.posthoc, options=analysis.options, trials_used=analysis.trials_used
+            )
+        )
         if analysis.has_results
         else None,
         "reductions": reduction_sentences(analysis.reductions),
@@ -216,9 +254,9 @@ def _posthoc_view(row: dict[str, Any]) -> dict[str, Any]:
         "means": f"{_number(row['mean_a'], 1)} vs {_number(row['mean_b'], 1)}",
         "t": f"t({_number(row['dof'], 0)}) = {_number(row['t'])}",
         "p_unc": p_text(row["p_unc"]),
-        "p_holm": p_text(row["p_holm"]),
+        "p_adjusted": p_text(row["p_adjusted"]),
         "shapiro_p": p_text(row["shapiro_p"]),
-        "wilcoxon_p_holm": p_text(row["wilcoxon_p_holm"]),
+        "wilcoxon_p_adjusted": p_text(row["wilcoxon_p_adjusted"]),
         "test": row["test"],
         "p": p_text(row["p"]),
         "significant": row["p"] < ALPHA,
@@ -235,7 +273,7 @@ def _wilcoxon_view(row: dict[str, Any]) -> dict[str, Any]:
         "medians": f"{_number(row['median_a'], 1)} vs {_number(row['median_b'], 1)}",
         "W": _number(row["W"], 1),
         "p_unc": p_text(row["p_unc"]),
-        "p_holm": p_text(row["p_holm"]),
-        "significant": row["p_holm"] < ALPHA,
+        "p_adjusted": p_text(row["p_adjusted"]),
+        "significant": row["p_adjusted"] < ALPHA,
         "n": row["n"],
     }
