@@ -195,7 +195,10 @@ def _back_during_a_run_asks_first(page) -> None:
     assert asked.value.message.startswith("Leave this run?")
     asked.value.dismiss()
     wait(lambda: page.evaluate("history.state && history.state.run === true"))
-    assert page.locator("#hud-connection").text_content() == "connected", "still in the run"
+    # Still in the run: its states come again. (While the page asked, its timers stood
+    # still; on a loaded machine its first check after may find them late: said so.)
+    assert page.title().startswith("Step 5 of"), "still on the tutorial's page"
+    live_wait(lambda: page.locator("#hud-connection").text_content() == "connected")
 
 
 def _answer_scale(page, title: str, mark: int) -> None:

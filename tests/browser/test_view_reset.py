@@ -1,22 +1,126 @@
 """The live page's "Reset view" (issue 18, item 4) in Debian's headless Chromium, on a
-server and a page of its own: beside another live page drawing its views in software,
-this page's view was slowed, lowered and reloaded mid-test (tests/browser/test_views.py
-holds the other view tests)."""
+server and a page of its own (tests/browser/test_views.py holds the other view tests).
 
+The view is drawn in software here, and a page that draws it too slowly lowers it: at
+the last step it reloads it (web/static/live.js ``lowerView``), at 10 frames a second
+at most and seconds apart while its scene loads. So this test
+
+- starts again, once, if the view reloads under it (a drag the reload cut short is gone
+  with its camera, and the reloaded view is never reloaded again);
+- takes a picture as the view's only once it has drawn several frames without a change
+  (a view that draws nothing for a second is not at rest: it may still be loading; a
+  picture of a half-loaded scene is one no reset comes back to);
+- holds the drag until the view has turned, as a hand does (viser's camera controls
+  turn the view by the pointer's travel at their next frame: a drag let go before it
+  is lost).
+"""
+
+import base64
+import io
+import time
+
+import numpy as np
 import pytest
+from PIL import Image
 
-from tests.browser.test_views import live_page, turned_and_reset
+from tests.browser.conftest import WAIT_TIMEOUT_S, wait
+from tests.browser.test_views import live_page
 
 pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
 
+CANVAS_PICTURE = """() => {
+  const doc = document.getElementById("view").contentDocument;
+  const canvases = doc ? [...doc.querySelectorAll("canvas")] : [];
+  if (!canvases.length) return null;  // reloading
+  const canvas = canvases.reduce((a, b) => (b.width * b.height > a.width * a.height ? b : a));
+  return canvas.toDataURL("image/png").split(",")[1];
+}"""
+"""The seat's view as drawn, read from its canvas (a screenshot waits for the page to be
+still, which a page drawing in software here seldom is)."""
 
-@pytest.mark.xfail(
-    strict=False,
-    reason=(
-        "known, not yet understood (issue 18's note): about one run in two here, since "
-        "session 8, a drag does not turn the seat's view or Reset view does not bring it back"
-    ),
-)
+WATCH = """() => {
+  const view = document.getElementById("view").contentWindow;
+  if (view.__frames !== undefined) return;
+  view.__frames = 0;
+  const request = view.requestAnimationFrame.bind(view);
+  view.requestAnimationFrame = (callback) => request((time) => { view.__frames += 1; callback(time); });
+}"""
+FRAMES = "() => document.getElementById('view').contentWindow.__frames ?? null"
+"""The seat view page's animation frames since it was watched; None once it has reloaded."""
+
+REST_FRAMES = 5
+"""Frames drawn without a change that make a view at rest."""
+SAME = 0.5
+"""Two pictures of the view this close (mean grey levels) are the same."""
+RELOADED = "reloaded"
+
+
 def test_reset_view_puts_the_turned_seat_view_back(browser, server):
     with live_page(browser, server) as (page, _):
-        turned_and_reset(page)
+        for _ in range(2):
+            if _turned_and_reset(page) != RELOADED:
+                return
+        pytest.fail("the seat's view reloaded twice")
+
+
+def _turned_and_reset(page):
+    """The seat's view turned by a drag, and "Reset view" turns it back to where it was;
+    RELOADED if the view reloaded meanwhile."""
+    page.evaluate(WATCH)
+    start = _at_rest(page)
+    if start is None:
+        return RELOADED
+    box = page.locator("#view").bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 200, y + 40, steps=8)
+    moved = wait(lambda: page.evaluate(FRAMES) is None or _differs(_picture(page), start, more_than=5.0))
+    page.mouse.up()
+    # At rest before Reset view: a drag past the bounds is put back by the server, and a
+    # correction that comes after Reset view undoes it (docs/architecture.md, "The 3D view").
+    turned = None if page.evaluate(FRAMES) is None else _at_rest(page)
+    if moved is True or turned is None:
+        return RELOADED
+    assert _differs(turned, start, more_than=5.0), "the drag turned the view"
+    assert page.evaluate("PointAndGoViewLayout.resetSeat()"), "viser's own Reset View is in the view's page"
+    page.click("#view-reset")
+    back = wait(lambda: page.evaluate(FRAMES) is None or _differs(_picture(page), start, less_than=2.0))
+    if back is True:
+        return RELOADED
+    assert np.abs(back[0] - start).mean() < np.abs(turned - start).mean() / 3
+    return None
+
+
+def _at_rest(page):
+    """The seat's view once it has drawn REST_FRAMES frames, over a second at least,
+    without a change; None if it reloads first."""
+    deadline = time.monotonic() + WAIT_TIMEOUT_S
+    while time.monotonic() < deadline:
+        frames, since, picture = page.evaluate(FRAMES), time.monotonic(), _picture(page)
+        while frames is not None and picture is not None and time.monotonic() < deadline:
+            page.wait_for_timeout(250)
+            now, seen = page.evaluate(FRAMES), _picture(page)
+            if now is None or not _differs(seen, picture, less_than=SAME):
+                break
+            if now - frames >= REST_FRAMES and time.monotonic() - since >= 1.0:
+                return seen
+        if page.evaluate(FRAMES) is None:
+            return None
+    raise AssertionError(f"the seat's view was never at rest in {WAIT_TIMEOUT_S} s")
+
+
+def _picture(page):
+    data = page.evaluate(CANVAS_PICTURE)
+    if data is None:
+        return None
+    png = base64.b64decode(data)
+    return np.asarray(Image.open(io.BytesIO(png)).convert("L").resize((160, 120)), dtype=float)
+
+
+def _differs(picture, start, more_than=-1.0, less_than=float("inf")):
+    """(picture,) if its mean difference from ``start`` (grey levels) is in range, else None."""
+    if picture is None:
+        return None
+    difference = float(np.abs(picture - start).mean())
+    return (picture,) if more_than < difference < less_than else None

@@ -7,13 +7,9 @@ One server, one session and one live page for the module (the views draw in soft
 here, and a page with its 3D views takes tens of seconds to start).
 """
 
-import base64
 import contextlib
-import io
 
-import numpy as np
 import pytest
-from PIL import Image
 
 from tests.browser.conftest import create_session, delete_session, state, wait
 
@@ -113,49 +109,3 @@ def test_vissers_panel_is_never_shown_on_a_phone(browser, live, server):
     assert seen["canvas"]
     assert seen["texts"] == [], "no socket address, no Save Canvas, no Dev Settings"
     assert seen["controls"] == 0
-
-
-CANVAS_PICTURE = """() => {
-  const canvases = [...document.getElementById("view").contentDocument.querySelectorAll("canvas")];
-  const canvas = canvases.reduce((a, b) => (b.width * b.height > a.width * a.height ? b : a));
-  return canvas.toDataURL("image/png").split(",")[1];
-}"""
-"""The seat's view as drawn, read from its canvas (a screenshot waits for the page to be
-still, which a page drawing in software here seldom is)."""
-
-
-def _picture(page):
-    png = base64.b64decode(page.evaluate(CANVAS_PICTURE))
-    return np.asarray(Image.open(io.BytesIO(png)).convert("L").resize((160, 120)), dtype=float)
-
-
-def _differs(picture, start, more_than=-1.0, less_than=float("inf")):
-    """(picture,) if its mean difference from ``start`` (grey levels) is in range, else None."""
-    difference = float(np.abs(picture - start).mean())
-    return (picture,) if more_than < difference < less_than else None
-
-
-def _settled(page):
-    """(picture,) once the seat's view stays the same for half a second, else None: after
-    the tests before have swapped and enlarged the views, its canvas takes a moment to
-    come back to its size (a picture taken meanwhile is framed otherwise, and no reset
-    comes back to it)."""
-    before = _picture(page)
-    page.wait_for_timeout(500)
-    return _differs(_picture(page), before, less_than=0.5)
-
-
-def turned_and_reset(page) -> None:
-    """The seat's view turned by a drag, and "Reset view" turns it back to where it was."""
-    (start,) = wait(lambda: _settled(page))
-    box = page.locator("#view").bounding_box()
-    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-    page.mouse.move(x, y)
-    page.mouse.down()
-    page.mouse.move(x + 200, y + 40, steps=8)
-    page.mouse.up()
-    (turned,) = wait(lambda: _differs(_picture(page), start, more_than=5.0))
-    assert page.evaluate("PointAndGoViewLayout.resetSeat()"), "viser's own Reset View is in the view's page"
-    page.click("#view-reset")
-    (back,) = wait(lambda: _differs(_picture(page), start, less_than=2.0))
-    assert np.abs(back - start).mean() < np.abs(turned - start).mean() / 3
