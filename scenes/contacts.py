@@ -22,3 +22,22 @@ def touching(model: mujoco.MjModel, data: mujoco.MjData, first: np.ndarray, seco
     bodies = model.geom_bodyid[contacts.geom[active]]  # (n, 2)
     a, b = bodies[:, 0], bodies[:, 1]
     return bool(np.any((first[a] & second[b]) | (first[b] & second[a])))
+
+
+def pressed_hardest(model: mujoco.MjModel, data: mujoco.MjData, mask: np.ndarray) -> int | None:
+    """The geom outside the bodies of ``mask`` that an active contact presses hardest
+    against a body of ``mask`` (by the contact's normal force), or None if none does."""
+    best, best_force = None, 0.0
+    force = np.zeros(6)  # in the contact's frame: the normal force first, then friction
+    for i in range(data.ncon):
+        contact = data.contact[i]
+        if contact.exclude != 0:
+            continue
+        first, second = (int(g) for g in contact.geom)
+        inside = mask[model.geom_bodyid[first]], mask[model.geom_bodyid[second]]
+        if inside[0] == inside[1]:
+            continue
+        mujoco.mj_contactForce(model, data, i, force)
+        if force[0] > best_force:
+            best, best_force = (second if inside[0] else first), float(force[0])
+    return best

@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from scenes.body_words import geom_words
+from scenes.contacts import body_mask, pressed_hardest
 from scenes.robot import ASSETS_DIR, FINGER_TRAVEL_M, HOME_Q_RAD, RobotIndex
 from scenes.task import Task, TaskStatus
 
@@ -16,6 +18,13 @@ HOLD_LEAD_RAD = 0.003
 """How far a joint's target may stay ahead of the joint against the command (what
 holding a load the gravity compensation does not carry takes: a 0.4 kg box at
 0.7 m needs 1.4 mrad on joint 2); more was wound up against an obstacle."""
+
+HELD_BACK_LEAD = 0.5
+"""A joint whose target leads it by more than this fraction of the most its servo can
+push (forcerange / kp: where the servo's torque saturates) is held back by something.
+Measured on the banana scene with cartesian: in free motion at full speed the lead
+stays under 1 % of that; pressed down on the table it passes 50 % within 0.25 s and
+reaches 100 % within 0.75 s."""
 
 SETTLE_S = 0.3
 """Physics time run at reset with the arm held still, so that props (and the
@@ -52,6 +61,7 @@ class Scene:
         self._max_lead_rad = self.model.actuator_forcerange[self.robot.arm_actuators, 1] / self._kp
         self._q_target = np.zeros(7)
         self._qd_target = np.zeros(7)
+        self._robot_mask = body_mask(self.model, self.robot.bodies)
         self.reset(seed=0)
 
     @property
@@ -179,6 +189,16 @@ class Scene:
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, self.data.site_xmat[site])
         return quat
+
+    def held_back_by(self) -> str | None:
+        """What the arm is pressing on, in words ("the table"), while a joint is held back
+        (its servo's target far ahead of it: :data:`HELD_BACK_LEAD`); None while the arm
+        moves as commanded, or when nothing touches it (a joint at its limit)."""
+        lead = np.abs(self._q_target - self.data.qpos[self.robot.arm_qpos])
+        if np.all(lead <= HELD_BACK_LEAD * self._max_lead_rad):
+            return None
+        geom = pressed_hardest(self.model, self.data, self._robot_mask)
+        return None if geom is None else geom_words(self.model, geom)
 
     def observe(self) -> TaskStatus:
         """The task's status now; call once per control tick."""

@@ -43,6 +43,10 @@ class Tick:
     """The mode ignores the stick until it has been back at neutral once (after a mode
     switch: controllers/stick_after_switch.py). Not in :meth:`as_record`: the log
     holds the samples and the mode switches it follows from."""
+    held_back_by: str | None = None
+    """What the arm is pressing on, in words, while it is held back (the command runs
+    ahead of it: :meth:`scenes.Scene.held_back_by`); None while it moves as asked. For
+    the participant's HUD, who cannot feel it; not in :meth:`as_record` either."""
 
     def as_record(self) -> dict[str, object]:
         """The tick as plain data (the fields of a `pointandgo drive` line)."""
@@ -125,4 +129,5 @@ class Teleoperation:
             task=task,
             joystick=joystick,
             waits_for_neutral=self.status.waits_for_neutral,
+            held_back_by=scene.held_back_by(),
         )

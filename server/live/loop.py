@@ -279,9 +279,9 @@ class SessionLoop:
         """The latest tick as a `drive` record, plus the trial's instruction, what the
         system commands the gripper (0 open, 1 closed; ``gripper`` is the closure
         measured), whether the mode waits for the stick to go back to neutral after a
-        switch (``waits_for_neutral``), whether the clock has ``started`` (a study
-        trial's waits for its view), the page's reports (ClientHealth) and the loop's
-        health."""
+        switch (``waits_for_neutral``), what holds the arm back (``held_back_by``),
+        whether the clock has ``started`` (a study trial's waits for its view), the
+        page's reports (ClientHealth) and the loop's health."""
         record = self._latest.as_record()
         now = time.monotonic()
         with self._client_lock:  # not the control lock: a tick holds that
@@ -296,6 +296,7 @@ class SessionLoop:
             "time_limit_s": self.recording.spec.time_limit_s if self.recording is not None else None,
             "instruction": self._instruction,
             "waits_for_neutral": self._latest.waits_for_neutral,
+            "held_back_by": self._latest.held_back_by,
             "client": client,
             "real_time_factor": None if (rtf := self.real_time_factor()) is None else round(rtf, 4),
             "input_stale": self.latch.stale(now),

@@ -198,6 +198,7 @@ def _hud(t: float, **changes: object) -> dict[str, object]:
         "outcome": None,
         "time_limit_s": TIME_LIMIT_S,
         "waits_for_neutral": False,
+        "held_back_by": None,
     } | changes
     assert set(message) - {"type"} == set(HUD_FIELDS), "the server's HUD message"
     return message
@@ -276,6 +277,16 @@ def test_after_a_switch_the_hud_says_the_new_mode_waits_for_the_stick_to_be_let_
     _send(page, socket, _hud(0.1, mode="rotation", mode_switches=1, waits_for_neutral=True))
     assert _text(page, "hud-robot") == "waiting: let go of the stick to move in the new mode"
     _send(page, socket, _hud(0.2, mode="rotation", mode_switches=1))
+    assert _text(page, "hud-robot") == "following the input"
+
+
+def test_an_arm_held_back_by_what_it_presses_on_is_said(page):
+    """A participant far away cannot feel the arm press on the table: the robot line
+    says what holds it back, and goes back to following once it moves again."""
+    socket = _open(page, "/trial").latest
+    _send(page, socket, _hud(0.1, held_back_by="the table"))
+    assert _text(page, "hud-robot") == "held back: pressing on the table"
+    _send(page, socket, _hud(0.2))
     assert _text(page, "hud-robot") == "following the input"
 
 

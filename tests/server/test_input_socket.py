@@ -11,7 +11,7 @@ from tests.waiting import until
 
 HUD_FIELDS = {"type", "t", "system", "mode", "mode_switches", "success", "input_stale", "real_time_factor"}
 HUD_FIELDS |= {"gripper", "gripper_command", "progress", "trial", "instruction"}
-HUD_FIELDS |= {"started", "trial_over", "outcome", "time_limit_s", "waits_for_neutral"}
+HUD_FIELDS |= {"started", "trial_over", "outcome", "time_limit_s", "waits_for_neutral", "held_back_by"}
 
 
 def _input(axes=(0, 0, 0), buttons=()):

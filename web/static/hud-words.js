@@ -73,5 +73,9 @@ window.PointAndGoHudWords = (() => {
   // (controllers/stick_after_switch.py): the HUD's waits_for_neutral.
   const WAITING_FOR_NEUTRAL = "waiting: let go of the stick to move in the new mode";
 
-  return { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, clock, timeWords, endedTime, gripperWords, progressWords };
+  // The arm cannot move as asked: it presses on something (the HUD's held_back_by, in
+  // words: scenes/body_words.py), which a participant far away cannot feel.
+  const heldBackWords = (what) => `held back: pressing on ${what}`;
+
+  return { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, heldBackWords, clock, timeWords, endedTime, gripperWords, progressWords };
 })();

@@ -24,8 +24,8 @@
   const inputUrl = new URL(root.dataset.inputUrl, window.location.href);
   inputUrl.protocol = inputUrl.protocol === "https:" ? "wss:" : "ws:";
   const hud = (id) => document.getElementById(id);
-  const { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, timeWords, endedTime, gripperWords, progressWords } =
-    PointAndGoHudWords;
+  const { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, heldBackWords } = PointAndGoHudWords;
+  const { timeWords, endedTime, gripperWords, progressWords } = PointAndGoHudWords;
   const view = document.getElementById("view");
   const study = root.dataset.study !== undefined;
   let viewShown = !study; // a study page sends input once its view has drawn
@@ -188,7 +188,9 @@
         ? "stopped: no input is reaching it"
         : message.waits_for_neutral
           ? WAITING_FOR_NEUTRAL
-          : "following the input";
+          : message.held_back_by
+            ? heldBackWords(message.held_back_by)
+            : "following the input";
     }
     const rtf = message.real_time_factor;
     hud("hud-speed").textContent =

@@ -45,10 +45,11 @@ HUD_PERIOD_S = 0.1
 HUD_FIELDS = (
     *("t", "system", "mode", "mode_switches", "success", "input_stale", "real_time_factor"),
     *("gripper", "gripper_command", "progress", "trial", "instruction"),
-    *("started", "trial_over", "outcome", "time_limit_s", "waits_for_neutral"),
+    *("started", "trial_over", "outcome", "time_limit_s", "waits_for_neutral", "held_back_by"),
 )
 """What the HUD message carries of the session's state; ``waits_for_neutral``: after a
-mode switch the new mode ignores the stick until it is let go (the page says so)."""
+mode switch the new mode ignores the stick until it is let go (the page says so);
+``held_back_by``: what the arm presses on while it cannot move as asked, in words."""
 CLOSE_UNSUPPORTED = 1003
 CLOSE_UNKNOWN_SESSION = 4404
 CLOSE_REPLACED = 4409
