@@ -36,7 +36,8 @@ JOINT_SPEED_LIMIT_RAD_S = np.array([1.39, 1.39, 1.39, 1.39, 1.22, 1.22, 1.22])
 """Kinova Gen3 datasheet joint speed limits (joints 1-4, 5-7)."""
 
 ROBOT_BODIES_ROOT = "gen3_mount"
-GRIPPER_BODIES = ("gripper_base", "finger_left", "finger_right")
+FINGER_BODIES = ("finger_left", "finger_right")
+GRIPPER_BODIES = ("gripper_base", *FINGER_BODIES)
 
 
 @dataclass(frozen=True)

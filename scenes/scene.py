@@ -7,7 +7,7 @@ import numpy as np
 
 from scenes.body_words import geom_words
 from scenes.contacts import body_mask, pressed_hardest
-from scenes.robot import ASSETS_DIR, FINGER_TRAVEL_M, HOME_Q_RAD, RobotIndex
+from scenes.robot import ASSETS_DIR, FINGER_BODIES, FINGER_TRAVEL_M, HOME_Q_RAD, RobotIndex
 from scenes.task import Task, TaskStatus
 
 START_Q_RAD = HOME_Q_RAD
@@ -21,10 +21,11 @@ holding a load the gravity compensation does not carry takes: a 0.4 kg box at
 
 HELD_BACK_LEAD = 0.5
 """A joint whose target leads it by more than this fraction of the most its servo can
-push (forcerange / kp: where the servo's torque saturates) is held back by something.
-Measured on the banana scene with cartesian: in free motion at full speed the lead
-stays under 1 % of that; pressed down on the table it passes 50 % within 0.25 s and
-reaches 100 % within 0.75 s."""
+push (forcerange / kp: where the servo's torque saturates), the way the command goes,
+is held back by something. Measured with the four systems in three scenes: in free
+motion within the workspace the lead stays at about 1 % of that (10 % at full reach);
+pressed down on the apple or the table it passes 50 % 0.3-0.4 s after the first
+contact."""
 
 SETTLE_S = 0.3
 """Physics time run at reset with the arm held still, so that props (and the
@@ -62,6 +63,7 @@ class Scene:
         self._q_target = np.zeros(7)
         self._qd_target = np.zeros(7)
         self._robot_mask = body_mask(self.model, self.robot.bodies)
+        self._fingers = frozenset(self.model.body(name).id for name in FINGER_BODIES)
         self.reset(seed=0)
 
     @property
@@ -191,13 +193,15 @@ class Scene:
         return quat
 
     def held_back_by(self) -> str | None:
-        """What the arm is pressing on, in words ("the table"), while a joint is held back
-        (its servo's target far ahead of it: :data:`HELD_BACK_LEAD`); None while the arm
-        moves as commanded, or when nothing touches it (a joint at its limit)."""
-        lead = np.abs(self._q_target - self.data.qpos[self.robot.arm_qpos])
-        if np.all(lead <= HELD_BACK_LEAD * self._max_lead_rad):
+        """What the arm is pressing on, in words ("the table"), while the command drives a
+        joint that is held back (its servo's target far ahead of it, the way the command
+        goes: :data:`HELD_BACK_LEAD`); None while the arm moves as commanded, once the
+        command no longer pushes (a stick let go), or when it touches nothing."""
+        lead = self._q_target - self.data.qpos[self.robot.arm_qpos]
+        pushed = (np.abs(lead) > HELD_BACK_LEAD * self._max_lead_rad) & (lead * self._qd_target > 0.0)
+        if not pushed.any():
             return None
-        geom = pressed_hardest(self.model, self.data, self._robot_mask)
+        geom = pressed_hardest(self.model, self.data, self._robot_mask, self._fingers)
         return None if geom is None else geom_words(self.model, geom)
 
     def observe(self) -> TaskStatus:

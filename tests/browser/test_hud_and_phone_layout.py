@@ -288,6 +288,9 @@ def test_an_arm_held_back_by_what_it_presses_on_is_said(page):
     assert _text(page, "hud-robot") == "held back: pressing on the table"
     _send(page, socket, _hud(0.2))
     assert _text(page, "hud-robot") == "following the input"
+    # No input reaching the robot says more: what the stick does, nothing.
+    _send(page, socket, _hud(0.3, held_back_by="the table", input_stale=True))
+    assert _text(page, "hud-robot") == "stopped: no input is reaching it"
 
 
 def test_a_gamepad_gone_while_nothing_new_comes_is_said_beside_it(page):

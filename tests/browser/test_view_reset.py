@@ -48,6 +48,10 @@ WATCH = """() => {
 FRAMES = "() => document.getElementById('view').contentWindow.__frames ?? null"
 """The seat view page's animation frames since it was watched; None once it has reloaded."""
 
+VISER_RESET = """() => [...document.getElementById("view").contentDocument.querySelectorAll("button")]
+  .some((button) => button.textContent.trim() === "Reset View")"""
+"""Whether viser's own (hidden) "Reset View" is in the seat view's page, not pressed."""
+
 REST_FRAMES = 5
 """Frames drawn without a change that make a view at rest."""
 SAME = 0.5
@@ -83,7 +87,7 @@ def _turned_and_reset(page):
     if moved is True or turned is None:
         return RELOADED
     assert _differs(turned, start, more_than=5.0), "the drag turned the view"
-    assert page.evaluate("PointAndGoViewLayout.resetSeat()"), "viser's own Reset View is in the view's page"
+    assert page.evaluate(VISER_RESET), "viser's own Reset View, which the page's button presses, is there"
     page.click("#view-reset")
     back = wait(lambda: page.evaluate(FRAMES) is None or _differs(_picture(page), start, less_than=2.0))
     if back is True:
@@ -107,6 +111,7 @@ def _at_rest(page):
                 return seen
         if page.evaluate(FRAMES) is None:
             return None
+        page.wait_for_timeout(250)  # the canvas not there yet, or the view changed
     raise AssertionError(f"the seat's view was never at rest in {WAIT_TIMEOUT_S} s")
 
 

@@ -24,3 +24,10 @@ def test_a_table_leg_is_the_table_and_a_wall_is_itself():
     assert geom_words(model, model.geom("table_leg_2").id) == "the table"
     assert geom_words(model, model.geom("wall").id) == "the wall"
     assert geom_words(model, model.geom("floor").id) == "the floor"
+
+
+def test_the_things_a_task_names_are_called_what_its_instruction_calls_them():
+    banana, cereal = make_scene("banana").model, make_scene("cereal").model
+    assert geom_words(banana, banana.body("target_bowl").geomadr[0]) == "the bowl"
+    assert geom_words(cereal, cereal.body("cereal_box").geomadr[0]) == "the cereal box"
+    assert geom_words(cereal, cereal.body("cereal_7").geomadr[0]) == "the cereal"

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from controllers import JoystickSample, make_system
+from controllers.policies import POINT_DOWN, ScriptedArm
 from scenes import make_scene
 from scenes.contacts import body_mask, touching
+from scenes.robot import FINGER_BODIES
 from server.teleop import Teleoperation
 
 DOWN = JoystickSample(twist=-1.0)  # cartesian's translation mode: twist moves along z
@@ -38,7 +40,7 @@ def test_an_arm_pressed_down_on_the_apple_says_so_and_stops_saying_it_once_it_ri
     # Over the apple (scenes/tasks/banana.py puts it there), then down onto it.
     _drive(teleop, RIGHT, 1.0)
     _drive(teleop, FORWARD, 1.0)
-    pressed = _drive(teleop, DOWN, 4.0)  # 2.4 s down to it, then pressed on it
+    pressed = _drive(teleop, DOWN, 3.5)  # 2.4 s down to it, then pressed on it
     scene = teleop.scene
     apple = body_mask(scene.model, [scene.model.body("apple").id])
     robot = body_mask(scene.model, scene.robot.bodies)
@@ -54,3 +56,23 @@ def test_an_arm_pressed_down_on_the_apple_says_so_and_stops_saying_it_once_it_ri
     rising = _drive(teleop, UP, 1.0)
     assert rising[-1].pinch_pos[2] > last[-1].pinch_pos[2] + 0.03, "it comes up again"
     assert {tick.held_back_by for tick in rising[10:]} == {None}, "said no more within 0.1 s"
+
+
+def test_a_held_banana_pushed_onto_the_plate_names_the_plate():
+    """What the arm holds is not what holds it back: the banana, held between both
+    fingers, pushed down onto the plate it lay on."""
+    scene = make_scene("banana")
+    scene.reset(seed=0, noise=False)
+    arm = ScriptedArm(scene)  # the banana's free end from above (tests/scenes/test_grasp.py)
+    arm.move_to(np.array([0.55, -0.22, 0.26]), POINT_DOWN)
+    arm.move_to(np.array([0.55, -0.22, 0.142]), POINT_DOWN)
+    arm.grip(1.0)
+    arm.move_to(np.array([0.55, -0.22, 0.20]), POINT_DOWN)
+    teleop = Teleoperation(scene, make_system("cartesian", scene="banana"))
+    teleop.system.reset(scene.arm_q, gripper=1.0)
+    pushed = _drive(teleop, DOWN, 2.0)
+    model, data = scene.model, scene.data
+    banana = body_mask(model, [model.body("banana").id])
+    for finger in FINGER_BODIES:
+        assert touching(model, data, banana, body_mask(model, [model.body(finger).id])), "still held"
+    assert {tick.held_back_by for tick in pushed[-50:]} == {"the plate"}
