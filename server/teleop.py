@@ -44,9 +44,10 @@ class Tick:
     switch: controllers/stick_after_switch.py). Not in :meth:`as_record`: the log
     holds the samples and the mode switches it follows from."""
     held_back_by: str | None = None
-    """What the arm is pressing on, in words, while it is held back (the command runs
-    ahead of it: :meth:`scenes.Scene.held_back_by`); None while it moves as asked. For
-    the participant's HUD, who cannot feel it; not in :meth:`as_record` either."""
+    """What the arm is pressing on, in words, while it is held back (the command drives
+    a joint its servo cannot move: :meth:`scenes.Scene.held_back_by`); None while it
+    moves as asked or nothing drives it. For the participant's HUD, who cannot feel it;
+    not in :meth:`as_record` either."""
 
     def as_record(self) -> dict[str, object]:
         """The tick as plain data (the fields of a `pointandgo drive` line)."""

@@ -77,5 +77,14 @@ window.PointAndGoHudWords = (() => {
   // words: scenes/body_words.py), which a participant far away cannot feel.
   const heldBackWords = (what) => `held back: pressing on ${what}`;
 
-  return { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, heldBackWords, clock, timeWords, endedTime, gripperWords, progressWords };
+  return {
+    WAITING_FOR_VIEW,
+    WAITING_FOR_NEUTRAL,
+    heldBackWords,
+    clock,
+    timeWords,
+    endedTime,
+    gripperWords,
+    progressWords,
+  };
 })();
