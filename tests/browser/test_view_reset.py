@@ -46,7 +46,7 @@ WATCH = """() => {
   view.requestAnimationFrame = (callback) => request((time) => { view.__frames += 1; callback(time); });
 }"""
 FRAMES = "() => document.getElementById('view').contentWindow.__frames ?? null"
-"""The seat view page's animation frames since it was watched; None once it has reloaded."""
+"""The seat view page's animation frames since WATCH; null once it has reloaded."""
 
 VISER_RESET = """() => [...document.getElementById("view").contentDocument.querySelectorAll("button")]
   .some((button) => button.textContent.trim() === "Reset View")"""
@@ -56,61 +56,79 @@ REST_FRAMES = 5
 """Frames drawn without a change that make a view at rest."""
 SAME = 0.5
 """Two pictures of the view this close (mean grey levels) are the same."""
-RELOADED = "reloaded"
+
+
+class _ViewReloadedError(Exception):
+    """The seat's view reloaded: what it showed, and its camera, are gone."""
 
 
 def test_reset_view_puts_the_turned_seat_view_back(browser, server):
     with live_page(browser, server) as (page, _):
         for _ in range(2):
-            if _turned_and_reset(page) != RELOADED:
+            try:
+                _turned_and_reset(page)
                 return
+            except _ViewReloadedError:
+                continue
         pytest.fail("the seat's view reloaded twice")
 
 
 def _turned_and_reset(page):
-    """The seat's view turned by a drag, and "Reset view" turns it back to where it was;
-    RELOADED if the view reloaded meanwhile."""
+    """The seat's view turned by a drag, and "Reset view" turns it back to where it was
+    (_ViewReloadedError if the view reloaded meanwhile)."""
     page.evaluate(WATCH)
     start = _at_rest(page)
-    if start is None:
-        return RELOADED
     box = page.locator("#view").bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
     page.mouse.down()
-    page.mouse.move(x + 200, y + 40, steps=8)
-    moved = wait(lambda: page.evaluate(FRAMES) is None or _differs(_picture(page), start, more_than=5.0))
-    page.mouse.up()
+    try:
+        page.mouse.move(x + 200, y + 40, steps=8)
+        _until(page, lambda: _differs(_picture(page), start, more_than=5.0))
+    finally:
+        page.mouse.up()
     # At rest before Reset view: a drag past the bounds is put back by the server, and a
     # correction that comes after Reset view undoes it (docs/architecture.md, "The 3D view").
-    turned = None if page.evaluate(FRAMES) is None else _at_rest(page)
-    if moved is True or turned is None:
-        return RELOADED
+    turned = _at_rest(page)
     assert _differs(turned, start, more_than=5.0), "the drag turned the view"
     assert page.evaluate(VISER_RESET), "viser's own Reset View, which the page's button presses, is there"
     page.click("#view-reset")
-    back = wait(lambda: page.evaluate(FRAMES) is None or _differs(_picture(page), start, less_than=2.0))
-    if back is True:
-        return RELOADED
-    assert np.abs(back[0] - start).mean() < np.abs(turned - start).mean() / 3
-    return None
+    (back,) = _until(page, lambda: _differs(_picture(page), start, less_than=2.0))
+    assert np.abs(back - start).mean() < np.abs(turned - start).mean() / 3
+
+
+def _until(page, condition):
+    """``wait`` for ``condition``, or _ViewReloadedError once the view has reloaded."""
+
+    def looked():
+        _frames(page)
+        return condition()
+
+    return wait(looked)
+
+
+def _frames(page):
+    """The seat view page's animation frames since it was watched (_ViewReloadedError if it has
+    reloaded since)."""
+    frames = page.evaluate(FRAMES)
+    if frames is None:
+        raise _ViewReloadedError
+    return frames
 
 
 def _at_rest(page):
     """The seat's view once it has drawn REST_FRAMES frames, over a second at least,
-    without a change; None if it reloads first."""
+    without a change (_ViewReloadedError if it reloads first)."""
     deadline = time.monotonic() + WAIT_TIMEOUT_S
     while time.monotonic() < deadline:
-        frames, since, picture = page.evaluate(FRAMES), time.monotonic(), _picture(page)
-        while frames is not None and picture is not None and time.monotonic() < deadline:
+        frames, since, picture = _frames(page), time.monotonic(), _picture(page)
+        while picture is not None and time.monotonic() < deadline:
             page.wait_for_timeout(250)
-            now, seen = page.evaluate(FRAMES), _picture(page)
-            if now is None or not _differs(seen, picture, less_than=SAME):
+            seen = _picture(page)
+            if not _differs(seen, picture, less_than=SAME):
                 break
-            if now - frames >= REST_FRAMES and time.monotonic() - since >= 1.0:
+            if _frames(page) - frames >= REST_FRAMES and time.monotonic() - since >= 1.0:
                 return seen
-        if page.evaluate(FRAMES) is None:
-            return None
         page.wait_for_timeout(250)  # the canvas not there yet, or the view changed
     raise AssertionError(f"the seat's view was never at rest in {WAIT_TIMEOUT_S} s")
 

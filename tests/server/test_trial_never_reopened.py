@@ -14,12 +14,10 @@ import pytest
 from sqlalchemy.exc import OperationalError
 
 import server.trials.runner as runner_module
-from server.live.sessions import LiveSessions
 from server.settings import Settings
-from server.trials.recorder import Recorder
 from server.trials.runner import NOT_STORED, TrialRunner
 from study.participants.progress import finish_trial as real_finish_trial
-from tests.server.test_trial_runner import GRACE_S, _participant, _trial, _trials
+from tests.server.test_trial_runner import GRACE_S, _participant, _trial, _trials, running_trials
 from tests.waiting import until
 
 
@@ -28,13 +26,8 @@ def runner(engine, database_url):
     settings = Settings(
         viewer=False, max_sessions=2, database_url=database_url, trial_reconnect_grace_s=GRACE_S
     )
-    sessions = LiveSessions(settings)
-    recorder = Recorder(engine)
-    trials = TrialRunner(sessions, engine, recorder, settings)
-    yield trials
-    trials.close()
-    recorder.close()
-    sessions.close_all()
+    with running_trials(engine, settings) as trials:
+        yield trials
 
 
 def _end_not_stored(caplog) -> bool:

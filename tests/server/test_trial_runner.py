@@ -152,13 +152,22 @@ def settings(database_url):
 
 @pytest.fixture
 def runner(engine, settings):
+    with running_trials(engine, settings) as trials:
+        yield trials
+
+
+@contextlib.contextmanager
+def running_trials(engine, settings):
+    """A TrialRunner over live sessions and a recorder of its own, all closed after."""
     sessions = LiveSessions(settings)
     recorder = Recorder(engine)
     trials = TrialRunner(sessions, engine, recorder, settings)
-    yield trials
-    trials.close()
-    recorder.close()
-    sessions.close_all()
+    try:
+        yield trials
+    finally:
+        trials.close()
+        recorder.close()
+        sessions.close_all()
 
 
 def _aim_at_red(engine, runner, **preset):
