@@ -19,6 +19,7 @@ from controllers import MODES, SYSTEM_NAMES, ControllerError, make_system
 from scenes import SCENE_NAMES, SceneError, make_scene
 from server.commands import admin as admin_commands
 from server.commands import analyze as analyze_commands
+from server.commands import bot as bot_commands
 from server.commands import db as db_commands
 from server.commands import demo as demo_commands
 from server.commands import export as export_commands
@@ -37,6 +38,7 @@ app.command(name="export")(export_commands.export)
 app.command(name="analyze")(analyze_commands.analyze_command)
 app.command(name="demo-study")(demo_commands.demo_study)
 app.command(name="train-scl")(train_scl_commands.train_scl)
+app.command(name="bot")(bot_commands.bot)
 
 
 @app.command()

@@ -68,6 +68,9 @@ class TaskCommand(NamedTuple):
     angular_velocity: np.ndarray  # (3,) [rad/s] of the tool, about the pinch
     gripper: float  # 0 open, 1 closed
     phase: str  # the step the policy is in
+    target: Pose | None = None
+    """The pose the step servoes toward (None once the policy is done): a simulated
+    participant aims at it, where a system under position control needs a pose."""
 
 
 Target = Callable[[Observation], Pose]
@@ -136,7 +139,7 @@ class PhasedPolicy(ABC):
     def command(self, observation: Observation) -> TaskCommand:
         """This tick's command from what is observed (advancing a step that is done)."""
         if self._index >= len(self._steps):
-            return self._ramped(np.zeros(3), np.zeros(3), self._last_gripper(), "done")
+            return self._ramped(np.zeros(3), np.zeros(3), self._last_gripper(), "done", None)
         step = self._steps[self._index]
         target = step.target(observation)
         position_error, rotation_error = pose_error(target, observation.pinch)
@@ -151,7 +154,7 @@ class PhasedPolicy(ABC):
             self._index += 1
             self._step_start_s = observation.t_s
         velocity, omega = self._servo(position_error, rotation_error)
-        return self._ramped(velocity, omega, step.gripper, step.name)
+        return self._ramped(velocity, omega, step.gripper, step.name, target)
 
     @abstractmethod
     def _plan(self, scene: Scene) -> list[Step]:
@@ -172,7 +175,9 @@ class PhasedPolicy(ABC):
         )
         return velocity / ratio, omega / ratio
 
-    def _ramped(self, velocity: np.ndarray, omega: np.ndarray, gripper: float, phase: str) -> TaskCommand:
+    def _ramped(
+        self, velocity: np.ndarray, omega: np.ndarray, gripper: float, phase: str, target: Pose | None
+    ) -> TaskCommand:
         """The command, its change per tick limited to the control systems' accelerations
         (their ramp: full speed in 0.1 s), so a new step does not kick the arm."""
         dt = self.control_dt_s
@@ -183,7 +188,7 @@ class PhasedPolicy(ABC):
             float(np.linalg.norm(dw)) / (self.settings.angular_accel_rad_s2 * dt),
         )
         self._velocity, self._omega = self._velocity + dv / excess, self._omega + dw / excess
-        return TaskCommand(self._velocity.copy(), self._omega.copy(), gripper, phase)
+        return TaskCommand(self._velocity.copy(), self._omega.copy(), gripper, phase, target)
 
     def _freeze(self, observation: Observation) -> None:
         """Keep the pinch pose as it is now (a step's ``on_done``), for :meth:`_frozen`."""

@@ -1,0 +1,138 @@
+"""A simulated participant at the stick: a task policy's intent, carried out through one
+control system's stick and buttons by a person (server/bot/human.py).
+
+Each call of :meth:`Driver.act` is one input sample (the page sends 60 a second):
+it takes what the participant sees now (the scene as the view showed it a reaction
+time ago, and the mode the page names) and returns the stick and the buttons held.
+Besides steering, the participant presses the gripper's button when the policy's
+gripper changes, switches mode when the other mode has the work
+(server/bot/hands.py), and pauses: around each switch and before each new part of
+the task.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.policies import Observation, PhasedPolicy
+from server.bot.hands import NEUTRAL, Hands, Stick, Tool
+from server.bot.human import Hand, Person
+
+MIN_MODE_S = 1.0
+"""A participant stays at least this long in a mode they switched to [s]: no flicker
+between two modes that each have a little to do."""
+GRIP_PAUSE_S = 0.15
+"""The stick let go before a gripper button is pressed [s]."""
+
+
+@dataclass(frozen=True)
+class _Pause:
+    seconds: float
+
+
+@dataclass(frozen=True)
+class _Press:
+    button: str
+
+
+@dataclass(frozen=True)
+class _Entered:
+    """The mode the participant is in now (after a press, once they have taken it in)."""
+
+    mode: str
+
+
+Action = _Pause | _Press | _Entered
+
+
+class Driver:
+    """One trial's participant: a policy and the hands of the trial's system."""
+
+    def __init__(self, policy: PhasedPolicy, hands: Hands, person: Person, hand: Hand) -> None:
+        self.policy, self.hands, self.person, self.hand = policy, hands, person, hand
+        self.mode = hands.modes[0]
+        self.gripper = 0.0
+        self.phase = ""
+        self.switches = 0
+        """Mode presses made."""
+        self._queue: deque[Action] = deque()
+        self._pause_until = 0.0
+        self._mode_since = 0.0
+        self._last_t = 0.0
+
+    def start(self, observation: Observation, tool: Tool, mode: str, gripper: float) -> None:
+        """The trial begins: the policy plans from the scene as it is seen now."""
+        self.policy.reset(observation.scene)
+        self.mode, self.gripper = mode, gripper
+        self.hands.entered(mode, tool)
+        self._mode_since = self._last_t = observation.t_s
+        self.hand.new_movement()
+
+    def act(self, observation: Observation, tool: Tool) -> tuple[Stick, tuple[str, ...]]:
+        """The stick and buttons of this sample, from what is seen."""
+        t = observation.t_s
+        dt, self._last_t = max(0.0, t - self._last_t), t
+        if t < self._pause_until:
+            return NEUTRAL, ()
+        if self._queue:
+            return self._next(t, tool)
+        command = self.policy.command(observation)
+        if command.phase != self.phase:
+            first = not self.phase
+            self.phase = command.phase
+            self.hand.new_movement()
+            if not first and self.person.phase_pause_s:
+                return self._plan(t, tool, _Pause(self.person.phase_pause_s))
+        if command.gripper != self.gripper:
+            self.gripper = command.gripper
+            return self._plan(t, tool, _Pause(GRIP_PAUSE_S), _Press("close" if command.gripper else "open"))
+        if t - self._mode_since >= MIN_MODE_S:
+            wanted = self.hands.wanted_mode(self.mode, command, tool)
+            if wanted != self.mode:
+                return self._plan(t, tool, *self._switch_to(wanted))
+            if self.hands.rehome(self.mode, command, tool):
+                return self._plan(t, tool, *self._switch_to(self._other()), *self._switch_to(self.mode))
+        stick = self.hands.stick(self.mode, command, tool)
+        return self.hand.hold(stick, dt), ()
+
+    def _other(self) -> str:
+        modes = self.hands.modes
+        return modes[(modes.index(self.mode) + 1) % len(modes)]
+
+    def _switch_to(self, mode: str) -> list[Action]:
+        pause = _Pause(self.person.switch_pause_s)
+        return [pause, _Press("mode"), _Pause(self.person.switch_pause_s), _Entered(mode)]
+
+    def _plan(self, t: float, tool: Tool, *actions: Action) -> tuple[Stick, tuple[str, ...]]:
+        self._queue.extend(actions)
+        return self._next(t, tool)
+
+    def _next(self, t: float, tool: Tool) -> tuple[Stick, tuple[str, ...]]:
+        while self._queue:
+            action = self._queue.popleft()
+            if isinstance(action, _Pause):
+                self._pause_until = t + action.seconds
+                return NEUTRAL, ()
+            if isinstance(action, _Press):
+                if action.button == "mode":
+                    self.switches += 1
+                return NEUTRAL, (action.button,)
+            self.mode, self._mode_since = action.mode, t
+            self.hands.entered(action.mode, tool)
+            self.hand.new_movement()
+        return NEUTRAL, ()
+
+
+def tool_of(observation: Observation) -> Tool:
+    """The tool as a scene shows it (the scene the policy observes)."""
+    scene = observation.scene
+    robot = scene.robot
+    return Tool(
+        observation.pinch.pos,
+        observation.pinch.rot,
+        scene.site_pos(robot.wrist_center_site),
+        np.array(scene.arm_q),
+    )

@@ -1,0 +1,312 @@
+"""What a simulated participant has learned each control system's stick to do, and
+how they use it to carry out a task policy's intent.
+
+The policy (controllers/policies/) says, every tick, how the tool should move
+(the pinch's velocity and the tool's angular velocity, within the caps) and
+toward which pose. A :class:`Hands` turns that into what a participant does
+with the stick in the system's current mode, and says when the participant
+would rather be in the other mode. Each one holds the system's own description
+of its stick (controllers/cartesian.py, controllers/point_and_go.py,
+controllers/scl/system.py) as a participant learns it in a tutorial, read off
+the tool's pose as the 3D view shows it; none asks the server anything.
+
+- Cartesian: translation moves the pinch along the base axes (y forward, x to
+  the right, twist up); rotation turns the tool about its own axes. Each is
+  inverted exactly, one mode at a time.
+- Point and Go, translation: point, then go. The participant sweeps until the
+  gripper points along the way to go (or straight away from it, then they go
+  backward), goes forward once it does, and moves up or down with the twist.
+- Point and Go, rotation (position control): the stick's tilt is where the
+  tool turns to, from the orientation it had when the mode began (``home``),
+  at most alpha away; a turn further than alpha takes a new home (a switch out
+  and back in). The velocity ablation (png-vel) turns at a rate instead.
+- SCL: the tilt whose motion, through the learned map at the arm's joints, best
+  matches the intended motion.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from controllers import ControlSettings
+from controllers.frames import UP, frame2_axes, horizontal_direction, level_theta_align
+from controllers.kinematics import Kinematics
+from controllers.policies import TaskCommand
+from controllers.scl.system import SCLSystem
+
+Stick = tuple[float, float, float]
+"""x (right +), y (forward +), twist (counter-clockwise +), each in [-1, 1]."""
+NEUTRAL: Stick = (0.0, 0.0, 0.0)
+
+SWITCH_RATIO = 3.0
+"""A participant switches mode once the other mode has this many times the work left of
+the current one (as shares of full speed): one part of the motion at a time, as the
+paper's participants did, and the larger part first."""
+MIN_DEMAND = 0.05
+"""Work below this share of full speed is none (1.7 mm from the target, 1 degree)."""
+AIMED_RAD = math.radians(15.0)
+"""Point and Go: the participant goes forward once the gripper points within this of
+the way to go; beyond it they sweep first."""
+BACKWARD_RAD = math.radians(150.0)
+"""Point and Go: a way this far or further from where the gripper points is gone
+backward (the gripper aimed straight away from it) rather than turned to."""
+NEAR_M = 0.03
+"""Point and Go: this close to the target the participant only goes forward or back
+along where the gripper points, and sweeps only for a side error of more than
+SIDE_M: near the target a turn swings the way to it all over the place."""
+SIDE_M = 0.008
+FULL_SWEEP_RAD = math.radians(25.0)
+"""Point and Go: a pointing error this large or larger gets a full sweep (less: in
+proportion)."""
+LEVEL_ROLL_GAIN = 2.0
+"""Roll errors [rad] times this, over the turn cap, is the twist that corrects them."""
+AIM_GAIN_PER_S = 3.0
+"""The participant's speed toward the target [m/s per m, rad/s per rad] until it reaches
+full speed: slower than the policy's own servo (5 per s), because they act on what
+they saw a reaction time ago (server/bot/human.py), and a servo as quick as the
+policy's overshoots with that delay."""
+TURN_WEIGHT_M = 0.1
+"""SCL: a radian of the tool's turn counts as much as this many metres of the pinch's
+travel when the best tilt is chosen."""
+REHOME_SHARE = 0.9
+"""Point and Go's rotation: a turn that needs more than this share of alpha takes a new
+home first."""
+
+
+@dataclass(frozen=True)
+class Tool:
+    """The tool as the view shows it: pinch (3,) [m], rotation (3, 3) (columns x1 y1
+    z1), the wrist centre (3,) [m] and the arm's joints (7,) [rad], base frame."""
+
+    pinch: np.ndarray
+    rot: np.ndarray
+    wrist_center: np.ndarray
+    q: np.ndarray
+
+
+class Hands(ABC):
+    """A participant's use of one control system's stick."""
+
+    def __init__(self, modes: tuple[str, ...], settings: ControlSettings | None = None) -> None:
+        self.modes = modes
+        self.settings = settings or ControlSettings()
+        self.speed = self.settings.linear_speed_m_s
+        self.turn = self.settings.angular_speed_rad_s
+
+    def entered(self, mode: str, tool: Tool) -> None:  # noqa: B027 - optional hook
+        """The system is in ``mode`` now, the tool as it is (a switch, or the start)."""
+
+    def wanted_mode(self, mode: str, command: TaskCommand, tool: Tool) -> str:
+        """The mode the participant wants to be in for ``command``: the current one
+        while it has a good share of the work, else the one that has."""
+        if len(self.modes) == 1:
+            return mode
+        demand = {m: self.demand(m, command, tool) for m in self.modes}
+        other = max((m for m in self.modes if m != mode), key=demand.__getitem__)
+        if demand[other] >= MIN_DEMAND and demand[other] > SWITCH_RATIO * demand[mode]:
+            return other
+        return mode
+
+    def demand(self, mode: str, command: TaskCommand, tool: Tool) -> float:
+        """How much of the command is ``mode``'s to carry out, as a share of full speed:
+        a translation mode's the pinch's, a rotation mode's the turn."""
+        velocity, omega = self.wanted(command, tool)
+        if mode == "translation":
+            return float(np.linalg.norm(velocity)) / self.speed
+        return float(np.linalg.norm(omega)) / self.turn
+
+    def wanted(self, command: TaskCommand, tool: Tool) -> tuple[np.ndarray, np.ndarray]:
+        """The motion the participant wants [m/s], [rad/s]: toward the policy's target,
+        the pinch and the turn each on its own (one mode moves one of them), each up to
+        its cap; the policy's own command where it has no target (done)."""
+        if command.target is None:
+            return command.pinch_velocity, command.angular_velocity
+        velocity = AIM_GAIN_PER_S * (command.target.pos - tool.pinch)
+        omega = AIM_GAIN_PER_S * np.asarray(pin.log3(command.target.rot @ tool.rot.T))
+        return _capped(velocity, self.speed), _capped(omega, self.turn)
+
+    @abstractmethod
+    def stick(self, mode: str, command: TaskCommand, tool: Tool) -> Stick:
+        """The stick that carries out the mode's part of ``command``."""
+
+    def rehome(self, mode: str, command: TaskCommand, tool: Tool) -> bool:
+        """Whether the participant leaves the mode and comes back (a new home)."""
+        return False
+
+
+def _capped(vector: np.ndarray, cap: float) -> np.ndarray:
+    length = float(np.linalg.norm(vector))
+    return vector * (cap / length) if length > cap else vector
+
+
+def _clip(value: float) -> float:
+    return float(min(1.0, max(-1.0, value)))
+
+
+def _roll_error(command: TaskCommand, tool: Tool) -> float:
+    """The target's roll about the pointing axis z1 from the tool's [rad]."""
+    if command.target is None:
+        return 0.0
+    return float(np.asarray(pin.log3(command.target.rot @ tool.rot.T)) @ tool.rot[:, 2])
+
+
+class CartesianHands(Hands):
+    def stick(self, mode: str, command: TaskCommand, tool: Tool) -> Stick:
+        velocity, omega = self.wanted(command, tool)
+        if mode == "translation":
+            vx, vy, vz = (velocity / self.speed).tolist()
+            return _clip(-vy), _clip(vx), _clip(vz)
+        x1, y1, z1 = tool.rot.T
+        omega = omega / self.turn
+        return _clip(omega @ y1), _clip(omega @ x1), _clip(omega @ z1)
+
+
+class PointAndGoHands(Hands):
+    """Point and Go, rotation under position control (``velocity`` False) or velocity
+    control (the png-vel ablation)."""
+
+    def __init__(
+        self, modes: tuple[str, ...], settings: ControlSettings | None = None, *, velocity: bool = False
+    ) -> None:
+        super().__init__(modes, settings)
+        self.velocity = velocity
+        self._home: np.ndarray | None = None
+        self._z3 = np.array([1.0, 0.0, 0.0])
+        self._last_rot: np.ndarray | None = None
+
+    def entered(self, mode: str, tool: Tool) -> None:
+        self._track_z3(tool.rot)
+        if mode == "rotation":
+            self._home = tool.rot
+
+    def demand(self, mode: str, command: TaskCommand, tool: Tool) -> float:
+        if mode == "translation" or self.velocity or command.target is None:
+            return super().demand(mode, command, tool)
+        angle = float(np.linalg.norm(pin.log3(command.target.rot @ tool.rot.T)))
+        return min(1.0, angle * self.settings.orientation_gain_per_s / self.turn)
+
+    def stick(self, mode: str, command: TaskCommand, tool: Tool) -> Stick:
+        self._track_z3(tool.rot)
+        if mode == "translation":
+            return self._point_and_go(command, tool)
+        if self.velocity:
+            x2, y2 = _level_axes(tool.rot)
+            omega = self.wanted(command, tool)[1] / self.turn
+            return _clip(-(omega @ y2)), _clip(omega @ x2), self._twist(command, tool)
+        return self._toward_goal(command, tool)
+
+    def rehome(self, mode: str, command: TaskCommand, tool: Tool) -> bool:
+        if mode != "rotation" or self.velocity or command.target is None or self._home is None:
+            return False
+        x, y = self._tilt_to(command.target.rot)
+        reached = float(np.linalg.norm(pin.log3(tool.rot @ self._home.T)))
+        return math.hypot(x, y) > 1.0 and reached > REHOME_SHARE * self.settings.alpha_rad
+
+    def _point_and_go(self, command: TaskCommand, tool: Tool) -> Stick:
+        velocity = self.wanted(command, tool)[0] / self.speed
+        way = np.array([velocity[0], velocity[1], 0.0])
+        twist = _clip(float(velocity[2]))
+        if float(np.linalg.norm(way)) < 0.05:
+            return 0.0, 0.0, twist
+        if command.target is not None:
+            offset = command.target.pos - tool.pinch
+            offset[2] = 0.0
+            if float(np.linalg.norm(offset)) < NEAR_M:
+                along = float(offset @ self._z3)
+                side = float(np.linalg.norm(offset - along * self._z3))
+                if side < SIDE_M:
+                    return 0.0, _clip(AIM_GAIN_PER_S * along / self.speed), twist
+        error = _signed_angle(self._z3, way)
+        if abs(error) > BACKWARD_RAD:  # the way lies behind: aim the gripper straight away from it
+            error -= math.copysign(math.pi, error)
+        sweep = _clip(-error / FULL_SWEEP_RAD)  # right tilt turns clockwise (-z)
+        forward = _clip(float(way @ self._z3)) if abs(error) < AIMED_RAD else 0.0
+        return sweep, forward, twist
+
+    def _track_z3(self, rot: np.ndarray) -> None:
+        """Where the gripper goes forward: where it points, level; while it points
+        straight down or up, where it went last, turned as the tool has turned since
+        (as the system itself keeps it)."""
+        z3 = horizontal_direction(rot[:, 2], self.settings.vertical_cos)
+        if z3 is None and self._last_rot is not None:
+            z3 = horizontal_direction((rot @ self._last_rot.T) @ self._z3, 1e-9)
+        if z3 is not None:
+            self._z3 = z3
+        self._last_rot = rot
+
+    def _tilt_to(self, goal: np.ndarray) -> tuple[float, float]:
+        """The tilt (x, y) whose goal is ``goal``'s pointing axis, from home."""
+        assert self._home is not None
+        x2, y2 = frame2_axes(self._home, level_theta_align(self._home))
+        turn = np.asarray(pin.log3(goal @ self._home.T))
+        alpha = self.settings.alpha_rad
+        return -float(turn @ y2) / alpha, float(turn @ x2) / alpha
+
+    def _toward_goal(self, command: TaskCommand, tool: Tool) -> Stick:
+        if command.target is None or self._home is None:
+            return NEUTRAL
+        x, y = self._tilt_to(command.target.rot)
+        length = math.hypot(x, y)
+        if length > 1.0:
+            x, y = x / length, y / length
+        return x, y, self._twist(command, tool)
+
+    def _twist(self, command: TaskCommand, tool: Tool) -> float:
+        """theta_align rises with counter-clockwise twist, and joint 7 keeps x2 (turned
+        from x1 by theta_align) level: the gripper rolls the other way."""
+        return _clip(-LEVEL_ROLL_GAIN * _roll_error(command, tool) / self.turn)
+
+
+class SCLHands(Hands):
+    """The tilt that best matches the intended joint motion through the task's map."""
+
+    def __init__(self, task: str, settings: ControlSettings | None = None) -> None:
+        super().__init__(("scl",), settings)
+        self.system = SCLSystem.for_scene(self.settings, ("scl",), task)
+        self.kinematics = Kinematics()
+
+    def stick(self, mode: str, command: TaskCommand, tool: Tool) -> Stick:
+        self.kinematics.update(tool.q)
+        jacobian = self.kinematics.jacobian("pinch")
+        q_map = self.system.model.matrix(tool.q)
+        gain = self.system.map_gain(q_map, jacobian)
+        if gain == 0.0:
+            return NEUTRAL
+        # the tilt whose joint motion is nearest the intended one, in the metric of the
+        # tool's motion: the pinch's metres against the turn's radians weighted by
+        # TURN_WEIGHT_M (what a participant watches is mostly where the fingers go)
+        weights = np.array([1.0, 1.0, 1.0, TURN_WEIGHT_M, TURN_WEIGHT_M, TURN_WEIGHT_M])
+        wanted = weights * np.concatenate(self.wanted(command, tool))
+        moves = weights[:, None] * (jacobian @ (gain * q_map))  # (6, 2): each tilt's tool motion
+        tilt, *_ = np.linalg.lstsq(moves, wanted, rcond=None)
+        length = float(np.linalg.norm(tilt))
+        if length > 1.0:
+            tilt /= length
+        return float(tilt[0]), float(tilt[1]), 0.0
+
+
+def _level_axes(rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return frame2_axes(rot, level_theta_align(rot))
+
+
+def _signed_angle(frm: np.ndarray, to: np.ndarray) -> float:
+    """The angle [rad] about the vertical from ``frm`` to ``to`` (counter-clockwise +)."""
+    return float(math.atan2(float(np.cross(frm, to) @ UP), float(frm @ to)))
+
+
+def hands_for(
+    system: str, modes: tuple[str, ...], task: str, settings: ControlSettings | None = None
+) -> Hands:
+    """The hands of a system by its name, as the participant has come to know it."""
+    if system == "cartesian":
+        return CartesianHands(modes, settings)
+    if system in ("png", "png-vel"):
+        return PointAndGoHands(modes, settings, velocity=system == "png-vel")
+    if system == "scl":
+        return SCLHands(task, settings)
+    raise ValueError(f"no hands for the system {system!r}")

@@ -1,0 +1,100 @@
+"""The simulated participant as a person: how late they react, how long they pause,
+how steady their hand is. Drawn once per participant from their seed.
+
+Each number has its reason; where it comes from the literature of human motor
+control rather than from this study, it is a round figure of the usual range, not
+a fit:
+
+- A reaction time: what the participant does now follows what they saw this
+  long ago. Simple visual reaction times are about 0.2-0.25 s; acting on a 3D
+  view of a moving arm is a choice reaction, slower (0.25-0.4 s).
+- A pause around each mode switch: the stick let go, the button found and
+  pressed, the new mode taken in (the paper counts both: mode switches, and
+  pauses, stick at neutral for at least 0.1 s).
+- A pause when one part of the task is done and the next begins (the grasp
+  closed, the lift done): a look at the scene before going on.
+- Stick noise: the hand's tremor and drift, a slowly varying offset (an
+  Ornstein-Uhlenbeck process, correlated over a third of a second), a few
+  percent of full deflection.
+- Aim: each movement's direction is off by a few degrees, the same for the whole
+  movement, and corrected in the next.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from server.bot.hands import Stick
+
+REACTION_S = (0.25, 0.4)
+"""The range of a participant's reaction time [s] (drawn uniformly)."""
+SWITCH_PAUSE_S = (0.25, 0.6)
+"""The stick at neutral before a mode switch, and again after it [s], each."""
+PHASE_PAUSE_S = (0.3, 1.2)
+"""A look before the next part of the task [s]."""
+NOISE = (0.02, 0.06)
+"""The stick noise's size, a fraction of full deflection."""
+NOISE_TIME_S = 0.3
+AIM_SD_RAD = math.radians(6.0)
+"""The spread of a movement's direction error [rad]."""
+
+
+@dataclass(frozen=True)
+class Person:
+    """One participant's numbers (see the module's text)."""
+
+    reaction_s: float
+    switch_pause_s: float
+    phase_pause_s: float
+    noise: float
+    speed: float
+    """How far they push the stick, a share of what the motion wants (0.8-1)."""
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator) -> Person:
+        return cls(
+            reaction_s=float(rng.uniform(*REACTION_S)),
+            switch_pause_s=float(rng.uniform(*SWITCH_PAUSE_S)),
+            phase_pause_s=float(rng.uniform(*PHASE_PAUSE_S)),
+            noise=float(rng.uniform(*NOISE)),
+            speed=float(rng.uniform(0.8, 1.0)),
+        )
+
+    @classmethod
+    def steady(cls) -> Person:
+        """A participant without delay, noise or pauses: the policy through the stick only."""
+        return cls(reaction_s=0.0, switch_pause_s=0.0, phase_pause_s=0.0, noise=0.0, speed=1.0)
+
+
+class Hand:
+    """The stick as the person's hand holds it: noise, aim error, the dead zone."""
+
+    def __init__(self, person: Person, rng: np.random.Generator, dead_zone: float = 0.0) -> None:
+        self.person, self.rng, self.dead_zone = person, rng, dead_zone
+        self._drift = np.zeros(3)
+        self._aim_rad = 0.0
+
+    def new_movement(self) -> None:
+        """A new movement starts (a new mode, a new part of the task): a new aim error."""
+        self._aim_rad = float(self.rng.normal(0.0, AIM_SD_RAD)) if self.person.noise else 0.0
+
+    def hold(self, stick: Stick, dt_s: float) -> Stick:
+        """What the stick reads when the person means ``stick`` for ``dt_s`` [s]."""
+        if stick == (0.0, 0.0, 0.0):
+            return stick  # let go: a released stick springs back to neutral
+        x, y, twist = (self.person.speed * value for value in stick)
+        c, s = math.cos(self._aim_rad), math.sin(self._aim_rad)
+        x, y = c * x - s * y, s * x + c * y
+        if self.person.noise:
+            decay = math.exp(-dt_s / NOISE_TIME_S)
+            kick = self.person.noise * math.sqrt(1.0 - decay * decay)
+            self._drift = decay * self._drift + kick * self.rng.normal(size=3)
+            x, y, twist = x + self._drift[0], y + self._drift[1], twist + self._drift[2]
+        return self._dead(x), self._dead(y), self._dead(twist)
+
+    def _dead(self, value: float) -> float:
+        value = min(1.0, max(-1.0, value))
+        return 0.0 if abs(value) < self.dead_zone else round(value, 4)

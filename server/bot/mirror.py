@@ -1,0 +1,110 @@
+"""The scene as a simulated participant sees it: a local copy of the trial's scene, its
+joints set to what the 3D view shows.
+
+The scenes are the project's own (scenes/), so the participant knows what is on the
+table and how the arm is built, as one who has seen the tutorial's pictures; where
+things are and how the arm stands it learns only from the view (server/bot/view.py).
+Each body's joints are read back from its pose against its parent's: a hinge's angle,
+a slide's travel, a free body's pose. The task policies then observe this copy as
+they would the real scene (controllers/policies/policy.py ``Observation``).
+"""
+
+from __future__ import annotations
+
+import re
+
+import mujoco
+import numpy as np
+
+from controllers.policies import Observation
+from scenes import Scene, make_scene
+from server.bot.view import View
+
+BODIES = "/bodies/"
+BATCHES = "/batches/"
+
+
+def _rotation(wxyz: np.ndarray) -> np.ndarray:
+    matrix = np.empty(9)
+    mujoco.mju_quat2Mat(matrix, np.asarray(wxyz, dtype=float))
+    return matrix.reshape(3, 3)
+
+
+class Mirror:
+    """A local copy of scene ``name`` that follows a :class:`View`."""
+
+    def __init__(self, name: str) -> None:
+        self.scene: Scene = make_scene(name)
+        model = self.scene.model
+        self._names = {model.body(b).name: b for b in range(model.nbody)}
+        self._seen = np.zeros(model.nbody, dtype=bool)
+
+    @property
+    def complete(self) -> bool:
+        """Whether the view has shown every part of the arm."""
+        return bool(all(self._seen[b] for b in self.scene.robot.bodies if self._has_joints(b)))
+
+    def _has_joints(self, body: int) -> bool:
+        return bool(self.scene.model.body_jntnum[body])
+
+    def follow(self, view: View, t_s: float) -> None:
+        """Set the copy to the view's latest poses, at the trial's time ``t_s`` [s]."""
+        model, data = self.scene.model, self.scene.data
+        xpos, xquat = data.xpos.copy(), data.xquat.copy()
+        for name, position in view.positions.items():
+            wxyz = view.wxyzs.get(name)
+            if name.startswith(BODIES) and wxyz is not None:
+                body = self._names.get(name[len(BODIES) :])
+                if body is not None:
+                    xpos[body], xquat[body] = position, wxyz
+                    self._seen[body] = True
+            elif name.startswith(BATCHES) and wxyz is not None:
+                members = self._batch(name[len(BATCHES) :])
+                if len(members) == len(position):
+                    xpos[members], xquat[members] = position, wxyz
+                    self._seen[members] = True
+        for body in range(1, model.nbody):
+            if self._seen[body] and self._has_joints(body):
+                self._set_joints(body, xpos, xquat)
+        data.time = t_s
+        mujoco.mj_kinematics(model, data)
+
+    def observation(self) -> Observation:
+        return Observation.of(self.scene)
+
+    def _batch(self, first: str) -> list[int]:
+        """The bodies a batch named after its first one holds: those named alike, a
+        number after a common stem (``cereal_0`` ... ``cereal_39``), in model order."""
+        stem = re.sub(r"\d+$", "", first)
+        pattern = re.compile(re.escape(stem) + r"\d+")
+        return [b for name, b in self._names.items() if pattern.fullmatch(name)]
+
+    def _set_joints(self, body: int, xpos: np.ndarray, xquat: np.ndarray) -> None:
+        model, qpos = self.scene.model, self.scene.data.qpos
+        parent = model.body_parentid[body]
+        parent_rot = _rotation(xquat[parent])
+        rel_pos = parent_rot.T @ (xpos[body] - xpos[parent])
+        rel_rot = parent_rot.T @ _rotation(xquat[body])
+        rest_rot = _rotation(model.body_quat[body])
+        first = model.body_jntadr[body]
+        kinds = [int(model.jnt_type[j]) for j in range(first, first + model.body_jntnum[body])]
+        if kinds == [mujoco.mjtJoint.mjJNT_FREE]:
+            address = model.jnt_qposadr[first]
+            qpos[address : address + 3] = xpos[body]
+            qpos[address + 3 : address + 7] = xquat[body]
+        elif kinds == [mujoco.mjtJoint.mjJNT_HINGE]:
+            turn = rest_rot.T @ rel_rot
+            vector = np.empty(3)
+            quat = np.empty(4)
+            mujoco.mju_mat2Quat(quat, turn.reshape(-1))
+            mujoco.mju_quat2Vel(vector, quat, 1.0)
+            address = model.jnt_qposadr[first]
+            angle = model.qpos0[address] + float(vector @ model.jnt_axis[first])
+            # the turn nearest the last one seen (the copy starts at the arm's home):
+            # a joint that turns past a half turn is not read as having jumped back
+            qpos[address] = angle + 2 * np.pi * round((qpos[address] - angle) / (2 * np.pi))
+        elif all(kind == mujoco.mjtJoint.mjJNT_SLIDE for kind in kinds):
+            travel = rest_rot.T @ (rel_pos - model.body_pos[body])
+            for joint in range(first, first + len(kinds)):
+                address = model.jnt_qposadr[joint]
+                qpos[address] = model.qpos0[address] + float(travel @ model.jnt_axis[joint])

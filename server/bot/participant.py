@@ -1,0 +1,167 @@
+"""A simulated participant's whole visit: every step of the study's flow, through the
+participant API and the live trials (server/bot/trial.py), from wherever the link's
+participant is (a link opened again continues at the exact step, as a person's
+would).
+
+Answers are valid, seeded and random (server/demo/answers.py draws them as the demo
+study's participants answer; the workload and ratings lean with how the block's
+trials went). Each step's draws come from the participant's seed and the step's
+key, so a participant resumed part way answers what they would have.
+
+What the participant knows of the systems, they learn: each system's label, in
+its tutorial's free practice (a few probes of the stick: server/bot/trial.py); a
+system they meet in a trial without having tried it first (no tutorial, or a
+visit resumed after it) is probed at the trial's start, which costs that trial a
+few seconds, as it would a person.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+import zlib
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from server.bot.client import Api, RefusedError
+from server.bot.human import Person
+from server.bot.trial import INTERRUPTED, LiveTrial, TrialOutcome
+from server.demo import answers
+
+DEAD_ZONE = 0.05
+"""The dead zone of the participant's stick: a gamepad's usual one (the joystick
+page's preset)."""
+MAX_ATTEMPTS = 5
+"""Trials of one step run at most this often (an interrupted one runs again)."""
+MEAN_TLX = 50.0
+"""The workload a block that went as expected gets, before the person's leaning."""
+
+
+@dataclass
+class Visit:
+    """What the participant did: each step's line, and the failure that stopped them."""
+
+    lines: list[dict[str, Any]] = field(default_factory=list)
+    error: str | None = None
+
+
+class SimulatedParticipant:
+    """The participant of one link."""
+
+    def __init__(
+        self,
+        api: Api,
+        seed: int,
+        *,
+        speed: float = 1.0,
+        say: Callable[[dict[str, Any]], None] | None = None,
+    ) -> None:
+        self.api, self.seed = api, seed
+        rng = np.random.default_rng([seed, 0])
+        drawn = Person.draw(rng)
+        self.person = Person(
+            reaction_s=drawn.reaction_s / speed,
+            switch_pause_s=drawn.switch_pause_s / speed,
+            phase_pause_s=drawn.phase_pause_s / speed,
+            noise=drawn.noise,
+            speed=drawn.speed,
+        )
+        self.leaning = answers.Person.draw(rng)
+        self.systems: dict[str, str] = {}
+        """A system's label -> what the participant has found it to be."""
+        self._block_times: dict[int, list[float]] = {}
+        self._say = say or (lambda line: None)
+        self.visit = Visit()
+
+    def _rng(self, key: str) -> np.random.Generator:
+        return np.random.default_rng([self.seed, zlib.crc32(key.encode())])
+
+    def _line(self, **line: Any) -> None:
+        self.visit.lines.append(line)
+        self._say(line)
+
+    async def run(self) -> Visit:
+        """Every step from where the participant is to the end (or to a refusal)."""
+        try:
+            state = await self.api.where()
+            while state["status"] not in ("finished", "withdrawn"):
+                state = await self._do(state)
+            self._line(status=state["status"], code=state["code"])
+        except RefusedError as error:
+            self.visit.error = str(error)
+            self._line(error=str(error))
+        return self.visit
+
+    async def _do(self, state: dict[str, Any]) -> dict[str, Any]:
+        step = state["step"]
+        key, kind = step["key"], step["kind"]
+        started = time.monotonic()
+        if kind == "trial":
+            return await self._trial(step)
+        if kind == "tutorial":
+            await self._free_practice(step)
+        body = self._answers(step, state["labels"])
+        after = await self.api.submit(key, body)
+        self._line(step=key, kind=kind, answers=body, seconds=round(time.monotonic() - started, 3))
+        return after
+
+    def _answers(self, step: dict[str, Any], labels: list[str]) -> dict[str, Any]:
+        rng = self._rng(step["key"])
+        match step["kind"]:
+            case "consent":
+                return {"consent": True}
+            case "about_you":
+                return answers.demographics(rng)
+            case "joystick":
+                return {"mapping": None}
+            case "tlx":
+                times = self._block_times.get(step["block"], [])
+                slowness = answers.mean_log_ratio(times, float(np.median(times))) if times else 0.0
+                return answers.tlx(rng, self.leaning, MEAN_TLX, slowness)
+            case "likert":
+                system = self.systems.get(step["system"], "cartesian")
+                return answers.likert(rng, self.leaning, system, 0.0)
+            case "ranking":
+                return {"order": [str(label) for label in rng.permutation(labels)]}
+            case "preference":
+                return {"choice": str(rng.choice(labels))}
+        return {}
+
+    async def _free_practice(self, step: dict[str, Any]) -> None:
+        trial = LiveTrial(self.api, step, self.person, self._rng(step["key"] + "/practice"))
+        outcome = await trial.run(None, DEAD_ZONE, free=True)
+        if outcome.system is not None:
+            self.systems[step["system"]] = outcome.system
+        self._trial_line(step, outcome)
+
+    async def _trial(self, step: dict[str, Any]) -> dict[str, Any]:
+        key = step["key"]
+        for attempt in range(1, MAX_ATTEMPTS + 1):
+            label = step["system"]
+            if label not in self.systems:  # never tried: find out first, in this trial
+                probe = LiveTrial(self.api, step, self.person, self._rng(f"{key}/probe/{attempt}"))
+                found = await probe.run(None, DEAD_ZONE, free=True)
+                self.systems[label] = found.system or "cartesian"
+            trial = LiveTrial(self.api, step, self.person, self._rng(f"{key}/{attempt}"))
+            outcome = await trial.run(self.systems[label], DEAD_ZONE, free=False)
+            self._trial_line(step, outcome)
+            if outcome.outcome != INTERRUPTED:
+                if step["trial_kind"] == "recorded" and step["block"] is not None:
+                    self._block_times.setdefault(step["block"], []).append(outcome.seconds)
+                return await self.api.where()
+        raise RefusedError(f"step {key}: its trial was interrupted {MAX_ATTEMPTS} times")
+
+    def _trial_line(self, step: dict[str, Any], outcome: TrialOutcome) -> None:
+        line = asdict(outcome)
+        line["seconds"] = round(line["seconds"], 3)
+        self._line(kind=step["kind"], system_label=step["system"], task=step["task"], **line)
+
+
+def print_line(line: dict[str, Any]) -> None:
+    """One JSON line on standard output (``--json``)."""
+    sys.stdout.write(json.dumps(line, default=str) + "\n")
+    sys.stdout.flush()

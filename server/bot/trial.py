@@ -1,0 +1,292 @@
+"""One live trial as a simulated participant does it through the real interface: the
+trial started through the participant API, the 3D view's socket read as a browser's
+viser client reads it (server/bot/view.py), the HUD read from the input socket, and
+input sent on it 60 times a second, as the trial page does (web/static/live.js).
+
+The page's order is kept: the view first; once it has shown the whole arm, a
+``view_shown`` message (a study trial's clock starts at it), then input; a
+``client`` report about once a second. The trial is over when the input socket closes
+with CLOSE_TRIAL_OVER (its end is stored), or, for a tutorial's free practice, when
+the participant has tried what they meant to (they then go on to the next step,
+which ends it).
+
+What the participant sees: the bodies' poses as the view sends them, a reaction time
+late (server/bot/human.py), and the HUD's words (the mode, the gripper, the time).
+They never see the server's state otherwise.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import websockets
+
+from controllers.policies import TASK_POLICIES
+from server.bot.client import Api, RefusedError
+from server.bot.driver import Driver, tool_of
+from server.bot.hands import NEUTRAL, Stick, hands_for
+from server.bot.human import Hand, Person
+from server.bot.mirror import Mirror
+from server.bot.view import SUBPROTOCOL, View, ViewFormatError
+
+SEND_HZ = 60.0
+"""Input messages a second, as the trial page sends them."""
+REPORT_S = 1.0
+CLOSE_TRIAL_OVER = 4000
+"""The input socket's close code once the trial's end is stored (input_socket.py)."""
+CLOSE_SESSION_ENDED = 4410
+"""... and once its session ended before the trial did (the trial runs again)."""
+INTERRUPTED = "interrupted"
+VIEW_WAIT_S = 60.0
+"""The longest a participant waits for the view to show the arm [s]."""
+PROBE_S = 1.2
+"""How long each probe of a free practice holds the stick [s]."""
+SWEEP_RAD = 0.25
+"""A probe's tilt to the side that turns the tool this much or more about the vertical is
+Point and Go's sweep; Cartesian translation does not turn it."""
+
+
+@dataclass
+class TrialOutcome:
+    """How a trial went, as the participant saw it."""
+
+    step: str
+    trial: int
+    outcome: str
+    """The close reason's word ("success", "timeout", ...), or "tried" for a free practice."""
+    seconds: float
+    """Wall time from the start request to the end [s]."""
+    switches: int
+    frames: int
+    view_bytes: int
+    sent: int
+    system: str | None = None
+    """What the participant took the system to be, after a free practice's probes."""
+    hud: dict[str, Any] = field(default_factory=dict)
+
+
+class LiveTrial:
+    """One trial's sockets and the participant driving it."""
+
+    def __init__(self, api: Api, step: dict[str, Any], person: Person, rng: np.random.Generator) -> None:
+        self.api, self.step, self.person, self.rng = api, step, person, rng
+        self.view = View()
+        self.hud: dict[str, Any] = {}
+        self.mirror = Mirror(str(step["task"]))
+        self._seen: deque[tuple[float, dict[str, np.ndarray], dict[str, np.ndarray], float]] = deque()
+        self._closed: tuple[int, str] | None = None
+        self.sent = 0
+
+    async def run(self, system: str | None, dead_zone: float, free: bool) -> TrialOutcome:
+        """Start (or join) the step's trial and drive it to its end. ``system``: what the
+        participant takes the system to be (None: find out, in a free practice)."""
+        started_at = time.monotonic()
+        started = await self.api.start_trial()
+        base = self.api.websocket_url
+        viewer = started["viewer_url"].rstrip("/")
+        async with (
+            websockets.connect(base + started["input_url"], max_size=2**20) as socket,
+            websockets.connect(
+                base + viewer, subprotocols=[websockets.Subprotocol(SUBPROTOCOL)], max_size=None
+            ) as view_socket,
+        ):
+            readers = [
+                asyncio.create_task(self._read_view(view_socket)),
+                asyncio.create_task(self._read_hud(socket)),
+            ]
+            try:
+                result = await self._drive(socket, system, dead_zone, free)
+            finally:
+                for reader in readers:
+                    reader.cancel()
+                for reader in readers:
+                    with contextlib.suppress(asyncio.CancelledError, websockets.ConnectionClosed):
+                        await reader
+        outcome, switches, found = result
+        return TrialOutcome(
+            step=str(started["step"]),
+            trial=int(started["trial"]),
+            outcome=outcome,
+            seconds=time.monotonic() - started_at,
+            switches=switches,
+            frames=self.view.frames,
+            view_bytes=self.view.received_bytes,
+            sent=self.sent,
+            system=found,
+            hud={key: self.hud.get(key) for key in ("t", "mode_switches", "outcome", "success")},
+        )
+
+    # ---- reading ----
+
+    async def _read_view(self, socket: websockets.ClientConnection) -> None:
+        async for raw in socket:
+            if isinstance(raw, str):
+                continue
+            try:
+                self.view.take(raw)
+            except ViewFormatError as error:
+                raise RefusedError(f"the 3D view sent what a viser client cannot read: {error}") from None
+            self._seen.append(
+                (
+                    time.monotonic(),
+                    {k: v.copy() for k, v in self.view.positions.items()},
+                    {k: v.copy() for k, v in self.view.wxyzs.items()},
+                    float(self.hud.get("t") or 0.0),
+                )
+            )
+
+    async def _read_hud(self, socket: websockets.ClientConnection) -> None:
+        try:
+            async for text in socket:
+                message = json.loads(text)
+                if message.get("type") == "hud":
+                    self.hud = message
+                elif message.get("type") == "error":
+                    raise RefusedError(f"the input socket refused a message: {message.get('detail')}")
+        except websockets.ConnectionClosed:
+            pass
+        close = socket.close_code
+        self._closed = (close if close is not None else 1006, socket.close_reason or "")
+
+    def _look(self) -> bool:
+        """Set the mirror to what was seen a reaction time ago; False before anything was."""
+        cutoff = time.monotonic() - self.person.reaction_s
+        latest = None
+        while self._seen and self._seen[0][0] <= cutoff:
+            latest = self._seen.popleft()
+        if latest is not None:
+            self._seen.appendleft(latest)  # the newest one old enough stays for the next look
+        elif not self._seen:
+            return False
+        else:
+            latest = self._seen[0]
+        _, positions, wxyzs, _ = latest
+        seen = View(positions=positions, wxyzs=wxyzs)
+        self.mirror.follow(seen, float(self.hud.get("t") or 0.0))
+        return self.mirror.complete
+
+    # ---- driving ----
+
+    async def _drive(
+        self, socket: websockets.ClientConnection, system: str | None, dead_zone: float, free: bool
+    ) -> tuple[str, int, str | None]:
+        deadline = time.monotonic() + VIEW_WAIT_S
+        while not (self._look() and self.hud):
+            if self._closed is not None:
+                return self._ended()
+            if time.monotonic() > deadline:
+                raise RefusedError("the 3D view did not show the arm within a minute")
+            await asyncio.sleep(0.05)
+        await socket.send(json.dumps({"type": "view_shown"}))
+        modes = tuple(self.step.get("modes") or ("scl",))
+        hand = Hand(self.person, self.rng, dead_zone)
+        if free:
+            found = await self._probe(socket, modes, hand)
+            return "tried", 0, found
+        assert system is not None
+        task = str(self.step["task"])
+        if task not in TASK_POLICIES:
+            raise RefusedError(f"no policy drives the task {task!r}")
+        driver = Driver(TASK_POLICIES[task](), hands_for(system, modes, task), self.person, hand)
+        observation = self.mirror.observation()
+        mode = self.hud.get("mode") or modes[0]
+        driver.start(
+            observation, tool_of(observation), str(mode), float(self.hud.get("gripper_command") or 0)
+        )
+        last_report = 0.0
+        while self._closed is None:
+            tick_start = time.monotonic()
+            self._look()
+            observation = self.mirror.observation()
+            stick, buttons = driver.act(observation, tool_of(observation))
+            await self._send(socket, stick, buttons)
+            if tick_start - last_report >= REPORT_S:
+                await self._report(socket)
+                last_report = tick_start
+            await asyncio.sleep(max(0.0, 1.0 / SEND_HZ - (time.monotonic() - tick_start)))
+        outcome, _, _ = self._ended()
+        return outcome, driver.switches, None
+
+    def _ended(self) -> tuple[str, int, str | None]:
+        assert self._closed is not None
+        code, reason = self._closed
+        if code == CLOSE_TRIAL_OVER:  # the HUD's last state says how it ended
+            return str(self.hud.get("outcome") or "over"), 0, None
+        if code == CLOSE_SESSION_ENDED:  # stopped before its end: it runs again
+            return INTERRUPTED, 0, None
+        raise RefusedError(f"the trial's socket closed with {code}: {reason}")
+
+    async def _send(
+        self, socket: websockets.ClientConnection, stick: Stick, buttons: tuple[str, ...]
+    ) -> None:
+        message = {"type": "input", "axes": [float(v) for v in stick], "buttons": list(buttons)}
+        try:
+            await socket.send(json.dumps(message))
+        except websockets.ConnectionClosed:
+            return
+        self.sent += 1
+
+    async def _report(self, socket: websockets.ClientConnection) -> None:
+        with contextlib.suppress(websockets.ConnectionClosed):
+            await socket.send(json.dumps({"type": "client", "send_hz": SEND_HZ, "view_reduced": False}))
+
+    async def _hold(
+        self, socket: websockets.ClientConnection, stick: Stick, seconds: float, hand: Hand
+    ) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and self._closed is None:
+            await self._send(socket, hand.hold(stick, 1.0 / SEND_HZ), ())
+            await asyncio.sleep(1.0 / SEND_HZ)
+
+    async def _probe(self, socket: websockets.ClientConnection, modes: tuple[str, ...], hand: Hand) -> str:
+        """A free practice: find out what the stick does. One mode: SCL. Else a tilt to
+        the side in the first mode: a turn about the vertical is Point and Go's sweep;
+        then, in rotation, a forward tilt let go: the tool going back is Point and
+        Go's position control, staying is the velocity ablation's."""
+        if self.hud.get("mode") is None:  # no mode named: one map, no switching
+            await self._hold(socket, (0.0, 0.6, 0.0), PROBE_S, hand)
+            return "scl"
+        before = self._yaw()
+        await self._hold(socket, (0.6, 0.0, 0.0), PROBE_S, hand)
+        await self._hold(socket, NEUTRAL, 0.6, hand)
+        turned = abs(_wrapped(self._yaw() - before))
+        if turned < SWEEP_RAD:
+            return "cartesian"
+        if "rotation" not in modes:
+            return "png"
+        await self._send(socket, NEUTRAL, ("mode",))
+        await self._hold(socket, NEUTRAL, 0.5, hand)
+        home = self._pointing()
+        await self._hold(socket, (0.0, 0.8, 0.0), PROBE_S, hand)
+        tilted = self._pointing()
+        await self._hold(socket, NEUTRAL, PROBE_S, hand)
+        back = self._pointing()
+        gone, left = _angle(home, tilted), _angle(home, back)
+        return "png" if left < gone / 2 else "png-vel"
+
+    def _yaw(self) -> float:
+        """The heading of whichever tool axis, z1 or x1, lies flatter [rad]."""
+        self._look()
+        rot = self.mirror.observation().pinch.rot
+        axis = max((rot[:, 2], rot[:, 0]), key=lambda a: float(np.hypot(a[0], a[1])))
+        return math.atan2(float(axis[1]), float(axis[0]))
+
+    def _pointing(self) -> np.ndarray:
+        self._look()
+        return np.array(self.mirror.observation().pinch.rot[:, 2])
+
+
+def _wrapped(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.arccos(np.clip(a @ b, -1.0, 1.0)))
