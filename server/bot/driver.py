@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from controllers.policies import Observation, PhasedPolicy
@@ -126,13 +127,35 @@ class Driver:
         return NEUTRAL, ()
 
 
+HELD_WITHIN_M = 0.08
+"""A loose thing whose centre is this near the pinch while the gripper is closed on
+something is the thing held."""
+HOLDING = 0.15
+"""The fingers closed further than this share of their travel, and not all the way:
+they hold something."""
+
+
 def tool_of(observation: Observation) -> Tool:
-    """The tool as a scene shows it (the scene the policy observes)."""
+    """The tool as a scene shows it (the scene the policy observes), with the loose
+    thing nearest the pinch as the one held while the fingers are closed on one."""
     scene = observation.scene
-    robot = scene.robot
+    model, data = scene.model, scene.data
+    pinch = observation.pinch.pos
+    held = None
+    if HOLDING < scene.gripper_closed_fraction < 1.0 - HOLDING:
+        free = mujoco.mjtJoint.mjJNT_FREE
+        loose = [
+            b
+            for b in range(1, model.nbody)
+            if model.body_jntnum[b] == 1 and model.jnt_type[model.body_jntadr[b]] == free
+        ]
+        near = min(loose, key=lambda b: float(np.linalg.norm(data.xpos[b] - pinch)), default=None)
+        if near is not None and float(np.linalg.norm(data.xpos[near] - pinch)) < HELD_WITHIN_M:
+            held = data.xpos[near].copy()
     return Tool(
-        observation.pinch.pos,
+        pinch,
         observation.pinch.rot,
-        scene.site_pos(robot.wrist_center_site),
+        scene.site_pos(scene.robot.wrist_center_site),
         np.array(scene.arm_q),
+        held,
     )

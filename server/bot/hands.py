@@ -59,7 +59,10 @@ NEAR_M = 0.03
 """Point and Go: this close to the target the participant only goes forward or back
 along where the gripper points, and sweeps only for a side error of more than
 SIDE_M: near the target a turn swings the way to it all over the place."""
-SIDE_M = 0.008
+SIDE_M = 0.002
+REACHED_M = 0.0015
+"""Point and Go: a movement's goal this near (level) is reached."""
+REPLAN_M = 0.05
 FULL_SWEEP_RAD = math.radians(25.0)
 """Point and Go: a pointing error this large or larger gets a full sweep (less: in
 proportion)."""
@@ -87,6 +90,8 @@ class Tool:
     rot: np.ndarray
     wrist_center: np.ndarray
     q: np.ndarray
+    held: np.ndarray | None = None
+    """Where the thing between the fingers is (its centre (3,) [m]), while they hold one."""
 
 
 class Hands(ABC):
@@ -178,14 +183,30 @@ class PointAndGoHands(Hands):
         self._home: np.ndarray | None = None
         self._z3 = np.array([1.0, 0.0, 0.0])
         self._last_rot: np.ndarray | None = None
+        self._goal: np.ndarray | None = None
 
     def entered(self, mode: str, tool: Tool) -> None:
         self._track_z3(tool.rot)
+        self._goal = None
         if mode == "rotation":
             self._home = tool.rot
 
+    def wanted_mode(self, mode: str, command: TaskCommand, tool: Tool) -> str:
+        """As any system's, but a movement begun in translation (aimed, then gone) is
+        finished before the participant turns the tool: its aim turned the tool."""
+        goal = self._goal
+        under_way = goal is not None and float(np.linalg.norm((goal - tool.pinch)[:2])) >= REACHED_M
+        if mode == "translation" and under_way:
+            return mode
+        return super().wanted_mode(mode, command, tool)
+
     def demand(self, mode: str, command: TaskCommand, tool: Tool) -> float:
-        if mode == "translation" or self.velocity or command.target is None:
+        if command.target is None:
+            return super().demand(mode, command, tool)
+        if mode == "translation":
+            way = _as_turned(command, tool) - tool.pinch
+            return min(1.0, AIM_GAIN_PER_S * float(np.linalg.norm(way)) / self.speed)
+        if self.velocity:
             return super().demand(mode, command, tool)
         angle = float(np.linalg.norm(pin.log3(command.target.rot @ tool.rot.T)))
         return min(1.0, angle * self.settings.orientation_gain_per_s / self.turn)
@@ -208,25 +229,39 @@ class PointAndGoHands(Hands):
         return math.hypot(x, y) > 1.0 and reached > REHOME_SHARE * self.settings.alpha_rad
 
     def _point_and_go(self, command: TaskCommand, tool: Tool) -> Stick:
-        velocity = self.wanted(command, tool)[0] / self.speed
-        way = np.array([velocity[0], velocity[1], 0.0])
-        twist = _clip(float(velocity[2]))
-        if float(np.linalg.norm(way)) < 0.05:
+        if command.target is None:
+            return NEUTRAL
+        target = _as_turned(command, tool)
+        offset = self._goal_for(target, tool.pinch) - tool.pinch
+        twist = _clip(AIM_GAIN_PER_S * float(target[2] - tool.pinch[2]) / self.speed)
+        way = np.array([offset[0], offset[1], 0.0])
+        distance = float(np.linalg.norm(way))
+        if distance < REACHED_M:
             return 0.0, 0.0, twist
-        if command.target is not None:
-            offset = command.target.pos - tool.pinch
-            offset[2] = 0.0
-            if float(np.linalg.norm(offset)) < NEAR_M:
-                along = float(offset @ self._z3)
-                side = float(np.linalg.norm(offset - along * self._z3))
-                if side < SIDE_M:
-                    return 0.0, _clip(AIM_GAIN_PER_S * along / self.speed), twist
+        along = float(way @ self._z3)
+        forward = _clip(AIM_GAIN_PER_S * along / self.speed)
+        if distance < NEAR_M and float(np.linalg.norm(way - along * self._z3)) < SIDE_M:
+            return 0.0, forward, twist
         error = _signed_angle(self._z3, way)
         if abs(error) > BACKWARD_RAD:  # the way lies behind: aim the gripper straight away from it
             error -= math.copysign(math.pi, error)
         sweep = _clip(-error / FULL_SWEEP_RAD)  # right tilt turns clockwise (-z)
-        forward = _clip(float(way @ self._z3)) if abs(error) < AIMED_RAD else 0.0
-        return sweep, forward, twist
+        return sweep, forward if abs(error) < AIMED_RAD else 0.0, twist
+
+    def _goal_for(self, target: np.ndarray, pinch: np.ndarray) -> np.ndarray:
+        """Where this movement goes, level: the target as it was when the movement began. A
+        sweep turns whatever the gripper holds about the pinch, and with it a target
+        placed from the held thing (the banana over the bowl); chased, it runs round
+        in circles. A new movement begins once this one's goal is reached, or when the
+        target has moved by more than REPLAN_M (a new part of the task)."""
+        goal = self._goal
+        if (
+            goal is None
+            or float(np.linalg.norm((target - goal)[:2])) > REPLAN_M
+            or float(np.linalg.norm((goal - pinch)[:2])) < REACHED_M
+        ):
+            goal = self._goal = target.copy()
+        return goal
 
     def _track_z3(self, rot: np.ndarray) -> None:
         """Where the gripper goes forward: where it points, level; while it points
@@ -288,6 +323,20 @@ class SCLHands(Hands):
         if length > 1.0:
             tilt /= length
         return float(tilt[0]), float(tilt[1]), 0.0
+
+
+def _as_turned(command: TaskCommand, tool: Tool) -> np.ndarray:
+    """Where the pinch goes for ``command``'s target once the tool is turned as the
+    target is. Point and Go's sweep turns the tool, and what it holds, about the
+    vertical: a target placed from the held thing (the banana's centre over the
+    bowl) moves with every sweep, and its place at the end is where the held thing
+    will be once the tool's turn is set right. (The target itself, if nothing is
+    held.)"""
+    assert command.target is not None
+    if tool.held is None:
+        return command.target.pos
+    offset = tool.held - tool.pinch
+    return command.target.pos + offset - command.target.rot @ tool.rot.T @ offset
 
 
 def _level_axes(rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

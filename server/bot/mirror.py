@@ -68,6 +68,7 @@ class Mirror:
                 self._set_joints(body, xpos, xquat)
         data.time = t_s
         mujoco.mj_kinematics(model, data)
+        mujoco.mj_tendon(model, data)  # the fingers' closure (Scene.gripper_closed_fraction)
 
     def observation(self) -> Observation:
         return Observation.of(self.scene)

@@ -262,12 +262,15 @@ class LiveTrial:
             return "cartesian"
         if "rotation" not in modes:
             return "png"
-        await self._send(socket, NEUTRAL, ("mode",))
-        await self._hold(socket, NEUTRAL, 0.5, hand)
+        for _ in range(3):  # the page names the mode it is in: until it says rotation
+            await self._send(socket, NEUTRAL, ("mode",))
+            await self._hold(socket, NEUTRAL, 0.5 + self.person.reaction_s, hand)
+            if self.hud.get("mode") == "rotation":
+                break
         home = self._pointing()
         await self._hold(socket, (0.0, 0.8, 0.0), PROBE_S, hand)
         tilted = self._pointing()
-        await self._hold(socket, NEUTRAL, PROBE_S, hand)
+        await self._hold(socket, NEUTRAL, 2 * PROBE_S, hand)
         back = self._pointing()
         gone, left = _angle(home, tilted), _angle(home, back)
         return "png" if left < gone / 2 else "png-vel"

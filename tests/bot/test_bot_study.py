@@ -1,0 +1,129 @@
+"""`pointandgo bot` does a shortened study (one task, each of the user study's systems)
+against a real `pointandgo serve`, on SQLite and on PostgreSQL; the database then
+holds exactly what the bot did: each step's answers, each trial with the outcome the
+bot saw and a whole tick log, the ranking it gave."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+import sqlalchemy as sa
+from sqlmodel import Session, select
+
+from controllers import SYSTEM_NAMES
+from server.background import running_server
+from study.participants.enrolment import create_study
+from study.protocol.presets import load_preset_file
+from study.storage.database import make_engine
+from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
+from tests.lab import LAB_CONTACT
+
+TIME_LIMIT_S = 25.0
+"""Each trial's limit: a trial the bot does not finish ends by then."""
+CONTROL_DT_S = 0.01
+PRESET = f"""
+version = "bot-1"
+title = "Shortened study for the simulated participant"
+description = "One task, each system, one recorded trial each."
+notes = ""
+task_order = "paper"
+tutorial = "first-time"
+practice_trials = 0
+recorded_trials = 1
+questionnaires_per_block = ["tlx", "likert"]
+final = "ranking"
+
+[settings]
+alpha_deg = 45.0
+linear_speed_m_s = 0.10
+angular_speed_rad_s = 0.6
+trial_time_limit_s = {TIME_LIMIT_S}
+pause_threshold_s = 0.1
+start_noise = true
+
+[[systems]]
+name = "cartesian"
+modes = ["translation", "rotation"]
+
+[[systems]]
+name = "png"
+modes = ["translation", "rotation"]
+
+[[systems]]
+name = "scl"
+modes = ["scl"]
+
+[[tasks]]
+scene = "banana"
+"""
+
+
+@pytest.fixture
+def participant_link(database_url, tmp_path) -> tuple[str, str]:
+    path = tmp_path / "bot-study.toml"
+    path.write_text(PRESET)
+    engine = make_engine(database_url)
+    with Session(engine) as session:
+        _, (participant,) = create_study(
+            session, load_preset_file(path), 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=11
+        )
+        token = participant.token
+    engine.dispose()
+    return database_url, token
+
+
+def test_a_bot_does_a_whole_study_and_the_database_holds_what_it_did(participant_link, tmp_path):
+    database_url, token = participant_link
+    log = tmp_path / "server.log"
+    with running_server(log=log, environment={"POINTANDGO_DATABASE_URL": database_url}) as url:
+        done = subprocess.run(
+            [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--seed", "3", "--json"],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+    assert done.returncode == 0, done.stderr[-2000:]
+    lines = [json.loads(line) for line in done.stdout.splitlines()]
+    assert lines[-1] == {"status": "finished", "code": "P01"}
+    assert "Traceback" not in log.read_text()
+
+    engine = make_engine(database_url)
+    with Session(engine) as session:
+        participant = session.exec(select(Participant).where(Participant.token == token)).one()
+        labels = {f"System {chr(65 + i)}": name for i, name in enumerate(participant.system_order)}
+        # the systems, as the bot found them out in each tutorial's free practice
+        found = {line["system_label"]: line["system"] for line in lines if line.get("outcome") == "tried"}
+        assert found == labels
+        answered = {line["step"]: line["answers"] for line in lines if "answers" in line}
+        about = answered["about-you"]
+        for field, value in about.items():
+            assert getattr(participant, field) == value
+        responses = session.exec(select(Response).where(Response.participant_id == participant.id)).all()
+        assert {r.step_key: r.answers for r in responses} == {
+            key: answers
+            for key, answers in answered.items()
+            if key == "about-you" or key.endswith(("-tlx", "-likert"))
+        }
+        (ranking,) = session.exec(select(Ranking).where(Ranking.participant_id == participant.id)).all()
+        assert ranking.systems == [labels[label] for label in answered["ranking"]["order"]]
+
+        trials = {t.id: t for t in session.exec(select(Trial).where(Trial.participant_id == participant.id))}
+        driven = [line for line in lines if "trial" in line and line.get("outcome") != "tried"]
+        assert len(driven) == 3
+        for line in driven:
+            trial = trials[line["trial"]]
+            assert trial.kind == "recorded"
+            assert trial.outcome == line["outcome"] in ("success", "timeout")
+            assert trial.mode_switches == line["hud"]["mode_switches"]
+            # every tick from the start to the end, none missing
+            stored = session.exec(
+                select(sa.func.sum(TickBatch.n_ticks)).where(TickBatch.trial_id == trial.id)
+            ).one()
+            assert stored == trial.ticks == round(trial.completion_time_s / CONTROL_DT_S) + 1
+            if trial.outcome == "timeout":
+                assert trial.completion_time_s == pytest.approx(TIME_LIMIT_S)
+        # the free practices ended when the bot went on, each once
+        practices = [t for t in trials.values() if t.kind == "free"]
+        assert sorted(t.outcome for t in practices) == ["abandoned"] * 3
+    engine.dispose()
