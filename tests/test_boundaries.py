@@ -37,3 +37,27 @@ def test_domain_package_imports_no_web_code(package):
 
 def test_the_study_imports_no_simulator():
     assert sorted(_loaded_after_importing_all_of("study") & set(SIMULATOR_MODULES)) == []
+
+
+SERVER_STATE_MODULES = (
+    *("server.live", "server.webapp", "server.trials", "server.playback", "server.simprocess"),
+    *("study.storage", "sqlmodel", "sqlalchemy", "fastapi", "viser"),
+)
+"""What the simulated participant must not load: the server's own process state (its
+sessions, routes, trial runner, database) and the libraries only the server runs."""
+
+
+def test_the_simulated_participant_loads_nothing_of_the_server():
+    """server/bot/ acts as a participant through the real interface only (issue 19): it
+    decodes the 3D view's wire format itself, and reads nothing of the server's state."""
+    probe = (
+        "import importlib, pkgutil, sys\n"
+        "root = importlib.import_module('server.bot')\n"
+        "for module in pkgutil.walk_packages(root.__path__, root.__name__ + '.'):\n"
+        "    importlib.import_module(module.name)\n"
+        "importlib.import_module('server.commands.bot')\n"
+        f"watched = {SERVER_STATE_MODULES!r}\n"
+        "print(' '.join(sorted(m for m in sys.modules if m.startswith(watched))))"
+    )
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert loaded.stdout.split() == []

@@ -24,6 +24,10 @@ class RefusedError(RuntimeError):
     """The server refused what a participant's page asks for."""
 
 
+class UnreachableError(RefusedError):
+    """The server does not answer at all (not running, the wrong address, the network)."""
+
+
 @dataclass
 class Api:
     """The participant API at ``url`` for the participant with ``token``."""
@@ -75,6 +79,11 @@ class Api:
                 answer = json.loads(response.read())
         except urllib.error.HTTPError as error:
             raise RefusedError(f"{method} {path or '/'}: {error.code} {_detail(error)}") from None
+        except (urllib.error.URLError, OSError) as error:
+            reason = getattr(error, "reason", error)
+            raise UnreachableError(f"cannot reach {self.url}: {reason}") from None
+        except ValueError:
+            raise RefusedError(f"{method} {path or '/'}: the answer is not JSON") from None
         finally:
             self.latencies_s.append(time.monotonic() - started)
         if not isinstance(answer, dict):

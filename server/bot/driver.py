@@ -158,4 +158,5 @@ def tool_of(observation: Observation) -> Tool:
         scene.site_pos(scene.robot.wrist_center_site),
         np.array(scene.arm_q),
         held,
+        observation.t_s,
     )

@@ -63,6 +63,9 @@ SIDE_M = 0.002
 REACHED_M = 0.0015
 """Point and Go: a movement's goal this near (level) is reached."""
 REPLAN_M = 0.05
+UNDER_WAY_M = 0.005
+"""Point and Go: a movement this far (level) from its goal is under way: the participant
+finishes it before turning the tool."""
 FULL_SWEEP_RAD = math.radians(25.0)
 """Point and Go: a pointing error this large or larger gets a full sweep (less: in
 proportion)."""
@@ -73,10 +76,14 @@ AIM_GAIN_PER_S = 3.0
 full speed: slower than the policy's own servo (5 per s), because they act on what
 they saw a reaction time ago (server/bot/human.py), and a servo as quick as the
 policy's overshoots with that delay."""
+NUDGE_PER_S = 1.0
+"""Point and Go's rotation: the tilt added per second per unit of tilt still off."""
+MAX_NUDGE = 0.3
+NUDGE_DT_MAX_S = 0.1
 TURN_WEIGHT_M = 0.1
 """SCL: a radian of the tool's turn counts as much as this many metres of the pinch's
 travel when the best tilt is chosen."""
-REHOME_SHARE = 0.9
+REHOME_SHARE = 0.7
 """Point and Go's rotation: a turn that needs more than this share of alpha takes a new
 home first."""
 
@@ -92,6 +99,8 @@ class Tool:
     q: np.ndarray
     held: np.ndarray | None = None
     """Where the thing between the fingers is (its centre (3,) [m]), while they hold one."""
+    t_s: float = 0.0
+    """When it was seen (the trial's time) [s]."""
 
 
 class Hands(ABC):
@@ -184,10 +193,12 @@ class PointAndGoHands(Hands):
         self._z3 = np.array([1.0, 0.0, 0.0])
         self._last_rot: np.ndarray | None = None
         self._goal: np.ndarray | None = None
+        self._nudge, self._nudged_at = np.zeros(2), 0.0
 
     def entered(self, mode: str, tool: Tool) -> None:
         self._track_z3(tool.rot)
         self._goal = None
+        self._nudge, self._nudged_at = np.zeros(2), tool.t_s
         if mode == "rotation":
             self._home = tool.rot
 
@@ -195,7 +206,7 @@ class PointAndGoHands(Hands):
         """As any system's, but a movement begun in translation (aimed, then gone) is
         finished before the participant turns the tool: its aim turned the tool."""
         goal = self._goal
-        under_way = goal is not None and float(np.linalg.norm((goal - tool.pinch)[:2])) >= REACHED_M
+        under_way = goal is not None and float(np.linalg.norm((goal - tool.pinch)[:2])) >= UNDER_WAY_M
         if mode == "translation" and under_way:
             return mode
         return super().wanted_mode(mode, command, tool)
@@ -283,9 +294,19 @@ class PointAndGoHands(Hands):
         return -float(turn @ y2) / alpha, float(turn @ x2) / alpha
 
     def _toward_goal(self, command: TaskCommand, tool: Tool) -> Stick:
+        """The tilt that sets the goal on the target, nudged by what is still off: a
+        hand's tilt is never quite the one meant (noise, aim, a shorter push), and the
+        participant, watching the tool settle off the target, pushes a little further
+        toward it until it is there (an integral of the error seen)."""
         if command.target is None or self._home is None:
             return NEUTRAL
         x, y = self._tilt_to(command.target.rot)
+        seen_x, seen_y = self._tilt_to(tool.rot)
+        dt = min(NUDGE_DT_MAX_S, max(0.0, tool.t_s - self._nudged_at))
+        self._nudged_at = tool.t_s
+        self._nudge += NUDGE_PER_S * dt * np.array([x - seen_x, y - seen_y])
+        self._nudge = np.clip(self._nudge, -MAX_NUDGE, MAX_NUDGE)
+        x, y = x + float(self._nudge[0]), y + float(self._nudge[1])
         length = math.hypot(x, y)
         if length > 1.0:
             x, y = x / length, y / length

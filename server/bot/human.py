@@ -13,9 +13,11 @@ a fit:
   pauses, stick at neutral for at least 0.1 s).
 - A pause when one part of the task is done and the next begins (the grasp
   closed, the lift done): a look at the scene before going on.
-- Stick noise: the hand's tremor and drift, a slowly varying offset (an
+- Stick noise: the hand's tremor and drift, a slowly varying error (an
   Ornstein-Uhlenbeck process, correlated over a third of a second), a few
-  percent of full deflection.
+  percent of the deflection held: motor noise grows with the force exerted
+  (signal-dependent noise, Harris and Wolpert 1998), so a small correction is
+  a steady one and a stick let go is at rest.
 - Aim: each movement's direction is off by a few degrees, the same for the whole
   movement, and corrected in the next.
 """
@@ -35,8 +37,8 @@ SWITCH_PAUSE_S = (0.25, 0.6)
 """The stick at neutral before a mode switch, and again after it [s], each."""
 PHASE_PAUSE_S = (0.3, 1.2)
 """A look before the next part of the task [s]."""
-NOISE = (0.02, 0.06)
-"""The stick noise's size, a fraction of full deflection."""
+NOISE = (0.03, 0.08)
+"""The stick noise's size, a fraction of the deflection held."""
 NOISE_TIME_S = 0.3
 AIM_SD_RAD = math.radians(6.0)
 """The spread of a movement's direction error [rad]."""
@@ -50,8 +52,6 @@ class Person:
     switch_pause_s: float
     phase_pause_s: float
     noise: float
-    speed: float
-    """How far they push the stick, a share of what the motion wants (0.8-1)."""
 
     @classmethod
     def draw(cls, rng: np.random.Generator) -> Person:
@@ -60,13 +60,12 @@ class Person:
             switch_pause_s=float(rng.uniform(*SWITCH_PAUSE_S)),
             phase_pause_s=float(rng.uniform(*PHASE_PAUSE_S)),
             noise=float(rng.uniform(*NOISE)),
-            speed=float(rng.uniform(0.8, 1.0)),
         )
 
     @classmethod
     def steady(cls) -> Person:
         """A participant without delay, noise or pauses: the policy through the stick only."""
-        return cls(reaction_s=0.0, switch_pause_s=0.0, phase_pause_s=0.0, noise=0.0, speed=1.0)
+        return cls(reaction_s=0.0, switch_pause_s=0.0, phase_pause_s=0.0, noise=0.0)
 
 
 class Hand:
@@ -85,14 +84,15 @@ class Hand:
         """What the stick reads when the person means ``stick`` for ``dt_s`` [s]."""
         if stick == (0.0, 0.0, 0.0):
             return stick  # let go: a released stick springs back to neutral
-        x, y, twist = (self.person.speed * value for value in stick)
+        x, y, twist = stick
         c, s = math.cos(self._aim_rad), math.sin(self._aim_rad)
         x, y = c * x - s * y, s * x + c * y
         if self.person.noise:
             decay = math.exp(-dt_s / NOISE_TIME_S)
             kick = self.person.noise * math.sqrt(1.0 - decay * decay)
             self._drift = decay * self._drift + kick * self.rng.normal(size=3)
-            x, y, twist = x + self._drift[0], y + self._drift[1], twist + self._drift[2]
+            held = min(1.0, math.sqrt(x * x + y * y + twist * twist))
+            x, y, twist = (v + held * d for v, d in zip((x, y, twist), self._drift.tolist(), strict=True))
         return self._dead(x), self._dead(y), self._dead(twist)
 
     def _dead(self, value: float) -> float:

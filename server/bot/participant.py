@@ -68,7 +68,6 @@ class SimulatedParticipant:
             switch_pause_s=drawn.switch_pause_s / speed,
             phase_pause_s=drawn.phase_pause_s / speed,
             noise=drawn.noise,
-            speed=drawn.speed,
         )
         self.leaning = answers.Person.draw(rng)
         self.systems: dict[str, str] = {}
@@ -145,6 +144,7 @@ class SimulatedParticipant:
             if label not in self.systems:  # never tried: find out first, in this trial
                 probe = LiveTrial(self.api, step, self.person, self._rng(f"{key}/probe/{attempt}"))
                 found = await probe.run(None, DEAD_ZONE, free=True)
+                self._trial_line(step, found)
                 self.systems[label] = found.system or "cartesian"
             trial = LiveTrial(self.api, step, self.person, self._rng(f"{key}/{attempt}"))
             outcome = await trial.run(self.systems[label], DEAD_ZONE, free=False)

@@ -30,7 +30,7 @@ import numpy as np
 import websockets
 
 from controllers.policies import TASK_POLICIES
-from server.bot.client import Api, RefusedError
+from server.bot.client import Api, RefusedError, UnreachableError
 from server.bot.driver import Driver, tool_of
 from server.bot.hands import NEUTRAL, Stick, hands_for
 from server.bot.human import Hand, Person
@@ -83,6 +83,8 @@ class LiveTrial:
         self.mirror = Mirror(str(step["task"]))
         self._seen: deque[tuple[float, dict[str, np.ndarray], dict[str, np.ndarray], float]] = deque()
         self._closed: tuple[int, str] | None = None
+        self._failure: RefusedError | None = None
+        """What a socket's reader met that the participant cannot go on with."""
         self.sent = 0
 
     async def run(self, system: str | None, dead_zone: float, free: bool) -> TrialOutcome:
@@ -90,26 +92,10 @@ class LiveTrial:
         participant takes the system to be (None: find out, in a free practice)."""
         started_at = time.monotonic()
         started = await self.api.start_trial()
-        base = self.api.websocket_url
-        viewer = started["viewer_url"].rstrip("/")
-        async with (
-            websockets.connect(base + started["input_url"], max_size=2**20) as socket,
-            websockets.connect(
-                base + viewer, subprotocols=[websockets.Subprotocol(SUBPROTOCOL)], max_size=None
-            ) as view_socket,
-        ):
-            readers = [
-                asyncio.create_task(self._read_view(view_socket)),
-                asyncio.create_task(self._read_hud(socket)),
-            ]
-            try:
-                result = await self._drive(socket, system, dead_zone, free)
-            finally:
-                for reader in readers:
-                    reader.cancel()
-                for reader in readers:
-                    with contextlib.suppress(asyncio.CancelledError, websockets.ConnectionClosed):
-                        await reader
+        try:
+            result = await self._run(started, system, dead_zone, free)
+        except (OSError, websockets.InvalidHandshake) as error:
+            raise UnreachableError(f"the trial's sockets cannot be opened: {error}") from None
         outcome, switches, found = result
         return TrialOutcome(
             step=str(started["step"]),
@@ -124,6 +110,30 @@ class LiveTrial:
             hud={key: self.hud.get(key) for key in ("t", "mode_switches", "outcome", "success")},
         )
 
+    async def _run(
+        self, started: dict[str, Any], system: str | None, dead_zone: float, free: bool
+    ) -> tuple[str, int, str | None]:
+        base = self.api.websocket_url
+        viewer = started["viewer_url"].rstrip("/")
+        async with (
+            websockets.connect(base + started["input_url"], max_size=2**20) as socket,
+            websockets.connect(
+                base + viewer, subprotocols=[websockets.Subprotocol(SUBPROTOCOL)], max_size=None
+            ) as view_socket,
+        ):
+            readers = [
+                asyncio.create_task(self._read_view(view_socket)),
+                asyncio.create_task(self._read_hud(socket)),
+            ]
+            try:
+                return await self._drive(socket, system, dead_zone, free)
+            finally:
+                for reader in readers:
+                    reader.cancel()
+                for reader in readers:
+                    with contextlib.suppress(asyncio.CancelledError, websockets.ConnectionClosed):
+                        await reader
+
     # ---- reading ----
 
     async def _read_view(self, socket: websockets.ClientConnection) -> None:
@@ -133,7 +143,8 @@ class LiveTrial:
             try:
                 self.view.take(raw)
             except ViewFormatError as error:
-                raise RefusedError(f"the 3D view sent what a viser client cannot read: {error}") from None
+                self._failure = RefusedError(f"the 3D view sent what a viser client cannot read: {error}")
+                return
             self._seen.append(
                 (
                     time.monotonic(),
@@ -150,7 +161,9 @@ class LiveTrial:
                 if message.get("type") == "hud":
                     self.hud = message
                 elif message.get("type") == "error":
-                    raise RefusedError(f"the input socket refused a message: {message.get('detail')}")
+                    detail = message.get("detail")
+                    self._failure = RefusedError(f"the input socket refused a message: {detail}")
+                    return
         except websockets.ConnectionClosed:
             pass
         close = socket.close_code
@@ -180,6 +193,7 @@ class LiveTrial:
     ) -> tuple[str, int, str | None]:
         deadline = time.monotonic() + VIEW_WAIT_S
         while not (self._look() and self.hud):
+            self._check()
             if self._closed is not None:
                 return self._ended()
             if time.monotonic() > deadline:
@@ -203,6 +217,7 @@ class LiveTrial:
         )
         last_report = 0.0
         while self._closed is None:
+            self._check()
             tick_start = time.monotonic()
             self._look()
             observation = self.mirror.observation()
@@ -214,6 +229,10 @@ class LiveTrial:
             await asyncio.sleep(max(0.0, 1.0 / SEND_HZ - (time.monotonic() - tick_start)))
         outcome, _, _ = self._ended()
         return outcome, driver.switches, None
+
+    def _check(self) -> None:
+        if self._failure is not None:
+            raise self._failure
 
     def _ended(self) -> tuple[str, int, str | None]:
         assert self._closed is not None

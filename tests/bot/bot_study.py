@@ -1,11 +1,16 @@
-"""`pointandgo bot` does a shortened study (one task, each of the user study's systems)
+"""What the bot-study tests share (one module per database, so that the two run on
+two workers at once: each takes a minute and a half).
+
+`pointandgo bot` does a shortened study (one task, each of the user study's systems)
 against a real `pointandgo serve`, on SQLite and on PostgreSQL; the database then
 holds exactly what the bot did: each step's answers, each trial with the outcome the
 bot saw and a whole tick log, the ranking it gave."""
 
 import json
+import signal
 import subprocess
 import sys
+import urllib.request
 
 import pytest
 import sqlalchemy as sa
@@ -59,8 +64,7 @@ scene = "banana"
 """
 
 
-@pytest.fixture
-def participant_link(database_url, tmp_path) -> tuple[str, str]:
+def make_participant(database_url: str, tmp_path) -> tuple[str, str]:
     path = tmp_path / "bot-study.toml"
     path.write_text(PRESET)
     engine = make_engine(database_url)
@@ -73,18 +77,41 @@ def participant_link(database_url, tmp_path) -> tuple[str, str]:
     return database_url, token
 
 
-def test_a_bot_does_a_whole_study_and_the_database_holds_what_it_did(participant_link, tmp_path):
+def _bot(url: str, token: str) -> subprocess.Popen:
+    command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--seed", "3", "--json"]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _current_step(url: str, token: str) -> str:
+    with urllib.request.urlopen(f"{url}/api/p/{token}", timeout=30) as answer:
+        return json.loads(answer.read())["step"]["key"]
+
+
+def check_a_whole_study(participant_link: tuple[str, str], tmp_path) -> None:
+    """Killed once, after the first tutorial, and started again on the same link, the bot
+    goes on from the step the participant is at, as a person reopening it would."""
     database_url, token = participant_link
     log = tmp_path / "server.log"
     with running_server(log=log, environment={"POINTANDGO_DATABASE_URL": database_url}) as url:
-        done = subprocess.run(
-            [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--seed", "3", "--json"],
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-    assert done.returncode == 0, done.stderr[-2000:]
-    lines = [json.loads(line) for line in done.stdout.splitlines()]
+        first = _bot(url, token)
+        assert first.stdout is not None
+        lines = []
+        for text in first.stdout:
+            lines.append(json.loads(text))
+            if lines[-1].get("step") == "b1-tutorial" and "answers" in lines[-1]:
+                first.send_signal(signal.SIGKILL)
+                break
+        first.wait(timeout=30)
+        resumed_at = _current_step(url, token)
+        second = _bot(url, token)
+        out, err = second.communicate(timeout=600)
+    assert second.returncode == 0, err[-2000:]
+    again = [json.loads(line) for line in out.splitlines()]
+    assert again[0]["step"] == resumed_at != "b1-tutorial"
+    assert not {line.get("step") for line in again if "answers" in line} & {
+        line.get("step") for line in lines if "answers" in line
+    }
+    lines += again
     assert lines[-1] == {"status": "finished", "code": "P01"}
     assert "Traceback" not in log.read_text()
 
@@ -92,7 +119,8 @@ def test_a_bot_does_a_whole_study_and_the_database_holds_what_it_did(participant
     with Session(engine) as session:
         participant = session.exec(select(Participant).where(Participant.token == token)).one()
         labels = {f"System {chr(65 + i)}": name for i, name in enumerate(participant.system_order)}
-        # the systems, as the bot found them out in each tutorial's free practice
+        # the systems, as the bot found them out in each tutorial's free practice (and, for
+        # the one whose tutorial the killed bot had done, at its trial's start)
         found = {line["system_label"]: line["system"] for line in lines if line.get("outcome") == "tried"}
         assert found == labels
         answered = {line["step"]: line["answers"] for line in lines if "answers" in line}
@@ -110,6 +138,8 @@ def test_a_bot_does_a_whole_study_and_the_database_holds_what_it_did(participant
 
         trials = {t.id: t for t in session.exec(select(Trial).where(Trial.participant_id == participant.id))}
         driven = [line for line in lines if "trial" in line and line.get("outcome") != "tried"]
+        probed = [line for line in lines if line.get("outcome") == "tried" and line["kind"] == "trial"]
+        assert [line["system_label"] for line in probed] == ["System A"]
         assert len(driven) == 3
         for line in driven:
             trial = trials[line["trial"]]

@@ -1,0 +1,43 @@
+"""The simulated person's hand (server/bot/human.py) and the bot's link parsing."""
+
+import numpy as np
+import pytest
+import typer
+
+from server.bot.human import Hand, Person
+from server.commands.bot import split_link
+
+
+def _spread(stick, seed=0, samples=3000):
+    person = Person(reaction_s=0.3, switch_pause_s=0.3, phase_pause_s=0.5, noise=0.06)
+    hand = Hand(person, np.random.default_rng(seed))
+    hand.new_movement()
+    held = np.array([hand.hold(stick, 1 / 60) for _ in range(samples)])
+    return held, np.linalg.norm(held - np.mean(held, axis=0), axis=1).mean()
+
+
+def test_a_stick_let_go_is_at_rest_and_noise_grows_with_the_deflection():
+    person = Person.draw(np.random.default_rng(4))
+    hand = Hand(person, np.random.default_rng(4))
+    assert all(hand.hold((0.0, 0.0, 0.0), 1 / 60) == (0.0, 0.0, 0.0) for _ in range(100))
+    _, small = _spread((0.1, 0.0, 0.0))
+    _, large = _spread((0.8, 0.0, 0.0))
+    assert 5 * small < large  # 8 times the deflection: about 8 times the spread
+    held, _ = _spread((0.8, 0.0, 0.0))
+    assert np.abs(held).max() <= 1.0
+
+
+def test_the_same_seed_is_the_same_person_and_hand():
+    assert Person.draw(np.random.default_rng(9)) == Person.draw(np.random.default_rng(9))
+    first, _ = _spread((0.5, 0.5, 0.0), seed=3, samples=50)
+    again, _ = _spread((0.5, 0.5, 0.0), seed=3, samples=50)
+    np.testing.assert_array_equal(first, again)
+
+
+def test_a_participants_link_or_a_bare_token():
+    assert split_link("https://study.example/p/AbC-_1", None) == ("https://study.example", "AbC-_1")
+    assert split_link("http://127.0.0.1:8000/p/tok/", "http://x:1") == ("http://x:1", "tok")
+    assert split_link("tok", None) == ("http://127.0.0.1:8000", "tok")
+    for bad in ("", "a/b", "https://study.example/admin"):
+        with pytest.raises(typer.BadParameter):
+            split_link(bad, None)
