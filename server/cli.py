@@ -23,6 +23,7 @@ from server.commands import bot as bot_commands
 from server.commands import db as db_commands
 from server.commands import demo as demo_commands
 from server.commands import export as export_commands
+from server.commands import pilot as pilot_commands
 from server.commands import study as study_commands
 from server.commands import train_scl as train_scl_commands
 from study.metrics import DEFAULT_PAUSE_S
@@ -39,6 +40,7 @@ app.command(name="analyze")(analyze_commands.analyze_command)
 app.command(name="demo-study")(demo_commands.demo_study)
 app.command(name="train-scl")(train_scl_commands.train_scl)
 app.command(name="bot")(bot_commands.bot)
+app.command(name="pilot")(pilot_commands.pilot)
 
 
 @app.command()

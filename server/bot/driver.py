@@ -37,6 +37,8 @@ class _Pause:
 @dataclass(frozen=True)
 class _Press:
     button: str
+    stick: Stick = NEUTRAL
+    """Held while the button is pressed."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,7 @@ class Driver:
         self._pause_until = 0.0
         self._mode_since = 0.0
         self._last_t = 0.0
+        self._last_stick: Stick = NEUTRAL
 
     def start(self, observation: Observation, tool: Tool, mode: str, gripper: float) -> None:
         """The trial begins: the policy plans from the scene as it is seen now."""
@@ -96,16 +99,32 @@ class Driver:
                 return self._plan(t, tool, *self._switch_to(wanted))
             if self.hands.rehome(self.mode, command, tool):
                 return self._plan(t, tool, *self._switch_to(self._other()), *self._switch_to(self.mode))
-        stick = self.hands.stick(self.mode, command, tool)
-        return self.hand.hold(stick, dt), ()
+        stick = self.hand.hold(self.hands.stick(self.mode, command, tool), dt)
+        self._last_stick = stick
+        return stick, ()
+
+    def seen_mode(self, mode: str | None, t_s: float, tool: Tool) -> None:
+        """The mode the page names: taken as the participant's own once they have had the
+        time to see it (a press of theirs that the server did not take, a trial joined
+        again after a resume in another mode)."""
+        settled = not self._queue and t_s - self._mode_since >= MIN_MODE_S
+        if mode in self.hands.modes and mode != self.mode and settled:
+            self.mode, self._mode_since = mode, t_s
+            self.hands.entered(mode, tool)
 
     def _other(self) -> str:
         modes = self.hands.modes
         return modes[(modes.index(self.mode) + 1) % len(modes)]
 
     def _switch_to(self, mode: str) -> list[Action]:
+        """Let go, press, take the new mode in; but a mode whose stick sets a position (Point
+        and Go's rotation) is left with the tilt held through the press, or the tool would
+        go back home first (the tutorial says so: the new mode waits for the stick to
+        come back to neutral, so the tilt does not carry over)."""
         pause = _Pause(self.person.switch_pause_s)
-        return [pause, _Press("mode"), _Pause(self.person.switch_pause_s), _Entered(mode)]
+        if self.hands.holds_position(self.mode):
+            return [_Press("mode", self._last_stick), pause, _Entered(mode)]
+        return [pause, _Press("mode"), pause, _Entered(mode)]
 
     def _plan(self, t: float, tool: Tool, *actions: Action) -> tuple[Stick, tuple[str, ...]]:
         self._queue.extend(actions)
@@ -120,7 +139,7 @@ class Driver:
             if isinstance(action, _Press):
                 if action.button == "mode":
                     self.switches += 1
-                return NEUTRAL, (action.button,)
+                return action.stick, (action.button,)
             self.mode, self._mode_since = action.mode, t
             self.hands.entered(action.mode, tool)
             self.hand.new_movement()

@@ -152,6 +152,10 @@ class Hands(ABC):
         """Whether the participant leaves the mode and comes back (a new home)."""
         return False
 
+    def holds_position(self, mode: str) -> bool:
+        """Whether the stick sets where the tool is in ``mode`` (not how fast it moves)."""
+        return False
+
 
 def _capped(vector: np.ndarray, cap: float) -> np.ndarray:
     length = float(np.linalg.norm(vector))
@@ -231,6 +235,9 @@ class PointAndGoHands(Hands):
             omega = self.wanted(command, tool)[1] / self.turn
             return _clip(-(omega @ y2)), _clip(omega @ x2), self._twist(command, tool)
         return self._toward_goal(command, tool)
+
+    def holds_position(self, mode: str) -> bool:
+        return mode == "rotation" and not self.velocity
 
     def rehome(self, mode: str, command: TaskCommand, tool: Tool) -> bool:
         if mode != "rotation" or self.velocity or command.target is None or self._home is None:

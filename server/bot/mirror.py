@@ -22,6 +22,7 @@ from server.bot.view import View
 
 BODIES = "/bodies/"
 BATCHES = "/batches/"
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
 def _rotation(wxyz: np.ndarray) -> np.ndarray:
@@ -52,7 +53,8 @@ class Mirror:
         model, data = self.scene.model, self.scene.data
         xpos, xquat = data.xpos.copy(), data.xquat.copy()
         for name, position in view.positions.items():
-            wxyz = view.wxyzs.get(name)
+            # viser sends no orientation for a node still at its default one (the identity)
+            wxyz = view.wxyzs.get(name, IDENTITY if position.ndim == 1 else None)
             if name.startswith(BODIES) and wxyz is not None:
                 body = self._names.get(name[len(BODIES) :])
                 if body is not None:

@@ -31,6 +31,7 @@ from server.bot.client import Api, RefusedError
 from server.bot.human import Person
 from server.bot.trial import INTERRUPTED, LiveTrial, TrialOutcome
 from server.demo import answers
+from study.protocol.questionnaires import LIKERT_ITEMS, LIKERT_POINTS
 
 DEAD_ZONE = 0.05
 """The dead zone of the participant's stick: a gamepad's usual one (the joystick
@@ -38,7 +39,13 @@ page's preset)."""
 MAX_ATTEMPTS = 5
 """Trials of one step run at most this often (an interrupted one runs again)."""
 MEAN_TLX = 50.0
-"""The workload a block that went as expected gets, before the person's leaning."""
+"""The workload of a block whose trials took half their time limit, before the person's
+leaning: the same for every system. The answers lean only with what the participant
+went through (how long the block's trials took), never with the system's name: a
+pilot's workload and ratings are the bot's experience, not the paper's findings."""
+NEUTRAL_LIKERT = {item.key: (LIKERT_POINTS.start + LIKERT_POINTS.stop - 1) / 2 for item in LIKERT_ITEMS}
+"""The middle of the Likert scale, every item: where a block of trials that took half
+their time limit puts each rating, before the person's leaning."""
 
 
 @dataclass
@@ -73,6 +80,7 @@ class SimulatedParticipant:
         self.systems: dict[str, str] = {}
         """A system's label -> what the participant has found it to be."""
         self._block_times: dict[int, list[float]] = {}
+        """Block -> each recorded trial's time over half its limit."""
         self._say = say or (lambda line: None)
         self.visit = Visit()
 
@@ -118,17 +126,21 @@ class SimulatedParticipant:
             case "joystick":
                 return {"mapping": None}
             case "tlx":
-                times = self._block_times.get(step["block"], [])
-                slowness = answers.mean_log_ratio(times, float(np.median(times))) if times else 0.0
-                return answers.tlx(rng, self.leaning, MEAN_TLX, slowness)
+                return answers.tlx(rng, self.leaning, MEAN_TLX, self._slowness(step))
             case "likert":
-                system = self.systems.get(step["system"], "cartesian")
-                return answers.likert(rng, self.leaning, system, 0.0)
+                workload = answers.WORKLOAD_PER_SLOWNESS * self._slowness(step)
+                return answers.likert_around(rng, self.leaning, NEUTRAL_LIKERT, workload)
             case "ranking":
                 return {"order": [str(label) for label in rng.permutation(labels)]}
             case "preference":
                 return {"choice": str(rng.choice(labels))}
         return {}
+
+    def _slowness(self, step: dict[str, Any]) -> float:
+        """How slowly the block's trials went, as the mean log ratio of their times (the
+        HUD's clock) to half their time limit: 0 for trials that took half of it;
+        nothing known (a visit resumed after them, a trial without a limit) is 0 too."""
+        return answers.mean_log_ratio(self._block_times.get(step["block"], []), 1.0)
 
     async def _free_practice(self, step: dict[str, Any]) -> None:
         trial = LiveTrial(self.api, step, self.person, self._rng(step["key"] + "/practice"))
@@ -145,13 +157,16 @@ class SimulatedParticipant:
                 probe = LiveTrial(self.api, step, self.person, self._rng(f"{key}/probe/{attempt}"))
                 found = await probe.run(None, DEAD_ZONE, free=True)
                 self._trial_line(step, found)
-                self.systems[label] = found.system or "cartesian"
+                if found.system is None:  # the trial ended first: it runs again, or the step is done
+                    return await self.api.where()
+                self.systems[label] = found.system
             trial = LiveTrial(self.api, step, self.person, self._rng(f"{key}/{attempt}"))
             outcome = await trial.run(self.systems[label], DEAD_ZONE, free=False)
             self._trial_line(step, outcome)
             if outcome.outcome != INTERRUPTED:
-                if step["trial_kind"] == "recorded" and step["block"] is not None:
-                    self._block_times.setdefault(step["block"], []).append(outcome.seconds)
+                limit, took = step.get("time_limit_s"), outcome.hud.get("t")
+                if step["trial_kind"] == "recorded" and limit and took:
+                    self._block_times.setdefault(step["block"], []).append(float(took) / (float(limit) / 2))
                 return await self.api.where()
         raise RefusedError(f"step {key}: its trial was interrupted {MAX_ATTEMPTS} times")
 

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import websockets
 
+from controllers import MODES
 from controllers.policies import TASK_POLICIES
 from server.bot.client import Api, RefusedError, UnreachableError
 from server.bot.driver import Driver, tool_of
@@ -47,6 +48,9 @@ CLOSE_SESSION_ENDED = 4410
 INTERRUPTED = "interrupted"
 VIEW_WAIT_S = 60.0
 """The longest a participant waits for the view to show the arm [s]."""
+KEEP_SEEN_S = 2.0
+"""What the view showed is kept this long [s] (the reaction time looks back less far)."""
+VIEW_GONE_S = 3.0
 PROBE_S = 1.2
 """How long each probe of a free practice holds the stick [s]."""
 SWEEP_RAD = 0.25
@@ -81,10 +85,12 @@ class LiveTrial:
         self.view = View()
         self.hud: dict[str, Any] = {}
         self.mirror = Mirror(str(step["task"]))
-        self._seen: deque[tuple[float, dict[str, np.ndarray], dict[str, np.ndarray], float]] = deque()
+        self._seen: deque[tuple[float, dict[str, np.ndarray], dict[str, np.ndarray]]] = deque()
+        """What the view showed: when, each node's position and orientation."""
         self._closed: tuple[int, str] | None = None
         self._failure: RefusedError | None = None
         """What a socket's reader met that the participant cannot go on with."""
+        self._view_closed_at: float | None = None
         self.sent = 0
 
     async def run(self, system: str | None, dead_zone: float, free: bool) -> TrialOutcome:
@@ -137,27 +143,28 @@ class LiveTrial:
     # ---- reading ----
 
     async def _read_view(self, socket: websockets.ClientConnection) -> None:
-        async for raw in socket:
-            if isinstance(raw, str):
-                continue
-            try:
+        try:
+            async for raw in socket:
+                if isinstance(raw, str):
+                    continue
                 self.view.take(raw)
-            except ViewFormatError as error:
-                self._failure = RefusedError(f"the 3D view sent what a viser client cannot read: {error}")
-                return
-            self._seen.append(
-                (
-                    time.monotonic(),
-                    {k: v.copy() for k, v in self.view.positions.items()},
-                    {k: v.copy() for k, v in self.view.wxyzs.items()},
-                    float(self.hud.get("t") or 0.0),
-                )
-            )
+                now = time.monotonic()
+                positions = {k: v.copy() for k, v in self.view.positions.items()}
+                self._seen.append((now, positions, {k: v.copy() for k, v in self.view.wxyzs.items()}))
+                while len(self._seen) > 1 and self._seen[1][0] < now - KEEP_SEEN_S:
+                    self._seen.popleft()
+        except ViewFormatError as error:
+            self._failure = RefusedError(f"the 3D view sent what a viser client cannot read: {error}")
+        except websockets.ConnectionClosed:
+            pass
+        self._view_closed_at = time.monotonic()
 
     async def _read_hud(self, socket: websockets.ClientConnection) -> None:
         try:
             async for text in socket:
                 message = json.loads(text)
+                if not isinstance(message, dict):
+                    raise ValueError("not a JSON object")
                 if message.get("type") == "hud":
                     self.hud = message
                 elif message.get("type") == "error":
@@ -166,6 +173,9 @@ class LiveTrial:
                     return
         except websockets.ConnectionClosed:
             pass
+        except ValueError as error:  # json's errors are ValueErrors too
+            self._failure = RefusedError(f"the input socket sent what the page cannot read: {error}")
+            return
         close = socket.close_code
         self._closed = (close if close is not None else 1006, socket.close_reason or "")
 
@@ -181,7 +191,7 @@ class LiveTrial:
             return False
         else:
             latest = self._seen[0]
-        _, positions, wxyzs, _ = latest
+        _, positions, wxyzs = latest
         seen = View(positions=positions, wxyzs=wxyzs)
         self.mirror.follow(seen, float(self.hud.get("t") or 0.0))
         return self.mirror.complete
@@ -199,7 +209,8 @@ class LiveTrial:
             if time.monotonic() > deadline:
                 raise RefusedError("the 3D view did not show the arm within a minute")
             await asyncio.sleep(0.05)
-        await socket.send(json.dumps({"type": "view_shown"}))
+        with contextlib.suppress(websockets.ConnectionClosed):  # closed: the loop below sees why
+            await socket.send(json.dumps({"type": "view_shown"}))
         modes = tuple(self.step.get("modes") or ("scl",))
         hand = Hand(self.person, self.rng, dead_zone)
         if free:
@@ -221,7 +232,9 @@ class LiveTrial:
             tick_start = time.monotonic()
             self._look()
             observation = self.mirror.observation()
-            stick, buttons = driver.act(observation, tool_of(observation))
+            tool = tool_of(observation)
+            driver.seen_mode(self.hud.get("mode"), observation.t_s, tool)
+            stick, buttons = driver.act(observation, tool)
             await self._send(socket, stick, buttons)
             if tick_start - last_report >= REPORT_S:
                 await self._report(socket)
@@ -231,8 +244,13 @@ class LiveTrial:
         return outcome, driver.switches, None
 
     def _check(self) -> None:
+        """Stop on what a reader met; and on a view gone while the trial goes on (its
+        socket closes with the input socket's at the trial's end, within a moment)."""
         if self._failure is not None:
             raise self._failure
+        gone = self._view_closed_at
+        if gone is not None and self._closed is None and time.monotonic() - gone > VIEW_GONE_S:
+            raise RefusedError("the 3D view's socket closed while the trial went on")
 
     def _ended(self) -> tuple[str, int, str | None]:
         assert self._closed is not None
@@ -265,34 +283,59 @@ class LiveTrial:
             await self._send(socket, hand.hold(stick, 1.0 / SEND_HZ), ())
             await asyncio.sleep(1.0 / SEND_HZ)
 
-    async def _probe(self, socket: websockets.ClientConnection, modes: tuple[str, ...], hand: Hand) -> str:
-        """A free practice: find out what the stick does. One mode: SCL. Else a tilt to
-        the side in the first mode: a turn about the vertical is Point and Go's sweep;
-        then, in rotation, a forward tilt let go: the tool going back is Point and
-        Go's position control, staying is the velocity ablation's."""
+    async def _probe(
+        self, socket: websockets.ClientConnection, modes: tuple[str, ...], hand: Hand
+    ) -> str | None:
+        """A free practice: find out what the stick does (None: the trial ended first).
+        No mode named on the HUD: SCL. Else, in translation, a tilt to the side: a turn
+        about the vertical is Point and Go's sweep; then, in rotation, a forward tilt let
+        go: the tool going back is Point and Go's position control, staying is the
+        velocity ablation's."""
         if self.hud.get("mode") is None:  # no mode named: one map, no switching
             await self._hold(socket, (0.0, 0.6, 0.0), PROBE_S, hand)
-            return "scl"
+            return None if self._closed else "scl"
+        if not await self._into(socket, "translation", hand):
+            return None
         before = self._yaw()
         await self._hold(socket, (0.6, 0.0, 0.0), PROBE_S, hand)
         await self._hold(socket, NEUTRAL, 0.6, hand)
         turned = abs(_wrapped(self._yaw() - before))
+        if self._closed:
+            return None
         if turned < SWEEP_RAD:
             return "cartesian"
         if "rotation" not in modes:
             return "png"
-        for _ in range(3):  # the page names the mode it is in: until it says rotation
-            await self._send(socket, NEUTRAL, ("mode",))
-            await self._hold(socket, NEUTRAL, 0.5 + self.person.reaction_s, hand)
-            if self.hud.get("mode") == "rotation":
-                break
+        if not await self._into(socket, "rotation", hand):
+            return None
         home = self._pointing()
         await self._hold(socket, (0.0, 0.8, 0.0), PROBE_S, hand)
         tilted = self._pointing()
         await self._hold(socket, NEUTRAL, 2 * PROBE_S, hand)
         back = self._pointing()
+        if self._closed:
+            return None
         gone, left = _angle(home, tilted), _angle(home, back)
+        if gone < SWEEP_RAD:
+            raise RefusedError(
+                f"a forward tilt in rotation mode turned the tool {math.degrees(gone):.0f} degrees"
+            )
         return "png" if left < gone / 2 else "png-vel"
+
+    async def _into(self, socket: websockets.ClientConnection, mode: str, hand: Hand) -> bool:
+        """Press the mode button until the page names ``mode`` (False: the trial ended)."""
+        for _ in range(len(MODES) + 1):
+            if self._closed:
+                return False
+            if self.hud.get("mode") == mode:
+                return True
+            await self._send(socket, NEUTRAL, ("mode",))
+            await self._hold(socket, NEUTRAL, 0.5 + self.person.reaction_s, hand)
+        if self._closed:
+            return False
+        raise RefusedError(
+            f"the mode button did not bring {mode} mode (the page names {self.hud.get('mode')})"
+        )
 
     def _yaw(self) -> float:
         """The heading of whichever tool axis, z1 or x1, lies flatter [rad]."""

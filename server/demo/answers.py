@@ -5,7 +5,7 @@ participant's page would send it."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -80,7 +80,13 @@ def tlx(rng: np.random.Generator, person: Person, raw_tlx: float, slowness: floa
 def likert(rng: np.random.Generator, person: Person, system: str, extra_workload: float) -> dict[str, int]:
     """The five points around the system's means, less for a block felt as demanding
     (``extra_workload``: its raw TLX above the condition's mean)."""
-    means = LIKERT_MEANS.get(system, LIKERT_MEANS["cartesian"])
+    return likert_around(rng, person, LIKERT_MEANS.get(system, LIKERT_MEANS["cartesian"]), extra_workload)
+
+
+def likert_around(
+    rng: np.random.Generator, person: Person, means: Mapping[str, float], extra_workload: float
+) -> dict[str, int]:
+    """The five points around ``means`` (item key -> points), as :func:`likert`."""
     shift = person.liking - LIKERT_PER_WORKLOAD * extra_workload
     low, high = LIKERT_POINTS.start, LIKERT_POINTS.stop - 1
     return {

@@ -1,7 +1,7 @@
 """What the bot-study tests share (one module per database, so that the two run on
 two workers at once: each takes a minute and a half).
 
-`pointandgo bot` does a shortened study (one task, each of the user study's systems)
+`pointandgo bot` does a shortened study (the cabinet, each of the user study's systems)
 against a real `pointandgo serve`, on SQLite and on PostgreSQL; the database then
 holds exactly what the bot did: each step's answers, each trial with the outcome the
 bot saw and a whole tick log, the ranking it gave."""
@@ -24,8 +24,9 @@ from study.storage.database import make_engine
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 from tests.lab import LAB_CONTACT
 
-TIME_LIMIT_S = 25.0
-"""Each trial's limit: a trial the bot does not finish ends by then."""
+TIME_LIMIT_S = 30.0
+"""Each trial's limit: a trial the bot does not finish ends by then. Its Cartesian trial
+of the cabinet succeeds in about 18 s (at --speed 2: docs/bot.md)."""
 CONTROL_DT_S = 0.01
 PRESET = f"""
 version = "bot-1"
@@ -60,7 +61,7 @@ name = "scl"
 modes = ["scl"]
 
 [[tasks]]
-scene = "banana"
+scene = "cabinet"
 """
 
 
@@ -78,7 +79,8 @@ def make_participant(database_url: str, tmp_path) -> tuple[str, str]:
 
 
 def _bot(url: str, token: str) -> subprocess.Popen:
-    command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--seed", "3", "--json"]
+    command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--json"]
+    command += ["--seed", "3", "--speed", "2"]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -153,6 +155,11 @@ def check_a_whole_study(participant_link: tuple[str, str], tmp_path) -> None:
             assert stored == trial.ticks == round(trial.completion_time_s / CONTROL_DT_S) + 1
             if trial.outcome == "timeout":
                 assert trial.completion_time_s == pytest.approx(TIME_LIMIT_S)
+        # it drives: the cabinet is opened with Cartesian, within the limit
+        recorded = [trial for trial in trials.values() if trial.kind == "recorded"]
+        (cartesian,) = [trial for trial in recorded if trial.system == "cartesian"]
+        assert cartesian.outcome == "success"
+        assert cartesian.completion_time_s < TIME_LIMIT_S
         # the free practices ended when the bot went on, each once
         practices = [t for t in trials.values() if t.kind == "free"]
         assert sorted(t.outcome for t in practices) == ["abandoned"] * 3

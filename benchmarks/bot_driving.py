@@ -1,0 +1,83 @@
+"""How well the simulated participant's driving does each task with each system.
+
+    python benchmarks/bot_driving.py [--seeds N] [--limit S] [--tasks banana cereal cabinet]
+        [--systems cartesian png png-vel scl] [--person steady|drawn]
+
+The bot's own driving (server/bot/driver.py: the task policy's intent through the
+system's stick, by a person) on the physics directly, at 60 input samples a
+second, with what it sees taken from the scene itself instead of a 3D view (the
+view gives the same joints to 1e-5 rad: tests/bot/test_view_and_mirror.py), and no
+reaction time (the trial's clock waits for nobody here). ``steady``: no noise, no
+pauses; ``drawn``: each seed's person (server/bot/human.py) without the reaction
+time. Prints, per task and system, the trials that succeed within the limit and the
+median simulated time of those that do.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+
+import numpy as np
+
+from controllers import JoystickSample, make_system
+from controllers.policies import TASK_POLICIES, Observation
+from scenes import make_scene
+from server.bot.driver import Driver, tool_of
+from server.bot.hands import hands_for
+from server.bot.human import Hand, Person
+from server.teleop import Teleoperation
+
+SAMPLE_HZ = 60.0
+
+
+def run(task: str, system: str, seed: int, limit_s: float, drawn: bool) -> float | None:
+    """The simulated time to success [s], or None at the limit."""
+    scene = make_scene(task)
+    teleop = Teleoperation(scene, make_system(system, scene=task))
+    teleop.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    person = Person.steady()
+    if drawn:
+        person = Person.draw(rng)
+        person = Person(0.0, person.switch_pause_s, person.phase_pause_s, person.noise)
+    hands = hands_for(system, teleop.system.modes, task)
+    driver = Driver(TASK_POLICIES[task](), hands, person, Hand(person, rng))
+    observation = Observation.of(scene)
+    driver.start(observation, tool_of(observation), teleop.system.mode, 0.0)
+    sample, next_sample_s = JoystickSample(), 0.0
+    while scene.data.time < limit_s:
+        if scene.data.time >= next_sample_s:
+            observation = Observation.of(scene)
+            stick, buttons = driver.act(observation, tool_of(observation))
+            sample = JoystickSample(x=stick[0], y=stick[1], twist=stick[2], buttons=frozenset(buttons))
+            next_sample_s += 1.0 / SAMPLE_HZ
+        tick = teleop.tick(sample)
+        if sample.buttons:  # a press is one sample's: the next tick has the stick alone
+            sample = JoystickSample(x=sample.x, y=sample.y, twist=sample.twist)
+        if tick.task.success:
+            return float(scene.data.time)
+    return None
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--limit", type=float, default=120.0, help="simulated seconds a trial may take")
+    parser.add_argument("--tasks", nargs="+", default=list(TASK_POLICIES), choices=list(TASK_POLICIES))
+    parser.add_argument("--systems", nargs="+", default=["cartesian", "png", "png-vel", "scl"])
+    parser.add_argument("--person", choices=["steady", "drawn"], default="steady")
+    args = parser.parse_args()
+    print(f"person: {args.person}; {args.seeds} seeds; limit {args.limit:g} s")
+    print(f"{'task':8} {'system':10} {'done':>6} {'median s':>9}")
+    for task in args.tasks:
+        for system in args.systems:
+            drawn = args.person == "drawn"
+            times = [run(task, system, seed, args.limit, drawn) for seed in range(args.seeds)]
+            done = [t for t in times if t is not None]
+            median = f"{statistics.median(done):9.1f}" if done else f"{'-':>9}"
+            print(f"{task:8} {system:10} {len(done):>3}/{len(times):<2} {median}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
