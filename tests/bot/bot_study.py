@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import urllib.request
+from pathlib import Path
 
 import pytest
 import sqlalchemy as sa
@@ -19,7 +20,7 @@ from sqlmodel import Session, select
 from controllers import SYSTEM_NAMES
 from server.background import running_server
 from study.participants.enrolment import create_study
-from study.protocol.presets import load_preset_file
+from study.protocol.presets import Preset, load_preset_file
 from study.storage.database import make_engine
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 from tests.lab import LAB_CONTACT
@@ -28,50 +29,20 @@ TIME_LIMIT_S = 30.0
 """Each trial's limit: a trial the bot does not finish ends by then. Its Cartesian trial
 of the cabinet succeeds in about 18 s (at --speed 2: docs/bot.md)."""
 CONTROL_DT_S = 0.01
-PRESET = f"""
-version = "bot-1"
-title = "Shortened study for the simulated participant"
-description = "One task, each system, one recorded trial each."
-notes = ""
-task_order = "paper"
-tutorial = "first-time"
-practice_trials = 0
-recorded_trials = 1
-questionnaires_per_block = ["tlx", "likert"]
-final = "ranking"
-
-[settings]
-alpha_deg = 45.0
-linear_speed_m_s = 0.10
-angular_speed_rad_s = 0.6
-trial_time_limit_s = {TIME_LIMIT_S}
-pause_threshold_s = 0.1
-start_noise = true
-
-[[systems]]
-name = "cartesian"
-modes = ["translation", "rotation"]
-
-[[systems]]
-name = "png"
-modes = ["translation", "rotation"]
-
-[[systems]]
-name = "scl"
-modes = ["scl"]
-
-[[tasks]]
-scene = "cabinet"
-"""
+QUICK_PILOT = Path(__file__).parents[2] / "docs" / "examples" / "quick-pilot.toml"
+"""The docs' quick pilot: the cabinet, Cartesian, Point and Go and SCL, a tutorial each,
+one recorded trial each, TLX and Likert after each block, the ranking."""
 
 
 def make_participant(database_url: str, tmp_path) -> tuple[str, str]:
-    path = tmp_path / "bot-study.toml"
-    path.write_text(PRESET)
+    protocol = load_preset_file(QUICK_PILOT).protocol()
+    preset = Preset.from_protocol(
+        {**protocol, "settings": {**protocol["settings"], "trial_time_limit_s": TIME_LIMIT_S}}
+    )
     engine = make_engine(database_url)
     with Session(engine) as session:
         _, (participant,) = create_study(
-            session, load_preset_file(path), 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=11
+            session, preset, 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=11
         )
         token = participant.token
     engine.dispose()

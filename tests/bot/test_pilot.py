@@ -6,47 +6,39 @@ is a trial a bot drove."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
 
+from server.protocols import runnable
+from study.protocol.presets import load_preset_file
+from tests.bot.bot_study import QUICK_PILOT
+
 TIME_LIMIT_S = 25.0
-PRESET = f"""
-version = "pilot-1"
-title = "Pilot test study"
-description = "One task, two systems, one recorded trial each, no tutorial."
-notes = ""
-task_order = "paper"
-tutorial = "none"
-practice_trials = 0
-recorded_trials = 1
-questionnaires_per_block = ["tlx"]
-final = "preference"
+CHANGES = {
+    "trial_time_limit_s = 60.0": f"trial_time_limit_s = {TIME_LIMIT_S}",
+    'tutorial = "first-time"': 'tutorial = "none"',
+    'questionnaires_per_block = ["tlx", "likert"]': 'questionnaires_per_block = ["tlx"]',
+    'final = "ranking"': 'final = "preference"',
+    '[[systems]]\nname = "scl"\nmodes = ["scl"]\n': "",
+}
+"""The docs' quick pilot made quicker: two systems, no tutorial (the bots find out the
+systems at their trials' start), the TLX and the preference."""
 
-[settings]
-alpha_deg = 45.0
-linear_speed_m_s = 0.10
-angular_speed_rad_s = 0.6
-trial_time_limit_s = {TIME_LIMIT_S}
-pause_threshold_s = 0.1
-start_noise = true
 
-[[systems]]
-name = "cartesian"
-modes = ["translation", "rotation"]
-
-[[systems]]
-name = "png"
-modes = ["translation", "rotation"]
-
-[[tasks]]
-scene = "cabinet"
-"""
+def _preset(tmp_path: Path) -> Path:
+    text = QUICK_PILOT.read_text()
+    for old, new in CHANGES.items():
+        assert old in text
+        text = text.replace(old, new)
+    path = tmp_path / "pilot.toml"
+    path.write_text(text)
+    return path
 
 
 def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
-    preset = tmp_path / "pilot.toml"
-    preset.write_text(PRESET)
+    preset = _preset(tmp_path)
     out = tmp_path / "pilot"
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--out", str(out)]
     done = subprocess.run(
@@ -82,11 +74,6 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
 
 def test_the_quick_pilot_of_the_docs_is_a_runnable_protocol():
     """docs/examples/quick-pilot.toml, which README and docs/bot.md run."""
-    from pathlib import Path
-
-    from server.protocols import runnable
-    from study.protocol.presets import load_preset_file
-
-    preset = runnable(load_preset_file(Path(__file__).parents[2] / "docs" / "examples" / "quick-pilot.toml"))
+    preset = runnable(load_preset_file(QUICK_PILOT))
     assert preset.system_names == ("cartesian", "png", "scl")
     assert [task.scene for task in preset.tasks] == ["cabinet"]
