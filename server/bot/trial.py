@@ -46,6 +46,9 @@ CLOSE_TRIAL_OVER = 4000
 CLOSE_SESSION_ENDED = 4410
 """... and once its session ended before the trial did (the trial runs again)."""
 INTERRUPTED = "interrupted"
+CLOSE_WORDS = {"Task done": "success", "Time is up": "timeout", "practice has ended": "abandoned"}
+"""How the page tells a trial's end, when the socket closes before a last HUD state says
+it (server/trials/runner.py TRIAL_CLOSINGS: the sentences the participant reads)."""
 VIEW_WAIT_S = 60.0
 """The longest a participant waits for the view to show the arm [s]."""
 KEEP_SEEN_S = 2.0
@@ -255,8 +258,9 @@ class LiveTrial:
     def _ended(self) -> tuple[str, int, str | None]:
         assert self._closed is not None
         code, reason = self._closed
-        if code == CLOSE_TRIAL_OVER:  # the HUD's last state says how it ended
-            return str(self.hud.get("outcome") or "over"), 0, None
+        if code == CLOSE_TRIAL_OVER:  # the HUD's last state, or the sentence the page shows
+            said = next((outcome for words, outcome in CLOSE_WORDS.items() if words in reason), None)
+            return str(self.hud.get("outcome") or said or "over"), 0, None
         if code == CLOSE_SESSION_ENDED:  # stopped before its end: it runs again
             return INTERRUPTED, 0, None
         raise RefusedError(f"the trial's socket closed with {code}: {reason}")

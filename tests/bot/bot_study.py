@@ -25,9 +25,9 @@ from study.storage.database import make_engine
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 from tests.lab import LAB_CONTACT
 
-TIME_LIMIT_S = 30.0
+TIME_LIMIT_S = 22.0
 """Each trial's limit: a trial the bot does not finish ends by then. Its Cartesian trial
-of the cabinet succeeds in about 18 s (at --speed 2: docs/bot.md)."""
+of the cabinet succeeds in about 16 s (at --speed 3: docs/bot.md)."""
 CONTROL_DT_S = 0.01
 QUICK_PILOT = Path(__file__).parents[2] / "docs" / "examples" / "quick-pilot.toml"
 """The docs' quick pilot: the cabinet, Cartesian, Point and Go and SCL, a tutorial each,
@@ -51,7 +51,7 @@ def make_participant(database_url: str, tmp_path) -> tuple[str, str]:
 
 def _bot(url: str, token: str) -> subprocess.Popen:
     command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--json"]
-    command += ["--seed", "3", "--speed", "2"]
+    command += ["--seed", "3", "--speed", "3"]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -117,7 +117,7 @@ def check_a_whole_study(participant_link: tuple[str, str], tmp_path) -> None:
         for line in driven:
             trial = trials[line["trial"]]
             assert trial.kind == "recorded"
-            assert trial.outcome == line["outcome"] in ("success", "timeout")
+            assert trial.outcome == line["outcome"] in ("success", "timeout"), (trial.outcome, line)
             assert trial.mode_switches == line["hud"]["mode_switches"]
             # every tick from the start to the end, none missing
             stored = session.exec(

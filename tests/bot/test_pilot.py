@@ -15,7 +15,7 @@ from server.protocols import runnable
 from study.protocol.presets import load_preset_file
 from tests.bot.bot_study import QUICK_PILOT
 
-TIME_LIMIT_S = 25.0
+TIME_LIMIT_S = 22.0
 CHANGES = {
     "trial_time_limit_s = 60.0": f"trial_time_limit_s = {TIME_LIMIT_S}",
     'tutorial = "first-time"': 'tutorial = "none"',
@@ -42,7 +42,7 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
     out = tmp_path / "pilot"
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--out", str(out)]
     done = subprocess.run(
-        [*command, "--participants", "2", "--parallel", "2", "--seed", "5", "--speed", "2"],
+        [*command, "--participants", "2", "--parallel", "2", "--seed", "5", "--speed", "3"],
         capture_output=True,
         text=True,
         timeout=600,
@@ -61,7 +61,7 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
     driven = {line["trial"]: line["outcome"] for line in lines if line.get("outcome") not in (None, "tried")}
     assert dict(zip(recorded["trial_id"], recorded["outcome"], strict=True)) == driven
     assert (recorded["completion_time_s"] <= TIME_LIMIT_S + 1e-6).all()
-    # the bots drive: with Cartesian, the cabinet opens within the limit (about 18 s)
+    # the bots drive: with Cartesian, the cabinet opens within the limit (about 16 s at --speed 3)
     assert (recorded[recorded["system"] == "cartesian"]["outcome"] == "success").all()
     table = pd.read_csv(out / "results" / "table2.csv")
     times = table[(table["metric"] == "completion_time_s") & (table["task"] == "cabinet")]
