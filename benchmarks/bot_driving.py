@@ -20,15 +20,13 @@ import statistics
 
 import numpy as np
 
-from controllers import JoystickSample, make_system
-from controllers.policies import TASK_POLICIES, Observation
+from controllers import make_system
+from controllers.policies import TASK_POLICIES
 from scenes import make_scene
-from server.bot.driver import Driver, tool_of
+from server.bot.driver import Driver, drive_directly
 from server.bot.hands import hands_for
 from server.bot.human import Hand, Person
 from server.teleop import Teleoperation
-
-SAMPLE_HZ = 60.0
 
 
 def run(task: str, system: str, seed: int, limit_s: float, drawn: bool) -> float | None:
@@ -42,22 +40,8 @@ def run(task: str, system: str, seed: int, limit_s: float, drawn: bool) -> float
         person = Person.draw(rng)
         person = Person(0.0, person.switch_pause_s, person.phase_pause_s, person.noise)
     hands = hands_for(system, teleop.system.modes, task)
-    driver = Driver(TASK_POLICIES[task](), hands, person, Hand(person, rng))
-    observation = Observation.of(scene)
-    driver.start(observation, tool_of(observation), teleop.system.mode, 0.0)
-    sample, next_sample_s = JoystickSample(), 0.0
-    while scene.data.time < limit_s:
-        if scene.data.time >= next_sample_s:
-            observation = Observation.of(scene)
-            stick, buttons = driver.act(observation, tool_of(observation))
-            sample = JoystickSample(x=stick[0], y=stick[1], twist=stick[2], buttons=frozenset(buttons))
-            next_sample_s += 1.0 / SAMPLE_HZ
-        tick = teleop.tick(sample)
-        if sample.buttons:  # a press is one sample's: the next tick has the stick alone
-            sample = JoystickSample(x=sample.x, y=sample.y, twist=sample.twist)
-        if tick.task.success:
-            return float(scene.data.time)
-    return None
+    done, _ = drive_directly(teleop, Driver(TASK_POLICIES[task](), hands, person, Hand(person, rng)), limit_s)
+    return float(scene.data.time) if done else None
 
 
 def main() -> None:

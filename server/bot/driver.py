@@ -18,9 +18,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from controllers import JoystickSample
 from controllers.policies import Observation, PhasedPolicy
 from server.bot.hands import NEUTRAL, Hands, Stick, Tool
 from server.bot.human import Hand, Person
+from server.teleop import Teleoperation
 
 MIN_MODE_S = 1.0
 """A participant stays at least this long in a mode they switched to [s]: no flicker
@@ -179,3 +181,32 @@ def tool_of(observation: Observation) -> Tool:
         held,
         observation.t_s,
     )
+
+
+SAMPLE_HZ = 60.0
+"""Input samples a second, as the trial page sends them."""
+
+
+def drive_directly(teleop: Teleoperation, driver: Driver, limit_s: float) -> tuple[bool, list[str]]:
+    """Drive ``teleop`` (reset already) with ``driver`` on the physics directly, the scene
+    itself for its sight, SAMPLE_HZ samples a second, until success or ``limit_s`` of
+    simulated time: whether it succeeded, and the buttons pressed, in order. A press is
+    one sample's, and the next tick has the stick alone (as the server's input latch)."""
+    scene = teleop.scene
+    seen = Observation.of(scene)
+    driver.start(seen, tool_of(seen), teleop.system.mode, 0.0)
+    sample, next_sample_s = JoystickSample(), 0.0
+    presses: list[str] = []
+    while scene.data.time < limit_s:
+        if scene.data.time >= next_sample_s:
+            seen = Observation.of(scene)
+            stick, buttons = driver.act(seen, tool_of(seen))
+            sample = JoystickSample(x=stick[0], y=stick[1], twist=stick[2], buttons=frozenset(buttons))
+            presses += buttons
+            next_sample_s += 1.0 / SAMPLE_HZ
+        tick = teleop.tick(sample)
+        if sample.buttons:
+            sample = JoystickSample(x=sample.x, y=sample.y, twist=sample.twist)
+        if tick.task.success:
+            return True, presses
+    return False, presses

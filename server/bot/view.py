@@ -65,7 +65,7 @@ class View:
                 moved = True
             elif kind == "SceneNodeUpdateMessage":
                 moved |= self._batch(name, message.get("updates") or {})
-            elif kind == "SceneNodeMessage" or "props" in message:
+            elif "props" in message:  # a node's creation carries a batch's first poses
                 moved |= self._batch(name, message.get("props") or {})
         self.frames += 1
         self.received_bytes += len(raw)

@@ -7,16 +7,15 @@ rotation with new homes all have to work for that."""
 import numpy as np
 import pytest
 
-from controllers import JoystickSample, make_system
-from controllers.policies import TASK_POLICIES, Observation
+from controllers import make_system
+from controllers.policies import TASK_POLICIES
 from scenes import make_scene
-from server.bot.driver import Driver, tool_of
+from server.bot.driver import Driver, drive_directly
 from server.bot.hands import hands_for
 from server.bot.human import Hand, Person
 from server.teleop import Teleoperation
 
 LIMIT_S = 60.0
-SAMPLE_DT_S = 1 / 60
 
 
 @pytest.mark.parametrize("system", ["cartesian", "png", "png-vel"])
@@ -25,28 +24,10 @@ def test_the_bots_driving_puts_the_banana_in_the_bowl(system):
     teleop = Teleoperation(scene, make_system(system, scene="banana"))
     teleop.reset(seed=1)
     person = Person.steady()
-    driver = Driver(
-        TASK_POLICIES["banana"](),
-        hands_for(system, teleop.system.modes, "banana"),
-        person,
-        Hand(person, np.random.default_rng(1)),
-    )
-    seen = Observation.of(scene)
-    driver.start(seen, tool_of(seen), teleop.system.mode, 0.0)
-    sample, next_sample_s, presses = JoystickSample(), 0.0, []
-    while scene.data.time < LIMIT_S:
-        if scene.data.time >= next_sample_s:
-            seen = Observation.of(scene)
-            stick, buttons = driver.act(seen, tool_of(seen))
-            sample = JoystickSample(x=stick[0], y=stick[1], twist=stick[2], buttons=frozenset(buttons))
-            presses += buttons
-            next_sample_s += SAMPLE_DT_S
-        tick = teleop.tick(sample)
-        if sample.buttons:
-            sample = JoystickSample(x=sample.x, y=sample.y, twist=sample.twist)
-        if tick.task.success:
-            break
-    assert tick.task.success, f"not done in {LIMIT_S} s: the policy was at {driver.phase!r}"
+    hands = hands_for(system, teleop.system.modes, "banana")
+    driver = Driver(TASK_POLICIES["banana"](), hands, person, Hand(person, np.random.default_rng(1)))
+    done, presses = drive_directly(teleop, driver, LIMIT_S)
+    assert done, f"not done in {LIMIT_S} s: the policy was at {driver.phase!r}"
     assert presses.count("close") >= 1
     assert presses.count("open") >= 1
     assert teleop.system.mode_switches == presses.count("mode") >= 2  # each press took
