@@ -3,7 +3,9 @@ participant calls it over HTTP: where they are, a step's answers, a trial's star
 
 Every answer the server gives that a participant's page would not expect is a
 :class:`RefusedError`, which names the request and the server's message: the bot
-stops on it, and says why.
+stops on it, and says why. A 503 (the server full, its database not answering for a
+moment) says to try again: the participant does, a few seconds later, as a person
+reading it would, for up to half a minute (``notices`` counts them).
 """
 
 from __future__ import annotations
@@ -18,6 +20,12 @@ from typing import Any
 from urllib.parse import quote, urlsplit
 
 TIMEOUT_S = 30.0
+AGAIN_AFTER_S = 2.0
+"""A participant told to try again (503) does so this much later [s] (reading the
+notice and clicking again) ..."""
+AGAIN_TRIES = 15
+"""... this many times at most: half a minute, longer than a database restart or a
+session freed on a full server usually takes, shorter than a person's patience."""
 
 
 class RefusedError(RuntimeError):
@@ -28,6 +36,10 @@ class UnreachableError(RefusedError):
     """The server does not answer at all (not running, the wrong address, the network)."""
 
 
+class TryAgainError(RefusedError):
+    """The server says to try again in a moment (503); it has changed nothing."""
+
+
 @dataclass
 class Api:
     """The participant API at ``url`` for the participant with ``token``."""
@@ -36,6 +48,8 @@ class Api:
     token: str
     latencies_s: list[float] = field(default_factory=list)
     """Each request's time to its answer [s]."""
+    notices: int = 0
+    """Answers that said to try again in a moment (503), each tried again."""
 
     @property
     def base(self) -> str:
@@ -66,6 +80,12 @@ class Api:
             raise
 
     async def _call(self, method: str, path: str, body: dict[str, Any] | None = None) -> dict[str, Any]:
+        for _ in range(AGAIN_TRIES):
+            try:
+                return await asyncio.to_thread(self._request, method, path, body)
+            except TryAgainError:
+                self.notices += 1
+                await asyncio.sleep(AGAIN_AFTER_S)
         return await asyncio.to_thread(self._request, method, path, body)
 
     def _request(self, method: str, path: str, body: dict[str, Any] | None) -> dict[str, Any]:
@@ -78,7 +98,8 @@ class Api:
             with urllib.request.urlopen(request, timeout=TIMEOUT_S) as response:
                 answer = json.loads(response.read())
         except urllib.error.HTTPError as error:
-            raise RefusedError(f"{method} {path or '/'}: {error.code} {_detail(error)}") from None
+            kind = TryAgainError if error.code == 503 else RefusedError
+            raise kind(f"{method} {path or '/'}: {error.code} {_detail(error)}") from None
         except (urllib.error.URLError, OSError) as error:
             reason = getattr(error, "reason", error)
             raise UnreachableError(f"cannot reach {self.url}: {reason}") from None

@@ -65,9 +65,10 @@ class SimulatedParticipant:
         seed: int,
         *,
         speed: float = 1.0,
+        sees_scene: bool = True,
         say: Callable[[dict[str, Any]], None] | None = None,
     ) -> None:
-        self.api, self.seed = api, seed
+        self.api, self.seed, self.sees_scene = api, seed, sees_scene
         rng = np.random.default_rng([seed, 0])
         drawn = Person.draw(rng)
         self.person = Person(
@@ -95,13 +96,26 @@ class SimulatedParticipant:
         """Every step from where the participant is to the end (or to a refusal)."""
         try:
             state = await self.api.where()
-            while state["status"] not in ("finished", "withdrawn"):
+            while state["status"] != "finished":  # a withdrawn one's link is not valid: a 404
                 state = await self._do(state)
-            self._line(status=state["status"], code=state["code"])
+            self._line(status=state["status"], code=state["code"], api_ms=self._api_ms())
         except RefusedError as error:
             self.visit.error = str(error)
-            self._line(error=str(error))
+            self._line(error=str(error), api_ms=self._api_ms())
         return self.visit
+
+    def _api_ms(self) -> dict[str, float | int]:
+        """The participant API's time to answer this visit's requests [ms], and how many
+        of its answers said to try again in a moment (``notices``)."""
+        times = np.array(self.api.latencies_s) * 1e3
+        if not len(times):
+            return {"requests": 0, "notices": self.api.notices}
+        p50, p95 = np.percentile(times, [50, 95])
+        figures = {"requests": len(times), "p50": round(float(p50), 2), "p95": round(float(p95), 2)}
+        return figures | {"notices": self.api.notices}
+
+    def _live(self, step: dict[str, Any], key: str) -> LiveTrial:
+        return LiveTrial(self.api, step, self.person, self._rng(key), sees_scene=self.sees_scene)
 
     async def _do(self, state: dict[str, Any]) -> dict[str, Any]:
         step = state["step"]
@@ -143,7 +157,7 @@ class SimulatedParticipant:
         return answers.mean_log_ratio(self._block_times.get(step["block"], []), 1.0)
 
     async def _free_practice(self, step: dict[str, Any]) -> None:
-        trial = LiveTrial(self.api, step, self.person, self._rng(step["key"] + "/practice"))
+        trial = self._live(step, step["key"] + "/practice")
         outcome = await trial.run(None, DEAD_ZONE, free=True)
         if outcome.system is not None:
             self.systems[step["system"]] = outcome.system
@@ -154,13 +168,13 @@ class SimulatedParticipant:
         for attempt in range(1, MAX_ATTEMPTS + 1):
             label = step["system"]
             if label not in self.systems:  # never tried: find out first, in this trial
-                probe = LiveTrial(self.api, step, self.person, self._rng(f"{key}/probe/{attempt}"))
+                probe = self._live(step, f"{key}/probe/{attempt}")
                 found = await probe.run(None, DEAD_ZONE, free=True)
                 self._trial_line(step, found)
                 if found.system is None:  # the trial ended first: it runs again, or the step is done
                     return await self.api.where()
                 self.systems[label] = found.system
-            trial = LiveTrial(self.api, step, self.person, self._rng(f"{key}/{attempt}"))
+            trial = self._live(step, f"{key}/{attempt}")
             outcome = await trial.run(self.systems[label], DEAD_ZONE, free=False)
             self._trial_line(step, outcome)
             if outcome.outcome != INTERRUPTED:

@@ -12,7 +12,10 @@ which ends it).
 
 What the participant sees: the bodies' poses as the view sends them, a reaction time
 late (server/bot/human.py), and the HUD's words (the mode, the gripper, the time).
-They never see the server's state otherwise.
+They never see the server's state otherwise. A participant who does not see the scene
+(``pointandgo bot`` without ``--view``) opens no view socket and has only the HUD: the
+trial's clock starts at their first input, and they try the stick without aim
+(server/bot/wander.py).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import json
 import math
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,6 +41,7 @@ from server.bot.hands import NEUTRAL, Stick, hands_for
 from server.bot.human import Hand, Person
 from server.bot.mirror import Mirror
 from server.bot.view import SUBPROTOCOL, View, ViewFormatError
+from server.bot.wander import Wander
 
 SEND_HZ = 60.0
 """Input messages a second, as the trial page sends them."""
@@ -54,11 +59,18 @@ VIEW_WAIT_S = 60.0
 KEEP_SEEN_S = 2.0
 """What the view showed is kept this long [s] (the reaction time looks back less far)."""
 VIEW_GONE_S = 3.0
+SLOW_HOLD = 4.0
+"""A hold of the stick measured on the trial's clock lasts at most this many times as
+long by the wall clock (a clock that does not run, or runs very slowly): a server at a
+quarter of real time is far past any the benchmarks call held."""
 PROBE_S = 1.2
 """How long each probe of a free practice holds the stick [s]."""
 SWEEP_RAD = 0.25
 """A probe's tilt to the side that turns the tool this much or more about the vertical is
 Point and Go's sweep; Cartesian translation does not turn it."""
+UNSEEN = "unseen"
+"""What a participant who sees only the HUD takes a system with modes to be: its modes'
+names tell SCL (none) from the others, nothing tells those apart."""
 
 
 @dataclass
@@ -74,6 +86,8 @@ class TrialOutcome:
     switches: int
     frames: int
     view_bytes: int
+    view_fps: float | None
+    """Frames a second the view sent, from its first frame to its last (None: no view)."""
     sent: int
     system: str | None = None
     """What the participant took the system to be, after a free practice's probes."""
@@ -83,8 +97,18 @@ class TrialOutcome:
 class LiveTrial:
     """One trial's sockets and the participant driving it."""
 
-    def __init__(self, api: Api, step: dict[str, Any], person: Person, rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        api: Api,
+        step: dict[str, Any],
+        person: Person,
+        rng: np.random.Generator,
+        *,
+        sees_scene: bool = True,
+    ) -> None:
         self.api, self.step, self.person, self.rng = api, step, person, rng
+        self.sees_scene = sees_scene
+        """Whether the participant has the 3D view (else the HUD only)."""
         self.view = View()
         self.hud: dict[str, Any] = {}
         self.mirror = Mirror(str(step["task"]))
@@ -94,6 +118,8 @@ class LiveTrial:
         self._failure: RefusedError | None = None
         """What a socket's reader met that the participant cannot go on with."""
         self._view_closed_at: float | None = None
+        self._frames_at: tuple[float, float] | None = None
+        """When the view's first and latest frames came [s, monotonic]."""
         self.sent = 0
 
     async def run(self, system: str | None, dead_zone: float, free: bool) -> TrialOutcome:
@@ -114,15 +140,31 @@ class LiveTrial:
             switches=switches,
             frames=self.view.frames,
             view_bytes=self.view.received_bytes,
+            view_fps=self._view_fps(),
             sent=self.sent,
             system=found,
             hud={key: self.hud.get(key) for key in ("t", "mode_switches", "outcome", "success")},
         )
 
+    def _view_fps(self) -> float | None:
+        if self._frames_at is None or self.view.frames < 2:
+            return None
+        first, last = self._frames_at
+        return (self.view.frames - 1) / (last - first) if last > first else None
+
     async def _run(
         self, started: dict[str, Any], system: str | None, dead_zone: float, free: bool
     ) -> tuple[str, int, str | None]:
         base = self.api.websocket_url
+        if not self.sees_scene:
+            async with websockets.connect(base + started["input_url"], max_size=2**20) as socket:
+                reader = asyncio.create_task(self._read_hud(socket))
+                try:
+                    return await self._wander(socket, dead_zone, free)
+                finally:
+                    reader.cancel()
+                    with contextlib.suppress(asyncio.CancelledError, websockets.ConnectionClosed):
+                        await reader
         viewer = started["viewer_url"].rstrip("/")
         async with (
             websockets.connect(base + started["input_url"], max_size=2**20) as socket,
@@ -152,6 +194,7 @@ class LiveTrial:
                     continue
                 self.view.take(raw)
                 now = time.monotonic()
+                self._frames_at = (now if self._frames_at is None else self._frames_at[0], now)
                 positions = {k: v.copy() for k, v in self.view.positions.items()}
                 self._seen.append((now, positions, {k: v.copy() for k, v in self.view.wxyzs.items()}))
                 while len(self._seen) > 1 and self._seen[1][0] < now - KEEP_SEEN_S:
@@ -204,14 +247,9 @@ class LiveTrial:
     async def _drive(
         self, socket: websockets.ClientConnection, system: str | None, dead_zone: float, free: bool
     ) -> tuple[str, int, str | None]:
-        deadline = time.monotonic() + VIEW_WAIT_S
-        while not (self._look() and self.hud):
-            self._check()
-            if self._closed is not None:
-                return self._ended()
-            if time.monotonic() > deadline:
-                raise RefusedError("the 3D view did not show the arm within a minute")
-            await asyncio.sleep(0.05)
+        shown = await self._until(lambda: self._look() and bool(self.hud), "the 3D view did not show the arm")
+        if shown is not None:  # the trial ended first
+            return shown
         with contextlib.suppress(websockets.ConnectionClosed):  # closed: the loop below sees why
             await socket.send(json.dumps({"type": "view_shown"}))
         modes = tuple(self.step.get("modes") or ("scl",))
@@ -245,6 +283,49 @@ class LiveTrial:
             await asyncio.sleep(max(0.0, 1.0 / SEND_HZ - (time.monotonic() - tick_start)))
         outcome, _, _ = self._ended()
         return outcome, driver.switches, None
+
+    async def _wander(
+        self, socket: websockets.ClientConnection, dead_zone: float, free: bool
+    ) -> tuple[str, int, str | None]:
+        """Drive with the HUD only (:attr:`sees_scene` False): a free practice tells SCL
+        (no mode named) from a system with modes, and a trial is the stick tried without
+        aim (server/bot/wander.py) until it ends."""
+        shown = await self._until(lambda: bool(self.hud), "the page's HUD did not come")
+        if shown is not None:  # the trial ended first
+            return shown
+        hand = Hand(self.person, self.rng, dead_zone)
+        wander = Wander(self.rng, hand)
+        started = time.monotonic()
+        last_report = 0.0
+        while self._closed is None:
+            self._check()
+            tick_start = time.monotonic()
+            if free and tick_start - started >= 2 * PROBE_S:
+                return "tried", 0, ("scl" if self.hud.get("mode") is None else UNSEEN)
+            closed = bool(self.hud.get("gripper_command"))
+            stick, buttons = wander.act(tick_start - started, 1.0 / SEND_HZ, closed)
+            if free:  # a practice of what the stick does, not of the buttons
+                buttons = ()
+            await self._send(socket, stick, buttons)
+            if tick_start - last_report >= REPORT_S:
+                await self._report(socket)
+                last_report = tick_start
+            await asyncio.sleep(max(0.0, 1.0 / SEND_HZ - (time.monotonic() - tick_start)))
+        outcome, _, _ = self._ended()
+        return outcome, (0 if free else int(self.hud.get("mode_switches") or 0)), None
+
+    async def _until(self, ready: Callable[[], bool], late: str) -> tuple[str, int, str | None] | None:
+        """Wait until ``ready()`` (None), or the trial's end if it comes first; a
+        participant who has waited VIEW_WAIT_S gives up (RefusedError: ``late``)."""
+        deadline = time.monotonic() + VIEW_WAIT_S
+        while not ready():
+            self._check()
+            if self._closed is not None:
+                return self._ended()
+            if time.monotonic() > deadline:
+                raise RefusedError(f"{late} within a minute")
+            await asyncio.sleep(0.05)
+        return None
 
     def _check(self) -> None:
         """Stop on what a reader met; and on a view gone while the trial goes on (its
@@ -282,10 +363,17 @@ class LiveTrial:
     async def _hold(
         self, socket: websockets.ClientConnection, stick: Stick, seconds: float, hand: Hand
     ) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end and self._closed is None:
+        """Hold ``stick`` for ``seconds`` of the trial's clock, as the HUD tells it: on a
+        server that runs slower than real time, the arm then moves as far as it would
+        at real time (and at most SLOW_HOLD times as long by the wall clock)."""
+        began_t, end = self._hud_t(), time.monotonic() + SLOW_HOLD * seconds
+        while time.monotonic() < end and self._closed is None and self._hud_t() - began_t < seconds:
             await self._send(socket, hand.hold(stick, 1.0 / SEND_HZ), ())
             await asyncio.sleep(1.0 / SEND_HZ)
+
+    def _hud_t(self) -> float:
+        """The trial's clock, as the HUD last said it [s]."""
+        return float(self.hud.get("t") or 0.0)
 
     async def _probe(
         self, socket: websockets.ClientConnection, modes: tuple[str, ...], hand: Hand

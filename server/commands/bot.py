@@ -37,20 +37,29 @@ def bot(
     speed: Annotated[
         float, typer.Option(min=0.25, max=4.0, help="The person's tempo: reactions and pauses divided by it.")
     ] = 1.0,
+    view: Annotated[
+        bool,
+        typer.Option(
+            "--view",
+            help="Watch the 3D view a browser gets, and drive by it; without it, only the HUD is seen"
+            " and the stick is tried without aim (load without the view's cost).",
+        ),
+    ] = False,
     json_lines: Annotated[
         bool, typer.Option("--json", help="Print one JSON line per step and trial.")
     ] = False,
 ) -> None:
     """Do a participant's study as a simulated person: every step through the participant
-    API, every trial through the live input socket and the 3D view a browser gets.
-    Exits 1, saying why, when the server refuses what a participant's page would send."""
+    API, every trial through the live input socket (and, with --view, the 3D view a
+    browser gets). Exits 1, saying why, when the server refuses what a participant's
+    page would send."""
     from server.bot.client import Api
     from server.bot.participant import SimulatedParticipant, print_line
 
     base, token = split_link(link, url)
     person_seed = secrets.randbits(32) if seed is None else seed
     say = print_line if json_lines else None
-    participant = SimulatedParticipant(Api(base, token), person_seed, speed=speed, say=say)
+    participant = SimulatedParticipant(Api(base, token), person_seed, speed=speed, sees_scene=view, say=say)
     visit = asyncio.run(participant.run())
     if visit.error is not None:
         typer.echo(f"stopped: {visit.error}", err=True)

@@ -102,7 +102,7 @@ async def _run_bots(
 
     async def one(index: int, code: str, token: str) -> tuple[str, str]:
         async with gate:
-            command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--json"]
+            command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--view", "--json"]
             command += ["--seed", str(seed * 1000 + index), "--speed", str(speed)]
             process = await asyncio.create_subprocess_exec(
                 *command, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE

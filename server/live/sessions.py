@@ -212,6 +212,11 @@ class LiveSessions:
             return closed_idle(timeout)
         return None
 
+    def running(self) -> list[LiveSession]:
+        """The sessions running now (a snapshot: they may end as it is read)."""
+        with self._lock:
+            return [session for session in self._sessions.values() if not session.ended]
+
     def close_all(self) -> None:
         for token in list(self._sessions):
             self._drop(token, SESSION_CLOSED)

@@ -26,6 +26,9 @@ from study.storage.tables import TickBatch, Trial, TrialEvent
 
 log = logging.getLogger(__name__)
 
+TRANSIENT = (sa.exc.OperationalError, sa.exc.InterfaceError)
+"""What a database that is briefly away raises (locked or unreachable: OperationalError;
+a lost connection: InterfaceError): worth trying again."""
 RETRY_FIRST_S = 0.05
 """The wait before the first retry of a transient failure; it doubles up to RETRY_MAX_S."""
 RETRY_MAX_S = 1.0
@@ -60,12 +63,13 @@ class Recorder:
             self._queue.append(batch)
             self._changed.notify_all()
 
-    def flush(self, timeout_s: float = 5.0) -> bool:
-        """Wait until every batch put so far is written (or failed); False if that took
-        longer than ``timeout_s``."""
+    def flush(self, timeout_s: float = 5.0, trial_id: int | None = None) -> bool:
+        """Wait until every batch put so far (of ``trial_id``'s trial only, if given) is
+        written (or failed); False if that took longer than ``timeout_s``. (The batch
+        being written stays first in the queue until it is.)"""
         deadline = time.monotonic() + timeout_s
         with self._changed:
-            while self._queue or self._busy:
+            while any(trial_id in (None, batch.trial_id) for batch in self._queue):
                 left = deadline - time.monotonic()
                 if left <= 0.0 or not self._thread.is_alive():
                     return False
@@ -116,7 +120,7 @@ class Recorder:
             try:
                 self._write(batch)
                 return True
-            except (sa.exc.OperationalError, sa.exc.InterfaceError) as error:  # locked, or a lost connection
+            except TRANSIENT as error:
                 log.warning(
                     "trial %s: tick batch %s not written yet (%s); retrying", batch.trial_id, batch.seq, error
                 )

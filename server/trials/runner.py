@@ -46,7 +46,7 @@ from server.live.session import LiveSession
 from server.live.sessions import LiveSessions
 from server.live.trial_log import Ticks, TrialEnded, TrialSpec
 from server.settings import Settings
-from server.trials.recorder import Recorder
+from server.trials.recorder import RETRY_FIRST_S, RETRY_MAX_S, TRANSIENT, Recorder
 from study.metrics import MetricsError, TrialMetrics, trial_metrics
 from study.participants.progress import finish_trial, interrupt_running, participant_by_token, start_trial
 from study.participants.trials import guides_shown
@@ -68,10 +68,18 @@ NOT_STORED = "its end could not be stored while its live session ran (it has end
 SERVER_STOPPED = "the server stopped while the trial ran"
 SERVER_RESTARTED = "the server was restarted while the trial ran (it had stopped or been killed)"
 ABANDONED = "the participant went on before ending the free practice"
+STORE_PATIENCE_S = 120.0
+"""How long the runner's thread of endings waits for the database to answer again
+(restarted, its connections cut) before it gives a trial's end up: the trial stays
+running in the database, and the next start interrupts it. A round figure above the
+time a PostgreSQL server takes to restart (seconds), below a participant's patience
+with a page that says "Saving..."; an end stored in a request's thread or at shutdown
+waits only FLUSH_TIMEOUT_S."""
 FLUSH_TIMEOUT_S = 5.0
-"""Longest wait for the Recorder's commit of a trial's last batches (it commits
-within a second) before the trial's end is stored without metrics: the stored log
-may lack its last batches then, and metrics of its first part would pass for the trial's."""
+"""Longest single wait for the Recorder's commit of a trial's last batches (it commits
+within a second). Once the patience is over, the end is stored without metrics: the
+stored log may lack its last batches then, and metrics of its first part would pass for
+the trial's."""
 CONTROL_FIELDS = tuple(field.name for field in dataclass_fields(ControlSettings))
 """What of a Trial's settings the control system takes (alpha, the speed caps)."""
 ENDED_KEPT = 4096
@@ -235,7 +243,7 @@ class TrialRunner:
         with self._lock:
             running = [t for t in self._live.values() if t.participant_token == participant_token]
         for live in running:
-            self._end(Ending(live.trial_id, "abandoned", reason))
+            self._end(Ending(live.trial_id, "abandoned", reason), patience_s=0.0)  # a request waits
             live.ended.wait()  # also when its end was being stored already
 
     def label_for(self, session_token: str) -> str | None:
@@ -300,7 +308,10 @@ class TrialRunner:
         with self._lock:
             running = list(self._live)
         for trial_id in running:
-            self._end(Ending(trial_id, "interrupted", SERVER_STOPPED))
+            try:
+                self._end(Ending(trial_id, "interrupted", SERVER_STOPPED), patience_s=0.0)
+            except TRANSIENT as error:  # the database away: the next start interrupts it
+                log.error("trial %d: its end could not be stored at shutdown (%s)", trial_id, error)
         self._endings.put(None)
         self._worker.join()
 
@@ -339,9 +350,9 @@ class TrialRunner:
             if live is not None and live.ending:  # its session is closed first: look here first
                 live.ended.wait()
             elif live is not None and live.session is not None and live.session.ended:
-                self._end(Ending(run.trial_id, "interrupted", session_ended=True))
+                self._end(Ending(run.trial_id, "interrupted", session_ended=True), patience_s=0.0)
             elif lost:
-                self._store(run.trial_id, "interrupted", NOT_STORED, live=None)
+                self._store(run.trial_id, "interrupted", NOT_STORED, live=None, patience_s=0.0)
             else:
                 return run
         raise RuntimeError(f"trial {run.trial_id} of step {key!r} was still running after its interruption")
@@ -363,7 +374,7 @@ class TrialRunner:
             )
         except Exception as error:
             live.ready.set()
-            self._end(Ending(run.trial_id, "interrupted", start_failed(error)))
+            self._end(Ending(run.trial_id, "interrupted", start_failed(error)), patience_s=0.0)
             raise
         with self._lock:
             live.session = session
@@ -397,8 +408,10 @@ class TrialRunner:
             live.ending = True
             return live
 
-    def _end(self, ending: Ending) -> None:
-        """Store a trial's end and close its session. A finished trial's session is
+    def _end(self, ending: Ending, patience_s: float | None = None) -> None:
+        """Store a trial's end (waiting at most ``patience_s``, by default
+        STORE_PATIENCE_S, for a database that does not answer) and close its session.
+        A finished trial's session is
         closed after its end is stored; an interrupted or abandoned one's first, so
         that no batch arrives after the log is read. A trial its session has reported
         over (success, timeout) ends so, whatever cut it off since."""
@@ -417,21 +430,45 @@ class TrialRunner:
                 self._close(live, TRIAL_CLOSINGS[outcome])
                 if session is not None and session.trial_ended is not None:  # it came while closing
                     outcome, reason = session.trial_ended.outcome, None
-            self._store(ending.trial_id, outcome, reason, live)
+            patience = STORE_PATIENCE_S if patience_s is None else patience_s
+            self._store(ending.trial_id, outcome, reason, live, patience)
         finally:
             self._close(live, TRIAL_CLOSINGS[outcome])
             with self._lock:
                 del self._live[ending.trial_id]
             live.ended.set()
 
-    def _store(self, trial_id: int, outcome: str, reason: str | None, live: LiveTrial | None) -> None:
-        flushed = self._recorder.flush(FLUSH_TIMEOUT_S)
+    def _store(
+        self, trial_id: int, outcome: str, reason: str | None, live: LiveTrial | None, patience_s: float
+    ) -> None:
+        """Store the trial's end once the recorder has committed its batches; while the
+        database does not answer, wait for it (at most ``patience_s``), so that a short
+        outage neither loses the end nor stores it without its metrics."""
+        wait_s, deadline = RETRY_FIRST_S, time.monotonic() + patience_s
+        while True:
+            flushed = self._recorder.flush(FLUSH_TIMEOUT_S, trial_id)
+            late = time.monotonic() > deadline
+            if flushed or late:
+                try:
+                    self._store_once(trial_id, outcome, reason, live, flushed)
+                    return
+                except TRANSIENT as error:
+                    if late:
+                        raise
+                    log.warning("trial %d: its end is not stored yet (%s); retrying", trial_id, error)
+            else:
+                log.warning("trial %d: its batches are not all committed yet; its end waits", trial_id)
+            time.sleep(wait_s)
+            wait_s = min(2 * wait_s, RETRY_MAX_S)
+
+    def _store_once(
+        self, trial_id: int, outcome: str, reason: str | None, live: LiveTrial | None, flushed: bool
+    ) -> None:
         if not flushed:
             log.error(
-                "trial %d: the recorder did not commit its batches within %g s; its end is stored"
-                " without metrics",
+                "trial %d: the recorder did not commit its batches in time; its end is stored without"
+                " metrics",
                 trial_id,
-                FLUSH_TIMEOUT_S,
             )
         with Session(self._engine) as db:
             metrics, ticks = stored_metrics(db, trial_id)

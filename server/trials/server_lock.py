@@ -42,8 +42,9 @@ def sole_server(engine: sa.Engine) -> Iterator[None]:
             raise DatabaseError(IN_USE)
         try:
             yield
-        finally:
-            connection.execute(sa.text("SELECT pg_advisory_unlock(:key)"), {"key": ADVISORY_LOCK_KEY})
+        finally:  # a connection cut (the database restarted) took its lock with it
+            with contextlib.suppress(sa.exc.OperationalError, sa.exc.InterfaceError):
+                connection.execute(sa.text("SELECT pg_advisory_unlock(:key)"), {"key": ADVISORY_LOCK_KEY})
 
 
 @contextlib.contextmanager

@@ -17,6 +17,7 @@ from server.trials.recorder import Recorder
 from server.trials.runner import TrialRunner
 from server.trials.server_lock import sole_server
 from server.webapp import error_pages
+from server.webapp.openapi import describe_refusals
 from server.webapp.routes import (
     admin,
     input_socket,
@@ -91,6 +92,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         most=settings.max_playbacks,
     )
     error_pages.install(app, settings.max_body_bytes)
+    describe_refusals(app)
     app.add_middleware(SecurityHeaders)  # outermost of the app's own: on every answer but a 500
     app.include_router(sessions.router)
     app.include_router(input_socket.router)

@@ -11,10 +11,12 @@ a login is sent to the login page (303), or answered 401 under /api/admin."""
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping, Sequence
 from typing import Any
 from urllib.parse import urlencode, urlsplit
 
+import sqlalchemy as sa
 from fastapi import FastAPI, Request, status
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse, Response
@@ -75,7 +77,7 @@ def error_response(request: Request, status_code: int, detail: str) -> Response:
     context = {
         "heading": HEADINGS.get(status_code, "Something went wrong"),
         "message": PLAIN_WORDS.get(detail, detail),
-        "advice": None if neutral else ADVICE.get(status_code),
+        "advice": None if neutral or detail == DATABASE_AWAY else ADVICE.get(status_code),
         "neutral": neutral,
     }
     return templates.TemplateResponse(request, "error.html", context, status_code=status_code)
@@ -103,7 +105,7 @@ def _admin_page(request: Request, status_code: int, detail: str) -> Response:
     context = {
         "heading": ADMIN_HEADINGS.get(status_code, "Something went wrong"),
         "message": PLAIN_WORDS.get(detail, detail),
-        "advice": ADVICE.get(status_code),
+        "advice": None if detail == DATABASE_AWAY else ADVICE.get(status_code),
     }
     return admin_templates.TemplateResponse(request, "admin/error.html", context, status_code=status_code)
 
@@ -150,6 +152,49 @@ async def _validation_error(request: Request, error: RequestValidationError) -> 
 
 
 SERVER_FAULT = "Something went wrong on the server. It has been noted; please try again."
+DATABASE_AWAY = "The study's database is not answering just now. Please try again in a moment."
+AGAIN_AFTER_S = 5
+"""The Retry-After of a database away: a PostgreSQL server restarts in a few seconds."""
+CONNECTION_STATES = ("57P01", "57P02", "57P03")
+"""SQLSTATEs of a server shutting down or starting (admin shutdown, crash shutdown,
+cannot connect now); class 08 is every connection exception."""
+log = logging.getLogger(__name__)
+
+
+def database_away(error: sa.exc.DBAPIError) -> bool:
+    """Whether ``error`` says the database cannot be reached (stopped, restarting, its
+    connection cut, SQLite's file locked past its wait), not that it refused the
+    statement (a missing table, a full disk, a deadlock: bugs or faults, 500s)."""
+    if isinstance(error, sa.exc.InterfaceError) or error.connection_invalidated:
+        return True
+    state = getattr(error.orig, "sqlstate", None)  # psycopg's
+    if state is not None:
+        return str(state).startswith("08") or state in CONNECTION_STATES
+    said = str(error.orig).lower()
+    return "connection" in said or "database is locked" in said
+
+
+async def _database_error(request: Request, error: Exception) -> Response:
+    """A database that cannot be reached is a passing outage, not a bug: the asker is
+    told to try again (503, Retry-After), and the log says so in one line, naming the
+    route (not the address, which may hold a participant's token) and the driver's
+    error (not the statement's parameters). Any other database error is the server's
+    fault: it goes on to the 500 page, its traceback to the log."""
+    assert isinstance(error, sa.exc.DBAPIError)
+    if not database_away(error):
+        raise error
+    route = getattr(request.scope.get("route"), "path", "?")
+    first_line = str(error.orig).strip().splitlines()[0] if str(error.orig).strip() else "?"
+    log.warning(
+        "%s %s: the database is not answering (%s: %s)",
+        request.method,
+        route,
+        type(error.orig).__name__,
+        first_line,
+    )
+    response = error_response(request, status.HTTP_503_SERVICE_UNAVAILABLE, DATABASE_AWAY)
+    response.headers["Retry-After"] = str(AGAIN_AFTER_S)
+    return response
 
 
 async def _server_error(request: Request, error: Exception) -> Response:
@@ -196,5 +241,7 @@ def install(app: FastAPI, max_body_bytes: int) -> None:
     app.exception_handler(HTTPException)(_http_error)
     app.exception_handler(LoginRequiredError)(_login_required)
     app.exception_handler(RequestValidationError)(_validation_error)
+    app.exception_handler(sa.exc.OperationalError)(_database_error)
+    app.exception_handler(sa.exc.InterfaceError)(_database_error)
     app.exception_handler(Exception)(_server_error)
     app.add_middleware(BodyLimit, max_bytes=max_body_bytes)

@@ -61,6 +61,18 @@ def participant_by_token(session: Session, token: str) -> Participant:
     return participant
 
 
+def participant_by_link(session: Session, token: str) -> Participant:
+    """The participant whose link carries ``token``, as their link finds them: one who has
+    left the study (withdrawn, excluded) is no participant of a link any more
+    (UnknownParticipantError, as for a token nobody has). So no answer to a link tells a
+    closed link from a wrong one, in words or in time: both are one query on the token,
+    then the same refusal (docs/security.md)."""
+    participant = participant_by_token(session, token)
+    if participant.status in LEFT_STATUSES:
+        raise UnknownParticipantError("This link is not valid: no participant has it")
+    return participant
+
+
 def study_of(session: Session, participant: Participant) -> Study:
     """The study the participant is enrolled in."""
     study = session.get(Study, participant.study_id)

@@ -1,29 +1,36 @@
-"""What the bot-study tests share (one module per database, so that the two run on
-two workers at once: each takes a minute and a half).
+"""What the bot tests share: a shortened study (the docs' quick pilot, made shorter),
+a bot on a participant's link, a recorded trial found running.
 
-`pointandgo bot` does a shortened study (the cabinet, each of the user study's systems)
-against a real `pointandgo serve`, on SQLite and on PostgreSQL; the database then
-holds exactly what the bot did: each step's answers, each trial with the outcome the
-bot saw and a whole tick log, the ranking it gave."""
+`check_a_whole_study`: `pointandgo bot` does a shortened study (the cabinet, each of
+the user study's systems) against a real `pointandgo serve` on PostgreSQL, the bot
+killed once and the server once; the database then holds exactly what the bot did:
+each step's answers, each trial with the outcome the bot saw and a whole tick log, the
+ranking it gave. (test_pilot.py checks the same of a pilot's bots on SQLite.)"""
 
 import json
 import signal
 import subprocess
 import sys
+import time
+import urllib.error
 import urllib.request
 from pathlib import Path
 
+import psutil
 import pytest
 import sqlalchemy as sa
 from sqlmodel import Session, select
 
 from controllers import SYSTEM_NAMES
 from server.background import running_server
+from server.trials.runner import SERVER_RESTARTED
 from study.participants.enrolment import create_study
 from study.protocol.presets import Preset, load_preset_file
 from study.storage.database import make_engine
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
+from study.ticklog import decode_batch
 from tests.lab import LAB_CONTACT
+from tests.waiting import until
 
 TIME_LIMIT_S = 22.0
 """Each trial's limit: a trial the bot does not finish ends by then. Its Cartesian trial
@@ -34,25 +41,118 @@ QUICK_PILOT = Path(__file__).parents[2] / "docs" / "examples" / "quick-pilot.tom
 one recorded trial each, TLX and Likert after each block, the ranking."""
 
 
-def make_participant(database_url: str, tmp_path) -> tuple[str, str]:
+def make_participants(
+    database_url: str,
+    count: int = 1,
+    systems: list[str] | None = None,
+    limit_s: float = TIME_LIMIT_S,
+    scene: str = "cabinet",
+) -> list[str]:
+    """The tokens of ``count`` participants of a new study: the quick pilot, with only
+    ``systems`` (default: its three; with one, no ranking), trials of ``limit_s`` and
+    the task of ``scene``."""
     protocol = load_preset_file(QUICK_PILOT).protocol()
-    preset = Preset.from_protocol(
-        {**protocol, "settings": {**protocol["settings"], "trial_time_limit_s": TIME_LIMIT_S}}
-    )
+    protocol["settings"] = {**protocol["settings"], "trial_time_limit_s": limit_s}
+    protocol["tasks"] = [{"scene": scene}]
+    if systems is not None:
+        protocol["systems"] = [s for s in protocol["systems"] if s["name"] in systems]
+    if len(protocol["systems"]) < 2:
+        protocol["final"] = None  # nothing to rank
     engine = make_engine(database_url)
     with Session(engine) as session:
-        _, (participant,) = create_study(
-            session, preset, 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=11
+        _, enrolled = create_study(
+            session,
+            Preset.from_protocol(protocol),
+            count,
+            contact=LAB_CONTACT,
+            known_systems=SYSTEM_NAMES,
+            seed=11,
         )
-        token = participant.token
+        tokens = [participant.token for participant in enrolled]
     engine.dispose()
+    return tokens
+
+
+def make_participant(database_url: str, tmp_path) -> tuple[str, str]:
+    (token,) = make_participants(database_url)
     return database_url, token
 
 
-def _bot(url: str, token: str) -> subprocess.Popen:
+def start_bot(url: str, token: str, *, view: bool = True, speed: float = 3.0) -> subprocess.Popen:
+    """`pointandgo bot --json` on the participant's link, in a process of its own."""
     command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--json"]
-    command += ["--seed", "3", "--speed", "3"]
+    command += ["--seed", "3", "--speed", str(speed), *(["--view"] if view else [])]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+KILL_AFTER_S = 4.0
+"""The server is killed this long after its trial's first batch of ticks is stored [s]."""
+LOSS_BOUND_S = 1.0
+"""Issue 9's bound: at most the last second of an interrupted trial's ticks is lost."""
+SLOWEST_RTF = 0.8
+"""The trial's clock runs at least this fast on a loaded test machine: the time it has
+reached when killed is taken as no less than KILL_AFTER_S times this after the first
+batch was seen (test_durability.py bounds the loss exactly, from the HUD)."""
+
+
+def _stored(engine, trial_id: int) -> list[TickBatch]:
+    with Session(engine) as session:
+        batches = select(TickBatch).where(TickBatch.trial_id == trial_id).order_by(TickBatch.seq)
+        return list(session.exec(batches))
+
+
+def _kill_the_server_mid_trial(url: str, database_url: str, token: str) -> tuple[int, float]:
+    """SIGKILL the server KILL_AFTER_S into the participant's first recorded trial: its id,
+    and the least simulated time it had run when killed [s]."""
+    engine = make_engine(database_url)
+    with Session(engine) as session:
+        participant = session.exec(select(Participant).where(Participant.token == token)).one()
+
+    def first_batch() -> tuple[int, float] | None:
+        """The recorded trial's id and its latest stored tick's time, once it has one."""
+        with Session(engine) as session:
+            query = select(Trial).where(Trial.participant_id == participant.id, Trial.kind == "recorded")
+            trial = session.exec(query).first()
+        if trial is None or trial.id is None:
+            return None
+        batches = _stored(engine, trial.id)
+        return (trial.id, batches[-1].t_last) if batches else None
+
+    trial_id, seen_at_s = until(first_batch, timeout_s=60.0, poll_s=0.05)
+    time.sleep(KILL_AFTER_S)
+    port = url.rsplit(":", 1)[1]
+    (server,) = (p for p in psutil.Process().children() if port in p.cmdline() and "serve" in p.cmdline())
+    server.send_signal(signal.SIGKILL)
+    server.wait(timeout=10)
+    engine.dispose()
+    return trial_id, seen_at_s + SLOWEST_RTF * KILL_AFTER_S
+
+
+def _check_interrupted(database_url: str, trial_id: int, at_kill_s: float) -> None:
+    engine = make_engine(database_url)
+    with Session(engine) as session:
+        interrupted = session.get(Trial, trial_id)
+        assert interrupted is not None
+        assert (interrupted.outcome, interrupted.outcome_reason) == ("interrupted", SERVER_RESTARTED)
+        again = session.exec(
+            select(Trial).where(Trial.participant_id == interrupted.participant_id, Trial.attempt == 2)
+        ).one()
+        assert (again.step_key, again.kind) == (interrupted.step_key, "recorded")
+    batches = _stored(engine, trial_id)
+    engine.dispose()
+    records = [record for batch in batches for record in decode_batch(batch.data)]
+    assert [record["tick"] for record in records] == list(range(len(records))), "no tick lost in between"
+    assert records[-1]["t"] >= at_kill_s - LOSS_BOUND_S, "at most the last second is lost"
+
+
+def in_recorded_trial(url: str, token: str) -> bool:
+    """Whether the participant's page would find a recorded trial of theirs running."""
+    try:
+        with urllib.request.urlopen(f"{url}/api/p/{token}/trial", timeout=30) as answer:
+            running = json.loads(answer.read())
+    except urllib.error.HTTPError:  # 404: none runs
+        return False
+    return running["kind"] == "recorded" and running["live"]
 
 
 def _current_step(url: str, token: str) -> str:
@@ -61,32 +161,44 @@ def _current_step(url: str, token: str) -> str:
 
 
 def check_a_whole_study(participant_link: tuple[str, str], tmp_path) -> None:
-    """Killed once, after the first tutorial, and started again on the same link, the bot
-    goes on from the step the participant is at, as a person reopening it would."""
+    """The bot does the whole study, stopped twice and started again on the same link
+    each time: it goes on from the step the participant is at, as a person reopening it
+    would. First the bot is killed, after its first tutorial; then the server is
+    SIGKILLed a few seconds into the first recorded trial and started again: that trial
+    is interrupted with at most its last second of ticks missing, and runs again as its
+    next attempt."""
     database_url, token = participant_link
     log = tmp_path / "server.log"
-    with running_server(log=log, environment={"POINTANDGO_DATABASE_URL": database_url}) as url:
-        first = _bot(url, token)
+    environment = {"POINTANDGO_DATABASE_URL": database_url}
+    lines: list[dict] = []
+    with running_server(log=log, environment=environment) as url:
+        first = start_bot(url, token)
         assert first.stdout is not None
-        lines = []
         for text in first.stdout:
             lines.append(json.loads(text))
             if lines[-1].get("step") == "b1-tutorial" and "answers" in lines[-1]:
-                first.send_signal(signal.SIGKILL)
                 break
+        first.send_signal(signal.SIGKILL)
         first.wait(timeout=30)
         resumed_at = _current_step(url, token)
-        second = _bot(url, token)
-        out, err = second.communicate(timeout=600)
-    assert second.returncode == 0, err[-2000:]
+        second = start_bot(url, token)
+        killed = _kill_the_server_mid_trial(url, database_url, token)
+        out, _ = second.communicate(timeout=60)
+        assert second.returncode == 1, "the bot stops, saying why, when its server is gone"
+        lines += [json.loads(line) for line in out.splitlines()]
+    with running_server(log=tmp_path / "restarted.log", environment=environment) as url:
+        third = start_bot(url, token)
+        out, err = third.communicate(timeout=600)
+    _check_interrupted(database_url, *killed)
+    assert third.returncode == 0, err[-2000:]
     again = [json.loads(line) for line in out.splitlines()]
-    assert again[0]["step"] == resumed_at != "b1-tutorial"
+    assert again[0]["step"] == resumed_at == "b1-trial-1"
     assert not {line.get("step") for line in again if "answers" in line} & {
         line.get("step") for line in lines if "answers" in line
     }
     lines += again
-    assert lines[-1] == {"status": "finished", "code": "P01"}
-    assert "Traceback" not in log.read_text()
+    assert {key: lines[-1][key] for key in ("status", "code")} == {"status": "finished", "code": "P01"}
+    assert "Traceback" not in log.read_text() + (tmp_path / "restarted.log").read_text()
 
     engine = make_engine(database_url)
     with Session(engine) as session:
@@ -112,7 +224,7 @@ def check_a_whole_study(participant_link: tuple[str, str], tmp_path) -> None:
         trials = {t.id: t for t in session.exec(select(Trial).where(Trial.participant_id == participant.id))}
         driven = [line for line in lines if "trial" in line and line.get("outcome") != "tried"]
         probed = [line for line in lines if line.get("outcome") == "tried" and line["kind"] == "trial"]
-        assert [line["system_label"] for line in probed] == ["System A"]
+        assert {line["system_label"] for line in probed} == {"System A"}  # by each bot after the tutorial
         assert len(driven) == 3
         for line in driven:
             trial = trials[line["trial"]]
@@ -127,7 +239,7 @@ def check_a_whole_study(participant_link: tuple[str, str], tmp_path) -> None:
             if trial.outcome == "timeout":
                 assert trial.completion_time_s == pytest.approx(TIME_LIMIT_S)
         # it drives: the cabinet is opened with Cartesian, within the limit
-        recorded = [trial for trial in trials.values() if trial.kind == "recorded"]
+        recorded = [t for t in trials.values() if t.kind == "recorded" and t.outcome != "interrupted"]
         (cartesian,) = [trial for trial in recorded if trial.system == "cartesian"]
         assert cartesian.outcome == "success"
         assert cartesian.completion_time_s < TIME_LIMIT_S

@@ -1,4 +1,5 @@
-"""A bot does a whole shortened study against a real serve on PostgreSQL (tests/bot/bot_study.py)."""
+"""A bot does a whole shortened study against a real serve on PostgreSQL, the bot killed
+once and the server SIGKILLed mid-trial once, each started again (tests/bot/bot_study.py)."""
 
 import pytest
 

@@ -1,7 +1,8 @@
-"""`pointandgo pilot`: simulated participants through a server it starts, then the
-export and the analysis. Table II's completion times are the means, over the
-participants, of the times their trials' rows say (the export), and each trial row
-is a trial a bot drove."""
+"""`pointandgo pilot`: simulated participants through a server it starts (on SQLite),
+then the export and the analysis. The pilot's database holds exactly what each bot did
+(every answer it sent, every trial it ran with the outcome it saw and every tick of it);
+Table II's completion times are the means, over the participants, of the times their
+trials' rows say (the export), and each trial row is a trial a bot drove."""
 
 import json
 import subprocess
@@ -10,10 +11,14 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+import sqlalchemy as sa
+from sqlmodel import Session, select
 
 from server.protocols import runnable
 from study.protocol.presets import load_preset_file
-from tests.bot.bot_study import QUICK_PILOT
+from study.storage.database import make_engine
+from study.storage.tables import Participant, Response, TickBatch, Trial
+from tests.bot.bot_study import CONTROL_DT_S, QUICK_PILOT
 
 TIME_LIMIT_S = 22.0
 CHANGES = {
@@ -57,6 +62,7 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
         for code in ("P01", "P02")
         for line in (out / "bots" / f"{code}.jsonl").read_text().splitlines()
     ]
+    _check_stored(out / "pilot.db", out / "bots")
     # each trial the bots drove (a probe of a system not yet known is "tried", in the same trial)
     driven = {line["trial"]: line["outcome"] for line in lines if line.get("outcome") not in (None, "tried")}
     assert dict(zip(recorded["trial_id"], recorded["outcome"], strict=True)) == driven
@@ -70,6 +76,39 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
         assert row["mean"] == pytest.approx(own.mean())
         assert row["n"] == 2
     assert (out / "results" / "table2.md").read_text().count("|") > 10
+
+
+def _given(answers: dict) -> dict:
+    """Answers without the questions left out (stored as null)."""
+    return {key: value for key, value in answers.items() if value is not None}
+
+
+def _check_stored(database: Path, bots: Path) -> None:
+    """Each bot's answers and trials, as its lines say, are the database's, none missing
+    and none more, each ended trial with every tick from its start to its end."""
+    engine = make_engine(f"sqlite:///{database}")
+    with Session(engine) as db:
+        for participant in db.exec(select(Participant)).all():
+            lines = [
+                json.loads(text) for text in (bots / f"{participant.code}.jsonl").read_text().splitlines()
+            ]
+            sent = {line["step"]: line["answers"] for line in lines if line.get("answers")}
+            stored = db.exec(select(Response).where(Response.participant_id == participant.id)).all()
+            assert {r.step_key: _given(r.answers) for r in stored} == {
+                key: _given(answers)
+                for key, answers in sent.items()
+                if key == "about-you" or key.endswith("-tlx")
+            }
+            trials = db.exec(select(Trial).where(Trial.participant_id == participant.id)).all()
+            ran = {line["trial"]: line["outcome"] for line in lines if "trial" in line}
+            assert {trial.id for trial in trials} == set(ran)
+            for trial in trials:
+                assert ran[trial.id] in ("tried", trial.outcome)
+                ticks = select(sa.func.sum(TickBatch.n_ticks)).where(TickBatch.trial_id == trial.id)
+                assert (
+                    db.exec(ticks).one() == trial.ticks == round(trial.completion_time_s / CONTROL_DT_S) + 1
+                )
+    engine.dispose()
 
 
 def test_the_quick_pilot_of_the_docs_is_a_runnable_protocol():

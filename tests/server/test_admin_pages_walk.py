@@ -146,14 +146,14 @@ def test_a_participant_whose_data_were_deleted_has_no_link_to_hand_out(admin_cli
     assert token not in page.text
     assert "data-copy" not in page.text
     assert "<svg" not in page.text
-    assert "their part in this study has ended" in page.text
+    assert "their link now answers as a link nobody has" in page.text
 
 
-def test_a_withdrawn_participants_link_is_said_to_have_ended(admin_client, engine, study_id):
+def test_a_withdrawn_participants_link_is_said_to_answer_as_no_link(admin_client, engine, study_id):
     url = f"/admin/studies/{study_id}/participants/P01"
     followed(admin_client, admin_post(admin_client, f"{url}/withdraw", data={"confirm": "yes"}))
     page = admin_client.get(url)
-    assert "They are withdrawn: their link now only says that their part in this study has ended" in page.text
+    assert "They are withdrawn: their link now answers as a link nobody has" in page.text
 
 
 # ---- item 11: the audit log in words ----

@@ -3,11 +3,13 @@
 import re
 
 import pytest
+import sqlalchemy as sa
 from fastapi.testclient import TestClient
 
 from server.settings import Settings
 from server.webapp.app import create_app
 from server.webapp.deps import SANDBOX_OFF
+from server.webapp.error_pages import DATABASE_AWAY
 
 
 def _is_page(response):
@@ -137,3 +139,47 @@ def test_a_3d_views_pane_is_neutral_when_its_session_has_gone(client, session):
         assert _is_page(response)
         assert words in response.text
         assert not SANDBOX_CHROME.search(response.text), SANDBOX_CHROME.search(response.text)
+
+
+def _failing(error):
+    def fail(*_args, **_kwargs):
+        raise error
+
+    return fail
+
+
+@pytest.mark.parametrize(
+    "driver_error",
+    [
+        "connection to server at 127.0.0.1, port 5432 failed: Connection refused",
+        "database is locked",
+    ],
+)
+def test_a_database_that_does_not_answer_is_a_503_to_try_again(settings, monkeypatch, caplog, driver_error):
+    from study.participants import progress
+
+    error = sa.exc.OperationalError("SELECT participant", {"token": "secret-token"}, Exception(driver_error))
+    monkeypatch.setattr(progress, "participant_by_link", _failing(error))
+    with TestClient(create_app(settings), raise_server_exceptions=False) as client:
+        answer = client.get("/api/p/secret-token")
+        page = client.get("/p/secret-token")
+    assert (answer.status_code, answer.json()) == (503, {"detail": DATABASE_AWAY})
+    assert answer.headers["retry-after"].isdigit()
+    assert page.status_code == 503
+    assert _is_page(page)
+    assert "Please try again in a moment." in page.text
+    logged = "\n".join(record.getMessage() for record in caplog.records)
+    assert "the database is not answering" in logged
+    assert "secret-token" not in logged, "neither the address nor the statement's parameters are logged"
+    assert "Traceback" not in caplog.text
+
+
+def test_a_database_that_refuses_the_statement_is_a_500_with_its_traceback(settings, monkeypatch, caplog):
+    from study.participants import progress
+
+    error = sa.exc.OperationalError("SELECT participant", {}, Exception("no such table: participant"))
+    monkeypatch.setattr(progress, "participant_by_link", _failing(error))
+    with TestClient(create_app(settings), raise_server_exceptions=False) as client:
+        answer = client.get("/api/p/some-token")
+    assert answer.status_code == 500
+    assert any(record.exc_info for record in caplog.records), "its traceback went to the log"

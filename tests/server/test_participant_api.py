@@ -451,17 +451,32 @@ def test_an_unknown_link_is_a_participant_page_that_leads_nowhere_else(client, p
     assert "pointandgo" not in page.text
 
 
-@pytest.mark.parametrize("ending", ["withdrawn", "study closed"])
-def test_a_participant_whose_part_has_ended_sees_so_and_changes_nothing(client, token, engine, ending):
+@pytest.mark.parametrize("status", ["withdrawn", "excluded"])
+def test_a_participant_who_has_left_has_a_link_like_a_wrong_one(client, token, engine, status):
+    """Issue 19: no answer tells a closed link from one nobody has (docs/security.md)."""
     with Session(engine) as session:
         found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
-        if ending == "withdrawn":
-            found.status = "withdrawn"
-            session.add(found)
-        else:
-            study = session.get(Study, found.study_id)
-            study.closed_at = datetime.now(UTC)
-            session.add(study)
+        found.status = status
+        session.add(found)
+        session.commit()
+    for path in (f"/p/{token}", f"/p/{token}/tutorial.png"):
+        left, wrong = client.get(path), client.get(path.replace(token, "nobody-has-this-token"))
+        assert left.status_code == wrong.status_code == 404
+        assert left.text == wrong.text
+    for method, route in (("GET", ""), ("POST", "/steps/welcome"), ("POST", "/trial"), ("GET", "/trial")):
+        left = client.request(method, f"/api/p/{token}{route}", json={} if method == "POST" else None)
+        assert (left.status_code, left.json()) == (404, {"detail": "This link is not valid."}), route
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        assert (found.status, found.consented_at) == (status, None), "and nothing changed"
+
+
+def test_a_participant_of_a_closed_study_sees_so_and_changes_nothing(client, token, engine):
+    with Session(engine) as session:
+        found = session.exec(select(Participant).where(col(Participant.token) == token)).one()
+        study = session.get(Study, found.study_id)
+        study.closed_at = datetime.now(UTC)
+        session.add(study)
         session.commit()
     page = client.get(f"/p/{token}")
     assert page.status_code == 200

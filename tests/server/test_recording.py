@@ -30,8 +30,8 @@ DB_BOUND_S = 1.0
 """The issue: samples are in the database at most one second after their tick."""
 
 
-def _trial(engine, preset_version="7"):
-    """A running trial row (with its study and participant), its id."""
+def _trial(engine, preset_version="7", token="t" * 32):
+    """A running trial row (with its study and participant, whose link is ``token``), its id."""
     with Session(engine) as session:
         study = Study(
             name="s",
@@ -47,7 +47,7 @@ def _trial(engine, preset_version="7"):
             study_id=study.id,
             preset_version=preset_version,
             code="P01",
-            token="t" * 32,
+            token=token,
             slot=0,
             system_order=["png"],
             task_order=["banana"],
@@ -184,6 +184,29 @@ def test_the_same_batch_twice_is_stored_once(engine, recorder):
     assert recorder.flush()
     assert len(_stored(engine, trial_id)[0]) == 1
     assert recorder.failed == []
+
+
+def test_a_flush_for_one_trial_waits_for_its_batches_only(engine, recorder, monkeypatch):
+    """A trial's end waits for its own batches, not for those other trials put after
+    them (which, on a busy server, keep coming)."""
+    ended, running = _trial(engine), _trial(engine, token="u" * 32)
+    write, release = Recorder._write, threading.Event()
+
+    def slow_for_the_running_trial(self, batch):
+        if batch.trial_id == running:
+            release.wait(timeout=10.0)
+        write(self, batch)
+
+    monkeypatch.setattr(Recorder, "_write", slow_for_the_running_trial)
+    recorder.put(_batch(ended, 0))
+    recorder.put(_batch(running, 0))
+    try:
+        assert recorder.flush(timeout_s=2.0, trial_id=ended)
+        assert not recorder.flush(timeout_s=0.2), "the other trial's batch is still being written"
+    finally:
+        release.set()
+    assert recorder.flush()
+    assert [b.seq for b in _stored(engine, ended)[0]] == [0]
 
 
 def test_closing_while_the_database_fails_keeps_the_batches(engine, monkeypatch):

@@ -22,7 +22,10 @@ from tests.waiting import until
 
 
 @pytest.fixture
-def runner(engine, database_url):
+def runner(engine, database_url, monkeypatch):
+    """A runner whose ends do not wait for a database away: it stays away here, longer
+    than any patience (tests/server/test_trial_runner.py has the end that waits)."""
+    monkeypatch.setattr(runner_module, "STORE_PATIENCE_S", 0.0)
     settings = Settings(
         viewer=False, max_sessions=2, database_url=database_url, trial_reconnect_grace_s=GRACE_S
     )

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+import sqlalchemy as sa
 from fastapi.testclient import TestClient
 from sqlmodel import Session, col, select
 from starlette.websockets import WebSocketDisconnect
@@ -19,6 +20,7 @@ from controllers import SYSTEM_NAMES, JoystickSample
 from server.live.errors import SESSION_CRASHED, SessionError
 from server.live.sessions import LiveSessions
 from server.settings import Settings
+from server.trials import runner as runner_module
 from server.trials.recorder import Recorder
 from server.trials.runner import (
     ABANDONED,
@@ -541,20 +543,58 @@ def test_a_trial_whose_log_was_not_all_committed_in_time_is_stored_without_metri
     engine, runner, monkeypatch
 ):
     """The Recorder has not written the last batches when the end is stored (the database
-    was locked longer than the flush waits): metrics of the log's first part would pass
-    for the whole trial's (a shorter completion time, no success), so none are stored."""
+    was locked longer than the end waits for it): metrics of the log's first part would
+    pass for the whole trial's (a shorter completion time, no success), so none are stored."""
+    monkeypatch.setattr(runner_module, "STORE_PATIENCE_S", 0.5)
     withheld = []
     put = runner._recorder.put
     monkeypatch.setattr(
         runner._recorder, "put", lambda batch: put(batch) if batch.seq < 2 else withheld.append(batch)
     )
-    monkeypatch.setattr(runner._recorder, "flush", lambda timeout_s=5.0: not withheld)
+    monkeypatch.setattr(runner._recorder, "flush", lambda timeout_s=5.0, trial_id=None: not withheld)
     _, _, trial, records = _aim_at_red(engine, runner, time_limit_s=1.5)
     assert withheld, "the last batches were not written when the end was stored"
     assert trial.outcome == "timeout"
     assert trial.ticks == len(records) < trial.ticks + sum(batch.n for batch in withheld)
     assert trial.completion_time_s is None
     assert trial.path_length_m is None
+
+
+def test_a_trial_that_ends_while_its_log_waits_for_the_database_is_stored_whole_after(
+    engine, runner, monkeypatch
+):
+    """The database answers again within the patience (an outage of a few seconds): the
+    end waits for the recorder, and is stored with the whole log's metrics."""
+    flush, asked = runner._recorder.flush, []
+
+    def not_caught_up_twice(timeout_s: float = 5.0, trial_id: int | None = None) -> bool:
+        asked.append(timeout_s)
+        return len(asked) > 2 and flush(timeout_s, trial_id)
+
+    monkeypatch.setattr(runner._recorder, "flush", not_caught_up_twice)
+    _, _, trial, records = _aim_at_red(engine, runner, time_limit_s=1.5)
+    assert len(asked) == 3, "the end asked the recorder again until it had caught up"
+    assert trial.outcome == "timeout"
+    assert trial.ticks == len(records) == round(trial.completion_time_s / 0.01) + 1
+    assert trial.path_length_m is not None
+
+
+def test_a_trial_whose_end_meets_the_database_away_is_stored_once_it_answers(engine, runner, monkeypatch):
+    """The end's own statements fail while the database is away (twice, here): they are
+    tried again, and the end is stored as the trial ended, with its metrics."""
+    real, failures = runner_module.finish_trial, []
+
+    def away_twice(*args, **kwargs):
+        if len(failures) < 2:
+            failures.append(1)
+            raise sa.exc.OperationalError("UPDATE trial", {}, Exception("connection refused"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(runner_module, "finish_trial", away_twice)
+    _, _, trial, records = _aim_at_red(engine, runner, time_limit_s=1.5)
+    assert len(failures) == 2
+    assert (trial.outcome, trial.ticks) == ("timeout", len(records))
+    assert trial.path_length_m is not None
 
 
 def test_a_trial_whose_session_reports_its_end_while_an_interruption_closes_it_ends_so(

@@ -322,7 +322,7 @@ def _answers_errors() -> Iterator[None]:
 
 def participant(session: Session, token: str) -> Participant:
     with _answers_errors():
-        return progress.participant_by_token(session, token)
+        return progress.participant_by_link(session, token)
 
 
 @router.get("/{token}")

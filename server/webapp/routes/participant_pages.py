@@ -22,7 +22,6 @@ from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.routes.pages import JOYSTICK_PRESETS
 from server.webapp.routes.participant_api import describe_task, trial_urls
 from study.participants import progress
-from study.participants.enrolment import LEFT_STATUSES
 from study.participants.participant_state import study_of
 from study.protocol.duration import preset_duration, rounded_minutes
 from study.protocol.flow import Step
@@ -156,9 +155,12 @@ def _guide(system: str, modes: list[str]) -> tuple[dict[str, tuple[str, ...]], d
 
 NOT_VALID_HEADING = "This link is not valid"
 NOT_VALID_MESSAGE = (
-    "No one taking part in the study has this link. Check that you copied the whole link "
-    "(a mail program sometimes breaks a long link in two), or ask the experimenter for yours."
+    "This link does not open the study now: it was not copied whole, or the part in the study "
+    "it was for has ended. Check that you copied the whole link (a mail program sometimes "
+    "breaks a long link in two), or ask the experimenter."
 )
+"""Said of a wrong link and of a withdrawn or excluded participant's alike (one page: no
+answer tells the two apart, study.participants.participant_state.participant_by_link)."""
 
 LEFT_HEADING = "Your part in this study has ended"
 NOT_OPEN_HEADING = "This study is not open yet"
@@ -283,7 +285,7 @@ def _not_valid(request: Request) -> HTMLResponse:
 def participant_page(request: Request, token: str, session: DatabaseDep, trials: TrialsDep) -> HTMLResponse:
     """The participant's current step (the same step at every reopening of the link)."""
     try:
-        found = progress.participant_by_token(session, token)
+        found = progress.participant_by_link(session, token)
     except progress.UnknownParticipantError:
         return _not_valid(request)
     view = progress.view(session, found, describe_task)
@@ -300,7 +302,7 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
         "instruction": shown["instruction"],
         "labels": view["labels"],
         "code": view["code"],
-        "left": found.status in LEFT_STATUSES or study_of(session, found).closed_at is not None,
+        "left": study_of(session, found).closed_at is not None,  # a closed study's link
     }
     if context["left"]:
         context.update(heading=LEFT_HEADING, number=None, kind="finish")
@@ -325,7 +327,7 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
 def tutorial_picture(request: Request, token: str, session: DatabaseDep) -> Response:
     """The frames picture of the system the current tutorial step is about."""
     try:
-        found = progress.participant_by_token(session, token)
+        found = progress.participant_by_link(session, token)
     except progress.UnknownParticipantError:
         return _not_valid(request)
     step = progress.current_step(session, found)

@@ -1,7 +1,7 @@
 """The experimenters' side: login, studies, a study's page and its changes (settings,
 the consent page's contact, enrolling, closing), participants and theirs (input settings, leaving, notes,
-invalidating a trial), progress, the audit log, spectating a live trial, replaying a
-recorded one, the export and the results.
+invalidating a trial), progress, the audit log, spectating a live trial, the live
+sessions' health, replaying a recorded one, the export and the results.
 
 Every route here but the login page is behind ``server.webapp.security.admin_router``:
 a logged-in experimenter, and a CSRF token on every state-changing request
@@ -16,6 +16,7 @@ from server.webapp.routes.admin import (
     contact,
     enrolling,
     export,
+    health,
     input_settings,
     invalidation,
     leaving,
@@ -49,6 +50,7 @@ for module in (
     invalidation,
     audit,
     live,
+    health,
     replay,
     export,
     results,
