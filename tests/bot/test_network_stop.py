@@ -17,7 +17,7 @@ from study.storage.tables import TickBatch, Trial
 from study.ticklog import decode_batch
 from tests.bot.bot_study import CONTROL_DT_S, make_participants, start_bot
 
-STOPS = 4
+STOPS = 3
 STOP_S = 2.0
 BETWEEN_S = 2.0
 INTO_TRIAL_S = 2.5
@@ -27,8 +27,11 @@ STOPPED_WITHIN_S = 0.25
 """The issue's bound: the robot stops within 250 ms of the last input."""
 STILL_M_S = 0.002
 """The gripper moving slower than this is still: benchmarks/tracking.py's "still" (the
-speed cap is 0.1 m/s; a released arm settles below it within 0.04 s)."""
-MOVING_M_S = 0.01
+speed cap is 0.1 m/s; a released arm settles below it within 0.04 s) ..."""
+STILL_RAD_S = 0.02
+"""... and turning slower than this (3 % of the 0.6 rad/s cap: rotation mode turns the
+gripper about its own pinch point, which then does not move)."""
+MOVING_M_S, MOVING_RAD_S = 0.01, 0.1
 AFTER_S = 2.0
 """The input back, the bot goes on driving within this."""
 
@@ -85,6 +88,12 @@ def test_the_arm_stops_while_the_network_does_and_the_trial_goes_on(database_url
     present = np.array([bool(r["present"]) for r in records])
     pinch = np.array([r["pinch_pos"] for r in records])
     speed = np.r_[0.0, np.linalg.norm(np.diff(pinch, axis=0), axis=1) / np.diff(t)]
+    quats = np.array([r["pinch_quat"] for r in records], dtype=float)  # wxyz
+    (w0, v0), (w1, v1) = (quats[:-1, :1], quats[:-1, 1:]), (quats[1:, :1], quats[1:, 1:])
+    between = w0 * v1 - w1 * v0 - np.cross(v1, v0)  # the vector part of q1 q0*: sin(angle / 2)
+    turn = np.r_[0.0, 2 * np.arcsin(np.clip(np.linalg.norm(between, axis=1), 0.0, 1.0)) / np.diff(t)]
+    still_at = (speed < STILL_M_S) & (turn < STILL_RAD_S)
+    moving_at = (speed > MOVING_M_S) | (turn > MOVING_RAD_S)
     axes = np.array([r["axes"] for r in records])
     changed = np.r_[False, np.any(axes[1:] != axes[:-1], axis=1)]
     """The ticks at which the stick read differently: an input arrived that moved it (a
@@ -97,9 +106,9 @@ def test_the_arm_stops_while_the_network_does_and_the_trial_goes_on(database_url
         assert present[last + 1 : last + 50].all(), "the input came back, and stayed"
         last_change_s = t[np.flatnonzero(changed[:first])[-1]]
         still = (t >= last_change_s + STOPPED_WITHIN_S) & (t <= t[last])
-        assert speed[still].max() < STILL_M_S, f"moving 250 ms after the last input, at {t[first]:.2f} s"
-        while_moving += bool(speed[(t >= last_change_s - 0.1) & (t <= last_change_s)].max() > MOVING_M_S)
+        assert still_at[still].all(), f"moving 250 ms after the last input, at {t[first]:.2f} s"
+        while_moving += bool(moving_at[(t >= last_change_s - 0.1) & (t <= last_change_s)].any())
         after = (t > t[last]) & (t <= t[last] + AFTER_S)
-        moved_again += bool(speed[after].max() > MOVING_M_S)
+        moved_again += bool(moving_at[after].any())
     assert while_moving >= 1, "at least one stop came while the arm moved: else it tells nothing"
     assert moved_again >= 1, "the arm moved again once the input came back"

@@ -26,7 +26,7 @@ from tests.bot.bot_study import in_recorded_trial, make_participants, start_bot
 from tests.server.admin import CHEAP_ARGON2, make_account
 from tests.waiting import until
 
-LIMIT_S = 14.0
+LIMIT_S = 11.0
 REAL_TIME = 0.98
 """The lowest real-time factor (over a second, as the server measures it) of a session
 that keeps real time."""

@@ -9,7 +9,7 @@ from fastapi.testclient import TestClient
 from server.settings import Settings
 from server.webapp.app import create_app
 from server.webapp.deps import SANDBOX_OFF
-from server.webapp.error_pages import DATABASE_AWAY
+from server.webapp.error_pages import DATABASE_AWAY, SERVER_FAULT
 
 
 def _is_page(response):
@@ -174,12 +174,15 @@ def test_a_database_that_does_not_answer_is_a_503_to_try_again(settings, monkeyp
     assert "Traceback" not in caplog.text
 
 
-def test_a_database_that_refuses_the_statement_is_a_500_with_its_traceback(settings, monkeypatch, caplog):
+def test_a_database_that_refuses_the_statement_is_a_500_with_its_traceback(settings, monkeypatch):
+    """A statement refused (here: no such table) is the server's fault, not an outage:
+    the 500 page in words, the error raised on to the server (which logs its traceback)."""
     from study.participants import progress
 
     error = sa.exc.OperationalError("SELECT participant", {}, Exception("no such table: participant"))
     monkeypatch.setattr(progress, "participant_by_link", _failing(error))
     with TestClient(create_app(settings), raise_server_exceptions=False) as client:
         answer = client.get("/api/p/some-token")
-    assert answer.status_code == 500
-    assert any(record.exc_info for record in caplog.records), "its traceback went to the log"
+    assert (answer.status_code, answer.json()) == (500, {"detail": SERVER_FAULT})
+    with TestClient(create_app(settings)) as client, pytest.raises(sa.exc.OperationalError):
+        client.get("/api/p/some-token")
