@@ -411,10 +411,10 @@ class TrialRunner:
     def _end(self, ending: Ending, patience_s: float | None = None) -> None:
         """Store a trial's end (waiting at most ``patience_s``, by default
         STORE_PATIENCE_S, for a database that does not answer) and close its session.
-        A finished trial's session is
-        closed after its end is stored; an interrupted or abandoned one's first, so
-        that no batch arrives after the log is read. A trial its session has reported
-        over (success, timeout) ends so, whatever cut it off since."""
+        A finished trial's session is closed after its end is stored; an interrupted or
+        abandoned one's first, so that no batch arrives after the log is read. A trial
+        its session has reported over (success, timeout) ends so, whatever cut it off
+        since."""
         live = self._claim(ending.trial_id)
         if live is None:
             return
@@ -447,7 +447,7 @@ class TrialRunner:
         wait_s, deadline = RETRY_FIRST_S, time.monotonic() + patience_s
         while True:
             flushed = self._recorder.flush(FLUSH_TIMEOUT_S, trial_id)
-            late = time.monotonic() > deadline
+            late = time.monotonic() >= deadline
             if flushed or late:
                 try:
                     self._store_once(trial_id, outcome, reason, live, flushed)
