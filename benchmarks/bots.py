@@ -54,6 +54,7 @@ import psutil
 import sqlalchemy as sa
 from scene_step import time_steps  # beside this script
 from sqlmodel import Session, col, select
+from study_logging import POSTGRESQL_SERVER, database
 
 from controllers import SYSTEM_NAMES
 from scenes import make_scene
@@ -65,9 +66,6 @@ from study.protocol.presets import Preset, load_preset_file
 from study.storage.database import make_engine, upgrade
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 
-POSTGRESQL_SERVER = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
-"""The machine's PostgreSQL; its database ``test`` is only used to make and drop the
-benchmark's own."""
 QUICK_PILOT = Path(__file__).parents[1] / "docs" / "examples" / "quick-pilot.toml"
 CONTROL_HZ = 100.0
 HELD_RTF = 0.99
@@ -81,24 +79,14 @@ MODES_OF = {"scl": ["scl"]}
 
 
 @contextlib.contextmanager
-def throwaway_database(url: str | None) -> Iterator[str]:
-    """``url``, or a new PostgreSQL database dropped after the block; migrated."""
-    if url is not None:
-        upgrade(url)
-        yield url
+def _database(url: str | None) -> Iterator[str]:
+    """``url`` migrated to head, or a throwaway PostgreSQL database (study_logging.py's)."""
+    if url is None:
+        with database(POSTGRESQL_SERVER) as made:
+            yield made
         return
-    name = f"pointandgo_bench_{secrets.token_hex(4)}"
-    server = sa.create_engine(POSTGRESQL_SERVER, isolation_level="AUTOCOMMIT")
-    with server.connect() as connection:
-        connection.exec_driver_sql(f'CREATE DATABASE "{name}"')
-    try:
-        made = sa.make_url(POSTGRESQL_SERVER).set(database=name).render_as_string(hide_password=False)
-        upgrade(made)
-        yield made
-    finally:
-        with server.connect() as connection:
-            connection.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-        server.dispose()
+    upgrade(url)
+    yield url
 
 
 def preset(scene: str, systems: list[str], limit_s: float) -> Preset:
@@ -429,7 +417,7 @@ def main() -> None:
     password = secrets.token_urlsafe(16)
     solo: float | None = None
     failures = 0
-    with throwaway_database(args.database_url) as database_url, tempfile.TemporaryDirectory() as folder:
+    with _database(args.database_url) as database_url, tempfile.TemporaryDirectory() as folder:
         engine = make_engine(database_url)
         with Session(engine) as db:
             create_experimenter(db, ADMIN, password, actor="cli:benchmark")

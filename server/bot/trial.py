@@ -276,11 +276,7 @@ class LiveTrial:
             tool = tool_of(observation)
             driver.seen_mode(self.hud.get("mode"), observation.t_s, tool)
             stick, buttons = driver.act(observation, tool)
-            await self._send(socket, stick, buttons)
-            if tick_start - last_report >= REPORT_S:
-                await self._report(socket)
-                last_report = tick_start
-            await asyncio.sleep(max(0.0, 1.0 / SEND_HZ - (time.monotonic() - tick_start)))
+            last_report = await self._sample(socket, stick, buttons, tick_start, last_report)
         outcome, _, _ = self._ended()
         return outcome, driver.switches, None
 
@@ -306,13 +302,27 @@ class LiveTrial:
             stick, buttons = wander.act(tick_start - started, 1.0 / SEND_HZ, closed)
             if free:  # a practice of what the stick does, not of the buttons
                 buttons = ()
-            await self._send(socket, stick, buttons)
-            if tick_start - last_report >= REPORT_S:
-                await self._report(socket)
-                last_report = tick_start
-            await asyncio.sleep(max(0.0, 1.0 / SEND_HZ - (time.monotonic() - tick_start)))
+            last_report = await self._sample(socket, stick, buttons, tick_start, last_report)
         outcome, _, _ = self._ended()
         return outcome, (0 if free else int(self.hud.get("mode_switches") or 0)), None
+
+    async def _sample(
+        self,
+        socket: websockets.ClientConnection,
+        stick: Stick,
+        buttons: tuple[str, ...],
+        began_s: float,
+        reported_s: float,
+    ) -> float:
+        """One input sample as the page sends it: the stick and buttons, a client report
+        when a second has passed since ``reported_s``, then the rest of the 60 Hz period
+        begun at ``began_s`` [s, monotonic]. When the report was last sent."""
+        await self._send(socket, stick, buttons)
+        if began_s - reported_s >= REPORT_S:
+            await self._report(socket)
+            reported_s = began_s
+        await asyncio.sleep(max(0.0, 1.0 / SEND_HZ - (time.monotonic() - began_s)))
+        return reported_s
 
     async def _until(self, ready: Callable[[], bool], late: str) -> tuple[str, int, str | None] | None:
         """Wait until ``ready()`` (None), or the trial's end if it comes first; a

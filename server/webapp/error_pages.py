@@ -184,7 +184,7 @@ async def _database_error(request: Request, error: Exception) -> Response:
     if not database_away(error):
         raise error
     route = getattr(request.scope.get("route"), "path", "?")
-    first_line = str(error.orig).strip().splitlines()[0] if str(error.orig).strip() else "?"
+    first_line = (str(error.orig).strip().splitlines() or ["?"])[0]
     log.warning(
         "%s %s: the database is not answering (%s: %s)",
         request.method,
