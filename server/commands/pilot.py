@@ -1,14 +1,19 @@
 """`pointandgo pilot`: an in-silico pilot of a protocol. A study made from a preset
-on a database of its own, simulated participants (`pointandgo bot`, each in a
-process of its own) through a real server it starts, then the study's export and
-its analysis: the paper's tables and plots from simulated participants driving the
-real interface (docs/bot.md says what they are and are not)."""
+on a database of its own (or on a running server's), simulated participants
+(`pointandgo bot`, each in a process of its own) through a real server it starts
+(or that one), then the study's export and its analysis: the paper's tables and
+plots from simulated participants driving the real interface (docs/bot.md says what
+they are and are not)."""
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import sys
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -34,16 +39,25 @@ def pilot(
     speed: Annotated[
         float, typer.Option(min=0.25, max=4.0, help="The participants' tempo (pointandgo bot --speed).")
     ] = 1.0,
+    url: Annotated[
+        str | None,
+        typer.Option(
+            help="A running server's base URL: the study is made on the database this installation is "
+            "configured with (POINTANDGO_DATABASE_URL), which must be that server's.",
+        ),
+    ] = None,
 ) -> None:
     """Run an in-silico pilot: a study from PRESET on a SQLite database in OUT
     (pilot.db), simulated participants through a server started for it, then the
     export (OUT/export) and the analysis (OUT/results: Table II, the tests, the
     plots). Each participant's lines are in OUT/bots/CODE.jsonl, the server's log in
-    OUT/server.log."""
+    OUT/server.log. With --url, the study is made on the configured database instead
+    and the participants go through the server at URL, which must run on it."""
     from controllers import SYSTEM_NAMES
     from server.background import running_server
     from server.commands.analyze import analyze_command
     from server.protocols import runnable
+    from server.settings import Settings
     from study.errors import StudyError
     from study.export.bundle import write_bundle
     from study.participants.enrolment import create_study
@@ -54,7 +68,7 @@ def pilot(
     if out.exists() and any(out.iterdir()):
         raise typer.BadParameter(f"{out} is not empty", param_hint="--out")
     out.mkdir(parents=True, exist_ok=True)
-    database_url = f"sqlite:///{(out / 'pilot.db').resolve()}"
+    database_url = Settings().database_url if url else f"sqlite:///{(out / 'pilot.db').resolve()}"
     try:
         loaded = load_preset(preset) if preset in PRESET_NAMES else load_preset_file(Path(preset))
         usable = runnable(loaded)
@@ -81,9 +95,13 @@ def pilot(
     typer.echo(f"study {study_id}: {len(people)} simulated participants, {parallel} at once")
     bots = out / "bots"
     bots.mkdir()
-    environment = {"POINTANDGO_DATABASE_URL": database_url, "POINTANDGO_MAX_SESSIONS": str(2 * parallel)}
-    with running_server(log=out / "server.log", environment=environment) as url:
-        codes = asyncio.run(_run_bots(url, people, seed, speed, parallel, bots))
+    if url is None:
+        environment = {"POINTANDGO_DATABASE_URL": database_url, "POINTANDGO_MAX_SESSIONS": str(2 * parallel)}
+        server = running_server(log=out / "server.log", environment=environment)
+    else:
+        server = _server_at(url.rstrip("/"), people[0][1])
+    with server as base_url:
+        codes = asyncio.run(_run_bots(base_url, people, seed, speed, parallel, bots))
     for code, status in codes.items():
         typer.echo(f"{code}: {status}")
     with Session(engine) as session:
@@ -91,6 +109,28 @@ def pilot(
     engine.dispose()
     typer.echo(f"exported: {', '.join(f'{name} {count}' for name, count in bundle.rows.items())} rows")
     analyze_command(out=out / "results", bundle=out / "export")
+
+
+@contextlib.contextmanager
+def _server_at(url: str, token: str) -> Iterator[str]:
+    """``url``, once its server knows the pilot's first participant (so it runs on the
+    database the study was made on); else the pilot stops, its study left unstarted."""
+    try:
+        with urllib.request.urlopen(f"{url}/api/p/{token}", timeout=30):
+            pass
+    except urllib.error.HTTPError as error:
+        if error.code != 404:
+            raise
+        typer.echo(
+            f"error: the server at {url} does not know the pilot's participants: it does not run on "
+            "this installation's database (POINTANDGO_DATABASE_URL)",
+            err=True,
+        )
+        raise typer.Exit(code=2) from None
+    except OSError as error:
+        typer.echo(f"error: no server answers at {url} ({error})", err=True)
+        raise typer.Exit(code=2) from None
+    yield url
 
 
 async def _run_bots(

@@ -3,9 +3,10 @@ a bot on a participant's link, a recorded trial found running.
 
 `check_a_whole_study`: `pointandgo bot` does a shortened study (the cabinet, each of
 the user study's systems) against a real `pointandgo serve` on PostgreSQL, the bot
-killed once and the server once; the database then holds exactly what the bot did:
-each step's answers, each trial with the outcome the bot saw and a whole tick log, the
-ranking it gave. (test_pilot.py checks the same of a pilot's bots on SQLite.)"""
+killed once and the server once (during its trial and another bot's); the database
+then holds exactly what the bot did: each step's answers, each trial with the outcome
+the bot saw and a whole tick log, the ranking it gave. (test_pilot.py checks the same
+of a pilot's bots on SQLite.)"""
 
 import json
 import signal
@@ -73,11 +74,6 @@ def make_participants(
     return tokens
 
 
-def make_participant(database_url: str, tmp_path) -> tuple[str, str]:
-    (token,) = make_participants(database_url)
-    return database_url, token
-
-
 def start_bot(url: str, token: str, *, view: bool = True, speed: float = 3.0) -> subprocess.Popen:
     """`pointandgo bot --json` on the participant's link, in a process of its own."""
     command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--json"]
@@ -86,13 +82,14 @@ def start_bot(url: str, token: str, *, view: bool = True, speed: float = 3.0) ->
 
 
 KILL_AFTER_S = 4.0
-"""The server is killed this long after its trial's first batch of ticks is stored [s]."""
+"""The server is killed this long after the last of the trials' first batches of ticks
+is stored [s]."""
 LOSS_BOUND_S = 1.0
 """Issue 9's bound: at most the last second of an interrupted trial's ticks is lost."""
 SLOWEST_RTF = 0.8
 """The trial's clock runs at least this fast on a loaded test machine: the time it has
-reached when killed is taken as no less than KILL_AFTER_S times this after the first
-batch was seen (test_durability.py bounds the loss exactly, from the HUD)."""
+reached when killed is taken as no less than this times the wall time from its first
+batch seen to the kill (test_durability.py bounds the loss exactly, from the HUD)."""
 
 
 def _stored(engine, trial_id: int) -> list[TickBatch]:
@@ -101,15 +98,14 @@ def _stored(engine, trial_id: int) -> list[TickBatch]:
         return list(session.exec(batches))
 
 
-def _kill_the_server_mid_trial(url: str, database_url: str, token: str) -> tuple[int, float]:
-    """SIGKILL the server KILL_AFTER_S into the participant's first recorded trial: its id,
-    and the least simulated time it had run when killed [s]."""
+def _in_first_recorded_trial(database_url: str, token: str) -> tuple[int, float]:
+    """Once the participant's first recorded trial has a batch of ticks stored: its id,
+    and the least simulated time it has reached now [s] (its latest stored tick's)."""
     engine = make_engine(database_url)
     with Session(engine) as session:
         participant = session.exec(select(Participant).where(Participant.token == token)).one()
 
     def first_batch() -> tuple[int, float] | None:
-        """The recorded trial's id and its latest stored tick's time, once it has one."""
         with Session(engine) as session:
             query = select(Trial).where(Trial.participant_id == participant.id, Trial.kind == "recorded")
             trial = session.exec(query).first()
@@ -118,14 +114,16 @@ def _kill_the_server_mid_trial(url: str, database_url: str, token: str) -> tuple
         batches = _stored(engine, trial.id)
         return (trial.id, batches[-1].t_last) if batches else None
 
-    trial_id, seen_at_s = until(first_batch, timeout_s=60.0, poll_s=0.05)
-    time.sleep(KILL_AFTER_S)
+    found = until(first_batch, timeout_s=60.0, poll_s=0.05)
+    engine.dispose()
+    return found
+
+
+def _kill_the_server(url: str) -> None:
     port = url.rsplit(":", 1)[1]
     (server,) = (p for p in psutil.Process().children() if port in p.cmdline() and "serve" in p.cmdline())
     server.send_signal(signal.SIGKILL)
     server.wait(timeout=10)
-    engine.dispose()
-    return trial_id, seen_at_s + SLOWEST_RTF * KILL_AFTER_S
 
 
 def _check_interrupted(database_url: str, trial_id: int, at_kill_s: float) -> None:
@@ -160,14 +158,16 @@ def _current_step(url: str, token: str) -> str:
         return json.loads(answer.read())["step"]["key"]
 
 
-def check_a_whole_study(participant_link: tuple[str, str], tmp_path) -> None:
-    """The bot does the whole study, stopped twice and started again on the same link
-    each time: it goes on from the step the participant is at, as a person reopening it
-    would. First the bot is killed, after its first tutorial; then the server is
-    SIGKILLed a few seconds into the first recorded trial and started again: that trial
-    is interrupted with at most its last second of ticks missing, and runs again as its
-    next attempt."""
-    database_url, token = participant_link
+def check_a_whole_study(database_url: str, tmp_path) -> None:
+    """Two bots, each on a participant's link, stopped and started again on it: each
+    goes on from the step its participant is at, as a person reopening it would. The
+    first bot (the shortened study) is killed after its first tutorial. Then the server
+    is SIGKILLed a few seconds into both bots' recorded trials (the second bot's study
+    has Point and Go only, which it does not finish within the limit) and started
+    again: each trial is interrupted with at most its last second of ticks missing, and
+    runs again as its participant's next attempt."""
+    (token,) = make_participants(database_url)
+    (other,) = make_participants(database_url, systems=["png"])
     log = tmp_path / "server.log"
     environment = {"POINTANDGO_DATABASE_URL": database_url}
     lines: list[dict] = []
@@ -181,16 +181,23 @@ def check_a_whole_study(participant_link: tuple[str, str], tmp_path) -> None:
         first.send_signal(signal.SIGKILL)
         first.wait(timeout=30)
         resumed_at = _current_step(url, token)
-        second = start_bot(url, token)
-        killed = _kill_the_server_mid_trial(url, database_url, token)
-        out, _ = second.communicate(timeout=60)
-        assert second.returncode == 1, "the bot stops, saying why, when its server is gone"
-        lines += [json.loads(line) for line in out.splitlines()]
+        bots = [start_bot(url, other)]
+        seen = {other: (*_in_first_recorded_trial(database_url, other), time.monotonic())}
+        bots.append(start_bot(url, token))
+        seen[token] = (*_in_first_recorded_trial(database_url, token), time.monotonic())
+        time.sleep(KILL_AFTER_S)
+        killed_at = time.monotonic()
+        _kill_the_server(url)
+        outs = [bot.communicate(timeout=60)[0] for bot in bots]
+        assert [bot.returncode for bot in bots] == [1, 1], "a bot stops, saying why, when its server is gone"
+        lines += [json.loads(line) for line in outs[1].splitlines()]
     with running_server(log=tmp_path / "restarted.log", environment=environment) as url:
-        third = start_bot(url, token)
-        out, err = third.communicate(timeout=600)
-    _check_interrupted(database_url, *killed)
-    assert third.returncode == 0, err[-2000:]
+        bots = [start_bot(url, token), start_bot(url, other)]
+        (out, err), (other_out, other_err) = (bot.communicate(timeout=600) for bot in bots)
+    for trial_id, t_seen, seen_at in seen.values():
+        _check_interrupted(database_url, trial_id, t_seen + SLOWEST_RTF * (killed_at - seen_at))
+    assert [bot.returncode for bot in bots] == [0, 0], (err + other_err)[-2000:]
+    assert json.loads(other_out.splitlines()[-1])["status"] == "finished"
     again = [json.loads(line) for line in out.splitlines()]
     assert again[0]["step"] == resumed_at == "b1-trial-1"
     assert not {line.get("step") for line in again if "answers" in line} & {

@@ -1,11 +1,12 @@
-"""A bot does a whole shortened study against a real serve on PostgreSQL, the bot killed
-once and the server SIGKILLed mid-trial once, each started again (tests/bot/bot_study.py)."""
+"""Bots do a whole shortened study against a real serve on PostgreSQL, one bot killed
+once and the server SIGKILLed once during two bots' trials, each started again
+(tests/bot/bot_study.py)."""
 
 import pytest
 
-from tests.bot.bot_study import check_a_whole_study, make_participant
+from tests.bot.bot_study import check_a_whole_study
 
 
 @pytest.mark.parametrize("database_url", ["postgresql"], indirect=True)
-def test_a_bot_does_a_whole_study_and_the_database_holds_what_it_did(database_url, tmp_path):
-    check_a_whole_study(make_participant(database_url, tmp_path), tmp_path)
+def test_bots_do_a_whole_study_and_the_database_holds_what_they_did(database_url, tmp_path):
+    check_a_whole_study(database_url, tmp_path)

@@ -5,6 +5,7 @@ Table II's completion times are the means, over the participants, of the times t
 trials' rows say (the export), and each trial row is a trial a bot drove."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -14,11 +15,13 @@ import pytest
 import sqlalchemy as sa
 from sqlmodel import Session, select
 
+from server.background import running_server
 from server.protocols import runnable
 from study.protocol.presets import load_preset_file
 from study.storage.database import make_engine
 from study.storage.tables import Participant, Response, TickBatch, Trial
 from tests.bot.bot_study import CONTROL_DT_S, QUICK_PILOT
+from tests.databases import sqlite_url
 
 TIME_LIMIT_S = 22.0
 CHANGES = {
@@ -32,9 +35,10 @@ CHANGES = {
 systems at their trials' start), the TLX and the preference."""
 
 
-def _preset(tmp_path: Path) -> Path:
+def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S) -> Path:
     text = QUICK_PILOT.read_text()
-    for old, new in CHANGES.items():
+    changes = {**CHANGES, "trial_time_limit_s = 60.0": f"trial_time_limit_s = {limit_s}"}
+    for old, new in changes.items():
         assert old in text
         text = text.replace(old, new)
     path = tmp_path / "pilot.toml"
@@ -76,6 +80,43 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
         assert row["mean"] == pytest.approx(own.mean())
         assert row["n"] == 2
     assert (out / "results" / "table2.md").read_text().count("|") > 10
+
+
+def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_database(tmp_path):
+    """--url: the study on the configured database, the bots through the server at URL;
+    refused (nothing run) when that server does not run on the configured database."""
+    preset = _preset(tmp_path, limit_s=8.0)
+    served = tmp_path / "served.db"
+    command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "2"]
+    with running_server(environment={"POINTANDGO_DATABASE_URL": sqlite_url(served)}) as url:
+        elsewhere = {**os.environ, "POINTANDGO_DATABASE_URL": sqlite_url(tmp_path / "other.db")}
+        refused = subprocess.run(
+            [*command, "--out", str(tmp_path / "refused"), "--url", url],
+            env=elsewhere,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert refused.returncode == 2
+        assert f"the server at {url} does not know the pilot's participants" in refused.stderr
+        assert not any((tmp_path / "refused" / "bots").iterdir())
+        here = {**os.environ, "POINTANDGO_DATABASE_URL": sqlite_url(served)}
+        out = tmp_path / "pilot"
+        done = subprocess.run(
+            [*command, "--out", str(out), "--url", url, "--speed", "3", "--seed", "2"],
+            env=here,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "P01: finished" in done.stdout
+    assert "P02: finished" in done.stdout
+    assert not (out / "pilot.db").exists()
+    _check_stored(served, out / "bots")
+    trials = pd.read_csv(out / "export" / "trials.csv")
+    assert set(trials["participant"]) == {"P01", "P02"}
+    assert (trials["completion_time_s"] <= 8.0 + 1e-6).all()
 
 
 def _given(answers: dict) -> dict:

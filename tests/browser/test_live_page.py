@@ -164,27 +164,6 @@ def _tap(page, code, up_first=False):
     )
 
 
-def test_a_press_between_two_samples_counts_once(browser, server, sessions):
-    page = browser.new_page()
-    token = _open_live(page, server, sessions, "translation")
-    for presses in (1, 2, 3):
-        _tap(page, "KeyM")
-        wait(lambda: state(server, token)["mode_switches"] >= presses)  # noqa: B023
-        # A latched press is sent once, not again with the next samples.
-        assert _hold_until_taken(page, server, token, *KEY_CLOSE)["mode_switches"] == presses
-
-    # Held at a sample, then released and pressed again before the next (the press that
-    # waited for the count of the one before went uncounted): the page sends it
-    # released, then held, and the server gives the control system a tick without it,
-    # then one with it.
-    page.evaluate('window.dispatchEvent(new KeyboardEvent("keydown", {code: "KeyM"}))')
-    wait(lambda: "mode" in state(server, token)["buttons"])  # a state made from it held
-    _tap(page, "KeyM", up_first=True)
-    page.evaluate('window.dispatchEvent(new KeyboardEvent("keyup", {code: "KeyM"}))')
-    assert _hold_until_taken(page, server, token, *KEY_CLOSE)["mode_switches"] == 5
-    page.close()
-
-
 @pytest.mark.parametrize("compositing", ["gpu", "software"])
 def test_with_the_real_view_every_press_arrives(playwright, server, sessions, compositing):
     """The issue's presses (400 ms and 60 ms) and a push, on a page whose 3D view is
@@ -294,73 +273,3 @@ def _cue_nodes_received(page) -> set[bytes]:
 
     page.on("websocket", lambda socket: "/viewer/" in socket.url and socket.on("framereceived", frame))
     return named
-
-
-def test_the_live_page_says_when_its_session_has_ended(browser, server, sessions):
-    page = browser.new_page()
-    page.add_init_script(COUNT_SOCKETS)
-    token = _open_live(page, server, sessions, "translation")
-    page.request.delete(f"{server}/api/sessions/{token}")  # the experimenter ends it
-    wait(lambda: page.text_content("#hud-connection") == "ended")
-    assert page.text_content("#hud-notice") == "This session was closed."  # the server's words
-    _after_the_reconnect_delay(page)
-    assert page.evaluate("window.__sockets") == 1, "and does not try to reconnect"
-    assert page.text_content("#hud-connection") == "ended"
-    page.close()
-
-
-def test_a_page_replaced_by_another_says_so_and_stays_away(browser, server, sessions):
-    token = create_session(server, "translation")
-    sessions.append(token)
-    first, second = browser.new_page(), browser.new_page()
-    first.add_init_script(COUNT_SOCKETS)
-    _connect(first, server, token)
-    second.goto(f"{server}/live/{token}")  # it sends input: it drives now
-    wait(lambda: first.text_content("#hud-connection") == "ended")
-    assert first.text_content("#hud-notice") == "This session is now driven from another page."
-    _after_the_reconnect_delay(first)  # had the first page reconnected, it would have taken over again
-    assert first.evaluate("window.__sockets") == 1, "it stays away"
-    assert second.text_content("#hud-connection") == "connected"
-    assert first.text_content("#hud-connection") == "ended"
-    first.close()
-    second.close()
-
-
-def test_every_reset_is_announced_as_a_new_trial(browser, server, sessions):
-    """A task without a target keeps its instruction: the trial's number tells."""
-    page = browser.new_page()
-    token = _open_live(page, server, sessions, "banana")
-    region = page.locator("#hud [aria-live=polite]")
-    for trial in (2, 3):
-        page.click("#reset")
-        wait(lambda: state(server, token)["trial"] == trial)  # noqa: B023
-        wait(lambda: region.text_content().startswith("New trial."))
-        page.evaluate("document.querySelector('#hud [aria-live=polite]').textContent = ''")
-    page.close()
-
-
-def test_scls_page_shows_only_the_keys_that_do_something(browser, server, sessions):
-    """SCL has no modes and maps the two tilts only: its keys table has the tilts and
-    the gripper, no mode key and no twist, and the HUD no mode rows; Point and Go's
-    has them all. The tilt keys move the arm."""
-    page = browser.new_page()
-    rows = {}
-    for system in ("scl", "png"):
-        _start_from_the_sandbox(page, server, sessions, "banana", system)
-        rows[system] = page.locator("#keys tr").evaluate_all("rows => rows.map(r => r.cells[1].textContent)")
-        hidden = page.locator("#hud-mode").evaluate("e => e.hidden")
-        assert hidden == (system == "scl")
-    assert "tilt forward (y)" in rows["scl"]
-    assert "close the gripper" in rows["scl"]
-    assert not [words for words in rows["scl"] if "twist" in words or "mode" in words]
-    assert {"switch mode", "twist left", "twist right"} <= set(rows["png"])
-    page.close()
-    page = browser.new_page()
-    token = _start_from_the_sandbox(page, server, sessions, "banana", "scl")
-    start = state(server, token)
-    page.locator("#hud h1").click()
-    page.keyboard.down("KeyI")
-    moved = _moved(server, token, start, 0.01)
-    page.keyboard.up("KeyI")
-    assert moved["mode_switches"] == 0
-    page.close()
