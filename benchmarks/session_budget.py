@@ -19,7 +19,10 @@ frame out, whose code it is in:
   viser's own property setters), and viser's websocket loop that sends it;
 - hand-offs: waking another thread (``call_soon_threadsafe``, the event loop's self-pipe);
 - pipe: the session's state and log sent to the web server (the multiprocessing pipe);
-- in the web server: the relay of the view, the input socket, the recorder, the rest.
+- in the web server: the relay of the view, the input socket, the recorder, the rest;
+- in the bot: reading the view (bot view: its socket, the messages decoded, the
+  poses set in its copy of the scene), its driving (the task policy, the hands, the
+  person) and its input socket.
 
 The figures are % of one core, over the sampled time (py-spy's sample rate times the
 seconds is a core's worth of samples, per thread). py-spy counts a thread in a system
@@ -38,6 +41,7 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import psutil
 from bots import enrol, preset  # beside this script
@@ -59,6 +63,8 @@ WAITING = (
     "sleep",
 )
 """Innermost frames of a thread that waits: idle samples (py-spy counts some of them)."""
+NAMES = ("session", "web", "bot")
+"""The processes sampled: the trial's session, the web server, the bot (py-spy's files)."""
 PARTS = (
     ("hand-offs", ("call_soon_threadsafe", "_write_to_self")),
     ("pipe", ("multiprocessing/connection.py", "server/simprocess/")),
@@ -80,6 +86,9 @@ PARTS = (
         ),
     ),
     ("session loop", ("server/live/loop.py", "server/live/session_process.py")),
+    ("bot view", ("server/bot/view.py", "server/bot/mirror.py")),
+    ("bot driving", ("server/bot/driver.py", "server/bot/hands.py", "server/bot/human.py", "policies/")),
+    ("bot", ("server/bot/",)),
 )
 """Each part and the code it is: the first part a frame matches, from the innermost frame out."""
 
@@ -139,38 +148,38 @@ def main() -> None:
             (server,) = (p for p in psutil.Process().children() if "serve" in p.cmdline())
             (fork_server,) = (p for p in server.children() if "forkserver" in " ".join(p.cmdline()))
             (session,) = fork_server.children()
-            used = [_cpu_s(session), _cpu_s(server)]
+            watched = (session, server, psutil.Process(bot.pid))
+            used = [process.cpu_times() for process in watched]
             began = time.monotonic()
             samplers = [
-                sample(session.pid, args.seconds, folder / "session.txt"),
-                sample(server.pid, args.seconds, folder / "web.txt"),
+                sample(process.pid, args.seconds, folder / f"{name}.txt")
+                for process, name in zip(watched, NAMES, strict=True)
             ]
             for sampler in samplers:
                 sampler.wait()
             elapsed = time.monotonic() - began
-            measured = [100 * (_cpu_s(p) - u) / elapsed for p, u in zip((session, server), used, strict=True)]
+            measured = [_cpu(p, u, elapsed) for p, u in zip(watched, used, strict=True)]
             bot.kill()
             with contextlib.suppress(subprocess.TimeoutExpired):
                 bot.wait(timeout=10)
-        session_parts = budget(folder / "session.txt", args.seconds)
-        web_parts = budget(folder / "web.txt", args.seconds)
+        parts = [budget(folder / f"{name}.txt", args.seconds) for name in NAMES]
     print(f"scene {args.scene}, system {args.system}: {args.seconds:.0f} s of one trial, % of a core")
     print(f"{'process':<11} {'part':<13} {'%':>5}")
-    for process, parts, cpu in (
-        ("session", session_parts, measured[0]),
-        ("web server", web_parts, measured[1]),
-    ):
-        for part, percent in parts.most_common():
+    for process, its_parts, cpu in zip(("session", "web server", "bot"), parts, measured, strict=True):
+        for part, percent in its_parts.most_common():
             print(f"{process:<11} {part:<13} {percent:>5.1f}")
-        print(f"{process:<11} {'all sampled':<13} {sum(parts.values()):>5.1f}")
-        print(f"{process:<11} {'CPU (psutil)':<13} {cpu:>5.1f}")
+        print(f"{process:<11} {'all sampled':<13} {sum(its_parts.values()):>5.1f}")
+        print(
+            f"{process:<11} {'CPU (psutil)':<13} {sum(cpu):>5.1f}  (user {cpu[0]:.1f}, kernel {cpu[1]:.1f})"
+        )
     print("sampled: what py-spy saw running Python; a thread in a system call (a socket's or the")
     print("pipe's write) counts as idle to it, so the process's CPU (psutil) is larger by the kernel's part")
 
 
-def _cpu_s(process: psutil.Process) -> float:
-    times = process.cpu_times()
-    return float(times.user + times.system)
+def _cpu(process: psutil.Process, before: Any, elapsed_s: float) -> tuple[float, float]:
+    """The process's CPU since ``before`` (its cpu_times then), user and kernel, % of a core."""
+    now = process.cpu_times()
+    return 100 * (now.user - before.user) / elapsed_s, 100 * (now.system - before.system) / elapsed_s
 
 
 if __name__ == "__main__":

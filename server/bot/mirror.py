@@ -39,14 +39,25 @@ class Mirror:
         model = self.scene.model
         self._names = {model.body(b).name: b for b in range(model.nbody)}
         self._seen = np.zeros(model.nbody, dtype=bool)
+        self._batches: dict[str, list[int]] = {}
+        """Each batch's bodies, by the batch's name (its first body's)."""
+        self._kinds = {
+            body: [int(model.jnt_type[j]) for j in range(first, first + count)]
+            for body, (first, count) in enumerate(zip(model.body_jntadr, model.body_jntnum, strict=True))
+            if count
+        }
+        """Each body with joints: its joints' types."""
+        free = [body for body, kinds in self._kinds.items() if kinds == [mujoco.mjtJoint.mjJNT_FREE]]
+        self._free = np.array(free, dtype=int)
+        """The bodies on a free joint (props, the cereal): their poses are their joints."""
+        self._free_qpos = model.jnt_qposadr[model.body_jntadr[self._free]][:, None] + np.arange(7)
+        self._jointed = [body for body in self._kinds if body not in set(free)]
+        """The bodies on hinges or slides (the arm, the fingers, the cabinet's door)."""
 
     @property
     def complete(self) -> bool:
         """Whether the view has shown every part of the arm."""
-        return bool(all(self._seen[b] for b in self.scene.robot.bodies if self._has_joints(b)))
-
-    def _has_joints(self, body: int) -> bool:
-        return bool(self.scene.model.body_jntnum[body])
+        return bool(all(self._seen[b] for b in self.scene.robot.bodies if b in self._kinds))
 
     def follow(self, view: View, t_s: float) -> None:
         """Set the copy to the view's latest poses, at the trial's time ``t_s`` [s]."""
@@ -65,8 +76,12 @@ class Mirror:
                 if len(members) == len(position):
                     xpos[members], xquat[members] = position, wxyz
                     self._seen[members] = True
-        for body in range(1, model.nbody):
-            if self._seen[body] and self._has_joints(body):
+        seen = self._seen[self._free]
+        self.scene.data.qpos[self._free_qpos[seen]] = np.hstack(
+            (xpos[self._free[seen]], xquat[self._free[seen]])
+        )
+        for body in self._jointed:
+            if self._seen[body]:
                 self._set_joints(body, xpos, xquat)
         data.time = t_s
         mujoco.mj_kinematics(model, data)
@@ -78,9 +93,12 @@ class Mirror:
     def _batch(self, first: str) -> list[int]:
         """The bodies a batch named after its first one holds: those named alike, a
         number after a common stem (``cereal_0`` ... ``cereal_39``), in model order."""
-        stem = re.sub(r"\d+$", "", first)
-        pattern = re.compile(re.escape(stem) + r"\d+")
-        return [b for name, b in self._names.items() if pattern.fullmatch(name)]
+        members = self._batches.get(first)
+        if members is None:
+            stem = re.sub(r"\d+$", "", first)
+            pattern = re.compile(re.escape(stem) + r"\d+")
+            members = self._batches[first] = [b for name, b in self._names.items() if pattern.fullmatch(name)]
+        return members
 
     def _set_joints(self, body: int, xpos: np.ndarray, xquat: np.ndarray) -> None:
         model, qpos = self.scene.model, self.scene.data.qpos
@@ -90,12 +108,8 @@ class Mirror:
         rel_rot = parent_rot.T @ _rotation(xquat[body])
         rest_rot = _rotation(model.body_quat[body])
         first = model.body_jntadr[body]
-        kinds = [int(model.jnt_type[j]) for j in range(first, first + model.body_jntnum[body])]
-        if kinds == [mujoco.mjtJoint.mjJNT_FREE]:
-            address = model.jnt_qposadr[first]
-            qpos[address : address + 3] = xpos[body]
-            qpos[address + 3 : address + 7] = xquat[body]
-        elif kinds == [mujoco.mjtJoint.mjJNT_HINGE]:
+        kinds = self._kinds[body]
+        if kinds == [mujoco.mjtJoint.mjJNT_HINGE]:
             turn = rest_rot.T @ rel_rot
             vector = np.empty(3)
             quat = np.empty(4)

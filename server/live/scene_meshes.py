@@ -1,4 +1,10 @@
-"""MuJoCo bodies as triangle meshes, for a viewer: one mesh per body, in the body's frame."""
+"""MuJoCo bodies as triangle meshes, for a viewer: one mesh per body, in the body's frame.
+
+A body's mesh is made once per process, from what it is made of (its geoms' shapes,
+sizes, poses in the body and colours); the fork server makes every scene's before any
+session forks from it (server/live/warm_scenes.py), so each session's view finds
+its meshes made, and shares their memory with the other sessions.
+"""
 
 from __future__ import annotations
 
@@ -24,23 +30,29 @@ class BodyMesh:
     key: bytes
 
 
+_MADE: dict[bytes, trimesh.Trimesh] = {}
+"""Each body's merged mesh made in this process, by its key (BodyMesh.key: everything
+:func:`geom_mesh` makes a geom's mesh from). Never changed once made: a viewer only
+reads it."""
+
+
 def body_meshes(model: mujoco.MjModel) -> list[BodyMesh]:
     """Every body that has something to see, with its merged mesh."""
-    by_body: dict[int, list[trimesh.Trimesh]] = {}
-    signature: dict[int, list[bytes]] = {}
+    geoms: dict[int, list[int]] = {}
     for geom in range(model.ngeom):
         if model.geom_group[geom] not in VISIBLE_GROUPS or _rgba(model, geom)[3] == 0:
             continue
-        mesh = geom_mesh(model, geom)
-        body = int(model.geom_bodyid[geom])
-        by_body.setdefault(body, []).append(mesh)
-        signature.setdefault(body, []).append(_geom_signature(model, geom))
+        geoms.setdefault(int(model.geom_bodyid[geom]), []).append(geom)
     merged = []
-    for body, meshes in by_body.items():
-        combined = trimesh.util.concatenate(meshes)
-        if not isinstance(combined, trimesh.Trimesh):
-            raise TypeError(f"body {body}'s geoms did not merge into one mesh")
-        merged.append(BodyMesh(body, combined, b"".join(signature[body])))
+    for body, its_geoms in geoms.items():
+        key = b"".join(_geom_signature(model, geom) for geom in its_geoms)
+        mesh = _MADE.get(key)
+        if mesh is None:
+            combined = trimesh.util.concatenate([geom_mesh(model, geom) for geom in its_geoms])
+            if not isinstance(combined, trimesh.Trimesh):
+                raise TypeError(f"body {body}'s geoms did not merge into one mesh")
+            mesh = _MADE[key] = combined
+        merged.append(BodyMesh(body, mesh, key))
     return merged
 
 
@@ -86,6 +98,8 @@ def _rgba(model: mujoco.MjModel, geom: int) -> np.ndarray:
 
 
 def _geom_signature(model: mujoco.MjModel, geom: int) -> bytes:
+    """What :func:`geom_mesh` makes the geom's mesh from: its type, size, pose in its
+    body and colour."""
     parts = (model.geom_type[geom : geom + 1], model.geom_size[geom], model.geom_pos[geom])
     return b"".join(
         np.asarray(part).tobytes() for part in (*parts, model.geom_quat[geom], _rgba(model, geom))

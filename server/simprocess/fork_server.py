@@ -20,13 +20,15 @@ PROCESSES = multiprocessing.get_context("forkserver")
 FORK_SERVER_PRELOAD = [
     "server.live.loop",
     "server.live.session_process",
+    "server.live.warm_scenes",
     "rich.console",
     "rich.panel",
     "rich.table",
     "rich._emoji_codes",
 ]
 """What the fork server imports once for every process: the session loop (MuJoCo,
-pinocchio, the controllers, viser, the viewer) and what runs it on its pipe. viser
+pinocchio, the controllers, viser, the viewer), what runs it on its pipe, and every
+scene's meshes for the view (warm_scenes). viser
 imports rich (for its banner) only as its server starts, which cost each session 6 MB
 of its own (benchmarks/session_memory.py), so rich is imported here too."""
 PROCESSES.set_forkserver_preload(FORK_SERVER_PRELOAD)

@@ -35,9 +35,13 @@ CHANGES = {
 systems at their trials' start), the TLX and the preference."""
 
 
-def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S) -> Path:
+def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S, every_system: bool = False) -> Path:
+    """The quicker pilot, with trials of ``limit_s``; ``every_system``: SCL's kept, and
+    the ranking of the three."""
     text = QUICK_PILOT.read_text()
     changes = {**CHANGES, "trial_time_limit_s = 60.0": f"trial_time_limit_s = {limit_s}"}
+    if every_system:
+        changes = {old: new for old, new in changes.items() if "scl" not in old and "final" not in old}
     for old, new in changes.items():
         assert old in text
         text = text.replace(old, new)
@@ -84,8 +88,10 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
 
 def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_database(tmp_path):
     """--url: the study on the configured database, the bots through the server at URL;
-    refused (nothing run) when that server does not run on the configured database."""
-    preset = _preset(tmp_path, limit_s=8.0)
+    refused (nothing run) when that server does not run on the configured database. The
+    study has every system of the user study: on SQLite, the database holds exactly what
+    the bots did with each (tests/bot/bot_study.py checks it on PostgreSQL)."""
+    preset = _preset(tmp_path, limit_s=8.0, every_system=True)
     served = tmp_path / "served.db"
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "2"]
     with running_server(environment={"POINTANDGO_DATABASE_URL": sqlite_url(served)}) as url:
@@ -116,6 +122,7 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
     _check_stored(served, out / "bots")
     trials = pd.read_csv(out / "export" / "trials.csv")
     assert set(trials["participant"]) == {"P01", "P02"}
+    assert set(trials["system"]) == {"cartesian", "png", "scl"}
     assert (trials["completion_time_s"] <= 8.0 + 1e-6).all()
 
 
