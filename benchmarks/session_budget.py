@@ -1,14 +1,14 @@
-"""Where one live session's CPU goes: py-spy samples a trial's session process and the
-web server while a simulated participant (`pointandgo bot --view`) drives the trial.
+"""Where one live session's CPU goes: py-spy samples a trial's session process, the web
+server and the simulated participant (`pointandgo bot --view`) that drives the trial.
 
     python benchmarks/session_budget.py [--scene cereal] [--system png] [--seconds 10]
 
 `pointandgo serve` runs on a SQLite database in a temporary folder, with one
 participant whose study is one recorded trial of ``--system`` on ``--scene`` (a
-tutorial first); once the trial has run a few seconds, py-spy samples both processes
-for ``--seconds`` (every thread, 250 times a second). A sample is one thread's stack;
-one whose innermost frame waits (a lock, a condition, select, poll) is idle and not
-counted. Each counted sample goes to the first part, looking from the innermost
+tutorial first); once the trial has run a few seconds, py-spy samples the three
+processes for ``--seconds`` (every thread, 250 times a second). A sample is one
+thread's stack; one whose innermost frame waits (a lock, a condition, select, poll) is
+idle and not counted. Each counted sample goes to the first part, looking from the innermost
 frame out, whose code it is in:
 
 - physics: the scene's step (scenes/scene.py) and mujoco;
@@ -25,9 +25,11 @@ frame out, whose code it is in:
   person) and its input socket.
 
 The figures are % of one core, over the sampled time (py-spy's sample rate times the
-seconds is a core's worth of samples, per thread). py-spy counts a thread in a system
-call as idle, so its parts miss the kernel's share (the sockets' and the pipe's writes):
-the process's whole CPU over the same time (psutil) is printed beside them.
+seconds is a core's worth of samples, per thread). Beside them, each process's whole
+CPU over the same time (psutil), split into user and kernel time. The sampled parts add
+up to less: py-spy reads the process without stopping it (``--nonblocking``) and drops
+a sample it cannot read whole, and it takes a thread in a system call for idle; the
+kernel's part of the difference is psutil's kernel time.
 """
 
 from __future__ import annotations
@@ -172,8 +174,8 @@ def main() -> None:
         print(
             f"{process:<11} {'CPU (psutil)':<13} {sum(cpu):>5.1f}  (user {cpu[0]:.1f}, kernel {cpu[1]:.1f})"
         )
-    print("sampled: what py-spy saw running Python; a thread in a system call (a socket's or the")
-    print("pipe's write) counts as idle to it, so the process's CPU (psutil) is larger by the kernel's part")
+    print("sampled: what py-spy saw running, from the samples it could read whole; CPU: the process's")
+    print("user and kernel time over the same seconds (psutil)")
 
 
 def _cpu(process: psutil.Process, before: Any, elapsed_s: float) -> tuple[float, float]:

@@ -51,7 +51,7 @@ class Mirror:
         self._free = np.array(free, dtype=int)
         """The bodies on a free joint (props, the cereal): their poses are their joints."""
         self._free_qpos = model.jnt_qposadr[model.body_jntadr[self._free]][:, None] + np.arange(7)
-        self._jointed = [body for body in self._kinds if body not in set(free)]
+        self._jointed = [body for body in self._kinds if body not in free]
         """The bodies on hinges or slides (the arm, the fingers, the cabinet's door)."""
 
     @property
