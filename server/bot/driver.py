@@ -100,7 +100,8 @@ class Driver:
             if wanted != self.mode:
                 return self._plan(t, tool, *self._switch_to(wanted))
             if self.hands.rehome(self.mode, command, tool):
-                return self._plan(t, tool, *self._switch_to(self._other()), *self._switch_to(self.mode))
+                away, back = self._switch_to(self._other()), self._switch_to(self.mode, leaving=self._other())
+                return self._plan(t, tool, *away, *back)
         stick = self.hand.hold(self.hands.stick(self.mode, command, tool), dt)
         self._last_stick = stick
         return stick, ()
@@ -118,13 +119,14 @@ class Driver:
         modes = self.hands.modes
         return modes[(modes.index(self.mode) + 1) % len(modes)]
 
-    def _switch_to(self, mode: str) -> list[Action]:
-        """Let go, press, take the new mode in; but a mode whose stick sets a position (Point
-        and Go's rotation) is left with the tilt held through the press, or the tool would
-        go back home first (the tutorial says so: the new mode waits for the stick to
-        come back to neutral, so the tilt does not carry over)."""
+    def _switch_to(self, mode: str, leaving: str | None = None) -> list[Action]:
+        """From ``leaving`` (default: the mode now) to ``mode``: let go, press, take the new
+        mode in; but a mode whose stick sets a position (Point and Go's rotation) is left
+        with the tilt held through the press, or the tool would go back home first (the
+        tutorial says so: the new mode waits for the stick to come back to neutral, so the
+        tilt does not carry over)."""
         pause = _Pause(self.person.switch_pause_s)
-        if self.hands.holds_position(self.mode):
+        if self.hands.holds_position(self.mode if leaving is None else leaving):
             return [_Press("mode", self._last_stick), pause, _Entered(mode)]
         return [pause, _Press("mode"), pause, _Entered(mode)]
 

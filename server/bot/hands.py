@@ -45,8 +45,9 @@ NEUTRAL: Stick = (0.0, 0.0, 0.0)
 
 SWITCH_RATIO = 3.0
 """A participant switches mode once the other mode has this many times the work left of
-the current one (as shares of full speed): one part of the motion at a time, as the
-paper's participants did, and the larger part first."""
+the current one (as shares of full speed): one part of the motion at a time, the larger
+part first (this project's reading of how a person uses modes; the paper describes no
+strategy)."""
 MIN_DEMAND = 0.05
 """Work below this share of full speed is none (1.7 mm from the target, 1 degree)."""
 AIMED_RAD = math.radians(15.0)

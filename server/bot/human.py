@@ -9,11 +9,13 @@ a fit:
   long ago. Simple visual reaction times are about 0.2-0.25 s; acting on a 3D
   view of a moving arm is a choice reaction, slower (0.25-0.4 s).
 - A pause around each mode switch: the stick let go, the button found and
-  pressed, the new mode taken in (the paper counts both: mode switches, and
-  pauses, stick at neutral for at least 0.1 s).
+  pressed, the new mode taken in (the study counts both: mode switches, and pauses,
+  which the paper counts as any discontinuity of the input and this project as the
+  stick at neutral for at least 0.1 s; the let-go before the press and the look after
+  it are one neutral run, so one pause).
 - A pause when one part of the task is done and the next begins (the grasp
   closed, the lift done): a look at the scene before going on.
-- Stick noise: the hand's tremor and drift, a slowly varying error (an
+- Stick noise: the hand's drift, a slowly varying error (an
   Ornstein-Uhlenbeck process, correlated over a third of a second), a few
   percent of the deflection held: motor noise grows with the force exerted
   (signal-dependent noise, Harris and Wolpert 1998), so a small correction is
@@ -69,7 +71,8 @@ class Person:
 
 
 class Hand:
-    """The stick as the person's hand holds it: noise, aim error, the dead zone."""
+    """The stick as the person's hand holds it and the page reads it: noise, aim error,
+    the dead zone."""
 
     def __init__(self, person: Person, rng: np.random.Generator, dead_zone: float = 0.0) -> None:
         self.person, self.rng, self.dead_zone = person, rng, dead_zone
@@ -87,14 +90,27 @@ class Hand:
         x, y, twist = stick
         c, s = math.cos(self._aim_rad), math.sin(self._aim_rad)
         x, y = c * x - s * y, s * x + c * y
+        x, y, twist = (self._deflection(v) for v in (x, y, twist))
         if self.person.noise:
             decay = math.exp(-dt_s / NOISE_TIME_S)
             kick = self.person.noise * math.sqrt(1.0 - decay * decay)
             self._drift = decay * self._drift + kick * self.rng.normal(size=3)
             held = min(1.0, math.sqrt(x * x + y * y + twist * twist))
             x, y, twist = (v + held * d for v, d in zip((x, y, twist), self._drift.tolist(), strict=True))
-        return self._dead(x), self._dead(y), self._dead(twist)
+        return self._read(x), self._read(y), self._read(twist)
 
-    def _dead(self, value: float) -> float:
-        value = min(1.0, max(-1.0, value))
-        return 0.0 if abs(value) < self.dead_zone else round(value, 4)
+    def _deflection(self, wanted: float) -> float:
+        """Where the hand puts the stick for the page to send ``wanted``: past the dead
+        zone by the rest of the travel's share (a person who knows the stick)."""
+        if wanted == 0.0:
+            return 0.0
+        return math.copysign(self.dead_zone + (1.0 - self.dead_zone) * min(1.0, abs(wanted)), wanted)
+
+    def _read(self, deflection: float) -> float:
+        """What the page sends for a deflection, as it does (web/static/input.js
+        applyDeadZone): nothing within the dead zone, the rest rescaled to the whole
+        range."""
+        magnitude = min(1.0, abs(deflection))
+        if magnitude <= self.dead_zone:
+            return 0.0
+        return round(math.copysign((magnitude - self.dead_zone) / (1.0 - self.dead_zone), deflection), 4)

@@ -33,9 +33,12 @@ from server.bot.trial import INTERRUPTED, LiveTrial, TrialOutcome
 from server.demo import answers
 from study.protocol.questionnaires import LIKERT_ITEMS, LIKERT_POINTS
 
-DEAD_ZONE = 0.05
-"""The dead zone of the participant's stick: a gamepad's usual one (the joystick
-page's preset)."""
+DEAD_ZONE = 0.1
+"""The dead zone of the participant's stick: the one a participant has until their
+joystick check sets another (study.storage.tables.DEFAULT_DEAD_ZONE, the joystick
+page's flight-stick preset; the bot loads nothing of the database's), which the bot's
+check keeps (it sends no mapping), so that each trial's recorded dead zone is the one
+the bot's stick had."""
 MAX_ATTEMPTS = 5
 """Trials of one step run at most this often (an interrupted one runs again)."""
 MEAN_TLX = 50.0

@@ -5,7 +5,9 @@ import pytest
 import typer
 
 from server.bot.human import Hand, Person
+from server.bot.participant import DEAD_ZONE
 from server.commands.bot import split_link
+from study.storage.tables import DEFAULT_DEAD_ZONE
 
 
 def _spread(stick, seed=0, samples=3000):
@@ -41,3 +43,28 @@ def test_a_participants_link_or_a_bare_token():
     for bad in ("", "a/b", "https://study.example/admin"):
         with pytest.raises(typer.BadParameter):
             split_link(bad, None)
+
+
+def test_the_bots_dead_zone_is_the_one_its_trials_record():
+    """The bot's joystick check keeps the participant's dead zone, which each trial
+    records: it is the one the bot's stick has."""
+    assert DEAD_ZONE == DEFAULT_DEAD_ZONE
+
+
+def test_the_stick_is_read_through_the_dead_zone_as_the_page_reads_it():
+    """A person who knows the stick pushes it past the dead zone by what they mean of the
+    rest (the page rescales the rest to the whole range): a steady hand sends what it
+    means. An axis they do not push sends nothing while its drift stays inside the dead
+    zone, and almost always something without one."""
+    steady = Hand(Person.steady(), np.random.default_rng(0), dead_zone=DEAD_ZONE)
+    for meant in ((0.3, 0.0, 0.0), (-0.05, 1.0, 0.5)):
+        assert steady.hold(meant, 1 / 60) == pytest.approx(meant)
+    person = Person(reaction_s=0.3, switch_pause_s=0.3, phase_pause_s=0.5, noise=0.06)
+    sideways = {}
+    for dead_zone in (DEAD_ZONE, 0.0):
+        hand = Hand(person, np.random.default_rng(1), dead_zone=dead_zone)
+        hand.new_movement()
+        held = np.array([hand.hold((0.0, 0.8, 0.0), 1 / 60) for _ in range(3000)])
+        sideways[dead_zone] = np.mean(held[:, 2] != 0.0)  # the twist, not pushed
+    assert sideways[DEAD_ZONE] < 0.1
+    assert sideways[0.0] > 0.9
