@@ -8,9 +8,10 @@ system's stick, by a person) on the physics directly, at 60 input samples a
 second, with what it sees taken from the scene itself instead of a 3D view (the
 view gives the same joints to 1e-5 rad: tests/bot/test_view_and_mirror.py), and no
 reaction time (the trial's clock waits for nobody here). ``steady``: no noise, no
-pauses; ``drawn``: each seed's person (server/bot/human.py) without the reaction
-time. Prints, per task and system, the trials that succeed within the limit and the
-median simulated time of those that do.
+pauses; ``drawn``: the person `pointandgo bot --seed N` draws (server/bot/human.py),
+without the reaction time; both with the bot's dead zone. Prints, per task and system,
+the trials that succeed within the limit and the median simulated time of those that
+do.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from scenes import make_scene
 from server.bot.driver import Driver, drive_directly
 from server.bot.hands import hands_for
 from server.bot.human import Hand, Person
+from server.bot.participant import DEAD_ZONE
 from server.teleop import Teleoperation
 
 
@@ -34,13 +36,14 @@ def run(task: str, system: str, seed: int, limit_s: float, drawn: bool) -> float
     scene = make_scene(task)
     teleop = Teleoperation(scene, make_system(system, scene=task))
     teleop.reset(seed=seed)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng([seed, 0])  # as `pointandgo bot --seed` draws its person
     person = Person.steady()
     if drawn:
         person = Person.draw(rng)
         person = Person(0.0, person.switch_pause_s, person.phase_pause_s, person.noise)
     hands = hands_for(system, teleop.system.modes, task)
-    done, _ = drive_directly(teleop, Driver(TASK_POLICIES[task](), hands, person, Hand(person, rng)), limit_s)
+    hand = Hand(person, rng, dead_zone=DEAD_ZONE)
+    done, _ = drive_directly(teleop, Driver(TASK_POLICIES[task](), hands, person, hand), limit_s)
     return float(scene.data.time) if done else None
 
 

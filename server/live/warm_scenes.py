@@ -1,7 +1,9 @@
 """Imported by the fork server (server/simprocess/fork_server.py): every scene compiled
 and its bodies' meshes made (server/live/scene_meshes.py) before any session forks, so
-a session's view finds them made (about half of a cereal session's start, 85 ms of
-0.19 s, was making them) and every session shares their memory with the fork server."""
+a session's view finds them made (making them was 85 ms of a cereal session's 0.19 s
+start, in one process's profile; through the server, sessions now start in about 95 ms,
+not 140: benchmarks/live_sessions.py) and every session shares their memory with the
+fork server."""
 
 from scenes import SCENE_NAMES, make_scene
 from server.live.scene_meshes import body_meshes

@@ -8,7 +8,9 @@ What the sockets promise (docs/architecture.md, "The input websocket" and "The v
 relay"; server/webapp/messages.py): a message that is not valid gets an ``error`` with
 a short detail and changes nothing, a binary frame on the input socket closes it with
 1003; the relay drops what it does not pass on "without a word". Either way the session
-keeps running: a later valid input still drives it, and the log has no traceback.
+keeps running: a later valid input still drives it, and the log has no traceback. A
+recorded trial's input socket, fuzzed the same way, leaves nothing of the fuzz in the
+database (every row checked).
 
 (Text with a lone surrogate is not sent: it cannot be UTF-8 on the wire, where uvicorn
 closes such a frame with 1007 before the app sees it, and the test client would hand the
@@ -26,13 +28,18 @@ import viser
 from fastapi.testclient import TestClient
 from hypothesis import given
 from hypothesis import strategies as st
+from sqlmodel import Session, select
 from starlette.websockets import WebSocketDisconnect
 
 from server.settings import Settings
 from server.webapp.app import create_app
+from study.storage.tables import TickBatch
+from study.ticklog import decode_batch
 from tests.fuzz.fuzzing import assert_quiet_log, fuzz_settings, json_values
+from tests.fuzz.rows import changes, snapshot
 from tests.server.sockets import close_of, next_message
 from tests.server.test_camera_relay import REPORT
+from tests.waiting import until
 
 EXAMPLES = 120
 """Messages in all (a few a millisecond each; a binary frame costs a new socket)."""
@@ -210,4 +217,57 @@ def test_the_viewer_relay_drops_garbage_and_the_view_and_session_go_on(caplog, c
             except WebSocketDisconnect as closed:
                 raise AssertionError(f"the relay closed on garbage: {closed.code} {closed.reason}") from None
         assert client.app.state.sessions.get(session["token"]).responding
+    assert_quiet_log(caplog, capfd)
+
+
+TRIAL_EXAMPLES = 40
+"""Bad messages sent into a recorded trial's input socket (each answered in words)."""
+
+
+def test_a_recorded_trials_input_socket_stores_nothing_of_the_fuzz(client, lab, engine, caplog, capfd):
+    """Into a study trial's socket, whose input the trial's log records: every bad message
+    is refused in words, and the database then holds the trial as a participant who sent
+    only a neutral stick would have it: the trial, its tick batches and its start and
+    view_shown events, each tick's input neutral, the participant last seen then, and no
+    other row added, changed or gone."""
+    person = lab.people["b1-trial-1"]
+    before = snapshot(engine)
+    started = client.post(f"/api/p/{person.token}/trial")
+    assert started.status_code == 200, started.text
+    trial_id = started.json()["trial"]
+    with client.websocket_connect(started.json()["input_url"]) as socket:
+
+        @fuzz_settings(TRIAL_EXAMPLES)
+        @given(message=bad_messages())
+        def one_message(message):
+            socket.send_text(message)
+            detail = next_message(socket, "error")["detail"]
+            assert isinstance(detail, str)
+            assert detail.strip()
+            assert len(detail) <= MAX_DETAIL_CHARS
+
+        one_message()
+        socket.send_text(json.dumps(VALID_INPUT))  # the first input starts the trial's clock
+        while next_message(socket, "hud")["t"] < 1.5:  # a batch of ticks stored (one a second)
+            pass
+
+    def stored() -> list[TickBatch]:
+        with Session(engine) as session:
+            return list(session.exec(select(TickBatch).where(TickBatch.trial_id == trial_id)))
+
+    until(stored, timeout_s=10.0)
+    after = snapshot(engine)
+    added = list(changes(before, after))
+    seen = [change for change in added if change.table == "participant"]
+    assert [(change.row["id"], change.columns) for change in seen] == [(person.id, {"last_seen_at"})]
+    added = [change for change in added if change.table != "participant"]
+    assert {change.table for change in added} == {"trial", "tick_batch", "trial_event"}
+    assert all(change.before is None for change in added), "no other row changed or gone"
+    (trial,) = [change.row for change in added if change.table == "trial"]
+    assert (trial["id"], trial["participant_id"], trial["step_key"]) == (trial_id, person.id, "b1-trial-1")
+    assert all(change.row["trial_id"] == trial_id for change in added if change.table != "trial")
+    events = [change.row for change in added if change.table == "trial_event"]
+    assert sorted(event["kind"] for event in events) == ["start", "view_shown"]
+    records = [record for batch in stored() for record in decode_batch(batch.data)]
+    assert all(record["axes"] == [0.0, 0.0, 0.0] and not record["buttons"] for record in records)
     assert_quiet_log(caplog, capfd)
