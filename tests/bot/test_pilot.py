@@ -50,12 +50,12 @@ def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S, every_system: bool = 
     return path
 
 
-def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
-    preset = _preset(tmp_path)
-    out = tmp_path / "pilot"
+def _pilot(preset: Path, out: Path, *options: str, environment: dict[str, str] | None = None) -> None:
+    """`pointandgo pilot` of two participants at --speed 3 into ``out``: both finish."""
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--out", str(out)]
     done = subprocess.run(
-        [*command, "--participants", "2", "--parallel", "2", "--seed", "5", "--speed", "3"],
+        [*command, "--participants", "2", "--speed", "3", *options],
+        env=environment,
         capture_output=True,
         text=True,
         timeout=600,
@@ -63,6 +63,11 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     assert "P01: finished" in done.stdout
     assert "P02: finished" in done.stdout
+
+
+def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
+    out = tmp_path / "pilot"
+    _pilot(_preset(tmp_path), out, "--parallel", "2", "--seed", "5")
     trials = pd.read_csv(out / "export" / "trials.csv")
     recorded = trials[trials["kind"] == "recorded"]
     lines = [
@@ -106,18 +111,9 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
         assert refused.returncode == 2
         assert f"the server at {url} does not know the pilot's participants" in refused.stderr
         assert not any((tmp_path / "refused" / "bots").iterdir())
-        here = {**os.environ, "POINTANDGO_DATABASE_URL": sqlite_url(served)}
         out = tmp_path / "pilot"
-        done = subprocess.run(
-            [*command, "--out", str(out), "--url", url, "--speed", "3", "--seed", "2"],
-            env=here,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "P01: finished" in done.stdout
-    assert "P02: finished" in done.stdout
+        here = {**os.environ, "POINTANDGO_DATABASE_URL": sqlite_url(served)}
+        _pilot(preset, out, "--url", url, "--seed", "2", environment=here)
     assert not (out / "pilot.db").exists()
     _check_stored(served, out / "bots")
     trials = pd.read_csv(out / "export" / "trials.csv")
