@@ -78,6 +78,7 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
         viewer_url = url.replace("http", "ws", 1) + joined["viewer_url"].rstrip("/")
         got: list[int] = []
         reader = threading.Thread(target=lambda: asyncio.run(_read_slowly(viewer_url, stop, got)))
+        reading_since = time.monotonic()
         reader.start()
         try:
             deadline = time.monotonic() + LIMIT_S + 5.0
@@ -95,6 +96,7 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
         finally:
             stop.set()
             reader.join()
+            read_for_s = time.monotonic() - reading_since
         results = [bot.communicate(timeout=120) for bot in bots]
     for bot, (_, err) in zip(bots, results, strict=True):
         assert bot.returncode == 0, err[-2000:]
@@ -106,5 +108,5 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
         assert lowest[trial["trial"]] >= REAL_TIME, (trial["trial"], lowest)
     assert trials[1]["view_fps"] >= WATCHED_FPS
     # the stall was real: the slow client took a message now and then, the bot hundreds
-    assert 0 < len(got) <= LIMIT_S / READ_EVERY_S + 1 < trials[1]["frames"] / 50
+    assert 0 < len(got) <= read_for_s / READ_EVERY_S + 1 < trials[1]["frames"] / 50
     assert "Traceback" not in log.read_text()

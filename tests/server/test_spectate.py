@@ -239,9 +239,16 @@ def test_the_hud_follows_the_running_trial_then_says_how_it_ended(admin_client, 
     assert following["trial"]["id"] == session.trial.trial_id != trial["id"]
 
 
+GRACE_S = 3.0
+"""The short grace of a trial whose page has gone: long enough that the spectator's first
+look, on a loaded machine, comes while the trial still runs (at 1 s, one came after)."""
+
+
 @pytest.fixture
 def short_grace_client(database_url, experimenter):
-    settings = Settings(viewer=False, max_sessions=2, database_url=database_url, trial_reconnect_grace_s=1.0)
+    settings = Settings(
+        viewer=False, max_sessions=2, database_url=database_url, trial_reconnect_grace_s=GRACE_S
+    )
     with TestClient(create_app(settings)) as client:
         assert log_in(client, experimenter.name, experimenter.password).status_code == 303
         yield client
@@ -263,7 +270,7 @@ def test_a_spectator_is_not_the_participants_page(short_grace_client, engine):
     assert not any(h["trial"]["page_connected"] for h in huds if h["trial"]), "and never drove it"
     with Session(engine) as db:
         trial = db.get(Trial, session.trial.trial_id)
-    assert (trial.outcome, trial.outcome_reason) == ("interrupted", page_away(1.0))
+    assert (trial.outcome, trial.outcome_reason) == ("interrupted", page_away(GRACE_S))
     assert huds[-1]["last_ended"]["outcome"] == "interrupted"
 
 
