@@ -106,3 +106,18 @@ def engine(database_url) -> Iterator[sa.Engine]:
     made = make_engine(database_url)
     yield made
     made.dispose()
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "long: a module of over 20 s of a worker's time, scheduled before the others"
+    )
+
+
+def pytest_collection_modifyitems(config, items):
+    """The modules marked ``long`` first, each kept whole and in its order. dev.py test
+    hands whole modules to two workers in this order (--dist loadfile
+    --no-loadscope-reorder): a module of two minutes handed out last (xdist's own order
+    is by the number of tests, and these have few) left the other worker idle for up to
+    as long at the end."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)

@@ -31,6 +31,7 @@ from study.storage.database import make_engine
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 from study.ticklog import decode_batch
 from tests.lab import LAB_CONTACT
+from tests.server.test_durability import GONE_WITHIN_S, all_gone
 from tests.waiting import until
 
 TIME_LIMIT_S = 22.0
@@ -48,12 +49,14 @@ def make_participants(
     systems: list[str] | None = None,
     limit_s: float = TIME_LIMIT_S,
     scene: str = "cabinet",
+    practice: int = 0,
 ) -> list[str]:
     """The tokens of ``count`` participants of a new study: the quick pilot, with only
-    ``systems`` (default: its three; with one, no ranking), trials of ``limit_s`` and
-    the task of ``scene``."""
+    ``systems`` (default: its three; with one, no ranking), trials of ``limit_s``, the
+    task of ``scene`` and ``practice`` practice trials before each block's recorded one."""
     protocol = load_preset_file(QUICK_PILOT).protocol()
     protocol["settings"] = {**protocol["settings"], "trial_time_limit_s": limit_s}
+    protocol["practice_trials"] = practice
     protocol["tasks"] = [{"scene": scene}]
     if systems is not None:
         protocol["systems"] = [s for s in protocol["systems"] if s["name"] in systems]
@@ -120,10 +123,15 @@ def _in_first_recorded_trial(database_url: str, token: str) -> tuple[int, float]
 
 
 def _kill_the_server(url: str) -> None:
+    """SIGKILL the server at ``url``; its fork server and its sessions (each with its 3D
+    view: a viser server, its threads and a port) see their pipes close and exit."""
     port = url.rsplit(":", 1)[1]
     (server,) = (p for p in psutil.Process().children() if port in p.cmdline() and "serve" in p.cmdline())
+    processes = server.children(recursive=True)
+    assert len(processes) >= 3, "the server had its fork server and both trials' sessions"
     server.send_signal(signal.SIGKILL)
     server.wait(timeout=10)
+    until(lambda: all_gone(processes), timeout_s=GONE_WITHIN_S)
 
 
 def _check_interrupted(database_url: str, trial_id: int, at_kill_s: float) -> None:

@@ -6,6 +6,8 @@ import pytest
 
 from tests.bot.bot_study import check_a_whole_study
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 
 @pytest.mark.parametrize("database_url", ["postgresql"], indirect=True)
 def test_bots_do_a_whole_study_and_the_database_holds_what_they_did(database_url, tmp_path):

@@ -24,6 +24,8 @@ from tests.bot.bot_study import CONTROL_DT_S, in_recorded_trial, make_participan
 from tests.databases import POSTGRESQL_SERVER
 from tests.waiting import until
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 AWAY_S = 5.0
 INTO_TRIAL_S = 2.0
 ENDS_WHILE_AWAY_S = 5.0

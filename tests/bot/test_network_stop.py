@@ -17,6 +17,8 @@ from study.storage.tables import TickBatch, Trial
 from study.ticklog import decode_batch
 from tests.bot.bot_study import CONTROL_DT_S, make_participants, start_bot
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 STOPS = 3
 STOP_S = 2.0
 BETWEEN_S = 2.0

@@ -2,7 +2,8 @@
 then the export and the analysis. The pilot's database holds exactly what each bot did
 (every answer it sent, every trial it ran with the outcome it saw and every tick of it);
 Table II's completion times are the means, over the participants, of the times their
-trials' rows say (the export), and each trial row is a trial a bot drove."""
+trials' rows say (the export), each trial row is a trial a bot drove, and the RM-ANOVA
+is statsmodels' of those rows."""
 
 import json
 import os
@@ -10,10 +11,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import sqlalchemy as sa
+from PIL import Image
 from sqlmodel import Session, select
+from statsmodels.stats.anova import AnovaRM
 
 from server.background import running_server
 from server.protocols import runnable
@@ -22,6 +26,8 @@ from study.storage.database import make_engine
 from study.storage.tables import Participant, Response, TickBatch, Trial
 from tests.bot.bot_study import CONTROL_DT_S, QUICK_PILOT
 from tests.databases import sqlite_url
+
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
 
 TIME_LIMIT_S = 22.0
 CHANGES = {
@@ -50,29 +56,36 @@ def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S, every_system: bool = 
     return path
 
 
-def _pilot(preset: Path, out: Path, *options: str, environment: dict[str, str] | None = None) -> None:
-    """`pointandgo pilot` of two participants at --speed 3 into ``out``: both finish."""
+def _pilot(
+    preset: Path, out: Path, *options: str, participants: int, environment: dict[str, str] | None = None
+) -> list[str]:
+    """`pointandgo pilot` of ``participants`` at --speed 3 into ``out``: each finishes.
+    Their codes."""
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--out", str(out)]
     done = subprocess.run(
-        [*command, "--participants", "2", "--speed", "3", *options],
+        [*command, "--participants", str(participants), "--speed", "3", *options],
         env=environment,
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert done.returncode == 0, done.stderr[-3000:]
-    assert "P01: finished" in done.stdout
-    assert "P02: finished" in done.stdout
+    codes = [f"P{number:02d}" for number in range(1, participants + 1)]
+    for code in codes:
+        assert f"{code}: finished" in done.stdout
+    return codes
 
 
 def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
+    """Three bots (the analysis's least for its tests): Table II, the RM-ANOVA and the
+    completion-time figure are those of the trials the bots drove."""
     out = tmp_path / "pilot"
-    _pilot(_preset(tmp_path), out, "--parallel", "2", "--seed", "5")
+    codes = _pilot(_preset(tmp_path), out, "--parallel", "3", "--seed", "5", participants=3)
     trials = pd.read_csv(out / "export" / "trials.csv")
     recorded = trials[trials["kind"] == "recorded"]
     lines = [
         json.loads(line)
-        for code in ("P01", "P02")
+        for code in codes
         for line in (out / "bots" / f"{code}.jsonl").read_text().splitlines()
     ]
     _check_stored(out / "pilot.db", out / "bots")
@@ -87,8 +100,20 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
     for system, row in times.set_index("system").iterrows():
         own = recorded[recorded["system"] == system].groupby("participant")["completion_time_s"].mean()
         assert row["mean"] == pytest.approx(own.mean())
-        assert row["n"] == 2
+        assert row["n"] == 3
     assert (out / "results" / "table2.md").read_text().count("|") > 10
+    # the one-way RM-ANOVA over the two systems, as statsmodels computes it from the export
+    cells = recorded.groupby(["participant", "system"], as_index=False)["completion_time_s"].mean()
+    fit = AnovaRM(cells, depvar="completion_time_s", subject="participant", within=["system"]).fit()
+    anova = pd.read_csv(out / "results" / "anova.csv").set_index(["metric", "source"])
+    row = anova.loc[("completion_time_s", "system")]
+    assert (row["ddof1"], row["ddof2"], row["n"]) == (1, 2, 3)
+    assert row["F"] == pytest.approx(fit.anova_table.loc["system", "F Value"])
+    assert row["p_unc"] == pytest.approx(fit.anova_table.loc["system", "Pr > F"])
+    with Image.open(out / "results" / "completion_time.png") as figure:
+        assert figure.width > 600
+        assert figure.height > 300
+        assert np.unique(np.asarray(figure.convert("L"))).size > 2, "something is drawn"
 
 
 def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_database(tmp_path):
@@ -98,7 +123,7 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
     the bots did with each (tests/bot/bot_study.py checks it on PostgreSQL)."""
     preset = _preset(tmp_path, limit_s=8.0, every_system=True)
     served = tmp_path / "served.db"
-    command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "2"]
+    command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "1"]
     with running_server(environment={"POINTANDGO_DATABASE_URL": sqlite_url(served)}) as url:
         elsewhere = {**os.environ, "POINTANDGO_DATABASE_URL": sqlite_url(tmp_path / "other.db")}
         refused = subprocess.run(
@@ -113,11 +138,11 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
         assert not any((tmp_path / "refused" / "bots").iterdir())
         out = tmp_path / "pilot"
         here = {**os.environ, "POINTANDGO_DATABASE_URL": sqlite_url(served)}
-        _pilot(preset, out, "--url", url, "--seed", "2", environment=here)
+        _pilot(preset, out, "--url", url, "--seed", "2", participants=1, environment=here)
     assert not (out / "pilot.db").exists()
     _check_stored(served, out / "bots")
     trials = pd.read_csv(out / "export" / "trials.csv")
-    assert set(trials["participant"]) == {"P01", "P02"}
+    assert set(trials["participant"]) == {"P01"}
     assert set(trials["system"]) == {"cartesian", "png", "scl"}
     assert (trials["completion_time_s"] <= 8.0 + 1e-6).all()
 

@@ -26,6 +26,8 @@ from tests.bot.bot_study import in_recorded_trial, make_participants, start_bot
 from tests.server.admin import CHEAP_ARGON2, make_account
 from tests.waiting import until
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 LIMIT_S = 11.0
 REAL_TIME = 0.98
 """The lowest real-time factor (over a second, as the server measures it) of a session

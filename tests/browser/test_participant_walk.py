@@ -244,16 +244,18 @@ def _push_forward_and_switch_mode(page) -> None:
 
 
 def _keys_and_the_mapped_switch(page) -> None:
-    """The gamepad unplugged (said), then drive with the keyboard: I forward, and Space,
-    mapped to mode on the joystick step."""
+    """The gamepad unplugged, then drive with the keyboard: I forward, and Space, mapped
+    to mode on the joystick step; the unplugging is said. (The switch first: it is what
+    the trial must record before its time is up, and a starved page takes seconds for
+    each of these.)"""
     live_wait(lambda: page.text_content("#hud-input") == "fake flight stick")  # seen before it goes
     page.evaluate("Navigator.prototype.getGamepads = () => []")
-    live_wait(lambda: "no longer seen" in page.text_content("#hud-notice"))
     page.get_by_role("heading", level=1).click()
     page.keyboard.down("KeyI")
     page.keyboard.press("Space")
     live_wait(lambda: page.locator("#hud-mode").text_content() == "rotation")
     page.keyboard.up("KeyI")
+    live_wait(lambda: "no longer seen" in page.text_content("#hud-notice"))
 
 
 @pytest.mark.pictures

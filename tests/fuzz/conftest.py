@@ -18,6 +18,7 @@ from server.settings import Settings
 from server.webapp.app import create_app
 from study.participants.data_deletion import delete_data
 from study.participants.enrolment import create_study, exclude, withdraw
+from study.storage.database import make_engine
 from study.storage.tables import Participant
 from tests.lab import LAB_CONTACT
 from tests.server.admin import Account, cheap_password_hashing, log_in, make_account
@@ -62,6 +63,10 @@ def _person(participant: Participant) -> Person:
 
 @pytest.fixture
 def lab(engine) -> Lab:
+    return _make_lab(engine)
+
+
+def _make_lab(engine) -> Lab:
     roles = [*WALKERS, OTHER, *LEFT]
     with Session(engine) as session:
         study, enrolled = create_study(
@@ -87,6 +92,10 @@ def lab(engine) -> Lab:
 def client(database_url, lab) -> Iterator[TestClient]:
     """The app on the lab's database, without the 3D view; a server error comes back as
     its answer (500) rather than raised, as a browser would see it."""
+    yield from _client(database_url)
+
+
+def _client(database_url: str) -> Iterator[TestClient]:
     settings = Settings(viewer=False, max_sessions=2, database_url=database_url)
     with TestClient(create_app(settings), raise_server_exceptions=False) as test_client:
         yield test_client
@@ -95,6 +104,33 @@ def client(database_url, lab) -> Iterator[TestClient]:
 @pytest.fixture
 def admin_client(client, lab) -> TestClient:
     """``client`` logged in as the lab's experimenter."""
+    return _logged_in(client, lab)
+
+
+def _logged_in(client: TestClient, lab: Lab) -> TestClient:
     response = log_in(client, lab.experimenter.name, lab.experimenter.password)
     assert response.status_code == 303, response.text
     return client
+
+
+@pytest.fixture(scope="module")
+def shared_lab(module_database_url) -> Iterator[Lab]:
+    """The lab, made once for a module whose tests change nothing in it: each asks for
+    refusals, or compares answers, and a test that checks the rows after has its own."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        for _ in cheap_password_hashing(monkeypatch):
+            engine = make_engine(module_database_url)
+            yield _make_lab(engine)
+            engine.dispose()
+
+
+@pytest.fixture(scope="module")
+def shared_client(module_database_url, shared_lab) -> Iterator[TestClient]:
+    """``client`` on the shared lab's database."""
+    yield from _client(module_database_url)
+
+
+@pytest.fixture(scope="module")
+def shared_admin_client(shared_client, shared_lab) -> TestClient:
+    """``shared_client`` logged in as the lab's experimenter."""
+    return _logged_in(shared_client, shared_lab)

@@ -31,12 +31,12 @@ def _ref(schema: dict, document: dict) -> dict:
 
 @pytest.mark.parametrize(("method", "template", "key", "content", "code"), REFUSALS)
 def test_each_refusal_is_documented_with_its_code_and_shape(
-    admin_client, lab: Lab, method, template, key, content, code
+    shared_admin_client, shared_lab: Lab, method, template, key, content, code
 ):
-    document = admin_client.get("/openapi.json").json()
-    names = {"token": lab.people["about-you"].token, "key": key, "study_id": 999}
+    document = shared_admin_client.get("/openapi.json").json()
+    names = {"token": shared_lab.people["about-you"].token, "key": key, "study_id": 999}
     headers = {"content-type": "application/json"}
-    response = admin_client.request(method, template.format(**names), content=content, headers=headers)
+    response = shared_admin_client.request(method, template.format(**names), content=content, headers=headers)
     assert response.status_code == code, response.text
     assert_clear_refusal(response)
     documented = document["paths"][template][method.lower()]["responses"]

@@ -27,6 +27,8 @@ from tests.fuzz.fuzzing import assert_clear_refusal
 from tests.fuzz.rows import changes, snapshot
 from tests.server.sockets import close_of
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 CLOSED = tuple(role for role in LEFT if role != "finished")
 """The links that change nothing any more."""
 TIMED_REQUESTS = 200
@@ -61,16 +63,16 @@ def _answer(client, method: str, path: str, body: dict | None) -> tuple[int, obj
     return response.status_code, response.json()
 
 
-def test_a_wrong_token_is_refused_in_words_on_every_route(client):
+def test_a_wrong_token_is_refused_in_words_on_every_route(shared_client):
     for method, path, body in _routes(_wrong_token(), "welcome"):
-        response = client.request(method, path, json=body)
+        response = shared_client.request(method, path, json=body)
         assert response.status_code == 404, (method, path)
         assert_clear_refusal(response)
 
 
 @pytest.mark.parametrize("role", CLOSED)
-def test_a_closed_link_is_answered_as_a_wrong_token_is(client, lab: Lab, role):
-    closed = lab.people[role].token
+def test_a_closed_link_is_answered_as_a_wrong_token_is(shared_client, shared_lab: Lab, role):
+    client, closed = shared_client, shared_lab.people[role].token
     for (method, path, body), (_, wrong_path, _) in zip(
         _routes(closed, "b1-tlx"), _routes(_wrong_token(), "b1-tlx"), strict=True
     ):
@@ -96,12 +98,12 @@ def _median_times(client, paths: dict[str, str], method: str, body: dict | None)
     [("GET", "", None), ("POST", "/steps/b1-tlx", {}), ("POST", "/trial", None)],
     ids=["view", "step", "trial"],
 )
-def test_a_withdrawn_token_takes_a_wrong_tokens_time(client, lab: Lab, method, route, body):
+def test_a_withdrawn_token_takes_a_wrong_tokens_time(shared_client, shared_lab: Lab, method, route, body):
     paths = {
         "wrong": f"/api/p/{_wrong_token()}{route}",
-        "withdrawn": f"/api/p/{lab.people['withdrawn'].token}{route}",
+        "withdrawn": f"/api/p/{shared_lab.people['withdrawn'].token}{route}",
     }
-    medians = _median_times(client, paths, method, body)
+    medians = _median_times(shared_client, paths, method, body)
     wrong, withdrawn = medians["wrong"], medians["withdrawn"]
     allowed = max(TIME_TOLERANCE * max(wrong, withdrawn), TIME_FLOOR_S)
     assert abs(wrong - withdrawn) <= allowed, (
@@ -137,9 +139,9 @@ def test_a_token_reads_and_changes_only_its_own_participant(client, engine, lab:
             assert owner == me.id, f"{change.table} of participant {owner} changed by {me.code}'s token"
 
 
-def test_a_participants_token_opens_no_live_session_socket(client, lab: Lab):
+def test_a_participants_token_opens_no_live_session_socket(shared_client, shared_lab: Lab):
     """A session's sockets are addressed by the session's own token: a participant's
     link token there is an unknown session (4404)."""
-    token = lab.people[WALKERS[0]].token
-    with client.websocket_connect(f"/ws/sessions/{token}/input") as socket:
+    token = shared_lab.people[WALKERS[0]].token
+    with shared_client.websocket_connect(f"/ws/sessions/{token}/input") as socket:
         assert close_of(socket).code == 4404

@@ -20,6 +20,8 @@ from tests.lab import LAB_CONTACT
 from tests.server.admin import admin_post, csrf_of
 from tests.study.test_progress import SHORT, SYSTEMS, walk_to
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 
 @pytest.fixture
 def study_id(engine) -> int:

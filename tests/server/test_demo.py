@@ -35,6 +35,8 @@ from study.ticklog import TICK_FIELDS, records_of
 from tests import databases
 from tests.server.admin import log_in, make_account
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 CONTROL_DT_S = 0.01
 
 

@@ -28,6 +28,8 @@ from tests.databases import sqlite_url
 from tests.lab import LAB_CONTACT
 from tests.waiting import until
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 DRIVE_S = 2.5
 """Input sent over the websocket before the kill [s], at least."""
 AFTER_PRESSES_S = 1.5
@@ -43,14 +45,11 @@ GONE_WITHIN_S = 10.0
 and exit within this [s]."""
 
 
-@pytest.fixture(params=[False, True], ids=["no-view", "view"])
-def environment(request, tmp_path):
-    """The server's settings: a SQLite file of the test's own; with each session's 3D
-    view (its viser server, threads and a port) or without."""
-    return {
-        "POINTANDGO_DATABASE_URL": sqlite_url(tmp_path / "study.db"),
-        "POINTANDGO_VIEWER": str(request.param).lower(),
-    }
+@pytest.fixture
+def environment(tmp_path):
+    """The server's settings: a SQLite file of the test's own, sessions without their 3D
+    view (the bots' study kills a server whose sessions have theirs: tests/bot/bot_study.py)."""
+    return {"POINTANDGO_DATABASE_URL": sqlite_url(tmp_path / "study.db"), "POINTANDGO_VIEWER": "false"}
 
 
 def _api(url, path, body=None):
@@ -160,7 +159,8 @@ def _server_process(url):
     return next(child for child in psutil.Process().children() if port in child.cmdline())
 
 
-def _gone(processes):
+def all_gone(processes) -> bool:
+    """Whether each of ``processes`` has exited (a zombie has: only its parent has not reaped it)."""
     return all(not p.is_running() or p.status() == psutil.STATUS_ZOMBIE for p in processes)
 
 
@@ -176,7 +176,7 @@ def test_a_server_killed_mid_trial_loses_at_most_a_second_and_resumes_the_partic
         last_hud = asyncio.run(_drive_then_kill(ws_url, server.pid))
         until(lambda: not server.is_running() or server.status() == psutil.STATUS_ZOMBIE, timeout_s=5.0)
     assert len(processes) >= 2, "the server had its fork server and the trial's session"
-    until(lambda: _gone(processes), timeout_s=GONE_WITHIN_S)
+    until(lambda: all_gone(processes), timeout_s=GONE_WITHIN_S)
 
     with Session(engine) as db:
         participant = db.exec(select(Participant).where(col(Participant.token) == token)).one()

@@ -32,6 +32,8 @@ from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.storage.tables import Participant, Ranking, Response, Study, TickBatch, Trial
 from tests.lab import LAB_CONTACT
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 SHORT_PRESET = """
 version = "test-1"
 title = "Shortened study"

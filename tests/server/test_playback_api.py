@@ -23,6 +23,8 @@ from tests.server.admin import admin_post, csrf_of, log_in
 from tests.server.test_spectate import VISER_PROTOCOL, drive_trial, participant_at_trial
 from tests.waiting import until
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 REPLAY_TOLERANCE_M = 1e-3
 
 

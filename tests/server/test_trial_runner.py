@@ -46,6 +46,8 @@ from tests.server.sockets import close_of, next_message
 from tests.server.test_error_pages import SANDBOX_CHROME
 from tests.waiting import until
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 CONTROL_DT_S = 0.01
 TOWARD_RED = {"x": -0.38, "y": -0.28}
 """A steady tilt that points the laser of the rotation scene at its red target (Point

@@ -34,6 +34,8 @@ from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.storage.tables import Ranking, Response, Trial, TrialEvent
 from tests.lab import LAB_CONTACT
 
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+
 SYSTEMS = ("png", "cartesian")
 SPELLED_OUT = ("point and go", "point-and-go", "state-conditioned")
 REAL_NAMES = (*controllers.SYSTEM_NAMES, *SPELLED_OUT)
