@@ -1,9 +1,10 @@
-"""Issue 19, faults: a viewer that reads slowly (a stalled browser tab, a client gone
-quiet without closing) slows neither its session's physics nor anyone else's. Two bots
-do a trial each, one watching its view; a third client opens the other's view with a
-socket buffer of a few frames and takes a message every two seconds. Both sessions keep
-real time (the server's own figure, read as an experimenter reads it), the watching bot
-still gets its frames, and both trials end as usual."""
+"""Issue 19, faults: a viewer that reads slowly, or not at all (a stalled browser tab, a
+client gone quiet without closing), slows neither its session's physics nor anyone
+else's. Two bots do a trial each, one watching its view; two more clients open the
+other's view with a socket buffer of a few frames: one takes a message every two
+seconds, the other none. Both sessions keep real time (the server's own figure, read
+as an experimenter reads it), the watching bot still gets its frames, and both trials
+end as usual."""
 
 import asyncio
 import contextlib
@@ -45,10 +46,13 @@ def _post(url: str) -> dict:
         return json.loads(answer.read())
 
 
-async def _read_slowly(ws_url: str, until_closed: threading.Event, got: list[int]) -> None:
+async def _read_slowly(
+    ws_url: str, until_closed: threading.Event, got: list[int], reads: bool = True
+) -> None:
     """Open the view as a viser client does, with a small receive buffer, and take one
-    message every READ_EVERY_S: at most one more waits in the client's queue, and the
-    rest backs up into the connection, towards the server. ``got``: each message's size."""
+    message every READ_EVERY_S (``reads``; else none): at most one more waits in the
+    client's queue, and the rest backs up into the connection, towards the server.
+    ``got``: each message's size."""
     host, port = ws_url.split("//", 1)[1].split("/", 1)[0].rsplit(":", 1)
     sock = socket.socket()
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
@@ -57,8 +61,9 @@ async def _read_slowly(ws_url: str, until_closed: threading.Event, got: list[int
         ws_url, sock=sock, subprotocols=[websockets.Subprotocol(SUBPROTOCOL)], max_queue=1, max_size=None
     ) as view:
         while not until_closed.is_set():
-            with contextlib.suppress(TimeoutError):
-                got.append(len(await asyncio.wait_for(view.recv(), timeout=READ_EVERY_S)))
+            if reads:
+                with contextlib.suppress(TimeoutError):
+                    got.append(len(await asyncio.wait_for(view.recv(), timeout=READ_EVERY_S)))
             await asyncio.sleep(READ_EVERY_S)
 
 
@@ -79,9 +84,13 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
         stop = threading.Event()
         viewer_url = url.replace("http", "ws", 1) + joined["viewer_url"].rstrip("/")
         got: list[int] = []
-        reader = threading.Thread(target=lambda: asyncio.run(_read_slowly(viewer_url, stop, got)))
+        readers = [
+            threading.Thread(target=lambda: asyncio.run(_read_slowly(viewer_url, stop, got))),
+            threading.Thread(target=lambda: asyncio.run(_read_slowly(viewer_url, stop, [], reads=False))),
+        ]
         reading_since = time.monotonic()
-        reader.start()
+        for reader in readers:
+            reader.start()
         try:
             deadline = time.monotonic() + LIMIT_S + 5.0
             while any(bot.poll() is None for bot in bots) and time.monotonic() < deadline:
@@ -97,7 +106,8 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
                 time.sleep(0.25)
         finally:
             stop.set()
-            reader.join()
+            for reader in readers:
+                reader.join()
             read_for_s = time.monotonic() - reading_since
         results = [bot.communicate(timeout=120) for bot in bots]
     for bot, (_, err) in zip(bots, results, strict=True):
