@@ -392,10 +392,15 @@ class LiveTrial:
         No mode named on the HUD: SCL. Else, in translation, a tilt to the side: a turn
         about the vertical is Point and Go's sweep; then, in rotation, a forward tilt let
         go: the tool going back is Point and Go's position control, staying is the
-        velocity ablation's."""
+        velocity ablation's. A study of rotation alone (its ablation) has no translation
+        to tell the systems by: the stick is tried, and the system left unknown."""
         if self.hud.get("mode") is None:  # no mode named: one map, no switching
             await self._hold(socket, (0.0, 0.6, 0.0), PROBE_S, hand)
             return None if self._closed else "scl"
+        if "translation" not in modes:  # a study of rotation alone: tried, not told apart
+            await self._hold(socket, (0.0, 0.6, 0.0), PROBE_S, hand)
+            await self._hold(socket, NEUTRAL, 0.6, hand)
+            return None if self._closed else UNSEEN
         if not await self._into(socket, "translation", hand):
             return None
         before = self._yaw()

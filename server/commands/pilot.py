@@ -52,7 +52,9 @@ def pilot(
     export (OUT/export) and the analysis (OUT/results: Table II, the tests, the
     plots). Each participant's lines are in OUT/bots/CODE.jsonl, the server's log in
     OUT/server.log. With --url, the study is made on the configured database instead
-    and the participants go through the server at URL, which must run on it."""
+    and the participants go through the server at URL, which must run on it. Exits 1
+    when a participant did not finish (after the export and the analysis of what was
+    done), 2 when the pilot could not start."""
     from controllers import SYSTEM_NAMES
     from server.background import running_server
     from server.commands.analyze import analyze_command
@@ -109,6 +111,15 @@ def pilot(
     engine.dispose()
     typer.echo(f"exported: {', '.join(f'{name} {count}' for name, count in bundle.rows.items())} rows")
     analyze_command(out=out / "results", bundle=out / "export")
+    unfinished = [code for code, status in codes.items() if status != "finished"]
+    if unfinished:
+        typer.echo(
+            f"error: {len(unfinished)} of {len(codes)} simulated participants did not finish "
+            f"({', '.join(unfinished)}): the export and the analysis hold what was done, "
+            f"each bot's lines are in {bots}",
+            err=True,
+        )
+        raise typer.Exit(code=1)
 
 
 @contextlib.contextmanager

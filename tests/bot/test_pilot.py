@@ -58,9 +58,9 @@ def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S, every_system: bool = 
 
 def _pilot(
     preset: Path, out: Path, *options: str, participants: int, environment: dict[str, str] | None = None
-) -> list[str]:
+) -> tuple[list[str], int]:
     """`pointandgo pilot` of ``participants`` at --speed 3 into ``out``: each finishes.
-    Their codes."""
+    Their codes, and the study's id."""
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--out", str(out)]
     done = subprocess.run(
         [*command, "--participants", str(participants), "--speed", "3", *options],
@@ -73,14 +73,14 @@ def _pilot(
     codes = [f"P{number:02d}" for number in range(1, participants + 1)]
     for code in codes:
         assert f"{code}: finished" in done.stdout
-    return codes
+    return codes, int(done.stdout.split(":", 1)[0].removeprefix("study "))
 
 
 def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
     """Three bots (the analysis's least for its tests): Table II, the RM-ANOVA and the
     completion-time figure are those of the trials the bots drove."""
     out = tmp_path / "pilot"
-    codes = _pilot(_preset(tmp_path), out, "--parallel", "3", "--seed", "5", participants=3)
+    codes, _ = _pilot(_preset(tmp_path), out, "--parallel", "3", "--seed", "5", participants=3)
     trials = pd.read_csv(out / "export" / "trials.csv")
     recorded = trials[trials["kind"] == "recorded"]
     lines = [
@@ -120,7 +120,9 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
     """--url: the study on the configured database, the bots through the server at URL;
     refused (nothing run) when that server does not run on the configured database. The
     study has every system of the user study: on SQLite, the database holds exactly what
-    the bots did with each (tests/bot/bot_study.py checks it on PostgreSQL)."""
+    the bots did with each (tests/bot/bot_study.py checks it on PostgreSQL). A pilot
+    whose bot cannot finish (the rotation ablation's task has no scripted policy) exits
+    1, saying who, after its export and analysis of what was done."""
     preset = _preset(tmp_path, limit_s=8.0, every_system=True)
     served = tmp_path / "served.db"
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "1"]
@@ -138,9 +140,34 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
         assert not any((tmp_path / "refused" / "bots").iterdir())
         out = tmp_path / "pilot"
         here = {**os.environ, "POINTANDGO_DATABASE_URL": sqlite_url(served)}
-        _pilot(preset, out, "--url", url, "--seed", "2", participants=1, environment=here)
+        _, study_id = _pilot(preset, out, "--url", url, "--seed", "2", participants=1, environment=here)
+        ablation = tmp_path / "ablation"
+        unfinished = subprocess.run(
+            [
+                *command[:5],
+                "paper-rotation-study",
+                *command[6:],
+                "--out",
+                str(ablation),
+                "--url",
+                url,
+                "--speed",
+                "4",
+            ],
+            env=here,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    assert unfinished.returncode == 1, unfinished.stderr[-2000:]
+    assert "P01: error: no policy drives the task 'rotation'" in unfinished.stdout
+    said = " ".join(unfinished.stderr.split())
+    assert "error: 1 of 1 simulated participants did not finish (P01)" in said
+    assert f"each bot's lines are in {ablation / 'bots'}" in said
+    assert (ablation / "export" / "trials.csv").exists()
+    assert (ablation / "results" / "summary.md").exists()
     assert not (out / "pilot.db").exists()
-    _check_stored(served, out / "bots")
+    _check_stored(served, out / "bots", study_id)
     trials = pd.read_csv(out / "export" / "trials.csv")
     assert set(trials["participant"]) == {"P01"}
     assert set(trials["system"]) == {"cartesian", "png", "scl"}
@@ -152,12 +179,16 @@ def _given(answers: dict) -> dict:
     return {key: value for key, value in answers.items() if value is not None}
 
 
-def _check_stored(database: Path, bots: Path) -> None:
-    """Each bot's answers and trials, as its lines say, are the database's, none missing
-    and none more, each ended trial with every tick from its start to its end."""
+def _check_stored(database: Path, bots: Path, study_id: int | None = None) -> None:
+    """Each bot's answers and trials, as its lines say, are the database's (of the study
+    ``study_id``, or every one), none missing and none more, each ended trial with every
+    tick from its start to its end."""
     engine = make_engine(f"sqlite:///{database}")
     with Session(engine) as db:
-        for participant in db.exec(select(Participant)).all():
+        pilots = select(Participant)
+        if study_id is not None:
+            pilots = pilots.where(Participant.study_id == study_id)
+        for participant in db.exec(pilots).all():
             lines = [
                 json.loads(text) for text in (bots / f"{participant.code}.jsonl").read_text().splitlines()
             ]
