@@ -14,8 +14,9 @@ the tool's pose as the 3D view shows it; none asks the server anything.
   the right, twist up); rotation turns the tool about its own axes. Each is
   inverted exactly, one mode at a time.
 - Point and Go, translation: point, then go. The participant sweeps until the
-  gripper points along the way to go (or straight away from it, then they go
-  backward), goes forward once it does, and moves up or down with the twist.
+  line the gripper travels along passes through the goal (the sweep turns that
+  line about the wrist centre), goes forward or backward along it once it does,
+  and moves up or down with the twist.
 - Point and Go, rotation (position control): the stick's tilt is where the
   tool turns to, from the orientation it had when the mode began (``home``),
   at most alpha away; a turn further than alpha takes a new home (a switch out
@@ -54,15 +55,28 @@ AIMED_RAD = math.radians(15.0)
 """Point and Go: the participant goes forward once the gripper points within this of
 the way to go; beyond it they sweep first."""
 BACKWARD_RAD = math.radians(150.0)
-"""Point and Go: a way this far or further from where the gripper points is gone
-backward (the gripper aimed straight away from it) rather than turned to."""
+"""Point and Go: a goal this far or further from where the gripper points (seen from
+the wrist centre, about which the sweep turns) is gone to backward (the gripper aimed
+straight away from it) rather than turned to. Chosen once per movement: chosen anew
+every sample, an aim near this angle flips between turning toward the goal and
+turning away from it, a full sweep one way and then the other (cereal's withdraw
+stalled so, the box in the cabinet)."""
+NEAR_BACKWARD_RAD = math.radians(90.0)
+"""Point and Go: a goal nearer than NEAR_M is gone to backward once it is this far or
+further from where the gripper points: the smaller sweep of the two, since every
+degree of it is a turn the rotation mode must undo (a gripper held straight down
+swept 106 degrees round to go 5 mm, and the turn it then undid sent the banana off
+its goal again, over and over)."""
 NEAR_M = 0.03
 """Point and Go: this close to the target the participant only goes forward or back
 along where the gripper points, and sweeps only for a side error of more than
 SIDE_M: near the target a turn swings the way to it all over the place."""
 SIDE_M = 0.002
 REACHED_M = 0.0015
-"""Point and Go: a movement's goal this near (level) is reached."""
+"""Point and Go: a movement's goal this near (level) is reached; so is one within
+SIDE_M of the line of travel and this near along it (otherwise a goal 1.5-2 mm to the
+side is neither reached nor swept to, and the participant waits for ever: cereal's
+carry stalled so)."""
 REPLAN_M = 0.05
 UNDER_WAY_M = 0.005
 """Point and Go: a movement this far (level) from its goal is under way: the participant
@@ -197,12 +211,20 @@ class PointAndGoHands(Hands):
         self._home: np.ndarray | None = None
         self._z3 = np.array([1.0, 0.0, 0.0])
         self._last_rot: np.ndarray | None = None
+        self._x2: np.ndarray | None = None
+        self._x2_seen: tuple[np.ndarray, float] | None = None
+        """png-vel: frame 2's x2 (3,) as last taken, and the tool's rotation and the time then."""
+        self._roll_rate = 0.0
+        """png-vel: the roll about z1 [rad/s] the last twist asked for."""
         self._goal: np.ndarray | None = None
+        self._backward: bool | None = None
+        """Whether this movement goes backward (None: not chosen yet)."""
         self._nudge, self._nudged_at = np.zeros(2), 0.0
 
     def entered(self, mode: str, tool: Tool) -> None:
         self._track_z3(tool.rot)
-        self._goal = None
+        self._goal, self._backward = None, None
+        self._roll_rate = 0.0
         self._nudge, self._nudged_at = np.zeros(2), tool.t_s
         if mode == "rotation":
             self._home = tool.rot
@@ -217,24 +239,32 @@ class PointAndGoHands(Hands):
         return super().wanted_mode(mode, command, tool)
 
     def demand(self, mode: str, command: TaskCommand, tool: Tool) -> float:
+        """As any system's, but under position control not capped at full speed: the
+        work left in proportion to the error however large, so that the larger part
+        goes first. Capped, a turn of any size weighs no more than 3 cm of travel, and
+        the cabinet's pull (which turns the tool with the door) went on pulling while
+        the turn left grew to 90 degrees and the arm locked."""
         if command.target is None:
             return super().demand(mode, command, tool)
         if mode == "translation":
             way = _as_turned(command, tool) - tool.pinch
-            return min(1.0, AIM_GAIN_PER_S * float(np.linalg.norm(way)) / self.speed)
+            work = AIM_GAIN_PER_S * float(np.linalg.norm(way)) / self.speed
+            return min(1.0, work) if self.velocity else work
         if self.velocity:
             return super().demand(mode, command, tool)
         angle = float(np.linalg.norm(pin.log3(command.target.rot @ tool.rot.T)))
-        return min(1.0, angle * self.settings.orientation_gain_per_s / self.turn)
+        return angle * self.settings.orientation_gain_per_s / self.turn
 
     def stick(self, mode: str, command: TaskCommand, tool: Tool) -> Stick:
         self._track_z3(tool.rot)
         if mode == "translation":
             return self._point_and_go(command, tool)
         if self.velocity:
-            x2, y2 = _level_axes(tool.rot)
+            x2, y2 = self._level_axes(tool)
             omega = self.wanted(command, tool)[1] / self.turn
-            return _clip(-(omega @ y2)), _clip(omega @ x2), self._twist(command, tool)
+            twist = self._twist(command, tool)
+            self._roll_rate = -self.turn * twist
+            return _clip(-(omega @ y2)), _clip(omega @ x2), twist
         return self._toward_goal(command, tool)
 
     def holds_position(self, mode: str) -> bool:
@@ -251,7 +281,8 @@ class PointAndGoHands(Hands):
         if command.target is None:
             return NEUTRAL
         target = _as_turned(command, tool)
-        offset = self._goal_for(target, tool.pinch) - tool.pinch
+        goal = self._goal_for(target, tool.pinch)
+        offset = goal - tool.pinch
         twist = _clip(AIM_GAIN_PER_S * float(target[2] - tool.pinch[2]) / self.speed)
         way = np.array([offset[0], offset[1], 0.0])
         distance = float(np.linalg.norm(way))
@@ -260,10 +291,10 @@ class PointAndGoHands(Hands):
         along = float(way @ self._z3)
         forward = _clip(AIM_GAIN_PER_S * along / self.speed)
         if distance < NEAR_M and float(np.linalg.norm(way - along * self._z3)) < SIDE_M:
+            if abs(along) < REACHED_M:  # on the line, and there: the movement is done
+                self._goal = None
             return 0.0, forward, twist
-        error = _signed_angle(self._z3, way)
-        if abs(error) > BACKWARD_RAD:  # the way lies behind: aim the gripper straight away from it
-            error -= math.copysign(math.pi, error)
+        error = self._aim_error(goal, tool, BACKWARD_RAD if distance >= NEAR_M else NEAR_BACKWARD_RAD)
         sweep = _clip(-error / FULL_SWEEP_RAD)  # right tilt turns clockwise (-z)
         return sweep, forward if abs(error) < AIMED_RAD else 0.0, twist
 
@@ -280,7 +311,36 @@ class PointAndGoHands(Hands):
             or float(np.linalg.norm((goal - pinch)[:2])) < REACHED_M
         ):
             goal = self._goal = target.copy()
+            self._backward = None
         return goal
+
+    def _aim_error(self, goal: np.ndarray, tool: Tool, backward_rad: float) -> float:
+        """The sweep [rad] (counter-clockwise +) that puts ``goal`` on the line the pinch
+        travels along (through the pinch, along z3), forward, or behind if it is
+        ``backward_rad`` or more from z3.
+
+        The sweep turns the tool about the vertical through the wrist centre (the
+        tutorial says so, and the view shows it): it turns that line about the wrist
+        centre, and the line passes through the goal once the angle from z3 to the way
+        from the wrist centre to the goal has the sine of the pinch's own offset from
+        the wrist centre's line over that way's length. Aimed from the pinch instead, a
+        sweep swings the pinch across the way as it turns it, and to a goal behind the
+        pinch but ahead of the wrist centre (cereal's withdraw, the cabinet's pull) the
+        sweep that should turn the way onto the line turns it further off, ever
+        faster."""
+        to_goal = (goal - tool.wrist_center) * np.array([1.0, 1.0, 0.0])
+        length = float(np.linalg.norm(to_goal))
+        if length < REACHED_M:
+            return 0.0
+        reach = (tool.pinch - tool.wrist_center) * np.array([1.0, 1.0, 0.0])
+        off_line = float(np.cross(self._z3, reach) @ UP)  # the pinch left of the wrist centre's line
+        lean = math.asin(_clip(off_line / length))
+        error = _signed_angle(self._z3, to_goal) - lean
+        if self._backward is None:
+            self._backward = abs(error) > backward_rad
+        if self._backward:  # aim the gripper straight away from the goal
+            error = math.remainder(error + 2.0 * lean - math.pi, 2.0 * math.pi)
+        return error
 
     def _track_z3(self, rot: np.ndarray) -> None:
         """Where the gripper goes forward: where it points, level; while it points
@@ -292,6 +352,31 @@ class PointAndGoHands(Hands):
         if z3 is not None:
             self._z3 = z3
         self._last_rot = rot
+
+    def _level_axes(self, tool: Tool) -> tuple[np.ndarray, np.ndarray]:
+        """x2 and y2 (3,) of frame 2 as the participant takes them: x2 level and square to
+        z1, y2 = z1 x x2; of the two level x2 the one nearer the x2 seen a sample ago,
+        and while z1 is vertical (every x2 level) that one itself. That x2 is turned as
+        the tool has turned since, less the roll the participant's own twist made (the
+        tutorial: the twist rolls the gripper, frame 2 staying level). The joint-7
+        controller keeps x2 level without a jump; the level x2 with y2 up instead (the
+        system's choice at the start) flips whenever z1 leans past vertical, or leans
+        the least bit the other way while vertical, and the gripper, held from above,
+        was pitched away from its goal so (the banana dropped on its way into the bowl)."""
+        rot = tool.rot
+        x2 = self._x2
+        if x2 is None or self._x2_seen is None:
+            x2 = frame2_axes(rot, level_theta_align(rot))[0]
+        else:
+            seen_rot, seen_s = self._x2_seen
+            unrolled = pin.exp3(-self._roll_rate * (tool.t_s - seen_s) * rot[:, 2])
+            x2 = unrolled @ (rot @ seen_rot.T) @ x2
+        level = np.cross(UP, rot[:, 2])
+        length = float(np.linalg.norm(level))
+        if length > self.settings.vertical_cos:
+            x2 = math.copysign(1.0, float(level @ x2)) * level / length
+        self._x2, self._x2_seen = x2, (rot, tool.t_s)
+        return x2, np.cross(rot[:, 2], x2)
 
     def _tilt_to(self, goal: np.ndarray) -> tuple[float, float]:
         """The tilt (x, y) whose goal is ``goal``'s pointing axis, from home."""
@@ -366,10 +451,6 @@ def _as_turned(command: TaskCommand, tool: Tool) -> np.ndarray:
         return command.target.pos
     offset = tool.held - tool.pinch
     return command.target.pos + offset - command.target.rot @ tool.rot.T @ offset
-
-
-def _level_axes(rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return frame2_axes(rot, level_theta_align(rot))
 
 
 def _signed_angle(frm: np.ndarray, to: np.ndarray) -> float:
