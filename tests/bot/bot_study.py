@@ -31,8 +31,7 @@ from study.storage.database import make_engine
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial
 from study.ticklog import decode_batch
 from tests.lab import LAB_CONTACT
-from tests.server.test_durability import GONE_WITHIN_S, all_gone
-from tests.waiting import until
+from tests.waiting import GONE_WITHIN_S, all_gone, until
 
 TIME_LIMIT_S = 22.0
 """Each trial's limit: a trial the bot does not finish ends by then. Its Cartesian trial

@@ -2,7 +2,8 @@
 stick, with a steady hand) finishes the banana task on the physics directly, with
 Cartesian and with both Point and Go variants: the mode switches, the gripper's
 presses, Point and Go's aim-then-go with a held banana and its position-controlled
-rotation with new homes all have to work for that."""
+rotation with new homes all have to work for that. Its Point and Go also pours the
+cereal and opens the cabinet."""
 
 import numpy as np
 import pytest
@@ -31,3 +32,21 @@ def test_the_bots_driving_puts_the_banana_in_the_bowl(system):
     assert presses.count("close") >= 1
     assert presses.count("open") >= 1
     assert teleop.system.mode_switches == presses.count("mode") >= 2  # each press took
+
+
+@pytest.mark.parametrize("task", ["cereal", "cabinet"])
+def test_the_bots_point_and_go_pours_the_cereal_and_opens_the_cabinet(task):
+    """Both go backward to a goal behind the pinch but ahead of the wrist centre (the
+    cereal's withdraw from the cupboard, the door's pull), which the sweep, turning the
+    tool about the wrist centre, reaches only when aimed from there (server/bot/hands.py
+    ``_aim_error``); the door's pull turns the tool with the door, which the rotation
+    mode must take up before the turn grows too large."""
+    scene = make_scene(task)
+    teleop = Teleoperation(scene, make_system("png", scene=task))
+    teleop.reset(seed=0)
+    person = Person.steady()
+    hands = hands_for("png", teleop.system.modes, task)
+    driver = Driver(TASK_POLICIES[task](), hands, person, Hand(person, np.random.default_rng(0)))
+    done, presses = drive_directly(teleop, driver, 90.0)
+    assert done, f"not done in 90 s: the policy was at {driver.phase!r}"
+    assert teleop.system.mode_switches == presses.count("mode") >= 1

@@ -1,10 +1,12 @@
 """The simulated person's hand (server/bot/human.py) and the bot's link parsing."""
 
+import math
+
 import numpy as np
 import pytest
 import typer
 
-from server.bot.human import Hand, Person
+from server.bot.human import AIM_SD_RAD, Hand, Person
 from server.bot.participant import DEAD_ZONE
 from server.commands.bot import split_link
 from study.storage.tables import DEFAULT_DEAD_ZONE
@@ -68,3 +70,27 @@ def test_the_stick_is_read_through_the_dead_zone_as_the_page_reads_it():
         sideways[dead_zone] = np.mean(held[:, 2] != 0.0)  # the twist, not pushed
     assert sideways[DEAD_ZONE] < 0.1
     assert sideways[0.0] > 0.9
+
+
+def test_a_movements_aim_error_holds_for_the_movement_and_is_drawn_anew_for_the_next():
+    """human.py: each movement's direction is off by a few degrees (AIM_SD_RAD), the same
+    for the whole movement, and corrected in the next; a steady hand has none."""
+    person = Person(reaction_s=0.3, switch_pause_s=0.3, phase_pause_s=0.5, noise=1e-9)  # drift: none to see
+    hand = Hand(person, np.random.default_rng(2))
+
+    def heading(stick) -> float:
+        x, y, _ = hand.hold(stick, 1 / 60)
+        return math.atan2(x, y)  # from straight ahead, to the right
+
+    errors = []
+    for _ in range(2000):
+        hand.new_movement()
+        first = heading((0.0, 0.8, 0.0))
+        assert [heading((0.0, 0.8, 0.0)) for _ in range(5)] == pytest.approx([first] * 5, abs=1e-6)
+        assert heading((0.8, 0.0, 0.0)) - math.pi / 2 == pytest.approx(first, abs=1e-6), "one error, any way"
+        errors.append(first)
+    assert np.mean(errors) == pytest.approx(0.0, abs=0.01)
+    assert np.std(errors) == pytest.approx(AIM_SD_RAD, rel=0.05)
+    steady = Hand(Person.steady(), np.random.default_rng(2))
+    steady.new_movement()
+    assert steady.hold((0.0, 0.8, 0.0), 1 / 60) == (0.0, 0.8, 0.0)

@@ -7,7 +7,6 @@ inputs); a new part of the task begins after the person's look at the scene; a m
 whose stick sets a position is left with its tilt held through the press; and what
 the person acts on is what the view showed a reaction time ago."""
 
-import time
 from collections import deque
 from types import SimpleNamespace
 
@@ -16,7 +15,7 @@ import pytest
 
 from controllers.policies import TaskCommand
 from server.bot.driver import MIN_MODE_S, Driver
-from server.bot.hands import Hands, Tool
+from server.bot.hands import Hands, Tool, hands_for
 from server.bot.human import Hand, Person
 from server.bot.trial import LiveTrial
 from study.metrics import DEFAULT_PAUSE_S, trial_metrics
@@ -132,15 +131,24 @@ def test_a_switch_is_the_stick_let_go_the_press_and_a_look_one_pause_as_the_stud
 
 
 def test_a_steady_person_switches_without_a_pause_the_study_counts():
-    """Person.steady: the policy through the stick only. Its switch lets go for one
-    sample (1/60 s), under the study's 0.1 s threshold."""
+    """Person.steady: the policy through the stick only. Its switch lets go only for the
+    driver's own samples (four, 67 ms: the let-go, the press, the one after it, taking
+    the new mode in), under the study's 0.1 s threshold."""
     metrics = trial_metrics(_drive(Person.steady(), _Hands()), DEFAULT_PAUSE_S)
     assert (metrics.mode_switches, metrics.pauses) == (1, 0)
 
 
 def test_a_mode_whose_stick_sets_a_position_is_left_with_its_tilt_held_through_the_press():
     """Let go first, the tool would go back to where the mode began before the switch
-    (Point and Go's rotation): the press comes with the tilt still held, and the look after."""
+    (Point and Go's rotation, the only such mode): the press comes with the tilt still
+    held, and the look after."""
+    modes = ("translation", "rotation")
+    held = {
+        system: hands_for(system, modes, "banana").holds_position
+        for system in ("png", "png-vel", "cartesian")
+    }
+    assert [held["png"](mode) for mode in modes] == [False, True]
+    assert not any(held[system](mode) for system in ("png-vel", "cartesian") for mode in modes)
     records = _drive(PERSON, _Hands(first_holds_position=True))
     press = _press_index(records)
     assert records[press]["axes"] == [0.0, 1.0, 0.0]
@@ -159,10 +167,11 @@ class _Follower:
         self.view = view
 
 
-def test_the_person_acts_on_what_the_view_showed_a_reaction_time_ago():
+def test_the_person_acts_on_what_the_view_showed_a_reaction_time_ago(monkeypatch):
+    now = 1000.0
+    monkeypatch.setattr("server.bot.trial.time", SimpleNamespace(monotonic=lambda: now))
     trial = LiveTrial(None, {"task": "banana"}, PERSON, np.random.default_rng(0))  # type: ignore[arg-type]
     trial.mirror = _Follower()  # type: ignore[assignment]
-    now = time.monotonic()
     ages = (1.0, 0.5, PERSON.reaction_s + 0.05, 0.2, 0.05)
     trial._seen = deque((now - age, {"arm": np.array([age, 0.0, 0.0])}, {}) for age in ages)
     assert trial._look()

@@ -20,6 +20,7 @@ from sqlmodel import Session, select
 from statsmodels.stats.anova import AnovaRM
 
 from server.background import running_server
+from server.bot.participant import DEAD_ZONE
 from server.protocols import runnable
 from study.protocol.presets import load_preset_file
 from study.storage.database import make_engine
@@ -41,13 +42,13 @@ CHANGES = {
 systems at their trials' start), the TLX and the preference."""
 
 
-def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S, every_system: bool = False) -> Path:
-    """The quicker pilot, with trials of ``limit_s``; ``every_system``: SCL's kept, and
-    the ranking of the three."""
+def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S, whole: bool = False) -> Path:
+    """The quicker pilot, with trials of ``limit_s``; ``whole``: the docs' quick pilot
+    itself (every system, a tutorial each, TLX and Likert, the ranking) but for the limit."""
     text = QUICK_PILOT.read_text()
     changes = {**CHANGES, "trial_time_limit_s = 60.0": f"trial_time_limit_s = {limit_s}"}
-    if every_system:
-        changes = {old: new for old, new in changes.items() if "scl" not in old and "final" not in old}
+    if whole:
+        changes = {"trial_time_limit_s = 60.0": f"trial_time_limit_s = {limit_s}"}
     for old, new in changes.items():
         assert old in text
         text = text.replace(old, new)
@@ -119,11 +120,12 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
 def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_database(tmp_path):
     """--url: the study on the configured database, the bots through the server at URL;
     refused (nothing run) when that server does not run on the configured database. The
-    study has every system of the user study: on SQLite, the database holds exactly what
-    the bots did with each (tests/bot/bot_study.py checks it on PostgreSQL). A pilot
+    study is the docs' quick pilot (every system of the user study, a tutorial each, TLX
+    and Likert): on SQLite, the database holds exactly what the bot did, every step
+    (tests/bot/bot_study.py checks it on PostgreSQL). A pilot
     whose bot cannot finish (the rotation ablation's task has no scripted policy) exits
     1, saying who, after its export and analysis of what was done."""
-    preset = _preset(tmp_path, limit_s=8.0, every_system=True)
+    preset = _preset(tmp_path, limit_s=8.0, whole=True)
     served = tmp_path / "served.db"
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "1"]
     with running_server(environment={"POINTANDGO_DATABASE_URL": sqlite_url(served)}) as url:
@@ -170,8 +172,9 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
     _check_stored(served, out / "bots", study_id)
     trials = pd.read_csv(out / "export" / "trials.csv")
     assert set(trials["participant"]) == {"P01"}
-    assert set(trials["system"]) == {"cartesian", "png", "scl"}
-    assert (trials["completion_time_s"] <= 8.0 + 1e-6).all()
+    for kind in ("free", "recorded"):  # a tutorial's free practice and a recorded trial each
+        assert sorted(trials[trials["kind"] == kind]["system"]) == ["cartesian", "png", "scl"]
+    assert (trials[trials["kind"] == "recorded"]["completion_time_s"] <= 8.0 + 1e-6).all()
 
 
 def _given(answers: dict) -> dict:
@@ -197,8 +200,12 @@ def _check_stored(database: Path, bots: Path, study_id: int | None = None) -> No
             assert {r.step_key: _given(r.answers) for r in stored} == {
                 key: _given(answers)
                 for key, answers in sent.items()
-                if key == "about-you" or key.endswith("-tlx")
+                if key == "about-you" or key.endswith(("-tlx", "-likert"))
             }
+            assert participant.status == "finished"
+            assert participant.consented_at is not None
+            assert participant.finished_at is not None
+            assert participant.dead_zone == DEAD_ZONE, "the joystick check kept the dead zone"
             trials = db.exec(select(Trial).where(Trial.participant_id == participant.id)).all()
             ran = {line["trial"]: line["outcome"] for line in lines if "trial" in line}
             assert {trial.id for trial in trials} == set(ran)

@@ -47,12 +47,12 @@ def _post(url: str) -> dict:
 
 
 async def _read_slowly(
-    ws_url: str, until_closed: threading.Event, got: list[int], reads: bool = True
+    ws_url: str, until_closed: threading.Event, got: list[int], opened: threading.Event, reads: bool = True
 ) -> None:
-    """Open the view as a viser client does, with a small receive buffer, and take one
-    message every READ_EVERY_S (``reads``; else none): at most one more waits in the
-    client's queue, and the rest backs up into the connection, towards the server.
-    ``got``: each message's size."""
+    """Open the view as a viser client does, with a small receive buffer (``opened`` set
+    once it is), and take one message every READ_EVERY_S (``reads``; else none): at most
+    one more waits in the client's queue, and the rest backs up into the connection,
+    towards the server. ``got``: each message's size."""
     host, port = ws_url.split("//", 1)[1].split("/", 1)[0].rsplit(":", 1)
     sock = socket.socket()
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
@@ -60,6 +60,7 @@ async def _read_slowly(
     async with websockets.connect(
         ws_url, sock=sock, subprotocols=[websockets.Subprotocol(SUBPROTOCOL)], max_queue=1, max_size=None
     ) as view:
+        opened.set()
         while not until_closed.is_set():
             if reads:
                 with contextlib.suppress(TimeoutError):
@@ -84,9 +85,12 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
         stop = threading.Event()
         viewer_url = url.replace("http", "ws", 1) + joined["viewer_url"].rstrip("/")
         got: list[int] = []
+        opened = [threading.Event(), threading.Event()]
         readers = [
-            threading.Thread(target=lambda: asyncio.run(_read_slowly(viewer_url, stop, got))),
-            threading.Thread(target=lambda: asyncio.run(_read_slowly(viewer_url, stop, [], reads=False))),
+            threading.Thread(target=lambda: asyncio.run(_read_slowly(viewer_url, stop, got, opened[0]))),
+            threading.Thread(
+                target=lambda: asyncio.run(_read_slowly(viewer_url, stop, [], opened[1], reads=False))
+            ),
         ]
         reading_since = time.monotonic()
         for reader in readers:
@@ -119,6 +123,7 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
     for trial in trials:
         assert lowest[trial["trial"]] >= REAL_TIME, (trial["trial"], lowest)
     assert trials[1]["view_fps"] >= WATCHED_FPS
+    assert all(event.is_set() for event in opened), "both stalled clients had the view open"
     # the stall was real: the slow client took a message now and then, the bot hundreds
     assert 0 < len(got) <= read_for_s / READ_EVERY_S + 1 < trials[1]["frames"] / 50
     assert "Traceback" not in log.read_text()

@@ -26,7 +26,7 @@ from study.storage.tables import Participant, Response, TickBatch, Trial, TrialE
 from study.ticklog import decode_batch
 from tests.databases import sqlite_url
 from tests.lab import LAB_CONTACT
-from tests.waiting import until
+from tests.waiting import GONE_WITHIN_S, all_gone, until
 
 pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
 
@@ -40,9 +40,6 @@ LOSS_BOUND_S = 1.0
 """The issue's bound: at most the last second of samples is lost."""
 ABOUT_YOU = {"age": 34, "gender": "", "handedness": "right", "robot_experience": "none"}
 STUDY_CREATE = (sys.executable, "-m", "server.cli", "study", "create")
-GONE_WITHIN_S = 10.0
-"""The killed server's processes (its fork server, the trial's session) see their pipes close
-and exit within this [s]."""
 
 
 @pytest.fixture
@@ -157,11 +154,6 @@ async def _drive_then_kill(ws_url, server_pid):
 def _server_process(url):
     port = url.rsplit(":", 1)[1]
     return next(child for child in psutil.Process().children() if port in child.cmdline())
-
-
-def all_gone(processes) -> bool:
-    """Whether each of ``processes`` has exited (a zombie has: only its parent has not reaped it)."""
-    return all(not p.is_running() or p.status() == psutil.STATUS_ZOMBIE for p in processes)
 
 
 def test_a_server_killed_mid_trial_loses_at_most_a_second_and_resumes_the_participant(environment):
