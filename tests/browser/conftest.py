@@ -7,6 +7,7 @@ tests marked ``pictures`` with ``--pictures docs/images`` to refresh the README'
 
 import contextlib
 import json
+import re
 import urllib.error
 import urllib.request
 from pathlib import Path
@@ -33,6 +34,27 @@ Navigator.prototype.getGamepads = function () {
 };
 """
 STANDARD_GAMEPAD = "window.__pad.id = 'fake gamepad'; window.__pad.mapping = 'standard'"
+
+VIEW_PAGES = re.compile(r"/viewer/")
+"""The 3D views' pages (the live page's two iframes)."""
+STAND_IN_VIEW = """<!doctype html><title>stand-in view</title><canvas width="64" height="48"></canvas>
+<script>
+  const context = document.querySelector("canvas").getContext("2d");
+  (function draw() {
+    context.fillStyle = "#dde"; context.fillRect(0, 0, 64, 48);
+    context.fillStyle = "#246"; context.fillRect(16, 12, 32, 24);
+    requestAnimationFrame(draw);
+  })();
+</script>"""
+"""A 3D view's page stood in for by a canvas of two colours drawn at every animation
+frame: the live page takes it for a view that has drawn its scene (web/static/view-frames.js
+``whenDrawn``), without the WebGL drawn in software that slows a page here."""
+
+
+def stand_in_views(target) -> None:
+    """Answer every 3D view's page that ``target`` (a page or a context) asks for with
+    STAND_IN_VIEW."""
+    target.route(VIEW_PAGES, lambda route: route.fulfill(body=STAND_IN_VIEW, content_type="text/html"))
 
 
 def pytest_addoption(parser):

@@ -4,9 +4,7 @@ presses the server counts, the page's notices and the HUD's and the keys' rows, 
 page's own and the input socket's, so they need no view drawn in software, and run
 beside the other tests (test_live_page.py's tests draw the view, one at a time)."""
 
-import re
-
-from tests.browser.conftest import create_session, state, wait
+from tests.browser.conftest import VIEW_PAGES, create_session, state, wait
 from tests.browser.test_live_page import (
     COUNT_SOCKETS,
     KEY_CLOSE,
@@ -18,9 +16,6 @@ from tests.browser.test_live_page import (
     _start_from_the_sandbox,
     _tap,
 )
-
-VIEW_PAGES = re.compile(r"/viewer/")
-"""The 3D views' pages (the live page's two iframes): each answered with an empty page."""
 
 
 def _viewless_page(browser):

@@ -7,6 +7,12 @@ heading ("Step 4 of 14: ..."), for blinding (no real system name in the page or
 the messages it receives), and photographed; one questionnaire is answered by
 keyboard alone. Then every answer, trial and tick batch is looked for in the
 database. Each trial ends by its time limit (TIME_LIMIT_S here), with the stick pushed.
+
+The 3D views are stood in for by a canvas the live page takes for a drawn view
+(conftest.py STAND_IN_VIEW), so the walk runs beside the other tests: what it checks is
+the pages' own. The real view in a study's trial is the admin walk's (its participant's
+page, spectated) and test_live_page.py's; with --pictures (dev.py pictures) the walk has
+the real views, for the README's screenshots.
 """
 
 from __future__ import annotations
@@ -28,13 +34,13 @@ from study.protocol.presets import load_preset_file
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.storage.database import make_engine, upgrade
 from study.storage.tables import Participant, Ranking, Response, TickBatch, Trial, TrialEvent
-from tests.browser.conftest import FAKE_GAMEPAD, chromium, wait
+from tests.browser.conftest import FAKE_GAMEPAD, chromium, stand_in_views, wait
 from tests.databases import sqlite_url
 from tests.lab import LAB_CONTACT
 from tests.server.test_participant_api import SHORT_PRESET
 from tests.waiting import until
 
-pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
 
 TIME_LIMIT_S = 15.0
 """Each trial ends by timeout this long (simulated time) after its start: long enough for
@@ -259,10 +265,12 @@ def _keys_and_the_mapped_switch(page) -> None:
 
 
 @pytest.mark.pictures
-def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server, picture, tmp_path):
+def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server, picture, tmp_path, request):
     url, token, other_token = study
     context = browser.new_context(viewport=VIEWPORT)
     context.add_init_script(FAKE_GAMEPAD)
+    if not request.config.getoption("--pictures"):
+        stand_in_views(context)
     page = context.new_page()
     walk = Walk(page, picture, tmp_path, other_token)
     page.goto(f"{study_server}/p/{token}")
