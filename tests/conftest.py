@@ -116,7 +116,7 @@ def pytest_configure(config):
 
 def pytest_collection_modifyitems(config, items):
     """The modules marked ``long`` first, each kept whole and in its order. dev.py test
-    hands whole modules to two workers in this order (--dist loadfile
+    hands whole modules to its workers in this order (--dist loadfile
     --no-loadscope-reorder): a module of two minutes handed out last (xdist's own order
     is by the number of tests, and these have few) left the other worker idle for up to
     as long at the end."""

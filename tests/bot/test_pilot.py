@@ -122,9 +122,9 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
     refused (nothing run) when that server does not run on the configured database. The
     study is the docs' quick pilot (every system of the user study, a tutorial each, TLX
     and Likert): on SQLite, the database holds exactly what the bot did, every step
-    (tests/bot/bot_study.py checks it on PostgreSQL). A pilot
-    whose bot cannot finish (the rotation ablation's task has no scripted policy) exits
-    1, saying who, after its export and analysis of what was done."""
+    (tests/bot/bot_study.py checks it on PostgreSQL). A pilot whose bot cannot finish
+    (the rotation ablation's task has no scripted policy) exits 1, saying who, after its
+    export and analysis of what was done."""
     preset = _preset(tmp_path, limit_s=8.0, whole=True)
     served = tmp_path / "served.db"
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "1"]
