@@ -106,13 +106,11 @@ def test() -> None:
     sh(BIN / "ruff", "check", ".")
     sh(BIN / "ruff", "format", "--check", ".")
     sh(BIN / "mypy")
-    # Three workers on the two cores (the bot modules mostly wait on real-time trials: with
-    # two, the cores were 15 % idle, and the part took 562 s against 485 s with three); each
-    # test module runs on one worker, so what a module shares (a demo study, a server, a
-    # browser) is made once, the long modules first (tests/conftest.py); the browser tests
-    # that draw the 3D view after, on their own (two software-rendered 3D views at once,
-    # and one misses its time-outs).
-    sh(BIN / "pytest", "-n", "3", "--dist", "loadfile", "--no-loadscope-reorder", "-m", "not view3d")
+    # Both cores: each test module runs on one worker, so what a module shares (a demo
+    # study, a server, a browser) is made once, the long modules first (tests/conftest.py);
+    # the browser tests that draw the 3D view after, on their own (two software-rendered
+    # 3D views at once, and one misses its time-outs).
+    sh(BIN / "pytest", "-n", "2", "--dist", "loadfile", "--no-loadscope-reorder", "-m", "not view3d")
     sh(BIN / "pytest", "-m", "view3d", "tests/browser")
 
 
