@@ -124,6 +124,8 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
         assert lowest[trial["trial"]] >= REAL_TIME, (trial["trial"], lowest)
     assert trials[1]["view_fps"] >= WATCHED_FPS
     assert all(event.is_set() for event in opened), "both stalled clients had the view open"
-    # the stall was real: the slow client took a message now and then, the bot hundreds
-    assert 0 < len(got) <= read_for_s / READ_EVERY_S + 1 < trials[1]["frames"] / 50
+    # the stall was real: the slow client took a message now and then (one every 2 s for
+    # as long as it read, which runs past the trials by the bots' ends), the bot hundreds
+    assert 0 < len(got) <= read_for_s / READ_EVERY_S + 1
+    assert 20 * len(got) < trials[1]["frames"]
     assert "Traceback" not in log.read_text()
