@@ -76,6 +76,13 @@ def make_participants(
     return tokens
 
 
+def assert_every_tick_stored(session: Session, trial: Trial) -> None:
+    """The ended ``trial``'s batches hold every tick from its start to its end, none missing:
+    as many as its row says, and as its time at 100 Hz makes (counting the first)."""
+    stored = session.exec(select(sa.func.sum(TickBatch.n_ticks)).where(TickBatch.trial_id == trial.id)).one()
+    assert stored == trial.ticks == round(trial.completion_time_s / CONTROL_DT_S) + 1, (stored, trial)
+
+
 def start_bot(url: str, token: str, *, view: bool = True, speed: float = 3.0) -> subprocess.Popen:
     """`pointandgo bot --json` on the participant's link, in a process of its own."""
     command = [sys.executable, "-m", "server.cli", "bot", f"{url}/p/{token}", "--json"]
@@ -245,11 +252,7 @@ def check_a_whole_study(database_url: str, tmp_path) -> None:
             assert trial.kind == "recorded"
             assert trial.outcome == line["outcome"] in ("success", "timeout"), (trial.outcome, line)
             assert trial.mode_switches == line["hud"]["mode_switches"]
-            # every tick from the start to the end, none missing
-            stored = session.exec(
-                select(sa.func.sum(TickBatch.n_ticks)).where(TickBatch.trial_id == trial.id)
-            ).one()
-            assert stored == trial.ticks == round(trial.completion_time_s / CONTROL_DT_S) + 1
+            assert_every_tick_stored(session, trial)
             if trial.outcome == "timeout":
                 assert trial.completion_time_s == pytest.approx(TIME_LIMIT_S)
         # it drives: the cabinet is opened with Cartesian, within the limit

@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 from server.background import running_server
 from server.cli import app
 from study.storage.database import make_engine
-from study.storage.tables import Participant, TickBatch, Trial
-from tests.bot.bot_study import CONTROL_DT_S, make_participants, start_bot
+from study.storage.tables import Participant, Trial
+from tests.bot.bot_study import assert_every_tick_stored, make_participants, start_bot
 
 pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
 
@@ -61,10 +61,7 @@ def test_a_bot_does_the_practice_trials_then_the_recorded_one_and_stops_on_a_lin
             assert line["step"] == trial.step_key
             assert trial.outcome == line["outcome"] == "timeout"
             assert trial.completion_time_s == pytest.approx(LIMIT_S)
-            stored = db.exec(
-                select(sa.func.sum(TickBatch.n_ticks)).where(TickBatch.trial_id == trial.id)
-            ).one()
-            assert stored == trial.ticks == round(trial.completion_time_s / CONTROL_DT_S) + 1
+            assert_every_tick_stored(db, trial)
         after = db.exec(select(sa.func.count()).select_from(Trial)).one()
     engine.dispose()
 

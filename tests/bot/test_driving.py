@@ -19,16 +19,23 @@ from server.teleop import Teleoperation
 LIMIT_S = 60.0
 
 
+def _drive(task: str, system: str, seed: int, limit_s: float) -> tuple[Teleoperation, list[str]]:
+    """The bot with a steady hand drives ``task`` with ``system`` on the physics until
+    success, which must come within ``limit_s``: the teleoperation, and the presses."""
+    scene = make_scene(task)
+    teleop = Teleoperation(scene, make_system(system, scene=task))
+    teleop.reset(seed=seed)
+    person = Person.steady()
+    hands = hands_for(system, teleop.system.modes, task)
+    driver = Driver(TASK_POLICIES[task](), hands, person, Hand(person, np.random.default_rng(seed)))
+    done, presses = drive_directly(teleop, driver, limit_s)
+    assert done, f"not done in {limit_s} s: the policy was at {driver.phase!r}"
+    return teleop, presses
+
+
 @pytest.mark.parametrize("system", ["cartesian", "png", "png-vel"])
 def test_the_bots_driving_puts_the_banana_in_the_bowl(system):
-    scene = make_scene("banana")
-    teleop = Teleoperation(scene, make_system(system, scene="banana"))
-    teleop.reset(seed=1)
-    person = Person.steady()
-    hands = hands_for(system, teleop.system.modes, "banana")
-    driver = Driver(TASK_POLICIES["banana"](), hands, person, Hand(person, np.random.default_rng(1)))
-    done, presses = drive_directly(teleop, driver, LIMIT_S)
-    assert done, f"not done in {LIMIT_S} s: the policy was at {driver.phase!r}"
+    teleop, presses = _drive("banana", system, seed=1, limit_s=LIMIT_S)
     assert presses.count("close") >= 1
     assert presses.count("open") >= 1
     assert teleop.system.mode_switches == presses.count("mode") >= 2  # each press took
@@ -41,12 +48,5 @@ def test_the_bots_point_and_go_pours_the_cereal_and_opens_the_cabinet(task):
     tool about the wrist centre, reaches only when aimed from there (server/bot/hands.py
     ``_aim_error``); the door's pull turns the tool with the door, which the rotation
     mode must take up before the turn grows too large."""
-    scene = make_scene(task)
-    teleop = Teleoperation(scene, make_system("png", scene=task))
-    teleop.reset(seed=0)
-    person = Person.steady()
-    hands = hands_for("png", teleop.system.modes, task)
-    driver = Driver(TASK_POLICIES[task](), hands, person, Hand(person, np.random.default_rng(0)))
-    done, presses = drive_directly(teleop, driver, 90.0)
-    assert done, f"not done in 90 s: the policy was at {driver.phase!r}"
+    teleop, presses = _drive(task, "png", seed=0, limit_s=90.0)
     assert teleop.system.mode_switches == presses.count("mode") >= 1

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import sqlalchemy as sa
 from PIL import Image
 from sqlmodel import Session, select
 from statsmodels.stats.anova import AnovaRM
@@ -24,8 +23,8 @@ from server.bot.participant import DEAD_ZONE
 from server.protocols import runnable
 from study.protocol.presets import load_preset_file
 from study.storage.database import make_engine
-from study.storage.tables import Participant, Response, TickBatch, Trial
-from tests.bot.bot_study import CONTROL_DT_S, QUICK_PILOT
+from study.storage.tables import Participant, Response, Trial
+from tests.bot.bot_study import QUICK_PILOT, assert_every_tick_stored
 from tests.databases import sqlite_url
 
 pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
@@ -211,10 +210,7 @@ def _check_stored(database: Path, bots: Path, study_id: int | None = None) -> No
             assert {trial.id for trial in trials} == set(ran)
             for trial in trials:
                 assert ran[trial.id] in ("tried", trial.outcome)
-                ticks = select(sa.func.sum(TickBatch.n_ticks)).where(TickBatch.trial_id == trial.id)
-                assert (
-                    db.exec(ticks).one() == trial.ticks == round(trial.completion_time_s / CONTROL_DT_S) + 1
-                )
+                assert_every_tick_stored(db, trial)
     engine.dispose()
 
 
