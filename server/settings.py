@@ -5,8 +5,10 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal, Self
 
-from pydantic import Field, SecretStr, ValidationError, model_validator
+from pydantic import Field, SecretStr, ValidationError, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from server.instances.names import check_name, default_name
 
 PositiveSeconds = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
@@ -72,6 +74,17 @@ class Settings(BaseSettings):
     input); a trial whose view has not drawn this long after its start is interrupted,
     nothing measured, and runs again. A full-detail view took a minute to load on a slow
     computer (software WebGL); five times that is a browser that will not draw it."""
+    instance: str = Field(default_factory=default_name)
+    """This app instance's name, a DNS label (server/instances/names.py): by default the
+    host's name, which in a container is its id. Instances that share a database have
+    different names and the same secret key; a proxy reaches each by its name
+    (docs/deployment.md)."""
+    instance_heartbeat_s: Annotated[float, Field(ge=0.1, le=60.0)] = 2.0
+    """How often an instance writes its heartbeat, and looks for its trials' end requests and
+    for trials left by instances that are gone [s]."""
+    instance_expiry_s: Annotated[float, Field(ge=1.0, le=600.0)] = 10.0
+    """An instance whose heartbeat is older than this is gone [s]: another interrupts its
+    running trials, which run again there. Five heartbeats: a busy instance misses a few."""
     viewer: bool = True
     """Stream each live session's scene through viser (off for headless tools and tests)."""
     max_playbacks: Annotated[int, Field(ge=1, le=16)] = 2
@@ -123,6 +136,20 @@ class Settings(BaseSettings):
     login_check_wait_s: Annotated[float, Field(gt=0.0, le=60.0)] = 5.0
     """The longest a login waits for its turn [s], then it is answered 503: four checks
     ahead of it take 2 s at 0.5 s each, 5 s leaves room for a busy machine."""
+
+    @field_validator("instance")
+    @classmethod
+    def _an_instance_name(cls, name: str) -> str:
+        return check_name(name)
+
+    @model_validator(mode="after")
+    def _a_heartbeat_within_the_expiry(self) -> Self:
+        if self.instance_expiry_s < 3 * self.instance_heartbeat_s:
+            raise ValueError(
+                "POINTANDGO_INSTANCE_EXPIRY_S must be at least three heartbeats"
+                f" (POINTANDGO_INSTANCE_HEARTBEAT_S = {self.instance_heartbeat_s:g} s)"
+            )
+        return self
 
     @model_validator(mode="after")
     def _a_real_key_outside_development(self) -> Self:

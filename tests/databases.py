@@ -44,7 +44,7 @@ NAME_PREFIX = "pointandgo_test_"
 OWNER_LOCK_CLASS = 0x706E6774
 """The first key of the advisory locks that test processes hold on ``test`` (b"pngt"); the
 second is the owner's key, in its databases' names. The two-integer form of the
-lock keeps clear of the one-bigint key a pointandgo server takes (server_lock.py)."""
+lock keeps clear of the one-bigint key a migration takes (study/storage/database.py)."""
 OWNER_KEYS = 2**31 - 1
 """Owner keys are drawn from 1 to this (a positive int4, as the lock takes it)."""
 _OWNED_NAME = re.compile(rf"{NAME_PREFIX}([0-9a-f]{{8}})_")

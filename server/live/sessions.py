@@ -11,6 +11,7 @@ from typing import Any
 
 from controllers import MODES
 from server.client_address import address_key
+from server.instances.names import routed
 from server.live.errors import (
     SESSION_CLOSED,
     SessionEndedError,
@@ -68,10 +69,12 @@ class LiveSessions:
         control: dict[str, float] | None = None,
         trial: TrialSpec | None = None,
         listener: TrialListener | None = None,
+        token: str | None = None,
     ) -> LiveSession:
         """A new running session (scene and system names are checked by their registries;
-        the rest as LiveSession takes them: a study ``trial`` is recorded for ``listener``).
-        It counts against ``max_sessions`` only: the sandbox's are :meth:`open_sandbox`'s."""
+        the rest as LiveSession takes them: a study ``trial`` is recorded for ``listener``),
+        with ``token`` (a study trial's is signed: server/instances/signing.py) or a random
+        one. It counts against ``max_sessions`` only: the sandbox's are :meth:`open_sandbox`'s."""
         with self._lock:
             self._take_place()
         try:
@@ -84,6 +87,7 @@ class LiveSessions:
                 control=control,
                 trial=trial,
                 listener=listener,
+                token=token,
             )
         finally:
             with self._lock:
@@ -133,8 +137,10 @@ class LiveSessions:
             )
         self._starting += 1
 
-    def _start(self, scene: str, system: str, **options: Any) -> LiveSession:
-        token = secrets.token_urlsafe(16)
+    def _start(self, scene: str, system: str, token: str | None = None, **options: Any) -> LiveSession:
+        """A session whose token is ``token``, or this instance's name and a random secret
+        (server/instances/names.py: the proxy sends what carries it here)."""
+        token = token or routed(self.settings.instance, secrets.token_urlsafe(16))
         session = LiveSession(token, scene, system, self.settings, **options)
         with self._lock:
             self._sessions[token] = session

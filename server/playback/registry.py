@@ -6,6 +6,7 @@ import secrets
 import threading
 import time
 
+from server.instances.names import routed
 from server.playback.process import Playback, PlaybackError
 from server.playback.resimulation import StoredBatch
 from server.replay import ReplaySpec
@@ -18,10 +19,13 @@ class PlaybacksFullError(PlaybackError):
 class Playbacks:
     """Creates, finds and closes the playbacks of a server. Thread-safe."""
 
-    def __init__(self, *, idle_timeout_s: float, viewer: bool, display_hz: float, most: int) -> None:
+    def __init__(
+        self, *, idle_timeout_s: float, viewer: bool, display_hz: float, most: int, instance: str
+    ) -> None:
         """``most``: playbacks at once (Settings.max_playbacks); one untouched for
-        ``idle_timeout_s`` [s] is closed by :meth:`close_idle`."""
-        self.idle_timeout_s, self.most = idle_timeout_s, most
+        ``idle_timeout_s`` [s] is closed by :meth:`close_idle`. Their tokens carry the
+        ``instance``'s name (server/instances/names.py)."""
+        self.idle_timeout_s, self.most, self.instance = idle_timeout_s, most, instance
         self._viewer, self._display_hz = viewer, display_hz
         self._playbacks: dict[str, Playback] = {}
         self._owners: dict[tuple[int, int], str] = {}  # (experimenter, trial) -> token
@@ -52,7 +56,7 @@ class Playbacks:
                 )
             self._starting += 1
         try:
-            token = secrets.token_urlsafe(16)
+            token = routed(self.instance, secrets.token_urlsafe(16))
             playback = Playback(
                 token, trial_id, spec, batches, viewer=self._viewer, display_hz=self._display_hz
             )

@@ -14,14 +14,21 @@ A trial is interrupted, and its step runs again as attempt + 1, when its
 session's process ends or stops responding, when its page has had no input
 socket open for Settings.trial_reconnect_grace_s (:meth:`TrialRunner.watch`), when
 its clock has not started (its page's 3D view never drew) within
-Settings.trial_view_timeout_s, and when the server stops; trials a killed server left running are interrupted
-when the next one starts (:meth:`TrialRunner.interrupt_left_running`).
+Settings.trial_view_timeout_s, and when the server stops; trials a killed instance left running are
+interrupted when it starts again (:meth:`TrialRunner.interrupt_left_running`), or by another
+instance once its heartbeat has expired (:meth:`TrialRunner.sync`).
+
+Several app instances may share a database (server/instances/). A trial belongs to the
+instance that runs it (``Trial.instance``): a start that reaches another instance while
+the owner lives is told where the trial runs (:class:`RunsElsewhere`: its session's token,
+which names the owner), and an end asked on another instance (a tutorial's Continue, an
+experimenter's withdrawal) is asked of the owner through the database, which ends it
+within a heartbeat.
 
 Every database write happens in the web server's process. The session's end
 arrives on its reader thread, which must not block: it is queued, and the
-runner's own thread stores the ends, one at a time. One server process runs a
-database's trials (`pointandgo serve` is one): a second would take the first's
-running trials for ones left by a stopped server.
+runner's own thread stores the ends, one at a time. Only the owner records a trial's
+ticks and stores its end, unless it is gone.
 """
 
 from __future__ import annotations
@@ -41,6 +48,8 @@ import sqlalchemy as sa
 from sqlmodel import Session, col, select
 
 from controllers import ControlSettings, system_identity
+from server.instances.registry import InstanceRegistry
+from server.instances.signing import trial_session_token
 from server.live.errors import SessionError, UnknownSessionError
 from server.live.session import LiveSession
 from server.live.sessions import LiveSessions
@@ -49,9 +58,9 @@ from server.settings import Settings
 from server.trials.recorder import RETRY_FIRST_S, RETRY_MAX_S, TRANSIENT, Recorder
 from study.metrics import MetricsError, TrialMetrics, trial_metrics
 from study.participants.progress import finish_trial, interrupt_running, participant_by_token, start_trial
-from study.participants.trials import guides_shown
+from study.participants.trials import ask_end, end_requests, guides_shown
 from study.protocol.flow import system_labels
-from study.storage.tables import TickBatch, Trial
+from study.storage.tables import Participant, TickBatch, Trial
 from study.ticklog import TickLogError, records_of
 
 log = logging.getLogger(__name__)
@@ -87,6 +96,11 @@ ENDED_KEPT = 4096
 is told why its trial's socket closed, or reloads its HUD late, still gets them)."""
 
 
+def instance_gone(name: str) -> str:
+    """Why a trial whose instance stopped answering was interrupted (by another instance)."""
+    return f"the app instance {name!r} that ran it stopped answering (its heartbeat expired)"
+
+
 def page_away(grace_s: float) -> str:
     """Why a trial whose page left for longer than ``grace_s`` [s] was interrupted."""
     return f"the page had no input connection for more than {grace_s:g} s"
@@ -106,9 +120,26 @@ def start_failed(error: Exception) -> str:
     return f"its live session could not start: {error}"
 
 
-STATES_TO_SETTLE = 3
+STATES_TO_SETTLE = 4
 """Looks a start takes at a running trial before it runs: waiting out an end being
-stored, storing one that could not be, then the new attempt."""
+stored, storing one that could not be (or one of an instance that is gone), then the
+new attempt."""
+
+
+class RunsElsewhere(Exception):  # noqa: N818 (not an error: the answer is elsewhere)
+    """The participant's trial runs on another instance, which lives: its page connects
+    there, through its session's ``token`` (which names the owner)."""
+
+    def __init__(self, trial_id: int, owner: str, token: str) -> None:
+        super().__init__(f"trial {trial_id} runs on instance {owner!r}")
+        self.trial_id, self.owner, self.token = trial_id, owner, token
+
+
+ASKED_END_POLL_S = 0.1
+"""How often an end asked of another instance is looked for [s]."""
+ASKED_END_SLACK_S = 5.0
+"""How much longer than an instance's expiry an end asked of it is waited for [s]: it
+ends the trial within a heartbeat, or it is gone and the trial is ended here."""
 
 
 @dataclass(frozen=True)
@@ -195,9 +226,15 @@ class TrialRunner:
     """Starts, records and ends the study trials of a server. Thread-safe."""
 
     def __init__(
-        self, sessions: LiveSessions, engine: sa.Engine, recorder: Recorder, settings: Settings
+        self,
+        sessions: LiveSessions,
+        engine: sa.Engine,
+        recorder: Recorder,
+        settings: Settings,
+        here: InstanceRegistry,
     ) -> None:
         self._sessions = sessions
+        self._here = here
         self._engine = engine
         self._recorder = recorder
         self._grace_s = settings.trial_reconnect_grace_s
@@ -208,6 +245,7 @@ class TrialRunner:
         self._opened: set[int] = set()  # trials a session was opened for (never opened twice)
         self._starts: dict[str, threading.Lock] = {}  # one start at a time per participant
         self._endings: queue.SimpleQueue[Ending | None] = queue.SimpleQueue()
+        self._alive: set[str] = {here.name}  # the instances alive at the last heartbeat
         self._worker = threading.Thread(target=self._store_endings, name="trial-ends", daemon=True)
         self._worker.start()
 
@@ -220,6 +258,7 @@ class TrialRunner:
         that has no trial) and SessionError when no session can be opened."""
         with self._start_lock(participant_token):
             if self.live(participant_token) is None:
+                self._refuse_if_elsewhere(participant_token)
                 self._require_room()
             run = self._trial_to_run(participant_token, key)
             with self._lock:
@@ -237,14 +276,71 @@ class TrialRunner:
         return None
 
     def abandon(self, participant_token: str, reason: str = ABANDONED) -> None:
-        """End the participant's running trial here as abandoned, for ``reason`` (by
-        default: they went on from a tutorial's free practice; an experimenter's action
-        gives its own); returns once its end is stored."""
+        """End the participant's running trial as abandoned, for ``reason`` (by default:
+        they went on from a tutorial's free practice; an experimenter's action gives its
+        own); returns once its end is stored. A trial another instance runs is asked of it
+        (and ended here if it goes away meanwhile)."""
         with self._lock:
             running = [t for t in self._live.values() if t.participant_token == participant_token]
         for live in running:
             self._end(Ending(live.trial_id, "abandoned", reason), patience_s=0.0)  # a request waits
             live.ended.wait()  # also when its end was being stored already
+        if not running:
+            self._abandon_elsewhere(participant_token, reason)
+
+    def _abandon_elsewhere(self, participant_token: str, reason: str) -> None:
+        deadline = time.monotonic() + self._here.expiry.total_seconds() + ASKED_END_SLACK_S
+        asked: int | None = None  # the trial whose end was asked
+        while True:
+            with Session(self._engine) as db:
+                trial = _running_trial_of(db, participant_token)
+                if trial is None or trial.id is None or trial.instance == self._here.name:
+                    return  # none runs, or ours has ended meanwhile
+                owner = trial.instance
+                if owner is None or not self._here.is_alive(db, owner):
+                    break  # nobody runs it: it is ended here
+                if asked != trial.id and ask_end(db, trial.id, "abandoned", reason, asked_by=self._here.name):
+                    asked = trial.id
+            if time.monotonic() > deadline:
+                raise SessionError(f"instance {owner!r} that runs the trial did not end it; please try again")
+            time.sleep(ASKED_END_POLL_S)
+        self._store(trial.id, "abandoned", reason, live=None, patience_s=0.0)
+
+    def session_token(self, trial: Trial | None) -> str | None:
+        """The token of the live session that runs ``trial`` (a running trial's row read
+        just now): here, or on another instance that lives; None when none runs it."""
+        if not self.runs(trial):
+            return None
+        assert trial is not None
+        assert trial.id is not None
+        assert trial.instance is not None
+        if trial.instance == self._here.name:
+            with self._lock:
+                live = self._live.get(trial.id)
+            return None if live is None or live.session is None else live.session.token
+        return trial_session_token(trial.instance, self._here.key, trial.id)
+
+    def runs(self, trial: Trial | None) -> bool:
+        """Whether the running trial ``trial`` (a row read just now) has a live session:
+        here, or on another instance that lives (its heartbeat read at most a heartbeat ago)."""
+        if trial is None or trial.id is None or trial.outcome != "running":
+            return False
+        if trial.instance == self._here.name:
+            with self._lock:
+                live = self._live.get(trial.id)
+            return live is not None and not live.ending
+        return trial.instance is not None and trial.instance in self.alive_elsewhere()
+
+    def alive_elsewhere(self) -> set[str]:
+        """The other instances alive at the last heartbeat."""
+        return self._alive - {self._here.name}
+
+    def owner_of(self, trial: Trial) -> str:
+        """The instance whose session shows the running ``trial``: its owner if that lives,
+        else this one (which then has nothing to show)."""
+        if trial.instance is not None and trial.instance in self.alive_elsewhere():
+            return trial.instance
+        return self._here.name
 
     def label_for(self, session_token: str) -> str | None:
         """The label ("System A") of the system a study trial's session runs, or None
@@ -295,13 +391,45 @@ class TrialRunner:
                 self._endings.put(Ending(live.trial_id, "interrupted", page_away(self._grace_s)))
 
     def interrupt_left_running(self) -> int:
-        """At start: every trial still running in the database was cut off with the
-        server before; each is interrupted. Returns how many were."""
+        """At start: the trials still running in the database that no other live instance
+        runs were cut off with their server (this instance's earlier run, or one that is
+        gone); each is interrupted. Returns how many were."""
         with Session(self._engine) as db:
-            count = interrupt_running(db, SERVER_RESTARTED)
+            self._alive = self._here.alive(db)
+            count = interrupt_running(db, SERVER_RESTARTED, spare=self.alive_elsewhere())
         if count:
-            log.warning("%d trial(s) left running by the last server were interrupted", count)
+            log.warning("%d trial(s) left running by a stopped server were interrupted", count)
         return count
+
+    def sync(self) -> None:
+        """Every heartbeat (after :meth:`InstanceRegistry.beat`): end the trials here whose
+        end another instance asked for, close those another instance ended (this one was
+        deemed gone while it stalled), and interrupt the trials of instances that are gone."""
+        with self._lock:
+            here = [trial_id for trial_id, live in self._live.items() if not live.ending]
+        with Session(self._engine) as db:
+            self._alive = alive = self._here.alive(db)
+            for asked in end_requests(db, here):
+                self._endings.put(Ending(asked.trial_id, asked.outcome, asked.reason))
+            if here:
+                query = select(Trial.id).where(col(Trial.id).in_(here), col(Trial.outcome) != "running")
+                for ended_id in db.exec(query):
+                    assert ended_id is not None
+                    self._endings.put(Ending(ended_id, "interrupted", "another instance ended it"))
+            gone = db.exec(
+                select(Trial).where(
+                    col(Trial.outcome) == "running",
+                    col(Trial.instance).is_not(None),
+                    col(Trial.instance).not_in(list(alive)),
+                )
+            ).all()
+            ids = [(trial.id, trial.instance) for trial in gone if trial.id is not None]
+        for trial_id, owner in ids:
+            assert owner is not None
+            log.warning("trial %d: its instance %s is gone; interrupted here", trial_id, owner)
+            self._store(trial_id, "interrupted", instance_gone(owner), live=None, patience_s=0.0)
+        with Session(self._engine) as db, db.begin():
+            self._here.forget_gone(db)
 
     def close(self) -> None:
         """The server stops: interrupt every running trial, then stop the runner's thread."""
@@ -324,6 +452,24 @@ class TrialRunner:
         with lock:
             yield
 
+    def _refuse_if_elsewhere(self, participant_token: str) -> None:
+        """RunsElsewhere when another live instance runs the participant's trial."""
+        with Session(self._engine) as db:
+            trial = _running_trial_of(db, participant_token)
+            if trial is not None and trial.id is not None:
+                self._elsewhere(db, trial)
+
+    def _elsewhere(self, db: Session, trial: Trial) -> bool:
+        """For a running trial: RunsElsewhere when another live instance runs it; True
+        when it is an orphan (no instance runs it: interrupt it), False when it is ours."""
+        owner = trial.instance
+        assert trial.id is not None
+        if owner == self._here.name:
+            return False
+        if owner is not None and self._here.is_alive(db, owner):
+            raise RunsElsewhere(trial.id, owner, trial_session_token(owner, self._here.key, trial.id))
+        return True
+
     def _require_room(self) -> None:
         """Refuse a new trial on a full server before its Trial row is made: a run that
         never started is no attempt. (A session taken meanwhile still refuses it: that
@@ -342,8 +488,13 @@ class TrialRunner:
         for _ in range(STATES_TO_SETTLE):
             with Session(self._engine) as db:
                 participant = participant_by_token(db, participant_token)
-                trial = start_trial(db, participant, key, identify=system_identity)
+                trial = start_trial(db, participant, key, identify=system_identity, instance=self._here.name)
                 run = TrialRun.of(trial, system_labels(participant.system_order))
+                orphan = self._elsewhere(db, trial)
+            if orphan:
+                why = SERVER_RESTARTED if trial.instance is None else instance_gone(trial.instance)
+                self._store(run.trial_id, "interrupted", why, live=None, patience_s=0.0)
+                continue
             with self._lock:
                 live = self._live.get(run.trial_id)
                 lost = run.trial_id in self._opened and live is None
@@ -371,6 +522,7 @@ class TrialRunner:
                 control=dict(run.control),
                 trial=run.spec,
                 listener=self,
+                token=trial_session_token(self._here.name, self._here.key, run.trial_id),
             )
         except Exception as error:
             live.ready.set()
@@ -487,6 +639,15 @@ class TrialRunner:
         if live.session is not None:
             with contextlib.suppress(UnknownSessionError):  # dropped already: it had ended
                 self._sessions.close(live.session.token, reason)
+
+
+def _running_trial_of(db: Session, participant_token: str) -> Trial | None:
+    query = (
+        select(Trial)
+        .join(Participant, col(Participant.id) == col(Trial.participant_id))
+        .where(col(Participant.token) == participant_token, col(Trial.outcome) == "running")
+    )
+    return db.exec(query).first()
 
 
 def stored_metrics(db: Session, trial_id: int) -> tuple[TrialMetrics | None, int]:

@@ -4,22 +4,25 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 from collections.abc import AsyncIterator
 
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
+from server.instances.registry import InstanceRegistry
+from server.instances.signing import signing_key
 from server.live.sessions import LiveSessions
 from server.playback.registry import Playbacks
 from server.settings import Settings
 from server.simprocess.fork_server import start_fork_server
-from server.trials.recorder import Recorder
+from server.trials.recorder import TRANSIENT, Recorder
 from server.trials.runner import TrialRunner
-from server.trials.server_lock import sole_server
 from server.webapp import error_pages
 from server.webapp.openapi import describe_refusals
 from server.webapp.routes import (
     admin,
+    healthz,
     input_socket,
     pages,
     participant_api,
@@ -30,6 +33,8 @@ from server.webapp.routes import (
 from server.webapp.security.headers import SecurityHeaders
 from study.storage.database import DatabaseError, current_revision, head_revision, make_engine
 from web import STATIC_DIR
+
+log = logging.getLogger(__name__)
 
 REAP_PERIOD_S = 5.0
 """How often idle live sessions (and replays) are looked for."""
@@ -47,15 +52,20 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         start_fork_server()  # the first participant waits no longer than the others
         await asyncio.to_thread(_require_head, settings.database_url)
-        with sole_server(app.state.engine):  # before any trial is touched
+        here = InstanceRegistry(
+            app.state.engine, settings.instance, app.state.signing_key, expiry_s=settings.instance_expiry_s
+        )
+        await asyncio.to_thread(here.register)  # before any trial is touched
+        try:
             recorder = Recorder(app.state.engine)
-            trials = TrialRunner(app.state.sessions, app.state.engine, recorder, settings)
+            trials = TrialRunner(app.state.sessions, app.state.engine, recorder, settings, here)
             app.state.recorder, app.state.trials = recorder, trials
             await asyncio.to_thread(trials.interrupt_left_running)
             jobs = [
                 asyncio.create_task(_reap(app.state.sessions)),
                 asyncio.create_task(_reap(app.state.playbacks)),
                 asyncio.create_task(_watch_trials(trials, app.state.drivers)),
+                asyncio.create_task(_heartbeat(here, trials, settings.instance_heartbeat_s)),
             ]
             try:
                 yield
@@ -69,6 +79,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 await asyncio.to_thread(recorder.close)
                 app.state.sessions.close_all()
                 await asyncio.to_thread(app.state.playbacks.close_all)
+        finally:
+            await asyncio.to_thread(here.close)  # gone at once: its participants go elsewhere
         app.state.engine.dispose()
 
     # FastAPI's API description (/docs, /redoc, /openapi.json) is for developers: it
@@ -82,6 +94,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url="/redoc" if described else None,
     )
     app.state.settings = settings
+    app.state.signing_key = signing_key(settings)
     app.state.engine = make_engine(settings.database_url)  # connects at its first use
     app.state.sessions = LiveSessions(settings)
     app.state.drivers = input_socket.Drivers()
@@ -90,10 +103,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         viewer=settings.viewer,
         display_hz=settings.display_hz,
         most=settings.max_playbacks,
+        instance=settings.instance,
     )
     error_pages.install(app, settings.max_body_bytes)
     describe_refusals(app)
     app.add_middleware(SecurityHeaders)  # outermost of the app's own: on every answer but a 500
+    app.include_router(healthz.router)
     app.include_router(sessions.router)
     app.include_router(input_socket.router)
     app.include_router(viewer.router)
@@ -120,6 +135,21 @@ async def _reap(live: LiveSessions | Playbacks) -> None:
     while True:
         await asyncio.sleep(REAP_PERIOD_S)
         await asyncio.to_thread(live.close_idle)  # closing waits for processes: not on the loop
+
+
+async def _heartbeat(here: InstanceRegistry, trials: TrialRunner, period_s: float) -> None:
+    """Write this instance's heartbeat, then settle what the other instances asked of it
+    or left (TrialRunner.sync), every ``period_s``; a database that does not answer is
+    tried again at the next."""
+    while True:
+        await asyncio.sleep(period_s)
+        try:
+            await asyncio.to_thread(here.beat)
+            await asyncio.to_thread(trials.sync)
+        except TRANSIENT as error:
+            log.warning("instance %s: no heartbeat written (%s); trying again", here.name, error)
+        except Exception:
+            log.exception("instance %s: its heartbeat failed", here.name)
 
 
 async def _watch_trials(trials: TrialRunner, drivers: input_socket.Drivers) -> None:

@@ -24,10 +24,11 @@ run again after an interruption.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from datetime import datetime
 from typing import Any
 
+import sqlalchemy as sa
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session, col, func, select
 
@@ -47,7 +48,16 @@ from study.participants.participant_state import (
     study_of,
 )
 from study.protocol.flow import Step
-from study.storage.tables import TRIAL_OUTCOMES, Participant, Study, TickBatch, Trial, TrialEvent, utc_now
+from study.storage.tables import (
+    TRIAL_OUTCOMES,
+    Participant,
+    Study,
+    TickBatch,
+    Trial,
+    TrialEndRequest,
+    TrialEvent,
+    utc_now,
+)
 from study.storage.transaction import committed, lock_participant
 
 ENDED_OUTCOMES = tuple(outcome for outcome in TRIAL_OUTCOMES if outcome != "running")
@@ -74,10 +84,16 @@ class TrialError(StudyError):
 
 
 def start_trial(
-    session: Session, participant: Participant, key: str, *, identify: Identify | None = None
+    session: Session,
+    participant: Participant,
+    key: str,
+    *,
+    identify: Identify | None = None,
+    instance: str | None = None,
 ) -> Trial:
     """The trial of the current step ``key`` (a trial step, or a tutorial's free
-    practice): the one running, else a new one with the next attempt number.
+    practice): the one running (whichever instance runs it), else a new one with the
+    next attempt number, run by ``instance`` (the app instance's name, ``Trial.instance``).
 
     ``Trial.settings`` holds everything a run (and its replay) needs
     (:func:`trial_settings`), and with ``identify``, what the system depends on
@@ -97,7 +113,7 @@ def start_trial(
                     " tutorial steps"
                 )
             if running is None:
-                return _new_trial(session, study, participant, step, now, identify)
+                return _new_trial(session, study, participant, step, now, identify, instance)
             if running.step_key != key:
                 raise TrialError(
                     f"trial {running.id} of step {running.step_key!r} is still running; end it first"
@@ -147,16 +163,41 @@ def finish_trial(
     return trial
 
 
-def interrupt_running(session: Session, reason: str) -> int:
-    """Mark every running trial interrupted (at server start: their sessions died with
-    the last server); returns how many were. Each runs again at its participant's
-    next start."""
+def interrupt_running(session: Session, reason: str, *, spare: Collection[str] = ()) -> int:
+    """Mark every running trial interrupted but those of the instances named in ``spare``
+    (at an instance's start: those of the other instances alive; the trials of the rest
+    died with their sessions); returns how many were. Each runs again at its
+    participant's next start."""
     with committed(session):
         now = utc_now()
-        running = list(session.exec(select(Trial).where(col(Trial.outcome) == "running")))
+        query = select(Trial).where(col(Trial.outcome) == "running")
+        if spare:
+            query = query.where(col(Trial.instance).is_(None) | col(Trial.instance).not_in(list(spare)))
+        running = list(session.exec(query))
         for trial in running:
             end_trial(session, trial, "interrupted", now, reason=reason)
     return len(running)
+
+
+def ask_end(session: Session, trial_id: int, outcome: str, reason: str, *, asked_by: str) -> bool:
+    """Ask the instance that runs trial ``trial_id`` to end it with ``outcome`` (abandoned
+    or interrupted) for ``reason``; False when it is not running (nothing is asked). An
+    end asked already stays the one asked."""
+    with committed(session):
+        trial = session.get(Trial, trial_id, with_for_update=True)
+        if trial is None or trial.outcome != "running":
+            return False
+        if session.get(TrialEndRequest, trial_id) is None:
+            session.add(TrialEndRequest(trial_id=trial_id, outcome=outcome, reason=reason, asked_by=asked_by))
+    return True
+
+
+def end_requests(session: Session, trial_ids: Collection[int]) -> list[TrialEndRequest]:
+    """The ends asked of the trials ``trial_ids`` (an instance's running trials)."""
+    if not trial_ids:
+        return []
+    query = select(TrialEndRequest).where(col(TrialEndRequest.trial_id).in_(list(trial_ids)))
+    return list(session.exec(query))
 
 
 def trial_settings(study_settings: dict[str, Any], participant: Participant, *, free: bool) -> dict[str, Any]:
@@ -196,7 +237,9 @@ def end_trial(
     ticks: int | None = None,
     metrics: TrialMetrics | None = None,
 ) -> None:
-    """Store the end of a running trial at ``now`` (UTC), in the caller's transaction."""
+    """Store the end of a running trial at ``now`` (UTC), in the caller's transaction
+    (an end asked of it by another instance is answered so, and deleted)."""
+    session.execute(sa.delete(TrialEndRequest).where(col(TrialEndRequest.trial_id) == trial.id))
     trial.outcome = outcome
     trial.outcome_reason = reason
     trial.ended_at = now
@@ -234,6 +277,7 @@ def _new_trial(
     step: Step,
     now: datetime,
     identify: Identify | None,
+    instance: str | None,
 ) -> Trial:
     if step.system is None or step.block is None or step.task is None or step.trial_kind is None:
         raise TrialError(f"step {step.key!r} ({step.kind}) names no system, block, task and kind of trial")
@@ -262,6 +306,7 @@ def _new_trial(
         modes=list(step.modes),
         settings=settings,
         started_at=now,
+        instance=instance,
     )
     if participant.status == "enrolled":
         participant.status = "active"

@@ -65,6 +65,12 @@ def database_url(url: str) -> sa.URL:
     )
 
 
+MIGRATION_LOCK_KEY = 0x706F696E74616E64
+"""PostgreSQL's advisory lock of a migration (b"pointand", a bigint), held until its
+transaction ends: several instances that start together migrate one after the other,
+and the later ones find the schema at head (SQLite takes its write lock: BEGIN IMMEDIATE)."""
+
+
 def make_engine(url: str) -> sa.Engine:
     """An engine for the study database at ``url``.
 
@@ -179,6 +185,8 @@ def _migrate(url: str, action: Callable[[Config], None]) -> None:
     engine = _migration_engine(url)
     try:
         with _connected(engine) as connection, connection.begin():
+            if connection.dialect.name == "postgresql":  # instances starting together migrate once
+                connection.execute(sa.text("SELECT pg_advisory_xact_lock(:key)"), {"key": MIGRATION_LOCK_KEY})
             config = alembic_config()
             config.attributes["connection"] = connection
             try:

@@ -1,6 +1,7 @@
 """The study's tables (SQLModel over SQLAlchemy): studies, participants, trials, their
 tick logs and events, questionnaire responses and rankings; the experimenters, their
-login sessions, the audit log and the notes on participants.
+login sessions, the audit log and the notes on participants; the app instances that
+serve the database, and the ends of trials one instance asks of another.
 
 The schema changes only through Alembic (`migrations/`); nothing here creates a
 table. Every row of the study's data (not the accounts, logins, audit log and
@@ -260,6 +261,10 @@ class Trial(SQLModel, table=True):
     left out of the pauses; None: no metrics)."""
     ticks: int | None = None
     """Control ticks recorded (100 Hz)."""
+    instance: str | None = Field(default=None, index=True)
+    """The name of the app instance that runs (ran) the trial: only it records its ticks
+    and ends it, until its heartbeat expires (:class:`Instance`). None: a trial from before
+    migration 0010, or one no server ran (the demo study's)."""
 
 
 class TickBatch(SQLModel, table=True):
@@ -431,3 +436,45 @@ class ParticipantNote(SQLModel, table=True):
     """Who wrote it, as text (an experimenter's name, or "cli:<user>")."""
     text: str
     created_at: datetime = _created()
+
+
+INSTANCE_NAME_MAX = 63
+"""The longest instance name [characters]: a DNS label, so that a proxy can reach the
+instance by it (server/instances/names.py checks the characters)."""
+
+
+class Instance(SQLModel, table=True):
+    """An app instance serving the database, while it runs: it writes its heartbeat every
+    few seconds, and one whose heartbeat is older than the expiry is gone. A stopped
+    instance deletes its row; a killed one leaves it to expire."""
+
+    __tablename__ = "instance"
+    __table_args__ = (sa.CheckConstraint(f"length(name) BETWEEN 1 AND {INSTANCE_NAME_MAX}", name="name"),)
+
+    name: str = Field(primary_key=True)
+    run: str
+    """Random, one per start of the instance: which run of that name wrote the row."""
+    key_check: str
+    """An HMAC of a fixed text with the instance's secret key: instances that share
+    trials must share the key (each signs its trials' session tokens with it)."""
+    started_at: datetime = _created()
+    heartbeat_at: datetime = _created()
+
+
+TRIAL_END_REQUESTS = ("abandoned", "interrupted")
+
+
+class TrialEndRequest(SQLModel, table=True):
+    """The end of a running trial, asked of the instance that runs it by another (a
+    participant's request or an experimenter's action that reached another instance). The
+    owner ends the trial within a heartbeat and deletes the request."""
+
+    __tablename__ = "trial_end_request"
+    __table_args__ = (sa.CheckConstraint(_one_of("outcome", TRIAL_END_REQUESTS), name="outcome"),)
+
+    trial_id: int = Field(foreign_key="trial.id", primary_key=True)
+    outcome: str
+    reason: str
+    asked_by: str
+    """The instance that asked."""
+    asked_at: datetime = _created()

@@ -299,7 +299,7 @@ def test_a_log_that_is_not_whole_is_refused_at_the_start(recorded):
 
 def test_playbacks_are_capped_reused_by_their_experimenter_and_closed_when_idle(recorded):
     spec, batches = recorded
-    playbacks = Playbacks(idle_timeout_s=60.0, viewer=False, display_hz=60.0, most=1)
+    playbacks = Playbacks(idle_timeout_s=60.0, viewer=False, display_hz=60.0, most=1, instance="test")
     try:
         first = playbacks.open(1, 7, spec, batches)
         assert playbacks.open(1, 7, spec, batches) is first, "the experimenter's open playback"
@@ -319,7 +319,7 @@ def test_playbacks_are_capped_reused_by_their_experimenter_and_closed_when_idle(
 
 def test_a_playback_whose_process_has_ended_is_started_again(recorded):
     spec, batches = recorded
-    playbacks = Playbacks(idle_timeout_s=60.0, viewer=False, display_hz=60.0, most=1)
+    playbacks = Playbacks(idle_timeout_s=60.0, viewer=False, display_hz=60.0, most=1, instance="test")
     try:
         first = playbacks.open(1, 7, spec, batches)
         first._process.kill()

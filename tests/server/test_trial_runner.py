@@ -17,6 +17,7 @@ from sqlmodel import Session, col, select
 from starlette.websockets import WebSocketDisconnect
 
 from controllers import SYSTEM_NAMES, JoystickSample
+from server.instances.registry import InstanceRegistry
 from server.live.errors import SESSION_CRASHED, SessionError
 from server.live.sessions import LiveSessions
 from server.settings import Settings
@@ -161,17 +162,21 @@ def runner(engine, settings):
 
 
 @contextlib.contextmanager
-def running_trials(engine, settings):
-    """A TrialRunner over live sessions and a recorder of its own, all closed after."""
+def running_trials(engine, settings, key=b"the instances' shared key"):
+    """A TrialRunner of a registered instance (``settings.instance``) over live sessions and
+    a recorder of its own, all closed after."""
+    here = InstanceRegistry(engine, settings.instance, key, expiry_s=settings.instance_expiry_s)
+    here.register()
     sessions = LiveSessions(settings)
     recorder = Recorder(engine)
-    trials = TrialRunner(sessions, engine, recorder, settings)
+    trials = TrialRunner(sessions, engine, recorder, settings, here)
     try:
         yield trials
     finally:
         trials.close()
         recorder.close()
         sessions.close_all()
+        here.close()
 
 
 def _aim_at_red(engine, runner, **preset):
@@ -528,13 +533,15 @@ def test_the_participants_speed_scale_reaches_the_session(engine, runner):
     assert speeds[1] == pytest.approx(0.05, rel=0.05)
 
 
-def test_a_second_server_on_a_database_in_use_is_refused_and_cuts_no_trial(engine, settings):
-    """Walk finding 19: a second server interrupted the first's running trials at its start."""
+def test_a_second_server_of_the_same_name_is_refused_and_cuts_no_trial(engine, settings):
+    """Walk finding 19: a second server interrupted the first's running trials at its start.
+    On SQLite one server holds the database; on PostgreSQL one instance holds its name
+    (tests/server/test_instances.py runs two of different names)."""
     token = _participant(engine)
+    refusal = "another pointandgo server runs on this SQLite" if engine.dialect.name == "sqlite" else "named"
     with TestClient(create_app(settings)) as first:
         trial_id = first.app.state.trials.start(token, "b1-trial-1").trial.trial_id
-        refused = pytest.raises(DatabaseError, match="another pointandgo server runs on this study database")
-        with refused, TestClient(create_app(settings)):
+        with pytest.raises(DatabaseError, match=refusal), TestClient(create_app(settings)):
             pass
         assert _trial(engine, trial_id).outcome == "running"
     with TestClient(create_app(settings)):

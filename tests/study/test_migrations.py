@@ -34,8 +34,11 @@ TABLES = {
     "admin_session",
     "audit_entry",
     "participant_note",
+    "instance",
+    "trial_end_request",
 }
 NEW_IN_0002 = {"experimenter", "admin_session", "audit_entry", "participant_note"}
+NEW_IN_0010 = {"instance", "trial_end_request"}
 
 
 def _table_names(url):
@@ -146,7 +149,7 @@ def test_0002_keeps_the_rows_there_and_gives_them_the_new_columns_defaults(empty
     engine.dispose()
     assert database.downgrade(empty_database_url, "0001") == "0001"
     assert _check_constraints(empty_database_url, "participant").keys() == checks_0001.keys()
-    assert _table_names(empty_database_url) == TABLES - NEW_IN_0002
+    assert _table_names(empty_database_url) == TABLES - NEW_IN_0002 - NEW_IN_0010
 
 
 def _insert_trials(url, options_by_task):

@@ -180,6 +180,19 @@
     else say(words);
   }
 
+  // The participant's trial runs on another app instance than the one this page's
+  // addresses name (a new trial started there): load the page again, which then names
+  // it; at most once in MOVED_RELOAD_MS, should no proxy route to it.
+  const MOVED_RELOAD_MS = 5000;
+  function movedAgain() {
+    const last = Number(window.sessionStorage.getItem("spectate-moved-at") || 0);
+    if (Date.now() - last < MOVED_RELOAD_MS) return false;
+    window.sessionStorage.setItem("spectate-moved-at", String(Date.now()));
+    say("The trial runs on another server of this study; loading it.");
+    window.location.reload();
+    return true;
+  }
+
   async function poll() {
     try {
       const response = await fetch(watch.dataset.hudUrl, { credentials: "same-origin" });
@@ -190,7 +203,9 @@
       }
       if (response.ok) {
         problem = "";
-        show(await response.json());
+        const hud = await response.json();
+        if (hud.moved && watching === null && movedAgain()) return; // loading again
+        show(hud);
       } else sayProblem("The server answered " + response.status + "; trying again.");
     } catch (error) {
       sayProblem("The server cannot be reached; trying again.");

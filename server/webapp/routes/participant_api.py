@@ -36,7 +36,7 @@ from sqlmodel import Session
 
 from scenes import make_task
 from server.live.errors import SessionError
-from server.live.session import LiveSession
+from server.trials.runner import RunsElsewhere
 from server.webapp.deps import DatabaseDep, TrialsDep
 from server.webapp.messages import describe
 from study.errors import AnswerError, StepError
@@ -357,10 +357,10 @@ def submit(
         )
 
 
-def trial_urls(live: LiveSession) -> tuple[str, str]:
-    """The live session's input socket path and its 3D view's URL (the view connects to
-    its own socket, viser's default: server/webapp/routes/viewer.py)."""
-    return f"/ws/sessions/{live.token}/input", f"/viewer/{live.token}/"
+def trial_urls(token: str) -> tuple[str, str]:
+    """The input socket path and the 3D view's URL of the live session ``token`` (the
+    view connects to its own socket, viser's default: server/webapp/routes/viewer.py)."""
+    return f"/ws/sessions/{token}/input", f"/viewer/{token}/"
 
 
 @router.post("/{token}/trial", responses={**OUT_OF_TURN_DOC, **BUSY_DOC})
@@ -370,10 +370,15 @@ def start(token: str, session: DatabaseDep, trials: TrialsDep) -> TrialStarted:
     found = participant(session, token)
     with _answers_errors():
         key = progress.current_step(session, found).key
-        live = trials.start(token, key)
-    assert live.trial is not None  # the runner opens study trials only
-    input_url, viewer_url = trial_urls(live)
-    return TrialStarted(trial=live.trial.trial_id, step=key, input_url=input_url, viewer_url=viewer_url)
+        try:
+            live = trials.start(token, key)
+        except RunsElsewhere as elsewhere:  # its token names the instance the proxy sends it to
+            trial_id, session_token = elsewhere.trial_id, elsewhere.token
+        else:
+            assert live.trial is not None  # the runner opens study trials only
+            trial_id, session_token = live.trial.trial_id, live.token
+    input_url, viewer_url = trial_urls(session_token)
+    return TrialStarted(trial=trial_id, step=key, input_url=input_url, viewer_url=viewer_url)
 
 
 @router.get(
@@ -391,5 +396,5 @@ def trial_status(token: str, session: DatabaseDep, trials: TrialsDep) -> TrialSt
         kind=running.kind,
         outcome=running.outcome,
         attempt=running.attempt,
-        live=trials.live(token) is not None,
+        live=trials.runs(running),
     )

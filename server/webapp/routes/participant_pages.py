@@ -14,6 +14,7 @@ from typing import Any
 from fastapi import APIRouter, Request, status
 from fastapi.responses import FileResponse, HTMLResponse, PlainTextResponse, Response
 from fastapi.templating import Jinja2Templates
+from sqlmodel import Session
 
 from controllers import SYSTEMS
 from server.trials.runner import TrialRunner
@@ -202,18 +203,18 @@ def _duration(study: Study) -> dict[str, str]:
     }
 
 
-def _live(trials: TrialRunner, found: Participant, view: dict[str, Any]) -> dict[str, Any]:
+def _live(trials: TrialRunner, session: Session, found: Participant, view: dict[str, Any]) -> dict[str, Any]:
     """What web/templates/live_view.html needs to show the running trial of this step
-    (``live`` false when none runs here)."""
-    running = view["trial"]
-    live = trials.live(found.token) if running and running["outcome"] == "running" else None
-    if live is None:
+    (``live`` false when none runs, here or on another instance that lives)."""
+    running = progress.running_trial(session, found) if view["trial"] else None
+    token = trials.session_token(running)
+    if running is None or token is None:
         return {"live": False}
-    input_url, viewer_url = trial_urls(live)
+    input_url, viewer_url = trial_urls(token)
     step = view["step"]
     return {
         "live": True,
-        "token": live.token,
+        "token": token,
         "scene": step["task"],
         "system": step["system"],
         "instruction": step["instruction"],
@@ -221,12 +222,12 @@ def _live(trials: TrialRunner, found: Participant, view: dict[str, Any]) -> dict
         "viewer_url": viewer_url,
         "hud_heading": _heading(view),
         "mapping": found.mapping,
-        "twist": SYSTEMS[live.system_name].uses_twist,
+        "twist": SYSTEMS[running.system].uses_twist,
     }
 
 
 def _step_context(
-    trials: TrialRunner, found: Participant, view: dict[str, Any], step: Step
+    trials: TrialRunner, session: Session, found: Participant, view: dict[str, Any], step: Step
 ) -> dict[str, Any]:
     shown = view["step"]
     kind = shown["kind"]
@@ -246,7 +247,7 @@ def _step_context(
             "picture_caption": caption,
             "cues_caption": CUES_CAPTION,
             "picture_url": f"/p/{found.token}/tutorial.png",
-            **_live(trials, found, view),
+            **_live(trials, session, found, view),
         }
     if kind == "trial":
         latest = view["trial"]
@@ -257,7 +258,7 @@ def _step_context(
             "time_limit": _minutes(shown["time_limit_s"]),
             "interrupted": latest is not None and latest["outcome"] == "interrupted",
             "redo": view["redo"],
-            **_live(trials, found, view),
+            **_live(trials, session, found, view),
         }
     if kind == "tlx":
         intro = "for each question, choose the mark that fits how the task felt, from one end to the other."
@@ -318,7 +319,7 @@ def participant_page(request: Request, token: str, session: DatabaseDep, trials:
         context["duration"] = _duration(study)
     step = progress.current_step(session, found)
     context["modes"] = list(step.modes)  # rendered as a count and the guides' words, never as names
-    context.update(_step_context(trials, found, view, step))
+    context.update(_step_context(trials, session, found, view, step))
     template = TEMPLATES.get(shown["kind"], shown["kind"])
     return templates.TemplateResponse(request, f"participant/{template}.html", context)
 

@@ -1,11 +1,9 @@
 """The admin side's per-app state, made at its first use: the key that signs login
-forms, the failed-login limiter and the line of password checks (all in memory: one
-server holds a database)."""
+forms (the instance's, server/instances/signing.py), the failed-login limiter and the
+line of password checks (both in memory: each instance counts its own, docs/security.md)."""
 
 from __future__ import annotations
 
-import logging
-import secrets
 import threading
 from dataclasses import dataclass
 
@@ -14,11 +12,6 @@ from starlette.applications import Starlette
 from server.settings import Settings
 from server.webapp.security.password_checks import PasswordCheckLine
 from server.webapp.security.rate_limits import LoginLimiter
-
-log = logging.getLogger(__name__)
-
-RANDOM_KEY_BYTES = 32
-"""A development server without a secret key makes one of 256 bits for its life."""
 
 
 @dataclass(frozen=True)
@@ -36,20 +29,12 @@ def security_of(app: Starlette) -> AdminSecurity:
     with _making:
         made: AdminSecurity | None = getattr(app.state, "admin_security", None)
         if made is None:
-            made = _make(app.state.settings)
+            made = _make(app.state.settings, app.state.signing_key)
             app.state.admin_security = made
     return made
 
 
-def _make(settings: Settings) -> AdminSecurity:
-    if settings.secret_key is not None:
-        key = settings.secret_key.get_secret_value().encode()
-    else:  # development only: Settings refuses this in production
-        key = secrets.token_bytes(RANDOM_KEY_BYTES)
-        log.warning(
-            "no POINTANDGO_SECRET_KEY: login forms are signed with a random key of this server process"
-            " (a login form opened before a restart must be reloaded); production needs one set"
-        )
+def _make(settings: Settings, key: bytes) -> AdminSecurity:
     limiter = LoginLimiter(
         per_account=settings.login_failures_per_account,
         per_address=settings.login_failures_per_address,

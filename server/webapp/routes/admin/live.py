@@ -8,6 +8,12 @@ participant's label and the real system's name, and how the last trial ended. A
 spectator opens no input socket and never learns the session's token: it cannot
 drive, and it does not count as the participant's page (the trial runner interrupts
 a trial whose page has had no driving socket for the grace, whoever watches it).
+
+With several instances, what is watched is addressed as ``<owner>.<participant id>``
+(server/instances/names.py), the owner being the instance that runs the trial, so that
+the proxy sends the HUD's polls and the view there. The HUD says ``moved`` when the
+participant's running trial runs on another instance than the one polled (a new trial
+started elsewhere): the page loads again, with the new owner in its addresses.
 """
 
 from __future__ import annotations
@@ -19,10 +25,11 @@ from fastapi import HTTPException, Request, WebSocket, status
 from fastapi.responses import HTMLResponse
 from sqlmodel import Session, col, select
 
+from server.instances.names import routed, split
 from server.live.session import LiveSession
 from server.trials.runner import TrialRunner
 from server.webapp.deps import DatabaseDep, TrialsDep
-from server.webapp.routes.admin.ids import RowId
+from server.webapp.routes.admin.ids import MAX_ID, RowId
 from server.webapp.routes.input_socket import HUD_FIELDS, Closing
 from server.webapp.routes.viewer import accept_viewer, client_page, watch
 from server.webapp.security import admin_router, admin_templates
@@ -41,6 +48,14 @@ TRIAL_FIELDS = ("id", "step_key", "block", "kind", "index", "attempt", "task", "
 ENDED_FIELDS = ("id", "step_key", "outcome", "outcome_reason", "completion_time_s", "mode_switches", "pauses")
 
 
+def watched_id(watched: str) -> int:
+    """The participant id of a watched key ``<owner>.<id>``; 404 for anything else."""
+    parts = split(watched)
+    if parts is None or not parts[1].isdecimal() or not 1 <= int(parts[1]) <= MAX_ID:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"{watched!r} is not <instance>.<participant id>.")
+    return int(parts[1])
+
+
 def _participant(db: Session, participant_id: int) -> Participant:
     participant = db.get(Participant, participant_id)
     if participant is None:
@@ -49,28 +64,33 @@ def _participant(db: Session, participant_id: int) -> Participant:
 
 
 @router.get("/admin/studies/{study_id}/participants/{code}/spectate", response_class=HTMLResponse)
-def spectate_page(request: Request, study_id: RowId, code: str, db: DatabaseDep) -> HTMLResponse:
+def spectate_page(
+    request: Request, study_id: RowId, code: str, db: DatabaseDep, trials: TrialsDep
+) -> HTMLResponse:
     study = db.get(Study, study_id)
     query = select(Participant).where(col(Participant.study_id) == study_id, col(Participant.code) == code)
     participant = db.exec(query).first()
-    if study is None or participant is None:
+    if study is None or participant is None or participant.id is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"Study {study_id} has no participant {code!r}.")
+    running = _running_trial(db, participant.id)
+    owner = request.app.state.settings.instance if running is None else trials.owner_of(running)
+    watched = routed(owner, str(participant.id))
     context = {
         "study": study,
         "participant": participant,
-        "hud_url": f"/api/admin/spectate/{participant.id}",
-        "viewer_url": f"/admin/spectate/{participant.id}/viewer/",
+        "hud_url": f"/api/admin/spectate/{watched}",
+        "viewer_url": f"/admin/spectate/{watched}/viewer/",
         "participant_url": f"/admin/studies/{study_id}/participants/{code}",
     }
     return admin_templates.TemplateResponse(request, "admin/spectate.html", context)
 
 
-@router.get("/api/admin/spectate/{participant_id}")
-def spectate_state(
-    participant_id: RowId, db: DatabaseDep, trials: TrialsDep, request: Request
-) -> dict[str, Any]:
-    """The HUD: the participant's running trial (None: none runs) with its session's
-    state, and the last trial that ended."""
+@router.get("/api/admin/spectate/{watched}")
+def spectate_state(watched: str, db: DatabaseDep, trials: TrialsDep, request: Request) -> dict[str, Any]:
+    """The HUD: the participant's running trial here (None: none runs here) with its
+    session's state, whether it runs on another instance (``moved``), and the last
+    trial that ended."""
+    participant_id = watched_id(watched)
     participant = _participant(db, participant_id)
     session = trials.live(participant.token)
     recent = db.exec(
@@ -83,9 +103,12 @@ def spectate_state(
     if session is not None and session.trial is not None:
         running = next((t for t in recent if t.id == session.trial.trial_id), None)
     ended = next((t for t in recent if t.outcome != "running"), None)
+    elsewhere = next((t for t in recent if t.outcome == "running" and t is not running), None)
+    here = request.app.state.settings.instance
     return {
         "participant": {"id": participant.id, "code": participant.code, "status": participant.status},
         "live": running is not None,
+        "moved": elsewhere is not None and trials.owner_of(elsewhere) != here,
         "trial": None if running is None or session is None else _running(running, session, trials, request),
         "last_ended": None if ended is None else _ended(ended),
     }
@@ -107,28 +130,35 @@ def _ended(trial: Trial) -> dict[str, Any]:
     return ended | {"ended_at": iso(trial.ended_at)}
 
 
-@router.get("/admin/spectate/{participant_id}/viewer/", response_class=HTMLResponse)
-def spectate_viewer_page(
-    request: Request, participant_id: RowId, db: DatabaseDep, trials: TrialsDep
-) -> HTMLResponse:
+@router.get("/admin/spectate/{watched}/viewer/", response_class=HTMLResponse)
+def spectate_viewer_page(request: Request, watched: str, db: DatabaseDep, trials: TrialsDep) -> HTMLResponse:
     """The running trial's view (its socket is this path without the slash); 404 when no
-    trial of the participant runs: there is nothing to watch."""
-    session = trials.live(_participant(db, participant_id).token)
+    trial of the participant runs here: there is nothing to watch."""
+    session = trials.live(_participant(db, watched_id(watched)).token)
     if session is None or session.trial is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, NOT_LIVE)
     return client_page(request)
 
 
-@router.websocket("/admin/spectate/{participant_id}/viewer")
-async def spectate_viewer_socket(websocket: WebSocket, participant_id: RowId) -> None:
+@router.websocket("/admin/spectate/{watched}/viewer")
+async def spectate_viewer_socket(websocket: WebSocket, watched: str) -> None:
     """The running trial's view, view-only; closed with CLOSE_NOT_LIVE when no trial runs
-    (or once it has ended: the page then reads how from the HUD)."""
+    here (or once it has ended: the page then reads how from the HUD)."""
     protocol = await accept_viewer(websocket)
-    session = await asyncio.to_thread(_live_session, websocket, participant_id)
+    parts = split(watched)
+    participant_id = int(parts[1]) if parts is not None and parts[1].isdecimal() else 0
+    session = None
+    if 1 <= participant_id <= MAX_ID:
+        session = await asyncio.to_thread(_live_session, websocket, participant_id)
     if session is None:
         await websocket.close(code=CLOSE_NOT_LIVE, reason=NOT_LIVE)
         return
     await watch(websocket, protocol, session.viewer_port, Closing(CLOSE_NOT_LIVE, TRIAL_ENDED))
+
+
+def _running_trial(db: Session, participant_id: int) -> Trial | None:
+    query = select(Trial).where(col(Trial.participant_id) == participant_id, col(Trial.outcome) == "running")
+    return db.exec(query).first()
 
 
 def _live_session(websocket: WebSocket, participant_id: int) -> LiveSession | None:

@@ -45,7 +45,7 @@ def progress_public(request: Request, trials: TrialRunner, row: Progress) -> dic
         "redo_steps": list(participant.redo_steps),
         "redoing": row.redoing,
         "trial": None if running is None else {"id": running.id, "attempt": running.attempt},
-        "live": trials.live(participant.token) is not None,
+        "live": trials.runs(running),
         "last_seen_at": iso(participant.last_seen_at),
         "data_deleted": participant.data_deleted_at is not None,
         "link": participant_link(request, participant),
