@@ -132,10 +132,12 @@ def _view_addresses(site, experimenter) -> dict[str, str]:
         f"/api/admin/trials/{recorded}/playback",
     )
     page.close()
+    with urllib.request.urlopen(f"{server}/healthz", timeout=60) as answer:
+        instance = json.loads(answer.read())["instance"]  # the spectated trial's, the server's own
     return {
         "participant": trial_view,
         "sandbox": f"/viewer/{sandbox['token']}/",
-        "spectate": f"/admin/spectate/{participant_id}/viewer/",
+        "spectate": f"/admin/spectate/{instance}.{participant_id}/viewer/",
         "replay": playback["viewer_url"],
     }
 

@@ -46,6 +46,8 @@ PUBLIC = (
     # a participant's own flow, opened by their token
     r"/p/\{token\}(/.*)?",
     r"/api/p/\{token\}(/.*)?",
+    # whether the instance serves (the container's health check, the proxy)
+    r"/healthz",
     # static files and the login page
     r"/static",
     r"/admin/login",

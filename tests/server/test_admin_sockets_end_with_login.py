@@ -61,8 +61,9 @@ def _logged_in(server: str, name: str) -> httpx.Client:
 
 
 def _spectate(server: str, client: httpx.Client, participant_id: int):
+    instance = client.get("/healthz").json()["instance"]  # what it is watched on
     socket = connect(
-        server.replace("http", "ws", 1) + f"/admin/spectate/{participant_id}/viewer",
+        server.replace("http", "ws", 1) + f"/admin/spectate/{instance}.{participant_id}/viewer",
         subprotocols=[VISER_PROTOCOL],
         additional_headers={"Cookie": f"{ADMIN_COOKIE}={client.cookies[ADMIN_COOKIE]}"},
         open_timeout=CONNECT_TIMEOUT_S,

@@ -18,6 +18,7 @@ from server.webapp.app import create_app
 from study.participants.enrolment import create_study
 from tests.lab import LAB_CONTACT
 from tests.server.test_admin_access import routes_of
+from tests.server.test_spectate import watched
 
 only_sqlite = pytest.mark.parametrize("database_url", ["sqlite"], indirect=True)
 """The headers do not depend on the database."""
@@ -176,6 +177,6 @@ def test_the_spectate_view_is_not_found_while_no_trial_runs(admin_client, engine
             db, "paper-user-study", 1, contact=LAB_CONTACT, known_systems=SYSTEM_NAMES, seed=3
         )
         participant_id = participant.id
-    answer = admin_client.get(f"/admin/spectate/{participant_id}/viewer/")
+    answer = admin_client.get(f"/admin/spectate/{watched(admin_client, participant_id)}/viewer/")
     assert answer.status_code == 404
     assert "No trial of this participant is running now." in answer.text

@@ -19,6 +19,7 @@ from viser import _messages as viser_messages
 
 from controllers import SYSTEM_NAMES
 from scenes import make_scene
+from server.instances.names import routed
 from server.live.viewer import SceneViewer
 from server.settings import Settings
 from server.trials.runner import page_away
@@ -204,9 +205,14 @@ def drive_trial(client, session_token: str, stop: threading.Event | None = None)
     return 0
 
 
+def watched(client: TestClient, participant_id: int) -> str:
+    """What a spectator of the participant's trial on this app's instance asks for."""
+    return routed(client.app.state.settings.instance, str(participant_id))
+
+
 def test_the_hud_follows_the_running_trial_then_says_how_it_ended(admin_client, engine):
     _, participant_id, _, token = participant_at_trial(engine)
-    hud_url = f"/api/admin/spectate/{participant_id}"
+    hud_url = f"/api/admin/spectate/{watched(admin_client, participant_id)}"
     idle = admin_client.get(hud_url).json()
     assert (idle["live"], idle["trial"], idle["last_ended"]) == (False, None, None)
     session = admin_client.app.state.trials.start(token, "b1-trial-1")
@@ -260,7 +266,7 @@ def test_a_spectator_is_not_the_participants_page(short_grace_client, engine):
     client = short_grace_client
     _, participant_id, _, token = participant_at_trial(engine, time_limit_s=60.0)
     session = client.app.state.trials.start(token, "b1-trial-1")
-    hud_url = f"/api/admin/spectate/{participant_id}"
+    hud_url = f"/api/admin/spectate/{watched(client, participant_id)}"
     huds = []
     deadline = time.monotonic() + 20.0  # the grace, the watch period, a loaded machine
     while time.monotonic() < deadline and (not huds or not huds[-1]["last_ended"]):
@@ -279,7 +285,7 @@ def test_the_spectate_page_names_the_participant_and_loads_its_script(admin_clie
     page = admin_client.get(f"/admin/studies/{study_id}/participants/{code}/spectate")
     assert page.status_code == 200
     assert f"Spectating {code}" in page.text
-    assert f'data-hud-url="/api/admin/spectate/{participant_id}"' in page.text
+    assert f'data-hud-url="/api/admin/spectate/{watched(admin_client, participant_id)}"' in page.text
     assert "/static/admin-live.js" in page.text
     missing = admin_client.get(f"/admin/studies/{study_id}/participants/P99/spectate")
     assert missing.status_code == 404
@@ -289,18 +295,15 @@ def test_spectating_refuses_anonymous_users_and_participants(database_url, engin
     study_id, participant_id, code, token = participant_at_trial(engine)
     with TestClient(create_app(Settings(viewer=False, database_url=database_url))) as client:
         assert client.get(f"/api/p/{token}").status_code == 200, "a participant, on their own link"
-        assert client.get(f"/api/admin/spectate/{participant_id}").status_code == 401
+        key = watched(client, participant_id)
+        assert client.get(f"/api/admin/spectate/{key}").status_code == 401
         page = client.get(f"/admin/studies/{study_id}/participants/{code}/spectate", follow_redirects=False)
         assert page.status_code == 303
         assert page.headers["location"].startswith("/admin/login")
-        assert (
-            client.get(f"/admin/spectate/{participant_id}/viewer/", follow_redirects=False).status_code == 303
-        )
+        assert client.get(f"/admin/spectate/{key}/viewer/", follow_redirects=False).status_code == 303
         with (
             pytest.raises(WebSocketDisconnect) as refused,
-            client.websocket_connect(
-                f"/admin/spectate/{participant_id}/viewer", subprotocols=[VISER_PROTOCOL]
-            ),
+            client.websocket_connect(f"/admin/spectate/{key}/viewer", subprotocols=[VISER_PROTOCOL]),
         ):
             pass
         assert refused.value.code == 1008
@@ -317,7 +320,7 @@ def test_a_spectators_view_of_a_live_trial_is_the_trials_own_and_drives_nothing(
         assert log_in(client, experimenter.name, experimenter.password).status_code == 303
         session = client.app.state.trials.start(token, "b1-trial-1")
         with client.websocket_connect(
-            f"/admin/spectate/{participant_id}/viewer", subprotocols=[VISER_PROTOCOL]
+            f"/admin/spectate/{watched(client, participant_id)}/viewer", subprotocols=[VISER_PROTOCOL]
         ) as socket:
             assert len(socket.receive_bytes()) > 0, "viser's scene, from the trial's own server"
             for message in ACTING_MESSAGES.values():

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from tests.server.test_playback_api import _recorded_trial_fast, _start
-from tests.server.test_spectate import participant_at_trial
+from tests.server.test_spectate import participant_at_trial, watched
 from tests.waiting import until
 
 sync_api = pytest.importorskip("playwright.sync_api")
@@ -122,7 +122,7 @@ def _huds(admin_client, engine) -> tuple[str, dict, dict, dict]:
     """The spectate page's URL and three HUD states the app really sent for a participant:
     before any trial, while one runs, and after it ended."""
     study_id, participant_id, code, token = participant_at_trial(engine)
-    hud_url = f"/api/admin/spectate/{participant_id}"
+    hud_url = f"/api/admin/spectate/{watched(admin_client, participant_id)}"
     idle = admin_client.get(hud_url).json()
     session = admin_client.app.state.trials.start(token, "b1-trial-1")
     session.view_shown(time.monotonic())  # as its page does once the view has drawn: the clock starts
