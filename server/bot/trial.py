@@ -371,14 +371,22 @@ class LiveTrial:
             await socket.send(json.dumps({"type": "client", "send_hz": SEND_HZ, "view_reduced": False}))
 
     async def _hold(
-        self, socket: websockets.ClientConnection, stick: Stick, seconds: float, hand: Hand
+        self,
+        socket: websockets.ClientConnection,
+        stick: Stick,
+        seconds: float,
+        hand: Hand,
+        each: Callable[[], None] | None = None,
     ) -> None:
         """Hold ``stick`` for ``seconds`` of the trial's clock, as the HUD tells it: on a
         server that runs slower than real time, the arm then moves as far as it would
-        at real time (and at most SLOW_HOLD times as long by the wall clock)."""
+        at real time (and at most SLOW_HOLD times as long by the wall clock); ``each``
+        is called at every send (a look at the view)."""
         began_t, end = self._hud_t(), time.monotonic() + SLOW_HOLD * seconds
         while time.monotonic() < end and self._closed is None and self._hud_t() - began_t < seconds:
             await self._send(socket, hand.hold(stick, 1.0 / SEND_HZ), ())
+            if each is not None:
+                each()
             await asyncio.sleep(1.0 / SEND_HZ)
 
     def _hud_t(self) -> float:
@@ -416,13 +424,18 @@ class LiveTrial:
         if not await self._into(socket, "rotation", hand):
             return None
         home = self._pointing()
-        await self._hold(socket, (0.0, 0.8, 0.0), PROBE_S, hand)
-        tilted = self._pointing()
-        await self._hold(socket, NEUTRAL, 2 * PROBE_S, hand)
+        seen = [0.0]  # the largest turn from home seen: the view lags a loaded server's arm
+
+        def look() -> None:
+            seen.append(_angle(home, self._pointing()))
+
+        await self._hold(socket, (0.0, 0.8, 0.0), PROBE_S, hand, look)
+        await self._hold(socket, NEUTRAL, PROBE_S, hand, look)
+        await self._hold(socket, NEUTRAL, PROBE_S, hand)
         back = self._pointing()
         if self._closed:
             return None
-        gone, left = _angle(home, tilted), _angle(home, back)
+        gone, left = max(seen), _angle(home, back)
         if gone < SWEEP_RAD:
             raise RefusedError(
                 f"a forward tilt in rotation mode turned the tool {math.degrees(gone):.0f} degrees"
