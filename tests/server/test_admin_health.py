@@ -13,11 +13,11 @@ from tests.waiting import until
 
 
 def test_each_running_session_reports_its_health_and_never_its_token(database_url, experimenter):
-    app = create_app(Settings(viewer=False, max_sessions=3, database_url=database_url))
+    app = create_app(Settings(viewer=False, max_sessions=3, database_url=database_url, instance="lab-1"))
     with TestClient(app) as client:
         assert client.get("/api/admin/live-sessions").status_code == 401  # logged out
         assert log_in(client, experimenter.name, experimenter.password).status_code == 303
-        assert client.get("/api/admin/live-sessions").json() == {"sessions": []}
+        assert client.get("/api/admin/live-sessions").json() == {"instance": "lab-1", "sessions": []}
         token = client.post("/api/sessions", json={"scene": "banana", "system": "cartesian"}).json()["token"]
         with client.websocket_connect(f"/ws/sessions/{token}/input") as socket:
             deadline = time.monotonic() + 1.5
@@ -26,7 +26,7 @@ def test_each_running_session_reports_its_health_and_never_its_token(database_ur
                 time.sleep(0.02)
             until(lambda: client.get("/api/admin/live-sessions").json()["sessions"][0]["t"] > 1.0)
             answer = client.get("/api/admin/live-sessions")
-        assert token not in answer.text
+        assert token.partition(".")[2] not in answer.text, "the secret after the instance's name"
         (session,) = answer.json()["sessions"]
         assert (session["trial_id"], session["scene"], session["system"]) == (None, "banana", "cartesian")
         assert session["started"] is True
@@ -38,4 +38,4 @@ def test_each_running_session_reports_its_health_and_never_its_token(database_ur
         assert 0.0 < session["tick_cost_ms"]["p50"] <= session["tick_cost_ms"]["p95"] < 10.0
         assert session["input_to_view_ms"] is None  # this server draws no view
         client.delete(f"/api/sessions/{token}")
-        assert client.get("/api/admin/live-sessions").json() == {"sessions": []}
+        assert client.get("/api/admin/live-sessions").json() == {"instance": "lab-1", "sessions": []}

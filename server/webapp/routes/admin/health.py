@@ -24,14 +24,15 @@ HEALTH_FIELDS = (
 
 @router.get("/api/admin/live-sessions")
 def live_sessions(sessions: SessionsDep) -> dict[str, Any]:
-    """Every live session this server runs: a study trial's (its ``trial_id``) or the
-    sandbox's, with its loop's health and its process id. A session's figures are its
-    state's, at most a state period old: the real-time factor over the last second, the
-    tick cost and input-to-view percentiles over its recent samples [ms]."""
+    """Every live session this instance (``instance``: its name) runs: a study trial's
+    (its ``trial_id``) or the sandbox's, with its loop's health and its process id. A
+    session's figures are its state's, at most a state period old: the real-time factor
+    over the last second, the tick cost and input-to-view percentiles over its recent
+    samples [ms]."""
     running = []
     for session in sessions.running():
         state = session.state()
         health = {key: state.get(key) for key in HEALTH_FIELDS}
         trial_id = session.trial.trial_id if session.trial is not None else None
         running.append({"trial_id": trial_id, "pid": session.pid, **health})
-    return {"sessions": running}
+    return {"instance": sessions.settings.instance, "sessions": running}
