@@ -8,6 +8,9 @@
     python3 dev.py pictures    refresh the README's pictures in docs/images/: the scenes, the
                                control frames, and screenshots of the pages (the browser tests);
                                and the tutorials' pictures in web/static/tutorial/
+    python3 dev.py test-deploy the deployment (Dockerfile, docker-compose.yml) on real containers,
+                               its images built here without a registry (as root: installs Docker);
+                               DEPLOY_KEEP_IMAGES=1 keeps the images and wheels for the next run
 
 Standard library only, so it runs on a machine that has just Python >= 3.11.
 """
@@ -19,7 +22,11 @@ import shlex
 import shutil
 import subprocess
 import sys
+import tempfile
+import time
 import venv
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
@@ -44,13 +51,13 @@ def _env() -> dict[str, str]:
     return {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
 
 
-def missing_system_packages() -> list[str]:
-    """The SYSTEM_PACKAGES that dpkg does not list as installed (all of them, if there is
+def missing_system_packages(packages: tuple[str, ...] = SYSTEM_PACKAGES) -> list[str]:
+    """The packages that dpkg does not list as installed (all of them, if there is
     no dpkg: then the machine is not Debian and the check below says what to do)."""
     if shutil.which("dpkg-query") is None:
-        return list(SYSTEM_PACKAGES)
+        return list(packages)
     missing = []
-    for package in SYSTEM_PACKAGES:
+    for package in packages:
         status = subprocess.run(
             ["dpkg-query", "-W", "-f=${Status}", package], capture_output=True, text=True, check=False
         )
@@ -59,16 +66,18 @@ def missing_system_packages() -> list[str]:
     return missing
 
 
-def install_system_packages() -> None:
-    """Install the missing SYSTEM_PACKAGES with apt-get as root; where that cannot be
+def install_system_packages(
+    packages: tuple[str, ...] = SYSTEM_PACKAGES,
+    what: str = "EGL, Mesa's software OpenGL, Chromium at /usr/bin/chromium, R and PSPP",
+) -> None:
+    """Install the missing packages with apt-get as root; where that cannot be
     done (not root, no apt-get), stop at once with the command that would."""
-    missing = missing_system_packages()
+    missing = missing_system_packages(packages)
     if not missing:
         return
     if shutil.which("apt-get") is None:
         sys.exit(
-            f"the tests need {', '.join(missing)} (Debian's names): EGL, Mesa's software "
-            "OpenGL, Chromium at /usr/bin/chromium, R and PSPP; install them, then run this again"
+            f"the tests need {', '.join(missing)} (Debian's names): {what}; install them, then run this again"
         )
     command = ["apt-get", "install", "-y", "--no-install-recommends", *missing]
     if getattr(os, "geteuid", lambda: -1)() != 0:
@@ -140,7 +149,202 @@ def pictures() -> None:
     sh(BIN / "pytest", "tests/browser", "-q", "-m", "pictures", "--pictures", "docs/images")
 
 
-COMMANDS = {"run": run, "test": test, "benchmark": benchmark, "pictures": pictures}
+DEPLOY_PACKAGES = ("docker.io", "docker-compose", "debootstrap", "openssl")
+"""Debian packages of test-deploy: Docker's engine and Compose 1.29 (the Compose v2 plugin
+is used instead where the docker client has it), debootstrap for the images' base, and
+openssl for the test's CA."""
+DEPLOY_IMAGES = {
+    "base": "pointandgo-test-base",
+    "app": "pointandgo-test-app",
+    "db": "pointandgo-test-db",
+    "proxy": "pointandgo-test-proxy",
+}
+"""The images test-deploy builds; tests/deploy reads the last three from DEPLOY_*_IMAGE."""
+DEPLOY_LABEL = "pointandgo.test-deploy=1"
+"""Put on what test-deploy builds, so that its leftovers (a build's first stage) go with it."""
+DEPLOY_PROJECTS = "pointandgo-deploy-test-"
+"""How the Compose projects of tests/deploy begin (tests/deploy/stack.py)."""
+BASE_SUITE = "bookworm"
+"""The base's Debian: Python 3.11 (the project's), PostgreSQL 15 and Caddy 2.6."""
+BASE_PACKAGES = ("python3", "python3-venv", "ca-certificates", "libgomp1", "postgresql-15", "caddy")
+"""What the three images need of Debian: the app's Python (libgomp1 for Pinocchio's wheel),
+the database's server and the proxy."""
+BASE_LEFTOVERS = (
+    "var/cache/apt/archives",
+    "var/lib/apt/lists",
+    "usr/share/doc",
+    "usr/share/man",
+    "usr/share/locale",
+    "var/lib/postgresql/15/main",
+    "etc/postgresql/15/main",
+)
+"""What of debootstrap's tree no image needs: the downloaded packages and lists, the
+documentation, and the database cluster Debian's package made (the db image makes its own)."""
+
+
+def test_deploy() -> None:
+    """Build the deployment's images with no registry (a Debian base made by debootstrap,
+    the app's wheels made here), run tests/deploy on them, then remove what it made."""
+    install_system_packages(DEPLOY_PACKAGES, "Docker's engine, Compose, debootstrap and openssl")
+    install("[dev]")
+    engine = _docker_engine()
+    started = time.monotonic()
+    try:
+        _build_deploy_images()
+        tests = subprocess.run(
+            [str(BIN / "pytest"), "tests/deploy", "-p", "no:cacheprovider", "-rA"],
+            cwd=ROOT,
+            env={
+                **_env(),
+                "DEPLOY_TESTS": "1",
+                **{f"DEPLOY_{k.upper()}_IMAGE": v for k, v in DEPLOY_IMAGES.items()},
+            },
+            check=False,
+        )
+    finally:
+        _remove_deploy_leftovers(keep_images=os.environ.get("DEPLOY_KEEP_IMAGES") == "1")
+        if engine is not None:
+            engine.terminate()
+            engine.wait(timeout=60)
+        print(f"test-deploy: {time.monotonic() - started:.0f} s in all", flush=True)
+    sys.exit(tests.returncode)
+
+
+@contextmanager
+def _timed(step: str) -> Iterator[None]:
+    began = time.monotonic()
+    yield
+    print(f"test-deploy: {step}: {time.monotonic() - began:.0f} s", flush=True)
+
+
+def _docker_engine() -> subprocess.Popen[bytes] | None:
+    """Start dockerd when no engine answers (its log in the temporary folder); the process
+    started, or None when one ran already."""
+    if _docker_answers():
+        return None
+    if getattr(os, "geteuid", lambda: -1)() != 0:
+        sys.exit("no Docker engine answers: start one (sudo dockerd), then run this again")
+    log = Path(tempfile.gettempdir()) / "pointandgo-dockerd.log"
+    with log.open("ab") as output:
+        engine = subprocess.Popen(
+            ["dockerd"], stdout=output, stderr=subprocess.STDOUT, start_new_session=True
+        )
+    deadline = time.monotonic() + 60
+    while not _docker_answers():
+        if engine.poll() is not None or time.monotonic() > deadline:
+            sys.exit(f"dockerd did not start: {log}")
+        time.sleep(0.5)
+    return engine
+
+
+def _docker_answers() -> bool:
+    return subprocess.run(["docker", "info"], capture_output=True, check=False).returncode == 0
+
+
+def _build_deploy_images() -> None:
+    base = DEPLOY_IMAGES["base"]
+    with_base = ("--label", DEPLOY_LABEL, "--build-arg", f"BASE={base}")
+    if not _docker_output("image", "ls", "-q", base):
+        with _timed("the base image (debootstrap and import)"):
+            _build_base_image(base)
+    with _timed("the app's wheels"):
+        wheels = ROOT / "deploy" / "wheels"
+        sh(BIN / "python", "-m", "pip", "wheel", "--quiet", "-w", wheels, ".", "setuptools>=69,<81")
+        for own in wheels.glob("pointandgo-*.whl"):  # the image installs the sources under test
+            own.unlink()
+    with _timed("the app's image"):
+        sh(
+            "docker",
+            "build",
+            "-q",
+            "-t",
+            DEPLOY_IMAGES["app"],
+            *with_base,
+            "--build-arg",
+            "PIP_NO_INDEX=1",
+            ".",
+        )
+    with _timed("the database's and the proxy's images"):
+        sh("docker", "build", "-q", "-t", DEPLOY_IMAGES["db"], *with_base, "deploy/test-images/postgres")
+        sh("docker", "build", "-q", "-t", DEPLOY_IMAGES["proxy"], *with_base, "deploy/test-images/caddy")
+
+
+def _build_base_image(name: str) -> None:
+    """Debian's own packages, by debootstrap from this machine's mirror, as an image."""
+    rootfs = Path(tempfile.mkdtemp(prefix="pointandgo-rootfs-"))
+    try:
+        include = f"--include={','.join(BASE_PACKAGES)}"
+        sh("debootstrap", "--variant=minbase", include, BASE_SUITE, rootfs, _debian_mirror())
+        for leftover in BASE_LEFTOVERS:
+            shutil.rmtree(rootfs / leftover, ignore_errors=True)
+        tar = subprocess.Popen(["tar", "-C", str(rootfs), "-c", "."], stdout=subprocess.PIPE)
+        imported = subprocess.run(
+            ["docker", "import", "--change", f"LABEL {DEPLOY_LABEL}", "-", name],
+            stdin=tar.stdout,
+            check=False,
+        )
+        if tar.wait() != 0 or imported.returncode != 0:
+            sys.exit(f"could not make the image {name} from {rootfs}")
+    finally:
+        shutil.rmtree(rootfs, ignore_errors=True)
+
+
+def _debian_mirror() -> str:
+    """The Debian mirror of this machine's apt sources (one-line or deb822), read here so
+    that no mirror is written into the repository."""
+    for sources in sorted(Path("/etc/apt/sources.list.d").glob("*.sources")):
+        for stanza in sources.read_text().split("\n\n"):
+            fields = dict(
+                (key.strip(), value.split())
+                for key, _, value in (line.partition(":") for line in stanza.splitlines())
+                if value and not key.startswith("#")
+            )
+            if "deb" in fields.get("Types", []) and BASE_SUITE in fields.get("Suites", []):
+                return fields["URIs"][0]
+    for listing in [Path("/etc/apt/sources.list"), *sorted(Path("/etc/apt/sources.list.d").glob("*.list"))]:
+        lines = listing.read_text().splitlines() if listing.exists() else []
+        for words in (line.split() for line in lines):
+            words = [word for word in words if not word.startswith("[") and not word.endswith("]")]
+            if len(words) >= 3 and words[0] == "deb" and words[2] == BASE_SUITE:
+                return words[1]
+    sys.exit(
+        f"no Debian {BASE_SUITE} mirror in /etc/apt/sources.list*: test-deploy reads the base's from there"
+    )
+
+
+def _docker_output(*arguments: str) -> list[str]:
+    listed = subprocess.run(["docker", *arguments], capture_output=True, text=True, check=False)
+    return listed.stdout.split()
+
+
+def _remove_deploy_leftovers(*, keep_images: bool) -> None:
+    """The containers, volumes and networks of tests/deploy's Compose projects (a test run
+    killed part way leaves them), and unless kept, the images and wheels test-deploy made."""
+    for kind, force in (("container", ["-f"]), ("volume", ["-f"]), ("network", [])):
+        listing = ("ps", "-aq") if kind == "container" else (kind, "ls", "-q")
+        found = _docker_output(*listing, "--filter", f"name={DEPLOY_PROJECTS}")
+        if found:
+            subprocess.run(["docker", kind, "rm", *force, *found], capture_output=True, check=False)
+    if keep_images:
+        return
+    made = [image for image in DEPLOY_IMAGES.values() if _docker_output("image", "ls", "-q", image)]
+    subprocess.run(["docker", "image", "rm", "-f", *made], capture_output=True, check=False)
+    subprocess.run(
+        ["docker", "image", "prune", "-f", "--filter", f"label={DEPLOY_LABEL}"],
+        capture_output=True,
+        check=False,
+    )
+    for wheel in (ROOT / "deploy" / "wheels").glob("*.whl"):
+        wheel.unlink()
+
+
+COMMANDS = {
+    "run": run,
+    "test": test,
+    "benchmark": benchmark,
+    "pictures": pictures,
+    "test-deploy": test_deploy,
+}
 
 if __name__ == "__main__":
     if len(sys.argv) != 2 or sys.argv[1] not in COMMANDS:

@@ -217,6 +217,9 @@ class Stack:
             }
             if all(states.values()) and all(s in ("healthy", "running") for v in states.values() for s in v):
                 return
+            restarted = [c for c in self.containers("app", stopped=True) if self.inspect(c)["RestartCount"]]
+            if restarted:  # it exited: it will not be healthy by waiting
+                raise AssertionError(f"an app instance restarted: {self.logs(restarted[0])[-3000:]}")
             if time.monotonic() > deadline:
                 raise AssertionError(f"not all healthy within {timeout_s} s: {states}")
             time.sleep(1.0)
