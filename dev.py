@@ -274,7 +274,16 @@ def _build_base_image(name: str) -> None:
     rootfs = Path(tempfile.mkdtemp(prefix="pointandgo-rootfs-"))
     try:
         include = f"--include={','.join(BASE_PACKAGES)}"
-        sh("debootstrap", "--variant=minbase", include, BASE_SUITE, rootfs, _debian_mirror())
+        log = Path(tempfile.gettempdir()) / "pointandgo-debootstrap.log"
+        with log.open("w") as output:  # a line per package: kept for a failure, not printed
+            made = subprocess.run(
+                ["debootstrap", "--variant=minbase", include, BASE_SUITE, str(rootfs), _debian_mirror()],
+                stdout=output,
+                stderr=subprocess.STDOUT,
+                check=False,
+            )
+        if made.returncode != 0:
+            sys.exit(f"debootstrap failed: {log}")
         for leftover in BASE_LEFTOVERS:
             shutil.rmtree(rootfs / leftover, ignore_errors=True)
         tar = subprocess.Popen(["tar", "-C", str(rootfs), "-c", "."], stdout=subprocess.PIPE)
