@@ -43,5 +43,5 @@ EXPOSE 8000
 # Python's urllib, since the image has no curl. start-period: the server migrates and starts
 # its fork server first.
 HEALTHCHECK --interval=10s --timeout=5s --start-period=60s --retries=3 CMD \
-    python3 -c "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:' + os.environ.get('POINTANDGO_PORT', '8000') + '/joystick', timeout=4)"
+    python3 -c "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:' + os.environ.get('POINTANDGO_PORT', '8000') + '/healthz', timeout=4)"
 CMD ["pointandgo", "serve"]

@@ -8,7 +8,7 @@
 # the proxy is on the host's ports.
 
 x-app: &app
-  image: ${POINTANDGO_IMAGE:-pointandgo}
+  image: ${APP_IMAGE:-pointandgo}
   build: .
   environment:
     POINTANDGO_ENVIRONMENT: production
@@ -67,7 +67,7 @@ services:
   proxy:
     image: ${PROXY_IMAGE:-caddy:2}
     environment:
-      POINTANDGO_DOMAIN: ${POINTANDGO_DOMAIN:?set POINTANDGO_DOMAIN in .env}
+      STUDY_DOMAIN: ${STUDY_DOMAIN:?set STUDY_DOMAIN in .env}
       TLS_MODE: ${TLS_MODE:-acme}
     ports:
       - "${HTTPS_PORT:-443}:443"

@@ -1,10 +1,14 @@
-"""The one Settings object: environment variables with a POINTANDGO_ prefix and an optional .env."""
+"""The one Settings object: environment variables with a POINTANDGO_ prefix and an optional .env
+(which may hold other names too: docker-compose.yml's settings, read by Compose)."""
 
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 from typing import Annotated, Literal, Self
 
+from dotenv import dotenv_values
 from pydantic import Field, SecretStr, ValidationError, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
@@ -12,6 +16,7 @@ from server.instances.names import check_name, default_name
 
 PositiveSeconds = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
+PREFIX = "POINTANDGO_"
 MIN_SECRET_KEY_LENGTH = 32
 """The shortest secret key production takes [characters]: secrets.token_urlsafe(32)
 gives 43 of them, 256 bits."""
@@ -26,7 +31,9 @@ HOW_TO_SET_THE_KEY = (
 class Settings(BaseSettings):
     """Server configuration. Every field can be set as POINTANDGO_<NAME>."""
 
-    model_config = SettingsConfigDict(env_prefix="POINTANDGO_", env_file=".env", extra="forbid")
+    model_config = SettingsConfigDict(env_prefix="POINTANDGO_", env_file=".env", extra="ignore")
+    """A name without the prefix is someone else's (Compose's, in .env); one with it that
+    names no setting is refused (:meth:`_no_unknown_names`): a typo must not pass unseen."""
 
     host: str = "127.0.0.1"
     port: Annotated[int, Field(ge=1, le=65535)] = 8000
@@ -136,6 +143,17 @@ class Settings(BaseSettings):
     login_check_wait_s: Annotated[float, Field(gt=0.0, le=60.0)] = 5.0
     """The longest a login waits for its turn [s], then it is answered 503: four checks
     ahead of it take 2 s at 0.5 s each, 5 s leaves room for a busy machine."""
+
+    @model_validator(mode="after")
+    def _no_unknown_names(self) -> Self:
+        env_file = self.model_config.get("env_file")
+        from_file = dotenv_values(env_file) if isinstance(env_file, str) and Path(env_file).is_file() else {}
+        known = {f"{PREFIX}{name.upper()}" for name in type(self).model_fields}
+        given = {name.upper() for name in (*os.environ, *from_file) if name.upper().startswith(PREFIX)}
+        unknown = sorted(given - known)
+        if unknown:
+            raise ValueError(f"no such setting: {', '.join(unknown)} (server/settings.py lists them)")
+        return self
 
     @field_validator("instance")
     @classmethod

@@ -45,6 +45,7 @@ MODULE_ORDER = (
     "test_backup",
     "test_restart",
     "test_two_instances",
+    "test_failover",
 )
 """The modules share one stack: those that take it down and up again, or scale it, last."""
 

@@ -20,8 +20,8 @@ DOMAIN = "localhost"
 """The study's name in the test: it resolves to loopback with no change to the machine."""
 DB_USER = DB_NAME = "pointandgo"
 """docker-compose.yml's database account and database."""
-HEALTH_PATH = "/joystick"
-"""What the image's health check asks (Dockerfile); /healthz once the app has it."""
+HEALTH_PATH = "/healthz"
+"""What the image's health check asks (Dockerfile): the app serves and its database answers."""
 COMMAND_TIMEOUT_S = 180.0
 """The longest one Compose or Docker command may take (an `up` waits for the database's
 and the migrations' checks)."""
@@ -30,7 +30,7 @@ HEALTHY_WITHIN_S = 120.0
 check starts answering once its server has migrated and started (20-30 s here)."""
 
 IMAGES = {
-    "POINTANDGO_IMAGE": os.environ.get("DEPLOY_APP_IMAGE", "pointandgo-test-app"),
+    "APP_IMAGE": os.environ.get("DEPLOY_APP_IMAGE", "pointandgo-test-app"),
     "POSTGRES_IMAGE": os.environ.get("DEPLOY_DB_IMAGE", "pointandgo-test-db"),
     "PROXY_IMAGE": os.environ.get("DEPLOY_PROXY_IMAGE", "pointandgo-test-proxy"),
 }
@@ -145,7 +145,7 @@ class Stack:
         ca_file = make_certificates(folder / "certs")
         https_port, http_port = free_port(), free_port()
         settings = {
-            "POINTANDGO_DOMAIN": DOMAIN,
+            "STUDY_DOMAIN": DOMAIN,
             "TLS_MODE": "files",
             "TLS_CERT_DIR": str(folder / "certs"),
             "POINTANDGO_SECRET_KEY": secrets.token_urlsafe(32),

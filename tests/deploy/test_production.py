@@ -21,7 +21,7 @@ def test_compose_refuses_to_start_without_a_secret_key(stack: Stack, tmp_path):
 
 def test_the_image_in_production_exits_without_a_secret_key():
     refused = run(
-        ["docker", "run", "--rm", "-e", "POINTANDGO_ENVIRONMENT=production", IMAGES["POINTANDGO_IMAGE"]],
+        ["docker", "run", "--rm", "-e", "POINTANDGO_ENVIRONMENT=production", IMAGES["APP_IMAGE"]],
         timeout_s=120,
         check=False,
     )

@@ -2,10 +2,7 @@
 routed as deploy/Caddyfile says: a key's owner by the name that begins it, a participant
 by their token to one instance, anything else to either; an instance stopped leaves its
 participants to the other. Each instance is told apart by its access log (uvicorn's line
-per request) and by /healthz's instance.
-
-These pass once one database takes several app instances (until then the second refuses
-to start: server/trials/server_lock.py)."""
+per request) and by /healthz's instance."""
 
 import collections
 import json
