@@ -226,8 +226,11 @@ def _check_stored(stack: Stack, bots: list[Bot]) -> None:
         )
         stored_answers = collections.Counter(step for step, _ in rows)
         assert all(count == 1 for count in stored_answers.values()), stored_answers
-        for step, answers in rows:
-            if step in answered:
-                assert json.loads(answers) == answered[step], step
+        for step, text in rows:
+            if step in answered:  # as given; what the bot left out is stored empty
+                stored = json.loads(text)
+                given = answered[step]
+                assert {key: stored[key] for key in given} == given, step
+                assert all(stored[key] is None for key in stored.keys() - given.keys()), step
         kept = {step for step in answered if step == "about-you" or step.endswith(("-tlx", "-likert"))}
         assert kept <= set(stored_answers), "each questionnaire answered is stored"

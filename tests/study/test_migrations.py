@@ -5,6 +5,7 @@ import ast
 import fnmatch
 import json
 import shutil
+import threading
 import tomllib
 
 import pytest
@@ -64,6 +65,27 @@ def test_an_empty_database_migrates_to_head(empty_database_url):
 
     assert reached == database.head_revision()
     assert database.current_revision(empty_database_url) == reached
+    assert _table_names(empty_database_url) == TABLES
+
+
+def test_instances_that_start_together_migrate_once(empty_database_url):
+    """Several app instances upgrade the same empty database at once (docker compose up
+    --scale app=N): one migrates, the others wait for it and find the schema at head."""
+    errors: list[BaseException] = []
+
+    def upgrade() -> None:
+        try:
+            database.upgrade(empty_database_url)
+        except BaseException as error:
+            errors.append(error)
+
+    starting = [threading.Thread(target=upgrade) for _ in range(3)]
+    for thread in starting:
+        thread.start()
+    for thread in starting:
+        thread.join(timeout=120)
+    assert errors == []
+    assert database.current_revision(empty_database_url) == database.head_revision()
     assert _table_names(empty_database_url) == TABLES
 
 
