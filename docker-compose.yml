@@ -18,9 +18,19 @@ x-app: &app
     # reaches the app (no published port, an internal network), and the proxy replaces what
     # a client sends with the client's address (deploy/Caddyfile).
     FORWARDED_ALLOW_IPS: "*"
+  # Any other POINTANDGO_* setting (server/settings.py) can go in .env: the app takes those
+  # and leaves the rest of the file (Compose's own names) alone.
+  env_file: ${APP_ENV_FILE:-.env}
   # A small init as PID 1: signals reach the server, and orphaned simulation processes are
   # reaped.
   init: true
+  # A stop interrupts the running trials and stores their ends first (their logs flushed,
+  # each session closed within 2 s): more than Docker's default 10 s with several sessions.
+  stop_grace_period: 60s
+  logging: &logs
+    options:
+      max-size: "20m"
+      max-file: "5"
   networks: [backend]
 
 services:
@@ -80,6 +90,10 @@ services:
       - caddy-config:/config
     depends_on: [app]
     restart: unless-stopped
+    logging: *logs
+    # Names the proxy resolves are Docker's own or the host's, never tried under the host's
+    # search domains.
+    dns_search: ["."]
     networks: [edge, backend]
 
 networks:

@@ -155,6 +155,7 @@ class Stack:
             **IMAGES,
         }
         env_file = folder / "deploy.env"
+        settings["APP_ENV_FILE"] = str(env_file)  # the app's env_file too, as .env is
         env_file.write_text("".join(f"{name}={value}\n" for name, value in settings.items()))
         project = f"pointandgo-deploy-test-{os.getpid()}"
         return cls(project, env_file, ca_file, https_port, http_port)

@@ -1,5 +1,6 @@
-"""A backup as docs/database.md has it: pg_dump of the study database, restored into a
-new database, exports the same study, file for file."""
+"""A backup as docs/deployment.md has it: pg_dump of the study database, restored with psql
+into a new database (the documented commands, with another database's name), exports the
+same study, file for file."""
 
 import json
 

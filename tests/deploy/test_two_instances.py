@@ -46,15 +46,42 @@ def test_both_instances_are_healthy_and_serve_by_their_names(stack: Stack, insta
     assert set(answered) == set(instances), answered
 
 
+OWNED_PREFIXES = (
+    "/viewer",
+    "/live",
+    "/ws/sessions",
+    "/api/sessions",
+    "/admin/playbacks",
+    "/api/admin/playbacks",
+    "/admin/spectate",
+    "/api/admin/spectate",
+)
+"""The paths whose key names its owner (deploy/Caddyfile's @owned)."""
+
+
 def test_a_path_with_an_owners_name_goes_to_that_instance(stack: Stack, instances: dict[str, str]):
     tag = secrets.token_hex(4)
     for name in instances:
-        for prefix in ("/viewer", "/live", "/api/sessions", "/admin/spectate", "/api/admin/playbacks"):
+        for prefix in OWNED_PREFIXES:
             stack.request("GET", f"{prefix}/{name}.{tag}/")
     hits = _hits(stack, instances, rf"/\S+?/[a-z0-9-]+\.{tag}")
     for name in instances:
-        assert len(hits[name]) == 5, hits
+        assert len(hits[name]) == len(OWNED_PREFIXES), hits
         assert all(f"/{name}.{tag}" in path for path in hits[name]), hits
+
+
+@pytest.mark.parametrize("name", ["db", "proxy", "app", "localhost", "0", "example"])
+def test_a_key_that_names_no_instance_never_sends_the_proxy_elsewhere(stack: Stack, instances, name):
+    """Only a container's short id is an owner: another name in the path (the database, a
+    host of the network) is not connected to; the request goes to an instance, which
+    knows no such session."""
+    tag = secrets.token_hex(4)
+    answer = stack.request("GET", f"/api/sessions/{name}.{tag}/state")
+    assert answer.status == 404, (answer.status, answer.body[:200])
+    assert (
+        len([p for paths in _hits(stack, instances, rf"/api/sessions/{name}\.{tag}").values() for p in paths])
+        == 1
+    )
 
 
 def test_a_participants_requests_stay_on_one_instance(stack: Stack, instances: dict[str, str]):
