@@ -35,7 +35,10 @@ RUN dpkg-query -W libgomp1 > /dev/null 2>&1 || { apt-get update \
 RUN useradd --system --create-home --home-dir /home/pointandgo --shell /usr/sbin/nologin pointandgo
 COPY --from=build /opt/pointandgo /opt/pointandgo
 # POINTANDGO_HOST: the proxy reaches the app on the container's network, not on its loopback.
-ENV PATH=/opt/pointandgo/bin:$PATH PYTHONUNBUFFERED=1 POINTANDGO_HOST=0.0.0.0
+# POINTANDGO_ENVIRONMENT: the image is for serving others, so it refuses to start without a
+# real secret key, and its sandbox is off, unless told otherwise.
+ENV PATH=/opt/pointandgo/bin:$PATH PYTHONUNBUFFERED=1 POINTANDGO_HOST=0.0.0.0 \
+    POINTANDGO_ENVIRONMENT=production
 USER pointandgo
 # The home holds nothing: no .env for the settings to read (they come from the environment).
 WORKDIR /home/pointandgo

@@ -51,6 +51,17 @@ CLOSE_TRIAL_OVER = 4000
 CLOSE_SESSION_ENDED = 4410
 """... and once its session ended before the trial did (the trial runs again)."""
 INTERRUPTED = "interrupted"
+CONNECTION_LOST = frozenset({1001, 1006, 1011, 1012, 1013, 1014})
+"""Close codes of a connection lost with the server, not of a trial's end: going away, none
+(dropped), an error, a restart, try again later, a bad gateway (the proxy's instance gone)."""
+LOST = "lost"
+CUT_OFF_WAIT_S = 120.0
+"""How long a participant whose connection dropped waits to learn, from the participant API
+as the page polls it, that the run was cut off [s]: an instance gone is judged so after
+its heartbeat's expiry (10 s) and a whole expiry of another's own heartbeats, a page away
+after the reconnect grace (15 s)."""
+CUT_OFF_POLL_S = 1.0
+"""How often it asks (web/static/participant.js, TRIAL_POLL_MS)."""
 CLOSE_WORDS = {"Task done": "success", "Time is up": "timeout", "practice has ended": "abandoned"}
 """How the page tells a trial's end, when the socket closes before a last HUD state says
 it (server/trials/runner.py TRIAL_CLOSINGS: the sentences the participant reads)."""
@@ -132,6 +143,8 @@ class LiveTrial:
         except (OSError, websockets.InvalidHandshake) as error:
             raise UnreachableError(f"the trial's sockets cannot be opened: {error}") from None
         outcome, switches, found = result
+        if outcome == LOST:
+            outcome = await self._until_cut_off(int(started["trial"]))
         return TrialOutcome(
             step=str(started["step"]),
             trial=int(started["trial"]),
@@ -144,6 +157,20 @@ class LiveTrial:
             sent=self.sent,
             system=found,
             hud={key: self.hud.get(key) for key in ("t", "mode_switches", "outcome", "success")},
+        )
+
+    async def _until_cut_off(self, trial_id: int) -> str:
+        """After the connection dropped: wait, as the page does, until the participant API
+        no longer has the trial running (it was cut off: it runs again), then INTERRUPTED.
+        An API that cannot be reached stops the participant (UnreachableError)."""
+        deadline = time.monotonic() + CUT_OFF_WAIT_S
+        while time.monotonic() < deadline:
+            running = await self.api.trial()
+            if running is None or running.get("trial") != trial_id:
+                return INTERRUPTED
+            await asyncio.sleep(CUT_OFF_POLL_S)
+        raise RefusedError(
+            f"the connection to trial {trial_id} dropped, and it still ran {CUT_OFF_WAIT_S:g} s on"
         )
 
     def _view_fps(self) -> float | None:
@@ -354,6 +381,8 @@ class LiveTrial:
             return str(self.hud.get("outcome") or said or "over"), 0, None
         if code == CLOSE_SESSION_ENDED:  # stopped before its end: it runs again
             return INTERRUPTED, 0, None
+        if code in CONNECTION_LOST:  # its server gone: the API says what became of the trial
+            return LOST, 0, None
         raise RefusedError(f"the trial's socket closed with {code}: {reason}")
 
     async def _send(

@@ -8,6 +8,11 @@ back at once), on SQLite a lock on a file beside the database, for the whole dat
 (SQLite is one host's, with one writer: several instances need PostgreSQL). Its row in
 ``instance`` says when it last beat; one older than the expiry is gone, and another
 instance interrupts its running trials (server/trials/runner.py).
+
+Times are the database's (PostgreSQL's ``now()``): instances on several hosts need not
+agree on the time. An instance judges others gone only once it has itself beaten without
+a miss for a whole expiry (:meth:`InstanceRegistry.judges`): after the database was away,
+every heartbeat is old, its own included, and none is gone for that.
 """
 
 from __future__ import annotations
@@ -16,9 +21,10 @@ import contextlib
 import fcntl
 import logging
 import secrets
+import time
 import zlib
 from collections.abc import Iterator
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +74,8 @@ class InstanceRegistry:
         self.run = secrets.token_hex(8)
         self._check = key_check(key)
         self._held = contextlib.ExitStack()
+        self._beating_since: float | None = None
+        """Since when every heartbeat was written (time.monotonic() [s]; None: the last failed)."""
 
     def register(self) -> None:
         """Take the name and write this instance's row; DatabaseError if the name is taken,
@@ -75,7 +83,7 @@ class InstanceRegistry:
         self._held.enter_context(self._hold_name())
         try:
             with Session(self.engine) as db, db.begin():
-                now = utc_now()
+                now = self._now(db)
                 for other in db.exec(select(Instance).where(col(Instance.name) != self.name)):
                     if self._fresh(other, now) and other.key_check != self._check:
                         raise DatabaseError(another_key(other.name))
@@ -83,27 +91,43 @@ class InstanceRegistry:
         except BaseException:
             self._held.close()
             raise
+        self._beating_since = time.monotonic()
         log.info("instance %s registered (run %s)", self.name, self.run)
 
     def beat(self) -> None:
-        """Write the heartbeat. A row that is not this run's (an instance deemed gone while
-        it stalled had its row deleted) is written again."""
-        with Session(self.engine) as db, db.begin():
-            now = utc_now()
-            updated: sa.CursorResult[Any] = db.execute(  # type: ignore[assignment]
-                sa.update(Instance)
-                .where(col(Instance.name) == self.name, col(Instance.run) == self.run)
-                .values(heartbeat_at=now)
-            )
-            if updated.rowcount == 0:
-                log.warning(
-                    "instance %s: its registration had lapsed (a long stall?); written again", self.name
+        """Write the heartbeat. A row that is gone (an instance deemed gone while it stalled
+        had its row deleted) is written again; one that another run of this name wrote (the
+        name taken while this one's lock was lost with a database restart) is DatabaseError."""
+        try:
+            with Session(self.engine) as db, db.begin():
+                now = self._now(db)
+                updated: sa.CursorResult[Any] = db.execute(  # type: ignore[assignment]
+                    sa.update(Instance)
+                    .where(col(Instance.name) == self.name, col(Instance.run) == self.run)
+                    .values(heartbeat_at=now)
                 )
-                self._write(db, now)
+                if updated.rowcount == 0:
+                    other = db.get(Instance, self.name)
+                    if other is not None and self._fresh(other, now):
+                        raise DatabaseError(name_taken(self.name))
+                    log.warning("instance %s: its registration had lapsed; written again", self.name)
+                    self._write(db, now)
+        except BaseException:
+            self._beating_since = None
+            raise
+        if self._beating_since is None:
+            self._beating_since = time.monotonic()
+
+    def judges(self) -> bool:
+        """Whether this instance may judge others gone: it has beaten without a miss for a
+        whole expiry, so that a heartbeat older than that is the other's silence, not the
+        database's."""
+        since = self._beating_since
+        return since is not None and time.monotonic() - since >= self.expiry.total_seconds()
 
     def alive(self, db: Session) -> set[str]:
         """The names of the instances whose heartbeat has not expired (this one's included)."""
-        cutoff = utc_now() - self.expiry
+        cutoff = self._now(db) - self.expiry
         names = db.exec(select(Instance.name).where(col(Instance.heartbeat_at) >= cutoff))
         return {*names, self.name}
 
@@ -111,11 +135,11 @@ class InstanceRegistry:
         if name == self.name:
             return True
         row = db.get(Instance, name)
-        return row is not None and self._fresh(row, utc_now())
+        return row is not None and self._fresh(row, self._now(db))
 
     def forget_gone(self, db: Session) -> None:
         """Delete the rows of instances whose heartbeat has expired (their trials interrupted first)."""
-        cutoff = utc_now() - self.expiry
+        cutoff = self._now(db) - self.expiry
         db.execute(
             sa.delete(Instance).where(col(Instance.heartbeat_at) < cutoff, col(Instance.name) != self.name)
         )
@@ -131,6 +155,15 @@ class InstanceRegistry:
             log.warning("instance %s: its registration could not be deleted (%s)", self.name, error)
         finally:
             self._held.close()
+
+    @staticmethod
+    def _now(db: Session) -> datetime:
+        """The database's time (PostgreSQL's, at its transaction's start), or this host's on
+        SQLite (a database of one host)."""
+        if db.get_bind().dialect.name == "postgresql":
+            moment: datetime = db.execute(sa.select(sa.func.now())).scalar_one()
+            return moment.astimezone(UTC)
+        return utc_now()
 
     def _fresh(self, row: Instance, now: datetime) -> bool:
         return row.heartbeat_at >= now - self.expiry

@@ -28,10 +28,11 @@ KEY_CHECK_TEXT = b"pointandgo: the key instances share"
 
 
 def signing_key(settings: Settings) -> bytes:
-    """The configured secret key; in development without one, a random key of this process
-    (Settings refuses that in production)."""
-    if settings.secret_key is not None:
-        return settings.secret_key.get_secret_value().encode()
+    """The configured secret key; in development without one (or with a blank one: .env's
+    empty line), a random key of this process (Settings refuses that in production)."""
+    given = "" if settings.secret_key is None else settings.secret_key.get_secret_value()
+    if given.strip():
+        return given.encode()
     log.warning(
         "no POINTANDGO_SECRET_KEY: login forms and trial sessions are signed with a random key of this"
         " server process (a login form opened before a restart must be reloaded, and no other instance"

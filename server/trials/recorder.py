@@ -19,7 +19,7 @@ import time
 from collections import deque
 
 import sqlalchemy as sa
-from sqlmodel import Session, select
+from sqlmodel import Session, col, select
 
 from server.live.trial_log import Ticks
 from study.storage.tables import TickBatch, Trial, TrialEvent
@@ -36,6 +36,10 @@ STATS_KEPT = 100_000
 """Commit times and delays kept for the figures (a 5-minute trial makes 1200 batches)."""
 
 
+class TrialOverError(Exception):
+    """A batch of a trial whose end is stored already."""
+
+
 class Recorder:
     """Writes the batches it is given, in order, in one thread. Thread-safe."""
 
@@ -45,7 +49,6 @@ class Recorder:
         self._busy = False  # a batch taken from the queue and not yet written (or failed)
         self._closing = False
         self._changed = threading.Condition()
-        self._preset_versions: dict[int, str] = {}
         self.failed: list[Ticks] = []
         """Batches that could not be written (each logged with its error), kept for the operator."""
         self.commit_s: deque[float] = deque(maxlen=STATS_KEPT)
@@ -124,6 +127,10 @@ class Recorder:
                 log.warning(
                     "trial %s: tick batch %s not written yet (%s); retrying", batch.trial_id, batch.seq, error
                 )
+            except TrialOverError as error:
+                log.warning("trial %s: tick batch %s kept, not stored: %s", batch.trial_id, batch.seq, error)
+                self.failed.append(batch)
+                return True
             except Exception:
                 if not self._already_written(batch):
                     log.exception(
@@ -140,7 +147,7 @@ class Recorder:
     def _write(self, batch: Ticks) -> None:
         began = time.monotonic()
         with Session(self.engine) as session:
-            version = self._preset_version(session, batch.trial_id)
+            version = self._running_trials_version(session, batch.trial_id)
             session.add(
                 TickBatch(
                     trial_id=batch.trial_id,
@@ -169,13 +176,20 @@ class Recorder:
         self.commit_s.append(done - began)
         self.delay_s.append(done - batch.first_tick_s)
 
-    def _preset_version(self, session: Session, trial_id: int) -> str:
-        version = self._preset_versions.get(trial_id)
-        if version is None:
-            trial = session.get(Trial, trial_id)
-            if trial is None:
-                raise LookupError(f"there is no trial {trial_id} to record ticks of")
-            version = self._preset_versions[trial_id] = trial.preset_version
+    def _running_trials_version(self, session: Session, trial_id: int) -> str:
+        """The preset version of the trial, which must still run: its row is held (shared)
+        until the batch is committed, so that no end is stored between. A batch of a trial
+        that has ended is refused (TrialOverError): another instance ended it, this one
+        having been deemed gone (a long stall), and the first end stays the trial's."""
+        query = select(Trial.outcome, Trial.preset_version).where(col(Trial.id) == trial_id)
+        if session.get_bind().dialect.name == "postgresql":
+            query = query.with_for_update(read=True)
+        found = session.exec(query).first()
+        if found is None:
+            raise LookupError(f"there is no trial {trial_id} to record ticks of")
+        outcome, version = found
+        if outcome != "running":
+            raise TrialOverError(f"it arrived after the trial's end ({outcome}) was stored")
         return version
 
     def _already_written(self, batch: Ticks) -> bool:

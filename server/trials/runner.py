@@ -220,6 +220,8 @@ class Ending:
     outcome: str
     reason: str | None = None
     session_ended: bool = False
+    foreign: bool = False
+    """A trial of another instance, which is gone: stored here, with no session of ours."""
 
 
 class TrialRunner:
@@ -246,6 +248,7 @@ class TrialRunner:
         self._starts: dict[str, threading.Lock] = {}  # one start at a time per participant
         self._endings: queue.SimpleQueue[Ending | None] = queue.SimpleQueue()
         self._alive: set[str] = {here.name}  # the instances alive at the last heartbeat
+        self._foreign: set[int] = set()  # trials of gone instances whose end is queued
         self._worker = threading.Thread(target=self._store_endings, name="trial-ends", daemon=True)
         self._worker.start()
 
@@ -391,20 +394,22 @@ class TrialRunner:
                 self._endings.put(Ending(live.trial_id, "interrupted", page_away(self._grace_s)))
 
     def interrupt_left_running(self) -> int:
-        """At start: the trials still running in the database that no other live instance
-        runs were cut off with their server (this instance's earlier run, or one that is
-        gone); each is interrupted. Returns how many were."""
+        """At start: the trials this instance's earlier run left running, and those of a
+        server from before instances (none recorded), were cut off with it; each is
+        interrupted. Returns how many were. Another instance's are left to :meth:`sync`,
+        which judges whether that instance is gone."""
         with Session(self._engine) as db:
             self._alive = self._here.alive(db)
-            count = interrupt_running(db, SERVER_RESTARTED, spare=self.alive_elsewhere())
+            count = interrupt_running(db, SERVER_RESTARTED, instance=self._here.name)
         if count:
             log.warning("%d trial(s) left running by a stopped server were interrupted", count)
         return count
 
     def sync(self) -> None:
-        """Every heartbeat (after :meth:`InstanceRegistry.beat`): end the trials here whose
-        end another instance asked for, close those another instance ended (this one was
-        deemed gone while it stalled), and interrupt the trials of instances that are gone."""
+        """Every heartbeat: end the trials here whose end another instance asked for, close
+        those another instance ended (this one was deemed gone while it stalled), and, once
+        this instance may judge (:meth:`InstanceRegistry.judges`), interrupt the trials of
+        instances that are gone. The ends are stored by the runner's thread."""
         with self._lock:
             here = [trial_id for trial_id, live in self._live.items() if not live.ending]
         with Session(self._engine) as db:
@@ -416,18 +421,24 @@ class TrialRunner:
                 for ended_id in db.exec(query):
                     assert ended_id is not None
                     self._endings.put(Ending(ended_id, "interrupted", "another instance ended it"))
+            if not self._here.judges():
+                return
             gone = db.exec(
-                select(Trial).where(
+                select(Trial.id, Trial.instance).where(
                     col(Trial.outcome) == "running",
                     col(Trial.instance).is_not(None),
                     col(Trial.instance).not_in(list(alive)),
                 )
             ).all()
-            ids = [(trial.id, trial.instance) for trial in gone if trial.id is not None]
-        for trial_id, owner in ids:
+        for trial_id, owner in gone:
+            assert trial_id is not None
             assert owner is not None
+            with self._lock:
+                if trial_id in self._foreign:
+                    continue  # queued already
+                self._foreign.add(trial_id)
             log.warning("trial %d: its instance %s is gone; interrupted here", trial_id, owner)
-            self._store(trial_id, "interrupted", instance_gone(owner), live=None, patience_s=0.0)
+            self._endings.put(Ending(trial_id, "interrupted", instance_gone(owner), foreign=True))
         with Session(self._engine) as db, db.begin():
             self._here.forget_gone(db)
 
@@ -546,9 +557,16 @@ class TrialRunner:
     def _store_endings(self) -> None:
         while (ending := self._endings.get()) is not None:
             try:
-                self._end(ending)
+                if ending.foreign:
+                    self._store(ending.trial_id, ending.outcome, ending.reason, live=None, patience_s=0.0)
+                else:
+                    self._end(ending)
             except Exception:
                 log.exception("trial %d: its end (%s) could not be stored", ending.trial_id, ending.outcome)
+            finally:
+                if ending.foreign:
+                    with self._lock:
+                        self._foreign.discard(ending.trial_id)
 
     def _claim(self, trial_id: int) -> LiveTrial | None:
         """The live trial, for the one caller that stores its end (None: not running

@@ -65,7 +65,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 asyncio.create_task(_reap(app.state.sessions)),
                 asyncio.create_task(_reap(app.state.playbacks)),
                 asyncio.create_task(_watch_trials(trials, app.state.drivers)),
-                asyncio.create_task(_heartbeat(here, trials, settings.instance_heartbeat_s)),
+                asyncio.create_task(_heartbeat(here, settings.instance_heartbeat_s)),
+                asyncio.create_task(_sync(trials, settings.instance_heartbeat_s)),
             ]
             try:
                 yield
@@ -137,19 +138,30 @@ async def _reap(live: LiveSessions | Playbacks) -> None:
         await asyncio.to_thread(live.close_idle)  # closing waits for processes: not on the loop
 
 
-async def _heartbeat(here: InstanceRegistry, trials: TrialRunner, period_s: float) -> None:
-    """Write this instance's heartbeat, then settle what the other instances asked of it
-    or left (TrialRunner.sync), every ``period_s``; a database that does not answer is
-    tried again at the next."""
+async def _heartbeat(here: InstanceRegistry, period_s: float) -> None:
+    """Write this instance's heartbeat every ``period_s``, and nothing else, so that no
+    other work delays it; a database that does not answer is tried again at the next."""
     while True:
         await asyncio.sleep(period_s)
         try:
             await asyncio.to_thread(here.beat)
-            await asyncio.to_thread(trials.sync)
         except TRANSIENT as error:
             log.warning("instance %s: no heartbeat written (%s); trying again", here.name, error)
         except Exception:
             log.exception("instance %s: its heartbeat failed", here.name)
+
+
+async def _sync(trials: TrialRunner, period_s: float) -> None:
+    """Settle what the other instances asked of this one or left (TrialRunner.sync), every
+    ``period_s``; the ends it finds are stored by the runner's thread."""
+    while True:
+        await asyncio.sleep(period_s)
+        try:
+            await asyncio.to_thread(trials.sync)
+        except TRANSIENT as error:
+            log.warning("the trials of other instances not looked at (%s); trying again", error)
+        except Exception:
+            log.exception("the trials of other instances could not be looked at")
 
 
 async def _watch_trials(trials: TrialRunner, drivers: input_socket.Drivers) -> None:

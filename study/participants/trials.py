@@ -163,16 +163,17 @@ def finish_trial(
     return trial
 
 
-def interrupt_running(session: Session, reason: str, *, spare: Collection[str] = ()) -> int:
-    """Mark every running trial interrupted but those of the instances named in ``spare``
-    (at an instance's start: those of the other instances alive; the trials of the rest
-    died with their sessions); returns how many were. Each runs again at its
-    participant's next start."""
+def interrupt_running(session: Session, reason: str, *, instance: str | None = None) -> int:
+    """Mark every running trial interrupted (at a server's start: their sessions died with
+    the last server), or with ``instance``, only those that instance ran and those no
+    instance runs (at an instance's start: the others' trials are theirs, or, once their
+    heartbeat has expired, the other instances' to interrupt); returns how many were.
+    Each runs again at its participant's next start."""
     with committed(session):
         now = utc_now()
         query = select(Trial).where(col(Trial.outcome) == "running")
-        if spare:
-            query = query.where(col(Trial.instance).is_(None) | col(Trial.instance).not_in(list(spare)))
+        if instance is not None:
+            query = query.where(col(Trial.instance).is_(None) | (col(Trial.instance) == instance))
         running = list(session.exec(query))
         for trial in running:
             end_trial(session, trial, "interrupted", now, reason=reason)

@@ -31,8 +31,12 @@ pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (
 
 LIMIT_S = 11.0
 REAL_TIME = 0.98
-"""The lowest real-time factor (over a second, as the server measures it) of a session
-that keeps real time."""
+"""The lowest real-time factor of a session that keeps real time, over the trial: its
+simulated time against the wall's, from the first to the last look."""
+NO_STALL = 0.9
+"""The lowest real-time factor over any one second (as the server measures it): a moment
+of a loaded machine (the other test worker's) costs a second a few percent, a session
+held up by its viewer would lose whole seconds."""
 RECEIVE_BUFFER = 4096
 """The stalled client's socket buffer [bytes]: a few frames' worth."""
 READ_EVERY_S = 2.0
@@ -77,6 +81,7 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
     stalled, watching = make_participants(database_url, count=2, systems=["cartesian"], limit_s=LIMIT_S)
     log = tmp_path / "server.log"
     lowest: dict[int, float] = {}
+    seen: dict[int, list[tuple[float, float]]] = {}  # trial -> (wall [s], simulated [s]) looks
     with running_server(log=log, environment={"POINTANDGO_DATABASE_URL": database_url}) as url:
         admin = AdminApi(url, account.name, account.password)
         bots = [start_bot(url, stalled, view=False, speed=1.0), start_bot(url, watching, speed=1.0)]
@@ -107,6 +112,7 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
                         and session["t"] > 1.0
                     ):
                         lowest[session["trial_id"]] = min(rtf, lowest.get(session["trial_id"], rtf))
+                        seen.setdefault(session["trial_id"], []).append((time.monotonic(), session["t"]))
                 time.sleep(0.25)
         finally:
             stop.set()
@@ -121,7 +127,9 @@ def test_a_viewer_that_reads_slowly_slows_no_session(database_url, tmp_path, mon
     assert [trial["outcome"] in ("success", "timeout") for trial in trials] == [True, True]
     assert joined["trial"] == trials[0]["trial"], "the stalled viewer watched the first bot's trial"
     for trial in trials:
-        assert lowest[trial["trial"]] >= REAL_TIME, (trial["trial"], lowest)
+        (wall_0, t_0), *_, (wall_1, t_1) = seen[trial["trial"]]
+        assert (t_1 - t_0) / (wall_1 - wall_0) >= REAL_TIME, (trial["trial"], seen[trial["trial"]])
+        assert lowest[trial["trial"]] >= NO_STALL, (trial["trial"], lowest)
     assert trials[1]["view_fps"] >= WATCHED_FPS
     assert all(event.is_set() for event in opened), "both stalled clients had the view open"
     # the stall was real: the slow client took a message now and then (one every 2 s for

@@ -62,8 +62,11 @@ def test_the_test_command_sets_up_before_anything_else(monkeypatch):
     assert steps[-1] == "pytest"
 
 
-def test_ci_runs_the_readme_command_only():
+def test_ci_runs_the_readme_commands_only():
+    """The README's test command, then its deployment test, and nothing else."""
     script = (ROOT / ".ci" / "run").read_text()
     commands = [line for line in script.splitlines() if line and not line.startswith("#")]
-    assert commands[-1] == "python3 dev.py test"
-    assert "apt-get" not in "\n".join(commands), "dev.py test installs the packages"
+    assert commands[-2:] == ["python3 dev.py test", "python3 dev.py test-deploy"]
+    readme = (ROOT / "README.md").read_text()
+    assert all(command in readme for command in commands[-2:])
+    assert "apt-get" not in "\n".join(commands), "dev.py installs the packages"

@@ -1,9 +1,9 @@
 """Participants split over two app instances on one database, one instance killed in the
 middle of their trials: what it ran is interrupted by the other once its heartbeat has
-expired, its participants come back (their bots started again on the same links, as a
-person reopens theirs) and run the interrupted step again on the instance left, the
-other instance's participants go on untouched, and every trial, answer and tick is in
-the database once."""
+expired, its participants (their pages, the bots, waiting as the page does for the
+participant API to say the run was cut off) run the interrupted step again on the
+instance left, the other instance's participants go on untouched, and every trial,
+answer and tick is in the database once."""
 
 from __future__ import annotations
 
@@ -159,8 +159,6 @@ def test_a_killed_instances_participants_run_again_on_the_other(stack: Stack, sp
     run(["docker", "kill", instances[victim]])
     killed_at = time.monotonic()
 
-    for bot in chosen[victim]:  # its sockets dropped: the bot stops, saying why
-        assert bot.process.wait(timeout=60) == 1
     for bot in chosen[victim]:
         trial_id = running[bot.token][0]
         ((outcome, reason),) = _until(
@@ -172,6 +170,8 @@ def test_a_killed_instances_participants_run_again_on_the_other(stack: Stack, sp
             f"trial {trial_id} interrupted",
         )
         assert (outcome, reason) == ("interrupted", instance_gone(victim))
+        ((reached,),) = stack.psql(f"SELECT max(t_last) FROM tick_batch WHERE trial_id = {trial_id}")
+        assert float(reached) >= running[bot.token][2], "what it recorded before the kill is kept"
     assert time.monotonic() - killed_at >= EXPIRY_S - 1.0, "not before the heartbeat expired"
 
     for bot in chosen[survivor]:  # untouched: its first trial runs on, or ended by its own rules
@@ -180,10 +180,8 @@ def test_a_killed_instances_participants_run_again_on_the_other(stack: Stack, sp
             f"SELECT outcome, coalesce(outcome_reason, '') FROM trial WHERE id = {running[bot.token][0]}"
         )
         assert outcome != "interrupted", reason
-
-    for bot in chosen[victim]:  # the person opens their link again
-        bot.start(stack)
-    for bot in chosen[victim]:
+    for bot in chosen[victim]:  # its participants' connections dropped: they waited, and go on
+        assert bot.process.poll() is None, "a participant whose instance died goes on by itself"
         again = _until(
             lambda bot=bot: (r := _running(stack, bot.token)) and r[0] != running[bot.token][0] and r,
             f"a new trial of {bot.token[:6]}",

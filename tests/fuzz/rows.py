@@ -12,6 +12,9 @@ from sqlmodel import SQLModel
 
 import study.storage.tables  # noqa: F401  (every table in the metadata)
 
+VOLATILE = {"instance": {"heartbeat_at"}}
+"""Columns that change by themselves, whatever comes in: an instance's heartbeat, written
+every few seconds (server/instances/registry.py). Its other columns are compared."""
 Row = dict[str, Any]
 Snapshot = dict[str, dict[tuple[Any, ...], Row]]
 """Table name -> primary key -> the row's columns."""
@@ -23,7 +26,8 @@ def snapshot(engine: sa.Engine) -> Snapshot:
     with engine.connect() as connection:
         for table in SQLModel.metadata.sorted_tables:
             keys = [column.name for column in table.primary_key.columns]
-            rows = (dict(row._mapping) for row in connection.execute(sa.select(table)))
+            columns = [column for column in table.columns if column.name not in VOLATILE.get(table.name, ())]
+            rows = (dict(row._mapping) for row in connection.execute(sa.select(*columns)))
             taken[table.name] = {tuple(row[key] for key in keys): row for row in rows}
     return taken
 

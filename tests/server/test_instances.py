@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
+import time
 from datetime import timedelta
 
 import pytest
@@ -17,7 +18,7 @@ from sqlmodel import Session, col, select
 
 from server.instances.names import check_name, routed, split
 from server.instances.registry import InstanceRegistry
-from server.instances.signing import key_check, trial_session_token
+from server.instances.signing import key_check, signing_key, trial_session_token
 from server.settings import Settings
 from server.trials.runner import ABANDONED, RunsElsewhere, instance_gone
 from server.webapp.app import create_app
@@ -250,10 +251,23 @@ def test_the_trials_of_an_instance_that_is_gone_are_interrupted_and_run_again_el
     token = _participant(engine)
     session = alpha.start(token, "b1-trial-1")
     first = session.trial.trial_id
-    _age(engine, "alpha")  # alpha stopped answering: no heartbeat for an hour
-    beta.sync()
-    trial = _trial(engine, first)
-    assert (trial.outcome, trial.outcome_reason) == ("interrupted", instance_gone("alpha"))
+    with _stick(session, x=0.5):  # its page drives it: batches are recorded
+        until(lambda: len(_records(engine, first)) >= 20, timeout_s=10.0)
+        _age(engine, "alpha")  # alpha stopped answering: no heartbeat for an hour
+        beta._here.beat()
+        beta.sync()
+        assert _trial(engine, first).outcome == "running", (
+            "an instance that has not beaten for a whole expiry itself judges none gone:"
+            " the database may have been away, and every heartbeat is old for that"
+        )
+        beta._here._beating_since -= EXPIRY_S  # beta has beaten without a miss for an expiry
+        beta.sync()
+        trial = until(lambda: (t := _trial(engine, first)).outcome != "running" and t, timeout_s=10.0)
+        assert (trial.outcome, trial.outcome_reason) == ("interrupted", instance_gone("alpha"))
+        time.sleep(1.0)  # alpha's session goes on recording until alpha looks again
+    assert len(_records(engine, first)) == _trial(engine, first).ticks, "no batch after its end"
+    refused = [batch for batch in alpha._recorder.failed if batch.trial_id == first]
+    assert refused, "alpha's later batches were kept, not stored in a trial another ended"
     again = beta.start(token, "b1-trial-1")
     retried = _trial(engine, again.trial.trial_id)
     assert (retried.attempt, retried.instance, retried.outcome) == (2, "beta", "running")
@@ -263,6 +277,14 @@ def test_the_trials_of_an_instance_that_is_gone_are_interrupted_and_run_again_el
     assert _trial(engine, first).outcome_reason == instance_gone("alpha"), "the first end stays"
     with pytest.raises(RunsElsewhere):
         alpha.start(token, "b1-trial-1")
+
+
+def test_a_blank_secret_key_is_no_key(caplog):
+    """.env.example's empty line in development: a random key of the process, not b""."""
+    keys = {signing_key(Settings(secret_key=blank)) for blank in ("", "   ", "")}
+    assert len(keys) == 3
+    assert all(len(key) == 32 for key in keys)
+    assert "no POINTANDGO_SECRET_KEY" in caplog.text
 
 
 def test_the_participants_api_on_either_instance_gives_the_owners_addresses(postgresql_engine):
