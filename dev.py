@@ -119,7 +119,7 @@ def test() -> None:
     # study, a server, a browser) is made once, the long modules first (tests/conftest.py);
     # the browser tests that draw the 3D view after, on their own (two software-rendered
     # 3D views at once, and one misses its time-outs).
-    sh(BIN / "pytest", "-n", "2", "--dist", "loadfile", "--no-loadscope-reorder", "-m", "not view3d")
+    sh(BIN / "pytest", "-n", "3", "--dist", "loadfile", "--no-loadscope-reorder", "-m", "not view3d")
     sh(BIN / "pytest", "-m", "view3d", "tests/browser")
 
 
