@@ -29,7 +29,7 @@ from server.background import running_server
 from study.accounts.experimenters import create_experimenter
 from study.protocol.presets import load_preset
 from study.storage.database import make_engine, upgrade
-from tests.browser.conftest import FAKE_GAMEPAD, chromium
+from tests.browser.conftest import FAKE_GAMEPAD, chromium, stand_in_views
 from tests.databases import sqlite_url
 from tests.waiting import until
 
@@ -234,10 +234,13 @@ def _new_study_by_keyboard(page) -> None:
 def _spectate_the_participant(admin: Admin, elsewhere, link: str) -> None:
     """The participant (another browser, the fake gamepad) tries the first system in its
     tutorial while the experimenter watches, then runs the practice trial and the first
-    recorded one."""
+    recorded one. The experimenter's view is the trial's own, drawn; the participant's
+    page has stand-ins for its views (tests/browser/conftest.py: two views drawn in
+    software at once starve both), which it takes for views that have drawn."""
     page = admin.page
     participant = elsewhere.new_context(viewport={"width": 960, "height": 600})
     participant.add_init_script(FAKE_GAMEPAD)
+    stand_in_views(participant)
     theirs = participant.new_page()
     api = link.replace("/p/", "/api/p/")
     for key, body in (("welcome", {}), ("consent", {"consent": True}), ("about-you", {}), ("joystick", {})):
