@@ -99,24 +99,8 @@ def visit(stack: Stack) -> Visit:
     """A participant of the paper's study who did its first steps and its tutorial's free
     practice, then stayed HELD_OPEN_S in the practice trial after it and left (the bot
     stopped). Returned once the database holds no trial of theirs still running."""
-    created = stack.exec(
-        "app",
-        "pointandgo",
-        "study",
-        "create",
-        "--preset",
-        "paper-user-study",
-        "--participants",
-        "1",
-        "--contact",
-        CONTACT,
-        "--base-url",
-        stack.base_url,
-        "--json",
-    )
-    made = json.loads(created.splitlines()[-1])
-    (participant,) = made["participants"]
-    visit = Visit(made["study"], participant["link"].rsplit("/", 1)[1], participant["link"])
+    study, (link,) = create_study(stack, participants=1)
+    visit = Visit(study, link.rsplit("/", 1)[1], link)
     bot = subprocess.Popen(
         [sys.executable, "-m", "server.cli", "bot", visit.link, "--json", "--seed", "3", "--speed", "4"],
         cwd=ROOT,
@@ -138,6 +122,18 @@ def visit(stack: Stack) -> Visit:
         bot.wait(timeout=30)
     _until_nothing_runs(stack, visit)
     return visit
+
+
+def create_study(stack: Stack, participants: int) -> tuple[int, list[str]]:
+    """A study of the paper's preset made with the CLI in an app container: its id and
+    its participants' links (the proxy's address)."""
+    created = stack.exec(
+        "app",
+        *("pointandgo", "study", "create", "--preset", "paper-user-study"),
+        *("--participants", str(participants), "--contact", CONTACT, "--base-url", stack.base_url, "--json"),
+    )
+    made = json.loads(created.splitlines()[-1])
+    return made["study"], [participant["link"] for participant in made["participants"]]
 
 
 def _lines(bot: subprocess.Popen) -> queue.Queue:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import pytest
 
 from server.trials.runner import instance_gone
-from tests.deploy.conftest import BOT_LINE_WITHIN_S, CONTACT, _lines
+from tests.deploy.conftest import BOT_LINE_WITHIN_S, _lines, create_study
 from tests.deploy.stack import ROOT, Stack, run
 
 PER_INSTANCE = 2
@@ -88,20 +88,7 @@ def split(stack: Stack) -> Iterator[tuple[dict[str, str], dict[str, list[Bot]]]]
     try:
         containers = stack.containers("app")
         instances = {stack.inspect(c)["Config"]["Hostname"]: c for c in containers}
-        created = stack.exec(
-            "app",
-            *(
-                "pointandgo",
-                "study",
-                "create",
-                "--preset",
-                "paper-user-study",
-                "--participants",
-                str(ENROLLED),
-            ),
-            *("--contact", CONTACT, "--base-url", stack.base_url, "--json"),
-        )
-        links = [p["link"] for p in json.loads(created.splitlines()[-1])["participants"]]
+        _, links = create_study(stack, participants=ENROLLED)
         for link in links:
             assert stack.request("GET", "/api/p/" + link.rsplit("/", 1)[1]).status == 200
         where = collections.defaultdict(list)

@@ -120,3 +120,20 @@ def test_a_stopped_instances_participants_go_to_the_other(stack: Stack, instance
         assert stack.request("GET", f"/api/p/{token}?after-stop").status == 404  # the app's, not a 502
     after = _hits(stack, {kept: instances[kept]}, rf"/api/p/{tag}\d+\?after-stop")[kept]
     assert len(after) == len(moved)
+
+
+def test_every_login_goes_to_one_instance(stack: Stack, instances: dict[str, str]):
+    """So that failed logins are counted, and passwords checked in turn, as on one server."""
+    tag = secrets.token_hex(4)
+    for number in range(REQUESTS // 2):
+        assert stack.request("GET", f"/admin/login?{tag}={number}").status == 200
+    hits = _hits(stack, instances, rf"/admin/login\?{tag}")
+    assert sorted(len(paths) for paths in hits.values()) == [0, REQUESTS // 2], hits
+
+
+def test_the_sandbox_is_off(stack: Stack, instances: dict[str, str]):
+    """Production's default: only a study's participants start live sessions."""
+    body = json.dumps({"scene": "banana", "system": "png"}).encode()
+    started = stack.request("POST", "/api/sessions", headers={"content-type": "application/json"}, body=body)
+    assert started.status == 403
+    assert stack.request("GET", "/").status == 404
