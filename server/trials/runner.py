@@ -300,7 +300,7 @@ class TrialRunner:
                 if trial is None or trial.id is None or trial.instance == self._here.name:
                     return  # none runs, or ours has ended meanwhile
                 owner = trial.instance
-                if owner is None or not self._here.is_alive(db, owner):
+                if owner is None or not self._may_run(db, owner):
                     break  # nobody runs it: it is ended here
                 if asked != trial.id and ask_end(db, trial.id, "abandoned", reason, asked_by=self._here.name):
                     asked = trial.id
@@ -471,15 +471,21 @@ class TrialRunner:
                 self._elsewhere(db, trial)
 
     def _elsewhere(self, db: Session, trial: Trial) -> bool:
-        """For a running trial: RunsElsewhere when another live instance runs it; True
-        when it is an orphan (no instance runs it: interrupt it), False when it is ours."""
+        """For a running trial: RunsElsewhere when another instance that may live runs it;
+        True when it is an orphan (no instance runs it: interrupt it), False when it is ours."""
         owner = trial.instance
         assert trial.id is not None
         if owner == self._here.name:
             return False
-        if owner is not None and self._here.is_alive(db, owner):
+        if owner is not None and self._may_run(db, owner):
             raise RunsElsewhere(trial.id, owner, trial_session_token(owner, self._here.key, trial.id))
         return True
+
+    def _may_run(self, db: Session, owner: str) -> bool:
+        """Whether instance ``owner`` may still run its trials: its heartbeat is fresh, or
+        this instance cannot judge yet (InstanceRegistry.judges: the database may have been
+        away, and every heartbeat is old for that)."""
+        return self._here.is_alive(db, owner) or not self._here.judges()
 
     def _require_room(self) -> None:
         """Refuse a new trial on a full server before its Trial row is made: a run that

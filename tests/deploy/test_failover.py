@@ -108,11 +108,14 @@ def split(stack: Stack) -> Iterator[tuple[dict[str, str], dict[str, list[Bot]]]]
 
 
 def _running(stack: Stack, token: str) -> tuple[int, str, float] | None:
-    """The participant's running trial: (id, instance, simulated seconds stored)."""
+    """The participant's running practice or recorded trial: (id, instance, simulated
+    seconds stored). Not a tutorial's free practice: the participant's Continue ends that
+    one, as abandoned, however it was cut off, and its step does not run again."""
     rows = stack.psql(
         "SELECT t.id, t.instance, coalesce(max(b.t_last), 0) FROM trial t"
         " JOIN participant p ON p.id = t.participant_id LEFT JOIN tick_batch b ON b.trial_id = t.id"
-        f" WHERE p.token = '{token}' AND t.outcome = 'running' GROUP BY t.id, t.instance"
+        f" WHERE p.token = '{token}' AND t.outcome = 'running' AND t.kind <> 'free'"
+        " GROUP BY t.id, t.instance"
     )
     return None if not rows else (int(rows[0][0]), rows[0][1], float(rows[0][2]))
 

@@ -260,6 +260,8 @@ def test_the_trials_of_an_instance_that_is_gone_are_interrupted_and_run_again_el
             "an instance that has not beaten for a whole expiry itself judges none gone:"
             " the database may have been away, and every heartbeat is old for that"
         )
+        with pytest.raises(RunsElsewhere):  # nor takes the participant from it
+            beta.start(token, "b1-trial-1")
         beta._here._beating_since -= EXPIRY_S  # beta has beaten without a miss for an expiry
         beta.sync()
         trial = until(lambda: (t := _trial(engine, first)).outcome != "running" and t, timeout_s=10.0)

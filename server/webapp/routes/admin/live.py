@@ -48,12 +48,19 @@ TRIAL_FIELDS = ("id", "step_key", "block", "kind", "index", "attempt", "task", "
 ENDED_FIELDS = ("id", "step_key", "outcome", "outcome_reason", "completion_time_s", "mode_switches", "pauses")
 
 
-def watched_id(watched: str) -> int:
-    """The participant id of a watched key ``<owner>.<id>``; 404 for anything else."""
+def watched_id(watched: str) -> int | None:
+    """The participant id of a watched key ``<owner>.<id>``; None for anything else."""
     parts = split(watched)
-    if parts is None or not parts[1].isdecimal() or not 1 <= int(parts[1]) <= MAX_ID:
+    if parts is None or not parts[1].isascii() or not parts[1].isdecimal():
+        return None
+    return int(parts[1]) if 1 <= int(parts[1]) <= MAX_ID else None
+
+
+def _watched(watched: str) -> int:
+    found = watched_id(watched)
+    if found is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"{watched!r} is not <instance>.<participant id>.")
-    return int(parts[1])
+    return found
 
 
 def _participant(db: Session, participant_id: int) -> Participant:
@@ -90,7 +97,7 @@ def spectate_state(watched: str, db: DatabaseDep, trials: TrialsDep, request: Re
     """The HUD: the participant's running trial here (None: none runs here) with its
     session's state, whether it runs on another instance (``moved``), and the last
     trial that ended."""
-    participant_id = watched_id(watched)
+    participant_id = _watched(watched)
     participant = _participant(db, participant_id)
     session = trials.live(participant.token)
     recent = db.exec(
@@ -134,7 +141,7 @@ def _ended(trial: Trial) -> dict[str, Any]:
 def spectate_viewer_page(request: Request, watched: str, db: DatabaseDep, trials: TrialsDep) -> HTMLResponse:
     """The running trial's view (its socket is this path without the slash); 404 when no
     trial of the participant runs here: there is nothing to watch."""
-    session = trials.live(_participant(db, watched_id(watched)).token)
+    session = trials.live(_participant(db, _watched(watched)).token)
     if session is None or session.trial is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, NOT_LIVE)
     return client_page(request)
@@ -145,10 +152,9 @@ async def spectate_viewer_socket(websocket: WebSocket, watched: str) -> None:
     """The running trial's view, view-only; closed with CLOSE_NOT_LIVE when no trial runs
     here (or once it has ended: the page then reads how from the HUD)."""
     protocol = await accept_viewer(websocket)
-    parts = split(watched)
-    participant_id = int(parts[1]) if parts is not None and parts[1].isdecimal() else 0
+    participant_id = watched_id(watched)
     session = None
-    if 1 <= participant_id <= MAX_ID:
+    if participant_id is not None:
         session = await asyncio.to_thread(_live_session, websocket, participant_id)
     if session is None:
         await websocket.close(code=CLOSE_NOT_LIVE, reason=NOT_LIVE)
