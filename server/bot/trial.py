@@ -170,7 +170,7 @@ class LiveTrial:
                 return INTERRUPTED
             await asyncio.sleep(CUT_OFF_POLL_S)
         raise RefusedError(
-            f"the connection to trial {trial_id} dropped, and it still ran {CUT_OFF_WAIT_S:g} s on"
+            f"the connection to trial {trial_id} dropped, and it ran on for {CUT_OFF_WAIT_S:g} s"
         )
 
     def _view_fps(self) -> float | None:

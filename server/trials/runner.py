@@ -57,10 +57,16 @@ from server.live.trial_log import Ticks, TrialEnded, TrialSpec
 from server.settings import Settings
 from server.trials.recorder import RETRY_FIRST_S, RETRY_MAX_S, TRANSIENT, Recorder
 from study.metrics import MetricsError, TrialMetrics, trial_metrics
-from study.participants.progress import finish_trial, interrupt_running, participant_by_token, start_trial
+from study.participants.progress import (
+    finish_trial,
+    interrupt_running,
+    participant_by_token,
+    running_trial,
+    start_trial,
+)
 from study.participants.trials import ask_end, end_requests, guides_shown
 from study.protocol.flow import system_labels
-from study.storage.tables import Participant, TickBatch, Trial
+from study.storage.tables import TickBatch, Trial
 from study.ticklog import TickLogError, records_of
 
 log = logging.getLogger(__name__)
@@ -666,12 +672,7 @@ class TrialRunner:
 
 
 def _running_trial_of(db: Session, participant_token: str) -> Trial | None:
-    query = (
-        select(Trial)
-        .join(Participant, col(Participant.id) == col(Trial.participant_id))
-        .where(col(Participant.token) == participant_token, col(Trial.outcome) == "running")
-    )
-    return db.exec(query).first()
+    return running_trial(db, participant_by_token(db, participant_token))
 
 
 def stored_metrics(db: Session, trial_id: int) -> tuple[TrialMetrics | None, int]:

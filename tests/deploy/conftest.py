@@ -110,7 +110,7 @@ def visit(stack: Stack) -> Visit:
         text=True,
     )
     try:
-        lines = _lines(bot)
+        lines = bot_lines(bot)
         while not visit.first_trial:
             line = lines.get(timeout=BOT_LINE_WITHIN_S)
             assert line is not None, f"the bot ended: {bot.wait(timeout=30)} {bot.stderr.read()[-2000:]}"
@@ -136,7 +136,7 @@ def create_study(stack: Stack, participants: int) -> tuple[int, list[str]]:
     return made["study"], [participant["link"] for participant in made["participants"]]
 
 
-def _lines(bot: subprocess.Popen) -> queue.Queue:
+def bot_lines(bot: subprocess.Popen) -> queue.Queue:
     """The bot's JSON lines as they come (None once its output ends), read in a thread."""
     lines: queue.Queue = queue.Queue()
 

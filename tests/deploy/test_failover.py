@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import pytest
 
 from server.trials.runner import instance_gone
-from tests.deploy.conftest import BOT_LINE_WITHIN_S, _lines, create_study
+from tests.deploy.conftest import BOT_LINE_WITHIN_S, bot_lines, create_study
 from tests.deploy.stack import ROOT, Stack, run
 
 PER_INSTANCE = 2
@@ -63,7 +63,7 @@ class Bot:
             stderr=subprocess.PIPE,
             text=True,
         )
-        self._queue = _lines(self.process)
+        self._queue = bot_lines(self.process)
 
     def read(self) -> None:
         """The lines it has printed so far."""

@@ -34,6 +34,7 @@ from server.webapp.routes.input_socket import HUD_FIELDS, Closing
 from server.webapp.routes.viewer import accept_viewer, client_page, watch
 from server.webapp.security import admin_router, admin_templates
 from study.participants.actions import iso
+from study.participants.progress import running_trial
 from study.storage.tables import Participant, Study, Trial
 
 router = admin_router(tags=["admin: spectate"])
@@ -79,7 +80,7 @@ def spectate_page(
     participant = db.exec(query).first()
     if study is None or participant is None or participant.id is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"Study {study_id} has no participant {code!r}.")
-    running = _running_trial(db, participant.id)
+    running = running_trial(db, participant)
     owner = request.app.state.settings.instance if running is None else trials.owner_of(running)
     watched = routed(owner, str(participant.id))
     context = {
@@ -160,11 +161,6 @@ async def spectate_viewer_socket(websocket: WebSocket, watched: str) -> None:
         await websocket.close(code=CLOSE_NOT_LIVE, reason=NOT_LIVE)
         return
     await watch(websocket, protocol, session.viewer_port, Closing(CLOSE_NOT_LIVE, TRIAL_ENDED))
-
-
-def _running_trial(db: Session, participant_id: int) -> Trial | None:
-    query = select(Trial).where(col(Trial.participant_id) == participant_id, col(Trial.outcome) == "running")
-    return db.exec(query).first()
 
 
 def _live_session(websocket: WebSocket, participant_id: int) -> LiveSession | None:
