@@ -112,6 +112,11 @@ def run() -> None:
 def test() -> None:
     install_system_packages()
     install("[dev,train]")
+    # Python's bytecode caches, and pytest's of the test modules it rewrites, even where the
+    # environment asks for none: else each of the run's processes (the workers, every server
+    # and bot a test starts) compiles the sources again, and each worker's collection took
+    # 15 s instead of 8 (git and the Docker build context leave __pycache__ out).
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     sh(BIN / "ruff", "check", ".")
     sh(BIN / "ruff", "format", "--check", ".")
     sh(BIN / "mypy")

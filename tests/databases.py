@@ -172,21 +172,33 @@ def drop_postgresql_database(name: str) -> None:
         connection.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
 
 
+DROP_THREADS = 4
+"""Drops at once. Each DROP DATABASE waits for a checkpoint it forces, which on a loaded
+machine took up to 19 s (PostgreSQL's log: the dirty pages of the databases the tests had
+made since), and the drops queued behind it; drops that wait together share the next
+checkpoint."""
+
+
 class _LaterDrops:
-    """Test databases dropped by a thread of their own while the next tests run: a drop
-    takes PostgreSQL 0.1-0.2 s, and the 500-odd PostgreSQL tests each waited for theirs.
-    What a killed process left undropped, the next one's owner sweep drops."""
+    """Test databases dropped by threads of their own while the next tests run: a drop
+    takes PostgreSQL 0.1-0.2 s on a quiet machine, and the 500-odd PostgreSQL tests each
+    waited for theirs. What a killed process left undropped, the next one's owner sweep
+    drops."""
 
     def __init__(self) -> None:
         self._names: queue.Queue[str] = queue.Queue()
-        self._thread: threading.Thread | None = None
+        self._threads: list[threading.Thread] = []
         self.failed: list[str] = []
         """What could not be dropped, and why (left for the next run's sweep)."""
 
     def add(self, name: str) -> None:
-        if self._thread is None:
-            self._thread = threading.Thread(target=self._run, name="drop-test-databases", daemon=True)
-            self._thread.start()
+        if not self._threads:
+            self._threads = [
+                threading.Thread(target=self._run, name=f"drop-test-databases-{number}", daemon=True)
+                for number in range(DROP_THREADS)
+            ]
+            for thread in self._threads:
+                thread.start()
         self._names.put(name)
 
     def wait(self) -> None:

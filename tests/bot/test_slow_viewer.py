@@ -30,18 +30,22 @@ from tests.waiting import until
 pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
 
 LIMIT_S = 11.0
-REAL_TIME = 0.98
+REAL_TIME = 0.9
 """The lowest real-time factor of a session that keeps real time, over the trial: its
-simulated time against the wall's, from the first to the last look."""
-NO_STALL = 0.9
+simulated time against the wall's, from the first to the last look. A session held up
+by a viewer that takes a message every READ_EVERY_S would fall to a half or less; the
+test workers beside it on a two-core machine cost it some 5 % (0.947 seen)."""
+NO_STALL = 0.8
 """The lowest real-time factor over any one second (as the server measures it): a moment
-of a loaded machine (the other test worker's) costs a second a few percent, a session
-held up by its viewer would lose whole seconds."""
+of a loaded machine costs a second a few percent, a session held up by its viewer would
+lose whole seconds."""
 RECEIVE_BUFFER = 4096
 """The stalled client's socket buffer [bytes]: a few frames' worth."""
 READ_EVERY_S = 2.0
-WATCHED_FPS = 50.0
-"""The watching bot's view: the display's 60 frames a second, less what a busy moment costs."""
+WATCHED_FPS = 40.0
+"""The watching bot's view: two thirds of the display's 60 frames a second (a busy machine
+costs some: 47.8 seen with three test workers); a view held up by the stalled one would
+get one frame every READ_EVERY_S."""
 
 
 def _post(url: str) -> dict:

@@ -51,6 +51,16 @@ frame: the live page takes it for a view that has drawn its scene (web/static/vi
 ``whenDrawn``), without the WebGL drawn in software that slows a page here."""
 
 
+VIEW_STEP_KEY = "pointandgo-view-step"
+"""Where a tab keeps how far its pages lowered their 3D view (web/static/live.js)."""
+
+
+def remembered_view_step(step: str) -> str:
+    """An init script that puts ``step`` in the tab's sessionStorage as the step its
+    earlier pages lowered the view to (the last is 2: a frame cap and viser's fixedDpr)."""
+    return f"sessionStorage.setItem({json.dumps(VIEW_STEP_KEY)}, {json.dumps(step)})"
+
+
 def stand_in_views(target) -> None:
     """Answer every 3D view's page that ``target`` (a page or a context) asks for with
     STAND_IN_VIEW."""

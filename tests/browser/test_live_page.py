@@ -1,12 +1,13 @@
 """The live page in a real browser: Debian's headless Chromium, driven by Playwright.
 
-A fake gamepad (navigator.getGamepads overridden by an init script, which
-applies inside the viewer's frame too) pushes forward, presses a button; the
-keyboard fallback moves the arm. Effects and counts are asserted, not rates nor
-the test's own sleeps: the 3D view is drawn in software (SwiftShader) on a shared
-two-core machine, so a press is counted "once" at a state made from a later
-input, a page "stays away" once its own timers have passed the reconnect delay,
-and the page's send rate is a benchmark's figure (benchmarks/live_page.py).
+The tests here have the real 3D view: every press arrives from a page that draws it,
+a starved page lowers it, its cues reach the page's viser client. Effects and counts
+are asserted, not rates nor the test's own sleeps: the 3D view is drawn in software
+(SwiftShader) on a shared two-core machine, so a press is counted "once" at a state
+made from a later input, and the page's send rate is a benchmark's figure
+(benchmarks/live_page.py). What needs no view drawn (the fake gamepad's and the
+keyboard's drive, the page's notices) is in test_live_page_without_view.py, beside
+the other tests, and uses the helpers here.
 """
 
 import numpy as np
@@ -15,7 +16,7 @@ import zstandard
 
 from tests.browser.chromium import SOFTWARE_COMPOSITING
 from tests.browser.conftest import (
-    FAKE_GAMEPAD,
+    VIEW_STEP_KEY,
     chromium,
     create_session,
     state,
@@ -102,57 +103,6 @@ def _moved(server, token, start, metres):
     )
 
 
-@pytest.mark.pictures
-def test_sandbox_lists_every_scene_and_system(browser, server, picture):
-    page = browser.new_page(viewport={"width": 1100, "height": 700})
-    page.goto(server)
-    scenes = page.locator("input[name=scene]").evaluate_all("els => els.map(e => e.value)")
-    systems = page.locator("input[name=system]").evaluate_all("els => els.map(e => e.value)")
-    assert scenes == ["banana", "cereal", "cabinet", "rotation", "translation", "practice"]
-    assert systems == ["cartesian", "png", "png-vel", "scl"]
-    page.screenshot(path=picture("sandbox.png"))
-    page.close()
-
-
-@pytest.mark.pictures
-def test_gamepad_and_keyboard_drive_the_arm(browser, server, sessions, picture):
-    context = browser.new_context(viewport={"width": 1280, "height": 760})
-    context.add_init_script(FAKE_GAMEPAD)
-    page = context.new_page()
-    token = _start_from_the_sandbox(page, server, sessions, "rotation", "png")
-    start = state(server, token)
-
-    # Forward on the stick: the browser's y axis is + toward the user, so -1 is forward.
-    page.evaluate("window.__pad.axes[1] = -1")
-    moved = _moved(server, token, start, 0.05)
-    page.evaluate("window.__pad.axes[1] = 0")
-    step = np.subtract(moved["pinch_pos"], start["pinch_pos"])
-    along = step @ np.array(start["z3"])
-    assert along > 0.9 * np.linalg.norm(step), "the pinch point went along z3"
-    assert abs(step[2]) < 0.005
-
-    # A press of button 0 switches the mode once.
-    page.evaluate("window.__pad.pressed[0] = true")
-    wait(lambda: state(server, token)["mode_switches"] >= 1)
-    page.evaluate("window.__pad.pressed[0] = false")
-    assert _hold_until_taken(page, server, token, *PAD_CLOSE)["mode_switches"] == 1
-    wait(lambda: page.text_content("#hud-mode") == "rotation")
-
-    # Back to translation, then the keyboard: hold K (back; the stick's push may
-    # have taken the gripper up to the board, as the slow page lets it run on).
-    page.evaluate("window.__pad.pressed[0] = true")
-    wait(lambda: state(server, token)["mode_switches"] == 2)
-    page.evaluate("window.__pad.pressed[0] = false")
-    before = state(server, token)
-    page.locator("#hud h1").click()  # focus on the page, away from the buttons
-    page.keyboard.down("KeyK")
-    back = _moved(server, token, before, 0.03)
-    page.keyboard.up("KeyK")
-    assert np.subtract(back["pinch_pos"], before["pinch_pos"]) @ np.array(before["z3"]) < -0.025
-    page.screenshot(path=picture("live.png"))
-    context.close()
-
-
 def _tap(page, code, up_first=False):
     """A key that goes down and up (``up_first``: up and down again) within one task of
     the page: no sample falls between the two, as when a starved page samples rarely."""
@@ -209,6 +159,7 @@ def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server, 
         lambda: "fixedDpr=" in page.evaluate("document.getElementById('view').contentWindow.location.search")
     )  # ... then viser's pixel ratio
     assert page.evaluate("history.length") == 2, "the view's reload adds no entry to the history (issue 18)"
+    assert page.evaluate(f"sessionStorage.getItem('{VIEW_STEP_KEY}')") == "2", "kept for the tab's next page"
     client = wait(lambda: (c := state(server, token)["client"]) and c["view_reduced"] and c)
     assert client["send_hz"] < 30
     assert client["slow_s"] > 1.0

@@ -1,13 +1,28 @@
 """The live page's input and words in Debian's headless Chromium, with its 3D views left
-out (each view's page is answered with an empty one): what these tests check, the
-presses the server counts, the page's notices and the HUD's and the keys' rows, is the
-page's own and the input socket's, so they need no view drawn in software, and run
-beside the other tests (test_live_page.py's tests draw the view, one at a time)."""
+out (each view's page is answered with an empty one, or a stand-in that draws a canvas):
+what these tests check, the sandbox's choices, a fake gamepad's push and press and the
+keyboard's, the presses the server counts, the page's notices and the HUD's and the
+keys' rows, is the page's own and the input socket's, so they need no view drawn in
+software, and run beside the other tests (test_live_page.py's tests draw the view, one
+at a time). With --pictures (dev.py pictures) the drive has the real views, for the
+README's picture of the live page."""
 
-from tests.browser.conftest import VIEW_PAGES, create_session, state, wait
+import numpy as np
+import pytest
+
+from tests.browser.conftest import (
+    FAKE_GAMEPAD,
+    VIEW_PAGES,
+    create_session,
+    remembered_view_step,
+    stand_in_views,
+    state,
+    wait,
+)
 from tests.browser.test_live_page import (
     COUNT_SOCKETS,
     KEY_CLOSE,
+    PAD_CLOSE,
     _after_the_reconnect_delay,
     _connect,
     _hold_until_taken,
@@ -24,6 +39,59 @@ def _viewless_page(browser):
     page = browser.new_page()
     page.route(VIEW_PAGES, lambda route: route.fulfill(body="<!doctype html><title>no view</title>"))
     return page
+
+
+@pytest.mark.pictures
+def test_sandbox_lists_every_scene_and_system(browser, server, picture):
+    page = browser.new_page(viewport={"width": 1100, "height": 700})
+    page.goto(server)
+    scenes = page.locator("input[name=scene]").evaluate_all("els => els.map(e => e.value)")
+    systems = page.locator("input[name=system]").evaluate_all("els => els.map(e => e.value)")
+    assert scenes == ["banana", "cereal", "cabinet", "rotation", "translation", "practice"]
+    assert systems == ["cartesian", "png", "png-vel", "scl"]
+    page.screenshot(path=picture("sandbox.png"))
+    page.close()
+
+
+@pytest.mark.pictures
+def test_gamepad_and_keyboard_drive_the_arm(request, browser, server, sessions, picture):
+    context = browser.new_context(viewport={"width": 1280, "height": 760})
+    context.add_init_script(FAKE_GAMEPAD)
+    if not request.config.getoption("--pictures"):  # the README's picture has the real view
+        stand_in_views(context)
+    page = context.new_page()
+    token = _start_from_the_sandbox(page, server, sessions, "rotation", "png")
+    start = state(server, token)
+
+    # Forward on the stick: the browser's y axis is + toward the user, so -1 is forward.
+    page.evaluate("window.__pad.axes[1] = -1")
+    moved = _moved(server, token, start, 0.05)
+    page.evaluate("window.__pad.axes[1] = 0")
+    step = np.subtract(moved["pinch_pos"], start["pinch_pos"])
+    along = step @ np.array(start["z3"])
+    assert along > 0.9 * np.linalg.norm(step), "the pinch point went along z3"
+    assert abs(step[2]) < 0.005
+
+    # A press of button 0 switches the mode once.
+    page.evaluate("window.__pad.pressed[0] = true")
+    wait(lambda: state(server, token)["mode_switches"] >= 1)
+    page.evaluate("window.__pad.pressed[0] = false")
+    assert _hold_until_taken(page, server, token, *PAD_CLOSE)["mode_switches"] == 1
+    wait(lambda: page.text_content("#hud-mode") == "rotation")
+
+    # Back to translation, then the keyboard: hold K (back; the stick's push may
+    # have taken the gripper up to the board, as the slow page lets it run on).
+    page.evaluate("window.__pad.pressed[0] = true")
+    wait(lambda: state(server, token)["mode_switches"] == 2)
+    page.evaluate("window.__pad.pressed[0] = false")
+    before = state(server, token)
+    page.locator("#hud h1").click()  # focus on the page, away from the buttons
+    page.keyboard.down("KeyK")
+    back = _moved(server, token, before, 0.03)
+    page.keyboard.up("KeyK")
+    assert np.subtract(back["pinch_pos"], before["pinch_pos"]) @ np.array(before["z3"]) < -0.025
+    page.screenshot(path=picture("live.png"))
+    context.close()
 
 
 def test_a_press_between_two_samples_counts_once(browser, server, sessions):
@@ -44,6 +112,32 @@ def test_a_press_between_two_samples_counts_once(browser, server, sessions):
     _tap(page, "KeyM", up_first=True)
     page.evaluate('window.dispatchEvent(new KeyboardEvent("keyup", {code: "KeyM"}))')
     assert _hold_until_taken(page, server, token, *KEY_CLOSE)["mode_switches"] == 5
+    page.close()
+
+
+@pytest.mark.parametrize(("kept", "step"), [("2", 2), ("1", 1), ("9", 2), ("x", 0)])
+def test_a_tab_whose_view_was_lowered_starts_its_next_page_there(browser, server, sessions, kept, step):
+    """A page that lowered its view keeps the step in the tab (test_live_page.py's
+    starved page); the tab's next page (a study's next trial) starts at that step, its
+    view asked for at the lowered pixel ratio from the first, and tells the server so. A
+    kept value past the last step is the last; one that is no step, none."""
+    page = browser.new_page()
+    asked = []
+
+    def view_page(route):
+        asked.append(route.request.url)
+        route.fulfill(body="<!doctype html><title>no view</title>")
+
+    page.route(VIEW_PAGES, view_page)
+    page.add_init_script(remembered_view_step(kept))
+    token = _open_live(page, server, sessions, "translation")
+    wait(lambda: len(asked) == 2)  # the seat's view and the view from above
+    (seat,) = [url for url in asked if "/inset/" not in url]
+    assert ("fixedDpr=0.25" in seat) == (step == 2), seat
+    assert not any("fixedDpr" in url for url in asked if "/inset/" in url), "the small view is as it was"
+    assert page.evaluate("pointandgoLive.viewStep") == step
+    client = wait(lambda: state(server, token)["client"])
+    assert client["view_reduced"] == (step > 0)
     page.close()
 
 

@@ -1,12 +1,8 @@
 """The live page's "Reset view" (issue 18, item 4) in Debian's headless Chromium, on a
-server and a page of its own (tests/browser/test_views.py holds the other view tests).
+server and a page of its own (tests/browser/test_views.py holds the other view tests,
+and the page whose view starts lowered to its last step: at 10 frames a second at most,
+never reloaded). The view is drawn in software here, so this test
 
-The view is drawn in software here, and a page that draws it too slowly lowers it: at
-the last step it reloads it (web/static/live.js ``lowerView``), at 10 frames a second
-at most and seconds apart while its scene loads. So this test
-
-- starts again, once, if the view reloads under it (a drag the reload cut short is gone
-  with its camera, and the reloaded view is never reloaded again);
 - takes a picture as the view's only once it has drawn several frames without a change
   (a view that draws nothing for a second is not at rest: it may still be loading; a
   picture of a half-loaded scene is one no reset comes back to);
@@ -31,7 +27,7 @@ pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py 
 CANVAS_PICTURE = """() => {
   const doc = document.getElementById("view").contentDocument;
   const canvases = doc ? [...doc.querySelectorAll("canvas")] : [];
-  if (!canvases.length) return null;  // reloading
+  if (!canvases.length) return null;  // viser has not drawn yet
   const canvas = canvases.reduce((a, b) => (b.width * b.height > a.width * a.height ? b : a));
   return canvas.toDataURL("image/png").split(",")[1];
 }"""
@@ -46,7 +42,7 @@ WATCH = """() => {
   view.requestAnimationFrame = (callback) => request((time) => { view.__frames += 1; callback(time); });
 }"""
 FRAMES = "() => document.getElementById('view').contentWindow.__frames ?? null"
-"""The seat view page's animation frames since WATCH; null once it has reloaded."""
+"""The seat view page's animation frames since WATCH (null had it reloaded)."""
 
 VISER_RESET = """() => [...document.getElementById("view").contentDocument.querySelectorAll("button")]
   .some((button) => button.textContent.trim() === "Reset View")"""
@@ -58,76 +54,43 @@ SAME = 0.5
 """Two pictures of the view this close (mean grey levels) are the same."""
 
 
-class _ViewReloadedError(Exception):
-    """The seat's view reloaded: what it showed, and its camera, are gone."""
-
-
 def test_reset_view_puts_the_turned_seat_view_back(browser, server):
+    """The seat's view turned by a drag, and "Reset view" turns it back to where it was."""
     with live_page(browser, server) as (page, _):
-        for _ in range(2):
-            try:
-                _turned_and_reset(page)
-                return
-            except _ViewReloadedError:
-                continue
-        pytest.fail("the seat's view reloaded twice")
-
-
-def _turned_and_reset(page):
-    """The seat's view turned by a drag, and "Reset view" turns it back to where it was
-    (_ViewReloadedError if the view reloaded meanwhile)."""
-    page.evaluate(WATCH)
-    start = _at_rest(page)
-    box = page.locator("#view").bounding_box()
-    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-    page.mouse.move(x, y)
-    page.mouse.down()
-    try:
-        page.mouse.move(x + 200, y + 40, steps=8)
-        _until(page, lambda: _differs(_picture(page), start, more_than=5.0))
-    finally:
-        page.mouse.up()
-    # At rest before Reset view: a drag past the bounds is put back by the server, and a
-    # correction that comes after Reset view undoes it (docs/architecture.md, "The 3D view").
-    turned = _at_rest(page)
-    assert _differs(turned, start, more_than=5.0), "the drag turned the view"
-    assert page.evaluate(VISER_RESET), "viser's own Reset View, which the page's button presses, is there"
-    page.click("#view-reset")
-    (back,) = _until(page, lambda: _differs(_picture(page), start, less_than=2.0))
-    assert np.abs(back - start).mean() < np.abs(turned - start).mean() / 3
-
-
-def _until(page, condition):
-    """``wait`` for ``condition``, or _ViewReloadedError once the view has reloaded."""
-
-    def looked():
-        _frames(page)
-        return condition()
-
-    return wait(looked)
-
-
-def _frames(page):
-    """The seat view page's animation frames since it was watched (_ViewReloadedError if it has
-    reloaded since)."""
-    frames = page.evaluate(FRAMES)
-    if frames is None:
-        raise _ViewReloadedError
-    return frames
+        page.evaluate(WATCH)
+        start = _at_rest(page)
+        box = page.locator("#view").bounding_box()
+        x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        page.mouse.move(x, y)
+        page.mouse.down()
+        try:
+            page.mouse.move(x + 200, y + 40, steps=8)
+            wait(lambda: _differs(_picture(page), start, more_than=5.0))
+        finally:
+            page.mouse.up()
+        # At rest before Reset view: a drag past the bounds is put back by the server, and a
+        # correction that comes after Reset view undoes it (docs/architecture.md, "The 3D view").
+        turned = _at_rest(page)
+        assert _differs(turned, start, more_than=5.0), "the drag turned the view"
+        assert page.evaluate(VISER_RESET), "viser's own Reset View, which the page's button presses, is there"
+        page.click("#view-reset")
+        (back,) = wait(lambda: _differs(_picture(page), start, less_than=2.0))
+        assert np.abs(back - start).mean() < np.abs(turned - start).mean() / 3
+        assert page.evaluate(FRAMES) is not None, "the view was never reloaded"
 
 
 def _at_rest(page):
     """The seat's view once it has drawn REST_FRAMES frames, over a second at least,
-    without a change (_ViewReloadedError if it reloads first)."""
+    without a change."""
     deadline = time.monotonic() + WAIT_TIMEOUT_S
     while time.monotonic() < deadline:
-        frames, since, picture = _frames(page), time.monotonic(), _picture(page)
+        frames, since, picture = page.evaluate(FRAMES), time.monotonic(), _picture(page)
         while picture is not None and time.monotonic() < deadline:
             page.wait_for_timeout(250)
             seen = _picture(page)
             if not _differs(seen, picture, less_than=SAME):
                 break
-            if _frames(page) - frames >= REST_FRAMES and time.monotonic() - since >= 1.0:
+            if page.evaluate(FRAMES) - frames >= REST_FRAMES and time.monotonic() - since >= 1.0:
                 return seen
         page.wait_for_timeout(250)  # the canvas not there yet, or the view changed
     raise AssertionError(f"the seat's view was never at rest in {WAIT_TIMEOUT_S} s")

@@ -11,7 +11,7 @@ import contextlib
 
 import pytest
 
-from tests.browser.conftest import create_session, delete_session, state, wait
+from tests.browser.conftest import create_session, delete_session, remembered_view_step, state, wait
 
 pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
 
@@ -37,20 +37,23 @@ SHOWN = """(id) => {
 any control seen; and whether viser's panel (its "Reset View") is in the page, unseen."""
 
 
-SETTLED = "() => pointandgoLive.viewStep === 2 || pointandgoLive.sendHz >= 30"
-"""The page's view is as it will stay: lowered to its last step, or fast enough."""
+DESKTOP = {"width": 960, "height": 600}
+"""A small desktop's screen (wider than the page's narrow layout, 50rem): SwiftShader's
+work goes with the pixels it draws, 40 % fewer than at 1280 by 760."""
 
 
 @contextlib.contextmanager
 def live_page(browser, server):
-    """A session and its live page at a desktop size, both views started."""
+    """A session and its live page at a desktop size, both views started. The page starts
+    with its view lowered to the last step, as a tab whose earlier page had to lower it
+    does: a page drawing in software here lowers it anyway, its view reloaded at the
+    last step under a test (test_live_page.py tests the lowering itself)."""
     token = create_session(server, "banana")
-    page = browser.new_page(viewport={"width": 1280, "height": 760})
+    page = browser.new_page(viewport=DESKTOP)
+    page.add_init_script(remembered_view_step("2"))
     page.goto(f"{server}/live/{token}")
     wait(lambda: page.text_content("#hud-connection") == "connected")
-    # A starved page lowers its view, reloading it once at the last step (web/static/live.js):
-    # the tests begin after that, or once the page keeps the stick's rate.
-    wait(lambda: page.evaluate(SETTLED))
+    assert page.evaluate("pointandgoLive.viewStep") == 2, "at the last step: its view is never reloaded"
     for frame in ("view", "view-above"):
         wait(lambda frame=frame: (seen := page.evaluate(SHOWN, frame)) and seen["panelInPage"])
     try:
@@ -91,7 +94,6 @@ def test_the_second_view_is_there_and_the_participant_can_swap_and_enlarge_it(li
 def test_vissers_panel_is_never_shown_in_the_pages_views(live):
     page, _ = live
     for frame in ("view", "view-above"):  # the view from above is narrow: viser's phone layout
-        # (waited for: a page that has become slow since lowers its view, and reloads it)
         seen = wait(lambda frame=frame: page.evaluate(SHOWN, frame))
         assert seen["canvas"], f"#{frame} shows its scene"
         assert seen["texts"] == [], f"#{frame} shows no text of viser's"

@@ -32,6 +32,7 @@ from tests.waiting import until
 
 KEY = b"the key both instances share"
 EXPIRY_S = 3.0
+LIVE_EXPIRY_S = 60.0
 
 
 @pytest.fixture
@@ -45,7 +46,7 @@ def postgresql_engine(request):
     databases.drop_postgresql_database_later(name)
 
 
-def _settings(engine, name, **more):
+def _settings(engine, name, expiry_s=EXPIRY_S, **more):
     url = engine.url.render_as_string(hide_password=False)
     return Settings(
         viewer=False,
@@ -53,10 +54,17 @@ def _settings(engine, name, **more):
         database_url=url,
         instance=name,
         trial_reconnect_grace_s=GRACE_S,
-        instance_heartbeat_s=EXPIRY_S / 3,
-        instance_expiry_s=EXPIRY_S,
+        instance_heartbeat_s=expiry_s / 3,
+        instance_expiry_s=expiry_s,
         **more,
     )
+
+
+def _served(engine, name):
+    """The settings of an app that serves, for tests of where requests go rather than of
+    how a gone instance is found: an expiry that a loaded machine's late heartbeat (its
+    event loop starved for seconds) does not reach."""
+    return _settings(engine, name, expiry_s=LIVE_EXPIRY_S, secret_key=KEY.decode())
 
 
 def _registered(engine, name, key=KEY):
@@ -293,8 +301,8 @@ def test_the_participants_api_on_either_instance_gives_the_owners_addresses(post
     engine = postgresql_engine
     token = _participant(engine)
     with (
-        TestClient(create_app(_settings(engine, "alpha", secret_key=KEY.decode()))) as alpha,
-        TestClient(create_app(_settings(engine, "beta", secret_key=KEY.decode()))) as beta,
+        TestClient(create_app(_served(engine, "alpha"))) as alpha,
+        TestClient(create_app(_served(engine, "beta"))) as beta,
     ):
         started = alpha.post(f"/api/p/{token}/trial").json()
         joined = beta.post(f"/api/p/{token}/trial").json()
@@ -315,12 +323,12 @@ def test_a_spectator_is_sent_to_the_instance_that_runs_the_trial(postgresql_engi
     account = make_account(engine)
     study_id, participant_id, code, token = participant_at_trial(engine)
     with (
-        TestClient(create_app(_settings(engine, "alpha", secret_key=KEY.decode()))) as alpha,
-        TestClient(create_app(_settings(engine, "beta", secret_key=KEY.decode()))) as beta,
+        TestClient(create_app(_served(engine, "alpha"))) as alpha,
+        TestClient(create_app(_served(engine, "beta"))) as beta,
     ):
         for client in (alpha, beta):
             assert log_in(client, account.name, account.password).status_code == 303
-        alpha.post(f"/api/p/{token}/trial")
+        assert alpha.post(f"/api/p/{token}/trial").status_code == 200
         for client in (alpha, beta):
             page = client.get(f"/admin/studies/{study_id}/participants/{code}/spectate")
             assert f'data-hud-url="/api/admin/spectate/alpha.{participant_id}"' in page.text

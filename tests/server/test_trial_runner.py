@@ -237,7 +237,10 @@ def test_a_killed_session_interrupts_its_trial_and_the_step_runs_again_as_attemp
     token = _participant(engine)
     session = runner.start(token, "b1-trial-1")
     trial_id = session.trial.trial_id
-    with _stick(session, **TOWARD_RED):
+    # A hand on the stick, held still: the task is not done before the kill, however long
+    # the first ticks take to be stored on a loaded machine (pushed toward the target,
+    # the trial once succeeded first).
+    with _stick(session):
         until(lambda: len(_records(engine, trial_id)) >= 25, timeout_s=TRIAL_END_S)
         os.kill(session.pid, signal.SIGKILL)
         until(lambda: session.ended, timeout_s=10.0)

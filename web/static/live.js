@@ -6,7 +6,8 @@
 // times a second cannot drive the arm; below SLOW_SEND_HZ for more than SLOW_FOR_MS
 // the page says so and lowers what the view costs, a step at a time. It reports its
 // rate to the server about once a second ({"type": "client"}), so that a trial can be
-// flagged later.
+// flagged later. The tab keeps the step it came to: the next page (a study's next
+// trial) starts there, rather than starve again and reload its view mid-trial.
 //
 // A study trial's clock starts when the participant can see the scene: once the 3D view
 // has drawn its first frames the page says so ({"type": "view_shown"}, again after a
@@ -74,9 +75,14 @@
   const STALE_CHECK_MS = 250;
   const staleWords = (s) => `Nothing new has come from the robot for ${s} s: what you see may be out of date. Waiting for it…`;
 
+  const VIEW_STEP_KEY = "pointandgo-view-step"; // in the tab's sessionStorage
+
   let socket = null;
   let ended = false;
-  let viewStep = 0;
+  let viewStep = rememberedViewStep();
+  if (VIEW_STEPS[viewStep].pixelRatio !== 1) {
+    view.dataset.src = withPixelRatio(view.dataset.src, VIEW_STEPS[viewStep].pixelRatio);
+  }
   let lastHud = null;
   let freshAt = null; // when the last new state came [ms, performance.now()]
   let staleNotice = null; // the notice the HUD shows while no new state comes
@@ -324,10 +330,28 @@
     send({ type: "client", send_hz: Math.round(sendHz * 10) / 10, view_reduced: viewStep > 0, ...layout });
   }
 
+  function rememberedViewStep() {
+    let step = 0;
+    try {
+      step = Number(window.sessionStorage.getItem(VIEW_STEP_KEY));
+    } catch {} // storage refused (a browser's privacy setting): full detail first
+    return Number.isInteger(step) ? Math.min(Math.max(step, 0), VIEW_STEPS.length - 1) : 0;
+  }
+
+  // The view's address with viser's fixedDpr: it draws that fraction of the pixels.
+  function withPixelRatio(src, pixelRatio) {
+    const url = new URL(src, window.location.href);
+    url.searchParams.set("fixedDpr", String(pixelRatio * (window.devicePixelRatio || 1)));
+    return url.toString();
+  }
+
   function lowerView(sendHz, now) {
     viewStep += 1;
     slowMs = 0;
     window.pointandgoLive.viewStep = viewStep;
+    try {
+      window.sessionStorage.setItem(VIEW_STEP_KEY, String(viewStep));
+    } catch {} // not kept: the next page starts at full detail
     const text =
       `This browser draws the 3D view too slowly: it sent the stick only ${perSecond(sendHz)} ` +
       `(${SLOW_SEND_HZ} are needed). The view is now drawn with less detail.`;
@@ -340,9 +364,7 @@
       return;
     }
     loadingSince = now;
-    const url = new URL(view.dataset.src, window.location.href);
-    url.searchParams.set("fixedDpr", String(pixelRatio * (window.devicePixelRatio || 1)));
-    view.dataset.src = url.toString();
+    view.dataset.src = withPixelRatio(view.dataset.src, pixelRatio);
     // In place of the view, not after it: a new src would add an entry to the browser's
     // history, and Back would reload the full-detail view instead of leaving the page.
     view.contentWindow.location.replace(view.dataset.src); // its load event caps its frames
@@ -419,7 +441,7 @@
     }
   }, { mapping, claimKeys: true });
   window.pointandgoInput = input; // for tests and the curious
-  window.pointandgoLive = { sendHz: null, viewStep: 0, hud: null };
+  window.pointandgoLive = { sendHz: null, viewStep, hud: null };
 
   // Once per page the view loads (each reload of it too): its keys, its notices (a study
   // participant is told what matters in the HUD, in words for them, not by viser), its
