@@ -51,6 +51,11 @@ frame: the live page takes it for a view that has drawn its scene (web/static/vi
 ``whenDrawn``), without the WebGL drawn in software that slows a page here."""
 
 
+DESKTOP = {"width": 960, "height": 600}
+"""A small desktop's screen for the pages that draw a 3D view (wider than the page's narrow
+layout, 50rem): SwiftShader's work goes with the pixels it draws, 40 % fewer than at
+1280 by 720, Playwright's default."""
+
 VIEW_STEP_KEY = "pointandgo-view-step"
 """Where a tab keeps how far its pages lowered their 3D view (web/static/live.js)."""
 

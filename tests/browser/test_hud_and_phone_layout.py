@@ -15,10 +15,12 @@ from __future__ import annotations
 import itertools
 import json
 import mimetypes
+import time
 from urllib.parse import urlparse
 
 import pytest
 
+from server.webapp.control_keys import control_keys
 from server.webapp.routes import participant_pages
 from server.webapp.routes.input_socket import CLOSE_TRIAL_OVER, HUD_FIELDS
 from server.webapp.routes.pages import JOYSTICK_PRESETS
@@ -85,6 +87,31 @@ PAGES = {
             modes=["translation", "rotation"],
             twist=True,
             mapping=None,
+        ),
+    ),
+    "/tutorial": _render(
+        "participant/tutorial.html",
+        _page_context(
+            "tutorial",
+            live=True,
+            token="session-token",
+            scene="practice",
+            system="System A",
+            input_url="/ws/sessions/session-token/input",
+            viewer_url="/viewer/session-token/",
+            hud_heading="System A: practice",
+            modes=["translation", "rotation"],
+            twist=True,
+            mapping=None,
+            mode_count=2,
+            controls=control_keys(None),
+            mode_keys=participant_pages.MODE_KEYS,
+            guide={},
+            headings={},
+            picture_caption="",
+            cues_caption=participant_pages.CUES_CAPTION,
+            picture_url="/tutorial.png",
+            interrupted=False,
         ),
     ),
     "/tlx": _render(
@@ -243,6 +270,60 @@ def test_the_spectator_sees_when_nothing_new_comes_and_when_it_comes_again(page)
     page.wait_for_function("document.getElementById('hud-page').textContent === 'connected, driving'")
     assert status.text_content().startswith("Watching trial 7")
     page.unroute(f"{ORIGIN}{SPECTATE_HUD}")
+
+
+def test_a_spectator_whose_trials_server_is_gone_is_taken_to_the_trial_again(page):
+    """The proxy answers 502 when the instance that the page's addresses name does not
+    answer (it was stopped): the page loads again, which names the instance that runs
+    the trial now, at most once in 5 s while that goes on (the server's trial ended
+    meanwhile: docs/deployment.md)."""
+    spectated = Spectated()
+    loads: list[float] = []
+    page.on("request", lambda r: r.url == f"{ORIGIN}/spectate" and loads.append(time.monotonic()))
+    page.route(f"{ORIGIN}{SPECTATE_HUD}", spectated)
+    page.goto(f"{ORIGIN}/spectate")
+    page.evaluate("sessionStorage.clear()")
+    page.wait_for_function("document.getElementById('hud-page').textContent === 'connected, driving'")
+    page.unroute(f"{ORIGIN}{SPECTATE_HUD}")
+    page.route(f"{ORIGIN}{SPECTATE_HUD}", lambda route: route.fulfill(status=502, body="Bad Gateway"))
+    _until(page, lambda: len(loads) >= 2, None)
+    page.wait_for_function("document.getElementById('hud-page') !== null")
+    # loaded again, and the server still gone: said, and not loaded again for a while
+    page.locator("#hud-status").filter(has_text="The server answered 502").wait_for(
+        timeout=SAID_WITHIN_S * 1000
+    )
+    page.wait_for_timeout(3000)
+    assert len(loads) == 2, "not loaded again within 5 s"
+    _until(page, lambda: len(loads) >= 3, None)
+    assert loads[2] - loads[1] >= 4.9
+    page.unroute(f"{ORIGIN}{SPECTATE_HUD}")
+
+
+def test_a_practice_that_is_cut_off_brings_the_tutorials_page_back(page):
+    """A tutorial's free practice that the participant API no longer has running (cut
+    off: its server stopped) loads the step's page again, which says so and offers Try
+    it (tests/server/test_participant_api.py); while it runs, the page stays."""
+    loads: list[str] = []
+    page.on("request", lambda r: r.url == f"{ORIGIN}/tutorial" and loads.append(r.url))
+    running = {"now": True}
+
+    def trial(route) -> None:
+        if running["now"]:
+            route.fulfill(json={"step": KEY, "kind": "free", "live": True})
+        else:
+            route.fulfill(status=404, json={"detail": "No trial of yours is running."})
+
+    page.route(f"{ORIGIN}{API}/trial", trial)
+    sockets = _open(page, "/tutorial")
+    _send(page, sockets.latest, *(_hud(t / 10) for t in range(5)))
+    page.wait_for_timeout(2500)  # two polls of the API, at least
+    assert len(loads) == 1, "a running practice's page stays"
+    # Cut off: the step's page again (the server would render it without the practice).
+    page.route(f"{ORIGIN}/tutorial", lambda route: route.fulfill(body="<title>tutorial</title>"))
+    running["now"] = False
+    _until(page, lambda: len(loads) == 2, None)
+    page.unroute(f"{ORIGIN}/tutorial")
+    page.unroute(f"{ORIGIN}{API}/trial")
 
 
 def _is_said_frozen(page) -> bool:

@@ -16,9 +16,11 @@ import zstandard
 
 from tests.browser.chromium import SOFTWARE_COMPOSITING
 from tests.browser.conftest import (
+    DESKTOP,
     VIEW_STEP_KEY,
     chromium,
     create_session,
+    remembered_view_step,
     state,
     wait,
 )
@@ -123,7 +125,7 @@ def test_with_the_real_view_every_press_arrives(playwright, server, sessions, co
     push goes, the machine's load sets: benchmarks/live_page.py prints them."""
     extra_args = SOFTWARE_COMPOSITING if compositing == "software" else []
     with chromium(playwright, *extra_args) as browser:
-        page = browser.new_page(viewport={"width": 1280, "height": 760})
+        page = browser.new_page(viewport=DESKTOP)
         token = _open_live(page, server, sessions, "banana")  # free space ahead
         wait(lambda: state(server, token)["client"] is not None)  # the page reports its rate
         page.locator("#hud h1").click()
@@ -147,7 +149,7 @@ BUSY = "setInterval(() => { const end = performance.now() + 80; while (performan
 
 
 def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server, sessions):
-    page = browser.new_page()
+    page = browser.new_page(viewport=DESKTOP)
     token = _open_live(page, server, sessions, "translation")
     # Keep the page's thread busy 80 ms in every 100 (as a slow 3D view does): it
     # cannot sample 30 times a second.
@@ -169,7 +171,8 @@ def test_a_starved_page_says_so_and_lowers_what_its_view_costs(browser, server, 
 def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sessions):
     token = create_session(server, "rotation")
     sessions.append(token)
-    page = browser.new_page()
+    page = browser.new_page(viewport=DESKTOP)
+    page.add_init_script(remembered_view_step("2"))  # the view drawn cheaply, never reloaded
     cues = _cue_nodes_received(page)
     served = page.request.get(f"{server}/live/{token}").text()
     assert state(server, token)["instruction"] in served, "in the page as served, before any script"

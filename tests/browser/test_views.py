@@ -11,7 +11,7 @@ import contextlib
 
 import pytest
 
-from tests.browser.conftest import create_session, delete_session, remembered_view_step, state, wait
+from tests.browser.conftest import DESKTOP, create_session, delete_session, remembered_view_step, state, wait
 
 pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
 
@@ -35,11 +35,6 @@ SHOWN = """(id) => {
 }"""
 """What a view's frame (or a view page itself, for None) shows: its canvas, any text and
 any control seen; and whether viser's panel (its "Reset View") is in the page, unseen."""
-
-
-DESKTOP = {"width": 960, "height": 600}
-"""A small desktop's screen (wider than the page's narrow layout, 50rem): SwiftShader's
-work goes with the pixels it draws, 40 % fewer than at 1280 by 760."""
 
 
 @contextlib.contextmanager

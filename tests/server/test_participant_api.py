@@ -22,11 +22,13 @@ from sqlmodel import Session, col, select
 
 from controllers import SYSTEM_NAMES
 from server.settings import Settings
+from server.trials.runner import SERVER_RESTARTED
 from server.webapp.app import create_app
 from server.webapp.routes.participant_api import BODIES, LikertAnswers, TlxAnswers
 from study.participants.enrolment import create_study
 from study.participants.invalidation import invalidate_trial
 from study.participants.progress import finish_trial, participant_plan, start_trial
+from study.participants.trials import interrupt_running
 from study.protocol.presets import load_preset_file
 from study.protocol.questionnaires import LIKERT_ITEMS, TLX_SUBSCALES
 from study.storage.tables import Participant, Ranking, Response, Study, TickBatch, Trial
@@ -409,6 +411,27 @@ def test_the_pages_before_a_trial_name_the_participants_own_keys(client, token, 
         assert "<kbd>C</kbd> or gamepad button 2 closes the gripper" in text
         if key == "b1-tutorial":
             assert "After a switch the stick does nothing in the new mode until you let go of it once" in text
+
+
+def test_a_cut_off_practice_is_said_on_the_tutorial_page_which_offers_it_again(client, token, engine):
+    """A tutorial's free practice cut off (its instance stopped with it running, and the
+    one that found it so interrupted it) leaves the participant at the tutorial: the page
+    says so and offers Try it again. The page of a running practice says nothing of it."""
+    submit_ok(client, token, "welcome", {})
+    submit_ok(client, token, "consent", {"consent": True})
+    submit_ok(client, token, "about-you", {"age": 40, "handedness": "left", "gender": "woman"})
+    submit_ok(client, token, "joystick", {"mapping": _mapping()})
+    assert client.post(f"/api/p/{token}/trial").status_code == 200  # "Try it"
+    practising = client.get(f"/p/{token}").text
+    assert 'class="live"' in practising
+    assert 'id="cut-off-notice"' not in practising
+    with Session(engine) as db:
+        assert interrupt_running(db, SERVER_RESTARTED) == 1
+    assert client.get(f"/api/p/{token}/trial").status_code == 404, "what the page's watch finds"
+    page = client.get(f"/p/{token}").text
+    assert 'id="cut-off-notice"' in page
+    assert 'id="start-trial"' in page, "Try it again"
+    assert view(client, token)["step"]["key"] == "b1-tutorial", "the step is still to do"
 
 
 def test_each_tutorial_says_how_to_keep_a_tip_only_where_the_tip_goes_home(client, token, engine):

@@ -184,13 +184,20 @@
   // addresses name (a new trial started there): load the page again, which then names
   // it; at most once in MOVED_RELOAD_MS, should no proxy route to it.
   const MOVED_RELOAD_MS = 5000;
-  function movedAgain() {
+  function movedAgain(words = "The trial runs on another server of this study; loading it.") {
     const last = Number(window.sessionStorage.getItem("spectate-moved-at") || 0);
     if (Date.now() - last < MOVED_RELOAD_MS) return false;
     window.sessionStorage.setItem("spectate-moved-at", String(Date.now()));
-    say("The trial runs on another server of this study; loading it.");
+    say(words);
     window.location.reload();
     return true;
+  }
+
+  // 502: the proxy could not reach the instance this page's addresses name (it stopped);
+  // the page loaded again names the one that runs the trial now, or this one once the
+  // stopped one's trials are ended (docs/deployment.md). As often as a move, at most.
+  function lostAgain() {
+    return movedAgain("The server that ran this trial does not answer; looking for the trial.");
   }
 
   async function poll() {
@@ -206,6 +213,8 @@
         const hud = await response.json();
         if (hud.moved && watching === null && movedAgain()) return; // loading again
         show(hud);
+      } else if (response.status === 502 && lostAgain()) {
+        return; // loading again
       } else sayProblem("The server answered " + response.status + "; trying again.");
     } catch (error) {
       sayProblem("The server cannot be reached; trying again.");

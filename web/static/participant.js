@@ -87,7 +87,9 @@
 
   // On to the participant's next step (``view``, the API's answer; else asked for):
   // its own history entry, then the page of it.
+  let leaving = false; // a step is being sent, or the page loads again: the watches wait
   async function goOn(view) {
+    leaving = true;
     const next = view || (await call("GET", "")).payload;
     if (next && next.step && next.step.key !== key) history.pushState(entry(next.step.key, next.number), "");
     window.location.reload();
@@ -257,12 +259,14 @@
       }
       const button = form.querySelector("button[type=submit]");
       button.disabled = true;
+      leaving = true; // Continue ends a tutorial's practice: that is no cut-off
       const answer = await call("POST", `/steps/${encodeURIComponent(key)}`, body);
       if (answer.ok || answer.status === 409) {
         forgetDraft(); // stored, or done already
         goOn(answer.ok ? answer.payload : null); // 409: another tab went on meanwhile; show where things are
         return;
       }
+      leaving = false;
       button.disabled = false;
       showProblems(form, serverProblems(form, answer.detail));
     });
@@ -365,5 +369,19 @@
       if (!done) setTimeout(watch, TRIAL_POLL_MS);
     };
     setTimeout(watch, TRIAL_POLL_MS);
+  } else if (document.querySelector(".live")) {
+    // A tutorial's free practice ends by Continue, which leaves the page; one that the API
+    // no longer has running was cut off (its server stopped, or the page was away too
+    // long): the step's page again, which says so and offers Try it.
+    const watchPractice = async () => {
+      const answer = await call("GET", "/trial");
+      if (!leaving && (answer.status === 404 || (answer.ok && answer.payload.step !== key))) {
+        runOver = true;
+        goOn(null);
+        return;
+      }
+      setTimeout(watchPractice, TRIAL_POLL_MS);
+    };
+    setTimeout(watchPractice, TRIAL_POLL_MS);
   }
 })();

@@ -226,6 +226,12 @@ def _live(trials: TrialRunner, session: Session, found: Participant, view: dict[
     }
 
 
+def _cut_off(view: dict[str, Any]) -> bool:
+    """Whether the step's latest run was cut off before its end (it runs again)."""
+    latest = view["trial"]
+    return latest is not None and latest["outcome"] == "interrupted"
+
+
 def _step_context(
     trials: TrialRunner, session: Session, found: Participant, view: dict[str, Any], step: Step
 ) -> dict[str, Any]:
@@ -247,16 +253,16 @@ def _step_context(
             "picture_caption": caption,
             "cues_caption": CUES_CAPTION,
             "picture_url": f"/p/{found.token}/tutorial.png",
+            "interrupted": _cut_off(view),
             **_live(trials, session, found, view),
         }
     if kind == "trial":
-        latest = view["trial"]
         return {
             "mode_count": len(shown["modes"]),
             "controls": control_keys(found.mapping),
             "practice": shown["trial_kind"] == "practice",
             "time_limit": _minutes(shown["time_limit_s"]),
-            "interrupted": latest is not None and latest["outcome"] == "interrupted",
+            "interrupted": _cut_off(view),
             "redo": view["redo"],
             **_live(trials, session, found, view),
         }
