@@ -56,14 +56,15 @@ DESKTOP = {"width": 960, "height": 600}
 layout, 50rem): SwiftShader's work goes with the pixels it draws, 40 % fewer than at
 1280 by 720, Playwright's default."""
 
-VIEW_STEP_KEY = "pointandgo-view-step"
-"""Where a tab keeps how far its pages lowered their 3D view (web/static/live.js)."""
+VIEW_STEP_KEY = "pointandgo-view-step:sandbox"
+"""Where a tab keeps how far its sandbox pages lowered their 3D view (web/static/live.js;
+a study's pages keep it per participant, ``pointandgo-view-step:/api/p/<token>``)."""
 
 
-def remembered_view_step(step: str) -> str:
+def remembered_view_step(step: str, key: str = VIEW_STEP_KEY) -> str:
     """An init script that puts ``step`` in the tab's sessionStorage as the step its
     earlier pages lowered the view to (the last is 2: a frame cap and viser's fixedDpr)."""
-    return f"sessionStorage.setItem({json.dumps(VIEW_STEP_KEY)}, {json.dumps(step)})"
+    return f"sessionStorage.setItem({json.dumps(key)}, {json.dumps(step)})"
 
 
 def stand_in_views(target) -> None:

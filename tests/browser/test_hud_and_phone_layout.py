@@ -322,6 +322,7 @@ def test_a_practice_that_is_cut_off_brings_the_tutorials_page_back(page):
     page.route(f"{ORIGIN}/tutorial", lambda route: route.fulfill(body="<title>tutorial</title>"))
     running["now"] = False
     _until(page, lambda: len(loads) == 2, None)
+    page.wait_for_function("document.title === 'tutorial'")  # loaded, not only asked for
     page.unroute(f"{ORIGIN}/tutorial")
     page.unroute(f"{ORIGIN}{API}/trial")
 

@@ -13,6 +13,7 @@ import pytest
 from tests.browser.conftest import (
     FAKE_GAMEPAD,
     VIEW_PAGES,
+    VIEW_STEP_KEY,
     create_session,
     remembered_view_step,
     stand_in_views,
@@ -115,12 +116,22 @@ def test_a_press_between_two_samples_counts_once(browser, server, sessions):
     page.close()
 
 
-@pytest.mark.parametrize(("kept", "step"), [("2", 2), ("1", 1), ("9", 2), ("x", 0)])
-def test_a_tab_whose_view_was_lowered_starts_its_next_page_there(browser, server, sessions, kept, step):
+@pytest.mark.parametrize(
+    ("kept", "key", "step"),
+    [
+        ("2", VIEW_STEP_KEY, 2),
+        ("1", VIEW_STEP_KEY, 1),
+        ("9", VIEW_STEP_KEY, 2),
+        ("x", VIEW_STEP_KEY, 0),
+        ("2", "pointandgo-view-step:/api/p/a-participant", 0),
+    ],
+)
+def test_a_tab_whose_view_was_lowered_starts_its_next_page_there(browser, server, sessions, kept, key, step):
     """A page that lowered its view keeps the step in the tab (test_live_page.py's
     starved page); the tab's next page (a study's next trial) starts at that step, its
     view asked for at the lowered pixel ratio from the first, and tells the server so. A
-    kept value past the last step is the last; one that is no step, none."""
+    kept value past the last step is the last; one that is no step, none; a participant's
+    step is theirs (these pages are the sandbox's)."""
     page = browser.new_page()
     asked = []
 
@@ -129,7 +140,7 @@ def test_a_tab_whose_view_was_lowered_starts_its_next_page_there(browser, server
         route.fulfill(body="<!doctype html><title>no view</title>")
 
     page.route(VIEW_PAGES, view_page)
-    page.add_init_script(remembered_view_step(kept))
+    page.add_init_script(remembered_view_step(kept, key))
     token = _open_live(page, server, sessions, "translation")
     wait(lambda: len(asked) == 2)  # the seat's view and the view from above
     (seat,) = [url for url in asked if "/inset/" not in url]

@@ -185,9 +185,13 @@
   // it; at most once in MOVED_RELOAD_MS, should no proxy route to it.
   const MOVED_RELOAD_MS = 5000;
   function movedAgain(words = "The trial runs on another server of this study; loading it.") {
-    const last = Number(window.sessionStorage.getItem("spectate-moved-at") || 0);
-    if (Date.now() - last < MOVED_RELOAD_MS) return false;
-    window.sessionStorage.setItem("spectate-moved-at", String(Date.now()));
+    try {
+      const last = Number(window.sessionStorage.getItem("spectate-moved-at") || 0);
+      if (Date.now() - last < MOVED_RELOAD_MS) return false;
+      window.sessionStorage.setItem("spectate-moved-at", String(Date.now()));
+    } catch {
+      return false; // storage refused: no way to keep reloads apart, so none
+    }
     say(words);
     window.location.reload();
     return true;

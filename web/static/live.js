@@ -6,8 +6,9 @@
 // times a second cannot drive the arm; below SLOW_SEND_HZ for more than SLOW_FOR_MS
 // the page says so and lowers what the view costs, a step at a time. It reports its
 // rate to the server about once a second ({"type": "client"}), so that a trial can be
-// flagged later. The tab keeps the step it came to: the next page (a study's next
-// trial) starts there, rather than starve again and reload its view mid-trial.
+// flagged later. The tab keeps the step it came to, for the participant: their next
+// page (a study's next trial) starts there, rather than starve again (input the arm
+// cannot follow, in the measured time) and reload its view mid-trial.
 //
 // A study trial's clock starts when the participant can see the scene: once the 3D view
 // has drawn its first frames the page says so ({"type": "view_shown"}, again after a
@@ -75,7 +76,10 @@
   const STALE_CHECK_MS = 250;
   const staleWords = (s) => `Nothing new has come from the robot for ${s} s: what you see may be out of date. Waiting for it…`;
 
-  const VIEW_STEP_KEY = "pointandgo-view-step"; // in the tab's sessionStorage
+  // In the tab's sessionStorage, per participant (their API's address: a lab's tab used by
+  // the next participant starts afresh), the sandbox's pages apart.
+  const participantApi = (document.getElementById("main") || { dataset: {} }).dataset.api;
+  const VIEW_STEP_KEY = `pointandgo-view-step:${study && participantApi ? participantApi : "sandbox"}`;
 
   let socket = null;
   let ended = false;

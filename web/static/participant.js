@@ -375,7 +375,8 @@
     // long): the step's page again, which says so and offers Try it.
     const watchPractice = async () => {
       const answer = await call("GET", "/trial");
-      if (!leaving && (answer.status === 404 || (answer.ok && answer.payload.step !== key))) {
+      // Only a 404: a run of another step is another tab's (a stale tab does not follow it).
+      if (!leaving && answer.status === 404) {
         runOver = true;
         goOn(null);
         return;
