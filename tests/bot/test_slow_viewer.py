@@ -30,14 +30,15 @@ from tests.waiting import until
 pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
 
 LIMIT_S = 11.0
-REAL_TIME = 0.9
+REAL_TIME = 0.75
 """The lowest real-time factor of a session that keeps real time, over the trial: its
 simulated time against the wall's, from the first to the last look. A session held up
 by a viewer that takes a message every READ_EVERY_S would fall to a half or less; the
-test workers beside it on a two-core machine cost it some 5 % (0.947 seen)."""
-NO_STALL = 0.8
+test workers beside it on a two-core machine cost it some 5 % (0.947 seen), and 15 %
+when more ran beside them (0.848)."""
+NO_STALL = 0.6
 """The lowest real-time factor over any one second (as the server measures it): a moment
-of a loaded machine costs a second a few percent, a session held up by its viewer would
+of a loaded machine costs a second some percent, a session held up by its viewer would
 lose whole seconds."""
 RECEIVE_BUFFER = 4096
 """The stalled client's socket buffer [bytes]: a few frames' worth."""

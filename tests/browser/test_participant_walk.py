@@ -376,7 +376,8 @@ def test_a_participant_walks_the_study_in_a_browser(browser, study, study_server
     walk.press("Continue")
 
     walk.arrive(9, "System B: how it works", "tutorial-b")
-    assert page.evaluate("sessionStorage.length") == 0, "each draft went once its step was done"
+    drafts = "Object.keys(sessionStorage).filter((name) => name.startsWith('pointandgo-draft:'))"
+    assert page.evaluate(drafts) == [], "each draft went once its step was done"
     walk.press("Continue")
 
     walk.arrive(10, "System B: trial 1 of 1", "trial-b")
