@@ -72,37 +72,34 @@ def _render(template: str, context: dict[str, object]) -> str:
 SPECTATE_HUD = "/api/admin/spectate/1"
 
 
+def _live_context(kind: str, scene: str, hud_heading: str, **more: object) -> dict[str, object]:
+    """A step's page with its run going on (participant_pages._live's fields)."""
+    return _page_context(
+        kind,
+        live=True,
+        token="session-token",
+        scene=scene,
+        system="System A",
+        input_url="/ws/sessions/session-token/input",
+        viewer_url="/viewer/session-token/",
+        hud_heading=hud_heading,
+        modes=["translation", "rotation"],
+        twist=True,
+        mapping=None,
+        **more,
+    )
+
+
 PAGES = {
     "/trial": _render(
-        "participant/trial.html",
-        _page_context(
-            "trial",
-            live=True,
-            token="session-token",
-            scene="banana",
-            system="System A",
-            input_url="/ws/sessions/session-token/input",
-            viewer_url="/viewer/session-token/",
-            hud_heading="Step 7 of 14: System A, trial 1 of 1",
-            modes=["translation", "rotation"],
-            twist=True,
-            mapping=None,
-        ),
+        "participant/trial.html", _live_context("trial", "banana", "Step 7 of 14: System A, trial 1 of 1")
     ),
     "/tutorial": _render(
         "participant/tutorial.html",
-        _page_context(
+        _live_context(
             "tutorial",
-            live=True,
-            token="session-token",
-            scene="practice",
-            system="System A",
-            input_url="/ws/sessions/session-token/input",
-            viewer_url="/viewer/session-token/",
-            hud_heading="System A: practice",
-            modes=["translation", "rotation"],
-            twist=True,
-            mapping=None,
+            "practice",
+            "System A: practice",
             mode_count=2,
             controls=control_keys(None),
             mode_keys=participant_pages.MODE_KEYS,

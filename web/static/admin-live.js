@@ -184,6 +184,10 @@
   // addresses name (a new trial started there): load the page again, which then names
   // it; at most once in MOVED_RELOAD_MS, should no proxy route to it.
   const MOVED_RELOAD_MS = 5000;
+  // A 502: the proxy could not reach the instance this page's addresses name (it stopped);
+  // the page loaded again names the one that runs the trial now, or this one once the
+  // stopped one's trials are ended (docs/deployment.md). As often as a move, at most.
+  const LOST = "The server that ran this trial does not answer; looking for the trial.";
   function movedAgain(words = "The trial runs on another server of this study; loading it.") {
     try {
       const last = Number(window.sessionStorage.getItem("spectate-moved-at") || 0);
@@ -195,13 +199,6 @@
     say(words);
     window.location.reload();
     return true;
-  }
-
-  // 502: the proxy could not reach the instance this page's addresses name (it stopped);
-  // the page loaded again names the one that runs the trial now, or this one once the
-  // stopped one's trials are ended (docs/deployment.md). As often as a move, at most.
-  function lostAgain() {
-    return movedAgain("The server that ran this trial does not answer; looking for the trial.");
   }
 
   async function poll() {
@@ -217,7 +214,7 @@
         const hud = await response.json();
         if (hud.moved && watching === null && movedAgain()) return; // loading again
         show(hud);
-      } else if (response.status === 502 && lostAgain()) {
+      } else if (response.status === 502 && movedAgain(LOST)) {
         return; // loading again
       } else sayProblem("The server answered " + response.status + "; trying again.");
     } catch (error) {
