@@ -40,15 +40,38 @@ VIEW_PAGES = re.compile(r"/viewer/")
 STAND_IN_VIEW = """<!doctype html><title>stand-in view</title><canvas width="64" height="48"></canvas>
 <script>
   const context = document.querySelector("canvas").getContext("2d");
-  (function draw() {
-    context.fillStyle = "#dde"; context.fillRect(0, 0, 64, 48);
-    context.fillStyle = "#246"; context.fillRect(16, 12, 32, 24);
-    requestAnimationFrame(draw);
-  })();
+  context.fillStyle = "#dde"; context.fillRect(0, 0, 64, 48);
+  context.fillStyle = "#246"; context.fillRect(16, 12, 32, 24);
 </script>"""
-"""A 3D view's page stood in for by a canvas of two colours drawn at every animation
-frame: the live page takes it for a view that has drawn its scene (web/static/view-frames.js
-``whenDrawn``), without the WebGL drawn in software that slows a page here."""
+"""A 3D view's page stood in for by a canvas of two colours, drawn once: the live page
+takes it for a view that has drawn its scene (web/static/view-frames.js ``whenDrawn``
+counts the frame's animation frames, then reads the canvas), without the WebGL drawn in
+software that slows a page here. Drawn at every frame, as a view is, it had Chromium
+composite each one in software: a third of the browser's CPU in the tests that use it."""
+
+
+COUNT_REWRITES = """
+window.__writes = 0;
+window.__rewrites = [];
+document.addEventListener("DOMContentLoaded", () => {
+  const seen = new Map([...document.querySelectorAll("[id]")].map((e) => [e, e.textContent]));
+  new MutationObserver((records) => {
+    for (const record of records) {
+      const node = record.target.nodeType === Node.ELEMENT_NODE ? record.target : record.target.parentElement;
+      const element = node && node.closest("[id]");
+      if (!element || !seen.has(element)) continue;
+      window.__writes += 1;
+      if (element.textContent === seen.get(element)) window.__rewrites.push(element.id);
+      seen.set(element, element.textContent);
+    }
+  }).observe(document.body, { childList: true, characterData: true, subtree: true });
+});
+"""
+"""Counts the writes into a page's elements that have an id, present from its start
+(``window.__writes``), and lists those that left the element's text as it was
+(``window.__rewrites``): the browser lays out and paints a page again for each write,
+a rewrite too, and the live page's rewrite of one HUD field at every animation frame
+kept a core of this machine busy compositing (web/static/live.js ``setText``)."""
 
 
 DESKTOP = {"width": 960, "height": 600}

@@ -29,7 +29,7 @@ from server.background import running_server
 from study.accounts.experimenters import create_experimenter
 from study.protocol.presets import load_preset
 from study.storage.database import make_engine, upgrade
-from tests.browser.conftest import FAKE_GAMEPAD, chromium, stand_in_views
+from tests.browser.conftest import DESKTOP, FAKE_GAMEPAD, chromium, stand_in_views
 from tests.databases import sqlite_url
 from tests.waiting import until
 
@@ -56,7 +56,9 @@ BUNDLE = {
     "README.txt",
 }
 """The export's files (docs/export.md); the zip may hold more (for example spss.sps)."""
-VIEWPORT = {"width": 1280, "height": 800}
+PICTURE_VIEWPORT = {"width": 1280, "height": 800}
+"""The README's pictures' size; without --pictures the walk is at DESKTOP's, where the
+spectated and replayed views, drawn in software, cost 40 % less."""
 PICTURE_BYTES = 300_000
 """A README picture larger than this is saved with a 256-colour palette."""
 LIVE_TIMEOUT_S = 150.0
@@ -160,7 +162,8 @@ def _compress(path: Path) -> None:
 
 @pytest.mark.pictures
 def test_an_experimenter_runs_a_study_in_a_browser(playwright, browser, admin_server, picture, pictures):
-    context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+    viewport = PICTURE_VIEWPORT if pictures else DESKTOP
+    context = browser.new_context(viewport=viewport, accept_downloads=True)
     context.grant_permissions(["clipboard-read", "clipboard-write"])
     page = context.new_page()
     admin = Admin(page, picture, pictures)

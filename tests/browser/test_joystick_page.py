@@ -3,7 +3,7 @@ time, a page that fits 1280 px, and a name for every control."""
 
 import pytest
 
-from tests.browser.conftest import FAKE_GAMEPAD, STANDARD_GAMEPAD, wait
+from tests.browser.conftest import COUNT_REWRITES, FAKE_GAMEPAD, STANDARD_GAMEPAD, wait
 
 
 def _joystick_page(browser, server, *scripts, width=1280):
@@ -38,6 +38,19 @@ def test_joystick_check_shows_the_mapped_stick_and_saves_the_mapping(browser, se
     page.click("#forget")
     assert not page.get_by_role("checkbox", name="invert y").is_checked()
     page.context.close()
+
+
+def test_the_readings_are_written_only_when_they_change(browser, server):
+    """At every sample the page shows the stick: a reading that has not changed is not
+    written again (each write has the browser paint the page anew, 60 times a second)."""
+    page = _joystick_page(browser, server, COUNT_REWRITES)
+    wait(lambda: "fake flight stick" in page.text_content("#device"))
+    page.evaluate("window.__pad.axes[0] = 0.5")
+    wait(lambda: abs(float(page.text_content("#out-x"))) > 0.2)
+    page.wait_for_timeout(1000)  # some 60 samples, all alike
+    assert page.evaluate("window.__writes") >= 2, "the device and the push were written"
+    assert page.evaluate("window.__rewrites") == []
+    page.close()
 
 
 def test_a_standard_gamepad_twists_with_the_right_stick_or_the_bumpers(browser, server):

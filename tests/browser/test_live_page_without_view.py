@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from tests.browser.conftest import (
+    COUNT_REWRITES,
     FAKE_GAMEPAD,
     VIEW_PAGES,
     VIEW_STEP_KEY,
@@ -149,6 +150,22 @@ def test_a_tab_whose_view_was_lowered_starts_its_next_page_there(browser, server
     assert page.evaluate("pointandgoLive.viewStep") == step
     client = wait(lambda: state(server, token)["client"])
     assert client["view_reduced"] == (step > 0)
+    page.close()
+
+
+def test_the_hud_is_written_only_where_it_changes(browser, server, sessions):
+    """With the stick held still, the HUD's time moves on (ten states a second) and nothing
+    else is written: no field is written again with the text it has (each write has the
+    browser paint the page anew; the input's source, written at every sample, had it
+    composite 60 frames a second)."""
+    page = _viewless_page(browser)
+    page.add_init_script(FAKE_GAMEPAD)
+    page.add_init_script(COUNT_REWRITES)
+    _open_live(page, server, sessions, "banana")
+    start = page.evaluate("window.__writes")
+    page.wait_for_timeout(2000)
+    assert page.evaluate("window.__writes") - start >= 5, "the time moved on"
+    assert page.evaluate("window.__rewrites") == []
     page.close()
 
 

@@ -24,7 +24,7 @@ from viser import _messages
 from server.background import running_server
 from study.accounts.experimenters import create_experimenter
 from study.storage.database import make_engine, upgrade
-from tests.browser.conftest import chromium
+from tests.browser.conftest import DESKTOP, chromium
 from tests.databases import sqlite_url
 from tests.server.test_playback_api import _recorded_trial_fast
 from tests.server.test_spectate import participant_at_trial
@@ -106,7 +106,7 @@ def experimenter(playwright, site):
     """A browser logged in as the experimenter."""
     server = site[0]
     with chromium(playwright) as browser:
-        context = browser.new_context()
+        context = browser.new_context(viewport=DESKTOP)
         page = context.new_page()
         page.goto(f"{server}/admin/login")
         page.get_by_label("Name").fill(NAME)
@@ -150,7 +150,7 @@ def test_the_payload_runs_in_a_viser_client_that_connects_to_the_foreign_server(
     """The foreign server's own page: its client connects and runs the payload (so that
     the checks below, which see it not run, are checks of something)."""
     with chromium(playwright) as browser:
-        page = browser.new_page()
+        page = browser.new_page(viewport=DESKTOP)
         page.goto(f"http://127.0.0.1:{foreign.server.get_port()}/")
         until(lambda: _marked(page), timeout_s=60.0, poll_s=0.2)
         assert foreign.connected >= 1

@@ -9,6 +9,12 @@
 (() => {
   const form = document.getElementById("mapping");
   const out = (id, value) => (document.getElementById(id).textContent = value);
+  // What is written at every sample, written only when it changes: a write of the same
+  // text has the browser paint the page again, 60 times a second (setText in live.js).
+  const update = (id, value) => {
+    const element = document.getElementById(id);
+    if (element.textContent !== value) element.textContent = value;
+  };
   const AXES = ["x", "y", "twist"];
   const BUTTONS = ["mode", "open", "close"];
   const { PRESETS, CONTROLS, DEFAULT_INPUTS, presetName, firstGamepad, describeBinding } = PointAndGoInput;
@@ -19,13 +25,13 @@
   let learning = null; // {control, axes, pressed}: waiting for the input to add to control
 
   const input = new PointAndGoInput.Input((sample) => {
-    AXES.forEach((axis, i) => out(`out-${axis}`, sample.axes[i].toFixed(2)));
-    out("out-buttons", sample.buttons.join(", ") || "-");
+    AXES.forEach((axis, i) => update(`out-${axis}`, sample.axes[i].toFixed(2)));
+    update("out-buttons", sample.buttons.join(", ") || "-");
     const pad = firstGamepad();
     if (pad) {
-      out("device", `${pad.id} (mapping: ${pad.mapping || "none"})`);
+      update("device", `${pad.id} (mapping: ${pad.mapping || "none"})`);
       const pressed = pad.buttons.map((b, i) => (b.pressed ? i : null)).filter((i) => i !== null);
-      out("raw", `axes: ${pad.axes.map((a) => a.toFixed(2)).join("  ")}\npressed: ${pressed.join(", ") || "-"}`);
+      update("raw", `axes: ${pad.axes.map((a) => a.toFixed(2)).join("  ")}\npressed: ${pressed.join(", ") || "-"}`);
       if (!input.mapping && !edited && !learning && shownFor !== pad.id) showInUse(pad);
       if (learning) learnFromGamepad(pad);
     }

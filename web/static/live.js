@@ -26,6 +26,14 @@
   const inputUrl = new URL(root.dataset.inputUrl, window.location.href);
   inputUrl.protocol = inputUrl.protocol === "https:" ? "wss:" : "ws:";
   const hud = (id) => document.getElementById(id);
+  // A HUD field's text, written only when it changes: each write, even of the text it
+  // has, has the browser lay out and paint the page again, and the input's source, written
+  // at its every sample, kept a core busy compositing 60 frames a second in a browser
+  // that draws without a GPU (the 3D view left out).
+  const setText = (id, text) => {
+    const element = hud(id);
+    if (element.textContent !== String(text)) element.textContent = text;
+  };
   const { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, heldBackWords } = PointAndGoHudWords;
   const { timeWords, endedTime, gripperWords, progressWords } = PointAndGoHudWords;
   const view = document.getElementById("view");
@@ -93,7 +101,7 @@
   let over = false; // the run has ended: its time stays where it ended
 
   function announce(text) {
-    hud("hud-announce").textContent = text;
+    hud("hud-announce").textContent = text; // each time, the same words too: said again
   }
 
   // The notices below the HUD, a line for each kind that has one, in this order; each is
@@ -107,19 +115,20 @@
     if (text) notices.set(kind, text);
     else notices.delete(kind);
     const element = hud("hud-notice");
-    const lines = NOTICE_KINDS.filter((k) => notices.has(k)).map((k) =>
-      Object.assign(document.createElement("span"), { className: "notice-line", textContent: notices.get(k) }),
-    );
+    const shown = NOTICE_KINDS.filter((k) => notices.has(k)).map((k) => notices.get(k));
+    const now = [...element.children].map((line) => line.textContent);
+    if (shown.length === now.length && shown.every((text, i) => text === now[i])) return; // (see setText)
+    const lines = shown.map((text) => Object.assign(document.createElement("span"), { className: "notice-line", textContent: text }));
     element.replaceChildren(...lines);
     element.hidden = lines.length === 0;
   }
 
   function connect() {
     socket = new WebSocket(inputUrl);
-    hud("hud-connection").textContent = "connecting";
+    setText("hud-connection", "connecting");
     socket.onopen = () => {
       freshAt = performance.now();
-      hud("hud-connection").textContent = "connected";
+      setText("hud-connection", "connected");
       setNotice("connection", null);
       if (study && viewShown) send({ type: "view_shown" }); // said before this socket opened
     };
@@ -127,9 +136,9 @@
       if (event.code in SESSION_GONE) {
         ended = true;
         const reason = event.reason || SESSION_GONE[event.code];
-        hud("hud-connection").textContent = "ended";
+        setText("hud-connection", "ended");
         clearStale();
-        if (event.code === 4409) hud("hud-robot").textContent = "driven from another page";
+        if (event.code === 4409) setText("hud-robot", "driven from another page");
         else showOver(lastHud && lastHud.trial_over ? lastHud.outcome : null, "stopped");
         if (hud("reset")) hud("reset").disabled = true;
         // A page that says it itself (a study trial's) cancels the event: said once.
@@ -141,8 +150,8 @@
         return; // nothing to reconnect to
       }
       clearStale();
-      hud("hud-connection").textContent = "reconnecting";
-      hud("hud-robot").textContent = "stopped: reconnecting";
+      setText("hud-connection", "reconnecting");
+      setText("hud-robot", "stopped: reconnecting");
       setNotice("connection", CONNECTION_LOST);
       setTimeout(connect, 1000);
     };
@@ -153,7 +162,7 @@
           freshAt = performance.now();
           if (staleNotice) {
             clearStale();
-            hud("hud-connection").textContent = "connected";
+            setText("hud-connection", "connected");
             announce("The robot answers again.");
           }
         }
@@ -185,29 +194,34 @@
   function showHud(message) {
     const before = lastHud;
     const limit = message.time_limit_s;
-    hud("hud-mode").textContent = message.mode ?? "-"; // a study trial of SCL says none
-    hud("hud-switches").textContent = message.mode_switches;
-    if (!over) hud("hud-time").textContent = timeWords(message.t, message.time_limit_s);
-    hud("hud-success").textContent = message.success ? "done" : "not done";
-    hud("hud-gripper").textContent = gripperWords(message, before);
-    hud("hud-progress").textContent = progressWords(message.progress || {});
+    setText("hud-mode", message.mode ?? "-"); // a study trial of SCL says none
+    setText("hud-switches", message.mode_switches);
+    if (!over) setText("hud-time", timeWords(message.t, message.time_limit_s));
+    setText("hud-success", message.success ? "done" : "not done");
+    setText("hud-gripper", gripperWords(message, before));
+    setText("hud-progress", progressWords(message.progress || {}));
     if (message.trial_over) showOver(message.outcome, "holding still", message);
-    else if (message.started === false && !staleNotice) hud("hud-robot").textContent = WAITING_FOR_VIEW;
+    else if (message.started === false && !staleNotice) setText("hud-robot", WAITING_FOR_VIEW);
     else if (!staleNotice && !over) {
-      hud("hud-robot").textContent = message.input_stale
-        ? "stopped: no input is reaching it"
-        : message.waits_for_neutral
-          ? WAITING_FOR_NEUTRAL
-          : message.held_back_by
-            ? heldBackWords(message.held_back_by)
-            : "following the input";
+      setText(
+        "hud-robot",
+        message.input_stale
+          ? "stopped: no input is reaching it"
+          : message.waits_for_neutral
+            ? WAITING_FOR_NEUTRAL
+            : message.held_back_by
+              ? heldBackWords(message.held_back_by)
+              : "following the input",
+      );
     }
     const rtf = message.real_time_factor;
-    hud("hud-speed").textContent =
+    setText(
+      "hud-speed",
       typeof rtf === "number"
         ? `${Math.round(rtf * 100)} % of real time${rtf < 0.9 ? " (the server is busy: the arm is slower)" : ""}`
-        : "-";
-    if (message.instruction) hud("instruction").textContent = message.instruction;
+        : "-",
+    );
+    if (message.instruction) setText("instruction", message.instruction);
     if (before) {
       if (message.trial !== before.trial) {
         announce(`New trial. ${message.instruction}`);
@@ -228,8 +242,8 @@
   // said so may not have come): the robot words, and the time it ended at once, from
   // ``last``, the state that first said it (else the last one seen).
   function showOver(outcome, robot, last = lastHud) {
-    hud("hud-robot").textContent = `${robot}: this run has ended`;
-    if (!over && last) hud("hud-time").textContent = endedTime(last, outcome ?? (last.success ? "success" : null));
+    setText("hud-robot", `${robot}: this run has ended`);
+    if (!over && last) setText("hud-time", endedTime(last, outcome ?? (last.success ? "success" : null)));
     over = true;
     glance();
   }
@@ -255,8 +269,8 @@
     if (!staleNotice) announce(staleWords(seconds));
     staleNotice = staleWords(seconds);
     setNotice("stale", staleNotice);
-    hud("hud-connection").textContent = `open, but nothing new for ${seconds} s`;
-    hud("hud-robot").textContent = `not known: nothing new for ${seconds} s`;
+    setText("hud-connection", `open, but nothing new for ${seconds} s`);
+    setText("hud-robot", `not known: nothing new for ${seconds} s`);
     glance();
   }
 
@@ -274,6 +288,7 @@
     parts.push(hud("hud-time").textContent);
     if (!oneMode) parts.push(hud("hud-mode").textContent);
     parts.push(`gripper ${hud("hud-gripper").textContent}`);
+    if (parts.join(" · ") === hud("hud-glance").textContent) return; // as it is (see setText)
     hud("hud-glance").replaceChildren(
       ...parts.map((text, i) => Object.assign(document.createElement("span"), { textContent: `${i ? " · " : ""}${text}` })),
     );
@@ -434,7 +449,7 @@
   const mapping = root.dataset.mapping ? JSON.parse(root.dataset.mapping) : null;
   let lastSource = null;
   const input = new PointAndGoInput.Input((sample, source) => {
-    hud("hud-input").textContent = source === "gamepad" ? input.gamepadName : "keyboard";
+    setText("hud-input", source === "gamepad" ? input.gamepadName : "keyboard");
     if (source !== lastSource) sourceChanged(lastSource, source);
     lastSource = source;
     if (!ended && viewShown && send({ type: "input", axes: sample.axes, buttons: sample.buttons })) {
