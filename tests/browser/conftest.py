@@ -40,14 +40,15 @@ VIEW_PAGES = re.compile(r"/viewer/")
 STAND_IN_VIEW = """<!doctype html><title>stand-in view</title><canvas width="64" height="48"></canvas>
 <script>
   const context = document.querySelector("canvas").getContext("2d");
-  context.fillStyle = "#dde"; context.fillRect(0, 0, 64, 48);
-  context.fillStyle = "#246"; context.fillRect(16, 12, 32, 24);
+  (function draw() {
+    context.fillStyle = "#dde"; context.fillRect(0, 0, 64, 48);
+    context.fillStyle = "#246"; context.fillRect(16, 12, 32, 24);
+    requestAnimationFrame(draw);
+  })();
 </script>"""
-"""A 3D view's page stood in for by a canvas of two colours, drawn once: the live page
-takes it for a view that has drawn its scene (web/static/view-frames.js ``whenDrawn``
-counts the frame's animation frames, then reads the canvas), without the WebGL drawn in
-software that slows a page here. Drawn at every frame, as a view is, it had Chromium
-composite each one in software: a third of the browser's CPU in the tests that use it."""
+"""A 3D view's page stood in for by a canvas of two colours drawn at every animation
+frame: the live page takes it for a view that has drawn its scene (web/static/view-frames.js
+``whenDrawn``), without the WebGL drawn in software that slows a page here."""
 
 
 COUNT_REWRITES = """
