@@ -26,7 +26,7 @@ from server.webapp.routes.input_socket import CLOSE_TRIAL_OVER, HUD_FIELDS
 from server.webapp.routes.pages import JOYSTICK_PRESETS
 from server.webapp.security.templates import admin_templates
 from study.protocol.questionnaires import TLX_MARKS, TLX_SUBSCALES
-from tests.browser.conftest import FAKE_GAMEPAD
+from tests.browser.conftest import COUNT_REWRITES, FAKE_GAMEPAD
 from web import STATIC_DIR
 
 ORIGIN = "http://pointandgo.test"
@@ -266,6 +266,20 @@ def test_the_spectator_sees_when_nothing_new_comes_and_when_it_comes_again(page)
     spectated.answer = "fresh"
     page.wait_for_function("document.getElementById('hud-page').textContent === 'connected, driving'")
     assert status.text_content().startswith("Watching trial 7")
+    page.unroute(f"{ORIGIN}{SPECTATE_HUD}")
+
+
+def test_the_spectators_hud_is_written_only_where_it_changes(page):
+    """Ten polls a second of a trial whose time moves on: the time is written, and no
+    field again with the text it has (each write has the browser paint the page anew)."""
+    page.add_init_script(COUNT_REWRITES)
+    page.route(f"{ORIGIN}{SPECTATE_HUD}", Spectated())
+    page.goto(f"{ORIGIN}/spectate")
+    page.wait_for_function("document.getElementById('hud-page').textContent === 'connected, driving'")
+    start = page.evaluate("window.__writes")
+    page.wait_for_timeout(1500)
+    assert page.evaluate("window.__writes") - start >= 5, "the time moved on"
+    assert page.evaluate("window.__rewrites") == []
     page.unroute(f"{ORIGIN}{SPECTATE_HUD}")
 
 

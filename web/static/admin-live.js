@@ -21,7 +21,12 @@
   const idle = document.getElementById("view-idle");
   const status = document.getElementById("hud-status");
   const next = document.getElementById("watch-next");
-  const field = (name) => document.getElementById("hud-" + name);
+  // A HUD field's text, written only when it changes (10 polls a second; a write of the
+  // same text has the browser paint the page again: setText in web/static/live.js).
+  const put = (name, text) => {
+    const element = document.getElementById("hud-" + name);
+    if (element.textContent !== String(text)) element.textContent = text;
+  };
   let watching = null; // the id of the trial whose view is loaded
   let offered = null; // a running trial offered, not yet watched
   let lastStatus = "";
@@ -92,29 +97,29 @@
 
   function showTrial(trial) {
     const state = trial.state;
-    field("system").textContent = trial.system;
-    field("label").textContent = trial.label || "-";
-    field("step").textContent = trial.step_key + " (block " + trial.block + ", " + trial.kind + " " +
-      trial.index + ", attempt " + trial.attempt + ")";
-    field("task").textContent = trial.task;
-    field("instruction").textContent = state.instruction;
+    put("system", trial.system);
+    put("label", trial.label || "-");
+    put("step", trial.step_key + " (block " + trial.block + ", " + trial.kind + " " +
+      trial.index + ", attempt " + trial.attempt + ")");
+    put("task", trial.task);
+    put("instruction", state.instruction);
     const limit = state.time_limit_s ? " of " + seconds(state.time_limit_s) : "";
-    field("time").textContent = seconds(state.t) + limit;
-    field("mode").textContent = state.mode;
-    field("switches").textContent = state.mode_switches;
+    put("time", seconds(state.t) + limit);
+    put("mode", state.mode);
+    put("switches", state.mode_switches);
     const grip = state.gripper_command >= 0.5 ? "closed" : "open";
-    field("gripper").textContent = grip + " (closure " + percent(state.gripper) + ")";
-    field("success").textContent = state.success ? "yes" : "not yet";
-    field("progress").textContent = progress(state.progress);
-    field("page").textContent = trial.page_connected ? "connected, driving" : "not connected";
-    field("input").textContent = state.input_stale ? "nobody at the stick" : "in use";
+    put("gripper", grip + " (closure " + percent(state.gripper) + ")");
+    put("success", state.success ? "yes" : "not yet");
+    put("progress", progress(state.progress));
+    put("page", trial.page_connected ? "connected, driving" : "not connected");
+    put("input", state.input_stale ? "nobody at the stick" : "in use");
     const rtf = state.real_time_factor;
-    field("speed").textContent = typeof rtf === "number" ? `real-time factor ${rtf.toFixed(2)}` : "-";
+    put("speed", typeof rtf === "number" ? `real-time factor ${rtf.toFixed(2)}` : "-");
   }
 
   function clearTrial() {
     for (const name of ["system", "label", "step", "task", "instruction", "time", "mode", "switches",
-      "gripper", "success", "progress", "page", "input", "speed"]) field(name).textContent = "-";
+      "gripper", "success", "progress", "page", "input", "speed"]) put(name, "-");
   }
 
   function show(hud) {
@@ -125,7 +130,9 @@
       quietChecks = 0;
     }
     seen = running;
-    document.getElementById("last-ended").textContent = ended(hud.last_ended);
+    const lastEnded = document.getElementById("last-ended");
+    const endedWords = ended(hud.last_ended);
+    if (lastEnded.textContent !== endedWords) lastEnded.textContent = endedWords; // (see put)
     sayHowItEnded(hud);
     const trial = hud.trial;
     if (trial) showTrial(trial);
@@ -167,7 +174,7 @@
   function showStale() {
     const seconds = Math.floor((performance.now() - freshAt) / 1000);
     if (seen) {
-      for (const name of ["page", "input"]) field(name).textContent = "not known: nothing new for " + seconds + " s";
+      for (const name of ["page", "input"]) put(name, "not known: nothing new for " + seconds + " s");
     }
     // The status, a live region, keeps one sentence while nothing comes: said once.
     const since = freshAtClock.toLocaleTimeString();
