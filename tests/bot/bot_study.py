@@ -246,7 +246,7 @@ def check_a_whole_study(database_url: str, tmp_path) -> None:
         driven = [line for line in lines if "trial" in line and line.get("outcome") != "tried"]
         probed = [line for line in lines if line.get("outcome") == "tried" and line["kind"] == "trial"]
         assert {line["system_label"] for line in probed} == {"System A"}  # by each bot after the tutorial
-        assert len(driven) == 3
+        assert len(driven) == 3, [{k: line.get(k) for k in ("step", "trial", "outcome")} for line in driven]
         for line in driven:
             trial = trials[line["trial"]]
             assert trial.kind == "recorded"

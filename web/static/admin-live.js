@@ -25,7 +25,8 @@
   // same text has the browser paint the page again: setText in web/static/live.js).
   const put = (name, text) => {
     const element = document.getElementById("hud-" + name);
-    if (element.textContent !== String(text)) element.textContent = text;
+    const shown = String(text ?? ""); // as textContent takes null and undefined
+    if (element.textContent !== shown) element.textContent = shown;
   };
   let watching = null; // the id of the trial whose view is loaded
   let offered = null; // a running trial offered, not yet watched

@@ -32,7 +32,8 @@
   // that draws without a GPU (the 3D view left out).
   const setText = (id, text) => {
     const element = hud(id);
-    if (element.textContent !== String(text)) element.textContent = text;
+    const shown = String(text ?? ""); // as textContent takes null and undefined
+    if (element.textContent !== shown) element.textContent = shown;
   };
   const { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, heldBackWords } = PointAndGoHudWords;
   const { timeWords, endedTime, gripperWords, progressWords } = PointAndGoHudWords;
@@ -118,7 +119,9 @@
     const shown = NOTICE_KINDS.filter((k) => notices.has(k)).map((k) => notices.get(k));
     const now = [...element.children].map((line) => line.textContent);
     if (shown.length === now.length && shown.every((text, i) => text === now[i])) return; // (see setText)
-    const lines = shown.map((text) => Object.assign(document.createElement("span"), { className: "notice-line", textContent: text }));
+    const lines = shown.map((text) =>
+      Object.assign(document.createElement("span"), { className: "notice-line", textContent: text }),
+    );
     element.replaceChildren(...lines);
     element.hidden = lines.length === 0;
   }
