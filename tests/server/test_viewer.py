@@ -224,6 +224,10 @@ def test_a_session_has_a_few_view_sockets_at_most():
                 assert again.receive_bytes(), "a place came free"
 
 
+REPORTS, REPORT_PERIOD_S = 10, 0.1
+"""A client's camera reported again and again, so many times this far apart [s]."""
+
+
 def _message_types(frame: bytes) -> set[str]:
     """The types of viser's messages in one of its frames (viser/infra/_infra.py: the sizes
     of the msgpack, decompressed and compressed, then the zstd-compressed msgpack)."""
@@ -255,5 +259,12 @@ def test_a_camera_reported_with_another_lens_or_upside_down_is_corrected():
         with client.websocket_connect(f"/viewer/{token}", subprotocols=["viser-v1.1.1"]) as socket:
             socket.receive_bytes()  # the scene so far, the initial camera included
             socket.send_bytes(msgspec.msgpack.encode(report))  # at the seat: nothing to correct
-            socket.send_bytes(msgspec.msgpack.encode(report | {"fov": 3.1, "up_direction": [0.0, 0.0, -1.0]}))
+            # Reported a few times, as a client reports each change of its camera: viser
+            # runs the session's bounds' set-up for a new client on its thread pool, and
+            # on a loaded machine one report, sent at once, came before it (and an idle
+            # scene sends nothing more to read while waiting).
+            wrong = report | {"fov": 3.1, "up_direction": [0.0, 0.0, -1.0]}
+            for _ in range(REPORTS):
+                socket.send_bytes(msgspec.msgpack.encode(wrong))
+                time.sleep(REPORT_PERIOD_S)
             assert _answers(socket, corrections) == corrections
