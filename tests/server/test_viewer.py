@@ -261,8 +261,8 @@ def test_a_camera_reported_with_another_lens_or_upside_down_is_corrected():
             socket.send_bytes(msgspec.msgpack.encode(report))  # at the seat: nothing to correct
             # Reported a few times, as a client reports each change of its camera: viser
             # runs the session's bounds' set-up for a new client on its thread pool, and
-            # on a loaded machine one report, sent at once, came before it (and an idle
-            # scene sends nothing more to read while waiting).
+            # on a loaded machine one report sent at once was once never corrected (it
+            # came first, most likely; an idle scene then sends nothing more to read).
             wrong = report | {"fov": 3.1, "up_direction": [0.0, 0.0, -1.0]}
             for _ in range(REPORTS):
                 socket.send_bytes(msgspec.msgpack.encode(wrong))
