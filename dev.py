@@ -33,6 +33,8 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PICTURE_OPTIONS = ("--width", "960", "--height", "600")
+PARALLEL = "not view3d and not beside_view3d"
+"""The tests that dev.py test runs on its three workers (tests/conftest.py: the others)."""
 SYSTEM_PACKAGES = ("libegl1", "libgl1-mesa-dri", "chromium", "r-base-core", "pspp")
 """Debian packages the tests need: EGL and Mesa's software rasteriser for MuJoCo's
 offscreen rendering (tests/test_cli.py), Chromium for the browser tests, R and PSPP
@@ -122,10 +124,24 @@ def test() -> None:
     sh(BIN / "mypy")
     # Both cores: each test module runs on one worker, so what a module shares (a demo
     # study, a server, a browser) is made once, the long modules first (tests/conftest.py);
-    # the browser tests that draw the 3D view after, on their own (two software-rendered
-    # 3D views at once, and one misses its time-outs).
-    sh(BIN / "pytest", "-n", "3", "--dist", "loadfile", "--no-loadscope-reorder", "-m", "not view3d")
-    sh(BIN / "pytest", "-m", "view3d", "tests/browser")
+    # the browser tests that draw the 3D view after, one at a time (two software-rendered
+    # 3D views at once, and one misses its time-outs), and beside them, in a process of
+    # their own, the modules that only compute (marked beside_view3d).
+    sh(BIN / "pytest", "-n", "3", "--dist", "loadfile", "--no-loadscope-reorder", "-m", PARALLEL)
+    with tempfile.TemporaryFile("w+") as beside_output:
+        beside = subprocess.Popen(
+            [str(BIN / "pytest"), "-q", "-p", "no:cacheprovider", "-m", "beside_view3d"],
+            cwd=ROOT,
+            env=_env(),
+            stdout=beside_output,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        views = subprocess.run([str(BIN / "pytest"), "-m", "view3d", "tests/browser"], cwd=ROOT, env=_env())
+        beside.wait()
+        beside_output.seek(0)
+        print(f"\nbeside the 3D views (-m beside_view3d):\n{beside_output.read()}", flush=True)
+    sys.exit(views.returncode or beside.returncode)
 
 
 def benchmark() -> None:

@@ -8,7 +8,7 @@ if it falls more than MAX_LAG_S behind (an overloaded machine) does it give
 up the lost time, counted in ``slips``; a study trial logs the time given up (a
 ``slowed`` event: its simulated time, the completion time, ran slower than real
 time by that much). Display frames, not physics, are
-what a slow viewer loses.
+what a slow viewer loses; a view that nobody watches is offered none.
 
 A study trial's session records every tick from the trial's start (the
 control thread keeps each Tick; the session's main thread takes them in
@@ -281,7 +281,8 @@ class SessionLoop:
         measured), whether the mode waits for the stick to go back to neutral after a
         switch (``waits_for_neutral``), what holds the arm back (``held_back_by``),
         whether the clock has ``started`` (a study trial's waits for its view), the
-        page's reports (ClientHealth) and the loop's health."""
+        page's reports (ClientHealth), the loop's health and the display frames sent
+        (None without a view)."""
         record = self._latest.as_record()
         now = time.monotonic()
         with self._client_lock:  # not the control lock: a tick holds that
@@ -303,6 +304,7 @@ class SessionLoop:
             "slips": self.slips,
             "tick_cost_ms": _percentiles_ms(self.tick_costs_s),
             "input_to_view_ms": _percentiles_ms(self.viewer.latencies_s) if self.viewer else None,
+            "frames_sent": self.viewer.frames_sent if self.viewer else None,
         }
         return record
 
@@ -355,7 +357,7 @@ class SessionLoop:
             tick = self.teleop.tick(sample)
             if recording is not None and not recording.over:
                 recording.add(tick, now)
-            if self.viewer is not None and self.viewer.wants_frame(now):
+            if self.viewer is not None and self.viewer.watched and self.viewer.wants_frame(now):
                 data, finder = self.teleop.scene.data, self.viewer.cue_finder
                 self.viewer.offer(frame_of(data, self._overlays(), finder, changed_at), now)
         self._latest = tick

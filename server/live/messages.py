@@ -42,6 +42,17 @@ class Shown:
 
 
 @dataclass(frozen=True)
+class Watched:
+    """How many views of the session are relayed to its viser server now, sent at each
+    one that opens or closes (outside the input window): the session makes display
+    frames only while one is (server/live/viewer.py). The web server counts them
+    because viser cannot: it counts a client only once the client has reported its
+    camera, which the relays of the second view and of a spectator never pass on."""
+
+    views: int
+
+
+@dataclass(frozen=True)
 class Reset(Request):
     seed: int | None
     noise: bool

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+from collections.abc import Iterator
 from typing import Any
 
 from controllers import MODES, JoystickSample
@@ -38,7 +39,7 @@ from server.live.errors import (
     SessionRefusedError,
 )
 from server.live.input_window import InputWindow
-from server.live.messages import Reset, Shown, Taken, Update
+from server.live.messages import Reset, Shown, Taken, Update, Watched
 from server.live.session_options import check_scene_options, control_settings
 from server.live.session_process import serve
 from server.live.trial_log import Ticks, TrialEnded, TrialListener, TrialSpec
@@ -96,6 +97,7 @@ class LiveSession(SimProcess):
         """How the trial ended, once the session has said so."""
         self._listener = listener
         self._window = InputWindow()
+        self._views = 0  # relayed to the session's viser server now (watching)
         self._reported_s: float | None = None  # when the last report taken arrived [s, monotonic]
         super().__init__(
             serve,
@@ -127,6 +129,22 @@ class LiveSession(SimProcess):
         time.monotonic() [s]): a study trial's clock starts, if it has not yet (its first
         input would start it too). Nothing changes for a sandbox session."""
         self.send(Shown(arrival_s))
+
+    @contextlib.contextmanager
+    def watching(self) -> Iterator[None]:
+        """A view of the session (a page's, its second view, a spectator's, a bot's) is
+        relayed while the block runs: the session makes display frames only while one
+        is (server/live/messages.py ``Watched``). A session that has ended is told nothing."""
+        self._tell_views(+1)
+        try:
+            yield
+        finally:
+            self._tell_views(-1)
+
+    def _tell_views(self, change: int) -> None:
+        with self._send_lock, contextlib.suppress(SessionEndedError):
+            self._views += change
+            self.send(Watched(self._views))
 
     def reset(self, seed: int | None = None, noise: bool = True) -> State:
         """A new trial in this session; its state at the start. Blocks until the

@@ -4,8 +4,8 @@ The loop (server/live/loop.py) runs on its own thread; the process's main thread
 serves the pipe (server/simprocess/child.py): it hands the input that comes to the
 loop's latch, acknowledges it (with each state update, or at once after ACK_EVERY),
 starts a study trial's clock at the page's report that its view has drawn or at the
-first input (server/live/loop.py), answers resets, and sends a study trial's log as
-it is made.
+first input (server/live/loop.py), tells the view how many watch it, answers resets,
+and sends a study trial's log as it is made.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from controllers import MODES, ControllerError, ControlSettings
 from scenes import SceneError
-from server.live.messages import ACK_EVERY, Client, Input, Reset, ResetDone, Shown, Taken, Update
+from server.live.messages import ACK_EVERY, Client, Input, Reset, ResetDone, Shown, Taken, Update, Watched
 from server.live.trial_log import TrialLogSender, TrialSpec
 from server.settings import Settings
 from server.simprocess.child import Simulation, run
@@ -89,7 +89,7 @@ class PipedSession(Simulation):
     def state(self) -> State:
         return self.loop.state()
 
-    def apply(self, message: Input | Client | Shown | Reset) -> ResetDone | None:
+    def apply(self, message: Input | Client | Shown | Watched | Reset) -> ResetDone | None:
         match message:
             case Input(h):
                 self.loop.latch.put(h.sample, h.arrival_s, h.pressed, h.changed_s)
@@ -97,6 +97,8 @@ class PipedSession(Simulation):
                 self._taken += 1
             case Shown(arrival_s):  # not counted: it does not go through the input window
                 self.loop.begin(arrival_s, by="view")
+            case Watched(views) if self.loop.viewer is not None:
+                self.loop.viewer.watchers = views
             case Client(report, arrival_s):
                 self.loop.report_client(report, arrival_s)
                 self._taken += 1

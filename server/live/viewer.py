@@ -5,7 +5,8 @@ that look alike (the cereal particles) share one batched node. Bodies welded
 to the world never move and are never sent again. Each display frame sends
 only the poses of the bodies that moved, inside one ``atomic()`` block, and
 flushes after it (ARCHITECTURE.md: flushing inside the block stalls the
-sender for a frame). The view runs in its own thread, woken by the control
+sender for a frame); while no view is relayed, the control loop offers none.
+The view runs in its own thread, woken by the control
 loop when it offers a copy of the poses, so a slow viewer costs frames,
 never physics. Each frame also carries the cues a person beside the table
 would have (server/live/cues.py: the pinch's drop to the surface below, the
@@ -73,6 +74,9 @@ class SceneViewer:
         self._stop = threading.Event()
         self._offered = threading.Event()  # a frame waits to be sent
         self.frames_sent = 0
+        self.watchers = 0
+        """The views relayed to this server now, as the web server counts them (a live
+        session's: server/live/messages.py ``Watched``)."""
         self.latencies_s: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         """Input change to the first frame sent that moved something, most recent last."""
         self._latency_pending_since: float | None = None
@@ -83,6 +87,15 @@ class SceneViewer:
     @property
     def port(self) -> int:
         return int(self.server.get_port())
+
+    @property
+    def watched(self) -> bool:
+        """Whether a view is relayed to this server (:attr:`watchers`). A frame nobody sees
+        is not made: a session whose page has closed its view, or never opened one (a bot
+        without ``--view``), costs its physics alone. A view that opens is sent the scene
+        as it was last sent, then the next frame, which carries every body that moved
+        since (a display period later at most)."""
+        return self.watchers > 0
 
     def wants_frame(self, now_s: float) -> bool:
         """Whether a frame is due: display_hz of them a second on average, each on the

@@ -37,5 +37,6 @@ def test_each_running_session_reports_its_health_and_never_its_token(database_ur
         assert 0.8 < session["real_time_factor"] < 1.2
         assert 0.0 < session["tick_cost_ms"]["p50"] <= session["tick_cost_ms"]["p95"] < 10.0
         assert session["input_to_view_ms"] is None  # this server draws no view
+        assert session["frames_sent"] is None
         client.delete(f"/api/sessions/{token}")
         assert client.get("/api/admin/live-sessions").json() == {"instance": "lab-1", "sessions": []}

@@ -69,6 +69,8 @@ def test_close_stops_the_loop(session):
 class FrameCatcher:
     """Stands in for a session's SceneViewer: wants every frame and keeps what it is offered."""
 
+    watched = True
+
     def __init__(self, model):
         self.cue_finder = CueFinder(model)
         self.frames = []

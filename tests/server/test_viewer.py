@@ -78,6 +78,37 @@ def test_the_page_and_the_relay_serve_the_sessions_view():
             assert len(first) > 0
 
 
+def test_a_session_sends_frames_only_while_a_view_of_it_is_open():
+    """Nobody sees a frame that no view is open for: the session makes none, and sends the
+    scene again once one opens, its second view's (whose relay passes nothing on, so
+    viser would not count it) as well as the main view's."""
+    with TestClient(create_app(Settings(max_sessions=2))) as client:
+        token = client.post("/api/sessions", json={"scene": "banana", "system": "png"}).json()["token"]
+        live = client.app.state.sessions.get(token)
+
+        def frames_while_driven(seconds: float) -> int:
+            """Frames sent while the stick is pushed for ``seconds`` [s] (the arm moves)."""
+            before = client.get(state_url).json()["frames_sent"]
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                live.put_input(JoystickSample(y=0.5), time.monotonic())
+                time.sleep(0.02)
+            time.sleep(0.3)  # the state the process sends lags by a tenth of a second
+            return client.get(state_url).json()["frames_sent"] - before
+
+        state_url = f"/api/sessions/{token}/state"
+        until(lambda: client.get(state_url).json()["frames_sent"] == 1)  # the start, as the loop starts
+        assert frames_while_driven(1.0) == 0, "no view open: the arm moves, unseen"
+        for path in (f"/viewer/{token}", f"/viewer/{token}/inset"):
+            with client.websocket_connect(path, subprotocols=["viser-v1.1.1"]) as socket:
+                socket.receive_bytes()  # the scene as last sent
+                assert frames_while_driven(1.0) > 10, f"a frame for each display period with {path} open"
+                assert socket.receive_bytes(), "and the view is sent them"
+            until(lambda: open_views(token) == 0)
+            time.sleep(0.3)  # the count has reached the session
+            assert frames_while_driven(1.0) == 0, f"{path} closed: none any more"
+
+
 def test_the_second_view_is_at_the_servers_camera_and_viser_s_panel_is_hidden():
     with TestClient(create_app(Settings(max_sessions=2)), follow_redirects=False) as client:
         token = client.post("/api/sessions", json={"scene": "rotation", "system": "png"}).json()["token"]

@@ -26,6 +26,9 @@ viser's client at :data:`~server.live.cameras.ABOVE` (any other request is redir
 to them), and its relay passes nothing the client sends, its camera included, so the
 session's viser server never sees (nor bounds) the second view's camera.
 
+Each view open is counted on its session (``LiveSession.watching``), a spectator's
+too: the session makes display frames only while one is.
+
 The main view's page names no camera either (viser's client would let its URL's
 ``initialCamera*`` win over the server's start): a URL with anything but its own
 socket and the live page's pixel ratio is redirected to the bare page (:func:`exact_query`).
@@ -229,7 +232,9 @@ async def view_socket(websocket: WebSocket, token: str, forwarded: frozenset[str
         if pace is None:
             await websocket.close(code=CLOSE_TOO_MANY_VIEWS, reason=TOO_MANY_VIEWS)
             return
-        if not await relay(websocket, session.viewer_port, protocol, forwarded=forwarded, pace=pace):
+        with session.watching():  # the session makes frames while someone watches
+            relayed = await relay(websocket, session.viewer_port, protocol, forwarded=forwarded, pace=pace)
+        if not relayed:
             await websocket.close(code=CLOSE_SESSION_ENDED, reason=str(session.ended_error()))
             return
     if session.ended:  # its view went with it: tell the page why, as the input socket does

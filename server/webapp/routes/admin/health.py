@@ -17,7 +17,7 @@ router = admin_router(tags=["admin: health"])
 
 HEALTH_FIELDS = (
     *("scene", "system", "started", "t", "real_time_factor", "slips"),
-    *("tick_cost_ms", "input_to_view_ms", "input_stale"),
+    *("tick_cost_ms", "input_to_view_ms", "input_stale", "frames_sent"),
 )
 """What each session's state says of its health (server/live/loop.py state())."""
 

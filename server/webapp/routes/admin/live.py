@@ -160,7 +160,8 @@ async def spectate_viewer_socket(websocket: WebSocket, watched: str) -> None:
     if session is None:
         await websocket.close(code=CLOSE_NOT_LIVE, reason=NOT_LIVE)
         return
-    await watch(websocket, protocol, session.viewer_port, Closing(CLOSE_NOT_LIVE, TRIAL_ENDED))
+    with session.watching():  # the session makes frames while someone watches
+        await watch(websocket, protocol, session.viewer_port, Closing(CLOSE_NOT_LIVE, TRIAL_ENDED))
 
 
 def _live_session(websocket: WebSocket, participant_id: int) -> LiveSession | None:
