@@ -48,6 +48,22 @@ def sh(*command: str | Path) -> None:
         sys.exit(completed.returncode)
 
 
+def sh_beside(beside: tuple[str | Path, ...], *command: str | Path) -> None:
+    """Run ``command`` as :func:`sh` does, and ``beside`` at the same time, its output
+    printed after; stop with the exit code of either that fails."""
+    with tempfile.TemporaryFile("w+") as output:
+        background = [str(part) for part in beside]
+        started = subprocess.Popen(
+            background, cwd=ROOT, env=_env(), stdout=output, stderr=subprocess.STDOUT, text=True
+        )
+        completed = subprocess.run([str(part) for part in command], cwd=ROOT, env=_env(), check=False)
+        started.wait()
+        output.seek(0)
+        print(f"\n{shlex.join(background[1:])}, beside:\n{output.read()}", flush=True)
+    if completed.returncode or started.returncode:
+        sys.exit(completed.returncode or started.returncode)
+
+
 def _env() -> dict[str, str]:
     # Offscreen rendering without a display: EGL (Debian: libegl1, libgl1-mesa-dri).
     return {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
@@ -128,20 +144,8 @@ def test() -> None:
     # 3D views at once, and one misses its time-outs), and beside them, in a process of
     # their own, the modules that only compute (marked beside_view3d).
     sh(BIN / "pytest", "-n", "3", "--dist", "loadfile", "--no-loadscope-reorder", "-m", PARALLEL)
-    with tempfile.TemporaryFile("w+") as beside_output:
-        beside = subprocess.Popen(
-            [str(BIN / "pytest"), "-q", "-p", "no:cacheprovider", "-m", "beside_view3d"],
-            cwd=ROOT,
-            env=_env(),
-            stdout=beside_output,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        views = subprocess.run([str(BIN / "pytest"), "-m", "view3d", "tests/browser"], cwd=ROOT, env=_env())
-        beside.wait()
-        beside_output.seek(0)
-        print(f"\nbeside the 3D views (-m beside_view3d):\n{beside_output.read()}", flush=True)
-    sys.exit(views.returncode or beside.returncode)
+    beside = (BIN / "pytest", "-q", "-p", "no:cacheprovider", "-m", "beside_view3d")
+    sh_beside(beside, BIN / "pytest", "-m", "view3d", "tests/browser")
 
 
 def benchmark() -> None:

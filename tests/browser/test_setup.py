@@ -57,9 +57,10 @@ def test_the_test_command_sets_up_before_anything_else(monkeypatch):
     monkeypatch.setattr(dev, "install_system_packages", lambda: steps.append("system packages"))
     monkeypatch.setattr(dev, "install", lambda extras="": steps.append("venv"))
     monkeypatch.setattr(dev, "sh", lambda *command: steps.append(Path(str(command[0])).name))
+    monkeypatch.setattr(dev, "sh_beside", lambda beside, *command: steps.append(Path(str(command[0])).name))
     dev.test()
     assert steps[:2] == ["system packages", "venv"]
-    assert steps[-1] == "pytest"
+    assert steps[-2:] == ["pytest", "pytest"]
 
 
 def test_ci_runs_the_readme_commands_only():

@@ -10,14 +10,14 @@ from __future__ import annotations
 import json
 from typing import Any
 
-import sqlalchemy as sa
 from fastapi.routing import iter_route_contexts
-from sqlmodel import Session, SQLModel, select
+from sqlmodel import Session, select
 
 from study.participants.consent_contact import set_contact
 from study.participants.enrolment import create_study
 from study.participants.study_settings import TASK_ORDERS
 from study.storage.tables import Trial
+from tests.fuzz.rows import Snapshot, snapshot
 from tests.lab import LAB_CONTACT
 from tests.server.admin import csrf_of
 from tests.study.test_management import ACTOR, participants_of
@@ -68,14 +68,10 @@ def _cases() -> list[tuple[str, dict[str, Any], str]]:
     return cases
 
 
-def _everything(engine) -> dict[str, list[Any]]:
-    """Every table's rows, but the logins' (a request refreshes its login's last use)."""
-    with Session(engine) as session:
-        return {
-            table.name: sorted(map(repr, session.execute(sa.select(table)).all()))
-            for table in SQLModel.metadata.sorted_tables
-            if table.name != "admin_session"
-        }
+def _everything(engine) -> Snapshot:
+    """Every table's rows (an instance's heartbeat left out: tests/fuzz/rows.py), but the
+    logins' (a request refreshes its login's last use)."""
+    return {table: rows for table, rows in snapshot(engine).items() if table != "admin_session"}
 
 
 def test_every_admin_json_field_refuses_a_lone_surrogate_and_changes_nothing(admin_client, engine):
