@@ -43,10 +43,11 @@ lose whole seconds."""
 RECEIVE_BUFFER = 4096
 """The stalled client's socket buffer [bytes]: a few frames' worth."""
 READ_EVERY_S = 2.0
-WATCHED_FPS = 40.0
-"""The watching bot's view: two thirds of the display's 60 frames a second (a busy machine
-costs some: 47.8 seen with three test workers); a view held up by the stalled one would
-get one frame every READ_EVERY_S."""
+WATCHED_FPS = 15.0
+"""The watching bot's view, at least: a view held up by the stalled one would get one
+frame every READ_EVERY_S, 0.5 a second. The display sends 60: 47.8 were seen with three
+test workers beside it, and 27.4 on a machine loaded more (fresh clone, dev.py test),
+which failed the two thirds of 60 this asked before."""
 
 
 def _post(url: str) -> dict:

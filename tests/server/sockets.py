@@ -5,14 +5,20 @@ import time
 
 from starlette.websockets import WebSocketDisconnect
 
+MESSAGE_WAIT_S = 30.0
+"""How long a message of a kind may take to come. A bound on the messages read instead
+(it was 100) failed on a loaded machine: the HUD's ten updates a second had queued more
+than that before the answer while the test was slow to read."""
+
 
 def next_message(websocket, kind):
-    """The next message of a kind (HUD updates arrive in between)."""
-    for _ in range(100):
+    """The next message of a kind (HUD updates arrive in between, ten a second)."""
+    deadline = time.monotonic() + MESSAGE_WAIT_S
+    while time.monotonic() < deadline:
         message = websocket.receive_json()
         if message["type"] == kind:
             return message
-    raise AssertionError(f"no {kind} message")
+    raise AssertionError(f"no {kind} message in {MESSAGE_WAIT_S:.0f} s")
 
 
 def stay_connected(websocket, seconds, send_input=True):
