@@ -59,7 +59,8 @@ def sh_beside(beside: tuple[str | Path, ...], *command: str | Path) -> None:
         completed = subprocess.run([str(part) for part in command], cwd=ROOT, env=_env(), check=False)
         started.wait()
         output.seek(0)
-        print(f"\n{shlex.join(background[1:])}, beside:\n{output.read()}", flush=True)
+        named = shlex.join([Path(background[0]).name, *background[1:]])
+        print(f"\n{named}, run beside:\n{output.read()}", flush=True)
     if completed.returncode or started.returncode:
         sys.exit(completed.returncode or started.returncode)
 
