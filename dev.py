@@ -143,7 +143,7 @@ def test() -> None:
     # study, a server, a browser) is made once, the long modules first (tests/conftest.py);
     # the browser tests that draw the 3D view after, one at a time (two software-rendered
     # 3D views at once, and one misses its time-outs), and beside them, in a process of
-    # their own, the modules that only compute (marked beside_view3d).
+    # their own, the modules that compute and query (marked beside_view3d).
     sh(BIN / "pytest", "-n", "3", "--dist", "loadfile", "--no-loadscope-reorder", "-m", PARALLEL)
     beside = (BIN / "pytest", "-q", "-p", "no:cacheprovider", "-m", "beside_view3d")
     sh_beside(beside, BIN / "pytest", "-m", "view3d", "tests/browser")

@@ -138,7 +138,7 @@ def pytest_collection_modifyitems(config, items):
     hands whole modules to its workers in this order (--dist loadfile
     --no-loadscope-reorder): a module of two minutes handed out last (xdist's own order
     is by the number of tests, and these have few) left the other worker idle for up to
-    as long at the end."""
+    as long at the end. The modules of BESIDE_VIEW3D are marked ``beside_view3d``."""
     for item in items:
         if item.nodeid.startswith(BESIDE_VIEW3D):
             item.add_marker(pytest.mark.beside_view3d)
