@@ -56,7 +56,11 @@ def sh_beside(beside: tuple[str | Path, ...], *command: str | Path) -> None:
         started = subprocess.Popen(
             background, cwd=ROOT, env=_env(), stdout=output, stderr=subprocess.STDOUT, text=True
         )
-        completed = subprocess.run([str(part) for part in command], cwd=ROOT, env=_env(), check=False)
+        try:
+            completed = subprocess.run([str(part) for part in command], cwd=ROOT, env=_env(), check=False)
+        except BaseException:  # interrupted: the run beside goes too
+            started.kill()
+            raise
         started.wait()
         output.seek(0)
         named = shlex.join([Path(background[0]).name, *background[1:]])

@@ -74,9 +74,8 @@ class SceneViewer:
         self._stop = threading.Event()
         self._offered = threading.Event()  # a frame waits to be sent
         self.frames_sent = 0
-        self.watchers = 0
-        """The views relayed to this server now, as the web server counts them (a live
-        session's: server/live/messages.py ``Watched``)."""
+        self._watchers = 0
+        self._watched_since = 0.0  # when a view last opened with none open before [s, monotonic]
         self.latencies_s: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         """Input change to the first frame sent that moved something, most recent last."""
         self._latency_pending_since: float | None = None
@@ -87,6 +86,19 @@ class SceneViewer:
     @property
     def port(self) -> int:
         return int(self.server.get_port())
+
+    @property
+    def watchers(self) -> int:
+        """The views relayed to this server now, as the web server counts them (a live
+        session's: server/live/messages.py ``Watched``)."""
+        return self._watchers
+
+    @watchers.setter
+    def watchers(self, views: int) -> None:
+        if views and not self._watchers:  # input that changed while none was open is not timed
+            self._watched_since = time.monotonic()
+            self._latency_pending_since = None
+        self._watchers = views
 
     @property
     def watched(self) -> bool:
@@ -178,7 +190,9 @@ class SceneViewer:
         )
         changed_at = frame.input_changed_at
         if changed_at is not None and changed_at != self._latency_measured_for:
-            self._latency_pending_since, self._latency_measured_for = changed_at, changed_at
+            self._latency_measured_for = changed_at
+            # an input that changed before the view opened: its wait was for the view, not the frame
+            self._latency_pending_since = changed_at if changed_at >= self._watched_since else None
         with self.server.atomic():
             for body, handle in self._singles.items():
                 if moved[body]:

@@ -109,6 +109,27 @@ def test_a_session_sends_frames_only_while_a_view_of_it_is_open():
             assert frames_while_driven(1.0) == 0, f"{path} closed: none any more"
 
 
+def test_an_input_from_before_the_view_opened_is_not_timed_as_its_latency(viewer):
+    """Input-to-view latency is timed from an input change to the first frame that shows
+    it; a change made while no view was open waited for the view, not for a frame."""
+    scene, view = viewer
+    before = time.monotonic()
+    time.sleep(0.05)
+    view.watchers = 1  # a view opens
+    scene.data.qpos[scene.robot.arm_qpos[0]] += 0.1
+    mujoco.mj_kinematics(scene.model, scene.data)
+    view.offer(frame_of(scene.data, (), view.cue_finder, before), time.monotonic())
+    until(lambda: view.frames_sent == 1)
+    assert list(view.latencies_s) == [], "the change came before the view"
+    changed = time.monotonic()
+    scene.data.qpos[scene.robot.arm_qpos[0]] += 0.1
+    mujoco.mj_kinematics(scene.model, scene.data)
+    view.offer(frame_of(scene.data, (), view.cue_finder, changed), time.monotonic())
+    until(lambda: view.frames_sent == 2)
+    (latency,) = view.latencies_s
+    assert 0.0 <= latency < time.monotonic() - before - 0.05, "timed from the change after it opened"
+
+
 def test_the_second_view_is_at_the_servers_camera_and_viser_s_panel_is_hidden():
     with TestClient(create_app(Settings(max_sessions=2)), follow_redirects=False) as client:
         token = client.post("/api/sessions", json={"scene": "rotation", "system": "png"}).json()["token"]
