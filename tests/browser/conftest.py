@@ -72,7 +72,7 @@ document.addEventListener("DOMContentLoaded", () => {
 (``window.__writes``), and lists those that left the element's text as it was
 (``window.__rewrites``): the browser lays out and paints a page again for each write,
 a rewrite too, and the live page's rewrite of one HUD field at every animation frame
-kept a core of this machine busy compositing (web/static/live.js ``setText``)."""
+kept a core of this machine busy compositing (web/static/text.js)."""
 
 
 DESKTOP = {"width": 960, "height": 600}

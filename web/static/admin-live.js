@@ -21,13 +21,8 @@
   const idle = document.getElementById("view-idle");
   const status = document.getElementById("hud-status");
   const next = document.getElementById("watch-next");
-  // A HUD field's text, written only when it changes (10 polls a second; a write of the
-  // same text has the browser paint the page again: setText in web/static/live.js).
-  const put = (name, text) => {
-    const element = document.getElementById("hud-" + name);
-    const shown = String(text ?? ""); // as textContent takes null and undefined
-    if (element.textContent !== shown) element.textContent = shown;
-  };
+  // A HUD field's text, written only when it changes (10 polls a second: web/static/text.js).
+  const put = (name, text) => PointAndGoText.write(document.getElementById("hud-" + name), text);
   let watching = null; // the id of the trial whose view is loaded
   let offered = null; // a running trial offered, not yet watched
   let lastStatus = "";

@@ -9,12 +9,8 @@
 (() => {
   const form = document.getElementById("mapping");
   const out = (id, value) => (document.getElementById(id).textContent = value);
-  // What is written at every sample, written only when it changes: a write of the same
-  // text has the browser paint the page again, 60 times a second (setText in live.js).
-  const update = (id, value) => {
-    const element = document.getElementById(id);
-    if (element.textContent !== value) element.textContent = value;
-  };
+  // What is written at every sample, written only when it changes (web/static/text.js).
+  const update = (id, value) => PointAndGoText.write(document.getElementById(id), value);
   const AXES = ["x", "y", "twist"];
   const BUTTONS = ["mode", "open", "close"];
   const { PRESETS, CONTROLS, DEFAULT_INPUTS, presetName, firstGamepad, describeBinding } = PointAndGoInput;

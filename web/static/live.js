@@ -26,15 +26,8 @@
   const inputUrl = new URL(root.dataset.inputUrl, window.location.href);
   inputUrl.protocol = inputUrl.protocol === "https:" ? "wss:" : "ws:";
   const hud = (id) => document.getElementById(id);
-  // A HUD field's text, written only when it changes: each write, even of the text it
-  // has, has the browser lay out and paint the page again, and the input's source, written
-  // at its every sample, kept a core busy compositing 60 frames a second in a browser
-  // that draws without a GPU (the 3D view left out).
-  const setText = (id, text) => {
-    const element = hud(id);
-    const shown = String(text ?? ""); // as textContent takes null and undefined
-    if (element.textContent !== shown) element.textContent = shown;
-  };
+  // A HUD field's text, written only when it changes (web/static/text.js).
+  const setText = (id, text) => PointAndGoText.write(hud(id), text);
   const { WAITING_FOR_VIEW, WAITING_FOR_NEUTRAL, heldBackWords } = PointAndGoHudWords;
   const { timeWords, endedTime, gripperWords, progressWords } = PointAndGoHudWords;
   const view = document.getElementById("view");
