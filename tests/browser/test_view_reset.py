@@ -5,7 +5,8 @@ never reloaded). The view is drawn in software here, so this test
 
 - takes a picture as the view's only once it has drawn several frames without a change
   (a view that draws nothing for a second is not at rest: it may still be loading; a
-  picture of a half-loaded scene is one no reset comes back to);
+  picture of a half-loaded scene is one no reset comes back to), and never of a blank
+  canvas (one colour all over: made, not yet drawn on);
 - holds the drag until the view has turned, as a hand does (viser's camera controls
   turn the view by the pointer's travel at their next frame: a drag let go before it
   is lost).
@@ -101,7 +102,10 @@ def _picture(page):
     if data is None:
         return None
     png = base64.b64decode(data)
-    return np.asarray(Image.open(io.BytesIO(png)).convert("L").resize((160, 120)), dtype=float)
+    picture = np.asarray(Image.open(io.BytesIO(png)).convert("L").resize((160, 120)), dtype=float)
+    # One colour all over is a canvas viser has made and not yet drawn the scene on: under
+    # load it stays blank for seconds, long enough to pass for a view at rest.
+    return None if np.ptp(picture) == 0 else picture
 
 
 def _differs(picture, start, more_than=-1.0, less_than=float("inf")):
