@@ -26,6 +26,7 @@ import tempfile
 import time
 import venv
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -111,12 +112,14 @@ def install_system_packages(
             sys.exit(f"could not install {', '.join(missing)}: `{' '.join(step)}` failed")
 
 
-def install(extras: str = "") -> None:
-    """Create .venv if needed and install the project (editable) into it."""
+def install(extras: str = "", *, compile_all: bool = True) -> None:
+    """Create .venv if needed and install the project (editable) into it; without
+    ``compile_all``, pip leaves each module's bytecode to its first import."""
     if not (BIN / "python").exists():
         venv.EnvBuilder(with_pip=True).create(VENV)
         sh(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip")
-    sh(BIN / "python", "-m", "pip", "install", "--quiet", "-e", f".{extras}")
+    compiled = () if compile_all else ("--no-compile",)
+    sh(BIN / "python", "-m", "pip", "install", "--quiet", *compiled, "-e", f".{extras}")
 
 
 def scene_names() -> list[str]:
@@ -133,8 +136,13 @@ def run() -> None:
 
 
 def test() -> None:
-    install_system_packages()
-    install("[dev,train]")
+    # The system packages and the venv at once: apt-get and pip keep a core busy each, at
+    # most. pip compiles nothing here (26 of a fresh install's 49 s): compileall does it
+    # beside mypy, on the core mypy leaves.
+    with ThreadPoolExecutor(max_workers=1) as apt:
+        packages = apt.submit(install_system_packages)
+        install("[dev,train]", compile_all=False)
+        packages.result()
     # Python's bytecode caches, and pytest's of the test modules it rewrites, even where the
     # environment asks for none: else each of the run's processes (the workers, every server
     # and bot a test starts) compiles the sources again, and each worker's collection took
@@ -142,7 +150,7 @@ def test() -> None:
     os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     sh(BIN / "ruff", "check", ".")
     sh(BIN / "ruff", "format", "--check", ".")
-    sh(BIN / "mypy")
+    sh_beside((BIN / "python", "-m", "compileall", "-q", "-j", "0", VENV / "lib"), BIN / "mypy")
     # Both cores: each test module runs on one worker, so what a module shares (a demo
     # study, a server, a browser) is made once, the long modules first (tests/conftest.py);
     # the browser tests that draw the 3D view after, one at a time (two software-rendered

@@ -41,13 +41,10 @@ CHANGES = {
 systems at their trials' start), the TLX and the preference."""
 
 
-def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S, whole: bool = False) -> Path:
-    """The quicker pilot, with trials of ``limit_s``; ``whole``: the docs' quick pilot
-    itself (every system, a tutorial each, TLX and Likert, the ranking) but for the limit."""
+def _preset(tmp_path: Path, limit_s: float = TIME_LIMIT_S) -> Path:
+    """The quicker pilot, with trials of ``limit_s``."""
     text = QUICK_PILOT.read_text()
     changes = {**CHANGES, "trial_time_limit_s = 60.0": f"trial_time_limit_s = {limit_s}"}
-    if whole:
-        changes = {"trial_time_limit_s = 60.0": f"trial_time_limit_s = {limit_s}"}
     for old, new in changes.items():
         assert old in text
         text = text.replace(old, new)
@@ -118,13 +115,13 @@ def test_a_pilot_runs_its_bots_and_analyses_what_they_did(tmp_path):
 
 def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_database(tmp_path):
     """--url: the study on the configured database, the bots through the server at URL;
-    refused (nothing run) when that server does not run on the configured database. The
-    study is the docs' quick pilot (every system of the user study, a tutorial each, TLX
-    and Likert): on SQLite, the database holds exactly what the bot did, every step
-    (tests/bot/bot_study.py checks it on PostgreSQL). A pilot whose bot cannot finish
+    refused (nothing run) when that server does not run on the configured database. On
+    SQLite, the database holds exactly what the bot did, every step (tests/bot/bot_study.py
+    checks the same of the docs' whole quick pilot, a tutorial each, on PostgreSQL). A
+    pilot whose bot cannot finish
     (the rotation ablation's task has no scripted policy) exits 1, saying who, after its
     export and analysis of what was done."""
-    preset = _preset(tmp_path, limit_s=8.0, whole=True)
+    preset = _preset(tmp_path, limit_s=8.0)
     served = tmp_path / "served.db"
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "1"]
     with running_server(environment={"POINTANDGO_DATABASE_URL": sqlite_url(served)}) as url:
@@ -171,8 +168,8 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
     _check_stored(served, out / "bots", study_id)
     trials = pd.read_csv(out / "export" / "trials.csv")
     assert set(trials["participant"]) == {"P01"}
-    for kind in ("free", "recorded"):  # a tutorial's free practice and a recorded trial each
-        assert sorted(trials[trials["kind"] == kind]["system"]) == ["cartesian", "png", "scl"]
+    assert sorted(trials["system"]) == ["cartesian", "png"], "a recorded trial of each system"
+    assert set(trials["kind"]) == {"recorded"}
     assert (trials[trials["kind"] == "recorded"]["completion_time_s"] <= 8.0 + 1e-6).all()
 
 

@@ -55,11 +55,11 @@ def test_without_root_it_stops_at_once_with_the_command_that_would(machine, monk
 def test_the_test_command_sets_up_before_anything_else(monkeypatch):
     steps = []
     monkeypatch.setattr(dev, "install_system_packages", lambda: steps.append("system packages"))
-    monkeypatch.setattr(dev, "install", lambda extras="": steps.append("venv"))
+    monkeypatch.setattr(dev, "install", lambda extras="", **_: steps.append("venv"))
     monkeypatch.setattr(dev, "sh", lambda *command: steps.append(Path(str(command[0])).name))
     monkeypatch.setattr(dev, "sh_beside", lambda beside, *command: steps.append(Path(str(command[0])).name))
     dev.test()
-    assert steps[:2] == ["system packages", "venv"]
+    assert set(steps[:2]) == {"system packages", "venv"}, "the two at once, before anything else"
     assert steps[-2:] == ["pytest", "pytest"]
 
 
