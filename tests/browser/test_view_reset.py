@@ -53,6 +53,10 @@ REST_FRAMES = 5
 """Frames drawn without a change that make a view at rest."""
 SAME = 0.5
 """Two pictures of the view this close (mean grey levels) are the same."""
+PUT_BACK = 0.1
+"""A view put back differs from its start by at most this fraction of what the turn made
+it differ (here a turn made 50 grey levels, and the view put back differed by 1.6: the
+scene's own small moves, software drawing's noise)."""
 
 
 def test_reset_view_puts_the_turned_seat_view_back(browser, server):
@@ -75,8 +79,22 @@ def test_reset_view_puts_the_turned_seat_view_back(browser, server):
         assert _differs(turned, start, more_than=5.0), "the drag turned the view"
         assert page.evaluate(VISER_RESET), "viser's own Reset View, which the page's button presses, is there"
         page.click("#view-reset")
-        (back,) = wait(lambda: _differs(_picture(page), start, less_than=2.0))
-        assert np.abs(back - start).mean() < np.abs(turned - start).mean() / 3
+        turn = float(np.abs(turned - start).mean())
+        closest = [turn]
+
+        def put_back():
+            seen = _picture(page)
+            if seen is not None:
+                closest.append(min(closest[-1], float(np.abs(seen - start).mean())))
+            return _differs(seen, start, less_than=PUT_BACK * turn)
+
+        try:
+            wait(put_back)
+        except AssertionError as error:
+            raise AssertionError(
+                f"{error}: the view came within {closest[-1]:.2f} grey levels of its start, and "
+                f"{PUT_BACK * turn:.2f} is put back (the turn: {turn:.2f})"
+            ) from None
         assert page.evaluate(FRAMES) is not None, "the view was never reloaded"
 
 
