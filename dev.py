@@ -34,8 +34,8 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PICTURE_OPTIONS = ("--width", "960", "--height", "600")
-PARALLEL = "not view3d and not beside_view3d"
-"""The tests that dev.py test runs on its three workers (tests/conftest.py: the others)."""
+PARALLEL = "not view3d"
+"""The tests that dev.py test runs on its three workers (the others, one at a time, after)."""
 SYSTEM_PACKAGES = ("libegl1", "libgl1-mesa-dri", "chromium", "r-base-core", "pspp")
 """Debian packages the tests need: EGL and Mesa's software rasteriser for MuJoCo's
 offscreen rendering (tests/test_cli.py), Chromium for the browser tests, R and PSPP
@@ -153,12 +153,12 @@ def test() -> None:
     sh_beside((BIN / "python", "-m", "compileall", "-q", "-j", "0", VENV / "lib"), BIN / "mypy")
     # Both cores: each test module runs on one worker, so what a module shares (a demo
     # study, a server, a browser) is made once, the long modules first (tests/conftest.py);
-    # the browser tests that draw the 3D view after, one at a time (two software-rendered
-    # 3D views at once, and one misses its time-outs), and beside them, in a process of
-    # their own, the modules that compute and query (marked beside_view3d).
+    # the browser tests that draw the 3D view after, alone and one at a time (two
+    # software-rendered 3D views at once, and one misses its time-outs). With the modules
+    # that only compute beside them, on the core they seem to leave, they took 229-372 s
+    # instead of 174 s alone, and those modules 198-324 s instead of 92 s.
     sh(BIN / "pytest", "-n", "3", "--dist", "loadfile", "--no-loadscope-reorder", "-m", PARALLEL)
-    beside = (BIN / "pytest", "-q", "-p", "no:cacheprovider", "-m", "beside_view3d")
-    sh_beside(beside, BIN / "pytest", "-m", "view3d", "tests/browser")
+    sh(BIN / "pytest", "-m", "view3d", "tests/browser")
 
 
 def benchmark() -> None:

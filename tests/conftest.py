@@ -108,28 +108,9 @@ def engine(database_url) -> Iterator[sa.Engine]:
     made.dispose()
 
 
-BESIDE_VIEW3D = (
-    "tests/controllers/",
-    "tests/scenes/",
-    "tests/study/test_analysis",
-    "tests/study/test_export.py",
-    "tests/study/test_export_ticks.py",
-    "tests/study/test_management.py",
-    "tests/study/test_progress.py",
-)
-"""Modules that compute and query (the control systems, the scenes' physics, the
-statistics, the study's records: no browser, no server process, no wait on the clock),
-marked ``beside_view3d``: dev.py test runs them in one process beside the tests that
-draw the 3D view, on the core that those leave free (one 3D view drawn in software kept
-1.5 of the two cores busy)."""
-
-
 def pytest_configure(config):
     config.addinivalue_line(
         "markers", "long: a module of over 20 s of a worker's time, scheduled before the others"
-    )
-    config.addinivalue_line(
-        "markers", "beside_view3d: computes and queries; dev.py test runs it beside the view3d tests"
     )
 
 
@@ -138,8 +119,5 @@ def pytest_collection_modifyitems(config, items):
     hands whole modules to its workers in this order (--dist loadfile
     --no-loadscope-reorder): a module of two minutes handed out last (xdist's own order
     is by the number of tests, and these have few) left the other worker idle for up to
-    as long at the end. The modules of BESIDE_VIEW3D are marked ``beside_view3d``."""
-    for item in items:
-        if item.nodeid.startswith(BESIDE_VIEW3D):
-            item.add_marker(pytest.mark.beside_view3d)
+    as long at the end."""
     items.sort(key=lambda item: item.get_closest_marker("long") is None)

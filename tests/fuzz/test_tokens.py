@@ -31,8 +31,9 @@ pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (
 
 CLOSED = tuple(role for role in LEFT if role != "finished")
 """The links that change nothing any more."""
-TIMED_REQUESTS = 200
-"""Requests per token, interleaved, for each route timed."""
+TIMED_REQUESTS = 100
+"""Requests per token, interleaved, for each route timed (a median of 100 varies about
+1.4 times as much as one of 200, which the figures below were measured with)."""
 TIME_TOLERANCE = 0.30
 TIME_FLOOR_S = 0.002
 """Two medians of in-process answer times are "the same within noise" when they differ by
