@@ -30,7 +30,9 @@ from tests.server.test_playback_api import _recorded_trial_fast
 from tests.server.test_spectate import participant_at_trial
 from tests.waiting import until
 
-pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
+# Beside the other tests (not view3d): the views these pages draw, if any, are waited for
+# only to connect (or be refused), never to draw at a rate.
+pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
 
 NAME, PASSWORD = "alice", "a long enough test password"
 MARKER = "run by the foreign server"
