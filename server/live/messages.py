@@ -47,7 +47,7 @@ class Watched:
     one that opens or closes (outside the input window): the session makes display
     frames only while one is (server/live/viewer.py). The web server counts them
     because viser cannot: it counts a client only once the client has reported its
-    camera, which the relays of the second view and of a spectator never pass on."""
+    camera, which the second view's relay never passes on."""
 
     views: int
 
