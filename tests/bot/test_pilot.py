@@ -118,9 +118,8 @@ def test_a_pilot_through_a_running_server_makes_its_study_on_that_servers_databa
     refused (nothing run) when that server does not run on the configured database. On
     SQLite, the database holds exactly what the bot did, every step (tests/bot/bot_study.py
     checks the same of the docs' whole quick pilot, a tutorial each, on PostgreSQL). A
-    pilot whose bot cannot finish
-    (the rotation ablation's task has no scripted policy) exits 1, saying who, after its
-    export and analysis of what was done."""
+    pilot whose bot cannot finish (the rotation ablation's task has no scripted policy)
+    exits 1, saying who, after its export and analysis of what was done."""
     preset = _preset(tmp_path, limit_s=8.0)
     served = tmp_path / "served.db"
     command = [sys.executable, "-m", "server.cli", "pilot", "--preset", str(preset), "--participants", "1"]
