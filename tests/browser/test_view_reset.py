@@ -80,19 +80,21 @@ def test_reset_view_puts_the_turned_seat_view_back(browser, server):
         assert page.evaluate(VISER_RESET), "viser's own Reset View, which the page's button presses, is there"
         page.click("#view-reset")
         turn = float(np.abs(turned - start).mean())
-        closest = [turn]
+        closest = turn
 
-        def put_back():
+        def put_back() -> bool:
+            nonlocal closest
             seen = _picture(page)
-            if seen is not None:
-                closest.append(min(closest[-1], float(np.abs(seen - start).mean())))
-            return _differs(seen, start, less_than=PUT_BACK * turn)
+            if seen is None:
+                return False
+            closest = min(closest, float(np.abs(seen - start).mean()))
+            return closest < PUT_BACK * turn
 
         try:
             wait(put_back)
         except AssertionError as error:
             raise AssertionError(
-                f"{error}: the view came within {closest[-1]:.2f} grey levels of its start, and "
+                f"{error}: the view came within {closest:.2f} grey levels of its start, and "
                 f"{PUT_BACK * turn:.2f} is put back (the turn: {turn:.2f})"
             ) from None
         assert page.evaluate(FRAMES) is not None, "the view was never reloaded"
