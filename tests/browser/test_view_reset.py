@@ -5,8 +5,9 @@ never reloaded). The view is drawn in software here, so this test
 
 - takes a picture as the view's only once it has drawn several frames without a change
   (a view that draws nothing for a second is not at rest: it may still be loading; a
-  picture of a half-loaded scene is one no reset comes back to), and never of a blank
-  canvas (one colour all over: made, not yet drawn on);
+  picture of a half-loaded scene is one no reset comes back to), never of a blank
+  canvas (one colour all over: made, not yet drawn on), nor of the scene drawn before
+  its room light (the room behind the table black, all of it darker);
 - holds the drag until the view has turned, as a hand does (viser's camera controls
   turn the view by the pointer's travel at their next frame: a drag let go before it
   is lost).
@@ -53,6 +54,10 @@ REST_FRAMES = 5
 """Frames drawn without a change that make a view at rest."""
 SAME = 0.5
 """Two pictures of the view this close (mean grey levels) are the same."""
+UNLIT = 10.0
+"""The room behind the table, the picture's top tenth, is darker than this (mean grey
+levels) only before the room's light has loaded: 0.2 then, 35 to 91 after (at the start
+and turned)."""
 PUT_BACK = 0.1
 """A view put back differs from its start by at most this fraction of what the turn made
 it differ (here a turn made 50 grey levels, and the view put back differed by 1.6: the
@@ -123,9 +128,12 @@ def _picture(page):
         return None
     png = base64.b64decode(data)
     picture = np.asarray(Image.open(io.BytesIO(png)).convert("L").resize((160, 120)), dtype=float)
-    # One colour all over is a canvas viser has made and not yet drawn the scene on: under
-    # load it stays blank for seconds, long enough to pass for a view at rest.
-    return None if np.ptp(picture) == 0 else picture
+    # One colour all over is a canvas viser has made and not yet drawn the scene on; a black
+    # room behind the table is a scene drawn before its room light (the environment map)
+    # has loaded, all of it darker. Under load each lasts for seconds, long enough to pass
+    # for a view at rest, and no reset comes back to either.
+    unlit = picture[: len(picture) // 10].mean() < UNLIT
+    return None if np.ptp(picture) == 0 or unlit else picture
 
 
 def _differs(picture, start, more_than=-1.0, less_than=float("inf")):
