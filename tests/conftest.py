@@ -112,6 +112,7 @@ def pytest_configure(config):
     config.addinivalue_line(
         "markers", "long: a module of over 20 s of a worker's time, scheduled before the others"
     )
+    config.addinivalue_line("markers", "sqlite_only: its PostgreSQL cases are not run (tests/databases.py)")
 
 
 def pytest_collection_modifyitems(config, items):
@@ -119,5 +120,22 @@ def pytest_collection_modifyitems(config, items):
     hands whole modules to its workers in this order (--dist loadfile
     --no-loadscope-reorder): a module of two minutes handed out last (xdist's own order
     is by the number of tests, and these have few) left the other worker idle for up to
-    as long at the end."""
+    as long at the end. The PostgreSQL cases of the modules marked ``sqlite_only``
+    (tests/databases.py ``ON_SQLITE``) are deselected, but for those marked
+    ``sqlite_only(False)`` (``ON_BOTH``)."""
+    left_out = [item for item in items if _sqlite_only(item) and _on_postgresql(item)]
+    if left_out:
+        config.hook.pytest_deselected(items=left_out)
+        kept = set(items) - set(left_out)
+        items[:] = [item for item in items if item in kept]
     items.sort(key=lambda item: item.get_closest_marker("long") is None)
+
+
+def _sqlite_only(item) -> bool:
+    marker = item.get_closest_marker("sqlite_only")
+    return marker is not None and marker.args != (False,)
+
+
+def _on_postgresql(item) -> bool:
+    params = getattr(item, "callspec", None)
+    return params is not None and "postgresql" in params.params.values()

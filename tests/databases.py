@@ -33,6 +33,18 @@ from study.storage.database import upgrade
 
 BACKENDS = ("sqlite", "postgresql")
 
+ON_SQLITE = pytest.mark.sqlite_only
+"""``pytestmark`` of a web-layer module whose subject is what its pages say, whom its
+guards let in and what it refuses in words: its tests run on SQLite only (their
+PostgreSQL cases are deselected: tests/conftest.py). What its routes write and read is
+the study package's (study/), whose tests run on both backends, as do the modules whose
+subject is the storage itself (the study's records, the export, migrations, the
+participant API's answers, logins' stored times, the fuzzers' stored answers, trials'
+ownership and logs, replays' stored ticks)."""
+ON_BOTH = pytest.mark.sqlite_only(False)
+"""A test of an ON_SQLITE module that runs on both backends all the same: one that goes
+through the routes' own queries (tests/conftest.py takes the closest mark)."""
+
 POSTGRESQL_SERVER = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 """The machine's PostgreSQL (trust authentication); its database ``test`` is only used
 to create and drop each test's own database."""

@@ -1,17 +1,20 @@
 """The OpenAPI document (/openapi.json, development only) describes the refusals the API
-answers: each one's code is listed for its operation, itself or in the document's
-4XX, and its body, ``{"detail": "one line"}`` (server/webapp/error_pages.py), is the
+answers: each one's code is listed for its operation, itself or in the document's 4XX,
+and its body, ``{"detail": "one line"}`` (server/webapp/error_pages.py), is the
 documented schema (server/webapp/openapi.py). FastAPI's default described a 422 as a
 list of error objects and no other refusal: a body that is not UTF-8 or nested deeper
-than Python's recursion limit (FastAPI's own 400), one over ``max_body_bytes`` (413),
-an unknown study (404)."""
+than Python's recursion limit (FastAPI's own 400), one over ``max_body_bytes`` (413), an
+unknown study (404). On SQLite only (tests/databases.py ``ON_SQLITE``)."""
 
 from __future__ import annotations
 
 import pytest
 
+from tests.databases import ON_SQLITE
 from tests.fuzz.conftest import Lab
 from tests.fuzz.fuzzing import assert_clear_refusal
+
+pytestmark = ON_SQLITE
 
 REFUSALS = [
     ("POST", "/api/p/{token}/steps/{key}", "about-you", b'{"age": "old"}', 422),

@@ -1,8 +1,9 @@
-"""Access to the admin side. Every route of the app is either on the public list or
-guarded by admin_router's login check; a route added without either fails here. Every
-guarded route, HTTP or websocket, refuses an anonymous request and one that carries a
+"""Access to the admin side. Every route of the app is either on the public list or guarded
+by admin_router's login check; a route added without either fails here. Every guarded
+route, HTTP or websocket, refuses an anonymous request and one that carries a
 participant's token (as the admin cookie, a bearer header, a query or a path parameter):
-pages answer 303 to the login page, /api/admin 401, websockets are closed with 1008."""
+pages answer 303 to the login page, /api/admin 401, websockets are closed with 1008. On
+SQLite only (tests/databases.py ``ON_SQLITE``)."""
 
 from __future__ import annotations
 
@@ -26,8 +27,11 @@ from server.webapp.security.cookies import ADMIN_COOKIE
 from server.webapp.security.guard import require_login
 from study.participants.enrolment import create_study
 from study.storage.tables import Participant
+from tests.databases import ON_SQLITE
 from tests.lab import LAB_CONTACT
 from tests.server.admin import log_in
+
+pytestmark = ON_SQLITE
 
 PUBLIC = (
     # FastAPI's own: the OpenAPI document and its viewers

@@ -1,8 +1,8 @@
 """The experimenter's pages and their JSON (server/webapp/routes/admin/{studies,
-participants,audit}.py), logged in through the ``admin_client`` fixture: each page answers
-with what people need on it, each form does what it says and redirects with a
-message, and a form with bad input says why next to it and changes nothing.
-SQLite and PostgreSQL."""
+participants,audit}.py), logged in through the ``admin_client`` fixture: each page
+answers with what people need on it, each form does what it says and redirects with a
+message, and a form with bad input says why next to it and changes nothing. On SQLite
+only (tests/databases.py ``ON_SQLITE``)."""
 
 from __future__ import annotations
 
@@ -16,11 +16,15 @@ from study.participants.enrolment import create_study
 from study.participants.progress import start_trial
 from study.protocol.presets import PRESET_NAMES, load_preset
 from study.storage.tables import AuditEntry, Participant, ParticipantNote, Study, Trial
+from tests.databases import ON_BOTH, ON_SQLITE
 from tests.lab import LAB_CONTACT
 from tests.server.admin import admin_post, csrf_of
 from tests.study.test_progress import SHORT, SYSTEMS, walk_to
 
-pytestmark = pytest.mark.long  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+pytestmark = [
+    pytest.mark.long,
+    ON_SQLITE,
+]  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
 
 
 @pytest.fixture
@@ -151,6 +155,7 @@ def test_a_study_that_does_not_exist_is_404(admin_client):
     assert admin_client.get("/api/admin/studies/999/participants").status_code == 404
 
 
+@ON_BOTH  # every page: the routes' own queries (the studies' tallies, the audit's) on PostgreSQL too
 def test_every_form_of_every_page_carries_the_logins_csrf_token(admin_client, engine, study_id):
     trials_done(engine, study_id)
     token = csrf_of(admin_client)

@@ -1,9 +1,9 @@
 """What the experimenter's walk in a real browser found on the admin pages
-(/work/coord/findings-G.md, items 3, 5, 9, 10 and 11), each as the page shows it:
-a refused setting is said with the field's label and valid range and its field
-marked; a refused invalidation is said at the top when its trial has no form; a
-participant whose data were deleted has no link to hand out; the audit log shows
-what changed in words. SQLite and PostgreSQL."""
+(/work/coord/findings-G.md, items 3, 5, 9, 10 and 11), each as the page shows it: a
+refused setting is said with the field's label and valid range and its field marked; a
+refused invalidation is said at the top when its trial has no form; a participant whose
+data were deleted has no link to hand out; the audit log shows what changed in words. On
+SQLite only (tests/databases.py ``ON_SQLITE``)."""
 
 from __future__ import annotations
 
@@ -15,10 +15,13 @@ from sqlmodel import Session, select
 from server.webapp.routes.admin.audit import changes, shown_value
 from study.participants.enrolment import create_study
 from study.storage.tables import Participant, Study, Trial
+from tests.databases import ON_SQLITE
 from tests.lab import LAB_CONTACT
 from tests.server.admin import admin_post
 from tests.server.test_admin_pages import followed, load, participant, trials_done
 from tests.study.test_progress import SHORT, SYSTEMS, walk_to
+
+pytestmark = ON_SQLITE
 
 
 @pytest.fixture

@@ -1,7 +1,8 @@
 """No error of the participant's API repeats what was sent (issue 17, item 6): a
-recognisable marker in every field of every step kind's body, as the wrong type, as
-a long string, as an unknown key, in JSON that does not parse, in the step's key and
-in the link; every answer is refused, and none carries the marker."""
+recognisable marker in every field of every step kind's body, as the wrong type, as a
+long string, as an unknown key, in JSON that does not parse, in the step's key and in
+the link; every answer is refused, and none carries the marker. On SQLite only
+(tests/databases.py ``ON_SQLITE``)."""
 
 from __future__ import annotations
 
@@ -18,8 +19,11 @@ from server.settings import Settings
 from server.webapp.app import create_app
 from server.webapp.routes.participant_api import BODIES
 from study.participants.enrolment import create_study
+from tests.databases import ON_SQLITE
 from tests.lab import LAB_CONTACT
 from tests.server.test_participant_api import _at_step, _mapping, short_preset
+
+pytestmark = ON_SQLITE
 
 MARKER = "Zq7MarkerXy"
 """Sent in every field; looked for in every answer."""

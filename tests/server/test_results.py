@@ -1,7 +1,7 @@
-"""The Results page and its figures, on studies made through the real flow (the
-export's walk, tests/study/export_data.py): the tables and tests shown are the
-analysis of the study's frames, the figures valid PNG and SVG, and a study with too
-little data says what is missing."""
+"""The Results page and its figures, on studies made through the real flow (the export's
+walk, tests/study/export_data.py): the tables and tests shown are the analysis of the
+study's frames, the figures valid PNG and SVG, and a study with too little data says
+what is missing. On SQLite only (tests/databases.py ``ON_SQLITE``)."""
 
 from __future__ import annotations
 
@@ -29,9 +29,12 @@ from study.participants.progress import current_step
 from study.protocol.presets import Preset
 from study.storage.database import make_engine
 from study.storage.tables import Study
+from tests.databases import ON_SQLITE
 from tests.lab import LAB_CONTACT
 from tests.server.admin import CHEAP_ARGON2, log_in, make_account
 from tests.study.export_data import SHORT, SYSTEMS, MadeStudy, do_step
+
+pytestmark = ON_SQLITE
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
