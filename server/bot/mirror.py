@@ -4,8 +4,10 @@ joints set to what the 3D view shows.
 The scenes are the project's own (scenes/), so the participant knows what is on the
 table and how the arm is built, as one who has seen the tutorial's pictures; where
 things are and how the arm stands it learns only from the view (server/bot/view.py).
-Each body's joints are read back from its pose against its parent's: a hinge's angle,
-a slide's travel, a free body's pose. The task policies then observe this copy as
+The arm's bodies come in their parents' frames, each named by its path down the
+moving bodies (server/live/viewer.py), and are put back together in the world's; each
+body's joints are read back from its pose against its parent's: a hinge's angle, a
+slide's travel, a free body's pose. The task policies then observe this copy as
 they would the real scene (controllers/policies/policy.py ``Observation``).
 """
 
@@ -23,6 +25,7 @@ from server.bot.view import View
 BODIES = "/bodies/"
 BATCHES = "/batches/"
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+ORIGIN = np.zeros(3)
 
 
 def _rotation(wxyz: np.ndarray) -> np.ndarray:
@@ -39,6 +42,8 @@ class Mirror:
         model = self.scene.model
         self._names = {model.body(b).name: b for b in range(model.nbody)}
         self._seen = np.zeros(model.nbody, dtype=bool)
+        self._nodes: dict[str, tuple[int, int | None] | None] = {}
+        """Each ``/bodies/`` node's body and parent (Mirror._node), once read from its name."""
         self._batches: dict[str, list[int]] = {}
         """Each batch's bodies, by the batch's name (its first body's)."""
         self._kinds = {
@@ -63,19 +68,29 @@ class Mirror:
         """Set the copy to the view's latest poses, at the trial's time ``t_s`` [s]."""
         model, data = self.scene.model, self.scene.data
         xpos, xquat = data.xpos.copy(), data.xquat.copy()
-        for name, position in view.positions.items():
-            # viser sends no orientation for a node still at its default one (the identity)
-            wxyz = view.wxyzs.get(name, IDENTITY if position.ndim == 1 else None)
-            if name.startswith(BODIES) and wxyz is not None:
-                body = self._names.get(name[len(BODIES) :])
-                if body is not None:
+        nested: list[tuple[int, int, np.ndarray, np.ndarray]] = []
+        for name in view.positions.keys() | view.wxyzs.keys():
+            if name.startswith(BODIES):
+                node = self._node(name)
+                if node is None:
+                    continue
+                body, parent = node
+                # viser sends no pose for a node still at its default one (at the origin,
+                # the identity turn)
+                position, wxyz = view.positions.get(name, ORIGIN), view.wxyzs.get(name, IDENTITY)
+                if parent is None:
                     xpos[body], xquat[body] = position, wxyz
-                    self._seen[body] = True
-            elif name.startswith(BATCHES) and wxyz is not None:
+                else:
+                    nested.append((body, parent, position, wxyz))
+                self._seen[body] = True
+            elif name.startswith(BATCHES) and name in view.positions and name in view.wxyzs:
+                position, wxyz = view.positions[name], view.wxyzs[name]  # with the batch's creation
                 members = self._batch(name[len(BATCHES) :])
                 if len(members) == len(position):
                     xpos[members], xquat[members] = position, wxyz
                     self._seen[members] = True
+        for body, parent, position, wxyz in sorted(nested, key=lambda node: node[0]):  # parents first
+            mujoco.mju_mulPose(xpos[body], xquat[body], xpos[parent], xquat[parent], position, wxyz)
         seen = self._seen[self._free]
         self.scene.data.qpos[self._free_qpos[seen]] = np.hstack(
             (xpos[self._free[seen]], xquat[self._free[seen]])
@@ -86,6 +101,15 @@ class Mirror:
         data.time = t_s
         mujoco.mj_kinematics(model, data)
         mujoco.mj_tendon(model, data)  # the fingers' closure (Scene.gripper_closed_fraction)
+
+    def _node(self, name: str) -> tuple[int, int | None] | None:
+        """The body of a ``/bodies/`` node and the body its pose is in the frame of (None:
+        the world's), from its path down the moving bodies; None for a name of no body."""
+        if name not in self._nodes:
+            *above, own = name[len(BODIES) :].split("/")
+            body, parent = self._names.get(own), self._names.get(above[-1]) if above else None
+            self._nodes[name] = None if body is None or (above and parent is None) else (body, parent)
+        return self._nodes[name]
 
     def observation(self) -> Observation:
         return Observation.of(self.scene)

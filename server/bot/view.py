@@ -5,8 +5,10 @@ viser 1.1.1 sends each window of messages as one binary websocket message: the
 decompressed and compressed sizes of a msgpack payload (8 bytes each, little-endian),
 the zstd-compressed payload, then any numpy arrays as raw buffers, each 8-byte
 aligned, that the payload names by ``{"__binary_index": i, "dtype": ...}``. The scene
-is built from named nodes (server/live/viewer.py): ``/bodies/NAME`` for each body
-that moves on its own, ``/batches/NAME`` for look-alike bodies sent together (their
+is built from named nodes (server/live/viewer.py): ``/bodies/PATH`` for each body
+that moves on its own, its path down the moving bodies above it
+(``/bodies/shoulder_link/half_arm_1_link``) and its pose in the frame of the last of
+them (the world's at the top), ``/batches/NAME`` for look-alike bodies sent together (their
 poses as arrays), ``/static/NAME`` for what never moves. Node positions and
 orientations arrive as ``SetPositionMessage`` and ``SetOrientationMessage``; a
 batch's as a ``SceneNodeUpdateMessage`` of its props, or in the message that creates

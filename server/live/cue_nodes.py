@@ -11,7 +11,9 @@
   that it does not rest on telling colours apart).
 
 The nodes are made once and then only moved; a frame that changes none of them
-sends nothing for them. Call :meth:`show` inside the viewer's ``atomic()`` block.
+sends nothing for them, and none of their properties is set again unchanged (viser
+compares each it is given: a frame's largest cost after the poses). Call :meth:`show`
+inside the viewer's ``atomic()`` block.
 """
 
 from __future__ import annotations
@@ -84,14 +86,16 @@ class CueNodes:
         if np.isnan(self._jaw_reach_m).any() or np.abs(reach - self._jaw_reach_m).max() > RESHAPED_M:
             self.jaw_line.points = _along_z(*reach)
             self._jaw_reach_m = reach
-        self.jaw_line.visible = True
-        self.jaw_line.colors = np.full((1, 2, 3), JAW_COLORS[cues.between], dtype=np.uint8)
-        self.jaw_line.thickness = JAW_THICKNESS_M[cues.between]  # viser sends only what changed
+        if sent is None or sent.between != cues.between:
+            self.jaw_line.visible = True
+            self.jaw_line.colors = np.full((1, 2, 3), JAW_COLORS[cues.between], dtype=np.uint8)
+            self.jaw_line.thickness = JAW_THICKNESS_M[cues.between]
         self._sent = cues
 
     def _show_drop(self, cues: Cues) -> None:
         if cues.drop is None or cues.drop_normal is None:
-            self.drop_line.visible = self.drop_mark.visible = False
+            if self.drop_line.visible:
+                self.drop_line.visible = self.drop_mark.visible = False
             return
         self.drop_line.position = cues.pinch
         length = float(cues.pinch[2] - cues.drop[2])
@@ -99,8 +103,11 @@ class CueNodes:
             self.drop_line.points = _along_z(0.0, -length)
             self._drop_length_m = length
         self.drop_mark.position = cues.drop + DROP_MARK_LIFT_M * cues.drop_normal
-        self.drop_mark.wxyz = _turn_z_to(cues.drop_normal)
-        self.drop_line.visible = self.drop_mark.visible = True
+        sent = self._sent
+        if sent is None or sent.drop_normal is None or _moved(sent.drop_normal, cues.drop_normal):
+            self.drop_mark.wxyz = _turn_z_to(cues.drop_normal)  # the surface's tilt: seldom
+        if not self.drop_line.visible:
+            self.drop_line.visible = self.drop_mark.visible = True
 
 
 def jaw_line_ends(cues: Cues) -> tuple[np.ndarray, np.ndarray]:

@@ -2,16 +2,18 @@
 
 Each body with something to see becomes one mesh node, sent once; bodies
 that look alike (the cereal particles) share one batched node. Bodies welded
-to the world never move and are never sent again. Each display frame sends
-only the poses of the bodies that moved, inside one ``atomic()`` block, and
-flushes after it (ARCHITECTURE.md: flushing inside the block stalls the
-sender for a frame); while no view is relayed, the control loop offers none.
-The view runs in its own thread, woken by the control
-loop when it offers a copy of the poses, so a slow viewer costs frames,
-never physics. Each frame also carries the cues a person beside the table
-would have (server/live/cues.py: the pinch's drop to the surface below, the
-jaws' closing line), found in the physics when the frame is made and drawn
-by server/live/cue_nodes.py.
+to the world never move and are never sent again. The arm's bodies are nested
+nodes, each posed in its parent's frame (``_NodeTree``): a moving arm sends one
+orientation per link, not a position and an orientation for each of its ten
+bodies. Each display frame sends only the poses that changed, inside one
+``atomic()`` block, and flushes after it (ARCHITECTURE.md: flushing inside the
+block stalls the sender for a frame); while no view is relayed, the control loop
+offers none. The view runs in its own thread, woken by the control loop when it
+offers a copy of the poses, so a slow viewer costs frames, never physics. Each
+frame also carries the cues a person beside the table would have
+(server/live/cues.py: the pinch's drop to the surface below, the jaws' closing
+line), found in the physics when the frame is made and drawn by
+server/live/cue_nodes.py.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 import viser
 
 from controllers import Overlay
+from scenes import poses
 from server.live.cameras import bound_views, seat
 from server.live.cue_nodes import CueNodes
 from server.live.cues import CueFinder, Cues
@@ -137,10 +140,12 @@ class SceneViewer:
         for body_mesh in body_meshes(model):
             meshes[body_mesh.body] = body_mesh.mesh
             groups[body_mesh.key].append(body_mesh.body)
-        self._singles: dict[int, viser.GlbHandle] = {}
+        moving = [[b for b in bodies if not static[b]] for bodies in groups.values()]
+        singles = {group[0] for group in moving if len(group) == 1}
+        self._tree = _NodeTree(model, singles)
+        self._singles: dict[int, viser.SceneNodeHandle] = {}
         self._batches: list[tuple[np.ndarray, viser.BatchedGlbHandle]] = []
-        for bodies in groups.values():
-            moving = [b for b in bodies if not static[b]]
+        for bodies, moved in zip(groups.values(), moving, strict=True):
             for body in (b for b in bodies if static[b]):
                 scene.add_mesh_trimesh(
                     f"/static/{model.body(body).name or body}",
@@ -148,25 +153,25 @@ class SceneViewer:
                     position=data.xpos[body],
                     wxyz=data.xquat[body],
                 )
-            if len(moving) == 1:
-                body = moving[0]
-                self._singles[body] = scene.add_mesh_trimesh(
-                    f"/bodies/{model.body(body).name or body}",
-                    meshes[body],
-                    position=data.xpos[body],
-                    wxyz=data.xquat[body],
-                )
-            elif moving:
-                index = np.array(moving)
+            if len(moved) > 1:
+                index = np.array(moved)
                 handle = scene.add_batched_meshes_trimesh(
-                    f"/batches/{model.body(moving[0]).name}",
-                    meshes[moving[0]],
+                    f"/batches/{model.body(moved[0]).name}",
+                    meshes[moved[0]],
                     batched_wxyzs=data.xquat[index],
                     batched_positions=data.xpos[index],
                 )
                 self._batches.append((index, handle))
-        self._sent_positions = data.xpos.copy()
-        self._sent_wxyzs = data.xquat.copy()
+        positions, wxyzs = self._tree.poses(data.xpos, data.xquat)
+        for body in self._tree.bodies:  # parents first: viser hangs a node under its parent's
+            name, mesh = self._tree.names[body], meshes.get(body)
+            self._singles[body] = (
+                scene.add_mesh_trimesh(name, mesh, position=positions[body], wxyz=wxyzs[body])
+                if mesh is not None
+                else scene.add_frame(name, show_axes=False, position=positions[body], wxyz=wxyzs[body])
+            )
+        self._sent_positions, self._sent_wxyzs = positions, wxyzs
+        """The poses last sent: the batches' in the world, a single node's in its parent's."""
         self._overlay_handles: dict[str, viser.ArrowsHandle] = {}
         self._latency_measured_for: float | None = None
         self.cue_finder = CueFinder(model)
@@ -185,9 +190,10 @@ class SceneViewer:
                 self._send(frame)
 
     def _send(self, frame: Frame) -> None:
-        moved = (np.abs(frame.positions - self._sent_positions).max(axis=1) > MOVED_M) | (
-            np.abs(frame.wxyzs - self._sent_wxyzs).max(axis=1) > MOVED_QUAT
-        )
+        positions, wxyzs = self._tree.poses(frame.positions, frame.wxyzs)
+        moved_to = np.abs(positions - self._sent_positions).max(axis=1) > MOVED_M
+        turned = np.abs(wxyzs - self._sent_wxyzs).max(axis=1) > MOVED_QUAT
+        moved = moved_to | turned
         changed_at = frame.input_changed_at
         if changed_at is not None and changed_at != self._latency_measured_for:
             self._latency_measured_for = changed_at
@@ -195,21 +201,22 @@ class SceneViewer:
             self._latency_pending_since = changed_at if changed_at >= self._watched_since else None
         with self.server.atomic():
             for body, handle in self._singles.items():
-                if moved[body]:
-                    handle.position = frame.positions[body]
-                    handle.wxyz = frame.wxyzs[body]
+                if moved_to[body]:
+                    handle.position = positions[body]
+                if turned[body]:
+                    handle.wxyz = wxyzs[body]
             for index, batch in self._batches:
                 if moved[index].any():
-                    batch.batched_positions = frame.positions[index]
-                    batch.batched_wxyzs = frame.wxyzs[index]
+                    batch.batched_positions = positions[index]
+                    batch.batched_wxyzs = wxyzs[index]
             self._show_overlays(frame.overlays)
             self._cues.show(frame.cues)
         self.server.flush()
         if self._latency_pending_since is not None and moved.any():
             self.latencies_s.append(time.monotonic() - self._latency_pending_since)
             self._latency_pending_since = None
-        self._sent_positions[moved] = frame.positions[moved]
-        self._sent_wxyzs[moved] = frame.wxyzs[moved]
+        self._sent_positions[moved_to] = positions[moved_to]
+        self._sent_wxyzs[turned] = wxyzs[turned]
         self.frames_sent += 1
 
     def _show_overlays(self, overlays: tuple[Overlay, ...]) -> None:
@@ -239,6 +246,46 @@ class SceneViewer:
             handle.wxyz = turn
             if not handle.visible:
                 handle.visible = True
+
+
+class _NodeTree:
+    """The view's single nodes (the bodies that move and are drawn on their own, and the
+    moving bodies they hang from), each named by its path down the bodies that move
+    (``/bodies/shoulder_link/half_arm_1_link/...``) and posed in its parent's frame, as
+    viser draws a node under its parent's; a body whose parent is the world, or is welded
+    to it, hangs from the world. A hinge link's position in its parent's frame never
+    changes, nor the gripper's pose in its bracelet's while its fingers are still, so a
+    moving arm sends one orientation per link (scenes/poses.py)."""
+
+    def __init__(self, model: mujoco.MjModel, drawn: set[int]) -> None:
+        moving = (model.body_weldid != 0) | (model.body_mocapid >= 0)
+        has_node = np.zeros(model.nbody, dtype=bool)
+        for body in sorted(drawn, reverse=True):  # children after parents in MuJoCo's order
+            while body > 0 and moving[body] and not has_node[body]:
+                has_node[body] = True
+                body = model.body_parentid[body]
+        self.bodies = [int(b) for b in np.flatnonzero(has_node)]
+        """The bodies with a node, parents first."""
+        self.names: dict[int, str] = {}
+        nested = []
+        for body in self.bodies:
+            parent = int(model.body_parentid[body])
+            own = model.body(body).name or str(body)
+            self.names[body] = f"{self.names[parent]}/{own}" if has_node[parent] else f"/bodies/{own}"
+            if has_node[parent]:
+                nested.append((body, parent))
+        self._children = np.array([child for child, _ in nested], dtype=int)
+        self._parents = np.array([parent for _, parent in nested], dtype=int)
+
+    def poses(self, xpos: np.ndarray, xquat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every body's pose as the view sends it (nbody, 3) and (nbody, 4): in its parent's
+        frame for a nested node, in the world's for the others, from the world poses."""
+        positions, wxyzs = xpos.copy(), xquat.copy()
+        if len(self._children):
+            positions[self._children], wxyzs[self._children] = poses.relative(
+                xpos[self._children], xquat[self._children], xpos[self._parents], xquat[self._parents]
+            )
+        return positions, wxyzs
 
 
 def frame_of(

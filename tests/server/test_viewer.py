@@ -12,7 +12,7 @@ from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from controllers import JoystickSample, make_system
-from scenes import make_scene
+from scenes import make_scene, poses
 from server.live.cameras import ABOVE, seat
 from server.live.cue_nodes import JAW_COLORS
 from server.live.scene_meshes import body_meshes
@@ -51,20 +51,44 @@ def viewer():
     view.close()
 
 
-def test_only_moving_bodies_are_sent(viewer):
+def test_only_what_moved_is_sent_and_a_turned_joint_sends_one_turn(viewer):
+    """Each arm link is sent in its parent's frame: a hinge turned turns its own link's
+    node and moves nothing else, and every pose sent is the world's put back together."""
     scene, view = viewer
-    sent = view._sent_positions.copy()
+    positions, wxyzs = view._sent_positions.copy(), view._sent_wxyzs.copy()
     view.offer(frame_of(scene.data, (), view.cue_finder), time.monotonic())
     time.sleep(0.1)
     assert view.frames_sent == 1
-    np.testing.assert_array_equal(view._sent_positions, sent)  # nothing moved
-    scene.data.qpos[scene.robot.arm_qpos[0]] += 0.1  # turn joint 1
-    mujoco.mj_kinematics(scene.model, scene.data)
-    view.offer(frame_of(scene.data, (), view.cue_finder), time.monotonic())
-    time.sleep(0.1)
-    changed = np.flatnonzero(np.abs(view._sent_positions - sent).max(axis=1) > 1e-6)
-    assert set(changed) <= set(scene.robot.bodies)
-    assert len(changed) > 5
+    np.testing.assert_array_equal(view._sent_positions, positions)  # nothing moved
+    np.testing.assert_array_equal(view._sent_wxyzs, wxyzs)
+    for joint in (0, 3):  # joint 1 turns all of the arm, joint 4 the forearm on
+        scene.data.qpos[scene.robot.arm_qpos[joint]] += 0.1
+        mujoco.mj_kinematics(scene.model, scene.data)
+        view.offer(frame_of(scene.data, (), view.cue_finder), time.monotonic())
+        time.sleep(0.1)
+        (turned_joint,) = np.flatnonzero(scene.model.jnt_qposadr == scene.robot.arm_qpos[joint])
+        link = scene.model.jnt_bodyid[turned_joint]
+        turned = np.flatnonzero(np.abs(view._sent_wxyzs - wxyzs).max(axis=1) > 1e-9)
+        assert list(turned) == [link], "the turned joint's link, and nothing else"
+        np.testing.assert_array_equal(view._sent_positions, positions)  # each hinge at its link's origin
+        wxyzs = view._sent_wxyzs.copy()
+    _assert_the_nodes_put_together_are_the_world(scene, view)
+
+
+def _assert_the_nodes_put_together_are_the_world(scene, view):
+    """Each node's pose composed down its path (its parent's node, that one's, ...) is its
+    body's world pose (MuJoCo's xpos, xquat)."""
+    by_name = {name: body for body, name in view._tree.names.items()}
+    for body, name in view._tree.names.items():
+        position, wxyz = view._sent_positions[body][None], view._sent_wxyzs[body][None]
+        parent = by_name.get(name.rsplit("/", 1)[0])
+        while parent is not None:
+            position, wxyz = poses.composed(
+                view._sent_positions[parent][None], view._sent_wxyzs[parent][None], position, wxyz
+            )
+            parent = by_name.get(view._tree.names[parent].rsplit("/", 1)[0])
+        np.testing.assert_allclose(position[0], scene.data.xpos[body], atol=1e-9)
+        np.testing.assert_allclose(wxyz[0], scene.data.xquat[body], atol=1e-9)
 
 
 def test_the_page_and_the_relay_serve_the_sessions_view():
