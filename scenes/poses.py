@@ -57,6 +57,6 @@ def relative(
 def composed(
     parent_positions: np.ndarray, parent_wxyzs: np.ndarray, positions: np.ndarray, wxyzs: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The poses of bodies given in their parents' frames, in the parents' own frame (the
-    inverse of :func:`relative`)."""
+    """The poses of bodies given in their parents' frames, in the frame the parents' poses
+    are given in (the inverse of :func:`relative`)."""
     return parent_positions + rotate(parent_wxyzs, positions), quat_multiply(parent_wxyzs, wxyzs)

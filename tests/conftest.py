@@ -113,6 +113,7 @@ def pytest_configure(config):
         "markers", "long: a module of over 20 s of a worker's time, scheduled before the others"
     )
     config.addinivalue_line("markers", "sqlite_only: its PostgreSQL cases are not run (tests/databases.py)")
+    config.addinivalue_line("markers", "both_databases: run on both in a sqlite_only module")
 
 
 def pytest_collection_modifyitems(config, items):
@@ -121,8 +122,8 @@ def pytest_collection_modifyitems(config, items):
     --no-loadscope-reorder): a module of two minutes handed out last (xdist's own order
     is by the number of tests, and these have few) left the other worker idle for up to
     as long at the end. The PostgreSQL cases of the modules marked ``sqlite_only``
-    (tests/databases.py ``ON_SQLITE``) are deselected, but for those marked
-    ``sqlite_only(False)`` (``ON_BOTH``)."""
+    (tests/databases.py ``ON_SQLITE``) are deselected, but for the tests marked
+    ``both_databases`` (``ON_BOTH``)."""
     left_out = [item for item in items if _sqlite_only(item) and _on_postgresql(item)]
     if left_out:
         config.hook.pytest_deselected(items=left_out)
@@ -132,8 +133,7 @@ def pytest_collection_modifyitems(config, items):
 
 
 def _sqlite_only(item) -> bool:
-    marker = item.get_closest_marker("sqlite_only")
-    return marker is not None and marker.args != (False,)
+    return bool(item.get_closest_marker("sqlite_only")) and not item.get_closest_marker("both_databases")
 
 
 def _on_postgresql(item) -> bool:

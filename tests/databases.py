@@ -40,10 +40,10 @@ PostgreSQL cases are deselected: tests/conftest.py). What its routes write and r
 the study package's (study/), whose tests run on both backends, as do the modules whose
 subject is the storage itself (the study's records, the export, migrations, the
 participant API's answers, logins' stored times, the fuzzers' stored answers, trials'
-ownership and logs, replays' stored ticks)."""
-ON_BOTH = pytest.mark.sqlite_only(False)
+ownership and logs, replays' stored ticks, the export's writer)."""
+ON_BOTH = pytest.mark.both_databases
 """A test of an ON_SQLITE module that runs on both backends all the same: one that goes
-through the routes' own queries (tests/conftest.py takes the closest mark)."""
+through its routes' own queries."""
 
 POSTGRESQL_SERVER = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 """The machine's PostgreSQL (trust authentication); its database ``test`` is only used

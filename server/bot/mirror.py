@@ -69,7 +69,7 @@ class Mirror:
         model, data = self.scene.model, self.scene.data
         xpos, xquat = data.xpos.copy(), data.xquat.copy()
         nested: list[tuple[int, int, np.ndarray, np.ndarray]] = []
-        for name in view.positions.keys() | view.wxyzs.keys():
+        for name in view.created | view.positions.keys() | view.wxyzs.keys():
             if name.startswith(BODIES):
                 node = self._node(name)
                 if node is None:
@@ -107,7 +107,8 @@ class Mirror:
         the world's), from its path down the moving bodies; None for a name of no body."""
         if name not in self._nodes:
             *above, own = name[len(BODIES) :].split("/")
-            body, parent = self._names.get(own), self._names.get(above[-1]) if above else None
+            body = self._names.get(own)
+            parent = self._names.get(above[-1]) if above else None
             self._nodes[name] = None if body is None or (above and parent is None) else (body, parent)
         return self._nodes[name]
 

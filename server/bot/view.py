@@ -46,6 +46,9 @@ class View:
     """Node name -> (3,) position [m], or (n, 3) for a batch."""
     wxyzs: dict[str, np.ndarray] = field(default_factory=dict)
     """Node name -> (4,) orientation wxyz, or (n, 4) for a batch."""
+    created: set[str] = field(default_factory=set)
+    """The nodes made so far, by name: a node at its default pose (at the origin, not
+    turned) is sent no pose."""
     frames: int = 0
     """Messages received."""
     received_bytes: int = 0
@@ -68,6 +71,7 @@ class View:
             elif kind == "SceneNodeUpdateMessage":
                 moved |= self._batch(name, message.get("updates") or {})
             elif "props" in message:  # a node's creation carries a batch's first poses
+                self.created.add(name)
                 moved |= self._batch(name, message.get("props") or {})
         self.frames += 1
         self.received_bytes += len(raw)

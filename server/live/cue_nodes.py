@@ -69,30 +69,46 @@ class CueNodes:
         self.jaw_line = scene.add_line_segments(
             "/cues/jaw_line", no_segment, JAW_COLORS[False], thickness=JAW_THICKNESS_M[False], visible=False
         )
-        self._sent: Cues | None = None
+        self._drop_sent: Cues | None = None
+        """The cues when the drop line and mark were last moved (None: never)."""
+        self._jaw_sent: Cues | None = None
+        """The cues when the jaw line was last moved (None: never)."""
+        self._between_sent: bool | None = None  # the jaw line's look, as last sent
         self._drop_length_m = -1.0  # the drop line's points, as last sent
         self._jaw_reach_m = np.full(2, np.nan)  # the jaw line's ends along its z, as last sent
 
     def show(self, cues: Cues) -> None:
-        """Move the nodes to ``cues`` (only those that changed)."""
-        sent = self._sent
-        if sent is None or _moved(sent.pinch, cues.pinch) or _moved(sent.drop, cues.drop):
-            self._show_drop(cues)
-        if sent is None or _moved(sent.pinch, cues.pinch) or _moved(sent.closing, cues.closing):
+        """Move the nodes to ``cues``: those that have moved since they were last sent
+        (against that, not the last frame: a pinch that creeps moves its lines too)."""
+        drop = self._drop_sent
+        if drop is None or any(
+            _moved(before, now)
+            for before, now in (
+                (drop.pinch, cues.pinch),
+                (drop.drop, cues.drop),
+                (drop.drop_normal, cues.drop_normal),
+            )
+        ):
+            self._show_drop(cues, drop)
+            self._drop_sent = cues
+        jaw = self._jaw_sent
+        if jaw is None or _moved(jaw.pinch, cues.pinch) or _moved(jaw.closing, cues.closing):
             self.jaw_line.position = cues.pinch
             self.jaw_line.wxyz = _turn_z_to(cues.closing)
+            self._jaw_sent = cues
         left, right = jaw_line_ends(cues)
         reach = np.array([(left - cues.pinch) @ cues.closing, (right - cues.pinch) @ cues.closing])
         if np.isnan(self._jaw_reach_m).any() or np.abs(reach - self._jaw_reach_m).max() > RESHAPED_M:
             self.jaw_line.points = _along_z(*reach)
             self._jaw_reach_m = reach
-        if sent is None or sent.between != cues.between:
+        if self._between_sent != cues.between:
             self.jaw_line.visible = True
             self.jaw_line.colors = np.full((1, 2, 3), JAW_COLORS[cues.between], dtype=np.uint8)
             self.jaw_line.thickness = JAW_THICKNESS_M[cues.between]
-        self._sent = cues
+            self._between_sent = cues.between
 
-    def _show_drop(self, cues: Cues) -> None:
+    def _show_drop(self, cues: Cues, before: Cues | None) -> None:
+        """The drop line and mark at ``cues``, from where they were at ``before``."""
         if cues.drop is None or cues.drop_normal is None:
             if self.drop_line.visible:
                 self.drop_line.visible = self.drop_mark.visible = False
@@ -103,8 +119,7 @@ class CueNodes:
             self.drop_line.points = _along_z(0.0, -length)
             self._drop_length_m = length
         self.drop_mark.position = cues.drop + DROP_MARK_LIFT_M * cues.drop_normal
-        sent = self._sent
-        if sent is None or sent.drop_normal is None or _moved(sent.drop_normal, cues.drop_normal):
+        if before is None or before.drop_normal is None or _moved(before.drop_normal, cues.drop_normal):
             self.drop_mark.wxyz = _turn_z_to(cues.drop_normal)  # the surface's tilt: seldom
         if not self.drop_line.visible:
             self.drop_line.visible = self.drop_mark.visible = True

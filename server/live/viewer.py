@@ -35,8 +35,8 @@ from server.live.cues import CueFinder, Cues
 from server.live.scene_meshes import body_meshes
 
 MOVED_M = 1e-5
-"""A body whose position changed less than this, and whose orientation less
-than MOVED_QUAT, is not sent again."""
+"""A node's position that changed less than this since it was last sent, in its
+parent's frame, is not sent again; nor its orientation, less than MOVED_QUAT."""
 MOVED_QUAT = 1e-5
 OVERLAY_COLORS = {"pointing": (40, 90, 240), "rotation_goal": (245, 140, 20)}
 ENVIRONMENT_INTENSITY = 0.45
@@ -140,12 +140,13 @@ class SceneViewer:
         for body_mesh in body_meshes(model):
             meshes[body_mesh.body] = body_mesh.mesh
             groups[body_mesh.key].append(body_mesh.body)
-        moving = [[b for b in bodies if not static[b]] for bodies in groups.values()]
-        singles = {group[0] for group in moving if len(group) == 1}
-        self._tree = _NodeTree(model, singles)
+        moving_by_group = [[b for b in bodies if not static[b]] for bodies in groups.values()]
+        singles = {group[0] for group in moving_by_group if len(group) == 1}
+        batched = {body for group in moving_by_group if len(group) > 1 for body in group}
+        self._tree = _NodeTree(model, singles, batched)
         self._singles: dict[int, viser.SceneNodeHandle] = {}
         self._batches: list[tuple[np.ndarray, viser.BatchedGlbHandle]] = []
-        for bodies, moved in zip(groups.values(), moving, strict=True):
+        for bodies, moved in zip(groups.values(), moving_by_group, strict=True):
             for body in (b for b in bodies if static[b]):
                 scene.add_mesh_trimesh(
                     f"/static/{model.body(body).name or body}",
@@ -171,7 +172,8 @@ class SceneViewer:
                 else scene.add_frame(name, show_axes=False, position=positions[body], wxyz=wxyzs[body])
             )
         self._sent_positions, self._sent_wxyzs = positions, wxyzs
-        """The poses last sent: the batches' in the world, a single node's in its parent's."""
+        """The poses last sent (nbody rows): a nested node's in its parent's frame, the
+        others' (the batches', the nodes that hang from the world) in the world's."""
         self._overlay_handles: dict[str, viser.ArrowsHandle] = {}
         self._latency_measured_for: float | None = None
         self.cue_finder = CueFinder(model)
@@ -257,11 +259,13 @@ class _NodeTree:
     changes, nor the gripper's pose in its bracelet's while its fingers are still, so a
     moving arm sends one orientation per link (scenes/poses.py)."""
 
-    def __init__(self, model: mujoco.MjModel, drawn: set[int]) -> None:
+    def __init__(self, model: mujoco.MjModel, drawn: set[int], batched: set[int]) -> None:
+        """``drawn``: the bodies drawn on their own; ``batched``: those drawn in a batch,
+        which is posed in the world (a drawn body under one hangs from the world)."""
         moving = (model.body_weldid != 0) | (model.body_mocapid >= 0)
         has_node = np.zeros(model.nbody, dtype=bool)
-        for body in sorted(drawn, reverse=True):  # children after parents in MuJoCo's order
-            while body > 0 and moving[body] and not has_node[body]:
+        for body in drawn:  # it, and the moving bodies it hangs from
+            while body > 0 and moving[body] and body not in batched and not has_node[body]:
                 has_node[body] = True
                 body = model.body_parentid[body]
         self.bodies = [int(b) for b in np.flatnonzero(has_node)]

@@ -2,7 +2,8 @@
 participants,audit}.py), logged in through the ``admin_client`` fixture: each page
 answers with what people need on it, each form does what it says and redirects with a
 message, and a form with bad input says why next to it and changes nothing. On SQLite
-only (tests/databases.py ``ON_SQLITE``)."""
+only (tests/databases.py ``ON_SQLITE``), but for the two tests that go through the
+routes' own queries."""
 
 from __future__ import annotations
 
@@ -21,10 +22,8 @@ from tests.lab import LAB_CONTACT
 from tests.server.admin import admin_post, csrf_of
 from tests.study.test_progress import SHORT, SYSTEMS, walk_to
 
-pytestmark = [
-    pytest.mark.long,
-    ON_SQLITE,
-]  # over 20 s of a worker's time: scheduled first (tests/conftest.py)
+# long: over 20 s of a worker's time (on SQLite alone too), scheduled first (tests/conftest.py)
+pytestmark = [pytest.mark.long, ON_SQLITE]
 
 
 @pytest.fixture
@@ -451,6 +450,7 @@ def test_no_route_changes_or_deletes_an_audit_entry(admin_client, engine, study_
 # ---- JSON ----
 
 
+@ON_BOTH  # the studies' tallies, the route's own GROUP BY, read back
 def test_the_json_lists_studies_and_participants_progress(admin_client, engine, study_id):
     studies = admin_client.get("/api/admin/studies").json()
     assert [study["id"] for study in studies] == [study_id]

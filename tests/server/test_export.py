@@ -1,8 +1,7 @@
-"""`pointandgo export` and the zip download: the same bundle as study.export writes, an
-audit entry for each export, a clear error for an unknown study (nothing written,
-nothing audited), and the download streamed (no temporary file; a download stopped part
-way is not audited, and its writer stops). On SQLite only (tests/databases.py
-``ON_SQLITE``)."""
+"""`pointandgo export` and the zip download: the same bundle as study.export writes,
+an audit entry for each export, a clear error for an unknown study (nothing written,
+nothing audited), and the download streamed (no temporary file; a download stopped
+part way is not audited, and its writer stops)."""
 
 import io
 import tempfile
@@ -22,10 +21,7 @@ from server.webapp.routes.admin import export as export_route
 from study.export import BUNDLE_FILES, FILES, write_bundle
 from study.export.bundle import AUDIT_ACTION
 from study.storage.tables import AuditEntry, Experimenter
-from tests.databases import ON_SQLITE
 from tests.study.export_data import make_study
-
-pytestmark = ON_SQLITE
 
 runner = CliRunner()
 WRITER_STOPS_S = 5.0

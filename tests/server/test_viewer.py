@@ -14,7 +14,7 @@ from starlette.websockets import WebSocketDisconnect
 from controllers import JoystickSample, make_system
 from scenes import make_scene, poses
 from server.live.cameras import ABOVE, seat
-from server.live.cue_nodes import JAW_COLORS
+from server.live.cue_nodes import JAW_COLORS, MOVED_M
 from server.live.scene_meshes import body_meshes
 from server.live.viewer import SceneViewer, frame_of
 from server.settings import Settings
@@ -232,6 +232,22 @@ def test_the_cues_are_drawn_where_the_scene_has_them(viewer):
     assert jaw_line.visible
     np.testing.assert_allclose(_world_points(jaw_line).mean(axis=0), pinch, atol=2e-4)
     assert tuple(jaw_line.colors[0, 0]) == JAW_COLORS[False]
+
+
+def test_the_cues_follow_a_pinch_that_creeps(viewer):
+    """A pinch that moves less than the cues' MOVED_M each frame still moves its lines: the
+    lines are moved once the pinch is that far from where they were last sent, not from the
+    last frame (they stayed behind a slowly moving gripper, then jumped)."""
+    scene, view = viewer
+    start = scene.data.site_xpos[scene.robot.pinch_site].copy()
+    for _ in range(40):
+        scene.data.qpos[scene.robot.arm_qpos[0]] += 5e-5  # about 30 µm of the pinch a frame
+        mujoco.mj_kinematics(scene.model, scene.data)
+        view._cues.show(frame_of(scene.data, (), view.cue_finder).cues)
+    pinch = scene.data.site_xpos[scene.robot.pinch_site]
+    assert np.linalg.norm(pinch - start) > 10 * MOVED_M, "the pinch crept on by a millimetre"
+    for line in (view._cues.drop_line, view._cues.jaw_line):
+        assert np.linalg.norm(np.asarray(line.position) - pinch) <= MOVED_M
 
 
 def _world_points(line) -> np.ndarray:
