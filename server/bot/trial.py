@@ -123,7 +123,7 @@ class LiveTrial:
         self.view = View()
         self.hud: dict[str, Any] = {}
         self.mirror = Mirror(str(step["task"]))
-        self._seen: deque[tuple[float, dict[str, np.ndarray], dict[str, np.ndarray]]] = deque()
+        self._seen: deque[tuple[float, View]] = deque()
         """What the view showed: when, each node's position and orientation."""
         self._closed: tuple[int, str] | None = None
         self._failure: RefusedError | None = None
@@ -222,8 +222,7 @@ class LiveTrial:
                 self.view.take(raw)
                 now = time.monotonic()
                 self._frames_at = (now if self._frames_at is None else self._frames_at[0], now)
-                positions = {k: v.copy() for k, v in self.view.positions.items()}
-                self._seen.append((now, positions, {k: v.copy() for k, v in self.view.wxyzs.items()}))
+                self._seen.append((now, self.view.seen()))
                 while len(self._seen) > 1 and self._seen[1][0] < now - KEEP_SEEN_S:
                     self._seen.popleft()
         except ViewFormatError as error:
@@ -264,9 +263,7 @@ class LiveTrial:
             return False
         else:
             latest = self._seen[0]
-        _, positions, wxyzs = latest
-        seen = View(positions=positions, wxyzs=wxyzs)
-        self.mirror.follow(seen, float(self.hud.get("t") or 0.0))
+        self.mirror.follow(latest[1], float(self.hud.get("t") or 0.0))
         return self.mirror.complete
 
     # ---- driving ----

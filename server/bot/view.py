@@ -55,6 +55,15 @@ class View:
     updated_at: float = 0.0
     """When the last message that moved something arrived [s, monotonic]."""
 
+    def seen(self) -> View:
+        """A copy of what has been shown so far (its poses and the nodes made), as one
+        look at the view keeps it."""
+        return View(
+            positions={name: pose.copy() for name, pose in self.positions.items()},
+            wxyzs={name: pose.copy() for name, pose in self.wxyzs.items()},
+            created=set(self.created),
+        )
+
     def take(self, raw: bytes) -> None:
         """Read one websocket message (ViewFormatError if it is not viser's)."""
         moved = False

@@ -28,7 +28,6 @@ import numpy as np
 import viser
 
 from controllers import Overlay
-from scenes import poses
 from server.live.cameras import bound_views, seat
 from server.live.cue_nodes import CueNodes
 from server.live.cues import CueFinder, Cues
@@ -257,7 +256,7 @@ class _NodeTree:
     viser draws a node under its parent's; a body whose parent is the world, or is welded
     to it, hangs from the world. A hinge link's position in its parent's frame never
     changes, nor the gripper's pose in its bracelet's while its fingers are still, so a
-    moving arm sends one orientation per link (scenes/poses.py)."""
+    moving arm sends one orientation per link."""
 
     def __init__(self, model: mujoco.MjModel, drawn: set[int], batched: set[int]) -> None:
         """``drawn``: the bodies drawn on their own; ``batched``: those drawn in a batch,
@@ -271,23 +270,24 @@ class _NodeTree:
         self.bodies = [int(b) for b in np.flatnonzero(has_node)]
         """The bodies with a node, parents first."""
         self.names: dict[int, str] = {}
-        nested = []
+        self._nested: list[tuple[int, int]] = []
+        """(body, parent) of each node posed in its parent's node's frame."""
         for body in self.bodies:
             parent = int(model.body_parentid[body])
             own = model.body(body).name or str(body)
             self.names[body] = f"{self.names[parent]}/{own}" if has_node[parent] else f"/bodies/{own}"
             if has_node[parent]:
-                nested.append((body, parent))
-        self._children = np.array([child for child, _ in nested], dtype=int)
-        self._parents = np.array([parent for _, parent in nested], dtype=int)
+                self._nested.append((body, parent))
 
     def poses(self, xpos: np.ndarray, xquat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every body's pose as the view sends it (nbody, 3) and (nbody, 4): in its parent's
         frame for a nested node, in the world's for the others, from the world poses."""
         positions, wxyzs = xpos.copy(), xquat.copy()
-        if len(self._children):
-            positions[self._children], wxyzs[self._children] = poses.relative(
-                xpos[self._children], xquat[self._children], xpos[self._parents], xquat[self._parents]
+        inverse_position, inverse_wxyz = np.empty(3), np.empty(4)  # a parent's inverse pose
+        for body, parent in self._nested:
+            mujoco.mju_negPose(inverse_position, inverse_wxyz, xpos[parent], xquat[parent])
+            mujoco.mju_mulPose(
+                positions[body], wxyzs[body], inverse_position, inverse_wxyz, xpos[body], xquat[body]
             )
         return positions, wxyzs
 

@@ -18,6 +18,7 @@ from server.bot.driver import MIN_MODE_S, Driver
 from server.bot.hands import Hands, Tool, hands_for
 from server.bot.human import Hand, Person
 from server.bot.trial import LiveTrial
+from server.bot.view import View
 from study.metrics import DEFAULT_PAUSE_S, trial_metrics
 
 SAMPLE_S = 1 / 60
@@ -173,7 +174,7 @@ def test_the_person_acts_on_what_the_view_showed_a_reaction_time_ago(monkeypatch
     trial = LiveTrial(None, {"task": "banana"}, PERSON, np.random.default_rng(0))  # type: ignore[arg-type]
     trial.mirror = _Follower()  # type: ignore[assignment]
     ages = (1.0, 0.5, PERSON.reaction_s + 0.05, 0.2, 0.05)
-    trial._seen = deque((now - age, {"arm": np.array([age, 0.0, 0.0])}, {}) for age in ages)
+    trial._seen = deque((now - age, View(positions={"arm": np.array([age, 0.0, 0.0])})) for age in ages)
     assert trial._look()
     assert trial.mirror.view.positions["arm"][0] == PERSON.reaction_s + 0.05, "the newest at least that old"
     assert [now - entry[0] for entry in trial._seen] == pytest.approx(ages[2:]), "kept for the next look"

@@ -12,7 +12,7 @@ from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from controllers import JoystickSample, make_system
-from scenes import make_scene, poses
+from scenes import make_scene
 from server.live.cameras import ABOVE, seat
 from server.live.cue_nodes import JAW_COLORS, MOVED_M
 from server.live.scene_meshes import body_meshes
@@ -80,15 +80,14 @@ def _assert_the_nodes_put_together_are_the_world(scene, view):
     body's world pose (MuJoCo's xpos, xquat)."""
     by_name = {name: body for body, name in view._tree.names.items()}
     for body, name in view._tree.names.items():
-        position, wxyz = view._sent_positions[body][None], view._sent_wxyzs[body][None]
+        position, wxyz = view._sent_positions[body].copy(), view._sent_wxyzs[body].copy()
         parent = by_name.get(name.rsplit("/", 1)[0])
         while parent is not None:
-            position, wxyz = poses.composed(
-                view._sent_positions[parent][None], view._sent_wxyzs[parent][None], position, wxyz
-            )
+            outer_position, outer_wxyz = view._sent_positions[parent], view._sent_wxyzs[parent]
+            mujoco.mju_mulPose(position, wxyz, outer_position, outer_wxyz, position.copy(), wxyz.copy())
             parent = by_name.get(view._tree.names[parent].rsplit("/", 1)[0])
-        np.testing.assert_allclose(position[0], scene.data.xpos[body], atol=1e-9)
-        np.testing.assert_allclose(wxyz[0], scene.data.xquat[body], atol=1e-9)
+        np.testing.assert_allclose(position, scene.data.xpos[body], atol=1e-9)
+        np.testing.assert_allclose(wxyz, scene.data.xquat[body], atol=1e-9)
 
 
 def test_the_page_and_the_relay_serve_the_sessions_view():
