@@ -64,6 +64,22 @@ def test_the_joints_read_from_the_view_are_the_scenes(name):
     np.testing.assert_allclose(mirror.scene.data.xpos[moving], scene.data.xpos[moving], atol=1e-5)
 
 
+def test_a_node_made_and_sent_no_pose_is_at_its_default_one():
+    """viser sends no pose for a node made at the origin, not turned: the mirror takes a
+    node it has seen made for one there, in its parent's frame (a finger shut on its
+    gripper), not for one it has not seen."""
+    mirror = Mirror("banana")
+    model = mirror.scene.model
+    chain = "/bodies/" + "/".join(model.body(b).name for b in range(3, 11))  # shoulder to gripper
+    left = model.body("finger_left").id
+    mirror.follow(View(created={f"{chain}/finger_left"}), 0.0)
+    assert mirror._seen[left]
+    assert not mirror._seen[model.body("finger_right").id]
+    gripper = model.body("gripper_base").id
+    np.testing.assert_allclose(mirror.scene.data.xpos[left], mirror.scene.data.xpos[gripper], atol=1e-12)
+    assert not mirror.complete, "the arm's links were not shown"
+
+
 @pytest.mark.parametrize(
     "raw",
     [b"", b"\x00" * 15, (10).to_bytes(8, "little") + (99).to_bytes(8, "little") + b"xx", b"\x05" * 40],
