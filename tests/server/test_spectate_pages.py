@@ -42,12 +42,27 @@ only_sqlite = pytest.mark.parametrize("database_url", ["sqlite"], indirect=True)
 
 class FakeSite:
     """Answers the browser's requests to ORIGIN: the pages given, the static files, the
-    HUD in force (set ``hud``), the stand-in view; and records what was asked."""
+    HUD in force (set ``hud``), the stand-in view; and records what was asked.
+
+    A running trial's clock moves on at each poll of its HUD, as a live session's does:
+    the page says a HUD that comes back the same is stale (after a second), and would
+    say so over "Watching trial ..." on a machine slow to get through a check."""
+
+    TICK_S = 0.1
+    """The trial's time between two polls: the page polls at 10 Hz."""
 
     def __init__(self, pages: dict[str, str], json_answers: dict[str, tuple[int, dict]]) -> None:
         self.pages, self.json_answers = pages, json_answers
         self.hud: dict | None = None
         self.asked: list[str] = []
+        self._polls = 0
+
+    def _hud_now(self) -> dict:
+        hud = copy.deepcopy(self.hud)
+        if hud and hud["trial"] and not hud["trial"]["state"].get("trial_over"):
+            self._polls += 1
+            hud["trial"]["state"]["t"] += self.TICK_S * self._polls
+        return hud
 
     def handle(self, route) -> None:
         path = route.request.url.removeprefix(ORIGIN).split("?")[0]
@@ -57,7 +72,7 @@ class FakeSite:
         elif path.startswith("/static/") and (STATIC / path.removeprefix("/static/")).is_file():
             route.fulfill(status=200, path=str(STATIC / path.removeprefix("/static/")))
         elif path.startswith("/api/admin/spectate/") and self.hud is not None:
-            route.fulfill(status=200, content_type="application/json", body=json.dumps(self.hud))
+            route.fulfill(status=200, content_type="application/json", body=json.dumps(self._hud_now()))
         elif path in self.json_answers:
             code, body = self.json_answers[path]
             route.fulfill(status=code, content_type="application/json", body=json.dumps(body))
