@@ -139,6 +139,14 @@ def wait(condition):
     return until(condition, timeout_s=WAIT_TIMEOUT_S, poll_s=0.1)
 
 
+def wait_for_handlers(page, condition):
+    """:func:`wait` for ``condition()`` on what ``page``'s handlers (its routes, its
+    ``on`` events) have recorded. Playwright's sync API runs them only inside its own
+    calls, so each poll makes one: else a request the page makes after the last call
+    is never answered, and nothing it records is seen."""
+    return wait(lambda: page.wait_for_timeout(1) or condition())
+
+
 class PatientBrowser:
     """A launched browser whose pages and contexts wait PAGE_TIMEOUT_MS, not 30 s."""
 

@@ -23,6 +23,7 @@ from tests.browser.conftest import (
     remembered_view_step,
     state,
     wait,
+    wait_for_handlers,
 )
 
 pytestmark = pytest.mark.view3d  # one at a time, after the other tests (dev.py test)
@@ -177,9 +178,8 @@ def test_the_hud_shows_the_trial_the_gripper_and_the_robot(browser, server, sess
     served = page.request.get(f"{server}/live/{token}").text()
     assert state(server, token)["instruction"] in served, "in the page as served, before any script"
     _connect(page, server, token)
-    # The view's cues, the jaws marked and the drop to the table, reach the page's viser
-    # client (Playwright hands over the socket's frames while the page is asked something).
-    wait(lambda: page.evaluate("true") and cues == set(CUE_NODES))
+    # The view's cues, the jaws marked and the drop to the table, reach the page's viser client.
+    wait_for_handlers(page, lambda: cues == set(CUE_NODES))
     # Which circle to aim at: the trial's own instruction (it changes at each reset).
     wait(lambda: page.text_content("#instruction") == state(server, token)["instruction"])
     assert "circle" in page.text_content("#instruction")

@@ -20,6 +20,7 @@ from tests.browser.conftest import (
     stand_in_views,
     state,
     wait,
+    wait_for_handlers,
 )
 from tests.browser.test_live_page import (
     COUNT_SOCKETS,
@@ -143,7 +144,7 @@ def test_a_tab_whose_view_was_lowered_starts_its_next_page_there(browser, server
     page.route(VIEW_PAGES, view_page)
     page.add_init_script(remembered_view_step(kept, key))
     token = _open_live(page, server, sessions, "translation")
-    wait(lambda: len(asked) == 2)  # the seat's view and the view from above
+    wait_for_handlers(page, lambda: len(asked) == 2)  # the seat's view and the view from above
     (seat,) = [url for url in asked if "/inset/" not in url]
     assert ("fixedDpr=0.25" in seat) == (step == 2), seat
     assert not any("fixedDpr" in url for url in asked if "/inset/" in url), "the small view is as it was"
