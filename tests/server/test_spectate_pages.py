@@ -42,7 +42,7 @@ only_sqlite = pytest.mark.parametrize("database_url", ["sqlite"], indirect=True)
 
 class FakeSite:
     """Answers the browser's requests to ORIGIN: the pages given, the static files, the
-    HUD in force (set ``hud``), the stand-in view; and records what was asked.
+    HUD in force (set ``hud``), the stand-in view.
 
     A running trial's clock moves on at each poll of its HUD, as a live session's does:
     the page says a HUD that comes back the same is stale (after a second), and would
@@ -54,7 +54,6 @@ class FakeSite:
     def __init__(self, pages: dict[str, str], json_answers: dict[str, tuple[int, dict]]) -> None:
         self.pages, self.json_answers = pages, json_answers
         self.hud: dict | None = None
-        self.asked: list[str] = []
         self._polls = 0
 
     def _hud_now(self) -> dict:
@@ -66,7 +65,6 @@ class FakeSite:
 
     def handle(self, route) -> None:
         path = route.request.url.removeprefix(ORIGIN).split("?")[0]
-        self.asked.append(path)
         if path in self.pages:
             route.fulfill(status=200, content_type="text/html", body=self.pages[path])
         elif path.startswith("/static/") and (STATIC / path.removeprefix("/static/")).is_file():
