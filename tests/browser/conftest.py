@@ -1,8 +1,10 @@
 """The browser tests' set-up: Debian's headless Chromium through Playwright, a server
 per module, a fake gamepad, and where pictures go.
 
-Screenshots go to each test's temporary folder; `python3 dev.py pictures` runs the
-tests marked ``pictures`` with ``--pictures docs/images`` to refresh the README's.
+Screenshots are taken only with ``--pictures``: `python3 dev.py pictures` runs the tests
+marked ``pictures`` with ``--pictures docs/images`` to refresh the README's (and to look
+at). A test run takes none: a photograph asserts nothing, and one of a page whose 3D view
+is drawn in software took 11 s.
 """
 
 import contextlib
@@ -113,18 +115,25 @@ def pytest_configure(config):
     )
 
 
+SCREENSHOT_TIMEOUT_MS = 90_000
+"""A screenshot of a page whose 3D view is drawn in software, on a loaded machine."""
+
+
 @pytest.fixture
-def picture(request, tmp_path):
-    """The path to save a screenshot ``name`` at: the test's temporary folder, or the
-    folder given by --pictures."""
+def picture(request):
+    """``picture(page, name)``: with --pictures, a screenshot of ``page`` saved as ``name``
+    in that folder (or in ``into``), and its path; without, none is taken (None)."""
     folder = request.config.getoption("--pictures")
 
-    def path(name: str) -> str:
-        where = Path(folder) if folder else tmp_path
+    def take(page, name: str, into: Path | None = None) -> Path | None:
+        if not folder:
+            return None
+        where = into or Path(folder)
         where.mkdir(parents=True, exist_ok=True)
-        return str(where / name)
+        page.screenshot(path=str(where / name), timeout=SCREENSHOT_TIMEOUT_MS)
+        return where / name
 
-    return path
+    return take
 
 
 WAIT_TIMEOUT_S = 60.0

@@ -63,7 +63,6 @@ PICTURE_BYTES = 300_000
 """A README picture larger than this is saved with a 256-colour palette."""
 LIVE_TIMEOUT_S = 150.0
 """A live session or a playback on a loaded machine: starting it, its first frames."""
-SCREENSHOT_TIMEOUT_MS = 90_000
 PICTURE_SETTLE_MS = 20_000
 """With --pictures: time for the spectated view to receive and draw its scene before its photograph."""
 
@@ -73,8 +72,10 @@ def live_wait(condition):
 
 
 @pytest.fixture(scope="module")
-def pictures(request) -> bool:
-    return request.config.getoption("--pictures") is not None
+def pictures(request) -> Path | None:
+    """The folder given by --pictures (dev.py pictures), if any."""
+    folder = request.config.getoption("--pictures")
+    return Path(folder) if folder else None
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +107,7 @@ def admin_server(tmp_path_factory, pictures):
 
 
 class Admin:
-    """The experimenter's page, checked with axe on each page, and photographed."""
+    """The experimenter's page, checked with axe on each page (and photographed, with --pictures)."""
 
     def __init__(self, page, picture, pictures: bool) -> None:
         self.page, self.picture, self.pictures = page, picture, pictures
@@ -128,7 +129,7 @@ class Admin:
 
     def arrive(self, title: str, shot: str | None = None, *, prefix: bool = False) -> None:
         """The page titled ``title`` (or starting with it) is on show; axe finds nothing;
-        photographed as ``shot``."""
+        photographed as ``shot`` with --pictures."""
         page = self.page
 
         def there() -> bool:
@@ -142,10 +143,9 @@ class Admin:
             self.shoot(shot)
 
     def shoot(self, name: str) -> None:
-        """A screenshot for the README (with --pictures; else into the test's folder)."""
-        path = Path(self.picture(f"admin-{name}.png"))
-        self.page.screenshot(path=str(path), timeout=SCREENSHOT_TIMEOUT_MS)
-        if self.pictures:
+        """A screenshot for the README (with --pictures; else none)."""
+        path = self.picture(self.page, f"admin-{name}.png")
+        if path is not None:
             _compress(path)
 
     def flash(self) -> str:
@@ -166,7 +166,7 @@ def test_an_experimenter_runs_a_study_in_a_browser(playwright, browser, admin_se
     context = browser.new_context(viewport=viewport, accept_downloads=True)
     context.grant_permissions(["clipboard-read", "clipboard-write"])
     page = context.new_page()
-    admin = Admin(page, picture, pictures)
+    admin = Admin(page, picture, pictures is not None)
 
     page.goto(f"{admin_server}/admin/")
     admin.arrive("Log in")
@@ -349,7 +349,7 @@ def _replay_time_s(page) -> float:
     return float(page.locator("#time").text_content().split(" / ")[0])
 
 
-def _results_of_the_demo(admin: Admin, server: str, pictures: bool) -> None:
+def _results_of_the_demo(admin: Admin, server: str, pictures: Path | None) -> None:
     page = admin.page
     page.goto(f"{server}/admin/")
     admin.arrive("Studies", "studies")
@@ -363,10 +363,10 @@ def _results_of_the_demo(admin: Admin, server: str, pictures: bool) -> None:
     assert figures.count() >= 1
     for figure in figures.all():
         assert figure.evaluate("(e) => e.complete && e.naturalWidth > 0"), figure.get_attribute("src")
-    if pictures:
+    if pictures is not None:
         likert = page.request.get(f"{server}/admin/studies/1/results/likert_radar.png")
         assert likert.headers["content-type"] == "image/png"
-        Path(admin.picture("admin-plot-likert.png")).write_bytes(likert.body())
+        (pictures / "admin-plot-likert.png").write_bytes(likert.body())
 
 
 def _export(admin: Admin, server: str) -> None:

@@ -52,7 +52,7 @@ def test_sandbox_lists_every_scene_and_system(browser, server, picture):
     systems = page.locator("input[name=system]").evaluate_all("els => els.map(e => e.value)")
     assert scenes == ["banana", "cereal", "cabinet", "rotation", "translation", "practice"]
     assert systems == ["cartesian", "png", "png-vel", "scl"]
-    page.screenshot(path=picture("sandbox.png"))
+    picture(page, "sandbox.png")
     page.close()
 
 
@@ -93,7 +93,7 @@ def test_gamepad_and_keyboard_drive_the_arm(request, browser, server, sessions, 
     back = _moved(server, token, before, 0.03)
     page.keyboard.up("KeyK")
     assert np.subtract(back["pinch_pos"], before["pinch_pos"]) @ np.array(before["z3"]) < -0.025
-    page.screenshot(path=picture("live.png"))
+    picture(page, "live.png")
     context.close()
 
 

@@ -4,9 +4,9 @@ systems and one recorded trial each, with a fake gamepad and the keyboard.
 
 Every page of the walk is checked with axe-core (no violations), by its title and
 heading ("Step 4 of 14: ..."), for blinding (no real system name in the page or
-the messages it receives), and photographed; one questionnaire is answered by
-keyboard alone. Then every answer, trial and tick batch is looked for in the
-database. Each trial ends by its time limit (TIME_LIMIT_S here), with the stick pushed.
+the messages it receives), and photographed with --pictures; one questionnaire is
+answered by keyboard alone. Then every answer, trial and tick batch is looked for in
+the database. Each trial ends by its time limit (TIME_LIMIT_S here), with the stick pushed.
 
 The 3D views are stood in for by a canvas the live page takes for a drawn view
 (conftest.py STAND_IN_VIEW), so the walk runs beside the other tests: what it checks is
@@ -56,8 +56,6 @@ REAL_NAMES = re.compile(
 TLX_BY_KEYBOARD = {subscale.key: 5 * (i + 2) for i, subscale in enumerate(TLX_SUBSCALES)}
 LIKERT = {item.key: 7 - i for i, item in enumerate(LIKERT_ITEMS)}
 TRIAL_END_TIMEOUT_S = 60.0
-SCREENSHOT_TIMEOUT_MS = 90_000
-"""A page with the 3D view drawn in software can take long to settle for a screenshot."""
 
 
 def live_wait(condition):
@@ -99,7 +97,8 @@ def study_server(study, tmp_path_factory):
 
 
 README_PICTURES = {"welcome", "consent", "joystick", "tutorial", "trial-ended", "tlx", "ranking"}
-"""The steps photographed for the README (--pictures docs/images); the others go to tmp."""
+"""The steps photographed for the README (--pictures docs/images); with --pictures the
+others go to the test's folder."""
 VIEWPORT = {"width": 1280, "height": 720}
 ZOOMED = {"width": 640, "height": 360}
 """1280 x 720 at 200 % zoom, in CSS pixels."""
@@ -149,10 +148,10 @@ class Walk:
         self.shoot(name)
 
     def shoot(self, step: str) -> None:
-        """A screenshot of the step: for the README if it is one of README_PICTURES."""
-        name = f"participant-{self.number:02d}-{step}.png"
-        path = self.picture(name) if step in README_PICTURES else str(self.tmp_path / name)
-        self.page.screenshot(path=path, timeout=SCREENSHOT_TIMEOUT_MS)
+        """With --pictures, a screenshot of the step: for the README if it is one of
+        README_PICTURES, else into the test's folder (to look at)."""
+        into = None if step in README_PICTURES else self.tmp_path
+        self.picture(self.page, f"participant-{self.number:02d}-{step}.png", into)
 
     def press(self, name: str) -> None:
         self.page.get_by_role("button", name=name, exact=True).click()
