@@ -33,6 +33,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
+UV = BIN / ("uv.exe" if os.name == "nt" else "uv")
+UV_RELEASES = "uv>=0.13,<0.14"
+"""The installer of the project's packages (PyPI's, the versions pip would choose): a fresh
+venv's [dev,train] in 7 s, where pip took 44 (no cache, one run of each). It reads no
+pip.conf: an index other than PyPI is given in UV_INDEX_URL or uv.toml (uv's docs)."""
 PICTURE_OPTIONS = ("--width", "960", "--height", "600")
 PARALLEL = "not view3d"
 """The tests that dev.py test runs on its three workers (the others, one at a time, after)."""
@@ -113,13 +118,15 @@ def install_system_packages(
 
 
 def install(extras: str = "", *, compile_all: bool = True) -> None:
-    """Create .venv if needed and install the project (editable) into it; without
-    ``compile_all``, pip leaves each module's bytecode to its first import."""
+    """Create .venv if needed and install the project (editable) into it with uv, which
+    pip puts there first; without ``compile_all``, each module's bytecode is left to
+    its first import."""
     if not (BIN / "python").exists():
         venv.EnvBuilder(with_pip=True).create(VENV)
-        sh(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip")
-    compiled = () if compile_all else ("--no-compile",)
-    sh(BIN / "python", "-m", "pip", "install", "--quiet", *compiled, "-e", f".{extras}")
+    if not UV.exists():
+        sh(BIN / "python", "-m", "pip", "install", "--quiet", UV_RELEASES)
+    compiled = ("--compile-bytecode",) if compile_all else ()
+    sh(UV, "pip", "install", "--quiet", "--python", BIN / "python", *compiled, "-e", f".{extras}")
 
 
 def scene_names() -> list[str]:
@@ -136,9 +143,8 @@ def run() -> None:
 
 
 def test() -> None:
-    # The system packages and the venv at once: apt-get and pip keep a core busy each, at
-    # most. pip compiles nothing here (26 of a fresh install's 49 s): compileall does it
-    # beside mypy, on the core mypy leaves.
+    # The system packages and the venv at once: apt-get and uv keep a core busy each, at
+    # most. uv compiles nothing here: compileall does it beside mypy, on the core mypy leaves.
     with ThreadPoolExecutor(max_workers=1) as apt:
         packages = apt.submit(install_system_packages)
         install("[dev,train]", compile_all=False)
