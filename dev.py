@@ -95,15 +95,23 @@ def missing_system_packages(packages: tuple[str, ...] = SYSTEM_PACKAGES) -> list
     return missing
 
 
-def install_system_packages(
-    packages: tuple[str, ...] = SYSTEM_PACKAGES,
-    what: str = "EGL, Mesa's software OpenGL, Chromium at /usr/bin/chromium, R and PSPP",
-) -> None:
+TESTS_NEED = "EGL, Mesa's software OpenGL, Chromium at /usr/bin/chromium, R and PSPP"
+
+
+def install_system_packages(packages: tuple[str, ...] = SYSTEM_PACKAGES, what: str = TESTS_NEED) -> None:
     """Install the missing packages with apt-get as root; where that cannot be
     done (not root, no apt-get), stop at once with the command that would."""
+    command = system_packages_command(packages, what)
+    if command:
+        apt_install(command)
+
+
+def system_packages_command(packages: tuple[str, ...] = SYSTEM_PACKAGES, what: str = TESTS_NEED) -> list[str]:
+    """The apt-get command that installs the missing ``packages`` (none: []); where it
+    cannot be run (not root, no apt-get), stop at once saying what would do."""
     missing = missing_system_packages(packages)
     if not missing:
-        return
+        return []
     if shutil.which("apt-get") is None:
         sys.exit(
             f"the tests need {', '.join(missing)} (Debian's names): {what}; install them, then run this again"
@@ -111,10 +119,15 @@ def install_system_packages(
     command = ["apt-get", "install", "-y", "--no-install-recommends", *missing]
     if getattr(os, "geteuid", lambda: -1)() != 0:
         sys.exit(f"the tests need Debian packages that are missing: run\n  sudo {shlex.join(command)}")
+    return command
+
+
+def apt_install(command: list[str]) -> None:
+    """Run apt-get's ``command`` after an update of its lists; stop if either fails."""
     apt_env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
     for step in (["apt-get", "update", "-qq"], command):
         if subprocess.run(step, env=apt_env, check=False).returncode != 0:
-            sys.exit(f"could not install {', '.join(missing)}: `{' '.join(step)}` failed")
+            sys.exit(f"could not install {', '.join(command[4:])}: `{' '.join(step)}` failed")
 
 
 def install(extras: str = "", *, compile_all: bool = True) -> None:
@@ -143,20 +156,24 @@ def run() -> None:
 
 
 def test() -> None:
-    # The system packages and the venv at once: apt-get and uv keep a core busy each, at
-    # most. uv compiles nothing here: compileall does it beside mypy, on the core mypy leaves.
+    # The system packages install while the venv is made and the code linted (apt-get
+    # keeps a core busy at most, and waits on its downloads); the tests need them, the
+    # rest not. uv compiles nothing here: compileall does it beside mypy.
+    apt_command = system_packages_command()  # stops at once if they cannot be installed
     with ThreadPoolExecutor(max_workers=1) as apt:
-        packages = apt.submit(install_system_packages)
+        packages = apt.submit(apt_install, apt_command) if apt_command else None
         install("[dev,train]", compile_all=False)
-        packages.result()
-    # Python's bytecode caches, and pytest's of the test modules it rewrites, even where the
-    # environment asks for none: else each of the run's processes (the workers, every server
-    # and bot a test starts) compiles the sources again, and each worker's collection took
-    # 15 s instead of 8 (git and the Docker build context leave __pycache__ out).
-    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
-    sh(BIN / "ruff", "check", ".")
-    sh(BIN / "ruff", "format", "--check", ".")
-    sh_beside((BIN / "python", "-m", "compileall", "-q", "-j", "0", VENV / "lib"), BIN / "mypy")
+        # Python's bytecode caches, and pytest's of the test modules it rewrites, even where
+        # the environment asks for none: else each of the run's processes (the workers, every
+        # server and bot a test starts) compiles the sources again, and each worker's
+        # collection took 15 s instead of 8 (git and the Docker build context leave
+        # __pycache__ out).
+        os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+        sh(BIN / "ruff", "check", ".")
+        sh(BIN / "ruff", "format", "--check", ".")
+        sh_beside((BIN / "python", "-m", "compileall", "-q", "-j", "0", VENV / "lib"), BIN / "mypy")
+        if packages is not None:
+            packages.result()
     # Both cores: each test module runs on one worker, so what a module shares (a demo
     # study, a server, a browser) is made once, the long modules first (tests/conftest.py);
     # the browser tests that draw the 3D view after, alone and one at a time (two

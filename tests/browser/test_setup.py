@@ -3,6 +3,7 @@ test` installs the missing Debian packages as root, or stops at once with the on
 command that would; .ci/run only calls it."""
 
 import subprocess
+import threading
 from pathlib import Path
 
 import pytest
@@ -52,15 +53,37 @@ def test_without_root_it_stops_at_once_with_the_command_that_would(machine, monk
     assert _apt(machine) == [], "nothing tried"
 
 
-def test_the_test_command_sets_up_before_anything_else(monkeypatch):
+def test_the_test_command_lints_while_the_packages_install_and_tests_once_they_are(monkeypatch):
     steps = []
-    monkeypatch.setattr(dev, "install_system_packages", lambda: steps.append("system packages"))
+    linted = threading.Event()
+
+    def apt_install(command) -> None:
+        steps.append("packages asked for")
+        assert linted.wait(timeout=10.0), "the lint ran while they installed"
+        steps.append("packages installed")
+
+    def lint_beside(beside, *command) -> None:
+        steps.append(Path(str(command[0])).name)
+        linted.set()
+
+    monkeypatch.setattr(dev, "system_packages_command", lambda: ["apt-get", "install", "chromium"])
+    monkeypatch.setattr(dev, "apt_install", apt_install)
     monkeypatch.setattr(dev, "install", lambda extras="", **_: steps.append("venv"))
     monkeypatch.setattr(dev, "sh", lambda *command: steps.append(Path(str(command[0])).name))
-    monkeypatch.setattr(dev, "sh_beside", lambda beside, *command: steps.append(Path(str(command[0])).name))
+    monkeypatch.setattr(dev, "sh_beside", lint_beside)
     dev.test()
-    assert set(steps[:2]) == {"system packages", "venv"}, "the two at once, before anything else"
-    assert steps[-2:] == ["pytest", "pytest"]
+    assert steps.index("venv") < steps.index("ruff") < steps.index("mypy")
+    assert steps.index("packages asked for") < steps.index("mypy") < steps.index("packages installed")
+    assert steps[-3:] == ["packages installed", "pytest", "pytest"], "the tests once they are"
+
+
+def test_without_root_the_test_command_stops_before_it_installs_anything(machine, monkeypatch):
+    monkeypatch.setattr(dev.os, "geteuid", lambda: 1000)
+    monkeypatch.setattr(dev, "install", lambda *_, **__: pytest.fail("the venv was made"))
+    with pytest.raises(SystemExit) as stopped:
+        dev.test()
+    assert "sudo apt-get install" in str(stopped.value)
+    assert _apt(machine) == []
 
 
 def test_ci_runs_the_readme_commands_only():
