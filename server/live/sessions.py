@@ -34,6 +34,14 @@ never existed."""
 
 
 @dataclass(frozen=True)
+class _Ended:
+    """Why a session ended, and whether it was a study trial's."""
+
+    reason: str
+    trial: bool
+
+
+@dataclass(frozen=True)
 class SandboxPlace:
     """A sandbox session's place: whose it is (the client's address key) and when it
     opened (time.monotonic() [s])."""
@@ -52,7 +60,7 @@ class LiveSessions:
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
         self._sessions: dict[str, LiveSession] = {}
-        self._ended: OrderedDict[str, str] = OrderedDict()  # token -> why it ended, oldest first
+        self._ended: OrderedDict[str, _Ended] = OrderedDict()  # by token, oldest first
         self._starting = 0  # sessions whose process is starting, outside the lock
         self._sandbox: dict[str, SandboxPlace] = {}  # by token: running sandbox sessions
         self._sandbox_starting: Counter[str] = Counter()  # address -> sandbox sessions starting
@@ -146,18 +154,22 @@ class LiveSessions:
             self._sessions[token] = session
         return session
 
-    def get(self, token: str) -> LiveSession:
+    def get(self, token: str, *, sandbox: bool = False) -> LiveSession:
         """The running session with that token. One that has ended (its process
         stopped or hangs) is dropped; it and every other that has ended are reported
         with why they ended (SessionEndedError). Finding a session is not using it: what
-        drives it (input, a reset) calls its ``touch``."""
+        drives it (input, a reset) calls its ``touch``. With ``sandbox``, a study trial's
+        session, running or ended, is not known (the sandbox's API and pages would say
+        it was one, show its system's name or restart it)."""
         session = self._sessions.get(token)
         if session is None:
             with self._lock:
-                reason = self._ended.get(token)
-            if reason is None:
+                ended = self._ended.get(token)
+            if ended is None or (sandbox and ended.trial):
                 raise UnknownSessionError(token)
-            raise SessionEndedError(reason)
+            raise SessionEndedError(ended.reason)
+        if sandbox and session.trial is not None:
+            raise UnknownSessionError(token)
         if session.ended:
             error = session.ended_error()
             self._drop(token, str(error))
@@ -175,13 +187,13 @@ class LiveSessions:
             session = self._sessions.pop(token, None)
             self._sandbox.pop(token, None)
             if session is not None:
-                self._remember(token, reason)
+                self._remember(token, session, reason)
         if session is not None:
             session.close(reason)
         return session is not None
 
-    def _remember(self, token: str, reason: str) -> None:
-        self._ended[token] = reason
+    def _remember(self, token: str, session: LiveSession, reason: str) -> None:
+        self._ended[token] = _Ended(reason, trial=session.trial is not None)
         while len(self._ended) > ENDED_KEPT:
             self._ended.popitem(last=False)
 
@@ -197,9 +209,9 @@ class LiveSessions:
                 closing[token] = session, why
         with self._lock:
             closing = {t: c for t, c in closing.items() if self._sessions.pop(t, None) is not None}
-            for token, (_, reason) in closing.items():
+            for token, (session, reason) in closing.items():
                 self._sandbox.pop(token, None)
-                self._remember(token, reason)
+                self._remember(token, session, reason)
         for session, reason in closing.values():
             session.close(reason)
         return list(closing)

@@ -12,7 +12,6 @@ from sqlmodel import Session
 from controllers import MODES, SYSTEM_NAMES
 from scenes import SCENE_NAMES
 from server.live.errors import (
-    SESSION_UNKNOWN,
     SessionEndedError,
     SessionError,
     SessionLimitError,
@@ -51,23 +50,26 @@ SessionsDep = Annotated[LiveSessions, Depends(get_sessions)]
 
 
 def get_session(token: str, sessions: SessionsDep) -> LiveSession:
-    try:
-        return sessions.get(token)
-    except UnknownSessionError as error:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from None
-    except SessionEndedError as error:
-        raise HTTPException(status.HTTP_410_GONE, str(error)) from None
+    return _found(sessions, token, sandbox=False)
 
 
 SessionDep = Annotated[LiveSession, Depends(get_session)]
 
 
-def get_sandbox_session(session: SessionDep) -> LiveSession:
-    """A session outside any study: a study trial's session is not there for the
-    sandbox's API and pages (404), which would show its system's name or restart it."""
-    if session.trial is not None:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, SESSION_UNKNOWN)
-    return session
+def get_sandbox_session(token: str, sessions: SessionsDep) -> LiveSession:
+    """A session outside any study: a study trial's session, running or ended, is not
+    there for the sandbox's API and pages (404), which would show its system's name or
+    restart it, or say that the token was a session's."""
+    return _found(sessions, token, sandbox=True)
+
+
+def _found(sessions: LiveSessions, token: str, *, sandbox: bool) -> LiveSession:
+    try:
+        return sessions.get(token, sandbox=sandbox)
+    except UnknownSessionError as error:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, str(error)) from None
+    except SessionEndedError as error:
+        raise HTTPException(status.HTTP_410_GONE, str(error)) from None
 
 
 SandboxSessionDep = Annotated[LiveSession, Depends(get_sandbox_session)]

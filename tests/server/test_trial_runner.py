@@ -427,14 +427,30 @@ def test_a_trials_socket_names_the_system_by_its_label_and_closes_once_the_end_i
 
 
 def test_the_sandbox_api_does_not_know_a_trials_session(engine, client):
+    """Running or ended: to the sandbox's API and pages it is no session (404), where an
+    ended sandbox session is one that has ended (410)."""
     token = _participant(engine)
     session = client.app.state.trials.start(token, "b1-trial-1")
     with Session(engine) as db:
         participant = db.exec(select(Participant).where(col(Participant.token) == token)).one()
         assert participant.status == "active"
-    assert client.get(f"/api/sessions/{session.token}/state").status_code == 404
-    assert client.post(f"/api/sessions/{session.token}/reset", json={}).status_code == 404
-    assert client.get(f"/live/{session.token}").status_code == 404
+    sandbox = client.post("/api/sessions", json={"scene": "translation", "system": "png"}).json()["token"]
+    assert _sandbox_answers(client, session.token) == [404] * 4
+    assert client.get(f"/api/sessions/{sandbox}/state").status_code == 200
+    for ending in (session.token, sandbox):
+        client.app.state.sessions.close(ending, "This session has ended.")  # as its process ending would
+    assert _sandbox_answers(client, session.token) == [404] * 4
+    assert _sandbox_answers(client, sandbox) == [410] * 4
+
+
+def _sandbox_answers(client, token: str) -> list[int]:
+    """The status codes of the sandbox's state, reset and close routes and live page for ``token``."""
+    return [
+        client.get(f"/api/sessions/{token}/state").status_code,
+        client.post(f"/api/sessions/{token}/reset", json={}).status_code,
+        client.delete(f"/api/sessions/{token}").status_code,
+        client.get(f"/live/{token}").status_code,
+    ]
 
 
 def test_the_app_interrupts_a_trial_whose_page_left_for_longer_than_the_grace(engine, client):
