@@ -171,7 +171,10 @@ def test() -> None:
         os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
         sh(BIN / "ruff", "check", ".")
         sh(BIN / "ruff", "format", "--check", ".")
-        sh_beside((BIN / "python", "-m", "compileall", "-q", "-j", "0", VENV / "lib"), BIN / "mypy")
+        # The installed packages' own test suites (2 901 of 12 844 files) are never imported:
+        # compiling them took 11 of the 41 CPU seconds.
+        compiling = (BIN / "python", "-m", "compileall", "-q", "-j", "0", "-x", "/tests?/", VENV / "lib")
+        sh_beside(compiling, BIN / "mypy")
         if packages is not None:
             packages.result()
     # Both cores: each test module runs on one worker, so what a module shares (a demo
