@@ -2,8 +2,8 @@
 """Set-up and chores, with nothing but Python: the README's two commands.
 
     python3 dev.py run         install into .venv, then start the web server (http://127.0.0.1:8000)
-    python3 dev.py test        the system packages the tests need, .venv with the dev tools, then
-                               lint, type-check and test
+    python3 dev.py test        the system packages the tests need (installed meanwhile), .venv with
+                               the dev tools, lint and type-check; then the tests
     python3 dev.py benchmark   print the benchmarks' figures
     python3 dev.py pictures    refresh the README's pictures in docs/images/: the scenes, the
                                control frames, and screenshots of the pages (the browser tests);
@@ -122,12 +122,20 @@ def system_packages_command(packages: tuple[str, ...] = SYSTEM_PACKAGES, what: s
     return command
 
 
-def apt_install(command: list[str]) -> None:
-    """Run apt-get's ``command`` after an update of its lists; stop if either fails."""
+def apt_install(command: list[str], *, captured: bool = False) -> None:
+    """Run apt-get's ``command`` after an update of its lists; stop if either fails. With
+    ``captured``, their output is printed only then (else it goes among what runs beside)."""
     apt_env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    for step in (["apt-get", "update", "-qq"], command):
-        if subprocess.run(step, env=apt_env, check=False).returncode != 0:
-            sys.exit(f"could not install {', '.join(command[4:])}: `{' '.join(step)}` failed")
+    packages = ", ".join(command[4:])
+    with tempfile.TemporaryFile("w+") as output:
+        into, errors = (output, subprocess.STDOUT) if captured else (None, None)
+        for step in (["apt-get", "update", "-qq"], command):
+            done = subprocess.run(step, env=apt_env, check=False, stdout=into, stderr=errors)
+            if done.returncode != 0:
+                output.seek(0)
+                sys.exit(f"{output.read()}could not install {packages}: `{' '.join(step)}` failed")
+    if captured:
+        print(f"installed {packages} (apt-get)", flush=True)
 
 
 def install(extras: str = "", *, compile_all: bool = True) -> None:
@@ -161,7 +169,7 @@ def test() -> None:
     # rest not. uv compiles nothing here: compileall does it beside mypy.
     apt_command = system_packages_command()  # stops at once if they cannot be installed
     with ThreadPoolExecutor(max_workers=1) as apt:
-        packages = apt.submit(apt_install, apt_command) if apt_command else None
+        packages = apt.submit(apt_install, apt_command, captured=True) if apt_command else None
         install("[dev,train]", compile_all=False)
         # Python's bytecode caches, and pytest's of the test modules it rewrites, even where
         # the environment asks for none: else each of the run's processes (the workers, every
@@ -172,8 +180,10 @@ def test() -> None:
         sh(BIN / "ruff", "check", ".")
         sh(BIN / "ruff", "format", "--check", ".")
         # The installed packages' own test suites (2 901 of 12 844 files) are never imported:
-        # compiling them took 11 of the 41 CPU seconds.
-        compiling = (BIN / "python", "-m", "compileall", "-q", "-j", "0", "-x", "/tests?/", VENV / "lib")
+        # compiling them took 11 of the 41 CPU seconds. (compileall matches the whole path,
+        # the checkout's own folders too: the pattern starts in site-packages.)
+        skipped = r"site-packages/(.+/)?tests?/"
+        compiling = (BIN / "python", "-m", "compileall", "-q", "-j", "0", "-x", skipped, VENV / "lib")
         sh_beside(compiling, BIN / "mypy")
         if packages is not None:
             packages.result()
@@ -313,6 +323,9 @@ def _build_deploy_images() -> None:
             _build_base_image(base)
     with _timed("the app's wheels"):
         wheels = ROOT / "deploy" / "wheels"
+        # The venv's pip is Python's bundled one (uv installs the packages): a current pip
+        # builds the wheels, as the image's own pip installs them.
+        sh(BIN / "python", "-m", "pip", "install", "--quiet", "--upgrade", "pip")
         sh(BIN / "python", "-m", "pip", "wheel", "--quiet", "-w", wheels, ".", "setuptools>=69,<81")
         for own in wheels.glob("pointandgo-*.whl"):  # the image installs the sources under test
             own.unlink()

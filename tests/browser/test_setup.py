@@ -53,32 +53,60 @@ def test_without_root_it_stops_at_once_with_the_command_that_would(machine, monk
     assert _apt(machine) == [], "nothing tried"
 
 
-def test_the_test_command_lints_while_the_packages_install_and_tests_once_they_are(monkeypatch):
-    steps = []
-    linted = threading.Event()
+def test_apt_gets_output_kept_aside_is_said_when_it_fails(monkeypatch):
+    """dev.py test keeps apt-get's output out of the lint's, and says it if it fails."""
 
-    def apt_install(command) -> None:
+    def run(command, stdout=None, **_):
+        if command[1] == "install":
+            stdout.write("E: Unable to locate package chromium\n")
+            return subprocess.CompletedProcess(command, 100)
+        return subprocess.CompletedProcess(command, 0)
+
+    monkeypatch.setattr(dev.subprocess, "run", run)
+    with pytest.raises(SystemExit) as stopped:
+        dev.apt_install(["apt-get", "install", "-y", "--no-install-recommends", "chromium"], captured=True)
+    said = str(stopped.value)
+    assert "E: Unable to locate package chromium" in said
+    assert "could not install chromium: `apt-get install -y --no-install-recommends chromium` failed" in said
+
+
+def test_the_test_command_sets_up_and_lints_while_the_packages_install_and_tests_once_they_are(
+    monkeypatch,
+):
+    """apt-get is under way before the venv is made, and still while mypy runs (it waits
+    for it): the tests start only once it is done."""
+    steps = []
+    asked, linted = threading.Event(), threading.Event()
+
+    def apt_install(command, **_) -> None:
         steps.append("packages asked for")
+        asked.set()
         assert linted.wait(timeout=10.0), "the lint ran while they installed"
         steps.append("packages installed")
+
+    def make_venv(extras="", **_) -> None:
+        assert asked.wait(timeout=10.0), "apt-get was under way first"
+        steps.append("venv")
 
     def lint_beside(beside, *command) -> None:
         steps.append(Path(str(command[0])).name)
         linted.set()
 
+    monkeypatch.delenv("PYTHONDONTWRITEBYTECODE", raising=False)  # dev.test() takes it away
     monkeypatch.setattr(dev, "system_packages_command", lambda: ["apt-get", "install", "chromium"])
     monkeypatch.setattr(dev, "apt_install", apt_install)
-    monkeypatch.setattr(dev, "install", lambda extras="", **_: steps.append("venv"))
+    monkeypatch.setattr(dev, "install", make_venv)
     monkeypatch.setattr(dev, "sh", lambda *command: steps.append(Path(str(command[0])).name))
     monkeypatch.setattr(dev, "sh_beside", lint_beside)
     dev.test()
-    assert steps.index("venv") < steps.index("ruff") < steps.index("mypy")
-    assert steps.index("packages asked for") < steps.index("mypy") < steps.index("packages installed")
+    assert steps.index("packages asked for") < steps.index("venv") < steps.index("ruff") < steps.index("mypy")
+    assert steps.index("mypy") < steps.index("packages installed")
     assert steps[-3:] == ["packages installed", "pytest", "pytest"], "the tests once they are"
 
 
 def test_without_root_the_test_command_stops_before_it_installs_anything(machine, monkeypatch):
     monkeypatch.setattr(dev.os, "geteuid", lambda: 1000)
+    monkeypatch.delenv("PYTHONDONTWRITEBYTECODE", raising=False)
     monkeypatch.setattr(dev, "install", lambda *_, **__: pytest.fail("the venv was made"))
     with pytest.raises(SystemExit) as stopped:
         dev.test()

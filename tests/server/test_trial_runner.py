@@ -426,21 +426,28 @@ def test_a_trials_socket_names_the_system_by_its_label_and_closes_once_the_end_i
     assert (again.code, again.reason) == (closed.code, closed.reason), "a page back later is told the same"
 
 
-def test_the_sandbox_api_does_not_know_a_trials_session(engine, client):
+def test_the_sandbox_api_does_not_know_a_trials_session(engine, database_url):
     """Running or ended: to the sandbox's API and pages it is no session (404), where an
     ended sandbox session is one that has ended (410)."""
+    # No page comes to the trial: a grace long enough that the app ends it only when told.
+    settings = Settings(
+        viewer=False, max_sessions=3, database_url=database_url, trial_reconnect_grace_s=600.0
+    )
     token = _participant(engine)
-    session = client.app.state.trials.start(token, "b1-trial-1")
-    with Session(engine) as db:
-        participant = db.exec(select(Participant).where(col(Participant.token) == token)).one()
-        assert participant.status == "active"
-    sandbox = client.post("/api/sessions", json={"scene": "translation", "system": "png"}).json()["token"]
-    assert _sandbox_answers(client, session.token) == [404] * 4
-    assert client.get(f"/api/sessions/{sandbox}/state").status_code == 200
-    for ending in (session.token, sandbox):
-        client.app.state.sessions.close(ending, "This session has ended.")  # as its process ending would
-    assert _sandbox_answers(client, session.token) == [404] * 4
-    assert _sandbox_answers(client, sandbox) == [410] * 4
+    with TestClient(create_app(settings)) as client:
+        sessions = client.app.state.sessions
+        sandbox = client.post("/api/sessions", json={"scene": "translation", "system": "png"}).json()["token"]
+        session = client.app.state.trials.start(token, "b1-trial-1")
+        with Session(engine) as db:
+            participant = db.exec(select(Participant).where(col(Participant.token) == token)).one()
+            assert participant.status == "active"
+        assert _sandbox_answers(client, session.token) == [404] * 4
+        sessions.get(session.token)  # it was running (else SessionEndedError)
+        assert client.get(f"/api/sessions/{sandbox}/state").status_code == 200
+        for ending in (session.token, sandbox):
+            sessions.close(ending, "This session has ended.")  # as its process ending would
+        assert _sandbox_answers(client, session.token) == [404] * 4
+        assert _sandbox_answers(client, sandbox) == [410] * 4
 
 
 def _sandbox_answers(client, token: str) -> list[int]:
