@@ -126,7 +126,7 @@ def apt_install(command: list[str], *, captured: bool = False) -> None:
     """Run apt-get's ``command`` after an update of its lists; stop if either fails. With
     ``captured``, their output is printed only then (else it goes among what runs beside)."""
     apt_env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    packages = ", ".join(command[4:])
+    packages = ", ".join(part for part in command[2:] if not part.startswith("-"))
     with tempfile.TemporaryFile("w+") as output:
         into, errors = (output, subprocess.STDOUT) if captured else (None, None)
         for step in (["apt-get", "update", "-qq"], command):

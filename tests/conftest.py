@@ -127,8 +127,8 @@ def pytest_collection_modifyitems(config, items):
     left_out = [item for item in items if _sqlite_only(item) and _on_postgresql(item)]
     if left_out:
         config.hook.pytest_deselected(items=left_out)
-        kept = set(items) - set(left_out)
-        items[:] = [item for item in items if item in kept]
+        dropped = set(left_out)
+        items[:] = [item for item in items if item not in dropped]
     items.sort(key=lambda item: item.get_closest_marker("long") is None)
 
 
