@@ -1,5 +1,8 @@
 """The `pointandgo` command line."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -90,3 +93,50 @@ def test_render_refuses_bad_input_and_writes_nothing(tmp_path, arguments, messag
     assert result.exit_code == 2
     assert message in result.output
     assert not out.exists()
+
+
+def test_the_help_lists_every_command_and_each_has_its_own_help():
+    listed = runner.invoke(app, ["--help"])
+    assert listed.exit_code == 0
+    expected = {"serve", "bot", "pilot", "study", "admin", "db", "export", "analyze", "render", "drive"}
+    rows = [line.split() for line in listed.stdout.splitlines()]
+    assert expected <= {row[1] for row in rows if len(row) > 1 and row[0] == "│"}
+    for command in expected:
+        helped = runner.invoke(app, [command, "--help"], prog_name="pointandgo")
+        assert helped.exit_code == 0, (command, helped.output)
+        assert f"Usage: pointandgo {command} " in " ".join(helped.stdout.split())
+    unknown = runner.invoke(app, ["nosuch"])
+    assert unknown.exit_code == 2
+    assert "No such command 'nosuch'" in unknown.output
+
+
+LOADED = (
+    "import sys\n"
+    "from server.cli import app\n"
+    "sys.argv = ['pointandgo', *sys.argv[1:], '--help']\n"
+    "try:\n    app()\nexcept SystemExit:\n    pass\n"
+    "{imports}\n"
+    "print(sorted(m for m in {modules!r} if m in sys.modules))"
+)
+
+
+@pytest.mark.parametrize(
+    ("command", "imports", "not_loaded"),
+    [
+        # A simulated participant: a client of the server, its own process (many at once).
+        (
+            ["bot"],
+            "from server.bot.client import Api\nfrom server.bot.participant import SimulatedParticipant",
+            ("sqlalchemy", "pandas", "fastapi", "alembic"),
+        ),
+        # The database's commands: no physics, no statistics.
+        (["db", "upgrade"], "from study.storage.database import upgrade", ("mujoco", "pinocchio", "pandas")),
+    ],
+)
+def test_a_command_loads_only_what_it_runs_on(command, imports, not_loaded):
+    """Each command's module is imported when it runs (server/cli.py COMMAND_MODULES):
+    a process started for one command pays for no other's libraries."""
+    probe = LOADED.format(imports=imports, modules=not_loaded)
+    run = [sys.executable, "-c", probe, *command]
+    loaded = subprocess.run(run, capture_output=True, text=True, check=True)
+    assert loaded.stdout.strip().splitlines()[-1] == "[]"
