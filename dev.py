@@ -166,7 +166,7 @@ def run() -> None:
 def test() -> None:
     # The system packages install while the venv is made and the code linted (apt-get
     # keeps a core busy at most, and waits on its downloads); the tests need them, the
-    # rest not. uv compiles nothing here: compileall does it beside mypy.
+    # rest not. uv compiles nothing here: compileall does it.
     apt_command = system_packages_command()  # stops at once if they cannot be installed
     with ThreadPoolExecutor(max_workers=1) as apt:
         packages = apt.submit(apt_install, apt_command, captured=True) if apt_command else None
@@ -183,8 +183,7 @@ def test() -> None:
         # compiling them took 11 of the 41 CPU seconds. (compileall matches the whole path,
         # the checkout's own folders too: the pattern starts in site-packages.)
         skipped = r"site-packages/(.+/)?tests?/"
-        compiling = (BIN / "python", "-m", "compileall", "-q", "-j", "0", "-x", skipped, VENV / "lib")
-        sh_beside(compiling, BIN / "mypy")
+        sh(BIN / "python", "-m", "compileall", "-q", "-j", "0", "-x", skipped, VENV / "lib")
         if packages is not None:
             packages.result()
     # Both cores: each test module runs on one worker, so what a module shares (a demo
@@ -193,7 +192,12 @@ def test() -> None:
     # software-rendered 3D views at once, and one misses its time-outs). With the modules
     # that only compute beside them, on the core they seem to leave, they took 229-372 s
     # instead of 174 s alone, and those modules 198-324 s instead of 92 s.
-    sh(BIN / "pytest", "-n", "3", "--dist", "loadfile", "--no-loadscope-reorder", "-m", PARALLEL)
+    # mypy checks the types beside the workers, at the lowest priority: on the CPU they
+    # leave (they leave about 4 % idle), not before them (23 s on one core, the set-up's
+    # longest step). Its errors are printed after the workers' and fail the command.
+    checking = ("nice", "-n", "19", BIN / "mypy")
+    workers = ("-n", "3", "--dist", "loadfile", "--no-loadscope-reorder")
+    sh_beside(checking, BIN / "pytest", *workers, "-m", PARALLEL)
     sh(BIN / "pytest", "-m", "view3d", "tests/browser")
 
 

@@ -73,8 +73,8 @@ def test_apt_gets_output_kept_aside_is_said_when_it_fails(monkeypatch):
 def test_the_test_command_sets_up_and_lints_while_the_packages_install_and_tests_once_they_are(
     monkeypatch,
 ):
-    """apt-get is under way before the venv is made, and still while mypy runs (it waits
-    for it): the tests start only once it is done."""
+    """apt-get is under way before the venv is made, and still while ruff runs (it waits
+    for it): the tests start only once it is done, mypy beside the first of them."""
     steps = []
     asked, linted = threading.Event(), threading.Event()
 
@@ -88,20 +88,26 @@ def test_the_test_command_sets_up_and_lints_while_the_packages_install_and_tests
         assert asked.wait(timeout=10.0), "apt-get was under way first"
         steps.append("venv")
 
-    def lint_beside(beside, *command) -> None:
+    def run(*command) -> None:
         steps.append(Path(str(command[0])).name)
-        linted.set()
+        if steps[-1] == "ruff":
+            linted.set()
+
+    def run_beside(beside, *command) -> None:
+        names = [Path(str(part)).name for part in (*command[:1], *beside)]
+        steps.append(f"{names[0]} beside {' '.join(names[1:])}")
 
     monkeypatch.delenv("PYTHONDONTWRITEBYTECODE", raising=False)  # dev.test() takes it away
     monkeypatch.setattr(dev, "system_packages_command", lambda: ["apt-get", "install", "chromium"])
     monkeypatch.setattr(dev, "apt_install", apt_install)
     monkeypatch.setattr(dev, "install", make_venv)
-    monkeypatch.setattr(dev, "sh", lambda *command: steps.append(Path(str(command[0])).name))
-    monkeypatch.setattr(dev, "sh_beside", lint_beside)
+    monkeypatch.setattr(dev, "sh", run)
+    monkeypatch.setattr(dev, "sh_beside", run_beside)
     dev.test()
-    assert steps.index("packages asked for") < steps.index("venv") < steps.index("ruff") < steps.index("mypy")
-    assert steps.index("mypy") < steps.index("packages installed")
-    assert steps[-3:] == ["packages installed", "pytest", "pytest"], "the tests once they are"
+    assert steps.index("packages asked for") < steps.index("venv") < steps.index("ruff")
+    assert steps.index("ruff") < steps.index("packages installed")
+    tests = ["pytest beside nice -n 19 mypy", "pytest"]
+    assert steps[-3:] == ["packages installed", *tests], "the tests once the packages are in"
 
 
 def test_without_root_the_test_command_stops_before_it_installs_anything(machine, monkeypatch):
