@@ -69,7 +69,7 @@ def sh_beside(beside: tuple[str | Path, ...], *command: str | Path) -> None:
             raise
         started.wait()
         output.seek(0)
-        named = shlex.join([Path(background[0]).name, *background[1:]])
+        named = shlex.join(Path(part).name if Path(part).is_absolute() else part for part in background)
         print(f"\n{named}, run beside:\n{output.read()}", flush=True)
     if completed.returncode or started.returncode:
         sys.exit(completed.returncode or started.returncode)

@@ -3,6 +3,7 @@ imported only when the command runs."""
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import os
 from typing import TYPE_CHECKING
@@ -10,7 +11,7 @@ from typing import TYPE_CHECKING
 import typer
 from typer.core import TyperGroup
 
-if TYPE_CHECKING:  # the click of Typer's groups (typer 0.29 carries its own copy)
+if TYPE_CHECKING:  # the click of Typer's groups (its own copy since typer 0.26)
     from typer import _click as click
 
 # MuJoCo reads MUJOCO_GL when it is first imported; offscreen rendering on a
@@ -47,6 +48,10 @@ class _CommandModules(TyperGroup):
 
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         if cmd_name not in COMMAND_MODULES:
+            # Typer suggests a near name from the commands a group holds: this one holds none.
+            near = difflib.get_close_matches(cmd_name, COMMAND_MODULES)
+            if near and not ctx.resilient_parsing:
+                ctx.fail(f"No such command {cmd_name!r}. Did you mean {', '.join(map(repr, near))}?")
             return None
         module, attribute = COMMAND_MODULES[cmd_name].split(":")
         found = getattr(importlib.import_module(module), attribute)

@@ -107,7 +107,10 @@ def test_the_help_lists_every_command_and_each_has_its_own_help():
         assert f"Usage: pointandgo {command} " in " ".join(helped.stdout.split())
     unknown = runner.invoke(app, ["nosuch"])
     assert unknown.exit_code == 2
-    assert "No such command 'nosuch'" in unknown.output
+    assert "No such command 'nosuch'." in unknown.output
+    typo = runner.invoke(app, ["rendr"])
+    assert typo.exit_code == 2
+    assert "No such command 'rendr'. Did you mean 'render'?" in " ".join(typo.output.split())
 
 
 LOADED = (

@@ -47,9 +47,9 @@ def no_main_module() -> Iterator[None]:
     runs the main module again in the child (as ``__mp_main__``), after the fork. A
     session needs nothing from it (its function and everything it is given live in
     importable modules), and the main is the command line (`pointandgo serve`, the
-    script or ``python -m server.cli``), which imports every command's modules: the
-    study's database, SQLAlchemy, alembic, typer (some 320 modules). Each session
-    paid for them in its own memory, and with its own garbage collections touching,
+    script or ``python -m server.cli``). When it imported every command's modules (the
+    study's database, SQLAlchemy, alembic, typer: some 320), each session paid for them
+    in its own memory, and with its own garbage collections touching,
     and so copying, the pages it shared with the fork server: 80 MB of its own, not
     25, and 1 s to start, not 0.4 (benchmarks/live_sessions.py, 8 cereal sessions)."""
     with _MAIN_SWAP:
