@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 
+from server.live.client_report import MAX_REPORT_GAP_S, REPORT_INTERVAL_S
 from tests.server.sockets import close_of, next_message
 from tests.waiting import until
 
@@ -109,15 +110,21 @@ def test_the_state_has_the_instruction_and_the_gripper_command(client, session):
 def test_the_pages_reports_land_in_the_state(client, session):
     assert _state(client, session)["client"] is None, "no report yet"
     with client.websocket_connect(session["input_url"]) as websocket:
+        sent = time.monotonic()
         websocket.send_text(json.dumps({"type": "client", "send_hz": 8.5, "view_reduced": False}))
-        time.sleep(0.5)
+        until(lambda: (_state(client, session)["client"] or {}).get("send_hz") == 8.5)
+        # The session takes one report in this long: the next, sent after it from when the
+        # first was seen, is more than that after the first (a fixed wait after sending
+        # the first was not, on a loaded machine, and the second was ignored).
+        time.sleep(REPORT_INTERVAL_S)
         websocket.send_text(json.dumps({"type": "client", "send_hz": 12.0, "view_reduced": True}))
         until(lambda: (_state(client, session)["client"] or {}).get("send_hz") == 12.0)
+        lived = time.monotonic() - sent
         client_state = _state(client, session)["client"]
         assert client_state["view_reduced"] is True
-        # slow since the session began (under a second before the first report) and for
-        # the half second between the two: about 0.5 to 2 s, never more than was lived
-        assert 0.5 <= client_state["slow_s"] <= 2.5
+        # slow since the session began (up to MAX_REPORT_GAP_S of it before the first
+        # report) and between the two: never less than the wait, nor more than was lived
+        assert REPORT_INTERVAL_S <= client_state["slow_s"] <= MAX_REPORT_GAP_S + lived
         websocket.send_text(json.dumps({"type": "reset", "seed": 3}))
         until(lambda: _state(client, session)["client"]["slow_s"] == 0.0)
         assert _state(client, session)["client"]["send_hz"] == 12.0, "the latest report stays"
