@@ -192,9 +192,9 @@ def test() -> None:
     # software-rendered 3D views at once, and one misses its time-outs). With the modules
     # that only compute beside them, on the core they seem to leave, they took 229-372 s
     # instead of 174 s alone, and those modules 198-324 s instead of 92 s.
-    # mypy checks the types beside the workers, at the lowest priority: on the CPU they
-    # leave (they leave about 4 % idle), not before them (23 s on one core, the set-up's
-    # longest step). Its errors are printed after the workers' and fail the command.
+    # mypy checks the types beside the workers, at the lowest priority, on the CPU they
+    # leave idle (about 4 %), not before them (23 s on one core, the set-up's longest
+    # step). Its errors are printed after the workers' and fail the command.
     checking = ("nice", "-n", "19", BIN / "mypy")
     workers = ("-n", "3", "--dist", "loadfile", "--no-loadscope-reorder")
     sh_beside(checking, BIN / "pytest", *workers, "-m", PARALLEL)
